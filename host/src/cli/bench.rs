@@ -1,0 +1,116 @@
+//! `gantry bench`: the figures the plugin host is judged on.
+//!
+//! * host→plugin overhead per lifecycle message, measured on the `probe`
+//!   fixture plugin (whose handlers do nothing), through the same dispatch
+//!   path the simulation uses (host context, fault containment, timing);
+//! * start-up time of `gantry run` on a 3-robot, 4-controller scene with
+//!   zero duration, as whole processes (exec, plugin scan and load, scene and
+//!   URDF parsing, instance creation, `scene_loaded`, `start`, report).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use clap::Args;
+
+use super::PluginDirs;
+use crate::plugins::instance::CallContext;
+use crate::plugins::{PluginRegistry, plugin_dirs};
+use crate::scene::load_scene;
+use crate::sim::{Session, SessionOptions};
+
+/// Arguments of `gantry bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    dirs: PluginDirs,
+    /// The start-up scene (default: `scenes/bench/startup.toml` of the
+    /// source tree this `gantry` was built from).
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// Messages sent per measurement.
+    #[arg(long, default_value_t = 2_000_000)]
+    calls: u64,
+    /// Start-up runs (the median is reported).
+    #[arg(long, default_value_t = 21)]
+    runs: usize,
+}
+
+/// Runs both benchmarks and prints their figures.
+pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
+    let scene_path = args
+        .scene
+        .clone()
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/bench/startup.toml"));
+    if args.calls == 0 || args.runs == 0 {
+        bail!("--calls and --runs must be positive");
+    }
+    message_overhead(args, &scene_path)?;
+    startup(args, &scene_path)
+}
+
+fn message_overhead(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
+    let registry = PluginRegistry::scan(&plugin_dirs(&args.dirs.dirs));
+    let scene = load_scene(scene_path)?;
+    let mut session = Session::new(scene, &registry, &SessionOptions::default())?;
+    let Some(index) = session.instances.iter().position(|i| i.plugin == "probe") else {
+        bail!("the bench scene {} needs a controller using the `probe` plugin", scene_path.display());
+    };
+    session.prepare();
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let Session { world, instances, .. } = &mut session;
+    let instance = &mut instances[index];
+    let mut ctx = CallContext { world, cancel: &cancel };
+    println!("host→plugin message overhead (probe plugin, {} calls each):", args.calls);
+    let mut measure = |label: &str, send: &mut dyn FnMut(&mut crate::plugins::Instance, &mut CallContext<'_>)| {
+        let started = Instant::now();
+        for _ in 0..args.calls {
+            send(instance, &mut ctx);
+        }
+        let ns = started.elapsed().as_secs_f64() * 1e9 / args.calls as f64;
+        println!("  {label:<14} {ns:8.1} ns/call");
+    };
+    measure("step", &mut |i, c| i.step(c));
+    measure("start", &mut |i, c| i.start(c));
+    measure("scene_loaded", &mut |i, c| i.scene_loaded(c));
+    measure("end", &mut |i, c| i.end(c));
+    if let Some(failure) = &instance.failure {
+        bail!("the probe plugin failed during the benchmark: {}", failure.message);
+    }
+    Ok(())
+}
+
+fn startup(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
+    let exe = std::env::current_exe().context("cannot locate the gantry executable")?;
+    let scene = load_scene(scene_path)?;
+    let mut times = Vec::with_capacity(args.runs);
+    for _ in 0..args.runs {
+        let mut command = Command::new(&exe);
+        command.args(["--quiet", "run"]).arg(scene_path).args(["--duration", "0"]);
+        for dir in &args.dirs.dirs {
+            command.arg("--plugin-dir").arg(dir);
+        }
+        let started = Instant::now();
+        let output = command.output().context("cannot start gantry run")?;
+        times.push(started.elapsed().as_secs_f64() * 1e3);
+        if !output.status.success() {
+            bail!(
+                "gantry run {} failed during the start-up benchmark:\n{}",
+                scene_path.display(),
+                String::from_utf8_lossy(&output.stderr)
+            );
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    println!(
+        "start-up of `gantry run` ({} robots, {} controllers, duration 0), {} runs: median {:.1} ms, min {:.1} ms, max {:.1} ms",
+        scene.robots.len(),
+        scene.controllers.len(),
+        args.runs,
+        times[times.len() / 2],
+        times[0],
+        times[times.len() - 1]
+    );
+    Ok(())
+}

@@ -1,0 +1,99 @@
+//! The `gantry` command line.
+//!
+//! Exit codes: 0 success; 1 a plugin failed or a planner found no solution;
+//! 2 bad input (scene, arguments, files).
+
+mod bench;
+mod new_plugin;
+mod plugins_cmd;
+mod run;
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+/// Gantry: a robot simulator that hosts motion-planner plugins.
+#[derive(Debug, Parser)]
+#[command(name = "gantry", version, about, long_about = None)]
+pub struct Cli {
+    /// Show only warnings and errors.
+    #[arg(short, long, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Where to look for plugin libraries.
+#[derive(Debug, Clone, Args)]
+pub struct PluginDirs {
+    /// A plugin directory to scan (repeatable); scanned before
+    /// `GANTRY_PLUGIN_PATH` and the folder of the `gantry` executable.
+    #[arg(long = "plugin-dir", value_name = "DIR")]
+    dirs: Vec<PathBuf>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run a scene: load plugins, plan offline, simulate, report.
+    Run(run::RunArgs),
+    /// List every plugin library found, with its status.
+    Plugins {
+        #[command(flatten)]
+        dirs: PluginDirs,
+        /// Print a JSON array instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Validate a scene file and the URDFs it uses, without loading plugins.
+    Check {
+        /// The scene file.
+        scene: PathBuf,
+    },
+    /// Create a new plugin crate from the example plugin.
+    NewPlugin(new_plugin::NewPluginArgs),
+    /// Measure message overhead and start-up time.
+    Bench(bench::BenchArgs),
+}
+
+/// Parses the arguments, runs the command and returns the exit code (an
+/// error from a command is bad input: exit code 2).
+pub fn main() -> i32 {
+    let cli = Cli::parse();
+    let default_level = if cli.quiet { "warn" } else { "info" };
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(default_level))
+        .format_timestamp(None)
+        .init();
+    let result = match cli.command {
+        Command::Run(args) => run::run(&args, cli.quiet),
+        Command::Plugins { dirs, json } => plugins_cmd::list(&dirs, json),
+        Command::Check { scene } => check(&scene),
+        Command::NewPlugin(args) => new_plugin::scaffold(&args).map(|()| 0),
+        Command::Bench(args) => bench::bench(&args).map(|()| 0),
+    };
+    match result {
+        Ok(code) => code,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            2
+        }
+    }
+}
+
+/// `gantry check SCENE`.
+fn check(scene: &std::path::Path) -> anyhow::Result<i32> {
+    let scene = crate::scene::load_scene(scene)?;
+    let joints: usize = scene.robots.iter().map(|r| r.model.joints.len()).sum();
+    println!(
+        "{}: ok — {} robots ({} joints), {} controllers, {} obstacles ({} moving), {} paths, {} steps of {} s",
+        scene.file.display(),
+        scene.robots.len(),
+        joints,
+        scene.controllers.len(),
+        scene.obstacles.len(),
+        scene.obstacles.iter().filter(|o| o.moving).count(),
+        scene.paths.len(),
+        (scene.settings.duration / scene.settings.dt).round(),
+        scene.settings.dt
+    );
+    Ok(0)
+}

@@ -1,0 +1,113 @@
+//! `gantry run SCENE`: load plugins, plan offline, simulate, report.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use super::PluginDirs;
+use crate::plugins::{PluginRegistry, plugin_dirs};
+use crate::record::{RunReport, TimingReport};
+use crate::scene::load_scene;
+use crate::sim::{Session, SessionOptions};
+
+/// Arguments of `gantry run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The scene file.
+    scene: PathBuf,
+    /// Seed for this run (replaces the scene's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Simulated duration in seconds (replaces the scene's).
+    #[arg(long)]
+    duration: Option<f64>,
+    #[command(flatten)]
+    dirs: PluginDirs,
+    /// Write the run report (JSON) to this file.
+    #[arg(long, value_name = "FILE.json")]
+    report: Option<PathBuf>,
+    /// Include wall-clock timings in the report (they differ between runs).
+    #[arg(long)]
+    timing: bool,
+}
+
+/// Runs the scene and returns the exit code.
+pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
+    let wall = Instant::now();
+    let scene = load_scene(&args.scene)?;
+    if let Some(d) = args.duration
+        && !(d.is_finite() && d >= 0.0)
+    {
+        anyhow::bail!("--duration must be a number of seconds ≥ 0, not {d}");
+    }
+    let registry = PluginRegistry::scan(&plugin_dirs(&args.dirs.dirs));
+    let options = SessionOptions {
+        seed: args.seed,
+        duration: args.duration,
+    };
+    let mut session = Session::new(scene, &registry, &options)?;
+    let cancel = session.cancel_flag();
+    // A second Ctrl-C while the run winds down exits at once.
+    let _ = ctrlc::set_handler(move || {
+        if cancel.swap(true, std::sync::atomic::Ordering::Relaxed) {
+            std::process::exit(130);
+        }
+    });
+    session.prepare();
+    let total = session.total_steps();
+    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {elapsed} elapsed, ETA {eta}")
+            .expect("the progress template is valid"),
+    );
+    let interrupted = session.run(|step| {
+        if step % 64 == 0 {
+            bar.set_position(step);
+        }
+    });
+    bar.finish_and_clear();
+    let (mut report, mut timing) = session.finish(interrupted);
+    timing.wall_s = wall.elapsed().as_secs_f64();
+    print_summary(&report, &timing);
+    if args.timing {
+        report.timing = Some(timing);
+    }
+    if let Some(path) = &args.report {
+        let text = serde_json::to_string_pretty(&report)?;
+        std::fs::write(path, text + "\n").with_context(|| format!("cannot write the report to {}", path.display()))?;
+    }
+    Ok(report.outcome.exit_code())
+}
+
+/// Prints one line per controller and the outcome.
+fn print_summary(report: &RunReport, timing: &TimingReport) {
+    println!(
+        "{}: seed {}, {} steps ({:.3} s simulated) in {:.3} s",
+        report.scene, report.seed, report.steps, report.simulated_time, timing.wall_s
+    );
+    println!(
+        "{:<18} {:<10} {:<24} {:<22} {:>14}  result",
+        "controller", "plugin", "robots", "status", "step mean/max"
+    );
+    for (c, t) in report.controllers.iter().zip(&timing.controllers) {
+        let result = match (&c.failure, c.rejected_targets) {
+            (Some(f), _) => format!("FAILED in {}: {}", f.phase, f.message),
+            (None, 0) => "ok".to_owned(),
+            (None, n) => format!("ok ({n} target writes refused: {})", c.first_rejection.as_deref().unwrap_or("")),
+        };
+        println!(
+            "{:<18} {:<10} {:<24} {:<22} {:>6.1}/{:<6.1}µs  {}",
+            c.name,
+            c.plugin,
+            c.robots.join(","),
+            c.status.unwrap_or("-"),
+            t.step_mean_us,
+            t.step_max_us,
+            result
+        );
+    }
+    println!("outcome: {}", serde_json::to_value(report.outcome).unwrap_or_default().as_str().unwrap_or(""));
+}

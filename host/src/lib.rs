@@ -1,0 +1,12 @@
+//! # gantry-host
+//!
+//! The Gantry simulator as a library: scenes and robot models, the world,
+//! the plugin host and the simulation lifecycle. The `gantry` binary
+//! (`src/main.rs`, [`cli`]) is a thin layer over it.
+
+pub mod cli;
+pub mod plugins;
+pub mod record;
+pub mod scene;
+pub mod sim;
+pub mod world;

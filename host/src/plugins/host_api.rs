@@ -1,0 +1,142 @@
+//! The host side of [`HostApi`]: what a plugin instance may read and do
+//! during one message.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use abi_stable::std_types::{RErr, ROk, ROption, RResult, RSlice, RSliceMut, RStr, RString, RVec};
+use gantry_plugin_api::abi::{self, HostApi, HostErrorKind, JointLimits, ObjectRef, Pose, RobotId};
+use gantry_plugin_api::sdk::{HostError, isometry_to_pose};
+
+use crate::world::World;
+
+/// Targets a plugin tried to set and the host refused.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Rejections {
+    /// How many `set_joint_targets` calls were refused.
+    pub count: u64,
+    /// The first refusal's message.
+    pub first: Option<String>,
+}
+
+/// One instance's view of the world during one message.
+pub struct HostContext<'a> {
+    /// The world (read, and targets written).
+    pub world: &'a mut World,
+    /// Robots assigned to the calling instance.
+    pub assigned: &'a [RobotId],
+    /// When the current call's budget runs out.
+    pub deadline: Instant,
+    /// Set when the user interrupts the run.
+    pub cancel: &'a AtomicBool,
+    /// Where refused targets are counted.
+    pub rejections: &'a mut Rejections,
+}
+
+fn to_abi<T>(result: Result<T, HostError>) -> RResult<T, abi::HostError> {
+    match result {
+        Ok(value) => ROk(value),
+        Err(error) => RErr(error.into()),
+    }
+}
+
+/// Copies `source` into `out`, refusing a length mismatch.
+fn fill(out: &mut [f64], source: &[f64], what: &str) -> Result<(), HostError> {
+    if out.len() != source.len() {
+        return Err(HostError {
+            kind: HostErrorKind::SizeMismatch,
+            message: format!("{what}: the buffer holds {} values but the robot has {} joints", out.len(), source.len()),
+        });
+    }
+    out.copy_from_slice(source);
+    Ok(())
+}
+
+impl HostContext<'_> {
+    fn model(&self, robot: RobotId) -> Result<&crate::scene::RobotModel, HostError> {
+        self.world.robot(robot)?;
+        Ok(&self.world.scene.robots[robot.0 as usize].model)
+    }
+}
+
+impl HostApi for HostContext<'_> {
+    fn time(&self) -> f64 {
+        self.world.time()
+    }
+
+    fn dt(&self) -> f64 {
+        self.world.scene.settings.dt
+    }
+
+    fn step_index(&self) -> u64 {
+        self.world.step_index()
+    }
+
+    fn duration(&self) -> f64 {
+        self.world.scene.settings.duration
+    }
+
+    fn should_stop(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed) || Instant::now() >= self.deadline
+    }
+
+    fn robots(&self) -> RVec<RobotId> {
+        self.assigned.into()
+    }
+
+    fn find_object(&self, name: RStr<'_>) -> ROption<ObjectRef> {
+        self.world.find_object(name.as_str()).into()
+    }
+
+    fn object_name(&self, object: ObjectRef) -> RResult<RString, abi::HostError> {
+        to_abi(self.world.object_name(object).map(RString::from))
+    }
+
+    fn object_pose(&self, object: ObjectRef, time: f64) -> RResult<Pose, abi::HostError> {
+        to_abi(self.world.object_pose(object, time).map(|p| isometry_to_pose(&p)))
+    }
+
+    fn path_pose(&self, path: ObjectRef, s: f64) -> RResult<Pose, abi::HostError> {
+        to_abi(self.world.path_pose(path, s).map(|p| isometry_to_pose(&p)))
+    }
+
+    fn joint_names(&self, robot: RobotId) -> RResult<RVec<RString>, abi::HostError> {
+        to_abi(self.model(robot).map(|m| m.joints.iter().map(|j| RString::from(j.name.as_str())).collect()))
+    }
+
+    fn joint_limits(&self, robot: RobotId) -> RResult<RVec<JointLimits>, abi::HostError> {
+        to_abi(self.model(robot).map(|m| m.joints.iter().map(|j| j.limits).collect()))
+    }
+
+    fn joint_positions(&self, robot: RobotId, mut out: RSliceMut<'_, f64>) -> RResult<(), abi::HostError> {
+        to_abi(self.world.robot(robot).and_then(|s| fill(&mut out, &s.positions, "joint_positions")))
+    }
+
+    fn joint_velocities(&self, robot: RobotId, mut out: RSliceMut<'_, f64>) -> RResult<(), abi::HostError> {
+        to_abi(self.world.robot(robot).and_then(|s| fill(&mut out, &s.velocities, "joint_velocities")))
+    }
+
+    fn joint_targets(&self, robot: RobotId, mut out: RSliceMut<'_, f64>) -> RResult<(), abi::HostError> {
+        to_abi(self.world.robot(robot).and_then(|s| fill(&mut out, &s.targets, "joint_targets")))
+    }
+
+    fn set_joint_targets(&mut self, robot: RobotId, targets: RSlice<'_, f64>) -> RResult<(), abi::HostError> {
+        let result = if self.assigned.contains(&robot) {
+            self.world.set_targets(robot, &targets)
+        } else {
+            let name = self.world.object_name(gantry_plugin_api::sdk::robot_object(robot)).map(str::to_owned);
+            Err(match name {
+                Ok(name) => HostError {
+                    kind: HostErrorKind::NotAssigned,
+                    message: format!("robot `{name}` is not assigned to this controller; it cannot set its targets"),
+                },
+                Err(unknown) => unknown,
+            })
+        };
+        if let Err(error) = &result {
+            self.rejections.count += 1;
+            self.rejections.first.get_or_insert_with(|| error.message.clone());
+        }
+        to_abi(result)
+    }
+}

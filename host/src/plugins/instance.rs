@@ -1,0 +1,313 @@
+//! One running plugin instance and the fault containment around it: every
+//! message goes through [`Instance::call`], which times it, and on an error
+//! (a panic arrives as an error too, caught inside the plugin by the SDK)
+//! disables the instance for the rest of the run.
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+use abi_stable::sabi_trait::TD_Opaque;
+use abi_stable::sabi_types::RMut;
+use abi_stable::std_types::{RErr, ROk, RResult, RString};
+use gantry_plugin_api::abi::{Budget, HostApi_TO, HostRef, PlanStatus, PluginInstanceBox, RobotId};
+
+use super::host_api::{HostContext, Rejections};
+use crate::world::World;
+
+/// A lifecycle message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Instance creation (with its parameters and seed).
+    Create,
+    /// The scene is loaded, robots assigned.
+    SceneLoaded,
+    /// Offline planning before the simulation.
+    Start,
+    /// One simulation step.
+    Step,
+    /// The simulation ended; the report is collected.
+    End,
+    /// Resources are freed.
+    Cleanup,
+}
+
+impl Phase {
+    /// The message's name, as in reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Phase::Create => "create",
+            Phase::SceneLoaded => "scene_loaded",
+            Phase::Start => "start",
+            Phase::Step => "step",
+            Phase::End => "end",
+            Phase::Cleanup => "cleanup",
+        }
+    }
+}
+
+/// Why and where an instance was disabled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failure {
+    /// The message it failed in.
+    pub phase: Phase,
+    /// The step it failed at, for `step` failures.
+    pub step: Option<u64>,
+    /// The plugin's error or panic message, naming the plugin.
+    pub message: String,
+}
+
+/// Wall-clock figures of one instance (not part of deterministic reports).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Timing {
+    /// Seconds spent in `scene_loaded`.
+    pub scene_loaded: f64,
+    /// Seconds spent in `start` (offline planning).
+    pub start: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Total seconds spent in `step`.
+    pub step_total: f64,
+    /// Longest `step`, in seconds.
+    pub step_max: f64,
+    /// Steps that took longer than the step budget.
+    pub step_overruns: u64,
+    /// Seconds spent in `end`.
+    pub end: f64,
+}
+
+/// The outcome of the offline phase.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// OMPL-like status.
+    pub status: PlanStatus,
+    /// The plugin's explanation.
+    pub message: String,
+}
+
+/// A plugin instance driving a group of robots.
+pub struct Instance {
+    /// Instance name, from the scene.
+    pub name: String,
+    /// Plugin name.
+    pub plugin: String,
+    /// Plugin version.
+    pub plugin_version: String,
+    /// The library it comes from.
+    pub library: PathBuf,
+    /// Its robots.
+    pub robots: Vec<RobotId>,
+    /// Step priority (lower first).
+    pub priority: i32,
+    /// The seed it was given.
+    pub seed: u64,
+    /// Offline budget, s.
+    pub planning_budget: f64,
+    /// Per-step budget, s.
+    pub step_budget: f64,
+    /// The plugin object; `None` when creation failed.
+    object: Option<PluginInstanceBox>,
+    /// Set when the instance failed; no more messages but `cleanup` follow.
+    pub failure: Option<Failure>,
+    /// The offline phase's outcome.
+    pub outcome: Option<Outcome>,
+    /// The plugin's end-of-run report.
+    pub report: Option<serde_json::Value>,
+    /// Wall-clock figures.
+    pub timing: Timing,
+    /// Refused joint targets.
+    pub rejections: Rejections,
+}
+
+/// What the host needs to run one message.
+pub struct CallContext<'a> {
+    /// The world.
+    pub world: &'a mut World,
+    /// The user's interrupt flag.
+    pub cancel: &'a AtomicBool,
+}
+
+impl Instance {
+    /// Wraps a freshly created plugin object (or a creation failure).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        name: String,
+        plugin: &super::LoadedPlugin,
+        robots: Vec<RobotId>,
+        priority: i32,
+        seed: u64,
+        planning_budget: f64,
+        step_budget: f64,
+        created: RResult<PluginInstanceBox, RString>,
+    ) -> Self {
+        let (object, failure) = match created {
+            ROk(object) => (Some(object), None),
+            RErr(message) => (
+                None,
+                Some(Failure {
+                    phase: Phase::Create,
+                    step: None,
+                    message: message.into_string(),
+                }),
+            ),
+        };
+        Instance {
+            name,
+            plugin: plugin.name().to_owned(),
+            plugin_version: plugin.info.version.to_string(),
+            library: plugin.path.clone(),
+            robots,
+            priority,
+            seed,
+            planning_budget,
+            step_budget,
+            object,
+            failure,
+            outcome: None,
+            report: None,
+            timing: Timing::default(),
+            rejections: Rejections::default(),
+        }
+    }
+
+    /// Whether the instance still receives lifecycle messages.
+    pub fn is_alive(&self) -> bool {
+        self.object.is_some() && self.failure.is_none()
+    }
+
+    /// Whether the instance takes part in the online phase: alive, and its
+    /// offline phase succeeded.
+    pub fn is_stepping(&self) -> bool {
+        self.is_alive() && self.outcome.as_ref().is_none_or(|o| o.status.is_success())
+    }
+
+    /// Sends one message with a budget of `budget` seconds. Returns the
+    /// result and the wall time taken, or `None` if the instance is disabled
+    /// or failed now (then [`Instance::failure`] says why).
+    fn call<T>(
+        &mut self,
+        phase: Phase,
+        ctx: &mut CallContext<'_>,
+        budget: f64,
+        send: impl FnOnce(&mut PluginInstanceBox, HostRef<'_>) -> RResult<T, RString>,
+    ) -> Option<(T, f64)> {
+        if self.failure.is_some() {
+            return None;
+        }
+        let object = self.object.as_mut()?;
+        let started = Instant::now();
+        let step = ctx.world.step_index();
+        let mut host = HostContext {
+            world: ctx.world,
+            assigned: &self.robots,
+            deadline: deadline(started, budget),
+            cancel: ctx.cancel,
+            rejections: &mut self.rejections,
+        };
+        let result = send(object, HostApi_TO::from_ptr(RMut::new(&mut host), TD_Opaque));
+        let elapsed = started.elapsed().as_secs_f64();
+        match result {
+            ROk(value) => Some((value, elapsed)),
+            RErr(message) => {
+                let message = message.into_string();
+                log::error!("controller `{}` disabled: {message}", self.name);
+                self.failure = Some(Failure {
+                    phase,
+                    step: (phase == Phase::Step).then_some(step),
+                    message,
+                });
+                None
+            }
+        }
+    }
+
+    /// Sends `scene_loaded`.
+    pub fn scene_loaded(&mut self, ctx: &mut CallContext<'_>) {
+        let budget = self.planning_budget;
+        if let Some(((), t)) = self.call(Phase::SceneLoaded, ctx, budget, |o, h| o.scene_loaded(h)) {
+            self.timing.scene_loaded = t;
+        }
+    }
+
+    /// Sends `start` (offline planning) with the instance's planning budget.
+    pub fn start(&mut self, ctx: &mut CallContext<'_>) {
+        let budget = self.planning_budget;
+        let sent = self.call(Phase::Start, ctx, budget, |o, h| o.start(h, Budget { seconds: budget }));
+        if let Some((outcome, t)) = sent {
+            self.timing.start = t;
+            if !outcome.status.is_success() {
+                log::warn!(
+                    "controller `{}` found no plan ({}): {}; its robots hold still",
+                    self.name,
+                    outcome.status.as_str(),
+                    outcome.message
+                );
+            }
+            self.outcome = Some(Outcome {
+                status: outcome.status,
+                message: outcome.message.into_string(),
+            });
+        }
+    }
+
+    /// Sends `step` with the instance's step budget, if it is stepping.
+    pub fn step(&mut self, ctx: &mut CallContext<'_>) {
+        if !self.is_stepping() {
+            return;
+        }
+        let budget = self.step_budget;
+        if let Some(((), t)) = self.call(Phase::Step, ctx, budget, |o, h| o.step(h)) {
+            let timing = &mut self.timing;
+            timing.steps += 1;
+            timing.step_total += t;
+            timing.step_max = timing.step_max.max(t);
+            timing.step_overruns += u64::from(t > budget);
+        }
+    }
+
+    /// Sends `end` and keeps the plugin's report (a JSON object).
+    pub fn end(&mut self, ctx: &mut CallContext<'_>) {
+        let budget = self.planning_budget;
+        let Some((text, t)) = self.call(Phase::End, ctx, budget, |o, h| o.end(h)) else {
+            return;
+        };
+        self.timing.end = t;
+        match serde_json::from_str::<serde_json::Value>(&text) {
+            Ok(value) => self.report = Some(value),
+            Err(e) => {
+                self.failure = Some(Failure {
+                    phase: Phase::End,
+                    step: None,
+                    message: format!("plugin `{}` returned a report that is not JSON: {e}", self.plugin),
+                })
+            }
+        }
+    }
+
+    /// Sends `cleanup` to every created instance, failed or not (a plugin
+    /// that panicked earlier refuses it itself), then drops the object.
+    pub fn cleanup(&mut self) {
+        let Some(mut object) = self.object.take() else {
+            return;
+        };
+        if let RErr(message) = object.cleanup() {
+            if self.failure.is_none() {
+                self.failure = Some(Failure {
+                    phase: Phase::Cleanup,
+                    step: None,
+                    message: message.into_string(),
+                });
+            } else {
+                log::debug!("cleanup of failed controller `{}`: {message}", self.name);
+            }
+        }
+    }
+}
+
+/// `start + budget`, saturating for huge budgets.
+fn deadline(start: Instant, budget: f64) -> Instant {
+    Duration::try_from_secs_f64(budget)
+        .ok()
+        .and_then(|d| start.checked_add(d))
+        .unwrap_or_else(|| start + Duration::from_secs(86_400 * 365))
+}

@@ -1,0 +1,258 @@
+//! Finding and loading plugin libraries at start-up.
+//!
+//! Every file matching the platform's library pattern (`lib*.so`,
+//! `lib*.dylib`, `*.dll`) in the plugin directories is opened by absolute
+//! path, checked by abi_stable (`lib_header_from_path` + `init_root_module`,
+//! which, unlike `RootModule::load_from_file`, keeps no per-type cache and so
+//! loads any number of plugins), and asked for its [`PluginInfo`]. A library
+//! that fails is recorded with the reason and skipped; the others load.
+//! Libraries are never unloaded.
+
+use std::path::{Path, PathBuf};
+
+use abi_stable::library::{LibraryError, lib_header_from_path};
+use abi_stable::std_types::RStr;
+use gantry_plugin_api::abi::{LogLevel, LogSink, ParamSpec, PluginInfo, PluginModuleRef};
+
+/// The environment variable listing extra plugin directories
+/// (separated like `PATH`).
+pub const PLUGIN_PATH_ENV: &str = "GANTRY_PLUGIN_PATH";
+
+/// A plugin library that loaded.
+#[derive(Clone)]
+pub struct LoadedPlugin {
+    /// Absolute path of the library.
+    pub path: PathBuf,
+    /// What the plugin declared.
+    pub info: PluginInfo,
+    /// Its root module.
+    pub module: PluginModuleRef,
+}
+
+impl LoadedPlugin {
+    /// The plugin's declared name.
+    pub fn name(&self) -> &str {
+        self.info.name.as_str()
+    }
+
+    /// The plugin's declared parameters.
+    pub fn parameters(&self) -> &[ParamSpec] {
+        self.info.parameters.as_slice()
+    }
+}
+
+/// A library that did not load, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadFailure {
+    /// Absolute path of the file.
+    pub path: PathBuf,
+    /// The plugin's name, when it got as far as declaring one.
+    pub name: Option<String>,
+    /// The API version it was built against, when known.
+    pub api_version: Option<String>,
+    /// One paragraph: what was expected and what was found.
+    pub reason: String,
+}
+
+/// Every plugin library found in the plugin directories.
+#[derive(Clone, Default)]
+pub struct PluginRegistry {
+    /// The directories scanned, in order.
+    pub dirs: Vec<PathBuf>,
+    /// Libraries that loaded, in scan order (directory order, then file name).
+    pub loaded: Vec<LoadedPlugin>,
+    /// Files that did not load.
+    pub failures: Vec<LoadFailure>,
+}
+
+impl PluginRegistry {
+    /// Scans `dirs` and loads every library found.
+    pub fn scan(dirs: &[PathBuf]) -> Self {
+        let mut registry = PluginRegistry {
+            dirs: dirs.to_vec(),
+            ..Default::default()
+        };
+        for file in library_files(dirs) {
+            match load_library(&file) {
+                Ok(plugin) => match registry.find(plugin.name()) {
+                    Some(first) => registry.failures.push(LoadFailure {
+                        path: file,
+                        name: Some(plugin.name().to_owned()),
+                        api_version: Some(plugin.info.api_version.to_string()),
+                        reason: format!(
+                            "a plugin named `{}` was already loaded from {}; this copy is skipped",
+                            plugin.name(),
+                            first.path.display()
+                        ),
+                    }),
+                    None => registry.loaded.push(plugin),
+                },
+                Err(failure) => registry.failures.push(failure),
+            }
+        }
+        for failure in &registry.failures {
+            log::warn!("skipping {}: {}", failure.path.display(), failure.reason);
+        }
+        registry
+    }
+
+    /// The loaded plugin with this name.
+    pub fn find(&self, name: &str) -> Option<&LoadedPlugin> {
+        self.loaded.iter().find(|p| p.name() == name)
+    }
+}
+
+/// The plugin directories: those given on the command line, then those in
+/// `GANTRY_PLUGIN_PATH`, then the folder of the running executable and its
+/// `plugins/` subfolder. Missing folders are dropped; duplicates kept once.
+pub fn plugin_dirs(from_command_line: &[PathBuf]) -> Vec<PathBuf> {
+    let mut candidates: Vec<PathBuf> = from_command_line.to_vec();
+    if let Some(value) = std::env::var_os(PLUGIN_PATH_ENV) {
+        candidates.extend(std::env::split_paths(&value));
+    }
+    if let Some(exe_dir) = std::env::current_exe().ok().and_then(|e| e.parent().map(Path::to_path_buf)) {
+        candidates.push(exe_dir.join("plugins"));
+        candidates.push(exe_dir);
+    }
+    let mut dirs: Vec<PathBuf> = Vec::new();
+    for dir in candidates {
+        if let Ok(absolute) = dir.canonicalize()
+            && absolute.is_dir()
+            && !dirs.contains(&absolute)
+        {
+            dirs.push(absolute);
+        }
+    }
+    dirs
+}
+
+/// Whether a file name matches the platform's dynamic-library pattern.
+fn is_library_name(name: &str) -> bool {
+    use std::env::consts::{DLL_PREFIX, DLL_SUFFIX};
+    name.starts_with(DLL_PREFIX) && name.ends_with(DLL_SUFFIX) && name.len() > DLL_PREFIX.len() + DLL_SUFFIX.len()
+}
+
+/// Library files in `dirs`, absolute, sorted by name within each folder.
+fn library_files(dirs: &[PathBuf]) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    for dir in dirs {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            continue;
+        };
+        let mut here: Vec<PathBuf> = entries
+            .filter_map(Result::ok)
+            .map(|e| e.path())
+            .filter(|p| p.is_file() && p.file_name().and_then(|n| n.to_str()).is_some_and(is_library_name))
+            .filter_map(|p| p.canonicalize().ok())
+            .collect();
+        here.sort();
+        for file in here {
+            if !files.contains(&file) {
+                files.push(file);
+            }
+        }
+    }
+    files
+}
+
+/// Opens one library by absolute path and reads its plugin info.
+pub fn load_library(path: &Path) -> Result<LoadedPlugin, LoadFailure> {
+    let fail = |reason: String| LoadFailure {
+        path: path.to_path_buf(),
+        name: None,
+        api_version: None,
+        reason,
+    };
+    bind_now(path).map_err(fail)?;
+    let header = lib_header_from_path(path).map_err(|e| fail(describe(&e)))?;
+    let module = header.init_root_module::<PluginModuleRef>().map_err(|e| {
+        let mut failure = fail(describe(&e));
+        if let LibraryError::IncompatibleVersionNumber { actual_version, .. } = &e {
+            failure.api_version = Some(actual_version.to_string());
+        }
+        failure
+    })?;
+    let info = (module.info())().into_result().map_err(|e| fail(e.into_string()))?;
+    (module.set_log_sink())(LogSink {
+        log: plugin_log,
+        max_level: LogLevel::from_filter(log::max_level()),
+    });
+    Ok(LoadedPlugin {
+        path: path.to_path_buf(),
+        info,
+        module,
+    })
+}
+
+/// Opens the library with every symbol bound now, so that a library with an
+/// unresolved symbol is refused here instead of aborting the host at its
+/// first call. The handle is leaked: libraries are never unloaded, and
+/// abi_stable's own open of the same path then reuses it.
+fn bind_now(path: &Path) -> Result<(), String> {
+    #[cfg(unix)]
+    let opened = {
+        use libloading::os::unix::{Library, RTLD_LOCAL, RTLD_NOW};
+        // SAFETY: loading runs the library's initialisers; plugin libraries
+        // are trusted code the user chose to put in a plugin directory.
+        unsafe { Library::open(Some(path), RTLD_NOW | RTLD_LOCAL) }.map(libloading::Library::from)
+    };
+    #[cfg(not(unix))]
+    // SAFETY: as above.
+    let opened = unsafe { libloading::Library::new(path) };
+    match opened {
+        Ok(library) => {
+            std::mem::forget(library);
+            Ok(())
+        }
+        Err(e) => Err(format!("cannot be opened as a dynamic library: {e}")),
+    }
+}
+
+/// A short, readable account of an abi_stable loading error.
+fn describe(error: &LibraryError) -> String {
+    match error {
+        LibraryError::OpenError { err, .. } => format!("cannot be opened as a dynamic library: {err}"),
+        LibraryError::GetSymbolError { .. } => "is not a Gantry plugin: it exports no abi_stable root module \
+             (a plugin crate must call `gantry_plugin_api::export_plugin!`)"
+            .to_owned(),
+        LibraryError::IncompatibleVersionNumber {
+            expected_version,
+            actual_version,
+            ..
+        } => format!(
+            "was built against gantry-plugin-api {actual_version}, but this host expects a version compatible \
+             with {expected_version}; rebuild the plugin against gantry-plugin-api {expected_version}"
+        ),
+        LibraryError::AbiInstability(report) => {
+            let text = report.to_string();
+            let tail = last_lines(&text, 6);
+            format!(
+                "was built against an incompatible gantry-plugin-api (the ABI layouts differ); rebuild it \
+                 against this host's gantry-plugin-api {}. abi_stable's report ends with: {tail}",
+                gantry_plugin_api::API_VERSION
+            )
+        }
+        other => last_lines(&other.to_string(), 6),
+    }
+}
+
+/// The last `n` non-empty lines of `text`, trimmed and joined by " | ".
+fn last_lines(text: &str, n: usize) -> String {
+    let lines: Vec<&str> = text.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    lines[lines.len().saturating_sub(n)..].join(" | ")
+}
+
+/// The sink plugins' `log` records arrive at; they go to the host's logger
+/// under the plugin's own target (its module path).
+extern "C" fn plugin_log(level: LogLevel, target: RStr<'_>, message: RStr<'_>) {
+    let Some(level) = level.to_filter().to_level() else {
+        return;
+    };
+    log::logger().log(
+        &log::Record::builder()
+            .level(level)
+            .target(target.as_str())
+            .args(format_args!("{}", message.as_str()))
+            .build(),
+    );
+}

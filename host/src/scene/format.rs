@@ -1,0 +1,245 @@
+//! The scene file format (TOML), as written by users.
+//!
+//! These types mirror the file one to one; [`super::load`] validates them and
+//! resolves file references into a [`super::Scene`]. Unknown keys are errors,
+//! so a typo is reported with its line and column instead of being ignored.
+//! `scenes/README.md` documents the format with examples.
+
+use serde::Deserialize;
+use toml::Spanned;
+
+/// A whole scene file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// Simulation settings (all optional).
+    #[serde(default)]
+    pub simulation: SimulationSpec,
+    /// The robots, each loaded from a URDF file.
+    #[serde(default)]
+    pub robot: Vec<Spanned<RobotSpec>>,
+    /// Plugin instances and the robots each one controls.
+    #[serde(default)]
+    pub controller: Vec<Spanned<ControllerSpec>>,
+    /// Static and moving obstacles.
+    #[serde(default)]
+    pub obstacle: Vec<Spanned<ObstacleSpec>>,
+    /// Path objects (6D control points).
+    #[serde(default)]
+    pub path: Vec<Spanned<PathSpec>>,
+}
+
+/// `[simulation]`: time step, duration, gravity, physics, seed.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationSpec {
+    /// Step length in seconds.
+    pub dt: Spanned<f64>,
+    /// Simulated duration in seconds.
+    pub duration: Spanned<f64>,
+    /// Gravity vector in m/s².
+    pub gravity: [f64; 3],
+    /// Whether the dynamics engine runs (otherwise joints follow their
+    /// targets kinematically, at most at their velocity limits).
+    pub physics: bool,
+    /// Seed from which every plugin instance's seed is derived.
+    pub seed: u64,
+    /// Default offline planning budget per controller, in seconds.
+    pub planning_budget: Spanned<f64>,
+    /// Default per-step budget per controller, in seconds.
+    pub step_budget: Spanned<f64>,
+}
+
+impl Default for SimulationSpec {
+    fn default() -> Self {
+        SimulationSpec {
+            dt: Spanned::new(0..0, 0.01),
+            duration: Spanned::new(0..0, 10.0),
+            gravity: [0.0, 0.0, -9.81],
+            physics: false,
+            seed: 0,
+            planning_budget: Spanned::new(0..0, 10.0),
+            step_budget: Spanned::new(0..0, 0.01),
+        }
+    }
+}
+
+/// A placement in the world: position plus either roll-pitch-yaw (radians,
+/// URDF convention: about fixed x, then y, then z) or a quaternion `[x,y,z,w]`.
+#[derive(Debug, Deserialize, Default, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct PlacementSpec {
+    /// Position in metres.
+    #[serde(default)]
+    pub position: [f64; 3],
+    /// Orientation as roll, pitch, yaw in radians.
+    pub rpy: Option<[f64; 3]>,
+    /// Orientation as a quaternion `[x, y, z, w]` (normalised on load).
+    pub quaternion: Option<[f64; 4]>,
+}
+
+/// `[[robot]]`: one robot loaded from a URDF file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// Unique object name.
+    pub name: Spanned<String>,
+    /// URDF file, relative to the scene file.
+    pub urdf: Spanned<String>,
+    /// Base position in the world (metres).
+    #[serde(default)]
+    pub position: [f64; 3],
+    /// Base orientation as roll, pitch, yaw (radians).
+    pub rpy: Option<[f64; 3]>,
+    /// Base orientation as a quaternion `[x, y, z, w]`.
+    pub quaternion: Option<[f64; 4]>,
+    /// Initial joint positions by joint name; unnamed joints start at 0
+    /// (clamped into their limits).
+    pub initial: Option<Spanned<toml::Table>>,
+}
+
+/// `[[controller]]`: one plugin instance and the robots it controls.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// Unique instance name (reports and logs use it).
+    pub name: Spanned<String>,
+    /// Name of the plugin (as the plugin library declares it).
+    pub plugin: Spanned<String>,
+    /// Names of the robots this instance controls.
+    #[serde(default)]
+    pub robots: Vec<Spanned<String>>,
+    /// Step order: lower first; ties keep scene order. Default: the plugin's.
+    pub priority: Option<i32>,
+    /// Offline planning budget in seconds (default: `[simulation]`'s).
+    pub planning_budget: Option<Spanned<f64>>,
+    /// Per-step budget in seconds (default: `[simulation]`'s).
+    pub step_budget: Option<Spanned<f64>>,
+    /// Parameters, checked against those the plugin declares.
+    pub parameters: Option<Spanned<toml::Table>>,
+}
+
+/// A collision shape. Sizes are full extents, as in URDF.
+#[derive(Debug, Deserialize, Clone, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ShapeSpec {
+    /// A box with the given full sizes along x, y, z.
+    Box {
+        /// Full sizes in metres.
+        size: [f64; 3],
+    },
+    /// A sphere.
+    Sphere {
+        /// Radius in metres.
+        radius: f64,
+    },
+    /// A cylinder along the local z axis.
+    Cylinder {
+        /// Radius in metres.
+        radius: f64,
+        /// Full length in metres.
+        length: f64,
+    },
+    /// A capsule along the local z axis.
+    Capsule {
+        /// Radius in metres.
+        radius: f64,
+        /// Distance between the two hemisphere centres, in metres.
+        length: f64,
+    },
+    /// A triangle mesh file (STL, OBJ, DAE), relative to the scene file.
+    Mesh {
+        /// Mesh file path.
+        file: String,
+        /// Scale per axis.
+        #[serde(default = "unit_scale")]
+        scale: [f64; 3],
+    },
+}
+
+fn unit_scale() -> [f64; 3] {
+    [1.0; 3]
+}
+
+/// `[[obstacle]]`: a static obstacle, or a moving one with a trajectory.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    /// Unique object name.
+    pub name: Spanned<String>,
+    /// Its collision shape.
+    pub shape: ShapeSpec,
+    /// Position (static obstacles, or before a trajectory's first waypoint).
+    #[serde(default)]
+    pub position: [f64; 3],
+    /// Orientation as roll, pitch, yaw (radians).
+    pub rpy: Option<[f64; 3]>,
+    /// Orientation as a quaternion `[x, y, z, w]`.
+    pub quaternion: Option<[f64; 4]>,
+    /// Whether collision checks consider it (default true).
+    #[serde(default = "yes")]
+    pub collidable: bool,
+    /// Makes the obstacle move: waypoints with times.
+    pub trajectory: Option<Spanned<TrajectorySpec>>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// How poses between waypoints are computed.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum InterpolationSpec {
+    /// Straight lines and constant-rate rotation (slerp).
+    #[default]
+    Linear,
+    /// C¹ cubic positions (Catmull-Rom tangents) and eased rotation.
+    Smooth,
+}
+
+/// A waypoint of a moving obstacle.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointSpec {
+    /// Time in seconds.
+    pub t: f64,
+    /// Position in metres.
+    #[serde(default)]
+    pub position: [f64; 3],
+    /// Orientation as roll, pitch, yaw in radians.
+    pub rpy: Option<[f64; 3]>,
+    /// Orientation as a quaternion `[x, y, z, w]`.
+    pub quaternion: Option<[f64; 4]>,
+}
+
+/// `[obstacle.trajectory]`: a time-parameterised motion.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectorySpec {
+    /// Interpolation between waypoints.
+    #[serde(default)]
+    pub interpolation: InterpolationSpec,
+    /// Whether the motion repeats after the last waypoint (period = last
+    /// time − first time); otherwise the obstacle rests at the ends.
+    #[serde(default, rename = "loop")]
+    pub looping: bool,
+    /// At least two waypoints with strictly increasing times.
+    pub waypoints: Vec<WaypointSpec>,
+}
+
+/// `[[path]]`: 6D control points, parameterised by arc length s in [0, 1].
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PathSpec {
+    /// Unique object name.
+    pub name: Spanned<String>,
+    /// Interpolation between control points.
+    #[serde(default)]
+    pub interpolation: InterpolationSpec,
+    /// Whether the path returns to its first point.
+    #[serde(default)]
+    pub closed: bool,
+    /// At least two control points.
+    pub points: Vec<PlacementSpec>,
+}

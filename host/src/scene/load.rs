@@ -1,0 +1,531 @@
+//! Reads a scene file, validates it and resolves its references.
+
+use std::collections::HashMap;
+use std::fmt;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use toml::Spanned;
+
+use super::format::{
+    InterpolationSpec, ObstacleSpec, PathSpec, PlacementSpec, RobotSpec, SceneFile, ShapeSpec,
+    TrajectorySpec,
+};
+use super::urdf::RobotModel;
+use crate::world::keyframes::{Interpolation, Keyframes, rpy_to_rotation};
+
+/// A place in a scene file, printed as `file:line:column`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Location {
+    /// The scene file.
+    pub file: PathBuf,
+    /// 1-based line (0 when unknown).
+    pub line: usize,
+    /// 1-based column (0 when unknown).
+    pub column: usize,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.line == 0 {
+            write!(f, "{}", self.file.display())
+        } else {
+            write!(f, "{}:{}:{}", self.file.display(), self.line, self.column)
+        }
+    }
+}
+
+/// Why a scene cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("{}: cannot read the scene file: {source}", file.display())]
+    Read {
+        /// The scene file.
+        file: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file is malformed or inconsistent.
+    #[error("{at}: {message}")]
+    Invalid {
+        /// Where the problem is.
+        at: Location,
+        /// What is wrong and what is expected.
+        message: String,
+    },
+}
+
+/// Settings from `[simulation]`, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// Step length, s.
+    pub dt: f64,
+    /// Simulated duration, s.
+    pub duration: f64,
+    /// Gravity, m/s².
+    pub gravity: [f64; 3],
+    /// Whether dynamics run.
+    pub physics: bool,
+    /// The scene seed.
+    pub seed: u64,
+    /// Default offline budget per controller, s.
+    pub planning_budget: f64,
+    /// Default per-step budget per controller, s.
+    pub step_budget: f64,
+}
+
+/// A robot of the scene.
+#[derive(Debug, Clone)]
+pub struct SceneRobot {
+    /// Unique name.
+    pub name: String,
+    /// The model read from its URDF.
+    pub model: RobotModel,
+    /// Base pose in the world.
+    pub base: Isometry3<f64>,
+    /// Initial joint positions, in model joint order.
+    pub initial: Vec<f64>,
+}
+
+/// A plugin instance the scene asks for.
+#[derive(Debug, Clone)]
+pub struct SceneController {
+    /// Unique instance name.
+    pub name: String,
+    /// Plugin name, as the library declares it.
+    pub plugin: String,
+    /// Indices into [`Scene::robots`].
+    pub robots: Vec<usize>,
+    /// Step priority (lower first); `None` uses the plugin's default.
+    pub priority: Option<i32>,
+    /// Offline planning budget, s.
+    pub planning_budget: f64,
+    /// Per-step budget, s.
+    pub step_budget: f64,
+    /// Raw parameters, checked later against the plugin's declaration.
+    pub parameters: toml::Table,
+    /// Where the controller is written (for errors about it).
+    pub at: Location,
+    /// Where its parameters are written.
+    pub parameters_at: Location,
+}
+
+/// A static or moving obstacle.
+#[derive(Debug, Clone)]
+pub struct SceneObstacle {
+    /// Unique name.
+    pub name: String,
+    /// Collision shape; mesh paths are resolved against the scene file.
+    pub shape: ShapeSpec,
+    /// Its pose over time (a single pose for static obstacles).
+    pub motion: Keyframes,
+    /// Whether it has a trajectory.
+    pub moving: bool,
+    /// Whether collision checks consider it.
+    pub collidable: bool,
+}
+
+/// A path object.
+#[derive(Debug, Clone)]
+pub struct ScenePath {
+    /// Unique name.
+    pub name: String,
+    /// Control points keyed by arc-length fraction in [0, 1].
+    pub points: Keyframes,
+}
+
+/// A validated scene, ready to simulate.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// The scene file.
+    pub file: PathBuf,
+    /// `[simulation]` settings.
+    pub settings: Settings,
+    /// Robots, in file order.
+    pub robots: Vec<SceneRobot>,
+    /// Controllers (plugin instances), in file order.
+    pub controllers: Vec<SceneController>,
+    /// Obstacles, in file order.
+    pub obstacles: Vec<SceneObstacle>,
+    /// Paths, in file order.
+    pub paths: Vec<ScenePath>,
+}
+
+/// Reads and validates a scene file, parsing the URDFs it refers to.
+pub fn load_scene(file: &Path) -> Result<Scene, SceneError> {
+    let text = std::fs::read_to_string(file).map_err(|source| SceneError::Read {
+        file: file.to_path_buf(),
+        source,
+    })?;
+    parse_scene(file, &text)
+}
+
+/// Validates scene `text`, resolving relative paths against `file`'s folder.
+pub fn parse_scene(file: &Path, text: &str) -> Result<Scene, SceneError> {
+    let ctx = Ctx { file, text };
+    let raw: SceneFile = toml::from_str(text).map_err(|e| SceneError::Invalid {
+        at: ctx.locate(e.span().unwrap_or(0..0)),
+        message: e.message().to_owned(),
+    })?;
+    let settings = ctx.settings(&raw)?;
+    let mut names: HashMap<String, Location> = HashMap::new();
+    let mut claim = |name: &Spanned<String>, what: &str| -> Result<(), SceneError> {
+        let at = ctx.locate(name.span());
+        if name.get_ref().trim().is_empty() {
+            return Err(ctx.error(name.span(), format!("{what} name must not be empty")));
+        }
+        match names.insert(name.get_ref().clone(), at.clone()) {
+            Some(first) => Err(SceneError::Invalid {
+                at,
+                message: format!(
+                    "the name `{}` is already used at {first}; object names must be unique",
+                    name.get_ref()
+                ),
+            }),
+            None => Ok(()),
+        }
+    };
+    let mut robots = Vec::new();
+    for spec in &raw.robot {
+        claim(&spec.get_ref().name, "robot")?;
+        robots.push(ctx.robot(spec)?);
+    }
+    let mut obstacles = Vec::new();
+    for spec in &raw.obstacle {
+        claim(&spec.get_ref().name, "obstacle")?;
+        obstacles.push(ctx.obstacle(spec)?);
+    }
+    let mut paths = Vec::new();
+    for spec in &raw.path {
+        claim(&spec.get_ref().name, "path")?;
+        paths.push(ctx.path(spec)?);
+    }
+    let controllers = ctx.controllers(&raw, &robots, &settings)?;
+    Ok(Scene {
+        file: file.to_path_buf(),
+        settings,
+        robots,
+        controllers,
+        obstacles,
+        paths,
+    })
+}
+
+/// The file being validated, for locating errors.
+struct Ctx<'a> {
+    file: &'a Path,
+    text: &'a str,
+}
+
+impl Ctx<'_> {
+    /// The 1-based line and column of a byte offset.
+    fn locate(&self, span: Range<usize>) -> Location {
+        if span == (0..0) && !self.text.is_empty() {
+            return Location {
+                file: self.file.to_path_buf(),
+                line: 0,
+                column: 0,
+            };
+        }
+        let offset = span.start.min(self.text.len());
+        let before = &self.text[..offset];
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        Location {
+            file: self.file.to_path_buf(),
+            line,
+            column,
+        }
+    }
+
+    fn error(&self, span: Range<usize>, message: String) -> SceneError {
+        SceneError::Invalid {
+            at: self.locate(span),
+            message,
+        }
+    }
+
+    /// Resolves a path written in the scene against the scene's folder.
+    fn resolve(&self, relative: &str) -> PathBuf {
+        self.file.parent().unwrap_or(Path::new(".")).join(relative)
+    }
+
+    fn positive(&self, value: &Spanned<f64>, what: &str) -> Result<f64, SceneError> {
+        let v = *value.get_ref();
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.error(value.span(), format!("{what} must be a positive number of seconds, not {v}")))
+        }
+    }
+
+    fn settings(&self, raw: &SceneFile) -> Result<Settings, SceneError> {
+        let s = &raw.simulation;
+        let duration = *s.duration.get_ref();
+        if !(duration.is_finite() && duration >= 0.0) {
+            return Err(self.error(s.duration.span(), format!("`duration` must be ≥ 0 s, not {duration}")));
+        }
+        if s.gravity.iter().any(|g| !g.is_finite()) {
+            return Err(self.error(0..0, "`gravity` must be three finite numbers".to_owned()));
+        }
+        Ok(Settings {
+            dt: self.positive(&s.dt, "`dt`")?,
+            duration,
+            gravity: s.gravity,
+            physics: s.physics,
+            seed: s.seed,
+            planning_budget: self.positive(&s.planning_budget, "`planning_budget`")?,
+            step_budget: self.positive(&s.step_budget, "`step_budget`")?,
+        })
+    }
+
+    /// A pose from a position and an optional rpy or quaternion.
+    fn placement(
+        &self,
+        span: Range<usize>,
+        position: [f64; 3],
+        rpy: Option<[f64; 3]>,
+        quaternion: Option<[f64; 4]>,
+    ) -> Result<Isometry3<f64>, SceneError> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !finite(&position) {
+            return Err(self.error(span, "`position` must be finite".to_owned()));
+        }
+        let rotation = match (rpy, quaternion) {
+            (Some(_), Some(_)) => {
+                return Err(self.error(span, "give either `rpy` or `quaternion`, not both".to_owned()));
+            }
+            (Some(rpy), None) if finite(&rpy) => rpy_to_rotation(rpy),
+            (None, Some([x, y, z, w])) if finite(&[x, y, z, w]) && (x * x + y * y + z * z + w * w) > 1e-12 => {
+                UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
+            }
+            (None, None) => UnitQuaternion::identity(),
+            _ => {
+                return Err(self.error(
+                    span,
+                    "orientation must be finite (and a quaternion must not be zero)".to_owned(),
+                ));
+            }
+        };
+        Ok(Isometry3::from_parts(Translation3::from(position), rotation))
+    }
+
+    fn robot(&self, spec: &Spanned<RobotSpec>) -> Result<SceneRobot, SceneError> {
+        let r = spec.get_ref();
+        let base = self.placement(spec.span(), r.position, r.rpy, r.quaternion)?;
+        let urdf_path = self.resolve(r.urdf.get_ref());
+        let model = RobotModel::from_file(&urdf_path).map_err(|e| {
+            self.error(r.urdf.span(), format!("robot `{}`: {e}", r.name.get_ref()))
+        })?;
+        let mut initial: Vec<f64> = model
+            .joints
+            .iter()
+            .map(|j| 0.0_f64.clamp(j.limits.lower, j.limits.upper))
+            .collect();
+        let (given, at) = match &r.initial {
+            Some(table) => (table.get_ref().clone(), table.span()),
+            None => (toml::Table::new(), spec.span()),
+        };
+        for (joint, value) in &given {
+            let at = at.clone();
+            let Some(index) = model.joints.iter().position(|j| &j.name == joint) else {
+                let known: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
+                return Err(self.error(
+                    at,
+                    format!(
+                        "robot `{}` has no actuated joint `{joint}`; its joints are: {}",
+                        r.name.get_ref(),
+                        known.join(", ")
+                    ),
+                ));
+            };
+            let q = match value {
+                toml::Value::Float(x) => *x,
+                toml::Value::Integer(i) => *i as f64,
+                other => {
+                    return Err(self.error(at, format!("initial value of `{joint}` must be a number, not {other}")));
+                }
+            };
+            let l = &model.joints[index].limits;
+            if !(q.is_finite() && l.lower <= q && q <= l.upper) {
+                return Err(self.error(
+                    at,
+                    format!(
+                        "initial value {q} of joint `{joint}` is outside its limits [{}, {}]",
+                        l.lower, l.upper
+                    ),
+                ));
+            }
+            initial[index] = q;
+        }
+        Ok(SceneRobot {
+            name: r.name.get_ref().clone(),
+            model,
+            base,
+            initial,
+        })
+    }
+
+    fn shape(&self, span: Range<usize>, shape: &ShapeSpec) -> Result<ShapeSpec, SceneError> {
+        let ok = |v: &[f64]| v.iter().all(|x| x.is_finite() && *x > 0.0);
+        let valid = match shape {
+            ShapeSpec::Box { size } => ok(size),
+            ShapeSpec::Sphere { radius } => ok(&[*radius]),
+            ShapeSpec::Cylinder { radius, length } | ShapeSpec::Capsule { radius, length } => {
+                ok(&[*radius, *length])
+            }
+            ShapeSpec::Mesh { file, scale } => {
+                let resolved = self.resolve(file);
+                if !resolved.is_file() {
+                    return Err(self.error(span, format!("mesh file {} does not exist", resolved.display())));
+                }
+                if !ok(scale) {
+                    return Err(self.error(span, "mesh `scale` must be positive".to_owned()));
+                }
+                return Ok(ShapeSpec::Mesh {
+                    file: resolved.to_string_lossy().into_owned(),
+                    scale: *scale,
+                });
+            }
+        };
+        if valid {
+            Ok(shape.clone())
+        } else {
+            Err(self.error(span, format!("shape sizes must be positive and finite: {shape:?}")))
+        }
+    }
+
+    fn obstacle(&self, spec: &Spanned<ObstacleSpec>) -> Result<SceneObstacle, SceneError> {
+        let o = spec.get_ref();
+        let shape = self.shape(spec.span(), &o.shape)?;
+        let (motion, moving) = match &o.trajectory {
+            Some(trajectory) => (self.trajectory(trajectory)?, true),
+            None => {
+                let pose = self.placement(spec.span(), o.position, o.rpy, o.quaternion)?;
+                (Keyframes::new(vec![0.0], vec![pose], Interpolation::Linear, false), false)
+            }
+        };
+        Ok(SceneObstacle {
+            name: o.name.get_ref().clone(),
+            shape,
+            motion,
+            moving,
+            collidable: o.collidable,
+        })
+    }
+
+    fn trajectory(&self, spec: &Spanned<TrajectorySpec>) -> Result<Keyframes, SceneError> {
+        let t = spec.get_ref();
+        if t.waypoints.len() < 2 {
+            return Err(self.error(spec.span(), "a trajectory needs at least two waypoints".to_owned()));
+        }
+        let mut keys = Vec::new();
+        let mut poses = Vec::new();
+        for (i, w) in t.waypoints.iter().enumerate() {
+            if !w.t.is_finite() || keys.last().is_some_and(|&prev| w.t <= prev) {
+                return Err(self.error(
+                    spec.span(),
+                    format!("waypoint {} has time {}: times must be finite and strictly increasing", i + 1, w.t),
+                ));
+            }
+            keys.push(w.t);
+            poses.push(self.placement(spec.span(), w.position, w.rpy, w.quaternion)?);
+        }
+        Ok(Keyframes::new(keys, poses, interpolation(t.interpolation), t.looping))
+    }
+
+    fn path(&self, spec: &Spanned<PathSpec>) -> Result<ScenePath, SceneError> {
+        let p = spec.get_ref();
+        if p.points.len() < 2 {
+            return Err(self.error(spec.span(), "a path needs at least two control points".to_owned()));
+        }
+        let mut poses = p
+            .points
+            .iter()
+            .map(|c: &PlacementSpec| self.placement(spec.span(), c.position, c.rpy, c.quaternion))
+            .collect::<Result<Vec<_>, _>>()?;
+        if p.closed {
+            poses.push(poses[0]);
+        }
+        // Key each point by its cumulative chord length, normalised to [0, 1].
+        let mut keys = vec![0.0];
+        for w in poses.windows(2) {
+            let d = (w[1].translation.vector - w[0].translation.vector).norm();
+            keys.push(keys.last().copied().unwrap_or(0.0) + d);
+        }
+        let total = keys.last().copied().unwrap_or(0.0);
+        if keys.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(self.error(
+                spec.span(),
+                "consecutive control points must be at different positions".to_owned(),
+            ));
+        }
+        keys.iter_mut().for_each(|k| *k /= total);
+        Ok(ScenePath {
+            name: p.name.get_ref().clone(),
+            points: Keyframes::new(keys, poses, interpolation(p.interpolation), p.closed),
+        })
+    }
+
+    fn controllers(
+        &self,
+        raw: &SceneFile,
+        robots: &[SceneRobot],
+        settings: &Settings,
+    ) -> Result<Vec<SceneController>, SceneError> {
+        let mut names: HashMap<&str, ()> = HashMap::new();
+        let mut owner: HashMap<usize, &str> = HashMap::new();
+        let mut controllers = Vec::new();
+        for spec in &raw.controller {
+            let c = spec.get_ref();
+            let name = c.name.get_ref();
+            if names.insert(name, ()).is_some() {
+                return Err(self.error(c.name.span(), format!("controller name `{name}` is used twice")));
+            }
+            if c.plugin.get_ref().trim().is_empty() {
+                return Err(self.error(c.plugin.span(), "`plugin` must name a plugin".to_owned()));
+            }
+            let mut indices = Vec::new();
+            for robot in &c.robots {
+                let Some(index) = robots.iter().position(|r| &r.name == robot.get_ref()) else {
+                    return Err(self.error(
+                        robot.span(),
+                        format!("controller `{name}` lists robot `{}`, which the scene does not define", robot.get_ref()),
+                    ));
+                };
+                if let Some(other) = owner.insert(index, name) {
+                    return Err(self.error(
+                        robot.span(),
+                        format!("robot `{}` is already controlled by `{other}`; a robot has one controller", robot.get_ref()),
+                    ));
+                }
+                indices.push(index);
+            }
+            let budget = |value: &Option<Spanned<f64>>, default: f64, what: &str| match value {
+                Some(v) => self.positive(v, what),
+                None => Ok(default),
+            };
+            controllers.push(SceneController {
+                name: name.clone(),
+                plugin: c.plugin.get_ref().clone(),
+                robots: indices,
+                priority: c.priority,
+                planning_budget: budget(&c.planning_budget, settings.planning_budget, "`planning_budget`")?,
+                step_budget: budget(&c.step_budget, settings.step_budget, "`step_budget`")?,
+                parameters: c.parameters.as_ref().map(|p| p.get_ref().clone()).unwrap_or_default(),
+                at: self.locate(c.name.span()),
+                parameters_at: self.locate(c.parameters.as_ref().map_or(c.name.span(), |p| p.span())),
+            });
+        }
+        Ok(controllers)
+    }
+}
+
+fn interpolation(spec: InterpolationSpec) -> Interpolation {
+    match spec {
+        InterpolationSpec::Linear => Interpolation::Linear,
+        InterpolationSpec::Smooth => Interpolation::Smooth,
+    }
+}

@@ -1,0 +1,166 @@
+//! URDF import (urdf-rs): the robot's name, its kinematic tree and the
+//! actuated joints with their limits.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use gantry_plugin_api::abi::{JointKind, JointLimits};
+
+/// An actuated joint of a robot model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointModel {
+    /// The joint's URDF name.
+    pub name: String,
+    /// Its type and limits (SI units; missing limits are infinite).
+    pub limits: JointLimits,
+}
+
+/// A robot as read from a URDF file.
+#[derive(Debug, Clone)]
+pub struct RobotModel {
+    /// The `<robot name>` attribute.
+    pub name: String,
+    /// The URDF file it was read from.
+    pub file: PathBuf,
+    /// The root link's name.
+    pub root_link: String,
+    /// The actuated joints, depth-first from the root (children in file
+    /// order): the order of every joint vector in Gantry.
+    pub joints: Vec<JointModel>,
+}
+
+/// A URDF that cannot be used, with the file and the element at fault.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {message}", file.display())]
+pub struct UrdfError {
+    /// The URDF file.
+    pub file: PathBuf,
+    /// What is wrong, naming the element.
+    pub message: String,
+}
+
+impl RobotModel {
+    /// Reads a URDF file. Xacro files are not expanded: run xacro first.
+    pub fn from_file(file: &Path) -> Result<Self, UrdfError> {
+        let fail = |message: String| UrdfError {
+            file: file.to_path_buf(),
+            message,
+        };
+        let text = std::fs::read_to_string(file).map_err(|e| fail(format!("cannot read: {e}")))?;
+        let robot = urdf_rs::read_from_string(&text)
+            .map_err(|e| fail(format!("not a valid URDF: {e}")))?;
+        let mut model = Self::from_urdf(&robot).map_err(fail)?;
+        model.file = file.to_path_buf();
+        Ok(model)
+    }
+
+    /// Builds the model from parsed URDF, checking the tree's structure.
+    fn from_urdf<'a>(robot: &'a urdf_rs::Robot) -> Result<Self, String> {
+        if robot.links.is_empty() {
+            return Err(format!("robot `{}` has no <link>", robot.name));
+        }
+        let mut seen_links = HashMap::new();
+        for link in &robot.links {
+            if seen_links.insert(link.name.as_str(), ()).is_some() {
+                return Err(format!("<link name=\"{}\"> is defined twice", link.name));
+            }
+        }
+        let mut children: HashMap<&'a str, Vec<&'a urdf_rs::Joint>> = HashMap::new();
+        let mut parent_of: HashMap<&str, &str> = HashMap::new();
+        for joint in &robot.joints {
+            for link in [&joint.parent.link, &joint.child.link] {
+                if !seen_links.contains_key(link.as_str()) {
+                    return Err(format!(
+                        "<joint name=\"{}\"> refers to link `{link}`, which is not defined",
+                        joint.name
+                    ));
+                }
+            }
+            if let Some(other) = parent_of.insert(&joint.child.link, &joint.name) {
+                return Err(format!(
+                    "link `{}` is the child of both <joint name=\"{other}\"> and <joint name=\"{}\"> (closed chains are not supported)",
+                    joint.child.link, joint.name
+                ));
+            }
+            children.entry(&joint.parent.link).or_default().push(joint);
+        }
+        let roots: Vec<&str> = robot
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|l| !parent_of.contains_key(l))
+            .collect();
+        let [root] = roots[..] else {
+            return Err(format!(
+                "the links must form one tree, but {} links have no parent joint: {}",
+                roots.len(),
+                roots.join(", ")
+            ));
+        };
+        // Depth-first from the root, children in file order.
+        let mut joints = Vec::new();
+        let mut reached = 1;
+        let mut stack: Vec<&'a urdf_rs::Joint> = Vec::new();
+        let push_children = |stack: &mut Vec<&'a urdf_rs::Joint>, link: &str| {
+            if let Some(below) = children.get(link) {
+                stack.extend(below.iter().rev().copied());
+            }
+        };
+        push_children(&mut stack, root);
+        while let Some(joint) = stack.pop() {
+            reached += 1;
+            if let Some(limits) = joint_limits(joint)? {
+                joints.push(JointModel {
+                    name: joint.name.clone(),
+                    limits,
+                });
+            }
+            push_children(&mut stack, &joint.child.link);
+        }
+        if reached != robot.links.len() {
+            return Err("the joints form a cycle".to_owned());
+        }
+        Ok(RobotModel {
+            name: robot.name.clone(),
+            file: PathBuf::new(),
+            root_link: root.to_owned(),
+            joints,
+        })
+    }
+}
+
+/// The limits of an actuated joint, `None` for a fixed one.
+fn joint_limits(joint: &urdf_rs::Joint) -> Result<Option<JointLimits>, String> {
+    use urdf_rs::JointType as T;
+    let kind = match joint.joint_type {
+        T::Fixed => return Ok(None),
+        T::Revolute => JointKind::Revolute,
+        T::Continuous => JointKind::Continuous,
+        T::Prismatic => JointKind::Prismatic,
+        T::Floating | T::Planar | T::Spherical => {
+            return Err(format!(
+                "<joint name=\"{}\" type=\"{:?}\">: multi-DOF joints are not supported yet",
+                joint.name, joint.joint_type
+            ));
+        }
+    };
+    let l = &joint.limit;
+    let positive_or_inf = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
+    let (lower, upper) = match kind {
+        JointKind::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
+        _ => (l.lower, l.upper),
+    };
+    if lower.is_nan() || upper.is_nan() || lower > upper {
+        return Err(format!(
+            "<joint name=\"{}\">: <limit lower=\"{lower}\" upper=\"{upper}\"> is not an interval",
+            joint.name
+        ));
+    }
+    Ok(Some(JointLimits {
+        kind,
+        lower,
+        upper,
+        velocity: positive_or_inf(l.velocity),
+        effort: positive_or_inf(l.effort),
+    }))
+}

@@ -1,0 +1,6 @@
+//! The simulation lifecycle: creating instances, the offline phase, the
+//! step loop, and collecting reports.
+
+mod session;
+
+pub use session::{Session, SessionError, SessionOptions, instance_seed};

@@ -1,0 +1,186 @@
+//! A simulation session: a world, the plugin instances that drive it, and
+//! the lifecycle messages in deterministic order.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use gantry_plugin_api::abi::{InstanceConfig, RobotId};
+
+use crate::plugins::instance::CallContext;
+use crate::plugins::params::resolve_parameters;
+use crate::plugins::{Instance, PluginRegistry};
+use crate::record::report::{RunOutcome, RunReport, TimingReport};
+use crate::scene::{Location, Scene};
+use crate::world::World;
+
+/// Overrides of the scene's settings.
+#[derive(Debug, Clone, Default)]
+pub struct SessionOptions {
+    /// Replaces `[simulation] seed`.
+    pub seed: Option<u64>,
+    /// Replaces `[simulation] duration`, s.
+    pub duration: Option<f64>,
+}
+
+/// A scene that cannot run with the plugins at hand (bad input, exit 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{at}: {message}")]
+pub struct SessionError {
+    /// The controller at fault.
+    pub at: Location,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// A running simulation.
+pub struct Session {
+    /// The world being simulated.
+    pub world: World,
+    /// Plugin instances in step order: ascending priority, then scene order.
+    pub instances: Vec<Instance>,
+    cancel: Arc<AtomicBool>,
+}
+
+/// The seed of an instance: a SplitMix64 mix of the scene seed and the
+/// FNV-1a hash of the instance name, so that it does not change when other
+/// controllers are added or reordered.
+pub fn instance_seed(scene_seed: u64, instance_name: &str) -> u64 {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for byte in instance_name.bytes() {
+        hash = (hash ^ u64::from(byte)).wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    let mut z = (scene_seed ^ hash).wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+impl Session {
+    /// Creates every controller's instance. A plugin the registry lacks or a
+    /// bad parameter is an error; a plugin failing in `create` is not (the
+    /// instance is disabled and the run goes on without it).
+    pub fn new(mut scene: Scene, registry: &PluginRegistry, options: &SessionOptions) -> Result<Self, SessionError> {
+        if let Some(seed) = options.seed {
+            scene.settings.seed = seed;
+        }
+        if let Some(duration) = options.duration {
+            scene.settings.duration = duration;
+        }
+        let mut instances = Vec::new();
+        for controller in &scene.controllers {
+            let Some(plugin) = registry.find(&controller.plugin) else {
+                let known: Vec<&str> = registry.loaded.iter().map(|p| p.name()).collect();
+                return Err(SessionError {
+                    at: controller.at.clone(),
+                    message: format!(
+                        "controller `{}` uses plugin `{}`, which is not among the loaded plugins ({}); \
+                         searched: {}",
+                        controller.name,
+                        controller.plugin,
+                        if known.is_empty() { "none".to_owned() } else { known.join(", ") },
+                        registry.dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
+                    ),
+                });
+            };
+            let parameters = resolve_parameters(plugin.parameters(), &controller.parameters).map_err(|message| {
+                SessionError {
+                    at: controller.parameters_at.clone(),
+                    message: format!("controller `{}` (plugin `{}`): {message}", controller.name, plugin.name()),
+                }
+            })?;
+            let seed = instance_seed(scene.settings.seed, &controller.name);
+            let created = (plugin.module.create())(InstanceConfig {
+                instance_name: controller.name.as_str().into(),
+                seed,
+                parameters,
+            });
+            instances.push(Instance::new(
+                controller.name.clone(),
+                plugin,
+                controller.robots.iter().map(|&i| RobotId(i as u32)).collect(),
+                controller.priority.unwrap_or(plugin.info.default_priority),
+                seed,
+                controller.planning_budget,
+                controller.step_budget,
+                created,
+            ));
+        }
+        // A stable sort keeps scene order among equal priorities.
+        instances.sort_by_key(|i| i.priority);
+        Ok(Session {
+            world: World::new(scene),
+            instances,
+            cancel: Arc::new(AtomicBool::new(false)),
+        })
+    }
+
+    /// The flag that interrupts the run when set (from a Ctrl-C handler).
+    pub fn cancel_flag(&self) -> Arc<AtomicBool> {
+        Arc::clone(&self.cancel)
+    }
+
+    /// The number of steps the run takes: duration / dt, rounded.
+    pub fn total_steps(&self) -> u64 {
+        let s = &self.world.scene.settings;
+        (s.duration / s.dt).round() as u64
+    }
+
+    /// Sends one message to every instance, in step order.
+    fn broadcast(&mut self, send: impl Fn(&mut Instance, &mut CallContext<'_>)) {
+        let mut ctx = CallContext {
+            world: &mut self.world,
+            cancel: &self.cancel,
+        };
+        for instance in &mut self.instances {
+            send(instance, &mut ctx);
+        }
+    }
+
+    /// Sends `scene_loaded`, then `start` (offline planning), to every instance.
+    pub fn prepare(&mut self) {
+        self.broadcast(Instance::scene_loaded);
+        self.broadcast(Instance::start);
+    }
+
+    /// One simulation step: every stepping instance, then the world advances.
+    pub fn step(&mut self) {
+        self.broadcast(Instance::step);
+        self.world.advance();
+    }
+
+    /// Runs the remaining steps, calling `progress` after each; stops early
+    /// when the cancel flag is set. Returns whether it was interrupted.
+    pub fn run(&mut self, mut progress: impl FnMut(u64)) -> bool {
+        let total = self.total_steps();
+        while self.world.step_index() < total {
+            if self.cancel.load(Ordering::Relaxed) {
+                return true;
+            }
+            self.step();
+            progress(self.world.step_index());
+        }
+        false
+    }
+
+    /// Sends `end` and `cleanup` to every instance and builds the report
+    /// and the wall-clock figures.
+    pub fn finish(mut self, interrupted: bool) -> (RunReport, TimingReport) {
+        self.broadcast(Instance::end);
+        for instance in &mut self.instances {
+            instance.cleanup();
+        }
+        let outcome = if interrupted {
+            RunOutcome::Interrupted
+        } else if self.instances.iter().any(|i| i.failure.is_some()) {
+            RunOutcome::PluginFailed
+        } else if self.instances.iter().any(|i| i.outcome.as_ref().is_some_and(|o| !o.status.is_success())) {
+            RunOutcome::NoSolution
+        } else {
+            RunOutcome::Success
+        };
+        (
+            RunReport::new(&self.world, &self.instances, outcome),
+            TimingReport::of(&self.instances),
+        )
+    }
+}

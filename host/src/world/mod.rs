@@ -1,0 +1,182 @@
+//! The scene graph at run time: robots' joint state, obstacles and paths,
+//! queried by name and at a given time.
+
+pub mod keyframes;
+
+use std::collections::HashMap;
+
+use gantry_plugin_api::abi::{HostErrorKind, ObjectKind, ObjectRef, RobotId};
+use gantry_plugin_api::sdk::HostError;
+use nalgebra::Isometry3;
+
+use crate::scene::Scene;
+
+/// The joint state of one robot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotState {
+    /// Joint positions, rad or m, in model order.
+    pub positions: Vec<f64>,
+    /// Joint velocities, rad/s or m/s.
+    pub velocities: Vec<f64>,
+    /// Position targets set by the robot's controller.
+    pub targets: Vec<f64>,
+}
+
+/// The simulated world: the scene plus the state that changes over time.
+#[derive(Debug)]
+pub struct World {
+    /// The scene this world was built from.
+    pub scene: Scene,
+    /// Each robot's joint state, indexed like `scene.robots`.
+    pub robots: Vec<RobotState>,
+    step: u64,
+    by_name: HashMap<String, ObjectRef>,
+}
+
+impl World {
+    /// A world at time 0 with every robot at its initial configuration.
+    pub fn new(scene: Scene) -> Self {
+        let robots = scene
+            .robots
+            .iter()
+            .map(|r| RobotState {
+                positions: r.initial.clone(),
+                velocities: vec![0.0; r.initial.len()],
+                targets: r.initial.clone(),
+            })
+            .collect();
+        let mut by_name = HashMap::new();
+        let kinds = [
+            (ObjectKind::Robot, scene.robots.iter().map(|r| &r.name).collect::<Vec<_>>()),
+            (ObjectKind::Obstacle, scene.obstacles.iter().map(|o| &o.name).collect()),
+            (ObjectKind::Path, scene.paths.iter().map(|p| &p.name).collect()),
+        ];
+        for (kind, names) in kinds {
+            for (index, name) in names.into_iter().enumerate() {
+                by_name.insert(name.clone(), ObjectRef { kind, index: index as u32 });
+            }
+        }
+        World {
+            scene,
+            robots,
+            step: 0,
+            by_name,
+        }
+    }
+
+    /// Index of the current step.
+    pub fn step_index(&self) -> u64 {
+        self.step
+    }
+
+    /// Simulation time at the start of the current step, s.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.scene.settings.dt
+    }
+
+    /// Moves every joint toward its target, at most at its velocity limit
+    /// (kinematic execution), and advances time by one step.
+    pub fn advance(&mut self) {
+        let dt = self.scene.settings.dt;
+        for (state, robot) in self.robots.iter_mut().zip(&self.scene.robots) {
+            for (i, joint) in robot.model.joints.iter().enumerate() {
+                let max_move = joint.limits.velocity * dt;
+                let delta = (state.targets[i] - state.positions[i]).clamp(-max_move, max_move);
+                state.positions[i] += delta;
+                state.velocities[i] = delta / dt;
+            }
+        }
+        self.step += 1;
+    }
+
+    /// Looks up any object by name.
+    pub fn find_object(&self, name: &str) -> Option<ObjectRef> {
+        self.by_name.get(name).copied()
+    }
+
+    /// The scene name of an object.
+    pub fn object_name(&self, object: ObjectRef) -> Result<&str, HostError> {
+        let index = object.index as usize;
+        let name = match object.kind {
+            ObjectKind::Robot => self.scene.robots.get(index).map(|r| &r.name),
+            ObjectKind::Obstacle => self.scene.obstacles.get(index).map(|o| &o.name),
+            ObjectKind::Path => self.scene.paths.get(index).map(|p| &p.name),
+        };
+        name.map(String::as_str).ok_or_else(|| unknown(object))
+    }
+
+    /// The world pose of an object at time `time`.
+    pub fn object_pose(&self, object: ObjectRef, time: f64) -> Result<Isometry3<f64>, HostError> {
+        let index = object.index as usize;
+        let pose = match object.kind {
+            ObjectKind::Robot => self.scene.robots.get(index).map(|r| r.base),
+            ObjectKind::Obstacle => self.scene.obstacles.get(index).map(|o| o.motion.sample(time)),
+            ObjectKind::Path => self.scene.paths.get(index).map(|p| p.points.sample(0.0)),
+        };
+        pose.ok_or_else(|| unknown(object))
+    }
+
+    /// The pose on a path at arc-length fraction `s` (clamped to [0, 1]).
+    pub fn path_pose(&self, path: ObjectRef, s: f64) -> Result<Isometry3<f64>, HostError> {
+        match (path.kind, self.scene.paths.get(path.index as usize)) {
+            (ObjectKind::Path, Some(p)) if s.is_finite() => Ok(p.points.sample(s.clamp(0.0, 1.0))),
+            (ObjectKind::Path, Some(_)) => Err(HostError {
+                kind: HostErrorKind::InvalidValue,
+                message: format!("path parameter must be finite, not {s}"),
+            }),
+            _ => Err(unknown(path)),
+        }
+    }
+
+    /// The state of a robot, or an error naming the bad handle.
+    pub fn robot(&self, robot: RobotId) -> Result<&RobotState, HostError> {
+        self.robots.get(robot.0 as usize).ok_or_else(|| unknown_robot(robot))
+    }
+
+    /// Checks and sets a robot's joint targets: the length must match, and
+    /// every value must be finite and inside its joint's limits; otherwise
+    /// nothing changes.
+    pub fn set_targets(&mut self, robot: RobotId, targets: &[f64]) -> Result<(), HostError> {
+        let index = robot.0 as usize;
+        let model = &self.scene.robots.get(index).ok_or_else(|| unknown_robot(robot))?.model;
+        let name = &self.scene.robots[index].name;
+        if targets.len() != model.joints.len() {
+            return Err(HostError {
+                kind: HostErrorKind::SizeMismatch,
+                message: format!(
+                    "robot `{name}` has {} joints but {} targets were given",
+                    model.joints.len(),
+                    targets.len()
+                ),
+            });
+        }
+        for (joint, &q) in model.joints.iter().zip(targets) {
+            let l = &joint.limits;
+            if !(q.is_finite() && l.lower <= q && q <= l.upper) {
+                return Err(HostError {
+                    kind: HostErrorKind::InvalidValue,
+                    message: format!(
+                        "target {q} for joint `{}` of robot `{name}` is outside its limits [{}, {}]; targets unchanged",
+                        joint.name, l.lower, l.upper
+                    ),
+                });
+            }
+        }
+        self.robots[index].targets.copy_from_slice(targets);
+        Ok(())
+    }
+}
+
+fn unknown(object: ObjectRef) -> HostError {
+    HostError {
+        kind: HostErrorKind::UnknownObject,
+        message: format!("no {:?} with index {} in the scene", object.kind, object.index),
+    }
+}
+
+fn unknown_robot(robot: RobotId) -> HostError {
+    unknown(ObjectRef {
+        kind: ObjectKind::Robot,
+        index: robot.0,
+    })
+}

@@ -1,0 +1,433 @@
+//! The stable ABI between the Gantry host and its plugins.
+//!
+//! Everything in this module crosses the dynamic-library boundary, so every
+//! type is `#[repr(C)]` (or `#[repr(u8)]`), derives [`StableAbi`] and uses
+//! abi_stable's `R*` containers instead of `std` ones. Plugin authors do not
+//! use this module directly: the safe SDK in [`crate::sdk`] wraps it.
+//!
+//! # Evolving the ABI
+//!
+//! * [`PluginModule`] is a prefix type: fields may be appended after the one
+//!   marked `#[sabi(last_prefix_field)]` in a minor version.
+//! * [`HostApi`] and [`PluginInstance`] are `#[sabi_trait]` objects whose
+//!   vtables are prefix types too: methods may be appended after the one
+//!   marked `#[sabi(last_prefix_field)]`, and each appended method must have
+//!   a default body, which runs when the other side was built without it.
+//! * Anything else (reordering, changing a field's type, a new enum variant)
+//!   is a breaking change and requires a new minor (0.x) version, which
+//!   abi_stable then refuses to load against the old one.
+
+// `#[sabi_trait]` expands to impls inside a generated constant.
+#![allow(non_local_definitions)]
+
+use abi_stable::{
+    StableAbi, declare_root_module_statics,
+    library::RootModule,
+    package_version_strings, sabi_trait,
+    sabi_types::{RMut, VersionStrings},
+    std_types::{RBox, ROption, RResult, RSlice, RSliceMut, RStr, RString, RVec},
+};
+
+/// A robot in the scene, as seen by the plugins it is assigned to.
+#[repr(transparent)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct RobotId(pub u32);
+
+/// What kind of scene object an [`ObjectRef`] points to.
+#[repr(u8)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ObjectKind {
+    /// A robot (its base frame).
+    Robot,
+    /// A static or moving obstacle.
+    Obstacle,
+    /// A path object (6D control points).
+    Path,
+}
+
+/// A handle on any named scene object.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ObjectRef {
+    /// The object's kind.
+    pub kind: ObjectKind,
+    /// Index among the objects of that kind, in scene order.
+    pub index: u32,
+}
+
+/// A rigid transform: position in metres and a unit quaternion `[x, y, z, w]`.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// Translation `[x, y, z]` in metres.
+    pub position: [f64; 3],
+    /// Rotation as a unit quaternion `[x, y, z, w]`.
+    pub orientation: [f64; 4],
+}
+
+/// The type of a robot joint.
+#[repr(u8)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum JointKind {
+    /// Rotation about an axis, within limits.
+    Revolute,
+    /// Rotation about an axis, unbounded.
+    Continuous,
+    /// Translation along an axis.
+    Prismatic,
+}
+
+/// Limits of one actuated joint, in SI units (rad or m).
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits {
+    /// The joint's type.
+    pub kind: JointKind,
+    /// Lowest position (`-inf` for continuous joints).
+    pub lower: f64,
+    /// Highest position (`+inf` for continuous joints).
+    pub upper: f64,
+    /// Largest speed magnitude (`+inf` when the model gives none).
+    pub velocity: f64,
+    /// Largest effort magnitude, N·m or N (`+inf` when the model gives none).
+    pub effort: f64,
+}
+
+/// Why a host API call failed.
+#[repr(u8)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum HostErrorKind {
+    /// The robot or object handle does not exist.
+    UnknownObject,
+    /// The robot exists but is not assigned to the calling plugin instance.
+    NotAssigned,
+    /// A slice had the wrong length.
+    SizeMismatch,
+    /// A value was NaN, infinite or outside its limits.
+    InvalidValue,
+}
+
+/// An error returned by a host API call.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct HostError {
+    /// The category of the failure.
+    pub kind: HostErrorKind,
+    /// A human-readable explanation naming the object and the value.
+    pub message: RString,
+}
+
+impl From<crate::sdk::HostError> for HostError {
+    fn from(error: crate::sdk::HostError) -> Self {
+        HostError {
+            kind: error.kind,
+            message: error.message.into(),
+        }
+    }
+}
+
+/// The value of a plugin parameter.
+#[repr(u8)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub enum ParamValue {
+    /// A real number.
+    Number(f64),
+    /// A whole number.
+    Integer(i64),
+    /// A flag.
+    Bool(bool),
+    /// A string.
+    Text(RString),
+    /// A list of real numbers.
+    Numbers(RVec<f64>),
+}
+
+/// A parameter a plugin declares: name, documentation, default and range.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct ParamSpec {
+    /// The parameter's key in the scene's `[controller.parameters]` table.
+    pub name: RString,
+    /// One line saying what it does and in what unit.
+    pub doc: RString,
+    /// The value used when the scene does not set it; also fixes its type.
+    pub default: ParamValue,
+    /// Smallest allowed value (numbers and integers; every element of a list).
+    pub min: f64,
+    /// Largest allowed value (numbers and integers; every element of a list).
+    pub max: f64,
+}
+
+/// A parameter value given to a plugin instance.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct Param {
+    /// The parameter's name.
+    pub name: RString,
+    /// Its value (from the scene, or the declared default).
+    pub value: ParamValue,
+}
+
+/// What a plugin library declares about itself when loaded.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct PluginInfo {
+    /// The name scenes use to pick this plugin (`plugin = "..."`).
+    pub name: RString,
+    /// The plugin's own version.
+    pub version: RString,
+    /// The `gantry-plugin-api` version the plugin was built against.
+    pub api_version: RString,
+    /// One paragraph saying what the plugin does.
+    pub description: RString,
+    /// The parameters it accepts.
+    pub parameters: RVec<ParamSpec>,
+    /// Step priority used when the scene does not set one (lower steps first).
+    pub default_priority: i32,
+}
+
+/// Everything a plugin instance is created with.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct InstanceConfig {
+    /// The instance's name in the scene (`[[controller]] name`).
+    pub instance_name: RString,
+    /// The seed this instance must draw all its randomness from.
+    pub seed: u64,
+    /// Every declared parameter, with the scene's value or the default.
+    pub parameters: RVec<Param>,
+}
+
+/// Outcome of offline planning, modelled on OMPL's `PlannerStatus`.
+#[repr(u8)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PlanStatus {
+    /// The plugin plans nothing offline and is ready to step.
+    Ready,
+    /// A plan that meets the goal exactly.
+    ExactSolution,
+    /// A plan that gets close to the goal but does not meet it.
+    ApproximateSolution,
+    /// The time budget ran out before a plan was found.
+    Timeout,
+    /// The start state is invalid (in collision, out of limits, off the task).
+    InvalidStart,
+    /// The goal is invalid or unreachable by construction.
+    InvalidGoal,
+    /// The problem was proven to have no solution.
+    Infeasible,
+    /// The planner failed unexpectedly.
+    Crashed,
+}
+
+impl PlanStatus {
+    /// Whether the plugin can go on to the online phase with this status.
+    pub fn is_success(self) -> bool {
+        matches!(
+            self,
+            PlanStatus::Ready | PlanStatus::ExactSolution | PlanStatus::ApproximateSolution
+        )
+    }
+
+    /// The status as a snake_case word, as written in reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlanStatus::Ready => "ready",
+            PlanStatus::ExactSolution => "exact_solution",
+            PlanStatus::ApproximateSolution => "approximate_solution",
+            PlanStatus::Timeout => "timeout",
+            PlanStatus::InvalidStart => "invalid_start",
+            PlanStatus::InvalidGoal => "invalid_goal",
+            PlanStatus::Infeasible => "infeasible",
+            PlanStatus::Crashed => "crashed",
+        }
+    }
+}
+
+/// Status and explanation returned by the offline phase.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct PlanOutcome {
+    /// How planning ended.
+    pub status: PlanStatus,
+    /// A short explanation (may be empty).
+    pub message: RString,
+}
+
+/// The time the host grants for one call.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq)]
+pub struct Budget {
+    /// Wall-clock seconds the call may take; [`HostApi::should_stop`] turns
+    /// true once they are spent.
+    pub seconds: f64,
+}
+
+/// Severity of a log record, as in the `log` crate.
+#[repr(u8)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum LogLevel {
+    /// Logging disabled.
+    Off,
+    /// Errors.
+    Error,
+    /// Warnings.
+    Warn,
+    /// Information.
+    Info,
+    /// Debugging detail.
+    Debug,
+    /// Very verbose detail.
+    Trace,
+}
+
+impl LogLevel {
+    /// The level matching a `log` filter.
+    pub fn from_filter(filter: log::LevelFilter) -> Self {
+        match filter {
+            log::LevelFilter::Off => LogLevel::Off,
+            log::LevelFilter::Error => LogLevel::Error,
+            log::LevelFilter::Warn => LogLevel::Warn,
+            log::LevelFilter::Info => LogLevel::Info,
+            log::LevelFilter::Debug => LogLevel::Debug,
+            log::LevelFilter::Trace => LogLevel::Trace,
+        }
+    }
+
+    /// The `log` filter matching this level.
+    pub fn to_filter(self) -> log::LevelFilter {
+        match self {
+            LogLevel::Off => log::LevelFilter::Off,
+            LogLevel::Error => log::LevelFilter::Error,
+            LogLevel::Warn => log::LevelFilter::Warn,
+            LogLevel::Info => log::LevelFilter::Info,
+            LogLevel::Debug => log::LevelFilter::Debug,
+            LogLevel::Trace => log::LevelFilter::Trace,
+        }
+    }
+}
+
+/// Where a plugin's `log` records go: a function of the host's.
+#[repr(C)]
+#[derive(StableAbi, Clone, Copy)]
+pub struct LogSink {
+    /// Called for each record: level, target (module path), message.
+    pub log: extern "C" fn(LogLevel, RStr<'_>, RStr<'_>),
+    /// Records above this level are dropped inside the plugin.
+    pub max_level: LogLevel,
+}
+
+/// The host's services, handed to a plugin instance in every message.
+///
+/// All calls are cheap and allocation-free unless they return a vector.
+/// Robot handles come from [`HostApi::robots`] (the robots assigned to the
+/// calling instance) or [`HostApi::find_object`].
+#[sabi_trait]
+pub trait HostApi {
+    /// Simulation time in seconds at the start of the current step.
+    fn time(&self) -> f64;
+
+    /// The simulation step length in seconds.
+    fn dt(&self) -> f64;
+
+    /// Index of the current step (0 for the first).
+    fn step_index(&self) -> u64;
+
+    /// Planned simulation duration in seconds.
+    fn duration(&self) -> f64;
+
+    /// True when the current call's budget is spent or the user asked the run
+    /// to stop; planners poll it as their termination condition.
+    fn should_stop(&self) -> bool;
+
+    /// The robots assigned to the calling instance, in scene order.
+    fn robots(&self) -> RVec<RobotId>;
+
+    /// Looks up a robot, obstacle or path by its scene name.
+    fn find_object(&self, name: RStr<'_>) -> ROption<ObjectRef>;
+
+    /// The scene name of an object.
+    fn object_name(&self, object: ObjectRef) -> RResult<RString, HostError>;
+
+    /// The pose of an object in the world at simulation time `time` (moving
+    /// obstacles follow their trajectories; robots return their base pose;
+    /// paths return their first control point).
+    fn object_pose(&self, object: ObjectRef, time: f64) -> RResult<Pose, HostError>;
+
+    /// The pose on a path object at path parameter `s` in [0, 1] (arc length
+    /// fraction along the control points).
+    fn path_pose(&self, path: ObjectRef, s: f64) -> RResult<Pose, HostError>;
+
+    /// Names of the robot's actuated joints, in the order every joint vector
+    /// of this API uses.
+    fn joint_names(&self, robot: RobotId) -> RResult<RVec<RString>, HostError>;
+
+    /// Limits of the robot's actuated joints.
+    fn joint_limits(&self, robot: RobotId) -> RResult<RVec<JointLimits>, HostError>;
+
+    /// Writes the current joint positions into `out` (length = joint count).
+    fn joint_positions(&self, robot: RobotId, out: RSliceMut<'_, f64>) -> RResult<(), HostError>;
+
+    /// Writes the current joint velocities into `out` (length = joint count).
+    fn joint_velocities(&self, robot: RobotId, out: RSliceMut<'_, f64>) -> RResult<(), HostError>;
+
+    /// Writes the current joint position targets into `out`.
+    fn joint_targets(&self, robot: RobotId, out: RSliceMut<'_, f64>) -> RResult<(), HostError>;
+
+    /// Sets the joint position targets the robot moves to from this step on.
+    /// Only robots assigned to the caller may be driven; NaN, infinite or
+    /// out-of-limit values are refused and the previous targets are kept.
+    #[sabi(last_prefix_field)]
+    fn set_joint_targets(&mut self, robot: RobotId, targets: RSlice<'_, f64>) -> RResult<(), HostError>;
+}
+
+/// A borrowed host API object, as passed to each plugin message.
+pub type HostRef<'a> = HostApi_TO<'a, RMut<'a, ()>>;
+
+/// One plugin instance: the messages of the lifecycle, host to plugin.
+///
+/// Errors are plain messages; the host prefixes them with the plugin and
+/// instance name.
+#[sabi_trait]
+pub trait PluginInstance {
+    /// The scene is loaded and the instance's robots are assigned.
+    fn scene_loaded(&mut self, host: HostRef<'_>) -> RResult<(), RString>;
+
+    /// The simulation is about to start: plan offline within `budget`.
+    fn start(&mut self, host: HostRef<'_>, budget: Budget) -> RResult<PlanOutcome, RString>;
+
+    /// One simulation step: read state, write joint targets.
+    fn step(&mut self, host: HostRef<'_>) -> RResult<(), RString>;
+
+    /// The simulation has ended: return the report as a JSON object.
+    fn end(&mut self, host: HostRef<'_>) -> RResult<RString, RString>;
+
+    /// Free resources; no other message follows.
+    #[sabi(last_prefix_field)]
+    fn cleanup(&mut self) -> RResult<(), RString>;
+}
+
+/// An owned plugin instance created by a plugin library.
+pub type PluginInstanceBox = PluginInstance_TO<'static, RBox<()>>;
+
+/// The root module every plugin library exports (via `export_plugin!`).
+#[repr(C)]
+#[derive(StableAbi)]
+#[sabi(kind(Prefix(prefix_ref = PluginModuleRef)))]
+#[sabi(missing_field(panic))]
+pub struct PluginModule {
+    /// Returns what the plugin declares about itself.
+    pub info: extern "C" fn() -> RResult<PluginInfo, RString>,
+    /// Routes the plugin's `log` records to the host.
+    pub set_log_sink: extern "C" fn(LogSink),
+    /// Creates an instance for one `[[controller]]` of a scene.
+    #[sabi(last_prefix_field)]
+    pub create: extern "C" fn(InstanceConfig) -> RResult<PluginInstanceBox, RString>,
+}
+
+impl RootModule for PluginModuleRef {
+    declare_root_module_statics! {PluginModuleRef}
+    const BASE_NAME: &'static str = "gantry_plugin";
+    const NAME: &'static str = "gantry_plugin";
+    const VERSION_STRINGS: VersionStrings = package_version_strings!();
+}

@@ -1,0 +1,428 @@
+//! The safe SDK: what a plugin author implements and calls.
+//!
+//! Implement [`Plugin`] for a type, then export it with
+//! [`export_plugin!`](crate::export_plugin). No `unsafe`, no `R*` types.
+
+use std::fmt;
+
+use abi_stable::std_types::{RSlice, RSliceMut, RStr, RString};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+
+use crate::abi::{self, HostErrorKind, HostRef, ObjectRef, ParamValue, PlanStatus, RobotId};
+
+pub use crate::abi::{JointKind, JointLimits};
+
+/// An error a plugin returns from a message; the host disables the instance
+/// and reports the message with the plugin's name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PluginError(pub String);
+
+impl PluginError {
+    /// An error with this message.
+    pub fn new(message: impl Into<String>) -> Self {
+        PluginError(message.into())
+    }
+}
+
+impl fmt::Display for PluginError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for PluginError {}
+
+impl From<String> for PluginError {
+    fn from(message: String) -> Self {
+        PluginError(message)
+    }
+}
+
+impl From<&str> for PluginError {
+    fn from(message: &str) -> Self {
+        PluginError(message.to_owned())
+    }
+}
+
+impl From<HostError> for PluginError {
+    fn from(error: HostError) -> Self {
+        PluginError(error.to_string())
+    }
+}
+
+/// An error returned by a [`Host`] call.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HostError {
+    /// The category of the failure.
+    pub kind: HostErrorKind,
+    /// What was wrong, naming the object and the value.
+    pub message: String,
+}
+
+impl fmt::Display for HostError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for HostError {}
+
+impl From<abi::HostError> for HostError {
+    fn from(error: abi::HostError) -> Self {
+        HostError {
+            kind: error.kind,
+            message: error.message.into_string(),
+        }
+    }
+}
+
+/// What a plugin declares about itself: name, description, parameters.
+#[derive(Debug, Clone)]
+pub struct Manifest {
+    pub(crate) name: String,
+    pub(crate) description: String,
+    pub(crate) parameters: Vec<abi::ParamSpec>,
+    pub(crate) default_priority: i32,
+}
+
+impl Manifest {
+    /// A manifest for the plugin that scenes call `name`.
+    pub fn new(name: &str) -> Self {
+        Manifest {
+            name: name.to_owned(),
+            description: String::new(),
+            parameters: Vec::new(),
+            default_priority: 0,
+        }
+    }
+
+    /// Sets the one-paragraph description shown by `gantry plugins`.
+    pub fn description(mut self, text: &str) -> Self {
+        self.description = text.to_owned();
+        self
+    }
+
+    /// Sets the step priority used when a scene gives none (lower first).
+    pub fn default_priority(mut self, priority: i32) -> Self {
+        self.default_priority = priority;
+        self
+    }
+
+    /// Declares a real-valued parameter with its default and allowed range.
+    pub fn number(self, name: &str, doc: &str, default: f64, min: f64, max: f64) -> Self {
+        self.param(name, doc, ParamValue::Number(default), min, max)
+    }
+
+    /// Declares an integer parameter with its default and allowed range.
+    pub fn integer(self, name: &str, doc: &str, default: i64, min: i64, max: i64) -> Self {
+        self.param(name, doc, ParamValue::Integer(default), min as f64, max as f64)
+    }
+
+    /// Declares a boolean parameter.
+    pub fn flag(self, name: &str, doc: &str, default: bool) -> Self {
+        let inf = f64::INFINITY;
+        self.param(name, doc, ParamValue::Bool(default), -inf, inf)
+    }
+
+    /// Declares a string parameter.
+    pub fn text(self, name: &str, doc: &str, default: &str) -> Self {
+        let inf = f64::INFINITY;
+        self.param(name, doc, ParamValue::Text(default.into()), -inf, inf)
+    }
+
+    /// Declares a list-of-numbers parameter; the range bounds every element.
+    pub fn numbers(self, name: &str, doc: &str, default: &[f64], min: f64, max: f64) -> Self {
+        self.param(name, doc, ParamValue::Numbers(default.into()), min, max)
+    }
+
+    fn param(mut self, name: &str, doc: &str, default: ParamValue, min: f64, max: f64) -> Self {
+        self.parameters.push(abi::ParamSpec {
+            name: name.into(),
+            doc: doc.into(),
+            default,
+            min,
+            max,
+        });
+        self
+    }
+}
+
+/// The parameter values of one plugin instance, validated by the host
+/// against the plugin's [`Manifest`] (types, ranges, defaults filled in).
+#[derive(Debug, Clone, Default)]
+pub struct Parameters {
+    values: Vec<(String, ParamValue)>,
+}
+
+impl Parameters {
+    pub(crate) fn from_abi(params: &[abi::Param]) -> Self {
+        Parameters {
+            values: params
+                .iter()
+                .map(|p| (p.name.to_string(), p.value.clone()))
+                .collect(),
+        }
+    }
+
+    fn get(&self, name: &str) -> Result<&ParamValue, PluginError> {
+        self.values
+            .iter()
+            .find(|(key, _)| key == name)
+            .map(|(_, value)| value)
+            .ok_or_else(|| PluginError(format!("parameter `{name}` is not declared in the manifest")))
+    }
+
+    fn wrong_type(name: &str, wanted: &str, found: &ParamValue) -> PluginError {
+        PluginError(format!("parameter `{name}` is {found:?}, not {wanted}"))
+    }
+
+    /// A real-valued parameter (integers are widened).
+    pub fn number(&self, name: &str) -> Result<f64, PluginError> {
+        match self.get(name)? {
+            ParamValue::Number(x) => Ok(*x),
+            ParamValue::Integer(i) => Ok(*i as f64),
+            other => Err(Self::wrong_type(name, "a number", other)),
+        }
+    }
+
+    /// An integer parameter.
+    pub fn integer(&self, name: &str) -> Result<i64, PluginError> {
+        match self.get(name)? {
+            ParamValue::Integer(i) => Ok(*i),
+            other => Err(Self::wrong_type(name, "an integer", other)),
+        }
+    }
+
+    /// A boolean parameter.
+    pub fn flag(&self, name: &str) -> Result<bool, PluginError> {
+        match self.get(name)? {
+            ParamValue::Bool(b) => Ok(*b),
+            other => Err(Self::wrong_type(name, "a boolean", other)),
+        }
+    }
+
+    /// A string parameter.
+    pub fn text(&self, name: &str) -> Result<&str, PluginError> {
+        match self.get(name)? {
+            ParamValue::Text(s) => Ok(s.as_str()),
+            other => Err(Self::wrong_type(name, "a string", other)),
+        }
+    }
+
+    /// A list-of-numbers parameter.
+    pub fn numbers(&self, name: &str) -> Result<&[f64], PluginError> {
+        match self.get(name)? {
+            ParamValue::Numbers(v) => Ok(v.as_slice()),
+            other => Err(Self::wrong_type(name, "a list of numbers", other)),
+        }
+    }
+}
+
+/// What an instance is created with.
+#[derive(Debug, Clone)]
+pub struct CreateContext {
+    /// The instance's name in the scene.
+    pub instance_name: String,
+    /// The seed to draw all randomness from (same seed, same run).
+    pub seed: u64,
+    /// The instance's parameters.
+    pub parameters: Parameters,
+}
+
+/// The outcome of [`Plugin::start`]: an OMPL-like status and a message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// How offline planning ended.
+    pub status: PlanStatus,
+    /// A short explanation.
+    pub message: String,
+}
+
+impl Outcome {
+    /// Nothing to plan offline; ready to step.
+    pub fn ready() -> Self {
+        Outcome::new(PlanStatus::Ready, "")
+    }
+
+    /// An outcome with this status and message.
+    pub fn new(status: PlanStatus, message: impl Into<String>) -> Self {
+        Outcome {
+            status,
+            message: message.into(),
+        }
+    }
+}
+
+/// A plugin's end-of-run report: a JSON object the host embeds in the run
+/// report under the instance's name.
+pub type Report = serde_json::Map<String, serde_json::Value>;
+
+/// The host, as a plugin sees it during one message.
+pub struct Host<'a, 'h> {
+    api: &'a mut HostRef<'h>,
+}
+
+impl<'a, 'h> Host<'a, 'h> {
+    pub(crate) fn new(api: &'a mut HostRef<'h>) -> Self {
+        Host { api }
+    }
+
+    /// Simulation time in seconds at the start of the current step.
+    pub fn time(&self) -> f64 {
+        self.api.time()
+    }
+
+    /// Simulation step length in seconds.
+    pub fn dt(&self) -> f64 {
+        self.api.dt()
+    }
+
+    /// Index of the current step.
+    pub fn step_index(&self) -> u64 {
+        self.api.step_index()
+    }
+
+    /// Planned duration of the simulation in seconds.
+    pub fn duration(&self) -> f64 {
+        self.api.duration()
+    }
+
+    /// True once the current call's time budget is spent or the user
+    /// interrupted the run: the termination condition planners poll.
+    pub fn should_stop(&self) -> bool {
+        self.api.should_stop()
+    }
+
+    /// The robots assigned to this instance, in scene order.
+    pub fn robots(&self) -> Vec<RobotId> {
+        self.api.robots().into_vec()
+    }
+
+    /// Looks up a robot, obstacle or path by name.
+    pub fn find_object(&self, name: &str) -> Option<ObjectRef> {
+        self.api.find_object(RStr::from_str(name)).into_option()
+    }
+
+    /// The scene name of an object.
+    pub fn object_name(&self, object: ObjectRef) -> Result<String, HostError> {
+        Ok(self.api.object_name(object).into_result()?.into_string())
+    }
+
+    /// The robot's scene name.
+    pub fn robot_name(&self, robot: RobotId) -> Result<String, HostError> {
+        self.object_name(robot_object(robot))
+    }
+
+    /// The world pose of an object at simulation time `time`.
+    pub fn object_pose(&self, object: ObjectRef, time: f64) -> Result<Isometry3<f64>, HostError> {
+        Ok(pose_to_isometry(self.api.object_pose(object, time).into_result()?))
+    }
+
+    /// The pose on a path at arc-length fraction `s` in [0, 1].
+    pub fn path_pose(&self, path: ObjectRef, s: f64) -> Result<Isometry3<f64>, HostError> {
+        Ok(pose_to_isometry(self.api.path_pose(path, s).into_result()?))
+    }
+
+    /// Names of the robot's actuated joints, in joint-vector order.
+    pub fn joint_names(&self, robot: RobotId) -> Result<Vec<String>, HostError> {
+        let names = self.api.joint_names(robot).into_result()?;
+        Ok(names.into_iter().map(RString::into_string).collect())
+    }
+
+    /// Limits of the robot's actuated joints.
+    pub fn joint_limits(&self, robot: RobotId) -> Result<Vec<JointLimits>, HostError> {
+        Ok(self.api.joint_limits(robot).into_result()?.into_vec())
+    }
+
+    /// Writes the current joint positions into `out` (allocation-free).
+    pub fn joint_positions(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {
+        Ok(self.api.joint_positions(robot, RSliceMut::from_mut_slice(out)).into_result()?)
+    }
+
+    /// Writes the current joint velocities into `out` (allocation-free).
+    pub fn joint_velocities(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {
+        Ok(self.api.joint_velocities(robot, RSliceMut::from_mut_slice(out)).into_result()?)
+    }
+
+    /// Writes the current joint position targets into `out`.
+    pub fn joint_targets(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {
+        Ok(self.api.joint_targets(robot, RSliceMut::from_mut_slice(out)).into_result()?)
+    }
+
+    /// Sets the joint position targets of one of this instance's robots.
+    /// NaN, infinite or out-of-limit values are refused (the previous targets
+    /// stay) with an error naming the joint.
+    pub fn set_joint_targets(&mut self, robot: RobotId, targets: &[f64]) -> Result<(), HostError> {
+        Ok(self.api.set_joint_targets(robot, RSlice::from_slice(targets)).into_result()?)
+    }
+}
+
+/// The scene-object handle of a robot.
+pub fn robot_object(robot: RobotId) -> ObjectRef {
+    ObjectRef {
+        kind: abi::ObjectKind::Robot,
+        index: robot.0,
+    }
+}
+
+/// Converts an ABI pose into a nalgebra isometry.
+pub fn pose_to_isometry(pose: abi::Pose) -> Isometry3<f64> {
+    let [x, y, z] = pose.position;
+    let [qx, qy, qz, qw] = pose.orientation;
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_quaternion(Quaternion::new(qw, qx, qy, qz)),
+    )
+}
+
+/// Converts a nalgebra isometry into an ABI pose.
+pub fn isometry_to_pose(iso: &Isometry3<f64>) -> abi::Pose {
+    let t = iso.translation.vector;
+    let q = iso.rotation.quaternion();
+    abi::Pose {
+        position: [t.x, t.y, t.z],
+        orientation: [q.i, q.j, q.k, q.w],
+    }
+}
+
+/// A Gantry plugin: implement this, then `export_plugin!(YourType);`.
+///
+/// The host calls, in order: [`Plugin::create`] once per scene controller,
+/// [`Plugin::scene_loaded`], [`Plugin::start`] (offline), [`Plugin::step`]
+/// at every step (online), [`Plugin::end`] and [`Plugin::cleanup`]. An
+/// error or a panic in any of them disables this instance (only this one)
+/// for the rest of the run, and the run's report says why.
+pub trait Plugin: Sized + 'static {
+    /// What the plugin declares: name, description, parameters.
+    fn manifest() -> Manifest;
+
+    /// Creates an instance for one scene controller.
+    fn create(context: &CreateContext) -> Result<Self, PluginError>;
+
+    /// The scene is loaded and this instance's robots are assigned.
+    fn scene_loaded(&mut self, host: &mut Host<'_, '_>) -> Result<(), PluginError> {
+        let _ = host;
+        Ok(())
+    }
+
+    /// Offline phase before the simulation starts: plan here, polling
+    /// [`Host::should_stop`] so the host keeps control of time.
+    fn start(&mut self, host: &mut Host<'_, '_>) -> Result<Outcome, PluginError> {
+        let _ = host;
+        Ok(Outcome::ready())
+    }
+
+    /// Online phase, once per simulation step: read state, set targets.
+    fn step(&mut self, host: &mut Host<'_, '_>) -> Result<(), PluginError>;
+
+    /// The simulation has ended: return figures for the run report.
+    fn end(&mut self, host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
+        let _ = host;
+        Ok(Report::new())
+    }
+
+    /// Frees resources; no other message follows.
+    fn cleanup(&mut self) -> Result<(), PluginError> {
+        Ok(())
+    }
+}
