@@ -1,1 +1,110 @@
-//! Helpers shared by the end-to-end tests.
+//! Helpers shared by the end-to-end tests: locating the built `gantry`
+//! binary and plugin libraries, writing scenes, running commands.
+//!
+//! The tests use what `cargo build --workspace` produced (cold `cargo test`
+//! does not build `cdylib`s): run that first, as the README says.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository's root folder.
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ has a parent").to_path_buf()
+}
+
+/// The cargo profile folder the tests run from (`target/debug`).
+pub fn profile_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("the test binary has a path");
+    // target/debug/deps/<test> → target/debug
+    exe.parent().and_then(Path::parent).expect("test binaries live in target/<profile>/deps").to_path_buf()
+}
+
+/// The `gantry` binary built by `cargo build --workspace`.
+pub fn gantry_exe() -> PathBuf {
+    let exe = profile_dir().join(format!("gantry{}", std::env::consts::EXE_SUFFIX));
+    assert!(exe.is_file(), "{} is missing: run `cargo build --workspace` before `cargo test`", exe.display());
+    exe
+}
+
+/// The file name of a library crate's `cdylib` on this platform.
+pub fn library_file_name(crate_name: &str) -> String {
+    use std::env::consts::{DLL_PREFIX, DLL_SUFFIX};
+    format!("{DLL_PREFIX}{}{DLL_SUFFIX}", crate_name.replace('-', "_"))
+}
+
+/// A workspace plugin library, asserting it was built.
+pub fn workspace_plugin(crate_name: &str) -> PathBuf {
+    let path = profile_dir().join(library_file_name(crate_name));
+    assert!(path.is_file(), "{} is missing: run `cargo build --workspace` before `cargo test`", path.display());
+    path
+}
+
+/// A fresh temporary folder under `target/`, removed and recreated.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = profile_dir().join("test-scratch").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("can create a scratch folder");
+    dir
+}
+
+/// The result of a `gantry` invocation.
+pub struct Run {
+    /// Exit code (-1 if killed by a signal).
+    pub code: i32,
+    /// Standard output.
+    pub stdout: String,
+    /// Standard error.
+    pub stderr: String,
+}
+
+impl From<Output> for Run {
+    fn from(output: Output) -> Self {
+        Run {
+            code: output.status.code().unwrap_or(-1),
+            stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
+            stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
+        }
+    }
+}
+
+/// Runs `gantry ARGS` with plugin discovery limited to the workspace build
+/// folder (the default next to the binary) plus `GANTRY_PLUGIN_PATH` unset.
+pub fn gantry(args: &[&str]) -> Run {
+    Command::new(gantry_exe())
+        .args(args)
+        .env_remove("GANTRY_PLUGIN_PATH")
+        .env("RUST_LOG", "info")
+        .current_dir(repo_root())
+        .output()
+        .expect("gantry starts")
+        .into()
+}
+
+/// Writes a scene file into `dir` that refers to the repository's robots.
+pub fn write_scene(dir: &Path, name: &str, body: &str) -> PathBuf {
+    let robots = repo_root().join("scenes/robots");
+    let text = body.replace("@ROBOTS@", &robots.display().to_string());
+    let path = dir.join(name);
+    std::fs::write(&path, text).expect("can write the scene");
+    path
+}
+
+/// Runs a scene and returns the run and its JSON report.
+pub fn run_scene(scene: &Path, extra: &[&str]) -> (Run, serde_json::Value) {
+    let report = scene.with_extension("report.json");
+    let _ = std::fs::remove_file(&report);
+    let mut args = vec!["run", scene.to_str().expect("utf-8 path"), "--report", report.to_str().expect("utf-8 path")];
+    args.extend_from_slice(extra);
+    let run = gantry(&args);
+    let text = std::fs::read_to_string(&report)
+        .unwrap_or_else(|e| panic!("no report at {} ({e}); stderr:\n{}", report.display(), run.stderr));
+    (run, serde_json::from_str(&text).expect("the report is JSON"))
+}
+
+/// The controller named `name` in a run report.
+pub fn controller<'a>(report: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    report["controllers"]
+        .as_array()
+        .and_then(|cs| cs.iter().find(|c| c["name"] == name))
+        .unwrap_or_else(|| panic!("no controller `{name}` in {report:#}"))
+}

@@ -71,7 +71,15 @@ fn message_overhead(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
         let ns = started.elapsed().as_secs_f64() * 1e9 / args.calls as f64;
         println!("  {label:<14} {ns:8.1} ns/call");
     };
-    measure("step", &mut |i, c| i.step(c));
+    let far = Instant::now() + std::time::Duration::from_secs(3600);
+    measure("step (bare)", &mut |i, c| {
+        i.send_step(c, far);
+    });
+    // As in a run: each step's end time is the next one's start.
+    let mut now = Instant::now();
+    measure("step (timed)", &mut |i, c| {
+        now = i.step(c, now);
+    });
     measure("start", &mut |i, c| i.start(c));
     measure("scene_loaded", &mut |i, c| i.scene_loaded(c));
     measure("end", &mut |i, c| i.end(c));

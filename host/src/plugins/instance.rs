@@ -181,33 +181,30 @@ impl Instance {
         self.is_alive() && self.outcome.as_ref().is_none_or(|o| o.status.is_success())
     }
 
-    /// Sends one message with a budget of `budget` seconds. Returns the
-    /// result and the wall time taken, or `None` if the instance is disabled
-    /// or failed now (then [`Instance::failure`] says why).
+    /// Sends one message that must finish by `deadline`. Returns the
+    /// result, or `None` if the instance is disabled or failed now (then
+    /// [`Instance::failure`] says why).
     fn call<T>(
         &mut self,
         phase: Phase,
         ctx: &mut CallContext<'_>,
-        budget: f64,
+        deadline: Instant,
         send: impl FnOnce(&mut PluginInstanceBox, HostRef<'_>) -> RResult<T, RString>,
-    ) -> Option<(T, f64)> {
+    ) -> Option<T> {
         if self.failure.is_some() {
             return None;
         }
         let object = self.object.as_mut()?;
-        let started = Instant::now();
         let step = ctx.world.step_index();
         let mut host = HostContext {
             world: ctx.world,
             assigned: &self.robots,
-            deadline: deadline(started, budget),
+            deadline,
             cancel: ctx.cancel,
             rejections: &mut self.rejections,
         };
-        let result = send(object, HostApi_TO::from_ptr(RMut::new(&mut host), TD_Opaque));
-        let elapsed = started.elapsed().as_secs_f64();
-        match result {
-            ROk(value) => Some((value, elapsed)),
+        match send(object, HostApi_TO::from_ptr(RMut::new(&mut host), TD_Opaque)) {
+            ROk(value) => Some(value),
             RErr(message) => {
                 let message = message.into_string();
                 log::error!("controller `{}` disabled: {message}", self.name);
@@ -221,10 +218,24 @@ impl Instance {
         }
     }
 
+    /// Sends a message with a budget of `budget` seconds from now, and
+    /// returns its result and the wall time it took.
+    fn timed_call<T>(
+        &mut self,
+        phase: Phase,
+        ctx: &mut CallContext<'_>,
+        budget: f64,
+        send: impl FnOnce(&mut PluginInstanceBox, HostRef<'_>) -> RResult<T, RString>,
+    ) -> Option<(T, f64)> {
+        let started = Instant::now();
+        let value = self.call(phase, ctx, deadline(started, budget), send)?;
+        Some((value, started.elapsed().as_secs_f64()))
+    }
+
     /// Sends `scene_loaded`.
     pub fn scene_loaded(&mut self, ctx: &mut CallContext<'_>) {
         let budget = self.planning_budget;
-        if let Some(((), t)) = self.call(Phase::SceneLoaded, ctx, budget, |o, h| o.scene_loaded(h)) {
+        if let Some(((), t)) = self.timed_call(Phase::SceneLoaded, ctx, budget, |o, h| o.scene_loaded(h)) {
             self.timing.scene_loaded = t;
         }
     }
@@ -232,7 +243,7 @@ impl Instance {
     /// Sends `start` (offline planning) with the instance's planning budget.
     pub fn start(&mut self, ctx: &mut CallContext<'_>) {
         let budget = self.planning_budget;
-        let sent = self.call(Phase::Start, ctx, budget, |o, h| o.start(h, Budget { seconds: budget }));
+        let sent = self.timed_call(Phase::Start, ctx, budget, |o, h| o.start(h, Budget { seconds: budget }));
         if let Some((outcome, t)) = sent {
             self.timing.start = t;
             if !outcome.status.is_success() {
@@ -250,25 +261,34 @@ impl Instance {
         }
     }
 
-    /// Sends `step` with the instance's step budget, if it is stepping.
-    pub fn step(&mut self, ctx: &mut CallContext<'_>) {
-        if !self.is_stepping() {
-            return;
+    /// Sends `step` with the instance's step budget, if it is stepping, and
+    /// accounts its wall time. `started` is when the call begins (the
+    /// previous call's end, so that a step of N instances reads the clock
+    /// N + 1 times); returns when it ended.
+    pub fn step(&mut self, ctx: &mut CallContext<'_>, started: Instant) -> Instant {
+        if !self.send_step(ctx, deadline(started, self.step_budget)) {
+            return started;
         }
-        let budget = self.step_budget;
-        if let Some(((), t)) = self.call(Phase::Step, ctx, budget, |o, h| o.step(h)) {
-            let timing = &mut self.timing;
-            timing.steps += 1;
-            timing.step_total += t;
-            timing.step_max = timing.step_max.max(t);
-            timing.step_overruns += u64::from(t > budget);
-        }
+        let ended = Instant::now();
+        let t = (ended - started).as_secs_f64();
+        let timing = &mut self.timing;
+        timing.steps += 1;
+        timing.step_total += t;
+        timing.step_max = timing.step_max.max(t);
+        timing.step_overruns += u64::from(t > self.step_budget);
+        ended
+    }
+
+    /// The bare `step` message, without wall-clock accounting: what
+    /// [`Instance::step`] sends. Returns whether it was sent and succeeded.
+    pub fn send_step(&mut self, ctx: &mut CallContext<'_>, deadline: Instant) -> bool {
+        self.is_stepping() && self.call(Phase::Step, ctx, deadline, |o, h| o.step(h)).is_some()
     }
 
     /// Sends `end` and keeps the plugin's report (a JSON object).
     pub fn end(&mut self, ctx: &mut CallContext<'_>) {
         let budget = self.planning_budget;
-        let Some((text, t)) = self.call(Phase::End, ctx, budget, |o, h| o.end(h)) else {
+        let Some((text, t)) = self.timed_call(Phase::End, ctx, budget, |o, h| o.end(h)) else {
             return;
         };
         self.timing.end = t;

@@ -3,6 +3,7 @@
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 use gantry_plugin_api::abi::{InstanceConfig, RobotId};
 
@@ -144,7 +145,14 @@ impl Session {
 
     /// One simulation step: every stepping instance, then the world advances.
     pub fn step(&mut self) {
-        self.broadcast(Instance::step);
+        let mut ctx = CallContext {
+            world: &mut self.world,
+            cancel: &self.cancel,
+        };
+        let mut now = Instant::now();
+        for instance in &mut self.instances {
+            now = instance.step(&mut ctx, now);
+        }
         self.world.advance();
     }
 
