@@ -167,9 +167,7 @@ pub fn load_library(path: &Path) -> Result<LoadedPlugin, LoadFailure> {
     let header = lib_header_from_path(path).map_err(|e| fail(describe(&e)))?;
     let module = header.init_root_module::<PluginModuleRef>().map_err(|e| {
         let mut failure = fail(describe(&e));
-        if let LibraryError::IncompatibleVersionNumber { actual_version, .. } = &e {
-            failure.api_version = Some(actual_version.to_string());
-        }
+        failure.api_version = built_against(&e);
         failure
     })?;
     let info = (module.info())().into_result().map_err(|e| fail(e.into_string()))?;
@@ -223,6 +221,12 @@ fn describe(error: &LibraryError) -> String {
             "was built against gantry-plugin-api {actual_version}, but this host expects a version compatible \
              with {expected_version}; rebuild the plugin against gantry-plugin-api {expected_version}"
         ),
+        LibraryError::AbiInstability(_) if built_against(error).is_some() => format!(
+            "was built against gantry-plugin-api {}, but this host expects a version compatible with {}; \
+             rebuild the plugin against gantry-plugin-api {1}",
+            built_against(error).unwrap_or_default(),
+            gantry_plugin_api::API_VERSION
+        ),
         LibraryError::AbiInstability(report) => {
             let text = report.to_string();
             let tail = last_lines(&text, 6);
@@ -233,6 +237,22 @@ fn describe(error: &LibraryError) -> String {
             )
         }
         other => last_lines(&other.to_string(), 6),
+    }
+}
+
+/// The gantry-plugin-api version a refused library was built against, when
+/// abi_stable's error says (a version-number mismatch, or a layout report
+/// whose cause is "incompatible package versions ... Found: X").
+fn built_against(error: &LibraryError) -> Option<String> {
+    match error {
+        LibraryError::IncompatibleVersionNumber { actual_version, .. } => Some(actual_version.to_string()),
+        LibraryError::AbiInstability(report) => {
+            let text = report.to_string();
+            let (_, after) = text.split_once("incompatible package versions")?;
+            let (_, found) = after.split_once("Found:")?;
+            found.split_whitespace().next().map(str::to_owned)
+        }
+        _ => None,
     }
 }
 

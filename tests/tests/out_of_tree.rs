@@ -1,0 +1,154 @@
+//! Plugins built outside this workspace, the way users build them: a crate
+//! scaffolded by `gantry new-plugin` loads and drives a robot; the same
+//! crate built against a changed copy of gantry-plugin-api is refused with
+//! a short error (another minor version, or a changed ABI layout), and one
+//! built against a compatible extension of the API (a host call appended
+//! with a default body, a patch release) still loads and runs.
+//!
+//! All builds share one target folder (`target/fixture-builds`), so the
+//! dependencies compile once; a lock serialises them.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Mutex;
+
+use gantry_tests::{controller, gantry, library_file_name, profile_dir, repo_root, run_scene, scratch_dir, write_scene};
+
+static BUILD_LOCK: Mutex<()> = Mutex::new(());
+
+fn fixture_target() -> PathBuf {
+    profile_dir().parent().unwrap().join("fixture-builds")
+}
+
+/// Scaffolds plugin `name` with `gantry new-plugin` (against `api`, or the
+/// workspace's plugin-api), builds it, and returns the folder holding the
+/// library (alone, so other fixtures do not interfere).
+fn scaffold_and_build(name: &str, api: Option<&Path>) -> PathBuf {
+    let root = scratch_dir(&format!("out-of-tree-{name}"));
+    let mut args = vec!["new-plugin", name, "--dir", root.to_str().unwrap()];
+    if let Some(api) = api {
+        args.extend(["--api-path", api.to_str().unwrap()]);
+    }
+    let run = gantry(&args);
+    assert_eq!(run.code, 0, "new-plugin failed: {}", run.stderr);
+    let crate_dir = root.join(name);
+    // Reuse the workspace's resolved versions: no registry look-up, same code.
+    std::fs::copy(repo_root().join("Cargo.lock"), crate_dir.join("Cargo.lock")).unwrap();
+    let _guard = BUILD_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let output = Command::new(env!("CARGO"))
+        .args(["build", "--quiet"])
+        .current_dir(&crate_dir)
+        .env("CARGO_TARGET_DIR", fixture_target())
+        .output()
+        .expect("cargo runs");
+    assert!(output.status.success(), "building {name} failed:\n{}", String::from_utf8_lossy(&output.stderr));
+    let built = fixture_target().join("debug").join(library_file_name(name));
+    let alone = root.join("lib");
+    std::fs::create_dir_all(&alone).unwrap();
+    std::fs::copy(&built, alone.join(library_file_name(name))).unwrap();
+    alone
+}
+
+/// A copy of plugin-api with `edit` applied to one of its files.
+fn changed_api(label: &str, file: &str, from: &str, to: &str) -> PathBuf {
+    let dir = scratch_dir(&format!("api-{label}"));
+    let source = repo_root().join("plugin-api");
+    std::fs::create_dir_all(dir.join("src")).unwrap();
+    std::fs::copy(source.join("Cargo.toml"), dir.join("Cargo.toml")).unwrap();
+    for entry in std::fs::read_dir(source.join("src")).unwrap() {
+        let path = entry.unwrap().path();
+        std::fs::copy(&path, dir.join("src").join(path.file_name().unwrap())).unwrap();
+    }
+    let target = dir.join(file);
+    let text = std::fs::read_to_string(&target).unwrap();
+    assert!(text.contains(from), "{file} no longer contains {from:?}; update this test");
+    std::fs::write(&target, text.replacen(from, to, 1)).unwrap();
+    dir
+}
+
+fn list(dir: &Path) -> Vec<serde_json::Value> {
+    let run = gantry(&["plugins", "--json", "--plugin-dir", dir.to_str().unwrap()]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    serde_json::from_str(&run.stdout).unwrap()
+}
+
+fn entry_for(dir: &Path, name: &str) -> serde_json::Value {
+    let file = library_file_name(name);
+    list(dir)
+        .into_iter()
+        .find(|e| e["path"].as_str().is_some_and(|p| p.ends_with(&file)))
+        .unwrap_or_else(|| panic!("{file} is not listed"))
+}
+
+/// Runs a one-robot scene whose controller uses plugin `name` from `dir`.
+fn drive(dir: &Path, name: &str) -> serde_json::Value {
+    let scenes = scratch_dir(&format!("out-of-tree-scene-{name}"));
+    let body = format!(
+        "[simulation]\nduration = 0.3\n\n[[robot]]\nname = \"arm\"\nurdf = \"@ROBOTS@/planar3.urdf\"\n\n\
+         [[controller]]\nname = \"mine\"\nplugin = \"{name}\"\nrobots = [\"arm\"]\n"
+    );
+    let scene = write_scene(&scenes, "scene.toml", &body);
+    let (run, report) = run_scene(&scene, &["--plugin-dir", dir.to_str().unwrap()]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    report
+}
+
+#[test]
+fn a_scaffolded_plugin_builds_out_of_tree_loads_and_drives_a_robot() {
+    let dir = scaffold_and_build("hello-planner", None);
+    let e = entry_for(&dir, "hello-planner");
+    assert_eq!(e["status"], "loaded", "{e}");
+    assert_eq!(e["name"], "hello-planner");
+    let report = drive(&dir, "hello-planner");
+    assert_eq!(controller(&report, "mine")["report"]["steps"], 30);
+    let q = report["robots"][0]["final_positions"][0].as_f64().unwrap();
+    assert!(q.abs() > 1e-3, "the plugin moved the arm: {q}");
+}
+
+#[test]
+fn a_plugin_built_against_another_minor_version_is_refused() {
+    let api = changed_api("0.2", "Cargo.toml", "version = \"0.1.0\"", "version = \"0.2.0\"");
+    let dir = scaffold_and_build("stale-version", Some(&api));
+    let e = entry_for(&dir, "stale-version");
+    assert_eq!(e["status"], "error");
+    assert_eq!(e["api_version"], "0.2.0");
+    let error = e["error"].as_str().unwrap();
+    assert!(error.contains("built against gantry-plugin-api 0.2.0") && error.contains("0.1.0"), "{error}");
+    assert!(error.len() < 400, "short: {error}");
+}
+
+#[test]
+fn a_plugin_built_against_a_changed_layout_is_refused_briefly() {
+    let api = changed_api(
+        "layout",
+        "src/abi.rs",
+        "    /// A value was NaN, infinite or outside its limits.\n    InvalidValue,\n",
+        "    /// A value was NaN, infinite or outside its limits.\n    InvalidValue,\n    /// Changed.\n    Changed,\n",
+    );
+    let dir = scaffold_and_build("changed-layout", Some(&api));
+    let e = entry_for(&dir, "changed-layout");
+    assert_eq!(e["status"], "error");
+    let error = e["error"].as_str().unwrap();
+    assert!(error.contains("incompatible gantry-plugin-api (the ABI layouts differ)"), "{error}");
+    assert!(error.len() < 1500, "the last lines of abi_stable's report, not all of it: {} chars", error.len());
+}
+
+#[test]
+fn a_plugin_built_against_an_extended_api_still_loads() {
+    let api = changed_api(
+        "extended",
+        "src/abi.rs",
+        "    #[sabi(last_prefix_field)]\n    fn set_joint_targets(&mut self, robot: RobotId, targets: RSlice<'_, f64>) -> RResult<(), HostError>;\n",
+        "    #[sabi(last_prefix_field)]\n    fn set_joint_targets(&mut self, robot: RobotId, targets: RSlice<'_, f64>) -> RResult<(), HostError>;\n\n    \
+         /// A host call added in a later patch release.\n    fn added_later(&self) -> u32 {\n        0\n    }\n",
+    );
+    let patched = api.join("Cargo.toml");
+    let text = std::fs::read_to_string(&patched).unwrap().replacen("version = \"0.1.0\"", "version = \"0.1.1\"", 1);
+    std::fs::write(&patched, text).unwrap();
+    let dir = scaffold_and_build("newer-patch", Some(&api));
+    let e = entry_for(&dir, "newer-patch");
+    assert_eq!(e["status"], "loaded", "{e}");
+    assert_eq!(e["api_version"], "0.1.1");
+    let report = drive(&dir, "newer-patch");
+    assert_eq!(controller(&report, "mine")["report"]["steps"], 30);
+}
