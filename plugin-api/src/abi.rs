@@ -378,7 +378,11 @@ pub trait HostApi {
     /// Only robots assigned to the caller may be driven; NaN, infinite or
     /// out-of-limit values are refused and the previous targets are kept.
     #[sabi(last_prefix_field)]
-    fn set_joint_targets(&mut self, robot: RobotId, targets: RSlice<'_, f64>) -> RResult<(), HostError>;
+    fn set_joint_targets(
+        &mut self,
+        robot: RobotId,
+        targets: RSlice<'_, f64>,
+    ) -> RResult<(), HostError>;
 }
 
 /// A borrowed host API object, as passed to each plugin message.

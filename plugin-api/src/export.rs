@@ -16,8 +16,8 @@ use abi_stable::{
 };
 
 use crate::abi::{
-    Budget, HostRef, InstanceConfig, LogLevel, LogSink, PlanOutcome, PluginInfo,
-    PluginInstance, PluginInstanceBox, PluginModule, PluginModuleRef,
+    Budget, HostRef, InstanceConfig, LogLevel, LogSink, PlanOutcome, PluginInfo, PluginInstance,
+    PluginInstanceBox, PluginModule, PluginModuleRef,
 };
 use crate::sdk::{CreateContext, Host, Parameters, Plugin, PluginError};
 
@@ -146,9 +146,9 @@ struct HostLogger;
 
 impl log::Log for HostLogger {
     fn enabled(&self, metadata: &log::Metadata<'_>) -> bool {
-        LOG_SINK
-            .get()
-            .is_some_and(|sink| LogLevel::from_filter(metadata.level().to_level_filter()) <= sink.max_level)
+        LOG_SINK.get().is_some_and(|sink| {
+            LogLevel::from_filter(metadata.level().to_level_filter()) <= sink.max_level
+        })
     }
 
     fn log(&self, record: &log::Record<'_>) {
@@ -156,7 +156,11 @@ impl log::Log for HostLogger {
             let level = LogLevel::from_filter(record.level().to_level_filter());
             if level <= sink.max_level {
                 let text = record.args().to_string();
-                (sink.log)(level, RStr::from_str(record.target()), RStr::from_str(&text));
+                (sink.log)(
+                    level,
+                    RStr::from_str(record.target()),
+                    RStr::from_str(&text),
+                );
             }
         }
     }
@@ -227,14 +231,17 @@ impl<P: Plugin> Adapter<P> {
 
 impl<P: Plugin> PluginInstance for Adapter<P> {
     fn scene_loaded(&mut self, mut host: HostRef<'_>) -> RResult<(), RString> {
-        self.call("scene_loaded", |p| p.scene_loaded(&mut Host::new(&mut host)))
+        self.call("scene_loaded", |p| {
+            p.scene_loaded(&mut Host::new(&mut host))
+        })
     }
 
     fn start(&mut self, mut host: HostRef<'_>, _budget: Budget) -> RResult<PlanOutcome, RString> {
-        self.call("start", |p| p.start(&mut Host::new(&mut host))).map(|outcome| PlanOutcome {
-            status: outcome.status,
-            message: outcome.message.into(),
-        })
+        self.call("start", |p| p.start(&mut Host::new(&mut host)))
+            .map(|outcome| PlanOutcome {
+                status: outcome.status,
+                message: outcome.message.into(),
+            })
     }
 
     fn step(&mut self, mut host: HostRef<'_>) -> RResult<(), RString> {

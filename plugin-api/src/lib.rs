@@ -78,7 +78,10 @@ macro_rules! export_plugin {
             unsafe {
                 $crate::export::abi_stable::library::LibHeader::from_constructor::<
                     $crate::abi::PluginModuleRef,
-                >(load, $crate::export::abi_stable::library::CheckTypeLayout::Yes)
+                >(
+                    load,
+                    $crate::export::abi_stable::library::CheckTypeLayout::Yes,
+                )
             }
         };
     };
@@ -92,6 +95,9 @@ mod tests {
     fn exported_symbol_matches_abi_stable_loader_name() {
         let source = include_str!("lib.rs");
         let quoted = format!("\"{}\"", abi_stable::library::ROOT_MODULE_LOADER_NAME);
-        assert!(source.contains(&quoted), "export_plugin! must export {quoted}");
+        assert!(
+            source.contains(&quoted),
+            "export_plugin! must export {quoted}"
+        );
     }
 }

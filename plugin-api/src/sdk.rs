@@ -115,7 +115,13 @@ impl Manifest {
 
     /// Declares an integer parameter with its default and allowed range.
     pub fn integer(self, name: &str, doc: &str, default: i64, min: i64, max: i64) -> Self {
-        self.param(name, doc, ParamValue::Integer(default), min as f64, max as f64)
+        self.param(
+            name,
+            doc,
+            ParamValue::Integer(default),
+            min as f64,
+            max as f64,
+        )
     }
 
     /// Declares a boolean parameter.
@@ -169,7 +175,11 @@ impl Parameters {
             .iter()
             .find(|(key, _)| key == name)
             .map(|(_, value)| value)
-            .ok_or_else(|| PluginError(format!("parameter `{name}` is not declared in the manifest")))
+            .ok_or_else(|| {
+                PluginError(format!(
+                    "parameter `{name}` is not declared in the manifest"
+                ))
+            })
     }
 
     fn wrong_type(name: &str, wanted: &str, found: &ParamValue) -> PluginError {
@@ -315,7 +325,9 @@ impl<'a, 'h> Host<'a, 'h> {
 
     /// The world pose of an object at simulation time `time`.
     pub fn object_pose(&self, object: ObjectRef, time: f64) -> Result<Isometry3<f64>, HostError> {
-        Ok(pose_to_isometry(self.api.object_pose(object, time).into_result()?))
+        Ok(pose_to_isometry(
+            self.api.object_pose(object, time).into_result()?,
+        ))
     }
 
     /// The pose on a path at arc-length fraction `s` in [0, 1].
@@ -336,24 +348,36 @@ impl<'a, 'h> Host<'a, 'h> {
 
     /// Writes the current joint positions into `out` (allocation-free).
     pub fn joint_positions(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {
-        Ok(self.api.joint_positions(robot, RSliceMut::from_mut_slice(out)).into_result()?)
+        Ok(self
+            .api
+            .joint_positions(robot, RSliceMut::from_mut_slice(out))
+            .into_result()?)
     }
 
     /// Writes the current joint velocities into `out` (allocation-free).
     pub fn joint_velocities(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {
-        Ok(self.api.joint_velocities(robot, RSliceMut::from_mut_slice(out)).into_result()?)
+        Ok(self
+            .api
+            .joint_velocities(robot, RSliceMut::from_mut_slice(out))
+            .into_result()?)
     }
 
     /// Writes the current joint position targets into `out`.
     pub fn joint_targets(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {
-        Ok(self.api.joint_targets(robot, RSliceMut::from_mut_slice(out)).into_result()?)
+        Ok(self
+            .api
+            .joint_targets(robot, RSliceMut::from_mut_slice(out))
+            .into_result()?)
     }
 
     /// Sets the joint position targets of one of this instance's robots.
     /// NaN, infinite or out-of-limit values are refused (the previous targets
     /// stay) with an error naming the joint.
     pub fn set_joint_targets(&mut self, robot: RobotId, targets: &[f64]) -> Result<(), HostError> {
-        Ok(self.api.set_joint_targets(robot, RSlice::from_slice(targets)).into_result()?)
+        Ok(self
+            .api
+            .set_joint_targets(robot, RSlice::from_slice(targets))
+            .into_result()?)
     }
 }
 

@@ -9,20 +9,30 @@ use std::process::{Command, Output};
 
 /// The repository's root folder.
 pub fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ has a parent").to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ has a parent")
+        .to_path_buf()
 }
 
 /// The cargo profile folder the tests run from (`target/debug`).
 pub fn profile_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("the test binary has a path");
     // target/debug/deps/<test> → target/debug
-    exe.parent().and_then(Path::parent).expect("test binaries live in target/<profile>/deps").to_path_buf()
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("test binaries live in target/<profile>/deps")
+        .to_path_buf()
 }
 
 /// The `gantry` binary built by `cargo build --workspace`.
 pub fn gantry_exe() -> PathBuf {
     let exe = profile_dir().join(format!("gantry{}", std::env::consts::EXE_SUFFIX));
-    assert!(exe.is_file(), "{} is missing: run `cargo build --workspace` before `cargo test`", exe.display());
+    assert!(
+        exe.is_file(),
+        "{} is missing: run `cargo build --workspace` before `cargo test`",
+        exe.display()
+    );
     exe
 }
 
@@ -35,7 +45,11 @@ pub fn library_file_name(crate_name: &str) -> String {
 /// A workspace plugin library, asserting it was built.
 pub fn workspace_plugin(crate_name: &str) -> PathBuf {
     let path = profile_dir().join(library_file_name(crate_name));
-    assert!(path.is_file(), "{} is missing: run `cargo build --workspace` before `cargo test`", path.display());
+    assert!(
+        path.is_file(),
+        "{} is missing: run `cargo build --workspace` before `cargo test`",
+        path.display()
+    );
     path
 }
 
@@ -93,12 +107,25 @@ pub fn write_scene(dir: &Path, name: &str, body: &str) -> PathBuf {
 pub fn run_scene(scene: &Path, extra: &[&str]) -> (Run, serde_json::Value) {
     let report = scene.with_extension("report.json");
     let _ = std::fs::remove_file(&report);
-    let mut args = vec!["run", scene.to_str().expect("utf-8 path"), "--report", report.to_str().expect("utf-8 path")];
+    let mut args = vec![
+        "run",
+        scene.to_str().expect("utf-8 path"),
+        "--report",
+        report.to_str().expect("utf-8 path"),
+    ];
     args.extend_from_slice(extra);
     let run = gantry(&args);
-    let text = std::fs::read_to_string(&report)
-        .unwrap_or_else(|e| panic!("no report at {} ({e}); stderr:\n{}", report.display(), run.stderr));
-    (run, serde_json::from_str(&text).expect("the report is JSON"))
+    let text = std::fs::read_to_string(&report).unwrap_or_else(|e| {
+        panic!(
+            "no report at {} ({e}); stderr:\n{}",
+            report.display(),
+            run.stderr
+        )
+    });
+    (
+        run,
+        serde_json::from_str(&text).expect("the report is JSON"),
+    )
 }
 
 /// The controller named `name` in a run report.

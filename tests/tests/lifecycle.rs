@@ -48,7 +48,10 @@ fn a_fault_in_any_message_disables_only_that_plugin() {
             let params = format!("fail_in = \"{phase}\"\nfault = \"{fault}\"\nat_step = 10");
             let path = write_scene(&dir, &format!("{phase}-{fault}.toml"), &scene(&params));
             let (run, report) = run_scene(&path, &[]);
-            let context = format!("{phase}/{fault}: stdout:\n{}\nstderr:\n{}", run.stdout, run.stderr);
+            let context = format!(
+                "{phase}/{fault}: stdout:\n{}\nstderr:\n{}",
+                run.stdout, run.stderr
+            );
             assert_eq!(run.code, 1, "{context}");
             assert_eq!(report["outcome"], "plugin_failed", "{context}");
             // The run went to the end and the healthy plugin kept stepping.
@@ -60,12 +63,28 @@ fn a_fault_in_any_message_disables_only_that_plugin() {
             let failure = &controller(&report, "faulty")["failure"];
             assert_eq!(failure["phase"], phase, "{context}");
             let message = failure["message"].as_str().unwrap();
-            assert!(message.contains("plugin `probe` (instance `faulty`)"), "{context}: {message}");
-            let verb = if fault == "panic" { "panicked in" } else { "failed in" };
-            assert!(message.contains(&format!("{verb} `{phase}`")), "{context}: {message}");
-            assert!(message.contains(&format!("injected in {phase}")), "{context}: {message}");
+            assert!(
+                message.contains("plugin `probe` (instance `faulty`)"),
+                "{context}: {message}"
+            );
+            let verb = if fault == "panic" {
+                "panicked in"
+            } else {
+                "failed in"
+            };
+            assert!(
+                message.contains(&format!("{verb} `{phase}`")),
+                "{context}: {message}"
+            );
+            assert!(
+                message.contains(&format!("injected in {phase}")),
+                "{context}: {message}"
+            );
             if fault == "panic" {
-                assert!(message.contains("src/lib.rs:"), "a panic names its location: {message}");
+                assert!(
+                    message.contains("src/lib.rs:"),
+                    "a panic names its location: {message}"
+                );
             }
             if phase == "step" {
                 assert_eq!(failure["step"], 10, "{context}");
@@ -110,9 +129,16 @@ fn a_planner_without_a_solution_exits_1_and_its_robots_hold() {
     assert_eq!(report["outcome"], "no_solution");
     let faulty = controller(&report, "faulty");
     assert_eq!(faulty["status"], "infeasible");
-    assert_eq!(faulty["report"]["steps"], 0, "a planner with no plan is not stepped");
+    assert_eq!(
+        faulty["report"]["steps"], 0,
+        "a planner with no plan is not stepped"
+    );
     assert!(faulty["failure"].is_null());
-    let path = write_scene(&dir, "approximate.toml", &scene("status = \"approximate_solution\""));
+    let path = write_scene(
+        &dir,
+        "approximate.toml",
+        &scene("status = \"approximate_solution\""),
+    );
     let (run, report) = run_scene(&path, &[]);
     assert_eq!(run.code, 0, "an approximate solution is a solution");
     assert_eq!(controller(&report, "faulty")["report"]["steps"], 50);
@@ -126,7 +152,9 @@ fn same_seed_same_report_bit_for_bit() {
         .iter()
         .map(|n| {
             let path = dir.join(format!("{n}.toml"));
-            let text = std::fs::read_to_string(&demo).unwrap().replace("robots/", "@ROBOTS@/");
+            let text = std::fs::read_to_string(&demo)
+                .unwrap()
+                .replace("robots/", "@ROBOTS@/");
             write_scene(&dir, &format!("{n}.toml"), &text);
             path
         })
@@ -141,9 +169,17 @@ fn same_seed_same_report_bit_for_bit() {
         serde_json::to_string(&r).unwrap()
     };
     assert_eq!(strip(a.clone()), strip(b), "same seed, same report");
-    assert_ne!(a["controllers"][0]["seed"], c["controllers"][0]["seed"], "the seed reaches the plugins");
+    assert_ne!(
+        a["controllers"][0]["seed"], c["controllers"][0]["seed"],
+        "the seed reaches the plugins"
+    );
     // Step order: priority first (sine_fast has -1), then scene order.
-    let order: Vec<&str> = a["controllers"].as_array().unwrap().iter().map(|c| c["name"].as_str().unwrap()).collect();
+    let order: Vec<&str> = a["controllers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
     assert_eq!(order, ["sine_fast", "sine_pair", "watcher"]);
 }
 
@@ -153,18 +189,29 @@ fn plugin_log_records_reach_the_host_logger() {
     let path = write_scene(&dir, "log.toml", &scene("log = \"hello from the probe\""));
     let (run, _) = run_scene(&path, &[]);
     assert_eq!(run.code, 0, "{}", run.stderr);
-    assert!(run.stderr.contains("gantry_fixture_probe] hello from the probe"), "{}", run.stderr);
+    assert!(
+        run.stderr
+            .contains("gantry_fixture_probe] hello from the probe"),
+        "{}",
+        run.stderr
+    );
 }
 
 #[test]
 fn the_host_ends_offline_planning_at_the_budget() {
     let dir = scratch_dir("lifecycle-budget");
-    let text = scene("wait_for_budget = true").replace("planning_budget = 1.0", "planning_budget = 0.2");
+    let text =
+        scene("wait_for_budget = true").replace("planning_budget = 1.0", "planning_budget = 0.2");
     let path = write_scene(&dir, "budget.toml", &text);
     let started = std::time::Instant::now();
     let (run, report) = run_scene(&path, &["--timing"]);
     assert_eq!(run.code, 0, "{}", run.stderr);
-    let spent = report["timing"]["controllers"][0]["start_s"].as_f64().unwrap();
-    assert!((0.2..1.0).contains(&spent), "start ran {spent} s for a 0.2 s budget");
+    let spent = report["timing"]["controllers"][0]["start_s"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (0.2..1.0).contains(&spent),
+        "start ran {spent} s for a 0.2 s budget"
+    );
     assert!(started.elapsed().as_secs_f64() < 10.0);
 }

@@ -10,7 +10,10 @@ use gantry_tests::{gantry, library_file_name, repo_root, scratch_dir, workspace_
 /// Rust's own `libstd` shared library: a real, loadable library that is not
 /// a Gantry plugin.
 fn a_non_plugin_library() -> PathBuf {
-    let output = Command::new("rustc").args(["--print", "target-libdir"]).output().expect("rustc runs");
+    let output = Command::new("rustc")
+        .args(["--print", "target-libdir"])
+        .output()
+        .expect("rustc runs");
     let dir = PathBuf::from(String::from_utf8(output.stdout).unwrap().trim());
     std::fs::read_dir(&dir)
         .unwrap()
@@ -18,16 +21,26 @@ fn a_non_plugin_library() -> PathBuf {
         .map(|e| e.path())
         .find(|p| {
             let name = p.file_name().unwrap().to_string_lossy();
-            name.starts_with(std::env::consts::DLL_PREFIX) && name.contains("std-") && name.ends_with(std::env::consts::DLL_SUFFIX)
+            name.starts_with(std::env::consts::DLL_PREFIX)
+                && name.contains("std-")
+                && name.ends_with(std::env::consts::DLL_SUFFIX)
         })
         .unwrap_or_else(|| panic!("no libstd shared library in {}", dir.display()))
 }
 
-fn bad_plugin_dir() -> PathBuf {
-    let dir = scratch_dir("loading-bad");
-    std::fs::write(dir.join(library_file_name("garbage")), b"\x7fELF but not really, just bytes").unwrap();
+fn bad_plugin_dir(label: &str) -> PathBuf {
+    let dir = scratch_dir(&format!("loading-bad-{label}"));
+    std::fs::write(
+        dir.join(library_file_name("garbage")),
+        b"\x7fELF but not really, just bytes",
+    )
+    .unwrap();
     std::fs::write(dir.join(library_file_name("empty")), b"").unwrap();
-    std::fs::copy(a_non_plugin_library(), dir.join(library_file_name("not_a_plugin"))).unwrap();
+    std::fs::copy(
+        a_non_plugin_library(),
+        dir.join(library_file_name("not_a_plugin")),
+    )
+    .unwrap();
     std::fs::write(dir.join("README.txt"), "not a library name: ignored").unwrap();
     dir
 }
@@ -40,11 +53,14 @@ fn entry<'a>(list: &'a [serde_json::Value], path_end: &str) -> &'a serde_json::V
 
 #[test]
 fn plugins_lists_every_library_with_its_status() {
-    let dir = bad_plugin_dir();
+    let dir = bad_plugin_dir("list");
     let run = gantry(&["plugins", "--json", "--plugin-dir", dir.to_str().unwrap()]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     let list: Vec<serde_json::Value> = serde_json::from_str(&run.stdout).expect("JSON array");
-    for (crate_name, plugin) in [("gantry-plugin-sine", "sine"), ("gantry-fixture-probe", "probe")] {
+    for (crate_name, plugin) in [
+        ("gantry-plugin-sine", "sine"),
+        ("gantry-fixture-probe", "probe"),
+    ] {
         let path = workspace_plugin(crate_name);
         let e = entry(&list, &path.file_name().unwrap().to_string_lossy());
         assert_eq!(e["name"], plugin);
@@ -63,19 +79,31 @@ fn plugins_lists_every_library_with_its_status() {
         assert_eq!(e["name"], e["path"], "a non-plugin is named by its path");
         let error = e["error"].as_str().unwrap();
         assert!(error.contains(reason), "{file}: {error}");
-        assert!(error.lines().count() <= 2 && error.len() < 600, "{file}: one short paragraph: {error}");
+        assert!(
+            error.lines().count() <= 2 && error.len() < 600,
+            "{file}: one short paragraph: {error}"
+        );
     }
     assert!(!run.stdout.contains("README.txt"));
 }
 
 #[test]
 fn bad_libraries_do_not_stop_a_run() {
-    let dir = bad_plugin_dir();
+    let dir = bad_plugin_dir("run");
     let demo = repo_root().join("scenes/demo.toml");
-    let run = gantry(&["run", demo.to_str().unwrap(), "--plugin-dir", dir.to_str().unwrap()]);
+    let run = gantry(&[
+        "run",
+        demo.to_str().unwrap(),
+        "--plugin-dir",
+        dir.to_str().unwrap(),
+    ]);
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
     assert!(run.stdout.contains("outcome: success"));
-    assert!(run.stderr.contains("is not a Gantry plugin"), "load failures are reported: {}", run.stderr);
+    assert!(
+        run.stderr.contains("is not a Gantry plugin"),
+        "load failures are reported: {}",
+        run.stderr
+    );
 }
 
 #[test]
@@ -101,6 +129,15 @@ fn a_scene_naming_a_missing_plugin_is_bad_input() {
     );
     let run = gantry(&["run", scene.to_str().unwrap()]);
     assert_eq!(run.code, 2);
-    assert!(run.stderr.contains("missing.toml:6:8: controller `c` uses plugin `nonesuch`"), "{}", run.stderr);
-    assert!(run.stderr.contains("probe, sine") || run.stderr.contains("sine, probe"), "{}", run.stderr);
+    assert!(
+        run.stderr
+            .contains("missing.toml:6:8: controller `c` uses plugin `nonesuch`"),
+        "{}",
+        run.stderr
+    );
+    assert!(
+        run.stderr.contains("probe, sine") || run.stderr.contains("sine, probe"),
+        "{}",
+        run.stderr
+    );
 }

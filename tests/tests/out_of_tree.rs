@@ -12,7 +12,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Mutex;
 
-use gantry_tests::{controller, gantry, library_file_name, profile_dir, repo_root, run_scene, scratch_dir, write_scene};
+use gantry_tests::{
+    controller, gantry, library_file_name, profile_dir, repo_root, run_scene, scratch_dir,
+    write_scene,
+};
 
 static BUILD_LOCK: Mutex<()> = Mutex::new(());
 
@@ -41,7 +44,11 @@ fn scaffold_and_build(name: &str, api: Option<&Path>) -> PathBuf {
         .env("CARGO_TARGET_DIR", fixture_target())
         .output()
         .expect("cargo runs");
-    assert!(output.status.success(), "building {name} failed:\n{}", String::from_utf8_lossy(&output.stderr));
+    assert!(
+        output.status.success(),
+        "building {name} failed:\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     let built = fixture_target().join("debug").join(library_file_name(name));
     let alone = root.join("lib");
     std::fs::create_dir_all(&alone).unwrap();
@@ -61,7 +68,10 @@ fn changed_api(label: &str, file: &str, from: &str, to: &str) -> PathBuf {
     }
     let target = dir.join(file);
     let text = std::fs::read_to_string(&target).unwrap();
-    assert!(text.contains(from), "{file} no longer contains {from:?}; update this test");
+    assert!(
+        text.contains(from),
+        "{file} no longer contains {from:?}; update this test"
+    );
     std::fs::write(&target, text.replacen(from, to, 1)).unwrap();
     dir
 }
@@ -107,13 +117,21 @@ fn a_scaffolded_plugin_builds_out_of_tree_loads_and_drives_a_robot() {
 
 #[test]
 fn a_plugin_built_against_another_minor_version_is_refused() {
-    let api = changed_api("0.2", "Cargo.toml", "version = \"0.1.0\"", "version = \"0.2.0\"");
+    let api = changed_api(
+        "0.2",
+        "Cargo.toml",
+        "version = \"0.1.0\"",
+        "version = \"0.2.0\"",
+    );
     let dir = scaffold_and_build("stale-version", Some(&api));
     let e = entry_for(&dir, "stale-version");
     assert_eq!(e["status"], "error");
     assert_eq!(e["api_version"], "0.2.0");
     let error = e["error"].as_str().unwrap();
-    assert!(error.contains("built against gantry-plugin-api 0.2.0") && error.contains("0.1.0"), "{error}");
+    assert!(
+        error.contains("built against gantry-plugin-api 0.2.0") && error.contains("0.1.0"),
+        "{error}"
+    );
     assert!(error.len() < 400, "short: {error}");
 }
 
@@ -129,8 +147,15 @@ fn a_plugin_built_against_a_changed_layout_is_refused_briefly() {
     let e = entry_for(&dir, "changed-layout");
     assert_eq!(e["status"], "error");
     let error = e["error"].as_str().unwrap();
-    assert!(error.contains("incompatible gantry-plugin-api (the ABI layouts differ)"), "{error}");
-    assert!(error.len() < 1500, "the last lines of abi_stable's report, not all of it: {} chars", error.len());
+    assert!(
+        error.contains("incompatible gantry-plugin-api (the ABI layouts differ)"),
+        "{error}"
+    );
+    assert!(
+        error.len() < 1500,
+        "the last lines of abi_stable's report, not all of it: {} chars",
+        error.len()
+    );
 }
 
 #[test]
@@ -143,7 +168,11 @@ fn a_plugin_built_against_an_extended_api_still_loads() {
          /// A host call added in a later patch release.\n    fn added_later(&self) -> u32 {\n        0\n    }\n",
     );
     let patched = api.join("Cargo.toml");
-    let text = std::fs::read_to_string(&patched).unwrap().replacen("version = \"0.1.0\"", "version = \"0.1.1\"", 1);
+    let text = std::fs::read_to_string(&patched).unwrap().replacen(
+        "version = \"0.1.0\"",
+        "version = \"0.1.1\"",
+        1,
+    );
     std::fs::write(&patched, text).unwrap();
     let dir = scaffold_and_build("newer-patch", Some(&api));
     let e = entry_for(&dir, "newer-patch");

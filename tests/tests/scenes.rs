@@ -7,10 +7,14 @@ const ROBOT: &str = "[[robot]]\nname = \"arm\"\nurdf = \"@ROBOTS@/planar3.urdf\"
 
 /// Checks `body` and returns the error text (asserting exit code 2).
 fn refused(name: &str, body: &str) -> String {
-    let dir = scratch_dir("scenes-bad");
+    let dir = scratch_dir(&format!("scenes-bad-{name}"));
     let scene = write_scene(&dir, name, body);
     let run = gantry(&["check", scene.to_str().unwrap()]);
-    assert_eq!(run.code, 2, "{name} should be refused; stdout: {}", run.stdout);
+    assert_eq!(
+        run.code, 2,
+        "{name} should be refused; stdout: {}",
+        run.stdout
+    );
     run.stderr
 }
 
@@ -36,7 +40,10 @@ fn every_shipped_scene_checks_out() {
 #[test]
 fn a_typo_is_reported_with_line_and_column() {
     let e = refused("typo.toml", &format!("{ROBOT}positon = [0, 0, 0]\n"));
-    assert!(e.contains("typo.toml:1:1") || e.contains("typo.toml:4:1"), "{e}");
+    assert!(
+        e.contains("typo.toml:1:1") || e.contains("typo.toml:4:1"),
+        "{e}"
+    );
     assert!(e.contains("unknown field `positon`"), "{e}");
 }
 
@@ -44,7 +51,10 @@ fn a_typo_is_reported_with_line_and_column() {
 fn a_wrong_type_is_reported_with_line_and_column() {
     let e = refused("type.toml", "[simulation]\ndt = \"fast\"\n");
     assert!(e.contains("type.toml:2:6"), "{e}");
-    assert!(e.contains("invalid type: string \"fast\", expected f64"), "{e}");
+    assert!(
+        e.contains("invalid type: string \"fast\", expected f64"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -115,15 +125,30 @@ fn a_bad_urdf_names_the_file_and_element() {
          <child link=\"ghost\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"1\"/></joint></robot>",
     )
     .unwrap();
-    std::fs::write(dir.join("not-xml.urdf"), "<robot name=\"r\"><link name=\"a\">").unwrap();
+    std::fs::write(
+        dir.join("not-xml.urdf"),
+        "<robot name=\"r\"><link name=\"a\">",
+    )
+    .unwrap();
     for (file, expected) in [
-        ("broken.urdf", "<joint name=\"j\"> refers to link `ghost`, which is not defined"),
+        (
+            "broken.urdf",
+            "<joint name=\"j\"> refers to link `ghost`, which is not defined",
+        ),
         ("not-xml.urdf", "not a valid URDF"),
     ] {
-        let scene = write_scene(&dir, "scene.toml", &format!("[[robot]]\nname = \"r\"\nurdf = \"{file}\"\n"));
+        let scene = write_scene(
+            &dir,
+            "scene.toml",
+            &format!("[[robot]]\nname = \"r\"\nurdf = \"{file}\"\n"),
+        );
         let run = gantry(&["check", scene.to_str().unwrap()]);
         assert_eq!(run.code, 2);
-        assert!(run.stderr.contains(file) && run.stderr.contains(expected), "{file}: {}", run.stderr);
+        assert!(
+            run.stderr.contains(file) && run.stderr.contains(expected),
+            "{file}: {}",
+            run.stderr
+        );
     }
 }
 
@@ -137,5 +162,10 @@ fn bad_parameters_are_refused_before_anything_runs() {
     let run = gantry(&["run", scene.to_str().unwrap()]);
     assert_eq!(run.code, 2);
     assert!(run.stderr.contains("params.toml:"), "{}", run.stderr);
-    assert!(run.stderr.contains("parameter `amplitude` = 99 is outside its range [0, 10]"), "{}", run.stderr);
+    assert!(
+        run.stderr
+            .contains("parameter `amplitude` = 99 is outside its range [0, 10]"),
+        "{}",
+        run.stderr
+    );
 }

@@ -39,10 +39,9 @@ pub struct BenchArgs {
 
 /// Runs both benchmarks and prints their figures.
 pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
-    let scene_path = args
-        .scene
-        .clone()
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/bench/startup.toml"));
+    let scene_path = args.scene.clone().unwrap_or_else(|| {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/bench/startup.toml")
+    });
     if args.calls == 0 || args.runs == 0 {
         bail!("--calls and --runs must be positive");
     }
@@ -55,22 +54,34 @@ fn message_overhead(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
     let scene = load_scene(scene_path)?;
     let mut session = Session::new(scene, &registry, &SessionOptions::default())?;
     let Some(index) = session.instances.iter().position(|i| i.plugin == "probe") else {
-        bail!("the bench scene {} needs a controller using the `probe` plugin", scene_path.display());
+        bail!(
+            "the bench scene {} needs a controller using the `probe` plugin",
+            scene_path.display()
+        );
     };
     session.prepare();
     let cancel = std::sync::atomic::AtomicBool::new(false);
-    let Session { world, instances, .. } = &mut session;
+    let Session {
+        world, instances, ..
+    } = &mut session;
     let instance = &mut instances[index];
-    let mut ctx = CallContext { world, cancel: &cancel };
-    println!("host→plugin message overhead (probe plugin, {} calls each):", args.calls);
-    let mut measure = |label: &str, send: &mut dyn FnMut(&mut crate::plugins::Instance, &mut CallContext<'_>)| {
-        let started = Instant::now();
-        for _ in 0..args.calls {
-            send(instance, &mut ctx);
-        }
-        let ns = started.elapsed().as_secs_f64() * 1e9 / args.calls as f64;
-        println!("  {label:<14} {ns:8.1} ns/call");
+    let mut ctx = CallContext {
+        world,
+        cancel: &cancel,
     };
+    println!(
+        "host→plugin message overhead (probe plugin, {} calls each):",
+        args.calls
+    );
+    let mut measure =
+        |label: &str, send: &mut dyn FnMut(&mut crate::plugins::Instance, &mut CallContext<'_>)| {
+            let started = Instant::now();
+            for _ in 0..args.calls {
+                send(instance, &mut ctx);
+            }
+            let ns = started.elapsed().as_secs_f64() * 1e9 / args.calls as f64;
+            println!("  {label:<14} {ns:8.1} ns/call");
+        };
     let far = Instant::now() + std::time::Duration::from_secs(3600);
     measure("step (bare)", &mut |i, c| {
         i.send_step(c, far);
@@ -84,7 +95,10 @@ fn message_overhead(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
     measure("scene_loaded", &mut |i, c| i.scene_loaded(c));
     measure("end", &mut |i, c| i.end(c));
     if let Some(failure) = &instance.failure {
-        bail!("the probe plugin failed during the benchmark: {}", failure.message);
+        bail!(
+            "the probe plugin failed during the benchmark: {}",
+            failure.message
+        );
     }
     Ok(())
 }
@@ -95,7 +109,10 @@ fn startup(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
     let mut times = Vec::with_capacity(args.runs);
     for _ in 0..args.runs {
         let mut command = Command::new(&exe);
-        command.args(["--quiet", "run"]).arg(scene_path).args(["--duration", "0"]);
+        command
+            .args(["--quiet", "run"])
+            .arg(scene_path)
+            .args(["--duration", "0"]);
         for dir in &args.dirs.dirs {
             command.arg("--plugin-dir").arg(dir);
         }

@@ -29,7 +29,10 @@ fn camel_case(name: &str) -> String {
         .filter(|part| !part.is_empty())
         .map(|part| {
             let mut chars = part.chars();
-            chars.next().map(|c| c.to_ascii_uppercase().to_string() + chars.as_str()).unwrap_or_default()
+            chars
+                .next()
+                .map(|c| c.to_ascii_uppercase().to_string() + chars.as_str())
+                .unwrap_or_default()
         })
         .collect()
 }
@@ -49,11 +52,17 @@ fn plugin_source(name: &str) -> anyhow::Result<String> {
 fn api_dependency(api_path: Option<&Path>) -> anyhow::Result<String> {
     let built_from = Path::new(env!("CARGO_MANIFEST_DIR")).join("../plugin-api");
     let path = match api_path {
-        Some(p) => Some(p.canonicalize().with_context(|| format!("--api-path {} does not exist", p.display()))?),
+        Some(p) => Some(
+            p.canonicalize()
+                .with_context(|| format!("--api-path {} does not exist", p.display()))?,
+        ),
         None => built_from.canonicalize().ok(),
     };
     Ok(match path {
-        Some(p) => format!("gantry-plugin-api = {{ path = {:?} }}", p.display().to_string()),
+        Some(p) => format!(
+            "gantry-plugin-api = {{ path = {:?} }}",
+            p.display().to_string()
+        ),
         None => format!("gantry-plugin-api = \"{}\"", gantry_plugin_api::API_VERSION),
     })
 }
@@ -62,15 +71,23 @@ fn api_dependency(api_path: Option<&Path>) -> anyhow::Result<String> {
 pub fn scaffold(args: &NewPluginArgs) -> anyhow::Result<()> {
     let name = &args.name;
     let valid = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
-        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
     if !valid {
-        bail!("plugin name `{name}` must start with a letter and hold only letters, digits, `_` and `-`");
+        bail!(
+            "plugin name `{name}` must start with a letter and hold only letters, digits, `_` and `-`"
+        );
     }
     let root = args.dir.join(name);
     if root.exists() {
-        bail!("{} already exists; choose another name or --dir", root.display());
+        bail!(
+            "{} already exists; choose another name or --dir",
+            root.display()
+        );
     }
-    std::fs::create_dir_all(root.join("src")).with_context(|| format!("cannot create {}", root.display()))?;
+    std::fs::create_dir_all(root.join("src"))
+        .with_context(|| format!("cannot create {}", root.display()))?;
     let manifest = format!(
         "[package]\nname = \"{name}\"\nversion = \"0.1.0\"\nedition = \"2024\"\npublish = false\n\n\
          [lib]\ncrate-type = [\"cdylib\"]\n\n[dependencies]\n{}\n\n\
@@ -91,14 +108,18 @@ pub fn scaffold(args: &NewPluginArgs) -> anyhow::Result<()> {
          `plugin = \"{name}\"`.\n"
     );
     let write = |file: &str, text: &str| {
-        std::fs::write(root.join(file), text).with_context(|| format!("cannot write {}", root.join(file).display()))
+        std::fs::write(root.join(file), text)
+            .with_context(|| format!("cannot write {}", root.join(file).display()))
     };
     write("Cargo.toml", &manifest)?;
     write("src/lib.rs", &plugin_source(name)?)?;
     write("README.md", &readme)?;
     println!("created plugin crate {}", root.display());
     println!("build it:  cd {} && cargo build --release", root.display());
-    println!("load it:   gantry run SCENE.toml --plugin-dir {}", root.join("target/release").display());
+    println!(
+        "load it:   gantry run SCENE.toml --plugin-dir {}",
+        root.join("target/release").display()
+    );
     Ok(())
 }
 

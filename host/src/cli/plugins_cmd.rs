@@ -53,7 +53,10 @@ fn entries(registry: &PluginRegistry) -> Vec<Entry> {
         entries.push((
             1,
             Entry {
-                name: failure.name.clone().unwrap_or_else(|| failure.path.display().to_string()),
+                name: failure
+                    .name
+                    .clone()
+                    .unwrap_or_else(|| failure.path.display().to_string()),
                 version: None,
                 api_version: failure.api_version.clone(),
                 path: failure.path.display().to_string(),
@@ -77,7 +80,15 @@ pub fn list(dirs: &PluginDirs, json: bool) -> anyhow::Result<i32> {
         println!("{}", serde_json::to_string_pretty(&entries)?);
         return Ok(0);
     }
-    println!("plugin directories: {}", registry.dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", "));
+    println!(
+        "plugin directories: {}",
+        registry
+            .dirs
+            .iter()
+            .map(|d| d.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     for e in &entries {
         match &e.error {
             None => println!(

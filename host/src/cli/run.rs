@@ -58,7 +58,11 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
     });
     session.prepare();
     let total = session.total_steps();
-    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(total)
+    };
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {elapsed} elapsed, ETA {eta}")
             .expect("the progress template is valid"),
@@ -77,7 +81,8 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
     }
     if let Some(path) = &args.report {
         let text = serde_json::to_string_pretty(&report)?;
-        std::fs::write(path, text + "\n").with_context(|| format!("cannot write the report to {}", path.display()))?;
+        std::fs::write(path, text + "\n")
+            .with_context(|| format!("cannot write the report to {}", path.display()))?;
     }
     Ok(report.outcome.exit_code())
 }
@@ -96,7 +101,10 @@ fn print_summary(report: &RunReport, timing: &TimingReport) {
         let result = match (&c.failure, c.rejected_targets) {
             (Some(f), _) => format!("FAILED in {}: {}", f.phase, f.message),
             (None, 0) => "ok".to_owned(),
-            (None, n) => format!("ok ({n} target writes refused: {})", c.first_rejection.as_deref().unwrap_or("")),
+            (None, n) => format!(
+                "ok ({n} target writes refused: {})",
+                c.first_rejection.as_deref().unwrap_or("")
+            ),
         };
         println!(
             "{:<18} {:<10} {:<24} {:<22} {:>6.1}/{:<6.1}µs  {}",
@@ -109,5 +117,11 @@ fn print_summary(report: &RunReport, timing: &TimingReport) {
             result
         );
     }
-    println!("outcome: {}", serde_json::to_value(report.outcome).unwrap_or_default().as_str().unwrap_or(""));
+    println!(
+        "outcome: {}",
+        serde_json::to_value(report.outcome)
+            .unwrap_or_default()
+            .as_str()
+            .unwrap_or("")
+    );
 }

@@ -45,7 +45,11 @@ fn fill(out: &mut [f64], source: &[f64], what: &str) -> Result<(), HostError> {
     if out.len() != source.len() {
         return Err(HostError {
             kind: HostErrorKind::SizeMismatch,
-            message: format!("{what}: the buffer holds {} values but the robot has {} joints", out.len(), source.len()),
+            message: format!(
+                "{what}: the buffer holds {} values but the robot has {} joints",
+                out.len(),
+                source.len()
+            ),
         });
     }
     out.copy_from_slice(source);
@@ -93,7 +97,11 @@ impl HostApi for HostContext<'_> {
     }
 
     fn object_pose(&self, object: ObjectRef, time: f64) -> RResult<Pose, abi::HostError> {
-        to_abi(self.world.object_pose(object, time).map(|p| isometry_to_pose(&p)))
+        to_abi(
+            self.world
+                .object_pose(object, time)
+                .map(|p| isometry_to_pose(&p)),
+        )
     }
 
     fn path_pose(&self, path: ObjectRef, s: f64) -> RResult<Pose, abi::HostError> {
@@ -101,41 +109,84 @@ impl HostApi for HostContext<'_> {
     }
 
     fn joint_names(&self, robot: RobotId) -> RResult<RVec<RString>, abi::HostError> {
-        to_abi(self.model(robot).map(|m| m.joints.iter().map(|j| RString::from(j.name.as_str())).collect()))
+        to_abi(self.model(robot).map(|m| {
+            m.joints
+                .iter()
+                .map(|j| RString::from(j.name.as_str()))
+                .collect()
+        }))
     }
 
     fn joint_limits(&self, robot: RobotId) -> RResult<RVec<JointLimits>, abi::HostError> {
-        to_abi(self.model(robot).map(|m| m.joints.iter().map(|j| j.limits).collect()))
+        to_abi(
+            self.model(robot)
+                .map(|m| m.joints.iter().map(|j| j.limits).collect()),
+        )
     }
 
-    fn joint_positions(&self, robot: RobotId, mut out: RSliceMut<'_, f64>) -> RResult<(), abi::HostError> {
-        to_abi(self.world.robot(robot).and_then(|s| fill(&mut out, &s.positions, "joint_positions")))
+    fn joint_positions(
+        &self,
+        robot: RobotId,
+        mut out: RSliceMut<'_, f64>,
+    ) -> RResult<(), abi::HostError> {
+        to_abi(
+            self.world
+                .robot(robot)
+                .and_then(|s| fill(&mut out, &s.positions, "joint_positions")),
+        )
     }
 
-    fn joint_velocities(&self, robot: RobotId, mut out: RSliceMut<'_, f64>) -> RResult<(), abi::HostError> {
-        to_abi(self.world.robot(robot).and_then(|s| fill(&mut out, &s.velocities, "joint_velocities")))
+    fn joint_velocities(
+        &self,
+        robot: RobotId,
+        mut out: RSliceMut<'_, f64>,
+    ) -> RResult<(), abi::HostError> {
+        to_abi(
+            self.world
+                .robot(robot)
+                .and_then(|s| fill(&mut out, &s.velocities, "joint_velocities")),
+        )
     }
 
-    fn joint_targets(&self, robot: RobotId, mut out: RSliceMut<'_, f64>) -> RResult<(), abi::HostError> {
-        to_abi(self.world.robot(robot).and_then(|s| fill(&mut out, &s.targets, "joint_targets")))
+    fn joint_targets(
+        &self,
+        robot: RobotId,
+        mut out: RSliceMut<'_, f64>,
+    ) -> RResult<(), abi::HostError> {
+        to_abi(
+            self.world
+                .robot(robot)
+                .and_then(|s| fill(&mut out, &s.targets, "joint_targets")),
+        )
     }
 
-    fn set_joint_targets(&mut self, robot: RobotId, targets: RSlice<'_, f64>) -> RResult<(), abi::HostError> {
+    fn set_joint_targets(
+        &mut self,
+        robot: RobotId,
+        targets: RSlice<'_, f64>,
+    ) -> RResult<(), abi::HostError> {
         let result = if self.assigned.contains(&robot) {
             self.world.set_targets(robot, &targets)
         } else {
-            let name = self.world.object_name(gantry_plugin_api::sdk::robot_object(robot)).map(str::to_owned);
+            let name = self
+                .world
+                .object_name(gantry_plugin_api::sdk::robot_object(robot))
+                .map(str::to_owned);
             Err(match name {
                 Ok(name) => HostError {
                     kind: HostErrorKind::NotAssigned,
-                    message: format!("robot `{name}` is not assigned to this controller; it cannot set its targets"),
+                    message: format!(
+                        "robot `{name}` is not assigned to this controller; it cannot set its targets"
+                    ),
                 },
                 Err(unknown) => unknown,
             })
         };
         if let Err(error) = &result {
             self.rejections.count += 1;
-            self.rejections.first.get_or_insert_with(|| error.message.clone());
+            self.rejections
+                .first
+                .get_or_insert_with(|| error.message.clone());
         }
         to_abi(result)
     }

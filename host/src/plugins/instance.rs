@@ -203,7 +203,10 @@ impl Instance {
             cancel: ctx.cancel,
             rejections: &mut self.rejections,
         };
-        match send(object, HostApi_TO::from_ptr(RMut::new(&mut host), TD_Opaque)) {
+        match send(
+            object,
+            HostApi_TO::from_ptr(RMut::new(&mut host), TD_Opaque),
+        ) {
             ROk(value) => Some(value),
             RErr(message) => {
                 let message = message.into_string();
@@ -235,7 +238,9 @@ impl Instance {
     /// Sends `scene_loaded`.
     pub fn scene_loaded(&mut self, ctx: &mut CallContext<'_>) {
         let budget = self.planning_budget;
-        if let Some(((), t)) = self.timed_call(Phase::SceneLoaded, ctx, budget, |o, h| o.scene_loaded(h)) {
+        if let Some(((), t)) =
+            self.timed_call(Phase::SceneLoaded, ctx, budget, |o, h| o.scene_loaded(h))
+        {
             self.timing.scene_loaded = t;
         }
     }
@@ -243,7 +248,9 @@ impl Instance {
     /// Sends `start` (offline planning) with the instance's planning budget.
     pub fn start(&mut self, ctx: &mut CallContext<'_>) {
         let budget = self.planning_budget;
-        let sent = self.timed_call(Phase::Start, ctx, budget, |o, h| o.start(h, Budget { seconds: budget }));
+        let sent = self.timed_call(Phase::Start, ctx, budget, |o, h| {
+            o.start(h, Budget { seconds: budget })
+        });
         if let Some((outcome, t)) = sent {
             self.timing.start = t;
             if !outcome.status.is_success() {
@@ -282,7 +289,10 @@ impl Instance {
     /// The bare `step` message, without wall-clock accounting: what
     /// [`Instance::step`] sends. Returns whether it was sent and succeeded.
     pub fn send_step(&mut self, ctx: &mut CallContext<'_>, deadline: Instant) -> bool {
-        self.is_stepping() && self.call(Phase::Step, ctx, deadline, |o, h| o.step(h)).is_some()
+        self.is_stepping()
+            && self
+                .call(Phase::Step, ctx, deadline, |o, h| o.step(h))
+                .is_some()
     }
 
     /// Sends `end` and keeps the plugin's report (a JSON object).
@@ -298,7 +308,10 @@ impl Instance {
                 self.failure = Some(Failure {
                     phase: Phase::End,
                     step: None,
-                    message: format!("plugin `{}` returned a report that is not JSON: {e}", self.plugin),
+                    message: format!(
+                        "plugin `{}` returned a report that is not JSON: {e}",
+                        self.plugin
+                    ),
                 })
             }
         }

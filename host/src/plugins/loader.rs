@@ -110,7 +110,10 @@ pub fn plugin_dirs(from_command_line: &[PathBuf]) -> Vec<PathBuf> {
     if let Some(value) = std::env::var_os(PLUGIN_PATH_ENV) {
         candidates.extend(std::env::split_paths(&value));
     }
-    if let Some(exe_dir) = std::env::current_exe().ok().and_then(|e| e.parent().map(Path::to_path_buf)) {
+    if let Some(exe_dir) = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().map(Path::to_path_buf))
+    {
         candidates.push(exe_dir.join("plugins"));
         candidates.push(exe_dir);
     }
@@ -129,7 +132,9 @@ pub fn plugin_dirs(from_command_line: &[PathBuf]) -> Vec<PathBuf> {
 /// Whether a file name matches the platform's dynamic-library pattern.
 fn is_library_name(name: &str) -> bool {
     use std::env::consts::{DLL_PREFIX, DLL_SUFFIX};
-    name.starts_with(DLL_PREFIX) && name.ends_with(DLL_SUFFIX) && name.len() > DLL_PREFIX.len() + DLL_SUFFIX.len()
+    name.starts_with(DLL_PREFIX)
+        && name.ends_with(DLL_SUFFIX)
+        && name.len() > DLL_PREFIX.len() + DLL_SUFFIX.len()
 }
 
 /// Library files in `dirs`, absolute, sorted by name within each folder.
@@ -142,7 +147,12 @@ fn library_files(dirs: &[PathBuf]) -> Vec<PathBuf> {
         let mut here: Vec<PathBuf> = entries
             .filter_map(Result::ok)
             .map(|e| e.path())
-            .filter(|p| p.is_file() && p.file_name().and_then(|n| n.to_str()).is_some_and(is_library_name))
+            .filter(|p| {
+                p.is_file()
+                    && p.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(is_library_name)
+            })
             .filter_map(|p| p.canonicalize().ok())
             .collect();
         here.sort();
@@ -170,7 +180,9 @@ pub fn load_library(path: &Path) -> Result<LoadedPlugin, LoadFailure> {
         failure.api_version = built_against(&e);
         failure
     })?;
-    let info = (module.info())().into_result().map_err(|e| fail(e.into_string()))?;
+    let info = (module.info())()
+        .into_result()
+        .map_err(|e| fail(e.into_string()))?;
     (module.set_log_sink())(LogSink {
         log: plugin_log,
         max_level: LogLevel::from_filter(log::max_level()),
@@ -209,10 +221,14 @@ fn bind_now(path: &Path) -> Result<(), String> {
 /// A short, readable account of an abi_stable loading error.
 fn describe(error: &LibraryError) -> String {
     match error {
-        LibraryError::OpenError { err, .. } => format!("cannot be opened as a dynamic library: {err}"),
-        LibraryError::GetSymbolError { .. } => "is not a Gantry plugin: it exports no abi_stable root module \
+        LibraryError::OpenError { err, .. } => {
+            format!("cannot be opened as a dynamic library: {err}")
+        }
+        LibraryError::GetSymbolError { .. } => {
+            "is not a Gantry plugin: it exports no abi_stable root module \
              (a plugin crate must call `gantry_plugin_api::export_plugin!`)"
-            .to_owned(),
+                .to_owned()
+        }
         LibraryError::IncompatibleVersionNumber {
             expected_version,
             actual_version,
@@ -245,7 +261,9 @@ fn describe(error: &LibraryError) -> String {
 /// whose cause is "incompatible package versions ... Found: X").
 fn built_against(error: &LibraryError) -> Option<String> {
     match error {
-        LibraryError::IncompatibleVersionNumber { actual_version, .. } => Some(actual_version.to_string()),
+        LibraryError::IncompatibleVersionNumber { actual_version, .. } => {
+            Some(actual_version.to_string())
+        }
         LibraryError::AbiInstability(report) => {
             let text = report.to_string();
             let (_, after) = text.split_once("incompatible package versions")?;
@@ -258,7 +276,11 @@ fn built_against(error: &LibraryError) -> Option<String> {
 
 /// The last `n` non-empty lines of `text`, trimmed and joined by " | ".
 fn last_lines(text: &str, n: usize) -> String {
-    let lines: Vec<&str> = text.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
     lines[lines.len().saturating_sub(n)..].join(" | ")
 }
 

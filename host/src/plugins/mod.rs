@@ -7,4 +7,6 @@ pub mod loader;
 pub mod params;
 
 pub use instance::{Failure, Instance, Phase};
-pub use loader::{LoadFailure, LoadedPlugin, PLUGIN_PATH_ENV, PluginRegistry, load_library, plugin_dirs};
+pub use loader::{
+    LoadFailure, LoadedPlugin, PLUGIN_PATH_ENV, PluginRegistry, load_library, plugin_dirs,
+};

@@ -7,12 +7,18 @@ use gantry_plugin_api::abi::{Param, ParamSpec, ParamValue};
 /// with the scene's value (type- and range-checked) or the default.
 /// Errors name the parameter and say what was expected.
 pub fn resolve_parameters(specs: &[ParamSpec], given: &toml::Table) -> Result<RVec<Param>, String> {
-    if let Some(unknown) = given.keys().find(|k| !specs.iter().any(|s| s.name.as_str() == k.as_str())) {
+    if let Some(unknown) = given
+        .keys()
+        .find(|k| !specs.iter().any(|s| s.name.as_str() == k.as_str()))
+    {
         let known: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
         return Err(if known.is_empty() {
             format!("unknown parameter `{unknown}`: this plugin takes no parameters")
         } else {
-            format!("unknown parameter `{unknown}`; the plugin declares: {}", known.join(", "))
+            format!(
+                "unknown parameter `{unknown}`; the plugin declares: {}",
+                known.join(", ")
+            )
         });
     }
     specs
@@ -37,7 +43,10 @@ fn convert(spec: &ParamSpec, value: &toml::Value) -> Result<ParamValue, String> 
         if x.is_finite() && spec.min <= x && x <= spec.max {
             Ok(x)
         } else {
-            Err(format!("parameter `{name}` = {x} is outside its range [{}, {}]", spec.min, spec.max))
+            Err(format!(
+                "parameter `{name}` = {x} is outside its range [{}, {}]",
+                spec.min, spec.max
+            ))
         }
     };
     let as_number = |v: &toml::Value| match v {
@@ -45,10 +54,20 @@ fn convert(spec: &ParamSpec, value: &toml::Value) -> Result<ParamValue, String> 
         toml::Value::Integer(i) => Some(*i as f64),
         _ => None,
     };
-    let wrong = |wanted: &str| format!("parameter `{name}` must be {wanted}, not `{value}` ({})", value.type_str());
+    let wrong = |wanted: &str| {
+        format!(
+            "parameter `{name}` must be {wanted}, not `{value}` ({})",
+            value.type_str()
+        )
+    };
     match (&spec.default, value) {
-        (ParamValue::Number(_), v) => as_number(v).ok_or_else(|| wrong("a number")).and_then(in_range).map(ParamValue::Number),
-        (ParamValue::Integer(_), toml::Value::Integer(i)) => in_range(*i as f64).map(|_| ParamValue::Integer(*i)),
+        (ParamValue::Number(_), v) => as_number(v)
+            .ok_or_else(|| wrong("a number"))
+            .and_then(in_range)
+            .map(ParamValue::Number),
+        (ParamValue::Integer(_), toml::Value::Integer(i)) => {
+            in_range(*i as f64).map(|_| ParamValue::Integer(*i))
+        }
         (ParamValue::Integer(_), _) => Err(wrong("an integer")),
         (ParamValue::Bool(_), toml::Value::Boolean(b)) => Ok(ParamValue::Bool(*b)),
         (ParamValue::Bool(_), _) => Err(wrong("true or false")),
@@ -56,7 +75,11 @@ fn convert(spec: &ParamSpec, value: &toml::Value) -> Result<ParamValue, String> 
         (ParamValue::Text(_), _) => Err(wrong("a string")),
         (ParamValue::Numbers(_), toml::Value::Array(items)) => items
             .iter()
-            .map(|v| as_number(v).ok_or_else(|| wrong("a list of numbers")).and_then(in_range))
+            .map(|v| {
+                as_number(v)
+                    .ok_or_else(|| wrong("a list of numbers"))
+                    .and_then(in_range)
+            })
             .collect::<Result<Vec<f64>, String>>()
             .map(|v| ParamValue::Numbers(v.into())),
         (ParamValue::Numbers(_), _) => Err(wrong("a list of numbers")),
@@ -100,7 +123,10 @@ mod tests {
     #[test]
     fn unknown_names_wrong_types_and_out_of_range_values_are_refused() {
         let e = resolve_parameters(&specs(), &table("gian = 2")).unwrap_err();
-        assert!(e.contains("unknown parameter `gian`") && e.contains("gain, samples"), "{e}");
+        assert!(
+            e.contains("unknown parameter `gian`") && e.contains("gain, samples"),
+            "{e}"
+        );
         let e = resolve_parameters(&specs(), &table("samples = 2.5")).unwrap_err();
         assert!(e.contains("must be an integer"), "{e}");
         let e = resolve_parameters(&specs(), &table("gain = 11.0")).unwrap_err();

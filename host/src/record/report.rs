@@ -141,7 +141,8 @@ impl RunReport {
     /// Builds the report from the final world and instances.
     pub fn new(world: &World, instances: &[Instance], outcome: RunOutcome) -> Self {
         let scene = &world.scene;
-        let robot_name = |id: &gantry_plugin_api::abi::RobotId| scene.robots[id.0 as usize].name.clone();
+        let robot_name =
+            |id: &gantry_plugin_api::abi::RobotId| scene.robots[id.0 as usize].name.clone();
         RunReport {
             gantry_version: env!("CARGO_PKG_VERSION"),
             scene: scene.file.display().to_string(),
@@ -160,7 +161,11 @@ impl RunReport {
                     priority: i.priority,
                     seed: i.seed,
                     status: i.outcome.as_ref().map(|o| o.status.as_str()),
-                    message: i.outcome.as_ref().map(|o| o.message.clone()).unwrap_or_default(),
+                    message: i
+                        .outcome
+                        .as_ref()
+                        .map(|o| o.message.clone())
+                        .unwrap_or_default(),
                     failure: i.failure.as_ref().map(|f| FailureReport {
                         phase: f.phase.as_str(),
                         step: f.step,
@@ -184,7 +189,6 @@ impl RunReport {
             timing: None,
         }
     }
-
 }
 
 impl TimingReport {

@@ -40,12 +40,12 @@ impl fmt::Display for Location {
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// The file could not be read.
-    #[error("{}: cannot read the scene file: {source}", file.display())]
+    #[error("{}: cannot read the scene file: {error}", file.display())]
     Read {
         /// The scene file.
         file: PathBuf,
         /// The I/O error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The file is malformed or inconsistent.
     #[error("{at}: {message}")]
@@ -155,9 +155,9 @@ pub struct Scene {
 
 /// Reads and validates a scene file, parsing the URDFs it refers to.
 pub fn load_scene(file: &Path) -> Result<Scene, SceneError> {
-    let text = std::fs::read_to_string(file).map_err(|source| SceneError::Read {
+    let text = std::fs::read_to_string(file).map_err(|error| SceneError::Read {
         file: file.to_path_buf(),
-        source,
+        error,
     })?;
     parse_scene(file, &text)
 }
@@ -257,7 +257,10 @@ impl Ctx<'_> {
         if v.is_finite() && v > 0.0 {
             Ok(v)
         } else {
-            Err(self.error(value.span(), format!("{what} must be a positive number of seconds, not {v}")))
+            Err(self.error(
+                value.span(),
+                format!("{what} must be a positive number of seconds, not {v}"),
+            ))
         }
     }
 
@@ -265,7 +268,10 @@ impl Ctx<'_> {
         let s = &raw.simulation;
         let duration = *s.duration.get_ref();
         if !(duration.is_finite() && duration >= 0.0) {
-            return Err(self.error(s.duration.span(), format!("`duration` must be ≥ 0 s, not {duration}")));
+            return Err(self.error(
+                s.duration.span(),
+                format!("`duration` must be ≥ 0 s, not {duration}"),
+            ));
         }
         if s.gravity.iter().any(|g| !g.is_finite()) {
             return Err(self.error(0..0, "`gravity` must be three finite numbers".to_owned()));
@@ -295,10 +301,15 @@ impl Ctx<'_> {
         }
         let rotation = match (rpy, quaternion) {
             (Some(_), Some(_)) => {
-                return Err(self.error(span, "give either `rpy` or `quaternion`, not both".to_owned()));
+                return Err(self.error(
+                    span,
+                    "give either `rpy` or `quaternion`, not both".to_owned(),
+                ));
             }
             (Some(rpy), None) if finite(&rpy) => rpy_to_rotation(rpy),
-            (None, Some([x, y, z, w])) if finite(&[x, y, z, w]) && (x * x + y * y + z * z + w * w) > 1e-12 => {
+            (None, Some([x, y, z, w]))
+                if finite(&[x, y, z, w]) && (x * x + y * y + z * z + w * w) > 1e-12 =>
+            {
                 UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
             }
             (None, None) => UnitQuaternion::identity(),
@@ -309,16 +320,18 @@ impl Ctx<'_> {
                 ));
             }
         };
-        Ok(Isometry3::from_parts(Translation3::from(position), rotation))
+        Ok(Isometry3::from_parts(
+            Translation3::from(position),
+            rotation,
+        ))
     }
 
     fn robot(&self, spec: &Spanned<RobotSpec>) -> Result<SceneRobot, SceneError> {
         let r = spec.get_ref();
         let base = self.placement(spec.span(), r.position, r.rpy, r.quaternion)?;
         let urdf_path = self.resolve(r.urdf.get_ref());
-        let model = RobotModel::from_file(&urdf_path).map_err(|e| {
-            self.error(r.urdf.span(), format!("robot `{}`: {e}", r.name.get_ref()))
-        })?;
+        let model = RobotModel::from_file(&urdf_path)
+            .map_err(|e| self.error(r.urdf.span(), format!("robot `{}`: {e}", r.name.get_ref())))?;
         let mut initial: Vec<f64> = model
             .joints
             .iter()
@@ -345,7 +358,10 @@ impl Ctx<'_> {
                 toml::Value::Float(x) => *x,
                 toml::Value::Integer(i) => *i as f64,
                 other => {
-                    return Err(self.error(at, format!("initial value of `{joint}` must be a number, not {other}")));
+                    return Err(self.error(
+                        at,
+                        format!("initial value of `{joint}` must be a number, not {other}"),
+                    ));
                 }
             };
             let l = &model.joints[index].limits;
@@ -379,7 +395,10 @@ impl Ctx<'_> {
             ShapeSpec::Mesh { file, scale } => {
                 let resolved = self.resolve(file);
                 if !resolved.is_file() {
-                    return Err(self.error(span, format!("mesh file {} does not exist", resolved.display())));
+                    return Err(self.error(
+                        span,
+                        format!("mesh file {} does not exist", resolved.display()),
+                    ));
                 }
                 if !ok(scale) {
                     return Err(self.error(span, "mesh `scale` must be positive".to_owned()));
@@ -393,7 +412,10 @@ impl Ctx<'_> {
         if valid {
             Ok(shape.clone())
         } else {
-            Err(self.error(span, format!("shape sizes must be positive and finite: {shape:?}")))
+            Err(self.error(
+                span,
+                format!("shape sizes must be positive and finite: {shape:?}"),
+            ))
         }
     }
 
@@ -404,7 +426,10 @@ impl Ctx<'_> {
             Some(trajectory) => (self.trajectory(trajectory)?, true),
             None => {
                 let pose = self.placement(spec.span(), o.position, o.rpy, o.quaternion)?;
-                (Keyframes::new(vec![0.0], vec![pose], Interpolation::Linear, false), false)
+                (
+                    Keyframes::new(vec![0.0], vec![pose], Interpolation::Linear, false),
+                    false,
+                )
             }
         };
         Ok(SceneObstacle {
@@ -419,7 +444,10 @@ impl Ctx<'_> {
     fn trajectory(&self, spec: &Spanned<TrajectorySpec>) -> Result<Keyframes, SceneError> {
         let t = spec.get_ref();
         if t.waypoints.len() < 2 {
-            return Err(self.error(spec.span(), "a trajectory needs at least two waypoints".to_owned()));
+            return Err(self.error(
+                spec.span(),
+                "a trajectory needs at least two waypoints".to_owned(),
+            ));
         }
         let mut keys = Vec::new();
         let mut poses = Vec::new();
@@ -427,19 +455,31 @@ impl Ctx<'_> {
             if !w.t.is_finite() || keys.last().is_some_and(|&prev| w.t <= prev) {
                 return Err(self.error(
                     spec.span(),
-                    format!("waypoint {} has time {}: times must be finite and strictly increasing", i + 1, w.t),
+                    format!(
+                        "waypoint {} has time {}: times must be finite and strictly increasing",
+                        i + 1,
+                        w.t
+                    ),
                 ));
             }
             keys.push(w.t);
             poses.push(self.placement(spec.span(), w.position, w.rpy, w.quaternion)?);
         }
-        Ok(Keyframes::new(keys, poses, interpolation(t.interpolation), t.looping))
+        Ok(Keyframes::new(
+            keys,
+            poses,
+            interpolation(t.interpolation),
+            t.looping,
+        ))
     }
 
     fn path(&self, spec: &Spanned<PathSpec>) -> Result<ScenePath, SceneError> {
         let p = spec.get_ref();
         if p.points.len() < 2 {
-            return Err(self.error(spec.span(), "a path needs at least two control points".to_owned()));
+            return Err(self.error(
+                spec.span(),
+                "a path needs at least two control points".to_owned(),
+            ));
         }
         let mut poses = p
             .points
@@ -482,7 +522,10 @@ impl Ctx<'_> {
             let c = spec.get_ref();
             let name = c.name.get_ref();
             if names.insert(name, ()).is_some() {
-                return Err(self.error(c.name.span(), format!("controller name `{name}` is used twice")));
+                return Err(self.error(
+                    c.name.span(),
+                    format!("controller name `{name}` is used twice"),
+                ));
             }
             if c.plugin.get_ref().trim().is_empty() {
                 return Err(self.error(c.plugin.span(), "`plugin` must name a plugin".to_owned()));
@@ -492,7 +535,10 @@ impl Ctx<'_> {
                 let Some(index) = robots.iter().position(|r| &r.name == robot.get_ref()) else {
                     return Err(self.error(
                         robot.span(),
-                        format!("controller `{name}` lists robot `{}`, which the scene does not define", robot.get_ref()),
+                        format!(
+                            "controller `{name}` lists robot `{}`, which the scene does not define",
+                            robot.get_ref()
+                        ),
                     ));
                 };
                 if let Some(other) = owner.insert(index, name) {
@@ -512,11 +558,20 @@ impl Ctx<'_> {
                 plugin: c.plugin.get_ref().clone(),
                 robots: indices,
                 priority: c.priority,
-                planning_budget: budget(&c.planning_budget, settings.planning_budget, "`planning_budget`")?,
+                planning_budget: budget(
+                    &c.planning_budget,
+                    settings.planning_budget,
+                    "`planning_budget`",
+                )?,
                 step_budget: budget(&c.step_budget, settings.step_budget, "`step_budget`")?,
-                parameters: c.parameters.as_ref().map(|p| p.get_ref().clone()).unwrap_or_default(),
+                parameters: c
+                    .parameters
+                    .as_ref()
+                    .map(|p| p.get_ref().clone())
+                    .unwrap_or_default(),
                 at: self.locate(c.name.span()),
-                parameters_at: self.locate(c.parameters.as_ref().map_or(c.name.span(), |p| p.span())),
+                parameters_at: self
+                    .locate(c.parameters.as_ref().map_or(c.name.span(), |p| p.span())),
             });
         }
         Ok(controllers)

@@ -47,8 +47,8 @@ impl RobotModel {
             message,
         };
         let text = std::fs::read_to_string(file).map_err(|e| fail(format!("cannot read: {e}")))?;
-        let robot = urdf_rs::read_from_string(&text)
-            .map_err(|e| fail(format!("not a valid URDF: {e}")))?;
+        let robot =
+            urdf_rs::read_from_string(&text).map_err(|e| fail(format!("not a valid URDF: {e}")))?;
         let mut model = Self::from_urdf(&robot).map_err(fail)?;
         model.file = file.to_path_buf();
         Ok(model)

@@ -60,7 +60,11 @@ impl Session {
     /// Creates every controller's instance. A plugin the registry lacks or a
     /// bad parameter is an error; a plugin failing in `create` is not (the
     /// instance is disabled and the run goes on without it).
-    pub fn new(mut scene: Scene, registry: &PluginRegistry, options: &SessionOptions) -> Result<Self, SessionError> {
+    pub fn new(
+        mut scene: Scene,
+        registry: &PluginRegistry,
+        options: &SessionOptions,
+    ) -> Result<Self, SessionError> {
         if let Some(seed) = options.seed {
             scene.settings.seed = seed;
         }
@@ -78,17 +82,29 @@ impl Session {
                          searched: {}",
                         controller.name,
                         controller.plugin,
-                        if known.is_empty() { "none".to_owned() } else { known.join(", ") },
-                        registry.dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
+                        if known.is_empty() {
+                            "none".to_owned()
+                        } else {
+                            known.join(", ")
+                        },
+                        registry
+                            .dirs
+                            .iter()
+                            .map(|d| d.display().to_string())
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     ),
                 });
             };
-            let parameters = resolve_parameters(plugin.parameters(), &controller.parameters).map_err(|message| {
-                SessionError {
+            let parameters = resolve_parameters(plugin.parameters(), &controller.parameters)
+                .map_err(|message| SessionError {
                     at: controller.parameters_at.clone(),
-                    message: format!("controller `{}` (plugin `{}`): {message}", controller.name, plugin.name()),
-                }
-            })?;
+                    message: format!(
+                        "controller `{}` (plugin `{}`): {message}",
+                        controller.name,
+                        plugin.name()
+                    ),
+                })?;
             let seed = instance_seed(scene.settings.seed, &controller.name);
             let created = (plugin.module.create())(InstanceConfig {
                 instance_name: controller.name.as_str().into(),
@@ -98,7 +114,11 @@ impl Session {
             instances.push(Instance::new(
                 controller.name.clone(),
                 plugin,
-                controller.robots.iter().map(|&i| RobotId(i as u32)).collect(),
+                controller
+                    .robots
+                    .iter()
+                    .map(|&i| RobotId(i as u32))
+                    .collect(),
                 controller.priority.unwrap_or(plugin.info.default_priority),
                 seed,
                 controller.planning_budget,
@@ -181,7 +201,11 @@ impl Session {
             RunOutcome::Interrupted
         } else if self.instances.iter().any(|i| i.failure.is_some()) {
             RunOutcome::PluginFailed
-        } else if self.instances.iter().any(|i| i.outcome.as_ref().is_some_and(|o| !o.status.is_success())) {
+        } else if self
+            .instances
+            .iter()
+            .any(|i| i.outcome.as_ref().is_some_and(|o| !o.status.is_success()))
+        {
             RunOutcome::NoSolution
         } else {
             RunOutcome::Success

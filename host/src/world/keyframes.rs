@@ -129,7 +129,12 @@ mod tests {
 
     #[test]
     fn linear_interpolates_halfway_and_clamps_outside() {
-        let k = Keyframes::new(vec![0.0, 2.0], vec![at(0.0), at(4.0)], Interpolation::Linear, false);
+        let k = Keyframes::new(
+            vec![0.0, 2.0],
+            vec![at(0.0), at(4.0)],
+            Interpolation::Linear,
+            false,
+        );
         assert!((k.sample(1.0).translation.x - 2.0).abs() < 1e-12);
         assert_eq!(k.sample(-5.0).translation.x, 0.0);
         assert_eq!(k.sample(9.0).translation.x, 4.0);
@@ -159,7 +164,8 @@ mod tests {
         assert!((k.sample(1.0).translation.x - 1.0).abs() < 1e-12);
         // Velocity by central differences: ~0 at the start, and continuous
         // across the middle waypoint (C¹).
-        let v = |t: f64| (k.sample(t + 1e-6).translation.x - k.sample(t - 1e-6).translation.x) / 2e-6;
+        let v =
+            |t: f64| (k.sample(t + 1e-6).translation.x - k.sample(t - 1e-6).translation.x) / 2e-6;
         assert!(v(1e-6).abs() < 1e-4);
         let (left, right) = (v(1.0 - 1e-4), v(1.0 + 1e-4));
         assert!((left - right).abs() < 1e-2, "{left} vs {right}");

@@ -47,13 +47,28 @@ impl World {
             .collect();
         let mut by_name = HashMap::new();
         let kinds = [
-            (ObjectKind::Robot, scene.robots.iter().map(|r| &r.name).collect::<Vec<_>>()),
-            (ObjectKind::Obstacle, scene.obstacles.iter().map(|o| &o.name).collect()),
-            (ObjectKind::Path, scene.paths.iter().map(|p| &p.name).collect()),
+            (
+                ObjectKind::Robot,
+                scene.robots.iter().map(|r| &r.name).collect::<Vec<_>>(),
+            ),
+            (
+                ObjectKind::Obstacle,
+                scene.obstacles.iter().map(|o| &o.name).collect(),
+            ),
+            (
+                ObjectKind::Path,
+                scene.paths.iter().map(|p| &p.name).collect(),
+            ),
         ];
         for (kind, names) in kinds {
             for (index, name) in names.into_iter().enumerate() {
-                by_name.insert(name.clone(), ObjectRef { kind, index: index as u32 });
+                by_name.insert(
+                    name.clone(),
+                    ObjectRef {
+                        kind,
+                        index: index as u32,
+                    },
+                );
             }
         }
         World {
@@ -110,7 +125,11 @@ impl World {
         let index = object.index as usize;
         let pose = match object.kind {
             ObjectKind::Robot => self.scene.robots.get(index).map(|r| r.base),
-            ObjectKind::Obstacle => self.scene.obstacles.get(index).map(|o| o.motion.sample(time)),
+            ObjectKind::Obstacle => self
+                .scene
+                .obstacles
+                .get(index)
+                .map(|o| o.motion.sample(time)),
             ObjectKind::Path => self.scene.paths.get(index).map(|p| p.points.sample(0.0)),
         };
         pose.ok_or_else(|| unknown(object))
@@ -130,7 +149,9 @@ impl World {
 
     /// The state of a robot, or an error naming the bad handle.
     pub fn robot(&self, robot: RobotId) -> Result<&RobotState, HostError> {
-        self.robots.get(robot.0 as usize).ok_or_else(|| unknown_robot(robot))
+        self.robots
+            .get(robot.0 as usize)
+            .ok_or_else(|| unknown_robot(robot))
     }
 
     /// Checks and sets a robot's joint targets: the length must match, and
@@ -138,7 +159,12 @@ impl World {
     /// nothing changes.
     pub fn set_targets(&mut self, robot: RobotId, targets: &[f64]) -> Result<(), HostError> {
         let index = robot.0 as usize;
-        let model = &self.scene.robots.get(index).ok_or_else(|| unknown_robot(robot))?.model;
+        let model = &self
+            .scene
+            .robots
+            .get(index)
+            .ok_or_else(|| unknown_robot(robot))?
+            .model;
         let name = &self.scene.robots[index].name;
         if targets.len() != model.joints.len() {
             return Err(HostError {
@@ -170,7 +196,10 @@ impl World {
 fn unknown(object: ObjectRef) -> HostError {
     HostError {
         kind: HostErrorKind::UnknownObject,
-        message: format!("no {:?} with index {} in the scene", object.kind, object.index),
+        message: format!(
+            "no {:?} with index {} in the scene",
+            object.kind, object.index
+        ),
     }
 }
 

@@ -33,10 +33,24 @@ pub struct SinePlugin {
 impl Plugin for SinePlugin {
     fn manifest() -> Manifest {
         Manifest::new(PLUGIN_NAME)
-            .description("Moves every joint of its robots along a sine around its initial position.")
-            .number("amplitude", "sine amplitude in rad (or m for prismatic joints)", 0.3, 0.0, 10.0)
+            .description(
+                "Moves every joint of its robots along a sine around its initial position.",
+            )
+            .number(
+                "amplitude",
+                "sine amplitude in rad (or m for prismatic joints)",
+                0.3,
+                0.0,
+                10.0,
+            )
             .number("frequency", "sine frequency in Hz", 0.5, 0.0, 100.0)
-            .number("phase_step", "phase added per joint index, in rad", 0.5, -10.0, 10.0)
+            .number(
+                "phase_step",
+                "phase added per joint index, in rad",
+                0.5,
+                -10.0,
+                10.0,
+            )
     }
 
     fn create(context: &CreateContext) -> Result<Self, PluginError> {
@@ -61,7 +75,12 @@ impl Plugin for SinePlugin {
                 .zip(&limits)
                 .map(|(q, l)| (q - l.lower).min(l.upper - q).max(0.0))
                 .collect();
-            info!("{} drives `{}` ({} joints)", PLUGIN_NAME, host.robot_name(robot)?, limits.len());
+            info!(
+                "{} drives `{}` ({} joints)",
+                PLUGIN_NAME,
+                host.robot_name(robot)?,
+                limits.len()
+            );
             self.driven.push(Driven {
                 robot,
                 targets: centre.clone(),
