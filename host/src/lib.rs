@@ -4,6 +4,8 @@
 //! the plugin host and the simulation lifecycle. The `gantry` binary
 //! (`src/main.rs`, [`cli`]) is a thin layer over it.
 
+#![warn(missing_docs)]
+
 pub mod cli;
 pub mod plugins;
 pub mod record;

@@ -32,6 +32,8 @@
 //! and the panic's message and location, and the host disables that instance
 //! only. `log` macros inside the plugin reach the host's logger.
 
+#![warn(missing_docs)]
+
 pub mod abi;
 #[doc(hidden)]
 pub mod export;

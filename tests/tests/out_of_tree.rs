@@ -56,8 +56,16 @@ fn scaffold_and_build(name: &str, api: Option<&Path>) -> PathBuf {
     alone
 }
 
-/// A copy of plugin-api with `edit` applied to one of its files.
+/// A copy of plugin-api with the first `from` in `file` replaced by `to`.
 fn changed_api(label: &str, file: &str, from: &str, to: &str) -> PathBuf {
+    edited_api(label, file, |text| {
+        text.contains(from).then(|| text.replacen(from, to, 1))
+    })
+}
+
+/// A copy of plugin-api with `edit` applied to one of its files (`None`
+/// means the edit no longer applies and the test must be updated).
+fn edited_api(label: &str, file: &str, edit: impl Fn(&str) -> Option<String>) -> PathBuf {
     let dir = scratch_dir(&format!("api-{label}"));
     let source = repo_root().join("plugin-api");
     std::fs::create_dir_all(dir.join("src")).unwrap();
@@ -68,11 +76,9 @@ fn changed_api(label: &str, file: &str, from: &str, to: &str) -> PathBuf {
     }
     let target = dir.join(file);
     let text = std::fs::read_to_string(&target).unwrap();
-    assert!(
-        text.contains(from),
-        "{file} no longer contains {from:?}; update this test"
-    );
-    std::fs::write(&target, text.replacen(from, to, 1)).unwrap();
+    let edited = edit(&text)
+        .unwrap_or_else(|| panic!("the edit of {file} no longer applies; update this test"));
+    std::fs::write(&target, edited).unwrap();
     dir
 }
 
@@ -160,13 +166,13 @@ fn a_plugin_built_against_a_changed_layout_is_refused_briefly() {
 
 #[test]
 fn a_plugin_built_against_an_extended_api_still_loads() {
-    let api = changed_api(
-        "extended",
-        "src/abi.rs",
-        "    #[sabi(last_prefix_field)]\n    fn set_joint_targets(&mut self, robot: RobotId, targets: RSlice<'_, f64>) -> RResult<(), HostError>;\n",
-        "    #[sabi(last_prefix_field)]\n    fn set_joint_targets(&mut self, robot: RobotId, targets: RSlice<'_, f64>) -> RResult<(), HostError>;\n\n    \
-         /// A host call added in a later patch release.\n    fn added_later(&self) -> u32 {\n        0\n    }\n",
-    );
+    // Append a host call with a default body after the last prefix method.
+    let api = edited_api("extended", "src/abi.rs", |text| {
+        let last = text.find("fn set_joint_targets(")?;
+        let end = last + text[last..].find(";\n")? + 2;
+        let added = "\n    /// A host call added in a later patch release.\n    fn added_later(&self) -> u32 {\n        0\n    }\n";
+        Some(format!("{}{added}{}", &text[..end], &text[end..]))
+    });
     let patched = api.join("Cargo.toml");
     let text = std::fs::read_to_string(&patched).unwrap().replacen(
         "version = \"0.1.0\"",

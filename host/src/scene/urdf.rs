@@ -164,3 +164,87 @@ fn joint_limits(joint: &urdf_rs::Joint) -> Result<Option<JointLimits>, String> {
         effort: positive_or_inf(l.effort),
     }))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model(xml: &str) -> Result<RobotModel, String> {
+        RobotModel::from_urdf(&urdf_rs::read_from_string(xml).expect("valid XML"))
+    }
+
+    fn joint(name: &str, kind: &str, parent: &str, child: &str, limit: &str) -> String {
+        format!(
+            "<joint name=\"{name}\" type=\"{kind}\"><parent link=\"{parent}\"/><child link=\"{child}\"/>{limit}</joint>"
+        )
+    }
+
+    #[test]
+    fn joints_are_ordered_depth_first_and_fixed_joints_skipped() {
+        // root ─ a ─ a2        (a: revolute, a2: continuous)
+        //      └ b ─ tip       (b: prismatic, tip: fixed)
+        let limit = "<limit lower=\"-1\" upper=\"2\" velocity=\"0\" effort=\"5\"/>";
+        let xml = format!(
+            "<robot name=\"tree\">{}{}{}{}{}</robot>",
+            ["root", "la", "la2", "lb", "ltip"]
+                .map(|l| format!("<link name=\"{l}\"/>"))
+                .concat(),
+            joint("a", "revolute", "root", "la", limit),
+            joint("b", "prismatic", "root", "lb", limit),
+            joint("a2", "continuous", "la", "la2", ""),
+            joint("tip", "fixed", "lb", "ltip", ""),
+        );
+        let m = model(&xml).unwrap();
+        let names: Vec<&str> = m.joints.iter().map(|j| j.name.as_str()).collect();
+        assert_eq!(names, ["a", "a2", "b"]);
+        assert_eq!(m.root_link, "root");
+        let a = m.joints[0].limits;
+        assert_eq!(
+            (a.kind, a.lower, a.upper, a.effort),
+            (JointKind::Revolute, -1.0, 2.0, 5.0)
+        );
+        assert_eq!(
+            a.velocity,
+            f64::INFINITY,
+            "a zero velocity limit means none was given"
+        );
+        let a2 = m.joints[1].limits;
+        assert_eq!((a2.lower, a2.upper), (f64::NEG_INFINITY, f64::INFINITY));
+        assert_eq!(m.joints[2].limits.kind, JointKind::Prismatic);
+    }
+
+    #[test]
+    fn broken_trees_are_refused_naming_the_element() {
+        let two_roots = "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/></robot>";
+        assert!(
+            model(two_roots)
+                .unwrap_err()
+                .contains("2 links have no parent joint: a, b")
+        );
+        let lim = "<limit lower=\"1\" upper=\"-1\" velocity=\"1\" effort=\"1\"/>";
+        let inverted = format!(
+            "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/>{}</robot>",
+            joint("j", "revolute", "a", "b", lim)
+        );
+        assert!(
+            model(&inverted)
+                .unwrap_err()
+                .contains("<joint name=\"j\">: <limit lower=\"1\" upper=\"-1\">")
+        );
+        let twice = "<robot name=\"r\"><link name=\"a\"/><link name=\"a\"/></robot>";
+        assert!(
+            model(twice)
+                .unwrap_err()
+                .contains("<link name=\"a\"> is defined twice")
+        );
+        let floating = format!(
+            "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/>{}</robot>",
+            joint("f", "floating", "a", "b", "")
+        );
+        assert!(
+            model(&floating)
+                .unwrap_err()
+                .contains("multi-DOF joints are not supported yet")
+        );
+    }
+}

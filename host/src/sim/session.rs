@@ -42,15 +42,18 @@ pub struct Session {
     cancel: Arc<AtomicBool>,
 }
 
-/// The seed of an instance: a SplitMix64 mix of the scene seed and the
-/// FNV-1a hash of the instance name, so that it does not change when other
-/// controllers are added or reordered.
+/// The 64-bit FNV-1a hash of `bytes`.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |hash, &byte| {
+        (hash ^ u64::from(byte)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// The seed of an instance: SplitMix64's output function applied to the
+/// scene seed xor the FNV-1a hash of the instance name, so that it does not
+/// change when other controllers are added or reordered.
 pub fn instance_seed(scene_seed: u64, instance_name: &str) -> u64 {
-    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
-    for byte in instance_name.bytes() {
-        hash = (hash ^ u64::from(byte)).wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    let mut z = (scene_seed ^ hash).wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = (scene_seed ^ fnv1a(instance_name.as_bytes())).wrapping_add(0x9e37_79b9_7f4a_7c15);
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
@@ -214,5 +217,36 @@ impl Session {
             RunReport::new(&self.world, &self.instances, outcome),
             TimingReport::of(&self.instances),
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fnv1a_matches_the_published_test_vectors() {
+        // From the FNV reference test suite (Fowler, Noll, Vo).
+        assert_eq!(fnv1a(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(fnv1a(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(fnv1a(b"foobar"), 0x8594_4171_f739_67e8);
+    }
+
+    #[test]
+    fn splitmix64_matches_its_reference_output() {
+        // SplitMix64 seeded with 0 first returns 0xe220a8397b1dcdaf
+        // (Vigna's reference implementation); with an empty name the hash
+        // term is FNV's offset basis, which we cancel out here.
+        assert_eq!(
+            instance_seed(0xcbf2_9ce4_8422_2325, ""),
+            0xe220_a839_7b1d_cdaf
+        );
+    }
+
+    #[test]
+    fn seeds_depend_on_the_scene_seed_and_the_name_only() {
+        assert_eq!(instance_seed(7, "left"), instance_seed(7, "left"));
+        assert_ne!(instance_seed(7, "left"), instance_seed(7, "right"));
+        assert_ne!(instance_seed(7, "left"), instance_seed(8, "left"));
     }
 }

@@ -209,3 +209,62 @@ fn unknown_robot(robot: RobotId) -> HostError {
         index: robot.0,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::parse_scene;
+
+    fn world() -> World {
+        let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/robots/planar3.urdf");
+        let text = format!(
+            "[simulation]\ndt = 0.1\n[[robot]]\nname = \"arm\"\nurdf = \"{urdf}\"\n\
+             [[obstacle]]\nname = \"ball\"\nshape = {{ type = \"sphere\", radius = 0.1 }}\n\
+             [obstacle.trajectory]\nwaypoints = [{{ t = 0.0, position = [0, 0, 0] }}, {{ t = 2.0, position = [2, 0, 0] }}]\n"
+        );
+        World::new(parse_scene(std::path::Path::new("test.toml"), &text).unwrap())
+    }
+
+    #[test]
+    fn joints_move_toward_targets_at_most_at_their_velocity_limits() {
+        let mut w = world();
+        // planar3's limits: shoulder 2.0 rad/s, elbow 2.5, wrist 3.0; dt = 0.1.
+        w.set_targets(RobotId(0), &[1.0, -0.1, 0.0]).unwrap();
+        w.advance();
+        let s = &w.robots[0];
+        assert!(
+            (s.positions[0] - 0.2).abs() < 1e-12,
+            "clamped to 2.0 rad/s × 0.1 s"
+        );
+        assert!(
+            (s.positions[1] + 0.1).abs() < 1e-12,
+            "reached within one step"
+        );
+        assert!((s.velocities[0] - 2.0).abs() < 1e-12);
+        assert!((s.velocities[1] + 1.0).abs() < 1e-12);
+        assert!((w.time() - 0.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn refused_targets_leave_the_world_unchanged() {
+        let mut w = world();
+        for bad in [&[f64::NAN, 0.0, 0.0][..], &[3.0, 0.0, 0.0], &[0.0, 0.0]] {
+            assert!(w.set_targets(RobotId(0), bad).is_err());
+            assert_eq!(w.robots[0].targets, [0.0, 0.0, 0.0]);
+        }
+        assert_eq!(
+            w.set_targets(RobotId(9), &[0.0; 3]).unwrap_err().kind,
+            HostErrorKind::UnknownObject
+        );
+    }
+
+    #[test]
+    fn moving_obstacles_are_where_their_trajectory_says() {
+        let w = world();
+        let ball = w.find_object("ball").unwrap();
+        assert_eq!(ball.kind, ObjectKind::Obstacle);
+        assert!((w.object_pose(ball, 0.5).unwrap().translation.x - 0.5).abs() < 1e-12);
+        assert_eq!(w.object_name(ball).unwrap(), "ball");
+        assert!(w.find_object("nothing").is_none());
+    }
+}
