@@ -7,7 +7,7 @@
 //! * [`sdk`] is the safe layer plugin authors use: implement [`Plugin`],
 //!   then export it with [`export_plugin!`]. No `unsafe`, no `R*` types.
 //!
-//! ```ignore
+//! ```no_run
 //! use gantry_plugin_api::prelude::*;
 //!
 //! struct Hold;

@@ -119,6 +119,23 @@ pub struct Instance {
     pub rejections: Rejections,
 }
 
+/// What a scene controller assigns to its instance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Assignment {
+    /// Instance name.
+    pub name: String,
+    /// The robots it drives.
+    pub robots: Vec<RobotId>,
+    /// Step priority (lower first).
+    pub priority: i32,
+    /// Its seed.
+    pub seed: u64,
+    /// Offline budget, s.
+    pub planning_budget: f64,
+    /// Per-step budget, s.
+    pub step_budget: f64,
+}
+
 /// What the host needs to run one message.
 pub struct CallContext<'a> {
     /// The world.
@@ -129,15 +146,9 @@ pub struct CallContext<'a> {
 
 impl Instance {
     /// Wraps a freshly created plugin object (or a creation failure).
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
-        name: String,
+        assignment: Assignment,
         plugin: &super::LoadedPlugin,
-        robots: Vec<RobotId>,
-        priority: i32,
-        seed: u64,
-        planning_budget: f64,
-        step_budget: f64,
         created: RResult<PluginInstanceBox, RString>,
     ) -> Self {
         let (object, failure) = match created {
@@ -151,6 +162,14 @@ impl Instance {
                 }),
             ),
         };
+        let Assignment {
+            name,
+            robots,
+            priority,
+            seed,
+            planning_budget,
+            step_budget,
+        } = assignment;
         Instance {
             name,
             plugin: plugin.name().to_owned(),

@@ -12,7 +12,9 @@ use std::path::{Path, PathBuf};
 
 use abi_stable::library::{LibraryError, lib_header_from_path};
 use abi_stable::std_types::RStr;
-use gantry_plugin_api::abi::{LogLevel, LogSink, ParamSpec, PluginInfo, PluginModuleRef};
+use gantry_plugin_api::abi::{
+    LogLevel, LogSink, ParamSpec, ParamValue, PluginInfo, PluginModuleRef,
+};
 
 /// The environment variable listing extra plugin directories
 /// (separated like `PATH`).
@@ -104,26 +106,32 @@ impl PluginRegistry {
 
 /// The plugin directories: those given on the command line, then those in
 /// `GANTRY_PLUGIN_PATH`, then the folder of the running executable and its
-/// `plugins/` subfolder. Missing folders are dropped; duplicates kept once.
+/// `plugins/` subfolder. A missing folder the user named is warned about;
+/// missing default folders are silently dropped; duplicates are kept once.
 pub fn plugin_dirs(from_command_line: &[PathBuf]) -> Vec<PathBuf> {
-    let mut candidates: Vec<PathBuf> = from_command_line.to_vec();
+    let mut named: Vec<PathBuf> = from_command_line.to_vec();
     if let Some(value) = std::env::var_os(PLUGIN_PATH_ENV) {
-        candidates.extend(std::env::split_paths(&value));
+        named.extend(std::env::split_paths(&value).filter(|p| !p.as_os_str().is_empty()));
     }
+    let mut defaults = Vec::new();
     if let Some(exe_dir) = std::env::current_exe()
         .ok()
         .and_then(|e| e.parent().map(Path::to_path_buf))
     {
-        candidates.push(exe_dir.join("plugins"));
-        candidates.push(exe_dir);
+        defaults.push(exe_dir.join("plugins"));
+        defaults.push(exe_dir);
     }
     let mut dirs: Vec<PathBuf> = Vec::new();
-    for dir in candidates {
-        if let Ok(absolute) = dir.canonicalize()
-            && absolute.is_dir()
-            && !dirs.contains(&absolute)
-        {
-            dirs.push(absolute);
+    let candidates = named
+        .iter()
+        .map(|d| (d, true))
+        .chain(defaults.iter().map(|d| (d, false)));
+    for (dir, named_by_user) in candidates {
+        match dir.canonicalize() {
+            Ok(absolute) if absolute.is_dir() && !dirs.contains(&absolute) => dirs.push(absolute),
+            Ok(absolute) if absolute.is_dir() => {}
+            _ if named_by_user => log::warn!("plugin directory {} does not exist", dir.display()),
+            _ => {}
         }
     }
     dirs
@@ -183,6 +191,11 @@ pub fn load_library(path: &Path) -> Result<LoadedPlugin, LoadFailure> {
     let info = (module.info())()
         .into_result()
         .map_err(|e| fail(e.into_string()))?;
+    check_info(&info).map_err(|reason| LoadFailure {
+        name: Some(info.name.to_string()),
+        api_version: Some(info.api_version.to_string()),
+        ..fail(reason)
+    })?;
     (module.set_log_sink())(LogSink {
         log: plugin_log,
         max_level: LogLevel::from_filter(log::max_level()),
@@ -192,6 +205,39 @@ pub fn load_library(path: &Path) -> Result<LoadedPlugin, LoadFailure> {
         info,
         module,
     })
+}
+
+/// Checks what a plugin declares: a usable name, unique parameter names,
+/// defaults of the declared type inside the declared ranges.
+fn check_info(info: &PluginInfo) -> Result<(), String> {
+    let name = info.name.as_str();
+    if name.is_empty() || name.chars().any(|c| c.is_whitespace() || c.is_control()) {
+        return Err(format!(
+            "declares the plugin name {name:?}, which is empty or holds spaces"
+        ));
+    }
+    for (i, spec) in info.parameters.iter().enumerate() {
+        let pname = spec.name.as_str();
+        if info.parameters[..i].iter().any(|p| p.name == spec.name) {
+            return Err(format!(
+                "plugin `{name}` declares parameter `{pname}` twice"
+            ));
+        }
+        let range = |x: f64| spec.min <= x && x <= spec.max;
+        let ok = match &spec.default {
+            ParamValue::Number(x) => range(*x),
+            ParamValue::Integer(i) => range(*i as f64),
+            ParamValue::Numbers(v) => v.iter().all(|x| range(*x)),
+            ParamValue::Bool(_) | ParamValue::Text(_) => true,
+        };
+        if !ok || spec.min.is_nan() || spec.max.is_nan() {
+            return Err(format!(
+                "plugin `{name}` declares parameter `{pname}` with default {:?} outside its range [{}, {}]",
+                spec.default, spec.min, spec.max
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Opens the library with every symbol bound now, so that a library with an
@@ -297,4 +343,69 @@ extern "C" fn plugin_log(level: LogLevel, target: RStr<'_>, message: RStr<'_>) {
             .args(format_args!("{}", message.as_str()))
             .build(),
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn info(name: &str, params: Vec<ParamSpec>) -> PluginInfo {
+        PluginInfo {
+            name: name.into(),
+            version: "1.0.0".into(),
+            api_version: gantry_plugin_api::API_VERSION.into(),
+            description: "".into(),
+            parameters: params.into(),
+            default_priority: 0,
+        }
+    }
+
+    fn number(name: &str, default: f64) -> ParamSpec {
+        ParamSpec {
+            name: name.into(),
+            doc: "".into(),
+            default: ParamValue::Number(default),
+            min: 0.0,
+            max: 1.0,
+        }
+    }
+
+    #[test]
+    fn declarations_are_checked_at_load() {
+        assert!(check_info(&info("ok", vec![number("a", 0.5)])).is_ok());
+        assert!(
+            check_info(&info("", vec![]))
+                .unwrap_err()
+                .contains("empty or holds spaces")
+        );
+        assert!(check_info(&info("two words", vec![])).is_err());
+        let twice = info("p", vec![number("a", 0.5), number("a", 0.5)]);
+        assert!(
+            check_info(&twice)
+                .unwrap_err()
+                .contains("parameter `a` twice")
+        );
+        let outside = info("p", vec![number("a", 2.0)]);
+        assert!(
+            check_info(&outside)
+                .unwrap_err()
+                .contains("outside its range [0, 1]")
+        );
+    }
+
+    #[test]
+    fn only_platform_library_names_are_scanned() {
+        use std::env::consts::{DLL_PREFIX, DLL_SUFFIX};
+        assert!(is_library_name(&format!("{DLL_PREFIX}planner{DLL_SUFFIX}")));
+        assert!(!is_library_name(&format!("{DLL_PREFIX}{DLL_SUFFIX}")));
+        assert!(!is_library_name("planner.txt"));
+    }
+
+    #[test]
+    fn long_reports_are_cut_to_their_last_lines() {
+        let text = (1..=100)
+            .map(|i| format!("line {i}\n\n"))
+            .collect::<String>();
+        assert_eq!(last_lines(&text, 3), "line 98 | line 99 | line 100");
+    }
 }

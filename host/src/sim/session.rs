@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use gantry_plugin_api::abi::{InstanceConfig, RobotId};
 
-use crate::plugins::instance::CallContext;
+use crate::plugins::instance::{Assignment, CallContext};
 use crate::plugins::params::resolve_parameters;
 use crate::plugins::{Instance, PluginRegistry};
 use crate::record::report::{RunOutcome, RunReport, TimingReport};
@@ -114,20 +114,19 @@ impl Session {
                 seed,
                 parameters,
             });
-            instances.push(Instance::new(
-                controller.name.clone(),
-                plugin,
-                controller
+            let assignment = Assignment {
+                name: controller.name.clone(),
+                robots: controller
                     .robots
                     .iter()
                     .map(|&i| RobotId(i as u32))
                     .collect(),
-                controller.priority.unwrap_or(plugin.info.default_priority),
+                priority: controller.priority.unwrap_or(plugin.info.default_priority),
                 seed,
-                controller.planning_budget,
-                controller.step_budget,
-                created,
-            ));
+                planning_budget: controller.planning_budget,
+                step_budget: controller.step_budget,
+            };
+            instances.push(Instance::new(assignment, plugin, created));
         }
         // A stable sort keeps scene order among equal priorities.
         instances.sort_by_key(|i| i.priority);
