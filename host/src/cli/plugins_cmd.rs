@@ -80,15 +80,7 @@ pub fn list(dirs: &PluginDirs, json: bool) -> anyhow::Result<i32> {
         println!("{}", serde_json::to_string_pretty(&entries)?);
         return Ok(0);
     }
-    println!(
-        "plugin directories: {}",
-        registry
-            .dirs
-            .iter()
-            .map(|d| d.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
+    println!("plugin directories: {}", registry.dirs_text());
     for e in &entries {
         match &e.error {
             None => println!(

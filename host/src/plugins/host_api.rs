@@ -8,7 +8,7 @@ use abi_stable::std_types::{RErr, ROk, ROption, RResult, RSlice, RSliceMut, RStr
 use gantry_plugin_api::abi::{self, HostApi, HostErrorKind, JointLimits, ObjectRef, Pose, RobotId};
 use gantry_plugin_api::sdk::{HostError, isometry_to_pose};
 
-use crate::world::World;
+use crate::world::{RobotState, World};
 
 /// Targets a plugin tried to set and the host refused.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -40,23 +40,33 @@ fn to_abi<T>(result: Result<T, HostError>) -> RResult<T, abi::HostError> {
     }
 }
 
-/// Copies `source` into `out`, refusing a length mismatch.
-fn fill(out: &mut [f64], source: &[f64], what: &str) -> Result<(), HostError> {
-    if out.len() != source.len() {
-        return Err(HostError {
-            kind: HostErrorKind::SizeMismatch,
-            message: format!(
-                "{what}: the buffer holds {} values but the robot has {} joints",
-                out.len(),
-                source.len()
-            ),
-        });
-    }
-    out.copy_from_slice(source);
-    Ok(())
-}
-
 impl HostContext<'_> {
+    /// Copies one of a robot's joint vectors into the caller's buffer,
+    /// refusing a length mismatch.
+    fn read_joints(
+        &self,
+        robot: RobotId,
+        mut out: RSliceMut<'_, f64>,
+        field: fn(&RobotState) -> &Vec<f64>,
+        call: &str,
+    ) -> RResult<(), abi::HostError> {
+        to_abi(self.world.robot(robot).and_then(|state| {
+            let source = field(state);
+            if out.len() != source.len() {
+                return Err(HostError {
+                    kind: HostErrorKind::SizeMismatch,
+                    message: format!(
+                        "{call}: the buffer holds {} values but the robot has {} joints",
+                        out.len(),
+                        source.len()
+                    ),
+                });
+            }
+            out.copy_from_slice(source);
+            Ok(())
+        }))
+    }
+
     fn model(&self, robot: RobotId) -> Result<&crate::scene::RobotModel, HostError> {
         self.world.robot(robot)?;
         Ok(&self.world.scene.robots[robot.0 as usize].model)
@@ -127,37 +137,25 @@ impl HostApi for HostContext<'_> {
     fn joint_positions(
         &self,
         robot: RobotId,
-        mut out: RSliceMut<'_, f64>,
+        out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        to_abi(
-            self.world
-                .robot(robot)
-                .and_then(|s| fill(&mut out, &s.positions, "joint_positions")),
-        )
+        self.read_joints(robot, out, |s| &s.positions, "joint_positions")
     }
 
     fn joint_velocities(
         &self,
         robot: RobotId,
-        mut out: RSliceMut<'_, f64>,
+        out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        to_abi(
-            self.world
-                .robot(robot)
-                .and_then(|s| fill(&mut out, &s.velocities, "joint_velocities")),
-        )
+        self.read_joints(robot, out, |s| &s.velocities, "joint_velocities")
     }
 
     fn joint_targets(
         &self,
         robot: RobotId,
-        mut out: RSliceMut<'_, f64>,
+        out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        to_abi(
-            self.world
-                .robot(robot)
-                .and_then(|s| fill(&mut out, &s.targets, "joint_targets")),
-        )
+        self.read_joints(robot, out, |s| &s.targets, "joint_targets")
     }
 
     fn set_joint_targets(

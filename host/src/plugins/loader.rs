@@ -98,6 +98,12 @@ impl PluginRegistry {
         registry
     }
 
+    /// The scanned directories, comma-separated, for messages.
+    pub fn dirs_text(&self) -> String {
+        let dirs: Vec<String> = self.dirs.iter().map(|d| d.display().to_string()).collect();
+        dirs.join(", ")
+    }
+
     /// The loaded plugin with this name.
     pub fn find(&self, name: &str) -> Option<&LoadedPlugin> {
         self.loaded.iter().find(|p| p.name() == name)

@@ -90,12 +90,7 @@ impl Session {
                         } else {
                             known.join(", ")
                         },
-                        registry
-                            .dirs
-                            .iter()
-                            .map(|d| d.display().to_string())
-                            .collect::<Vec<_>>()
-                            .join(", ")
+                        registry.dirs_text()
                     ),
                 });
             };
