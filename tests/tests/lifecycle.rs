@@ -180,7 +180,7 @@ fn same_seed_same_report_bit_for_bit() {
         .iter()
         .map(|c| c["name"].as_str().unwrap())
         .collect();
-    assert_eq!(order, ["sine_fast", "sine_pair", "watcher"]);
+    assert_eq!(order, ["sine_fast", "sine_pair", "tour"]);
 }
 
 #[test]

@@ -94,8 +94,8 @@ fn print_summary(report: &RunReport, timing: &TimingReport) {
         report.scene, report.seed, report.steps, report.simulated_time, timing.wall_s
     );
     println!(
-        "{:<18} {:<10} {:<24} {:<22} {:>14}  result",
-        "controller", "plugin", "robots", "status", "step mean/max"
+        "{:<18} {:<10} {:<24} {:<22} {:>16}  result",
+        "controller", "plugin", "robots", "status", "step µs mean/max"
     );
     for (c, t) in report.controllers.iter().zip(&timing.controllers) {
         let result = match (&c.failure, c.rejected_targets) {
@@ -107,7 +107,7 @@ fn print_summary(report: &RunReport, timing: &TimingReport) {
             ),
         };
         println!(
-            "{:<18} {:<10} {:<24} {:<22} {:>6.1}/{:<6.1}µs  {}",
+            "{:<18} {:<10} {:<24} {:<22} {:>8.1}/{:<7.1}  {}",
             c.name,
             c.plugin,
             c.robots.join(","),

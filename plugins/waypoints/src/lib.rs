@@ -1,0 +1,166 @@
+//! Example Gantry plugin `waypoints`: an offline planner in miniature.
+//!
+//! In `start` it checks the joint-space waypoints given as a parameter
+//! against each robot's joint limits (reporting `InvalidStart` or
+//! `InvalidGoal` like a real planner) and times a piecewise-linear path
+//! through them, each segment as fast as the slowest joint allows at
+//! `speed_scale` of its velocity limit. In `step` it plays the path back.
+//! Every robot of the instance follows the same waypoints, from its own
+//! start configuration.
+
+use gantry_plugin_api::prelude::*;
+
+/// The timed path of one robot: configurations and the times to reach them.
+struct Timed {
+    robot: RobotId,
+    /// Waypoints, the robot's initial configuration first.
+    points: Vec<Vec<f64>>,
+    /// Arrival time at each point, s (0 for the first).
+    times: Vec<f64>,
+    /// Target buffer reused at every step.
+    targets: Vec<f64>,
+}
+
+impl Timed {
+    /// The configuration at time `t` (the last point after the end).
+    fn sample(&mut self, t: f64) -> &[f64] {
+        let last = self.times.len() - 1;
+        let i = self
+            .times
+            .partition_point(|&ti| ti <= t)
+            .clamp(1, last.max(1));
+        if last == 0 || t >= self.times[last] {
+            self.targets.copy_from_slice(&self.points[last]);
+        } else {
+            let (t0, t1) = (self.times[i - 1], self.times[i]);
+            let u = if t1 > t0 { (t - t0) / (t1 - t0) } else { 1.0 };
+            for (j, target) in self.targets.iter_mut().enumerate() {
+                let (a, b) = (self.points[i - 1][j], self.points[i][j]);
+                *target = a + (b - a) * u;
+            }
+        }
+        &self.targets
+    }
+}
+
+/// The plugin's state.
+pub struct WaypointsPlugin {
+    flat: Vec<f64>,
+    speed_scale: f64,
+    paths: Vec<Timed>,
+}
+
+impl Plugin for WaypointsPlugin {
+    fn manifest() -> Manifest {
+        Manifest::new("waypoints")
+            .description("Times a joint-space path through waypoints offline and plays it back.")
+            .numbers(
+                "waypoints",
+                "joint positions, one waypoint after another (a multiple of the joint count), rad or m",
+                &[],
+                -1e3,
+                1e3,
+            )
+            .number("speed_scale", "fraction of each joint's velocity limit to move at", 0.5, 1e-3, 1.0)
+    }
+
+    fn create(context: &CreateContext) -> Result<Self, PluginError> {
+        Ok(WaypointsPlugin {
+            flat: context.parameters.numbers("waypoints")?.to_vec(),
+            speed_scale: context.parameters.number("speed_scale")?,
+            paths: Vec::new(),
+        })
+    }
+
+    fn start(&mut self, host: &mut Host<'_, '_>) -> Result<Outcome, PluginError> {
+        for robot in host.robots() {
+            let limits = host.joint_limits(robot)?;
+            let n = limits.len();
+            let name = host.robot_name(robot)?;
+            if n == 0 || !self.flat.len().is_multiple_of(n) {
+                return Ok(Outcome::new(
+                    PlanStatus::InvalidGoal,
+                    format!(
+                        "{} waypoint values are not a multiple of `{name}`'s {n} joints",
+                        self.flat.len()
+                    ),
+                ));
+            }
+            let mut start = vec![0.0; n];
+            host.joint_positions(robot, &mut start)?;
+            let mut points = vec![start];
+            for (k, point) in self.flat.chunks(n).enumerate() {
+                if let Some((j, l)) = point
+                    .iter()
+                    .zip(&limits)
+                    .enumerate()
+                    .find_map(|(j, (q, l))| (!(l.lower..=l.upper).contains(q)).then_some((j, l)))
+                {
+                    return Ok(Outcome::new(
+                        PlanStatus::InvalidGoal,
+                        format!(
+                            "waypoint {} puts joint {j} of `{name}` at {}, outside [{}, {}]",
+                            k + 1,
+                            point[j],
+                            l.lower,
+                            l.upper
+                        ),
+                    ));
+                }
+                points.push(point.to_vec());
+            }
+            let mut times = vec![0.0];
+            for pair in points.windows(2) {
+                let slowest = pair[0]
+                    .iter()
+                    .zip(&pair[1])
+                    .zip(&limits)
+                    .map(|((a, b), l)| (b - a).abs() / (self.speed_scale * l.velocity))
+                    .fold(0.0, f64::max);
+                times.push(times.last().copied().unwrap_or(0.0) + slowest);
+            }
+            self.paths.push(Timed {
+                robot,
+                targets: points[0].clone(),
+                points,
+                times,
+            });
+        }
+        let total = self
+            .paths
+            .iter()
+            .map(|p| p.times.last().copied().unwrap_or(0.0))
+            .fold(0.0, f64::max);
+        Ok(Outcome::new(
+            PlanStatus::ExactSolution,
+            format!("path of {total:.3} s"),
+        ))
+    }
+
+    fn step(&mut self, host: &mut Host<'_, '_>) -> Result<(), PluginError> {
+        let t = host.time() + host.dt();
+        for path in &mut self.paths {
+            let robot = path.robot;
+            host.set_joint_targets(robot, path.sample(t))?;
+        }
+        Ok(())
+    }
+
+    fn end(&mut self, host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
+        let mut report = Report::new();
+        let duration = self
+            .paths
+            .iter()
+            .map(|p| p.times.last().copied().unwrap_or(0.0))
+            .fold(0.0, f64::max);
+        report.insert(
+            "waypoints".into(),
+            json!(self.paths.first().map_or(0, |p| p.points.len() - 1)),
+        );
+        report.insert("path_duration_s".into(), json!(duration));
+        report.insert("finished".into(), json!(host.time() >= duration));
+        Ok(report)
+    }
+}
+
+export_plugin!(WaypointsPlugin);
