@@ -7,8 +7,12 @@
 //!
 //! # Evolving the ABI
 //!
-//! * [`PluginModule`] is a prefix type: fields may be appended after the one
-//!   marked `#[sabi(last_prefix_field)]` in a minor version.
+//! * [`PluginModule`] is a prefix type: functions may be appended after the
+//!   one marked `#[sabi(last_prefix_field)]` in a patch version; the host
+//!   reads appended ones as `Option`s (`missing_field(option)`), so older
+//!   plugins that lack them still load. New per-plugin declarations are
+//!   added that way too (a new function), since [`PluginInfo`] itself is a
+//!   plain `#[repr(C)]` struct.
 //! * [`HostApi`] and [`PluginInstance`] are `#[sabi_trait]` objects whose
 //!   vtables are prefix types too: methods may be appended after the one
 //!   marked `#[sabi(last_prefix_field)]`, and each appended method must have
@@ -184,6 +188,10 @@ pub struct PluginInfo {
     pub parameters: RVec<ParamSpec>,
     /// Step priority used when the scene does not set one (lower steps first).
     pub default_priority: i32,
+    /// Fewest robots one instance can drive (a capability the host checks).
+    pub min_robots: u32,
+    /// Most robots one instance can drive (`u32::MAX`: any number).
+    pub max_robots: u32,
 }
 
 /// Everything a plugin instance is created with.
@@ -340,6 +348,9 @@ pub trait HostApi {
     /// to stop; planners poll it as their termination condition.
     fn should_stop(&self) -> bool;
 
+    /// Wall-clock seconds left in the current call's budget (0 when spent).
+    fn remaining_budget(&self) -> f64;
+
     /// The robots assigned to the calling instance, in scene order.
     fn robots(&self) -> RVec<RobotId>;
 
@@ -418,7 +429,7 @@ pub type PluginInstanceBox = PluginInstance_TO<'static, RBox<()>>;
 #[repr(C)]
 #[derive(StableAbi)]
 #[sabi(kind(Prefix(prefix_ref = PluginModuleRef)))]
-#[sabi(missing_field(panic))]
+#[sabi(missing_field(option))]
 pub struct PluginModule {
     /// Returns what the plugin declares about itself.
     pub info: extern "C" fn() -> RResult<PluginInfo, RString>,

@@ -135,6 +135,8 @@ extern "C" fn info<P: Plugin + PluginVersion>() -> RResult<PluginInfo, RString> 
             description: manifest.description.into(),
             parameters: manifest.parameters.into(),
             default_priority: manifest.default_priority,
+            min_robots: manifest.robots.0,
+            max_robots: manifest.robots.1,
         })
     }))
 }

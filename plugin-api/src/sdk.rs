@@ -83,6 +83,7 @@ pub struct Manifest {
     pub(crate) description: String,
     pub(crate) parameters: Vec<abi::ParamSpec>,
     pub(crate) default_priority: i32,
+    pub(crate) robots: (u32, u32),
 }
 
 impl Manifest {
@@ -93,7 +94,15 @@ impl Manifest {
             description: String::new(),
             parameters: Vec::new(),
             default_priority: 0,
+            robots: (0, u32::MAX),
         }
+    }
+
+    /// Declares how many robots one instance can drive; the host refuses a
+    /// scene controller that lists fewer or more.
+    pub fn robots(mut self, min: u32, max: u32) -> Self {
+        self.robots = (min, max);
+        self
     }
 
     /// Sets the one-paragraph description shown by `gantry plugins`.
@@ -301,6 +310,11 @@ impl<'a, 'h> Host<'a, 'h> {
     /// interrupted the run: the termination condition planners poll.
     pub fn should_stop(&self) -> bool {
         self.api.should_stop()
+    }
+
+    /// Wall-clock seconds left in the current call's budget.
+    pub fn remaining_budget(&self) -> f64 {
+        self.api.remaining_budget()
     }
 
     /// The robots assigned to this instance, in scene order.

@@ -56,8 +56,9 @@ impl HostContext<'_> {
                 return Err(HostError {
                     kind: HostErrorKind::SizeMismatch,
                     message: format!(
-                        "{call}: the buffer holds {} values but the robot has {} joints",
+                        "{call}: the buffer holds {} values but robot `{}` has {} joints",
                         out.len(),
+                        self.world.scene.robots[robot.0 as usize].name,
                         source.len()
                     ),
                 });
@@ -88,6 +89,12 @@ impl HostApi for HostContext<'_> {
 
     fn duration(&self) -> f64 {
         self.world.scene.settings.duration
+    }
+
+    fn remaining_budget(&self) -> f64 {
+        self.deadline
+            .saturating_duration_since(Instant::now())
+            .as_secs_f64()
     }
 
     fn should_stop(&self) -> bool {

@@ -222,21 +222,28 @@ impl Instance {
             cancel: ctx.cancel,
             rejections: &mut self.rejections,
         };
-        match send(
+        let message = match send(
             object,
             HostApi_TO::from_ptr(RMut::new(&mut host), TD_Opaque),
         ) {
-            ROk(value) => Some(value),
-            RErr(message) => {
-                let message = message.into_string();
-                log::error!("controller `{}` disabled: {message}", self.name);
-                self.failure = Some(Failure {
-                    phase,
-                    step: (phase == Phase::Step).then_some(step),
-                    message,
-                });
-                None
-            }
+            ROk(value) => return Some(value),
+            RErr(message) => message.into_string(),
+        };
+        log::error!("controller `{}` disabled: {message}", self.name);
+        self.failure = Some(Failure {
+            phase,
+            step: (phase == Phase::Step).then_some(step),
+            message,
+        });
+        self.hold_robots(ctx.world);
+        None
+    }
+
+    /// Makes this instance's robots hold where they are (after a failure or
+    /// without a plan, nobody drives them any more).
+    fn hold_robots(&self, world: &mut World) {
+        for &robot in &self.robots {
+            world.hold(robot);
         }
     }
 
@@ -273,6 +280,7 @@ impl Instance {
         if let Some((outcome, t)) = sent {
             self.timing.start = t;
             if !outcome.status.is_success() {
+                self.hold_robots(ctx.world);
                 log::warn!(
                     "controller `{}` found no plan ({}): {}; its robots hold still",
                     self.name,

@@ -222,6 +222,12 @@ fn check_info(info: &PluginInfo) -> Result<(), String> {
             "declares the plugin name {name:?}, which is empty or holds spaces"
         ));
     }
+    if info.min_robots > info.max_robots {
+        return Err(format!(
+            "plugin `{name}` declares it drives at least {} and at most {} robots",
+            info.min_robots, info.max_robots
+        ));
+    }
     for (i, spec) in info.parameters.iter().enumerate() {
         let pname = spec.name.as_str();
         if info.parameters[..i].iter().any(|p| p.name == spec.name) {
@@ -363,6 +369,8 @@ mod tests {
             description: "".into(),
             parameters: params.into(),
             default_priority: 0,
+            min_robots: 0,
+            max_robots: u32::MAX,
         }
     }
 

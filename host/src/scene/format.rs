@@ -38,7 +38,7 @@ pub struct SimulationSpec {
     /// Simulated duration in seconds.
     pub duration: Spanned<f64>,
     /// Gravity vector in m/s².
-    pub gravity: [f64; 3],
+    pub gravity: Spanned<[f64; 3]>,
     /// Whether the dynamics engine runs (otherwise joints follow their
     /// targets kinematically, at most at their velocity limits).
     pub physics: bool,
@@ -55,7 +55,7 @@ impl Default for SimulationSpec {
         SimulationSpec {
             dt: Spanned::new(0..0, 0.01),
             duration: Spanned::new(0..0, 10.0),
-            gravity: [0.0, 0.0, -9.81],
+            gravity: Spanned::new(0..0, [0.0, 0.0, -9.81]),
             physics: false,
             seed: 0,
             planning_budget: Spanned::new(0..0, 10.0),

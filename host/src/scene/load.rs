@@ -57,6 +57,20 @@ pub enum SceneError {
     },
 }
 
+impl SceneError {
+    /// The same error, its message prefixed with `what: ` (say, which
+    /// waypoint of a trajectory).
+    fn prefixed(self, what: &str) -> Self {
+        match self {
+            SceneError::Invalid { at, message } => SceneError::Invalid {
+                at,
+                message: format!("{what}: {message}"),
+            },
+            other => other,
+        }
+    }
+}
+
 /// Settings from `[simulation]`, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
@@ -273,13 +287,16 @@ impl Ctx<'_> {
                 format!("`duration` must be ≥ 0 s, not {duration}"),
             ));
         }
-        if s.gravity.iter().any(|g| !g.is_finite()) {
-            return Err(self.error(0..0, "`gravity` must be three finite numbers".to_owned()));
+        if s.gravity.get_ref().iter().any(|g| !g.is_finite()) {
+            return Err(self.error(
+                s.gravity.span(),
+                "`gravity` must be three finite numbers".to_owned(),
+            ));
         }
         Ok(Settings {
             dt: self.positive(&s.dt, "`dt`")?,
             duration,
-            gravity: s.gravity,
+            gravity: *s.gravity.get_ref(),
             physics: s.physics,
             seed: s.seed,
             planning_budget: self.positive(&s.planning_budget, "`planning_budget`")?,
@@ -463,7 +480,8 @@ impl Ctx<'_> {
                 ));
             }
             keys.push(w.t);
-            poses.push(self.placement(spec.span(), w.position, w.rpy, w.quaternion)?);
+            let pose = self.placement(spec.span(), w.position, w.rpy, w.quaternion);
+            poses.push(pose.map_err(|e| e.prefixed(&format!("waypoint {}", i + 1)))?);
         }
         Ok(Keyframes::new(
             keys,
@@ -484,7 +502,11 @@ impl Ctx<'_> {
         let mut poses = p
             .points
             .iter()
-            .map(|c: &PlacementSpec| self.placement(spec.span(), c.position, c.rpy, c.quaternion))
+            .enumerate()
+            .map(|(i, c): (usize, &PlacementSpec)| {
+                self.placement(spec.span(), c.position, c.rpy, c.quaternion)
+                    .map_err(|e| e.prefixed(&format!("control point {}", i + 1)))
+            })
             .collect::<Result<Vec<_>, _>>()?;
         if p.closed {
             poses.push(poses[0]);

@@ -11,7 +11,7 @@ use crate::plugins::instance::{Assignment, CallContext};
 use crate::plugins::params::resolve_parameters;
 use crate::plugins::{Instance, PluginRegistry};
 use crate::record::report::{RunOutcome, RunReport, TimingReport};
-use crate::scene::{Location, Scene};
+use crate::scene::{Location, Scene, SceneController};
 use crate::world::World;
 
 /// Overrides of the scene's settings.
@@ -59,6 +59,80 @@ pub fn instance_seed(scene_seed: u64, instance_name: &str) -> u64 {
     z ^ (z >> 31)
 }
 
+/// Checks one controller against its plugin's declarations and creates its
+/// instance (a plugin failing in `create` gives a disabled instance).
+fn create_instance(
+    controller: &SceneController,
+    registry: &PluginRegistry,
+    scene_seed: u64,
+) -> Result<Instance, SessionError> {
+    let Some(plugin) = registry.find(&controller.plugin) else {
+        let known: Vec<&str> = registry.loaded.iter().map(|p| p.name()).collect();
+        return Err(SessionError {
+            at: controller.at.clone(),
+            message: format!(
+                "controller `{}` uses plugin `{}`, which is not among the loaded plugins ({}); \
+                     searched: {}",
+                controller.name,
+                controller.plugin,
+                if known.is_empty() {
+                    "none".to_owned()
+                } else {
+                    known.join(", ")
+                },
+                registry.dirs_text()
+            ),
+        });
+    };
+    let (min, max) = (plugin.info.min_robots, plugin.info.max_robots);
+    let count = controller.robots.len() as u32;
+    if !(min..=max).contains(&count) {
+        let allowed = if max == u32::MAX {
+            format!("at least {min}")
+        } else {
+            format!("{min} to {max}")
+        };
+        return Err(SessionError {
+            at: controller.at.clone(),
+            message: format!(
+                "controller `{}` lists {count} robots, but plugin `{}` drives {allowed} per instance",
+                controller.name,
+                plugin.name()
+            ),
+        });
+    }
+    let parameters =
+        resolve_parameters(plugin.parameters(), &controller.parameters).map_err(|message| {
+            SessionError {
+                at: controller.parameters_at.clone(),
+                message: format!(
+                    "controller `{}` (plugin `{}`): {message}",
+                    controller.name,
+                    plugin.name()
+                ),
+            }
+        })?;
+    let seed = instance_seed(scene_seed, &controller.name);
+    let created = (plugin.module.create())(InstanceConfig {
+        instance_name: controller.name.as_str().into(),
+        seed,
+        parameters,
+    });
+    let assignment = Assignment {
+        name: controller.name.clone(),
+        robots: controller
+            .robots
+            .iter()
+            .map(|&i| RobotId(i as u32))
+            .collect(),
+        priority: controller.priority.unwrap_or(plugin.info.default_priority),
+        seed,
+        planning_budget: controller.planning_budget,
+        step_budget: controller.step_budget,
+    };
+    Ok(Instance::new(assignment, plugin, created))
+}
+
 impl Session {
     /// Creates every controller's instance. A plugin the registry lacks or a
     /// bad parameter is an error; a plugin failing in `create` is not (the
@@ -74,54 +148,19 @@ impl Session {
         if let Some(duration) = options.duration {
             scene.settings.duration = duration;
         }
-        let mut instances = Vec::new();
+        let mut instances: Vec<Instance> = Vec::new();
         for controller in &scene.controllers {
-            let Some(plugin) = registry.find(&controller.plugin) else {
-                let known: Vec<&str> = registry.loaded.iter().map(|p| p.name()).collect();
-                return Err(SessionError {
-                    at: controller.at.clone(),
-                    message: format!(
-                        "controller `{}` uses plugin `{}`, which is not among the loaded plugins ({}); \
-                         searched: {}",
-                        controller.name,
-                        controller.plugin,
-                        if known.is_empty() {
-                            "none".to_owned()
-                        } else {
-                            known.join(", ")
-                        },
-                        registry.dirs_text()
-                    ),
-                });
-            };
-            let parameters = resolve_parameters(plugin.parameters(), &controller.parameters)
-                .map_err(|message| SessionError {
-                    at: controller.parameters_at.clone(),
-                    message: format!(
-                        "controller `{}` (plugin `{}`): {message}",
-                        controller.name,
-                        plugin.name()
-                    ),
-                })?;
-            let seed = instance_seed(scene.settings.seed, &controller.name);
-            let created = (plugin.module.create())(InstanceConfig {
-                instance_name: controller.name.as_str().into(),
-                seed,
-                parameters,
-            });
-            let assignment = Assignment {
-                name: controller.name.clone(),
-                robots: controller
-                    .robots
-                    .iter()
-                    .map(|&i| RobotId(i as u32))
-                    .collect(),
-                priority: controller.priority.unwrap_or(plugin.info.default_priority),
-                seed,
-                planning_budget: controller.planning_budget,
-                step_budget: controller.step_budget,
-            };
-            instances.push(Instance::new(assignment, plugin, created));
+            match create_instance(controller, registry, scene.settings.seed) {
+                Ok(instance) => instances.push(instance),
+                Err(error) => {
+                    // The scene is refused: those already created still get
+                    // their `cleanup`.
+                    for instance in &mut instances {
+                        instance.cleanup();
+                    }
+                    return Err(error);
+                }
+            }
         }
         // A stable sort keeps scene order among equal priorities.
         instances.sort_by_key(|i| i.priority);

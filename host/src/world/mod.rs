@@ -154,6 +154,14 @@ impl World {
             .ok_or_else(|| unknown_robot(robot))
     }
 
+    /// Makes a robot hold its current configuration (targets := positions),
+    /// used when its controller is disabled or has no plan.
+    pub fn hold(&mut self, robot: RobotId) {
+        if let Some(state) = self.robots.get_mut(robot.0 as usize) {
+            state.targets.clone_from(&state.positions);
+        }
+    }
+
     /// Checks and sets a robot's joint targets: the length must match, and
     /// every value must be finite and inside its joint's limits; otherwise
     /// nothing changes.
