@@ -98,8 +98,15 @@ fn a_fault_in_any_message_disables_only_that_plugin() {
 #[test]
 fn bad_joint_targets_are_refused_and_the_world_stays_valid() {
     let dir = scratch_dir("lifecycle-targets");
-    for fault in ["nan_target", "out_of_limits", "foreign_robot"] {
-        let params = format!("fail_in = \"step\"\nfault = \"{fault}\"\nat_step = 5");
+    for fault in [
+        "nan_target",
+        "out_of_limits",
+        "unknown_robot",
+        "other_robot",
+    ] {
+        let params = format!(
+            "fail_in = \"step\"\nfault = \"{fault}\"\nat_step = 5\nother_robot = \"healthy\""
+        );
         let path = write_scene(&dir, &format!("{fault}.toml"), &scene(&params));
         let (run, report) = run_scene(&path, &[]);
         assert_eq!(run.code, 1, "{fault}: {}", run.stderr);
@@ -107,7 +114,8 @@ fn bad_joint_targets_are_refused_and_the_world_stays_valid() {
         assert_eq!(faulty["rejected_targets"], 1, "{fault}");
         let why = faulty["first_rejection"].as_str().unwrap();
         let expected = match fault {
-            "foreign_robot" => "no Robot with index",
+            "unknown_robot" => "no Robot with index",
+            "other_robot" => "robot `healthy` is not assigned to this controller",
             _ => "outside its limits",
         };
         assert!(why.contains(expected), "{fault}: {why}");
@@ -118,6 +126,21 @@ fn bad_joint_targets_are_refused_and_the_world_stays_valid() {
             assert_eq!(q.as_f64(), Some(0.0), "{fault}: {victim}");
         }
     }
+}
+
+#[test]
+fn the_robots_of_a_failed_controller_stop_where_they_are() {
+    let dir = scratch_dir("lifecycle-hold");
+    // The probe drives `victim` toward 0.9 × 2.6 rad; the shoulder moves at
+    // its 2 rad/s limit, 0.02 rad per 0.01 s step. It fails at step 10,
+    // after 10 steps of motion: the shoulder must stay at 0.2 rad, not go on
+    // to 1.0 rad (50 steps) toward the last target it set.
+    let params = "drive = true\nfail_in = \"step\"\nfault = \"error\"\nat_step = 10";
+    let path = write_scene(&dir, "hold.toml", &scene(params));
+    let (run, report) = run_scene(&path, &[]);
+    assert_eq!(run.code, 1);
+    let victim = &report["robots"][1]["final_positions"][0];
+    assert!((victim.as_f64().unwrap() - 0.2).abs() < 1e-12, "{victim}");
 }
 
 #[test]
@@ -146,33 +169,31 @@ fn a_planner_without_a_solution_exits_1_and_its_robots_hold() {
 
 #[test]
 fn same_seed_same_report_bit_for_bit() {
+    // The demo scene plus a robot-less probe that reports numbers it draws
+    // from its seed.
     let demo = gantry_tests::repo_root().join("scenes/demo.toml");
     let dir = scratch_dir("lifecycle-determinism");
-    let copies: Vec<_> = ["a", "b", "c"]
-        .iter()
-        .map(|n| {
-            let path = dir.join(format!("{n}.toml"));
-            let text = std::fs::read_to_string(&demo)
-                .unwrap()
-                .replace("robots/", "@ROBOTS@/");
-            write_scene(&dir, &format!("{n}.toml"), &text);
-            path
-        })
-        .collect();
-    let (first, a) = run_scene(&copies[0], &["--seed", "11"]);
-    let (second, b) = run_scene(&copies[1], &["--seed", "11"]);
-    let (_, c) = run_scene(&copies[2], &["--seed", "12"]);
-    assert_eq!(first.code, 0, "{}", first.stderr);
-    assert_eq!(second.code, 0);
-    let strip = |mut r: serde_json::Value| {
-        r["scene"] = serde_json::Value::Null;
-        serde_json::to_string(&r).unwrap()
+    let text = std::fs::read_to_string(&demo)
+        .unwrap()
+        .replace("robots/", "@ROBOTS@/")
+        + "\n[[controller]]\nname = \"dice\"\nplugin = \"probe\"\n";
+    let scene = write_scene(&dir, "demo.toml", &text);
+    let report_file = scene.with_extension("report.json");
+    let run_bytes = |seed: &str| {
+        let (run, report) = run_scene(&scene, &["--seed", seed]);
+        assert_eq!(run.code, 0, "{}", run.stderr);
+        (std::fs::read(&report_file).unwrap(), report)
     };
-    assert_eq!(strip(a.clone()), strip(b), "same seed, same report");
-    assert_ne!(
-        a["controllers"][0]["seed"], c["controllers"][0]["seed"],
-        "the seed reaches the plugins"
+    let (first, a) = run_bytes("11");
+    let (second, _) = run_bytes("11");
+    let (_, c) = run_bytes("12");
+    assert!(
+        first == second,
+        "same scene and seed: byte-identical reports"
     );
+    let draws = |r: &serde_json::Value| controller(r, "dice")["report"]["draws"].clone();
+    assert_eq!(draws(&a).as_array().map(Vec::len), Some(3));
+    assert_ne!(draws(&a), draws(&c), "plugin randomness follows the seed");
     // Step order: priority first (sine_fast has -1), then scene order.
     let order: Vec<&str> = a["controllers"]
         .as_array()
@@ -180,7 +201,33 @@ fn same_seed_same_report_bit_for_bit() {
         .iter()
         .map(|c| c["name"].as_str().unwrap())
         .collect();
-    assert_eq!(order, ["sine_fast", "sine_pair", "tour"]);
+    assert_eq!(order, ["sine_fast", "sine_pair", "tour", "dice"]);
+}
+
+#[test]
+fn a_panic_while_a_plugin_declares_itself_skips_only_that_library() {
+    let output = std::process::Command::new(gantry_tests::gantry_exe())
+        .args(["plugins", "--json"])
+        .env("GANTRY_PROBE_PANIC_IN_MANIFEST", "1")
+        .output()
+        .unwrap();
+    assert!(output.status.success());
+    let list: Vec<serde_json::Value> = serde_json::from_slice(&output.stdout).unwrap();
+    let probe = gantry_tests::library_file_name("gantry-fixture-probe");
+    let entry = |end: &str| {
+        list.iter()
+            .find(|e| e["path"].as_str().is_some_and(|p| p.ends_with(end)))
+            .unwrap_or_else(|| panic!("{end} not listed"))
+    };
+    let e = entry(&probe);
+    assert_eq!(e["status"], "error");
+    let error = e["error"].as_str().unwrap();
+    assert!(
+        error.contains("panicked in `info`: probe fault injected in manifest at"),
+        "{error}"
+    );
+    let sine = gantry_tests::library_file_name("gantry-plugin-sine");
+    assert_eq!(entry(&sine)["status"], "loaded");
 }
 
 #[test]
