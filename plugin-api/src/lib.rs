@@ -4,8 +4,11 @@
 //!
 //! * [`abi`] is the stable ABI (abi_stable root module, `#[sabi_trait]`
 //!   objects, `#[repr(C)]` values) that crosses the `cdylib` boundary.
-//! * [`sdk`] is the safe layer plugin authors use: implement [`Plugin`],
-//!   then export it with [`export_plugin!`]. No `unsafe`, no `R*` types.
+//! * [`sdk`] is the safe layer plugin authors use: implement
+//!   [`Plugin`](sdk::Plugin), then export it with [`export_plugin!`]. No
+//!   `unsafe`, no `R*` types.
+//! * [`host`] is what a host needs to load plugin libraries of any
+//!   compatible API patch version.
 //!
 //! ```no_run
 //! use gantry_plugin_api::prelude::*;
@@ -37,6 +40,7 @@
 pub mod abi;
 #[doc(hidden)]
 pub mod export;
+pub mod host;
 pub mod sdk;
 
 /// The version of this API crate a plugin is built against; plugins built

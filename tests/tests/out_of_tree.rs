@@ -74,12 +74,17 @@ fn edited_api(label: &str, file: &str, edit: impl Fn(&str) -> Option<String>) ->
         let path = entry.unwrap().path();
         std::fs::copy(&path, dir.join("src").join(path.file_name().unwrap())).unwrap();
     }
+    edit_file(&dir, file, edit);
+    dir
+}
+
+/// Applies `edit` to `file` under `dir`.
+fn edit_file(dir: &Path, file: &str, edit: impl Fn(&str) -> Option<String>) {
     let target = dir.join(file);
     let text = std::fs::read_to_string(&target).unwrap();
     let edited = edit(&text)
         .unwrap_or_else(|| panic!("the edit of {file} no longer applies; update this test"));
     std::fs::write(&target, edited).unwrap();
-    dir
 }
 
 fn list(dir: &Path) -> Vec<serde_json::Value> {
@@ -164,23 +169,118 @@ fn a_plugin_built_against_a_changed_layout_is_refused_briefly() {
     );
 }
 
+/// A copy of plugin-api 0.1.1 that grew in every way the ABI allows: a
+/// host call, a lifecycle message (with a default body) and a root-module
+/// function, each appended after its `last_prefix_field`.
+fn extended_api() -> PathBuf {
+    static API: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    API.get_or_init(write_extended_api).clone()
+}
+
+fn write_extended_api() -> PathBuf {
+    let append = |text: &str, anchor: &str, added: &str| -> Option<String> {
+        let at = text.find(anchor)?;
+        let end = at + text[at..].find("\n")? + 1;
+        Some(format!("{}{added}{}", &text[..end], &text[end..]))
+    };
+    let api = edited_api("extended", "src/abi.rs", |text| {
+        let last_call = text.find("fn set_joint_targets(")?;
+        let end = last_call + text[last_call..].find(";\n")? + 2;
+        let text = format!(
+            "{}\n    /// A host call added in a later patch release.\n    fn added_later(&self) -> u32 {{\n        0\n    }}\n{}",
+            &text[..end],
+            &text[end..]
+        );
+        let text = append(
+            &text,
+            "    fn cleanup(&mut self) -> RResult<(), RString>;",
+            "\n    /// A message added in a later patch release.\n    fn added_message(&mut self) -> u32 {\n        41\n    }\n",
+        )?;
+        append(
+            &text,
+            "    pub create: extern \"C\" fn(InstanceConfig)",
+            "    /// A function added in a later patch release.\n    pub added_function: extern \"C\" fn() -> u32,\n",
+        )
+    });
+    edit_file(&api, "src/export.rs", |text| {
+        let text = append(
+            text,
+            "        create: create::<P>,",
+            "        added_function,\n",
+        )?;
+        Some(text + "\nextern \"C\" fn added_function() -> u32 {\n    1\n}\n")
+    });
+    edit_file(&api, "Cargo.toml", |text| {
+        Some(text.replacen("version = \"0.1.0\"", "version = \"0.1.1\"", 1))
+    });
+    api
+}
+
+#[test]
+fn a_plugin_built_before_the_api_grew_still_loads_and_runs() {
+    // The newer host: a small binary against the extended API.
+    let api = extended_api();
+    let root = scratch_dir("out-of-tree-newer-host");
+    std::fs::create_dir_all(root.join("src")).unwrap();
+    std::fs::copy(
+        repo_root().join("tests/templates/newer_host.rs"),
+        root.join("src/main.rs"),
+    )
+    .unwrap();
+    std::fs::copy(repo_root().join("Cargo.lock"), root.join("Cargo.lock")).unwrap();
+    let manifest = format!(
+        "[package]\nname = \"newer-host\"\nversion = \"0.1.0\"\nedition = \"2024\"\n\n[dependencies]\n\
+         gantry-plugin-api = {{ path = {:?} }}\nabi_stable = {{ version = \"0.11.3\", default-features = false }}\n\n[workspace]\n",
+        api.display().to_string()
+    );
+    std::fs::write(root.join("Cargo.toml"), manifest).unwrap();
+    {
+        let _guard = BUILD_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+        let output = Command::new(env!("CARGO"))
+            .args(["build", "--quiet"])
+            .current_dir(&root)
+            .env("CARGO_TARGET_DIR", fixture_target())
+            .output()
+            .expect("cargo runs");
+        assert!(
+            output.status.success(),
+            "building the newer host failed:\n{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+    }
+    let host = fixture_target()
+        .join("debug")
+        .join(format!("newer-host{}", std::env::consts::EXE_SUFFIX));
+    // The old plugin: the workspace's probe, built against plugin-api 0.1.0.
+    let old = gantry_tests::workspace_plugin("gantry-fixture-probe");
+    let output = Command::new(host)
+        .arg(&old)
+        .output()
+        .expect("the newer host runs");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(
+        stdout.contains("loaded probe built against 0.1.0; start ready"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("added_message 41"),
+        "the new message falls back to its default body: {stdout}"
+    );
+    assert!(
+        stdout.contains("added_function present false"),
+        "the new function reads as absent: {stdout}"
+    );
+    assert!(stdout.contains("\"steps\":3"), "{stdout}");
+}
+
 #[test]
 fn a_plugin_built_against_an_extended_api_still_loads() {
-    // Append a host call with a default body after the last prefix method.
-    let api = edited_api("extended", "src/abi.rs", |text| {
-        let last = text.find("fn set_joint_targets(")?;
-        let end = last + text[last..].find(";\n")? + 2;
-        let added = "\n    /// A host call added in a later patch release.\n    fn added_later(&self) -> u32 {\n        0\n    }\n";
-        Some(format!("{}{added}{}", &text[..end], &text[end..]))
-    });
-    let patched = api.join("Cargo.toml");
-    let text = std::fs::read_to_string(&patched).unwrap().replacen(
-        "version = \"0.1.0\"",
-        "version = \"0.1.1\"",
-        1,
-    );
-    std::fs::write(&patched, text).unwrap();
-    let dir = scaffold_and_build("newer-patch", Some(&api));
+    let dir = scaffold_and_build("newer-patch", Some(&extended_api()));
     let e = entry_for(&dir, "newer-patch");
     assert_eq!(e["status"], "loaded", "{e}");
     assert_eq!(e["api_version"], "0.1.1");

@@ -15,6 +15,7 @@ use abi_stable::std_types::RStr;
 use gantry_plugin_api::abi::{
     LogLevel, LogSink, ParamSpec, ParamValue, PluginInfo, PluginModuleRef,
 };
+use gantry_plugin_api::host::init_plugin_module;
 
 /// The environment variable listing extra plugin directories
 /// (separated like `PATH`).
@@ -189,7 +190,7 @@ pub fn load_library(path: &Path) -> Result<LoadedPlugin, LoadFailure> {
     };
     bind_now(path).map_err(fail)?;
     let header = lib_header_from_path(path).map_err(|e| fail(describe(&e)))?;
-    let module = header.init_root_module::<PluginModuleRef>().map_err(|e| {
+    let module = init_plugin_module(header).map_err(|e| {
         let mut failure = fail(describe(&e));
         failure.api_version = built_against(&e);
         failure

@@ -1,0 +1,132 @@
+//! A minimal host, built by `tests/tests/out_of_tree.rs` against an
+//! extended copy of gantry-plugin-api (0.1.1: a host call, a lifecycle
+//! message and a root-module function appended after the
+//! `last_prefix_field` markers). It loads a plugin built against the older
+//! API, sends it every message, and prints what happened: a plugin built
+//! before the API grew must keep loading and running.
+
+use abi_stable::library::lib_header_from_path;
+use abi_stable::sabi_trait::TD_Opaque;
+use abi_stable::sabi_types::RMut;
+use abi_stable::std_types::{RErr, RNone, ROption, RResult, RSlice, RSliceMut, RStr, RString, RVec};
+use gantry_plugin_api::abi::{
+    Budget, HostApi, HostApi_TO, HostError, HostErrorKind, InstanceConfig, JointLimits, ObjectRef,
+    Param, Pose, RobotId,
+};
+
+/// A host with no robots and no objects.
+struct EmptyHost;
+
+fn none<T>() -> RResult<T, HostError> {
+    RErr(HostError {
+        kind: HostErrorKind::UnknownObject,
+        message: "the mini host has no objects".into(),
+    })
+}
+
+impl HostApi for EmptyHost {
+    fn time(&self) -> f64 {
+        0.0
+    }
+    fn dt(&self) -> f64 {
+        0.01
+    }
+    fn step_index(&self) -> u64 {
+        0
+    }
+    fn duration(&self) -> f64 {
+        1.0
+    }
+    fn should_stop(&self) -> bool {
+        false
+    }
+    fn remaining_budget(&self) -> f64 {
+        1.0
+    }
+    fn robots(&self) -> RVec<RobotId> {
+        RVec::new()
+    }
+    fn find_object(&self, _: RStr<'_>) -> ROption<ObjectRef> {
+        RNone
+    }
+    fn object_name(&self, _: ObjectRef) -> RResult<RString, HostError> {
+        none()
+    }
+    fn object_pose(&self, _: ObjectRef, _: f64) -> RResult<Pose, HostError> {
+        none()
+    }
+    fn path_pose(&self, _: ObjectRef, _: f64) -> RResult<Pose, HostError> {
+        none()
+    }
+    fn joint_names(&self, _: RobotId) -> RResult<RVec<RString>, HostError> {
+        none()
+    }
+    fn joint_limits(&self, _: RobotId) -> RResult<RVec<JointLimits>, HostError> {
+        none()
+    }
+    fn joint_positions(&self, _: RobotId, _: RSliceMut<'_, f64>) -> RResult<(), HostError> {
+        none()
+    }
+    fn joint_velocities(&self, _: RobotId, _: RSliceMut<'_, f64>) -> RResult<(), HostError> {
+        none()
+    }
+    fn joint_targets(&self, _: RobotId, _: RSliceMut<'_, f64>) -> RResult<(), HostError> {
+        none()
+    }
+    fn set_joint_targets(&mut self, _: RobotId, _: RSlice<'_, f64>) -> RResult<(), HostError> {
+        none()
+    }
+    fn added_later(&self) -> u32 {
+        7
+    }
+}
+
+fn main() {
+    let path = std::env::args().nth(1).expect("usage: newer-host LIBRARY");
+    let header = lib_header_from_path(path.as_ref()).expect("the library opens");
+    let module = match gantry_plugin_api::host::init_plugin_module(header) {
+        Ok(module) => module,
+        Err(e) => {
+            println!("refused: {e}");
+            std::process::exit(1);
+        }
+    };
+    let info = (module.info())().unwrap();
+    let parameters = info
+        .parameters
+        .iter()
+        .map(|s| Param {
+            name: s.name.clone(),
+            value: s.default.clone(),
+        })
+        .collect();
+    let config = InstanceConfig {
+        instance_name: "old".into(),
+        seed: 1,
+        parameters,
+    };
+    let mut instance = (module.create())(config).unwrap();
+    let mut host = EmptyHost;
+    macro_rules! host {
+        () => {
+            HostApi_TO::from_ptr(RMut::new(&mut host), TD_Opaque)
+        };
+    }
+    instance.scene_loaded(host!()).unwrap();
+    let outcome = instance.start(host!(), Budget { seconds: 1.0 }).unwrap();
+    for _ in 0..3 {
+        instance.step(host!()).unwrap();
+    }
+    let added_message = instance.added_message();
+    let report = instance.end(host!()).unwrap();
+    instance.cleanup().unwrap();
+    println!(
+        "loaded {} built against {}; start {}; added_message {}; added_function present {}; report {}",
+        info.name,
+        info.api_version,
+        outcome.status.as_str(),
+        added_message,
+        module.added_function().is_some(),
+        report
+    );
+}
