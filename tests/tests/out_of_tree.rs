@@ -23,10 +23,19 @@ fn fixture_target() -> PathBuf {
     profile_dir().parent().unwrap().join("fixture-builds")
 }
 
+/// How a fixture crate is built.
+#[derive(Clone, Copy, PartialEq)]
+enum Profile {
+    Debug,
+    /// `cargo build --release`, as the scaffold's README says.
+    Release,
+}
+
 /// Scaffolds plugin `name` with `gantry new-plugin` (against `api`, or the
-/// workspace's plugin-api), builds it, and returns the folder holding the
-/// library (alone, so other fixtures do not interfere).
-fn scaffold_and_build(name: &str, api: Option<&Path>) -> PathBuf {
+/// workspace's plugin-api), builds it, and returns the crate's folder and
+/// the folder holding the library (alone, so other fixtures do not
+/// interfere).
+fn scaffold_and_build(name: &str, api: Option<&Path>, profile: Profile) -> (PathBuf, PathBuf) {
     let root = scratch_dir(&format!("out-of-tree-{name}"));
     let mut args = vec!["new-plugin", name, "--dir", root.to_str().unwrap()];
     if let Some(api) = api {
@@ -38,8 +47,12 @@ fn scaffold_and_build(name: &str, api: Option<&Path>) -> PathBuf {
     // Reuse the workspace's resolved versions: no registry look-up, same code.
     std::fs::copy(repo_root().join("Cargo.lock"), crate_dir.join("Cargo.lock")).unwrap();
     let _guard = BUILD_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let output = Command::new(env!("CARGO"))
-        .args(["build", "--quiet"])
+    let mut cargo = Command::new(env!("CARGO"));
+    cargo.args(["build", "--quiet"]);
+    if profile == Profile::Release {
+        cargo.arg("--release");
+    }
+    let output = cargo
         .current_dir(&crate_dir)
         .env("CARGO_TARGET_DIR", fixture_target())
         .output()
@@ -49,11 +62,16 @@ fn scaffold_and_build(name: &str, api: Option<&Path>) -> PathBuf {
         "building {name} failed:\n{}",
         String::from_utf8_lossy(&output.stderr)
     );
-    let built = fixture_target().join("debug").join(library_file_name(name));
+    let folder = if profile == Profile::Release {
+        "release"
+    } else {
+        "debug"
+    };
+    let built = fixture_target().join(folder).join(library_file_name(name));
     let alone = root.join("lib");
     std::fs::create_dir_all(&alone).unwrap();
     std::fs::copy(&built, alone.join(library_file_name(name))).unwrap();
-    alone
+    (crate_dir, alone)
 }
 
 /// A copy of plugin-api with the first `from` in `file` replaced by `to`.
@@ -116,7 +134,7 @@ fn drive(dir: &Path, name: &str) -> serde_json::Value {
 
 #[test]
 fn a_scaffolded_plugin_builds_out_of_tree_loads_and_drives_a_robot() {
-    let dir = scaffold_and_build("hello-planner", None);
+    let (crate_dir, dir) = scaffold_and_build("hello-planner", None, Profile::Release);
     let e = entry_for(&dir, "hello-planner");
     assert_eq!(e["status"], "loaded", "{e}");
     assert_eq!(e["name"], "hello-planner");
@@ -124,6 +142,13 @@ fn a_scaffolded_plugin_builds_out_of_tree_loads_and_drives_a_robot() {
     assert_eq!(controller(&report, "mine")["report"]["steps"], 30);
     let q = report["robots"][0]["final_positions"][0].as_f64().unwrap();
     assert!(q.abs() > 1e-3, "the plugin moved the arm: {q}");
+    // The scene the scaffold wrote runs as its README says.
+    let (run, report) = run_scene(
+        &crate_dir.join("scene.toml"),
+        &["--plugin-dir", dir.to_str().unwrap()],
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert_eq!(controller(&report, "hello-planner")["report"]["steps"], 200);
 }
 
 #[test]
@@ -134,7 +159,7 @@ fn a_plugin_built_against_another_minor_version_is_refused() {
         "version = \"0.1.0\"",
         "version = \"0.2.0\"",
     );
-    let dir = scaffold_and_build("stale-version", Some(&api));
+    let (_, dir) = scaffold_and_build("stale-version", Some(&api), Profile::Debug);
     let e = entry_for(&dir, "stale-version");
     assert_eq!(e["status"], "error");
     assert_eq!(e["api_version"], "0.2.0");
@@ -154,7 +179,7 @@ fn a_plugin_built_against_a_changed_layout_is_refused_briefly() {
         "    /// A value was NaN, infinite or outside its limits.\n    InvalidValue,\n",
         "    /// A value was NaN, infinite or outside its limits.\n    InvalidValue,\n    /// Changed.\n    Changed,\n",
     );
-    let dir = scaffold_and_build("changed-layout", Some(&api));
+    let (_, dir) = scaffold_and_build("changed-layout", Some(&api), Profile::Debug);
     let e = entry_for(&dir, "changed-layout");
     assert_eq!(e["status"], "error");
     let error = e["error"].as_str().unwrap();
@@ -280,7 +305,7 @@ fn a_plugin_built_before_the_api_grew_still_loads_and_runs() {
 
 #[test]
 fn a_plugin_built_against_an_extended_api_still_loads() {
-    let dir = scaffold_and_build("newer-patch", Some(&extended_api()));
+    let (_, dir) = scaffold_and_build("newer-patch", Some(&extended_api()), Profile::Debug);
     let e = entry_for(&dir, "newer-patch");
     assert_eq!(e["status"], "loaded", "{e}");
     assert_eq!(e["api_version"], "0.1.1");

@@ -67,6 +67,22 @@ fn api_dependency(api_path: Option<&Path>) -> anyhow::Result<String> {
     })
 }
 
+/// A one-robot scene driven by the new plugin, using Gantry's example arm
+/// (by absolute path, when this `gantry` was built from a source tree).
+fn example_scene(name: &str) -> String {
+    let arm = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/robots/planar3.urdf");
+    let urdf = match arm.canonicalize() {
+        Ok(path) => path.display().to_string(),
+        Err(_) => "path/to/your/robot.urdf".to_owned(),
+    };
+    format!(
+        "# A scene for the `{name}` plugin: `gantry run scene.toml --plugin-dir target/release`.\n\n\
+         [simulation]\ndt = 0.01\nduration = 2.0\n\n\
+         [[robot]]\nname = \"arm\"\nurdf = {urdf:?}\n\n\
+         [[controller]]\nname = \"{name}\"\nplugin = \"{name}\"\nrobots = [\"arm\"]\n"
+    )
+}
+
 /// Writes the new crate and says how to build and load it.
 pub fn scaffold(args: &NewPluginArgs) -> anyhow::Result<()> {
     let name = &args.name;
@@ -103,9 +119,9 @@ pub fn scaffold(args: &NewPluginArgs) -> anyhow::Result<()> {
     let readme = format!(
         "# {name}\n\nA Gantry plugin. Build it, then point `gantry` at the folder holding the library:\n\n\
          ```sh\ncargo build --release\ngantry plugins --plugin-dir target/release\n\
-         gantry run SCENE.toml --plugin-dir target/release\n```\n\n\
+         gantry run scene.toml --plugin-dir target/release\n```\n\n\
          The library is `target/release/{library}`. In a scene, a controller uses it with\n\
-         `plugin = \"{name}\"`.\n"
+         `plugin = \"{name}\"`; `scene.toml` is one such scene.\n"
     );
     let write = |file: &str, text: &str| {
         std::fs::write(root.join(file), text)
@@ -114,10 +130,12 @@ pub fn scaffold(args: &NewPluginArgs) -> anyhow::Result<()> {
     write("Cargo.toml", &manifest)?;
     write("src/lib.rs", &plugin_source(name)?)?;
     write("README.md", &readme)?;
+    write("scene.toml", &example_scene(name))?;
     println!("created plugin crate {}", root.display());
     println!("build it:  cd {} && cargo build --release", root.display());
     println!(
-        "load it:   gantry run SCENE.toml --plugin-dir {}",
+        "run it:    gantry run {} --plugin-dir {}",
+        root.join("scene.toml").display(),
         root.join("target/release").display()
     );
     Ok(())

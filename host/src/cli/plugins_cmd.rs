@@ -1,6 +1,8 @@
 //! `gantry plugins`: every library found in the plugin directories.
 
+use gantry_plugin_api::abi::{ParamSpec, ParamValue};
 use serde::Serialize;
+use serde_json::json;
 
 use super::PluginDirs;
 use crate::plugins::{PluginRegistry, plugin_dirs};
@@ -19,22 +21,38 @@ struct Entry {
     parameters: Vec<serde_json::Value>,
 }
 
+/// A declared parameter as JSON: name, doc, type, default, and the bounds
+/// that are finite.
+fn parameter_json(spec: &ParamSpec) -> serde_json::Value {
+    let (kind, default) = match &spec.default {
+        ParamValue::Number(x) => ("number", json!(x)),
+        ParamValue::Integer(i) => ("integer", json!(i)),
+        ParamValue::Bool(b) => ("bool", json!(b)),
+        ParamValue::Text(t) => ("text", json!(t.as_str())),
+        ParamValue::Numbers(v) => ("numbers", json!(v.as_slice())),
+    };
+    let mut entry = json!({
+        "name": spec.name.as_str(),
+        "doc": spec.doc.as_str(),
+        "type": kind,
+        "default": default,
+    });
+    for (key, bound) in [("min", spec.min), ("max", spec.max)] {
+        if bound.is_finite() {
+            entry[key] = if kind == "integer" {
+                json!(bound as i64)
+            } else {
+                json!(bound)
+            };
+        }
+    }
+    entry
+}
+
 fn entries(registry: &PluginRegistry) -> Vec<Entry> {
     let mut entries: Vec<(usize, Entry)> = Vec::new();
     for plugin in &registry.loaded {
-        let parameters = plugin
-            .parameters()
-            .iter()
-            .map(|p| {
-                serde_json::json!({
-                    "name": p.name.as_str(),
-                    "doc": p.doc.as_str(),
-                    "default": format!("{:?}", p.default),
-                    "min": p.min,
-                    "max": p.max,
-                })
-            })
-            .collect();
+        let parameters = plugin.parameters().iter().map(parameter_json).collect();
         entries.push((
             0,
             Entry {
@@ -83,14 +101,29 @@ pub fn list(dirs: &PluginDirs, json: bool) -> anyhow::Result<i32> {
     println!("plugin directories: {}", registry.dirs_text());
     for e in &entries {
         match &e.error {
-            None => println!(
-                "  {} {} (api {}) — {}\n    {}",
-                e.name,
-                e.version.as_deref().unwrap_or(""),
-                e.api_version.as_deref().unwrap_or(""),
-                e.path,
-                e.description.as_deref().unwrap_or("")
-            ),
+            None => {
+                println!(
+                    "  {} {} (api {}) — {}\n    {}",
+                    e.name,
+                    e.version.as_deref().unwrap_or(""),
+                    e.api_version.as_deref().unwrap_or(""),
+                    e.path,
+                    e.description.as_deref().unwrap_or("")
+                );
+                for p in &e.parameters {
+                    let range = match (p.get("min"), p.get("max")) {
+                        (Some(lo), Some(hi)) => format!(", in [{lo}, {hi}]"),
+                        _ => String::new(),
+                    };
+                    println!(
+                        "      {} ({}, default {}{range}): {}",
+                        p["name"].as_str().unwrap_or(""),
+                        p["type"].as_str().unwrap_or(""),
+                        p["default"],
+                        p["doc"].as_str().unwrap_or("")
+                    );
+                }
+            }
             Some(reason) => println!("  ERROR {}\n    {reason}", e.path),
         }
     }

@@ -1,7 +1,8 @@
 //! One running plugin instance and the fault containment around it: every
-//! message goes through [`Instance::call`], which times it, and on an error
-//! (a panic arrives as an error too, caught inside the plugin by the SDK)
-//! disables the instance for the rest of the run.
+//! message goes through one private dispatch function that builds the host
+//! context and, on an error (a panic arrives as an error too, caught inside
+//! the plugin by the SDK), disables the instance for the rest of the run and
+//! makes its robots hold still.
 
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
