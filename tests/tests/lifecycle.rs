@@ -262,3 +262,48 @@ fn the_host_ends_offline_planning_at_the_budget() {
     );
     assert!(started.elapsed().as_secs_f64() < 10.0);
 }
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_ends_the_run_cleanly_and_the_report_is_written() {
+    use std::process::{Command, Stdio};
+    let dir = scratch_dir("lifecycle-interrupt");
+    let text = scene("").replace("duration = 0.5", "duration = 1e6");
+    let path = write_scene(&dir, "long.toml", &text);
+    let report = dir.join("long.report.json");
+    let child = Command::new(gantry_tests::gantry_exe())
+        .args([
+            "-q",
+            "run",
+            path.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let output = child.wait_with_output().unwrap();
+    assert_eq!(
+        output.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(report["outcome"], "interrupted");
+    let steps = report["steps"].as_u64().unwrap();
+    assert!(steps > 0 && steps < 100_000_000, "{steps}");
+    // Every controller got `end`: the sine plugin reports the steps it took.
+    assert_eq!(
+        controller(&report, "driver")["report"]["steps"].as_u64(),
+        Some(steps)
+    );
+}
