@@ -7,6 +7,7 @@
 #![warn(missing_docs)]
 
 pub mod cli;
+pub mod kinematics;
 pub mod plugins;
 pub mod record;
 pub mod scene;

@@ -1,10 +1,52 @@
-//! URDF import (urdf-rs): the robot's name, its kinematic tree and the
-//! actuated joints with their limits.
+//! URDF import (urdf-rs): the robot's name, its kinematic tree (bodies with
+//! joint origins, axes and inertials) and the actuated joints with their
+//! limits.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use gantry_plugin_api::abi::{JointKind, JointLimits};
+use nalgebra::{Isometry3, Matrix3, Translation3, Vector3};
+
+use crate::world::keyframes::rpy_to_rotation;
+
+/// How a body moves relative to its parent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Motion {
+    /// Rigidly attached (a fixed joint, or the root).
+    Fixed,
+    /// Rotation about the joint axis (revolute and continuous joints).
+    Revolute,
+    /// Translation along the joint axis.
+    Prismatic,
+}
+
+/// One link of the kinematic tree and the joint that attaches it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    /// The link's URDF name.
+    pub name: String,
+    /// Index of the parent body (`None` for the root); always lower than
+    /// this body's own index.
+    pub parent: Option<usize>,
+    /// The URDF name of the joint from the parent (empty for the root).
+    pub joint: String,
+    /// How the joint moves.
+    pub motion: Motion,
+    /// The joint frame in the parent link's frame (at q = 0 it is this
+    /// link's frame).
+    pub origin: Isometry3<f64>,
+    /// Unit joint axis in the joint (= this link's) frame.
+    pub axis: Vector3<f64>,
+    /// Index of the joint's value in joint vectors, for actuated joints.
+    pub dof: Option<usize>,
+    /// Mass, kg.
+    pub mass: f64,
+    /// Centre of mass in the link frame, m.
+    pub com: Vector3<f64>,
+    /// Inertia about the centre of mass, in link-frame axes, kg·m².
+    pub inertia: Matrix3<f64>,
+}
 
 /// An actuated joint of a robot model.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,6 +69,20 @@ pub struct RobotModel {
     /// The actuated joints, depth-first from the root (children in file
     /// order): the order of every joint vector in Gantry.
     pub joints: Vec<JointModel>,
+    /// Every link, depth-first from the root (parents before children).
+    pub bodies: Vec<Body>,
+}
+
+impl RobotModel {
+    /// Number of actuated joints (the length of joint vectors).
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Index of the body (link) with this name.
+    pub fn body_index(&self, link: &str) -> Option<usize> {
+        self.bodies.iter().position(|b| b.name == link)
+    }
 }
 
 /// A URDF that cannot be used, with the file and the element at fault.
@@ -97,6 +153,22 @@ impl RobotModel {
                 roots.join(", ")
             ));
         };
+        let links: HashMap<&str, &urdf_rs::Link> =
+            robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        let root_link = links[root];
+        let (mass, com, inertia) = inertial(root_link)?;
+        let mut bodies = vec![Body {
+            name: root.to_owned(),
+            parent: None,
+            joint: String::new(),
+            motion: Motion::Fixed,
+            origin: Isometry3::identity(),
+            axis: Vector3::x(),
+            dof: None,
+            mass,
+            com,
+            inertia,
+        }];
         // Depth-first from the root, children in file order.
         let mut joints = Vec::new();
         let mut reached = 1;
@@ -109,12 +181,48 @@ impl RobotModel {
         push_children(&mut stack, root);
         while let Some(joint) = stack.pop() {
             reached += 1;
-            if let Some(limits) = joint_limits(joint)? {
+            let limits = joint_limits(joint)?;
+            let dof = limits.map(|limits| {
                 joints.push(JointModel {
                     name: joint.name.clone(),
                     limits,
                 });
+                joints.len() - 1
+            });
+            let motion = match limits.map(|l| l.kind) {
+                None => Motion::Fixed,
+                Some(JointKind::Prismatic) => Motion::Prismatic,
+                Some(JointKind::Revolute | JointKind::Continuous) => Motion::Revolute,
+            };
+            let axis = Vector3::from(joint.axis.xyz.0);
+            let norm = axis.norm();
+            if motion != Motion::Fixed && !(norm.is_finite() && norm > 1e-12) {
+                return Err(format!(
+                    "<joint name=\"{}\">: <axis xyz=\"{:?}\"> must be a non-zero direction",
+                    joint.name, joint.axis.xyz.0
+                ));
             }
+            let parent = bodies.iter().position(|b| b.name == joint.parent.link);
+            let (mass, com, inertia) = inertial(links[joint.child.link.as_str()])?;
+            bodies.push(Body {
+                name: joint.child.link.clone(),
+                parent,
+                joint: joint.name.clone(),
+                motion,
+                origin: pose(
+                    &joint.origin,
+                    &format!("<joint name=\"{}\"> <origin>", joint.name),
+                )?,
+                axis: if norm > 1e-12 {
+                    axis / norm
+                } else {
+                    Vector3::x()
+                },
+                dof,
+                mass,
+                com,
+                inertia,
+            });
             push_children(&mut stack, &joint.child.link);
         }
         if reached != robot.links.len() {
@@ -125,8 +233,56 @@ impl RobotModel {
             file: PathBuf::new(),
             root_link: root.to_owned(),
             joints,
+            bodies,
         })
     }
+}
+
+/// A URDF `<origin>` as an isometry, refusing non-finite values.
+fn pose(origin: &urdf_rs::Pose, element: &str) -> Result<Isometry3<f64>, String> {
+    let (xyz, rpy) = (origin.xyz.0, origin.rpy.0);
+    if xyz.iter().chain(&rpy).any(|v| !v.is_finite()) {
+        return Err(format!("{element}: xyz {xyz:?} rpy {rpy:?} must be finite"));
+    }
+    Ok(Isometry3::from_parts(
+        Translation3::from(xyz),
+        rpy_to_rotation(rpy),
+    ))
+}
+
+/// A link's mass, centre of mass and inertia about it in link-frame axes
+/// (URDF gives the inertia in the `<inertial><origin rpy>` frame).
+fn inertial(link: &urdf_rs::Link) -> Result<(f64, Vector3<f64>, Matrix3<f64>), String> {
+    let element = format!("<link name=\"{}\"> <inertial>", link.name);
+    let i = &link.inertial;
+    let frame = pose(&i.origin, &element)?;
+    let m = i.mass.value;
+    let t = &i.inertia;
+    let local = Matrix3::new(
+        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+    );
+    if !(m.is_finite() && m >= 0.0) || local.iter().any(|v| !v.is_finite()) {
+        return Err(format!(
+            "{element}: mass {m} and inertia must be finite, the mass ≥ 0"
+        ));
+    }
+    let (a, b, c) = (t.ixx, t.iyy, t.izz);
+    if a < 0.0 || b < 0.0 || c < 0.0 {
+        return Err(format!("{element}: ixx={a}, iyy={b}, izz={c} must be ≥ 0"));
+    }
+    let tolerance = 1e-9 * (a + b + c);
+    if a + b < c - tolerance || b + c < a - tolerance || a + c < b - tolerance {
+        // Common in published URDFs; dynamics still run, so warn only.
+        log::warn!(
+            "{element}: ixx={a}, iyy={b}, izz={c} violate the triangle inequality (no rigid body has them)"
+        );
+    }
+    let r = frame.rotation.to_rotation_matrix();
+    Ok((
+        m,
+        frame.translation.vector,
+        r.matrix() * local * r.matrix().transpose(),
+    ))
 }
 
 /// The limits of an actuated joint, `None` for a fixed one.
