@@ -4,7 +4,7 @@
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
-use super::{SizeMismatch, Workspace, check};
+use super::{SizeMismatch, Workspace, check, world_com};
 use crate::scene::RobotModel;
 use crate::scene::urdf::Motion;
 
@@ -50,17 +50,21 @@ impl Workspace {
                 }
                 Motion::Fixed => (w_p, al_p),
             };
-            let c = self.coms[i] - p;
-            let a_com = a + al.cross(&c) + w.cross(&w.cross(&c));
-            let rotation = self.frames[i].rotation.to_rotation_matrix();
-            let inertia = rotation.matrix() * body.inertia * rotation.matrix().transpose();
-            let force = a_com * body.mass;
-            let torque = inertia * al + w.cross(&(inertia * w));
+            if body.mass == 0.0 && body.inertia == Matrix3::zeros() {
+                s.force[i] = Vector3::zeros();
+                s.moment[i] = Vector3::zeros();
+            } else {
+                let c = world_com(&self.frames[i], body) - p;
+                let a_com = a + al.cross(&c) + w.cross(&w.cross(&c));
+                let rotation = self.frames[i].rotation.to_rotation_matrix();
+                let inertia = rotation.matrix() * body.inertia * rotation.matrix().transpose();
+                let force = a_com * body.mass;
+                s.force[i] = force;
+                s.moment[i] = inertia * al + w.cross(&(inertia * w)) + c.cross(&force);
+            }
             s.a[i] = w;
             s.b[i] = al;
             s.c[i] = a;
-            s.force[i] = force;
-            s.moment[i] = torque + c.cross(&force);
         }
         // Children have higher indices: by the time a body is reached going
         // backwards, its force and moment include its whole subtree.
@@ -96,7 +100,7 @@ impl Workspace {
         for (i, body) in model.bodies.iter().enumerate() {
             let rotation = self.frames[i].rotation.to_rotation_matrix();
             s.mass[i] = body.mass;
-            s.a[i] = self.coms[i];
+            s.a[i] = world_com(&self.frames[i], body);
             s.inertia[i] = rotation.matrix() * body.inertia * rotation.matrix().transpose();
         }
         // ... merged into composites of whole subtrees, leaves first.

@@ -122,12 +122,11 @@ impl Workspace {
                 continue;
             }
             let weight = body.mass / total;
+            let com = self.com(model, i);
             for (b, k, motion) in actuated_chain(model, i) {
                 let z = self.axes[b];
                 let column = match motion {
-                    Motion::Revolute => {
-                        z.cross(&(self.coms[i] - self.frames[b].translation.vector))
-                    }
+                    Motion::Revolute => z.cross(&(com - self.frames[b].translation.vector)),
                     Motion::Prismatic => z,
                     Motion::Fixed => continue,
                 };

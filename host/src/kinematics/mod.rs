@@ -18,7 +18,7 @@ mod jacobian;
 #[cfg(test)]
 mod tests;
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Point3, Quaternion, UnitQuaternion, Vector3};
 
 use crate::scene::RobotModel;
 use crate::scene::urdf::Motion;
@@ -33,6 +33,11 @@ pub struct SizeMismatch {
     pub given: usize,
     /// The length the model needs.
     pub needed: usize,
+}
+
+/// World position of a body's centre of mass, its frame being at `frame`.
+fn world_com(frame: &Isometry3<f64>, body: &crate::scene::urdf::Body) -> Vector3<f64> {
+    frame.transform_point(&Point3::from(body.com)).coords
 }
 
 /// Checks that `given` matches `needed`.
@@ -57,8 +62,6 @@ pub struct Workspace {
     pub frames: Vec<Isometry3<f64>>,
     /// World direction of every body's joint axis.
     pub axes: Vec<Vector3<f64>>,
-    /// World position of every body's centre of mass.
-    pub coms: Vec<Vector3<f64>>,
     /// Angular velocity of every body (after `forward_velocity`).
     pub angular: Vec<Vector3<f64>>,
     /// Linear velocity of every body's frame origin (after `forward_velocity`).
@@ -94,7 +97,6 @@ impl Workspace {
         Workspace {
             frames: vec![Isometry3::identity(); n],
             axes: zeros.clone(),
-            coms: zeros.clone(),
             angular: zeros.clone(),
             linear: zeros.clone(),
             scratch: Scratch {
@@ -119,21 +121,26 @@ impl Workspace {
     ) -> Result<(), SizeMismatch> {
         check("q", q.len(), model.dof())?;
         for (i, body) in model.bodies.iter().enumerate() {
-            let parent = body.parent.map_or(*base, |p| self.frames[p]);
-            let joint = parent * body.origin;
-            let frame = match (body.motion, body.dof) {
+            let parent = match body.parent {
+                Some(p) => &self.frames[p],
+                None => base,
+            };
+            let mut frame = parent * body.origin;
+            match (body.motion, body.dof) {
                 (Motion::Revolute, Some(k)) => {
-                    let rotation = nalgebra::UnitQuaternion::from_scaled_axis(body.axis * q[k]);
-                    joint * Isometry3::from_parts(nalgebra::Translation3::identity(), rotation)
+                    // The unit quaternion of a rotation by q about the unit axis.
+                    let (sin, cos) = (0.5 * q[k]).sin_cos();
+                    let a = body.axis * sin;
+                    frame.rotation *=
+                        UnitQuaternion::new_unchecked(Quaternion::new(cos, a.x, a.y, a.z));
                 }
                 (Motion::Prismatic, Some(k)) => {
-                    joint * nalgebra::Translation3::from(body.axis * q[k])
+                    frame.translation.vector += frame.rotation * (body.axis * q[k]);
                 }
-                _ => joint,
-            };
-            self.frames[i] = frame;
+                _ => {}
+            }
             self.axes[i] = frame.rotation * body.axis;
-            self.coms[i] = (frame * nalgebra::Point3::from(body.com)).coords;
+            self.frames[i] = frame;
         }
         Ok(())
     }
@@ -169,14 +176,21 @@ impl Workspace {
         Ok(())
     }
 
+    /// World position of body `body`'s centre of mass (after `forward`).
+    pub fn com(&self, model: &RobotModel, body: usize) -> Vector3<f64> {
+        self.frames[body]
+            .transform_point(&Point3::from(model.bodies[body].com))
+            .coords
+    }
+
     /// Total mass and world centre of mass (after `forward`); the centre is
     /// the root frame's origin for a massless robot.
     pub fn center_of_mass(&self, model: &RobotModel) -> (f64, Vector3<f64>) {
         let mut mass = 0.0;
         let mut moment = Vector3::zeros();
-        for (body, com) in model.bodies.iter().zip(&self.coms) {
+        for (i, body) in model.bodies.iter().enumerate() {
             mass += body.mass;
-            moment += com * body.mass;
+            moment += self.com(model, i) * body.mass;
         }
         if mass > 0.0 {
             (mass, moment / mass)

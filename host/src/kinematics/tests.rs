@@ -382,3 +382,49 @@ fn wrong_sizes_are_refused_with_what_was_needed() {
     assert!(ws.frame_jacobian(&m, 1, &mut small).is_err());
     assert!(ws.frame_jacobian(&m, 99, &mut Matrix6xX::zeros(5)).is_err());
 }
+
+fn lwr4() -> RobotModel {
+    RobotModel::from_file(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenes/robots/lwr4.urdf"
+    )))
+    .unwrap()
+}
+
+#[test]
+fn lwr4_matches_hand_computed_height_mass_and_holding_torque() {
+    let m = lwr4();
+    assert_eq!(m.dof(), 7);
+    let mut ws = Workspace::new(&m);
+    ws.forward(&m, &Isometry3::identity(), &[0.0; 7]).unwrap();
+    // Straight up: 0.1105 + 0.2 + 0.2 + 0.2 + 0.195 + 0.195 + 0.078 + 0.03.
+    let tool = ws.frames[m.body_index("tool").unwrap()].translation.vector;
+    assert!(
+        tool.xy().norm() < 1e-15 && close(tool.z, 1.2085, 1e-14),
+        "{tool}"
+    );
+    let (mass, _) = ws.center_of_mass(&m);
+    assert!(close(mass, 16.4, 1e-14));
+    // a2 at 90°: the arm lies along -x from the shoulder. The shoulder must
+    // hold g Σ mᵢ dᵢ, dᵢ = distance of link i's centre of mass from it.
+    let q = [0.0, std::f64::consts::FRAC_PI_2, 0.0, 0.0, 0.0, 0.0, 0.0];
+    ws.forward(&m, &Isometry3::identity(), &q).unwrap();
+    let mut tau = [0.0; 7];
+    ws.inverse_dynamics(
+        &m,
+        &[0.0; 7],
+        &[0.0; 7],
+        &Vector3::new(0.0, 0.0, -9.81),
+        &mut tau,
+    )
+    .unwrap();
+    let moment = 2.7 * 0.1 + 2.7 * 0.3 + 2.7 * 0.5 + 1.7 * 0.695 + 1.6 * 0.81 + 0.3 * 0.883;
+    assert!(
+        close(tau[1], -9.81 * moment, 1e-12),
+        "{} vs {}",
+        tau[1],
+        -9.81 * moment
+    );
+    // Joints whose axes are vertical carry no gravity load.
+    assert!(tau[0].abs() < 1e-12);
+}
