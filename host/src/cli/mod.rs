@@ -6,6 +6,7 @@
 mod bench;
 mod new_plugin;
 mod plugins_cmd;
+mod query;
 mod run;
 
 use std::path::PathBuf;
@@ -53,6 +54,8 @@ enum Command {
     NewPlugin(new_plugin::NewPluginArgs),
     /// Measure message overhead and start-up time.
     Bench(bench::BenchArgs),
+    /// Answer kinematics and dynamics requests (JSON Lines on stdin).
+    Query(query::QueryArgs),
 }
 
 /// Parses the arguments, runs the command and returns the exit code (an
@@ -69,6 +72,7 @@ pub fn main() -> i32 {
         Command::Check { scene } => check(&scene),
         Command::NewPlugin(args) => new_plugin::scaffold(&args).map(|()| 0),
         Command::Bench(args) => bench::bench(&args).map(|()| 0),
+        Command::Query(args) => query::query(&args),
     };
     match result {
         Ok(code) => code,

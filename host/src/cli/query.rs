@@ -1,0 +1,253 @@
+//! `gantry query SCENE` (or `--urdf FILE`): kinematics and dynamics on
+//! demand, as JSON Lines. Each request line gets exactly one answer line; a
+//! bad request gets `{"error": "..."}` and the next line is read as usual.
+//!
+//! Requests (joint maps name → value; missing joints are 0, unknown ones an
+//! error; `robot` may be left out when there is one robot; `base` is
+//! `[x, y, z, qx, qy, qz, qw]`, default the robot's scene pose):
+//! - `{"op":"fk","robot":R,"frame":F,"q":{…}}` → `{"position","rotation","joints","jacobian"}`
+//! - `{"op":"com","robot":R,"q":{…}}` → `{"com","mass","jacobian"}`
+//! - `{"op":"rnea","robot":R,"q":{…},"v":{…},"a":{…}}` → `{"tau":{joint: value}}`
+//! - `{"op":"mass_matrix","robot":R,"q":{…}}` → `{"joints","B"}`
+
+use std::io::{BufRead, Write};
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use nalgebra::{
+    DMatrix, Isometry3, Matrix3xX, Matrix6xX, Quaternion, Translation3, UnitQuaternion, Vector3,
+};
+use serde_json::{Map, Value, json};
+
+use crate::kinematics::Workspace;
+use crate::scene::{RobotModel, load_scene};
+
+/// Arguments of `gantry query`.
+#[derive(Debug, Args)]
+pub struct QueryArgs {
+    /// The scene whose robots are queried.
+    #[arg(required_unless_present = "urdf", conflicts_with = "urdf")]
+    scene: Option<PathBuf>,
+    /// Query one robot from this URDF, at the origin, instead of a scene.
+    #[arg(long, value_name = "FILE")]
+    urdf: Option<PathBuf>,
+}
+
+/// A robot that can be queried.
+struct Queryable {
+    name: String,
+    model: RobotModel,
+    base: Isometry3<f64>,
+    workspace: Workspace,
+}
+
+/// Everything requests are answered from.
+struct Robots {
+    robots: Vec<Queryable>,
+    gravity: Vector3<f64>,
+}
+
+/// Runs the query loop on stdin/stdout.
+pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
+    let robots = match (&args.scene, &args.urdf) {
+        (_, Some(urdf)) => {
+            let model = RobotModel::from_file(urdf)?;
+            Robots {
+                robots: vec![Queryable {
+                    name: model.name.clone(),
+                    workspace: Workspace::new(&model),
+                    model,
+                    base: Isometry3::identity(),
+                }],
+                gravity: Vector3::new(0.0, 0.0, -9.81),
+            }
+        }
+        (Some(scene), None) => {
+            let scene = load_scene(scene)?;
+            Robots {
+                gravity: Vector3::from(scene.settings.gravity),
+                robots: scene
+                    .robots
+                    .into_iter()
+                    .map(|r| Queryable {
+                        name: r.name,
+                        workspace: Workspace::new(&r.model),
+                        model: r.model,
+                        base: r.base,
+                    })
+                    .collect(),
+            }
+        }
+        (None, None) => anyhow::bail!("give a scene file or --urdf FILE"),
+    };
+    let mut robots = robots;
+    let stdin = std::io::stdin();
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    for (number, line) in stdin.lock().lines().enumerate() {
+        let line = line.context("cannot read standard input")?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let answer = match serde_json::from_str::<Value>(&line) {
+            Ok(Value::Object(request)) => robots.answer(&request),
+            Ok(_) => Err("a request must be a JSON object".to_owned()),
+            Err(e) => Err(format!("line {}: not JSON: {e}", number + 1)),
+        };
+        let text = match answer {
+            Ok(value) => value.to_string(),
+            Err(message) => json!({ "error": message }).to_string(),
+        };
+        writeln!(out, "{text}")?;
+        out.flush()?;
+    }
+    Ok(0)
+}
+
+impl Robots {
+    fn answer(&mut self, request: &Map<String, Value>) -> Result<Value, String> {
+        let op = request
+            .get("op")
+            .and_then(Value::as_str)
+            .ok_or("the request needs an \"op\"")?;
+        let gravity = self.gravity;
+        let robot = self.robot(request)?;
+        let (model, ws) = (&robot.model, &mut robot.workspace);
+        let base = match request.get("base") {
+            Some(value) => pose(value)?,
+            None => robot.base,
+        };
+        let q = joint_vector(model, request.get("q"), "q")?;
+        ws.forward(model, &base, &q).map_err(|e| e.to_string())?;
+        let names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
+        let n = model.dof();
+        match op {
+            "fk" => {
+                let frame = request
+                    .get("frame")
+                    .and_then(Value::as_str)
+                    .ok_or("\"fk\" needs a \"frame\" (a link name)")?;
+                let body = model
+                    .body_index(frame)
+                    .ok_or_else(|| format!("robot `{}` has no link `{frame}`", robot.name))?;
+                let mut jacobian = Matrix6xX::zeros(n);
+                ws.frame_jacobian(model, body, &mut jacobian)
+                    .map_err(|e| e.to_string())?;
+                let f = &ws.frames[body];
+                let r = f.rotation.to_rotation_matrix();
+                Ok(json!({
+                    "position": f.translation.vector.as_slice(),
+                    "rotation": rows(r.matrix().nrows(), r.matrix().ncols(), |i, j| r.matrix()[(i, j)]),
+                    "joints": names,
+                    "jacobian": rows(6, n, |i, j| jacobian[(i, j)]),
+                }))
+            }
+            "com" => {
+                let (mass, com) = ws.center_of_mass(model);
+                let mut jacobian = Matrix3xX::zeros(n);
+                ws.com_jacobian(model, &mut jacobian)
+                    .map_err(|e| e.to_string())?;
+                Ok(json!({
+                    "com": com.as_slice(),
+                    "mass": mass,
+                    "joints": names,
+                    "jacobian": rows(3, n, |i, j| jacobian[(i, j)]),
+                }))
+            }
+            "rnea" => {
+                let v = joint_vector(model, request.get("v"), "v")?;
+                let a = joint_vector(model, request.get("a"), "a")?;
+                let mut tau = vec![0.0; n];
+                ws.inverse_dynamics(model, &v, &a, &gravity, &mut tau)
+                    .map_err(|e| e.to_string())?;
+                let tau: Map<String, Value> = names
+                    .iter()
+                    .zip(&tau)
+                    .map(|(k, t)| ((*k).to_owned(), json!(t)))
+                    .collect();
+                Ok(json!({ "tau": tau }))
+            }
+            "mass_matrix" => {
+                let mut b = DMatrix::zeros(n, n);
+                ws.mass_matrix(model, &mut b).map_err(|e| e.to_string())?;
+                Ok(json!({ "joints": names, "B": rows(n, n, |i, j| b[(i, j)]) }))
+            }
+            "collide" | "distance" | "ik" => Err(format!("op `{op}` is not available yet")),
+            other => Err(format!(
+                "unknown op `{other}`; known: fk, com, rnea, mass_matrix"
+            )),
+        }
+    }
+
+    /// The robot a request names (or the only one).
+    fn robot(&mut self, request: &Map<String, Value>) -> Result<&mut Queryable, String> {
+        match request.get("robot") {
+            Some(Value::String(name)) => {
+                let known: Vec<String> = self.robots.iter().map(|r| r.name.clone()).collect();
+                self.robots
+                    .iter_mut()
+                    .find(|r| &r.name == name)
+                    .ok_or_else(|| format!("no robot `{name}`; robots: {}", known.join(", ")))
+            }
+            Some(_) => Err("\"robot\" must be a robot name".to_owned()),
+            None if self.robots.len() == 1 => Ok(&mut self.robots[0]),
+            None => Err(format!(
+                "the scene has {} robots: name one with \"robot\"",
+                self.robots.len()
+            )),
+        }
+    }
+}
+
+/// A joint map `{name: value}` as a joint vector (missing joints are 0).
+fn joint_vector(model: &RobotModel, value: Option<&Value>, what: &str) -> Result<Vec<f64>, String> {
+    let mut q = vec![0.0; model.dof()];
+    let Some(value) = value else { return Ok(q) };
+    let map = value
+        .as_object()
+        .ok_or_else(|| format!("\"{what}\" must be an object of joint values"))?;
+    for (name, v) in map {
+        let index = model
+            .joints
+            .iter()
+            .position(|j| &j.name == name)
+            .ok_or_else(|| {
+                format!(
+                    "\"{what}\": robot `{}` has no actuated joint `{name}`",
+                    model.name
+                )
+            })?;
+        q[index] = v
+            .as_f64()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("\"{what}\".{name} must be a finite number"))?;
+    }
+    Ok(q)
+}
+
+/// `[x, y, z, qx, qy, qz, qw]` as an isometry.
+fn pose(value: &Value) -> Result<Isometry3<f64>, String> {
+    let numbers: Option<Vec<f64>> = value
+        .as_array()
+        .map(|a| a.iter().filter_map(Value::as_f64).collect());
+    match numbers.as_deref() {
+        Some(&[x, y, z, qx, qy, qz, qw]) if (qx * qx + qy * qy + qz * qz + qw * qw) > 1e-12 => {
+            Ok(Isometry3::from_parts(
+                Translation3::new(x, y, z),
+                UnitQuaternion::from_quaternion(Quaternion::new(qw, qx, qy, qz)),
+            ))
+        }
+        _ => {
+            Err("\"base\" must be [x, y, z, qx, qy, qz, qw] with a non-zero quaternion".to_owned())
+        }
+    }
+}
+
+/// A matrix as a JSON array of rows.
+fn rows(n: usize, m: usize, at: impl Fn(usize, usize) -> f64) -> Value {
+    Value::Array(
+        (0..n)
+            .map(|i| Value::Array((0..m).map(|j| json!(at(i, j))).collect()))
+            .collect(),
+    )
+}
