@@ -103,6 +103,9 @@ impl RobotModel {
             message,
         };
         let text = std::fs::read_to_string(file).map_err(|e| fail(format!("cannot read: {e}")))?;
+        // urdfdom (ROS) accepts `<texture/>` without a file name and some
+        // published models have them; urdf-rs does not. They carry nothing.
+        let text = text.replace("<texture />", "").replace("<texture/>", "");
         let robot =
             urdf_rs::read_from_string(&text).map_err(|e| fail(format!("not a valid URDF: {e}")))?;
         let mut model = Self::from_urdf(&robot).map_err(fail)?;
@@ -267,7 +270,10 @@ fn inertial(link: &urdf_rs::Link) -> Result<(f64, Vector3<f64>, Matrix3<f64>), S
         ));
     }
     let (a, b, c) = (t.ixx, t.iyy, t.izz);
-    if a < 0.0 || b < 0.0 || c < 0.0 {
+    // Published models carry rounding noise like -5e-20; refuse only real
+    // negative moments.
+    const NOISE: f64 = 1e-12;
+    if a < -NOISE || b < -NOISE || c < -NOISE {
         return Err(format!("{element}: ixx={a}, iyy={b}, izz={c} must be ≥ 0"));
     }
     let tolerance = 1e-9 * (a + b + c);
