@@ -37,6 +37,21 @@ use abi_stable::{
 #[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct RobotId(pub u32);
 
+/// A link frame of a robot, from [`HostApi::find_frame`].
+#[repr(transparent)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct FrameId(pub u32);
+
+/// A robot's centre of mass.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq)]
+pub struct CenterOfMass {
+    /// World position, m.
+    pub position: [f64; 3],
+    /// Total mass, kg.
+    pub mass: f64,
+}
+
 /// What kind of scene object an [`ObjectRef`] points to.
 #[repr(u8)]
 #[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -388,11 +403,75 @@ pub trait HostApi {
     /// Sets the joint position targets the robot moves to from this step on.
     /// Only robots assigned to the caller may be driven; NaN, infinite or
     /// out-of-limit values are refused and the previous targets are kept.
-    #[sabi(last_prefix_field)]
     fn set_joint_targets(
         &mut self,
         robot: RobotId,
         targets: RSlice<'_, f64>,
+    ) -> RResult<(), HostError>;
+
+    /// The frame of one of the robot's links, by link name, for the
+    /// kinematics calls below.
+    fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, HostError>;
+
+    /// World pose of a link frame at joint positions `q` (the robot's base
+    /// at its scene pose). The kinematics calls work at any `q`: they do not
+    /// read or change the simulated state.
+    fn frame_pose(
+        &mut self,
+        robot: RobotId,
+        frame: FrameId,
+        q: RSlice<'_, f64>,
+    ) -> RResult<Pose, HostError>;
+
+    /// The frame's 6×n Jacobian at `q`: world-aligned at the frame origin,
+    /// linear rows first, one column per joint, written column-major into
+    /// `out` (length 6n).
+    fn frame_jacobian(
+        &mut self,
+        robot: RobotId,
+        frame: FrameId,
+        q: RSlice<'_, f64>,
+        out: RSliceMut<'_, f64>,
+    ) -> RResult<(), HostError>;
+
+    /// The time derivative J̇ of the frame's Jacobian at positions `q` and
+    /// velocities `qd`, column-major into `out` (length 6n).
+    fn frame_jacobian_derivative(
+        &mut self,
+        robot: RobotId,
+        frame: FrameId,
+        q: RSlice<'_, f64>,
+        qd: RSlice<'_, f64>,
+        out: RSliceMut<'_, f64>,
+    ) -> RResult<(), HostError>;
+
+    /// The robot's centre of mass and total mass at `q`; when `jacobian` is
+    /// not empty, also the 3×n centre-of-mass Jacobian, column-major.
+    fn center_of_mass(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        jacobian: RSliceMut<'_, f64>,
+    ) -> RResult<CenterOfMass, HostError>;
+
+    /// Inverse dynamics τ = B(q) q̈ + n(q, q̇) under the scene's gravity,
+    /// written into `tau` (one value per joint).
+    fn inverse_dynamics(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        qd: RSlice<'_, f64>,
+        qdd: RSlice<'_, f64>,
+        tau: RSliceMut<'_, f64>,
+    ) -> RResult<(), HostError>;
+
+    /// The joint-space mass matrix B(q), n×n column-major into `out`.
+    #[sabi(last_prefix_field)]
+    fn mass_matrix(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        out: RSliceMut<'_, f64>,
     ) -> RResult<(), HostError>;
 }
 

@@ -49,14 +49,16 @@ pub const API_VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// Everything a plugin author needs, in one import.
 pub mod prelude {
-    pub use crate::abi::{JointKind, JointLimits, ObjectKind, ObjectRef, PlanStatus, RobotId};
+    pub use crate::abi::{
+        FrameId, JointKind, JointLimits, ObjectKind, ObjectRef, PlanStatus, RobotId,
+    };
     pub use crate::export_plugin;
     pub use crate::sdk::{
         CreateContext, Host, HostError, Manifest, Outcome, Parameters, Plugin, PluginError, Report,
     };
     pub use log::{debug, error, info, trace, warn};
     pub use nalgebra;
-    pub use serde_json::json;
+    pub use serde_json::{self, json};
 }
 
 /// Exports a [`Plugin`](sdk::Plugin) type as this library's Gantry plugin.

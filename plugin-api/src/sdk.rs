@@ -6,9 +6,13 @@
 use std::fmt;
 
 use abi_stable::std_types::{RSlice, RSliceMut, RStr, RString};
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{
+    DMatrix, Isometry3, Matrix3xX, Matrix6xX, Quaternion, Translation3, UnitQuaternion, Vector3,
+};
 
-use crate::abi::{self, HostErrorKind, HostRef, ObjectRef, ParamValue, PlanStatus, RobotId};
+use crate::abi::{
+    self, FrameId, HostErrorKind, HostRef, ObjectRef, ParamValue, PlanStatus, RobotId,
+};
 
 pub use crate::abi::{JointKind, JointLimits};
 
@@ -381,6 +385,127 @@ impl<'a, 'h> Host<'a, 'h> {
         Ok(self
             .api
             .joint_targets(robot, RSliceMut::from_mut_slice(out))
+            .into_result()?)
+    }
+
+    /// A link frame of a robot, by link name, for the kinematics calls.
+    pub fn find_frame(&self, robot: RobotId, link: &str) -> Result<FrameId, HostError> {
+        Ok(self
+            .api
+            .find_frame(robot, RStr::from_str(link))
+            .into_result()?)
+    }
+
+    /// World pose of a link frame at joint positions `q`. Like every
+    /// kinematics call, it works at any `q` and leaves the simulation alone.
+    pub fn frame_pose(
+        &mut self,
+        robot: RobotId,
+        frame: FrameId,
+        q: &[f64],
+    ) -> Result<Isometry3<f64>, HostError> {
+        let pose = self
+            .api
+            .frame_pose(robot, frame, RSlice::from_slice(q))
+            .into_result()?;
+        Ok(pose_to_isometry(pose))
+    }
+
+    /// The frame's Jacobian at `q` (world-aligned at the frame origin, linear
+    /// rows first) into `out`, which must have one column per joint.
+    pub fn frame_jacobian(
+        &mut self,
+        robot: RobotId,
+        frame: FrameId,
+        q: &[f64],
+        out: &mut Matrix6xX<f64>,
+    ) -> Result<(), HostError> {
+        let out = RSliceMut::from_mut_slice(out.as_mut_slice());
+        Ok(self
+            .api
+            .frame_jacobian(robot, frame, RSlice::from_slice(q), out)
+            .into_result()?)
+    }
+
+    /// The time derivative J̇ of the frame's Jacobian at (`q`, `qd`).
+    pub fn frame_jacobian_derivative(
+        &mut self,
+        robot: RobotId,
+        frame: FrameId,
+        q: &[f64],
+        qd: &[f64],
+        out: &mut Matrix6xX<f64>,
+    ) -> Result<(), HostError> {
+        let out = RSliceMut::from_mut_slice(out.as_mut_slice());
+        let (q, qd) = (RSlice::from_slice(q), RSlice::from_slice(qd));
+        Ok(self
+            .api
+            .frame_jacobian_derivative(robot, frame, q, qd, out)
+            .into_result()?)
+    }
+
+    /// The robot's total mass and world centre of mass at `q`.
+    pub fn center_of_mass(
+        &mut self,
+        robot: RobotId,
+        q: &[f64],
+    ) -> Result<(f64, Vector3<f64>), HostError> {
+        let com = self
+            .api
+            .center_of_mass(
+                robot,
+                RSlice::from_slice(q),
+                RSliceMut::from_mut_slice(&mut []),
+            )
+            .into_result()?;
+        Ok((com.mass, Vector3::from(com.position)))
+    }
+
+    /// The 3×n Jacobian of the centre of mass at `q` into `out`.
+    pub fn com_jacobian(
+        &mut self,
+        robot: RobotId,
+        q: &[f64],
+        out: &mut Matrix3xX<f64>,
+    ) -> Result<(), HostError> {
+        let out = RSliceMut::from_mut_slice(out.as_mut_slice());
+        self.api
+            .center_of_mass(robot, RSlice::from_slice(q), out)
+            .into_result()?;
+        Ok(())
+    }
+
+    /// Inverse dynamics τ = B(q) q̈ + n(q, q̇) under the scene's gravity.
+    pub fn inverse_dynamics(
+        &mut self,
+        robot: RobotId,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        tau: &mut [f64],
+    ) -> Result<(), HostError> {
+        let (q, qd, qdd) = (
+            RSlice::from_slice(q),
+            RSlice::from_slice(qd),
+            RSlice::from_slice(qdd),
+        );
+        Ok(self
+            .api
+            .inverse_dynamics(robot, q, qd, qdd, RSliceMut::from_mut_slice(tau))
+            .into_result()?)
+    }
+
+    /// The mass matrix B(q) into `out` (n×n).
+    pub fn mass_matrix(
+        &mut self,
+        robot: RobotId,
+        q: &[f64],
+        out: &mut DMatrix<f64>,
+    ) -> Result<(), HostError> {
+        let out = RSliceMut::from_mut_slice(out.as_mut_slice());
+        Ok(self
+            .api
+            .mass_matrix(robot, RSlice::from_slice(q), out)
             .into_result()?)
     }
 

@@ -10,7 +10,7 @@ use abi_stable::sabi_trait::TD_Opaque;
 use abi_stable::sabi_types::RMut;
 use abi_stable::std_types::{RErr, RNone, ROption, RResult, RSlice, RSliceMut, RStr, RString, RVec};
 use gantry_plugin_api::abi::{
-    Budget, HostApi, HostApi_TO, HostError, HostErrorKind, InstanceConfig, JointLimits, ObjectRef,
+    Budget, CenterOfMass, FrameId, HostApi, HostApi_TO, HostError, HostErrorKind, InstanceConfig, JointLimits, ObjectRef,
     Param, Pose, RobotId,
 };
 
@@ -74,6 +74,41 @@ impl HostApi for EmptyHost {
         none()
     }
     fn set_joint_targets(&mut self, _: RobotId, _: RSlice<'_, f64>) -> RResult<(), HostError> {
+        none()
+    }
+    fn find_frame(&self, _: RobotId, _: RStr<'_>) -> RResult<FrameId, HostError> {
+        none()
+    }
+    fn frame_pose(&mut self, _: RobotId, _: FrameId, _: RSlice<'_, f64>) -> RResult<Pose, HostError> {
+        none()
+    }
+    fn frame_jacobian(&mut self, _: RobotId, _: FrameId, _: RSlice<'_, f64>, _: RSliceMut<'_, f64>) -> RResult<(), HostError> {
+        none()
+    }
+    fn frame_jacobian_derivative(
+        &mut self,
+        _: RobotId,
+        _: FrameId,
+        _: RSlice<'_, f64>,
+        _: RSlice<'_, f64>,
+        _: RSliceMut<'_, f64>,
+    ) -> RResult<(), HostError> {
+        none()
+    }
+    fn center_of_mass(&mut self, _: RobotId, _: RSlice<'_, f64>, _: RSliceMut<'_, f64>) -> RResult<CenterOfMass, HostError> {
+        none()
+    }
+    fn inverse_dynamics(
+        &mut self,
+        _: RobotId,
+        _: RSlice<'_, f64>,
+        _: RSlice<'_, f64>,
+        _: RSlice<'_, f64>,
+        _: RSliceMut<'_, f64>,
+    ) -> RResult<(), HostError> {
+        none()
+    }
+    fn mass_matrix(&mut self, _: RobotId, _: RSlice<'_, f64>, _: RSliceMut<'_, f64>) -> RResult<(), HostError> {
         none()
     }
     fn added_later(&self) -> u32 {

@@ -209,8 +209,9 @@ fn write_extended_api() -> PathBuf {
         Some(format!("{}{added}{}", &text[..end], &text[end..]))
     };
     let api = edited_api("extended", "src/abi.rs", |text| {
-        let last_call = text.find("fn set_joint_targets(")?;
-        let end = last_call + text[last_call..].find(";\n")? + 2;
+        // At the end of the HostApi trait, after its last prefix method.
+        let host_api = text.find("pub trait HostApi {")?;
+        let end = host_api + text[host_api..].find("\n}\n")? + 1;
         let text = format!(
             "{}\n    /// A host call added in a later patch release.\n    fn added_later(&self) -> u32 {{\n        0\n    }}\n{}",
             &text[..end],

@@ -121,3 +121,53 @@ fn bad_requests_get_an_error_and_the_loop_goes_on() {
     assert_eq!(b.len(), 3);
     assert!((b[0][1] - b[1][0]).abs() < 1e-15 && b[0][0] > b[1][1] && b[1][1] > b[2][2]);
 }
+
+/// The kinematics host calls carry the host's answers across the plugin ABI
+/// intact: the probe plugin's report equals `gantry query` on the same scene.
+#[test]
+fn plugins_get_the_same_kinematics_through_the_host_api() {
+    let dir = gantry_tests::scratch_dir("query-host-api");
+    let scene = gantry_tests::write_scene(
+        &dir,
+        "arm.toml",
+        "[simulation]\nduration = 0.02\ngravity = [0.0, 0.0, -9.81]\n\n[[robot]]\nname = \"arm\"\n\
+         urdf = \"@ROBOTS@/lwr4.urdf\"\nposition = [0.2, -0.1, 0.3]\nrpy = [0.1, 0.2, 0.3]\n\
+         initial = { a1 = 0.3, a2 = -0.5, e1 = 0.7, a3 = 1.1, a4 = -0.2, a5 = 0.4, a6 = 0.9 }\n\n\
+         [[controller]]\nname = \"probe\"\nplugin = \"probe\"\nrobots = [\"arm\"]\n\
+         [controller.parameters]\nkinematics_frame = \"tool\"\n",
+    );
+    let (run, report) = gantry_tests::run_scene(&scene, &[]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let k = &gantry_tests::controller(&report, "probe")["report"]["kinematics"];
+    assert!(
+        k["unknown_link"]
+            .as_str()
+            .unwrap()
+            .contains("robot `arm` has no link `no such link`")
+    );
+    let q = r#"{"a1":0.3,"a2":-0.5,"e1":0.7,"a3":1.1,"a4":-0.2,"a5":0.4,"a6":0.9}"#;
+    let v = r#"{"a1":0.1,"a2":0.1,"e1":0.1,"a3":0.1,"a4":0.1,"a5":0.1,"a6":0.1}"#;
+    let a = v.replace("0.1", "0.2");
+    let answers = ask(
+        &[scene.to_str().unwrap()],
+        &[
+            &format!(r#"{{"op":"fk","frame":"tool","q":{q}}}"#),
+            &format!(r#"{{"op":"com","q":{q}}}"#),
+            &format!(r#"{{"op":"rnea","q":{q},"v":{v},"a":{a}}}"#),
+            &format!(r#"{{"op":"mass_matrix","q":{q}}}"#),
+        ],
+    );
+    assert_eq!(k["position"], answers[0]["position"]);
+    assert_eq!(k["jacobian"], answers[0]["jacobian"]);
+    assert_eq!(k["com"], answers[1]["com"]);
+    assert_eq!(k["com_jacobian"], answers[1]["jacobian"]);
+    assert_eq!(k["mass"], answers[1]["mass"]);
+    assert_eq!(k["B"], answers[3]["B"]);
+    let names = ["a1", "a2", "e1", "a3", "a4", "a5", "a6"];
+    for (i, name) in names.iter().enumerate() {
+        assert_eq!(k["tau"][i], answers[2]["tau"][name], "{name}");
+    }
+    // J̇ is there and not all zero while the arm moves.
+    let jd: Vec<Vec<f64>> = serde_json::from_value(k["jacobian_dot"].clone()).unwrap();
+    assert!(jd.iter().flatten().any(|x| x.abs() > 1e-6));
+}

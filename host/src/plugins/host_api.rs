@@ -5,10 +5,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use abi_stable::std_types::{RErr, ROk, ROption, RResult, RSlice, RSliceMut, RStr, RString, RVec};
-use gantry_plugin_api::abi::{self, HostApi, HostErrorKind, JointLimits, ObjectRef, Pose, RobotId};
+use gantry_plugin_api::abi::{
+    self, CenterOfMass, FrameId, HostApi, HostErrorKind, JointLimits, ObjectRef, Pose, RobotId,
+};
 use gantry_plugin_api::sdk::{HostError, isometry_to_pose};
 
-use crate::world::{RobotState, World};
+use crate::world::{RobotState, World, size_error};
 
 /// Targets a plugin tried to set and the host refused.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -41,6 +43,30 @@ fn to_abi<T>(result: Result<T, HostError>) -> RResult<T, abi::HostError> {
 }
 
 impl HostContext<'_> {
+    /// The robot's scene name (or its index, if it has none).
+    fn robot_name(&self, robot: RobotId) -> String {
+        self.world
+            .scene
+            .robots
+            .get(robot.0 as usize)
+            .map_or_else(|| format!("#{}", robot.0), |r| r.name.clone())
+    }
+
+    /// Forward kinematics of `robot` at `q`, with its buffers.
+    fn at(
+        &mut self,
+        robot: RobotId,
+        q: &[f64],
+    ) -> Result<
+        (
+            &crate::scene::RobotModel,
+            &mut crate::world::KinematicsBuffers,
+        ),
+        HostError,
+    > {
+        self.world.kinematics_at(robot, q)
+    }
+
     /// Copies one of a robot's joint vectors into the caller's buffer,
     /// refusing a length mismatch.
     fn read_joints(
@@ -195,4 +221,158 @@ impl HostApi for HostContext<'_> {
         }
         to_abi(result)
     }
+
+    fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, abi::HostError> {
+        to_abi(self.model(robot).and_then(|m| {
+            m.body_index(link.as_str())
+                .map(|i| FrameId(i as u32))
+                .ok_or_else(|| HostError {
+                    kind: HostErrorKind::UnknownObject,
+                    message: format!("robot `{}` has no link `{link}`", self.robot_name(robot)),
+                })
+        }))
+    }
+
+    fn frame_pose(
+        &mut self,
+        robot: RobotId,
+        frame: FrameId,
+        q: RSlice<'_, f64>,
+    ) -> RResult<Pose, abi::HostError> {
+        to_abi(self.at(robot, &q).and_then(|(model, k)| {
+            let body = frame_body(model, frame)?;
+            Ok(isometry_to_pose(&k.workspace.frames[body]))
+        }))
+    }
+
+    fn frame_jacobian(
+        &mut self,
+        robot: RobotId,
+        frame: FrameId,
+        q: RSlice<'_, f64>,
+        mut out: RSliceMut<'_, f64>,
+    ) -> RResult<(), abi::HostError> {
+        to_abi(self.at(robot, &q).and_then(|(model, k)| {
+            let body = frame_body(model, frame)?;
+            k.workspace
+                .frame_jacobian(model, body, &mut k.jacobian)
+                .map_err(|e| size_error(&model.name, &e))?;
+            copy_out(&mut out, k.jacobian.as_slice(), &model.name, "jacobian")
+        }))
+    }
+
+    fn frame_jacobian_derivative(
+        &mut self,
+        robot: RobotId,
+        frame: FrameId,
+        q: RSlice<'_, f64>,
+        qd: RSlice<'_, f64>,
+        mut out: RSliceMut<'_, f64>,
+    ) -> RResult<(), abi::HostError> {
+        to_abi(self.at(robot, &q).and_then(|(model, k)| {
+            let body = frame_body(model, frame)?;
+            let ws = &mut k.workspace;
+            ws.forward_velocity(model, &qd)
+                .map_err(|e| size_error(&model.name, &e))?;
+            let origin = ws.frames[body].translation.vector;
+            ws.point_jacobian_derivative(model, body, &origin, &mut k.jacobian)
+                .map_err(|e| size_error(&model.name, &e))?;
+            copy_out(
+                &mut out,
+                k.jacobian.as_slice(),
+                &model.name,
+                "jacobian derivative",
+            )
+        }))
+    }
+
+    fn center_of_mass(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        mut jacobian: RSliceMut<'_, f64>,
+    ) -> RResult<CenterOfMass, abi::HostError> {
+        to_abi(self.at(robot, &q).and_then(|(model, k)| {
+            let (mass, com) = k.workspace.center_of_mass(model);
+            if !jacobian.is_empty() {
+                k.workspace
+                    .com_jacobian(model, &mut k.com_jacobian)
+                    .map_err(|e| size_error(&model.name, &e))?;
+                copy_out(
+                    &mut jacobian,
+                    k.com_jacobian.as_slice(),
+                    &model.name,
+                    "centre-of-mass jacobian",
+                )?;
+            }
+            Ok(CenterOfMass {
+                position: [com.x, com.y, com.z],
+                mass,
+            })
+        }))
+    }
+
+    fn inverse_dynamics(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        qd: RSlice<'_, f64>,
+        qdd: RSlice<'_, f64>,
+        mut tau: RSliceMut<'_, f64>,
+    ) -> RResult<(), abi::HostError> {
+        let gravity = nalgebra::Vector3::from(self.world.scene.settings.gravity);
+        to_abi(self.at(robot, &q).and_then(|(model, k)| {
+            k.workspace
+                .inverse_dynamics(model, &qd, &qdd, &gravity, &mut tau)
+                .map_err(|e| size_error(&model.name, &e))
+        }))
+    }
+
+    fn mass_matrix(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        mut out: RSliceMut<'_, f64>,
+    ) -> RResult<(), abi::HostError> {
+        to_abi(self.at(robot, &q).and_then(|(model, k)| {
+            k.workspace
+                .mass_matrix(model, &mut k.mass_matrix)
+                .map_err(|e| size_error(&model.name, &e))?;
+            copy_out(
+                &mut out,
+                k.mass_matrix.as_slice(),
+                &model.name,
+                "mass matrix",
+            )
+        }))
+    }
+}
+
+/// The body of a frame handle, checked.
+fn frame_body(model: &crate::scene::RobotModel, frame: FrameId) -> Result<usize, HostError> {
+    let body = frame.0 as usize;
+    if body < model.bodies.len() {
+        Ok(body)
+    } else {
+        Err(HostError {
+            kind: HostErrorKind::UnknownObject,
+            message: format!("robot `{}` has no frame {}", model.name, frame.0),
+        })
+    }
+}
+
+/// Copies a result into the caller's buffer, refusing a length mismatch.
+fn copy_out(out: &mut [f64], values: &[f64], robot: &str, what: &str) -> Result<(), HostError> {
+    if out.len() != values.len() {
+        return Err(HostError {
+            kind: HostErrorKind::SizeMismatch,
+            message: format!(
+                "robot `{robot}`: the {what} buffer holds {} values, {} needed",
+                out.len(),
+                values.len()
+            ),
+        });
+    }
+    out.copy_from_slice(values);
+    Ok(())
 }

@@ -7,9 +7,10 @@ use std::collections::HashMap;
 
 use gantry_plugin_api::abi::{HostErrorKind, ObjectKind, ObjectRef, RobotId};
 use gantry_plugin_api::sdk::HostError;
-use nalgebra::Isometry3;
+use nalgebra::{DMatrix, Isometry3, Matrix3xX, Matrix6xX};
 
-use crate::scene::Scene;
+use crate::kinematics::{SizeMismatch, Workspace};
+use crate::scene::{RobotModel, Scene};
 
 /// The joint state of one robot.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,6 +23,32 @@ pub struct RobotState {
     pub targets: Vec<f64>,
 }
 
+/// A robot's kinematics workspace and output matrices, reused by every
+/// kinematics call of the host API.
+#[derive(Debug, Clone)]
+pub struct KinematicsBuffers {
+    /// Frames, axes and dynamics scratch.
+    pub workspace: Workspace,
+    /// A 6×n frame Jacobian (or its derivative).
+    pub jacobian: Matrix6xX<f64>,
+    /// The 3×n centre-of-mass Jacobian.
+    pub com_jacobian: Matrix3xX<f64>,
+    /// The n×n mass matrix.
+    pub mass_matrix: DMatrix<f64>,
+}
+
+impl KinematicsBuffers {
+    fn new(model: &RobotModel) -> Self {
+        let n = model.dof();
+        KinematicsBuffers {
+            workspace: Workspace::new(model),
+            jacobian: Matrix6xX::zeros(n),
+            com_jacobian: Matrix3xX::zeros(n),
+            mass_matrix: DMatrix::zeros(n, n),
+        }
+    }
+}
+
 /// The simulated world: the scene plus the state that changes over time.
 #[derive(Debug)]
 pub struct World {
@@ -29,6 +56,8 @@ pub struct World {
     pub scene: Scene,
     /// Each robot's joint state, indexed like `scene.robots`.
     pub robots: Vec<RobotState>,
+    /// Each robot's kinematics buffers, for queries at any configuration.
+    kinematics: Vec<KinematicsBuffers>,
     step: u64,
     by_name: HashMap<String, ObjectRef>,
 }
@@ -72,6 +101,11 @@ impl World {
             }
         }
         World {
+            kinematics: scene
+                .robots
+                .iter()
+                .map(|r| KinematicsBuffers::new(&r.model))
+                .collect(),
             scene,
             robots,
             step: 0,
@@ -154,6 +188,34 @@ impl World {
             .ok_or_else(|| unknown_robot(robot))
     }
 
+    /// A robot's model, base pose and kinematics buffers, with forward
+    /// kinematics done at `q` (checked: the right length, finite).
+    pub fn kinematics_at(
+        &mut self,
+        robot: RobotId,
+        q: &[f64],
+    ) -> Result<(&RobotModel, &mut KinematicsBuffers), HostError> {
+        let index = robot.0 as usize;
+        let scene_robot = self
+            .scene
+            .robots
+            .get(index)
+            .ok_or_else(|| unknown_robot(robot))?;
+        let (model, base) = (&scene_robot.model, &scene_robot.base);
+        if let Some(bad) = q.iter().find(|v| !v.is_finite()) {
+            return Err(HostError {
+                kind: HostErrorKind::InvalidValue,
+                message: format!("q for robot `{}` holds {bad}", scene_robot.name),
+            });
+        }
+        let buffers = &mut self.kinematics[index];
+        buffers
+            .workspace
+            .forward(model, base, q)
+            .map_err(|e| size_error(&scene_robot.name, &e))?;
+        Ok((model, buffers))
+    }
+
     /// Makes a robot hold its current configuration (targets := positions),
     /// used when its controller is disabled or has no plan.
     pub fn hold(&mut self, robot: RobotId) {
@@ -198,6 +260,14 @@ impl World {
         }
         self.robots[index].targets.copy_from_slice(targets);
         Ok(())
+    }
+}
+
+/// A wrong-length argument of a kinematics call, naming the robot.
+pub fn size_error(robot: &str, error: &SizeMismatch) -> HostError {
+    HostError {
+        kind: HostErrorKind::SizeMismatch,
+        message: format!("robot `{robot}`: {error}"),
     }
 }
 
