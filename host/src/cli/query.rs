@@ -134,7 +134,7 @@ impl Robots {
                 ws.frame_jacobian(model, body, &mut jacobian)
                     .map_err(|e| e.to_string())?;
                 let f = &ws.frames[body];
-                let r = f.rotation.to_rotation_matrix();
+                let r = f.rotation;
                 Ok(json!({
                     "position": f.translation.vector.as_slice(),
                     "rotation": rows(r.matrix().nrows(), r.matrix().ncols(), |i, j| r.matrix()[(i, j)]),

@@ -56,11 +56,14 @@ impl Workspace {
             } else {
                 let c = world_com(&self.frames[i], body) - p;
                 let a_com = a + al.cross(&c) + w.cross(&w.cross(&c));
-                let rotation = self.frames[i].rotation.to_rotation_matrix();
-                let inertia = rotation.matrix() * body.inertia * rotation.matrix().transpose();
+                // Euler's equation in the body's own axes, where its inertia
+                // is constant, then back to world axes.
+                let rotation = self.frames[i].rotation.matrix();
+                let (w_body, al_body) = (rotation.tr_mul(&w), rotation.tr_mul(&al));
+                let euler = body.inertia * al_body + w_body.cross(&(body.inertia * w_body));
                 let force = a_com * body.mass;
                 s.force[i] = force;
-                s.moment[i] = inertia * al + w.cross(&(inertia * w)) + c.cross(&force);
+                s.moment[i] = rotation * euler + c.cross(&force);
             }
             s.a[i] = w;
             s.b[i] = al;
@@ -98,10 +101,10 @@ impl Workspace {
         let s = &mut self.scratch;
         // Each body's own mass, centre of mass and world-axes inertia ...
         for (i, body) in model.bodies.iter().enumerate() {
-            let rotation = self.frames[i].rotation.to_rotation_matrix();
+            let rotation = self.frames[i].rotation.matrix();
             s.mass[i] = body.mass;
             s.a[i] = world_com(&self.frames[i], body);
-            s.inertia[i] = rotation.matrix() * body.inertia * rotation.matrix().transpose();
+            s.inertia[i] = rotation * body.inertia * rotation.transpose();
         }
         // ... merged into composites of whole subtrees, leaves first.
         for (i, body) in model.bodies.iter().enumerate().rev() {

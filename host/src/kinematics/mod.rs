@@ -18,7 +18,9 @@ mod jacobian;
 #[cfg(test)]
 mod tests;
 
-use nalgebra::{Isometry3, Point3, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{
+    Isometry3, IsometryMatrix3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
+};
 
 use crate::scene::RobotModel;
 use crate::scene::urdf::Motion;
@@ -36,7 +38,7 @@ pub struct SizeMismatch {
 }
 
 /// World position of a body's centre of mass, its frame being at `frame`.
-fn world_com(frame: &Isometry3<f64>, body: &crate::scene::urdf::Body) -> Vector3<f64> {
+fn world_com(frame: &Frame, body: &crate::scene::urdf::Body) -> Vector3<f64> {
     frame.transform_point(&Point3::from(body.com)).coords
 }
 
@@ -59,15 +61,91 @@ fn check(what: &'static str, given: usize, needed: usize) -> Result<(), SizeMism
 #[derive(Debug, Clone)]
 pub struct Workspace {
     /// World pose of every body's frame.
-    pub frames: Vec<Isometry3<f64>>,
+    pub frames: Vec<Frame>,
     /// World direction of every body's joint axis.
     pub axes: Vec<Vector3<f64>>,
     /// Angular velocity of every body (after `forward_velocity`).
     pub angular: Vec<Vector3<f64>>,
     /// Linear velocity of every body's frame origin (after `forward_velocity`).
     pub linear: Vec<Vector3<f64>>,
+    /// Per-body constants of the model, prepared for fast forward kinematics.
+    joints: Vec<PreparedJoint>,
     /// Scratch space for the dynamics.
     scratch: Scratch,
+}
+
+/// A world pose as a rotation matrix and a translation (cheaper to compose
+/// and to apply than quaternions in the kinematics loops).
+pub type Frame = IsometryMatrix3<f64>;
+
+/// The direction of a joint axis, special-cased when it is a coordinate
+/// axis (the common case), so that turning a frame about it touches two
+/// columns only.
+#[derive(Debug, Clone, Copy)]
+enum Axis {
+    /// ±x, ±y or ±z: the column index and the sign.
+    Coordinate(usize, f64),
+    /// Any other unit direction.
+    General(Vector3<f64>),
+}
+
+/// A body's joint origin and axis in the form the forward pass uses.
+#[derive(Debug, Clone, Copy)]
+struct PreparedJoint {
+    origin_rotation: Matrix3<f64>,
+    origin_translation: Vector3<f64>,
+    /// True when the origin has no rotation (most URDF joints).
+    origin_unrotated: bool,
+    axis: Axis,
+}
+
+impl PreparedJoint {
+    fn new(body: &crate::scene::urdf::Body) -> Self {
+        let origin_rotation = *body.origin.rotation.to_rotation_matrix().matrix();
+        let a = body.axis;
+        let axis = (0..3)
+            .find(|&k| {
+                (a[k].abs() - 1.0).abs() < 1e-15
+                    && a.iter().enumerate().all(|(j, v)| j == k || *v == 0.0)
+            })
+            .map_or(Axis::General(a), |k| Axis::Coordinate(k, a[k].signum()));
+        PreparedJoint {
+            origin_unrotated: origin_rotation == Matrix3::identity(),
+            origin_rotation,
+            origin_translation: body.origin.translation.vector,
+            axis,
+        }
+    }
+}
+
+/// `r` turned by angle `q` (sine, cosine) about its own `axis`: r · R_axis(q).
+#[inline]
+fn turn(r: &mut Matrix3<f64>, axis: Axis, sin: f64, cos: f64) {
+    match axis {
+        Axis::Coordinate(k, sign) => {
+            // Columns i, j with (i, j, k) cyclic: c_i' = c_i cos + c_j sin,
+            // c_j' = c_j cos − c_i sin.
+            let (i, j) = match k {
+                0 => (1, 2),
+                1 => (2, 0),
+                _ => (0, 1),
+            };
+            let sin = sin * sign;
+            let m = r.as_mut_slice();
+            for row in 0..3 {
+                let (a, b) = (m[3 * i + row], m[3 * j + row]);
+                m[3 * i + row] = a * cos + b * sin;
+                m[3 * j + row] = b * cos - a * sin;
+            }
+        }
+        Axis::General(a) => {
+            // Rodrigues: R = cos I + sin [a]× + (1 − cos) a aᵀ.
+            let cross = Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0);
+            let rotation =
+                Matrix3::identity() * cos + cross * sin + a * a.transpose() * (1.0 - cos);
+            *r *= rotation;
+        }
+    }
 }
 
 /// Per-body scratch vectors of the dynamics algorithms.
@@ -95,7 +173,8 @@ impl Workspace {
         let n = model.bodies.len();
         let zeros = vec![Vector3::zeros(); n];
         Workspace {
-            frames: vec![Isometry3::identity(); n],
+            frames: vec![Frame::identity(); n],
+            joints: model.bodies.iter().map(PreparedJoint::new).collect(),
             axes: zeros.clone(),
             angular: zeros.clone(),
             linear: zeros.clone(),
@@ -120,27 +199,39 @@ impl Workspace {
         q: &[f64],
     ) -> Result<(), SizeMismatch> {
         check("q", q.len(), model.dof())?;
-        for (i, body) in model.bodies.iter().enumerate() {
-            let parent = match body.parent {
-                Some(p) => &self.frames[p],
-                None => base,
+        check("model bodies", self.joints.len(), model.bodies.len())?;
+        let base_rotation = *base.rotation.to_rotation_matrix().matrix();
+        let base_translation = base.translation.vector;
+        for (i, (body, joint)) in model.bodies.iter().zip(&self.joints).enumerate() {
+            let (parent_rotation, parent_translation) = match body.parent {
+                Some(p) => (
+                    self.frames[p].rotation.matrix(),
+                    &self.frames[p].translation.vector,
+                ),
+                None => (&base_rotation, &base_translation),
             };
-            let mut frame = parent * body.origin;
+            let mut translation = parent_translation + parent_rotation * joint.origin_translation;
+            let mut rotation = if joint.origin_unrotated {
+                *parent_rotation
+            } else {
+                parent_rotation * joint.origin_rotation
+            };
             match (body.motion, body.dof) {
                 (Motion::Revolute, Some(k)) => {
-                    // The unit quaternion of a rotation by q about the unit axis.
-                    let (sin, cos) = (0.5 * q[k]).sin_cos();
-                    let a = body.axis * sin;
-                    frame.rotation *=
-                        UnitQuaternion::new_unchecked(Quaternion::new(cos, a.x, a.y, a.z));
+                    let (sin, cos) = q[k].sin_cos();
+                    turn(&mut rotation, joint.axis, sin, cos);
                 }
-                (Motion::Prismatic, Some(k)) => {
-                    frame.translation.vector += frame.rotation * (body.axis * q[k]);
-                }
+                (Motion::Prismatic, Some(k)) => translation += rotation * (body.axis * q[k]),
                 _ => {}
             }
-            self.axes[i] = frame.rotation * body.axis;
-            self.frames[i] = frame;
+            self.axes[i] = match joint.axis {
+                Axis::Coordinate(k, sign) => rotation.column(k) * sign,
+                Axis::General(a) => rotation * a,
+            };
+            self.frames[i] = Frame::from_parts(
+                Translation3::from(translation),
+                Rotation3::from_matrix_unchecked(rotation),
+            );
         }
         Ok(())
     }
@@ -174,6 +265,16 @@ impl Workspace {
             self.linear[i] = v;
         }
         Ok(())
+    }
+
+    /// World pose of body `body`'s frame as an isometry with a unit
+    /// quaternion (after `forward`).
+    pub fn pose(&self, body: usize) -> Isometry3<f64> {
+        let frame = &self.frames[body];
+        Isometry3::from_parts(
+            frame.translation,
+            UnitQuaternion::from_rotation_matrix(&frame.rotation),
+        )
     }
 
     /// World position of body `body`'s centre of mass (after `forward`).

@@ -180,7 +180,7 @@ fn unit(k: usize) -> Vec<f64> {
 fn frame(m: &RobotModel, q: &[f64], body: usize) -> Isometry3<f64> {
     let mut ws = Workspace::new(m);
     ws.forward(m, &base(), q).unwrap();
-    ws.frames[body]
+    ws.pose(body)
 }
 
 /// Twist (linear, angular) of `body` moving along `dq` by central differences.
@@ -283,7 +283,7 @@ fn twice_kinetic_energy(m: &RobotModel, qd: &[f64]) -> f64 {
         let com = |q: &[f64]| frame(m, q, i) * nalgebra::Point3::from(body.com);
         let v = (com(&at(&Q, qd, H)) - com(&at(&Q, qd, -H))) / (2.0 * H);
         let (_, w) = fd_twist(m, i, qd);
-        let r = ws.frames[i].rotation.to_rotation_matrix();
+        let r = ws.frames[i].rotation;
         let inertia = r.matrix() * body.inertia * r.matrix().transpose();
         total += body.mass * v.norm_squared() + w.dot(&(inertia * w));
     }

@@ -241,7 +241,7 @@ impl HostApi for HostContext<'_> {
     ) -> RResult<Pose, abi::HostError> {
         to_abi(self.at(robot, &q).and_then(|(model, k)| {
             let body = frame_body(model, frame)?;
-            Ok(isometry_to_pose(&k.workspace.frames[body]))
+            Ok(isometry_to_pose(&k.workspace.pose(body)))
         }))
     }
 
