@@ -33,6 +33,22 @@ pub struct PluginDirs {
     dirs: Vec<PathBuf>,
 }
 
+/// Where `package://` URIs of URDFs are looked up.
+#[derive(Debug, Clone, Args)]
+pub struct PackageDirs {
+    /// A folder holding ROS packages (repeatable); searched before
+    /// `ROS_PACKAGE_PATH` and the folders above each URDF.
+    #[arg(long = "package-path", value_name = "DIR")]
+    package_dirs: Vec<PathBuf>,
+}
+
+impl PackageDirs {
+    /// The package search path these options give.
+    pub fn search_path(&self) -> crate::scene::PackagePath {
+        crate::scene::PackagePath::new(&self.package_dirs)
+    }
+}
+
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run a scene: load plugins, plan offline, simulate, report.
@@ -49,6 +65,8 @@ enum Command {
     Check {
         /// The scene file.
         scene: PathBuf,
+        #[command(flatten)]
+        packages: PackageDirs,
     },
     /// Create a new plugin crate from the example plugin.
     NewPlugin(new_plugin::NewPluginArgs),
@@ -69,7 +87,7 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Run(args) => run::run(&args, cli.quiet),
         Command::Plugins { dirs, json } => plugins_cmd::list(&dirs, json),
-        Command::Check { scene } => check(&scene),
+        Command::Check { scene, packages } => check(&scene, &packages),
         Command::NewPlugin(args) => new_plugin::scaffold(&args).map(|()| 0),
         Command::Bench(args) => bench::bench(&args).map(|()| 0),
         Command::Query(args) => query::query(&args),
@@ -84,8 +102,8 @@ pub fn main() -> i32 {
 }
 
 /// `gantry check SCENE`.
-fn check(scene: &std::path::Path) -> anyhow::Result<i32> {
-    let scene = crate::scene::load_scene(scene)?;
+fn check(scene: &std::path::Path, packages: &PackageDirs) -> anyhow::Result<i32> {
+    let scene = crate::scene::load_scene_with(scene, &packages.search_path())?;
     let joints: usize = scene.robots.iter().map(|r| r.model.joints.len()).sum();
     println!(
         "{}: ok — {} robots ({} joints), {} controllers, {} obstacles ({} moving), {} paths, {} steps of {} s",
@@ -100,4 +118,14 @@ fn check(scene: &std::path::Path) -> anyhow::Result<i32> {
         scene.settings.dt
     );
     Ok(0)
+}
+
+#[cfg(test)]
+mod tests {
+    /// clap's own consistency checks of every subcommand's arguments.
+    #[test]
+    fn the_command_line_definition_is_consistent() {
+        use clap::CommandFactory;
+        super::Cli::command().debug_assert();
+    }
 }

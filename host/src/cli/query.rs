@@ -21,7 +21,7 @@ use nalgebra::{
 use serde_json::{Map, Value, json};
 
 use crate::kinematics::Workspace;
-use crate::scene::{RobotModel, load_scene};
+use crate::scene::{RobotModel, load_scene_with};
 
 /// Arguments of `gantry query`.
 #[derive(Debug, Args)]
@@ -32,6 +32,8 @@ pub struct QueryArgs {
     /// Query one robot from this URDF, at the origin, instead of a scene.
     #[arg(long, value_name = "FILE")]
     urdf: Option<PathBuf>,
+    #[command(flatten)]
+    packages: super::PackageDirs,
 }
 
 /// A robot that can be queried.
@@ -52,7 +54,7 @@ struct Robots {
 pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
     let robots = match (&args.scene, &args.urdf) {
         (_, Some(urdf)) => {
-            let model = RobotModel::from_file(urdf)?;
+            let model = RobotModel::load(urdf, &args.packages.search_path())?;
             Robots {
                 robots: vec![Queryable {
                     name: model.name.clone(),
@@ -64,7 +66,7 @@ pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
             }
         }
         (Some(scene), None) => {
-            let scene = load_scene(scene)?;
+            let scene = load_scene_with(scene, &args.packages.search_path())?;
             Robots {
                 gravity: Vector3::from(scene.settings.gravity),
                 robots: scene

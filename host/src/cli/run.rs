@@ -7,10 +7,10 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::PluginDirs;
+use super::{PackageDirs, PluginDirs};
 use crate::plugins::{PluginRegistry, plugin_dirs};
 use crate::record::{RunReport, TimingReport};
-use crate::scene::load_scene;
+use crate::scene::load_scene_with;
 use crate::sim::{Session, SessionOptions};
 
 /// Arguments of `gantry run`.
@@ -26,6 +26,8 @@ pub struct RunArgs {
     duration: Option<f64>,
     #[command(flatten)]
     dirs: PluginDirs,
+    #[command(flatten)]
+    packages: PackageDirs,
     /// Write the run report (JSON) to this file.
     #[arg(long, value_name = "FILE.json")]
     report: Option<PathBuf>,
@@ -37,7 +39,7 @@ pub struct RunArgs {
 /// Runs the scene and returns the exit code.
 pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
     let wall = Instant::now();
-    let scene = load_scene(&args.scene)?;
+    let scene = load_scene_with(&args.scene, &args.packages.search_path())?;
     if let Some(d) = args.duration
         && !(d.is_finite() && d >= 0.0)
     {

@@ -12,6 +12,7 @@ use super::format::{
     InterpolationSpec, ObstacleSpec, PathSpec, PlacementSpec, RobotSpec, SceneFile, ShapeSpec,
     TrajectorySpec,
 };
+use super::geometry::PackagePath;
 use super::urdf::RobotModel;
 use crate::world::keyframes::{Interpolation, Keyframes, rpy_to_rotation};
 
@@ -167,18 +168,37 @@ pub struct Scene {
     pub paths: Vec<ScenePath>,
 }
 
-/// Reads and validates a scene file, parsing the URDFs it refers to.
+/// Reads and validates a scene file, parsing the URDFs it refers to
+/// (`package://` URIs through `ROS_PACKAGE_PATH` and the URDFs' folders).
 pub fn load_scene(file: &Path) -> Result<Scene, SceneError> {
+    load_scene_with(file, &PackagePath::new(&[]))
+}
+
+/// [`load_scene`] with an explicit package search path.
+pub fn load_scene_with(file: &Path, packages: &PackagePath) -> Result<Scene, SceneError> {
     let text = std::fs::read_to_string(file).map_err(|error| SceneError::Read {
         file: file.to_path_buf(),
         error,
     })?;
-    parse_scene(file, &text)
+    parse_scene_with(file, &text, packages)
 }
 
 /// Validates scene `text`, resolving relative paths against `file`'s folder.
 pub fn parse_scene(file: &Path, text: &str) -> Result<Scene, SceneError> {
-    let ctx = Ctx { file, text };
+    parse_scene_with(file, text, &PackagePath::new(&[]))
+}
+
+/// [`parse_scene`] with an explicit package search path.
+pub fn parse_scene_with(
+    file: &Path,
+    text: &str,
+    packages: &PackagePath,
+) -> Result<Scene, SceneError> {
+    let ctx = Ctx {
+        file,
+        text,
+        packages,
+    };
     let raw: SceneFile = toml::from_str(text).map_err(|e| SceneError::Invalid {
         at: ctx.locate(e.span().unwrap_or(0..0)),
         message: e.message().to_owned(),
@@ -231,6 +251,7 @@ pub fn parse_scene(file: &Path, text: &str) -> Result<Scene, SceneError> {
 struct Ctx<'a> {
     file: &'a Path,
     text: &'a str,
+    packages: &'a PackagePath,
 }
 
 impl Ctx<'_> {
@@ -347,7 +368,7 @@ impl Ctx<'_> {
         let r = spec.get_ref();
         let base = self.placement(spec.span(), r.position, r.rpy, r.quaternion)?;
         let urdf_path = self.resolve(r.urdf.get_ref());
-        let model = RobotModel::from_file(&urdf_path)
+        let model = RobotModel::load(&urdf_path, self.packages)
             .map_err(|e| self.error(r.urdf.span(), format!("robot `{}`: {e}", r.name.get_ref())))?;
         let mut initial: Vec<f64> = model
             .joints

@@ -1,11 +1,13 @@
 //! Scenes: the TOML file format, its validation, and URDF import.
 
 pub mod format;
+pub mod geometry;
 pub mod load;
 pub mod urdf;
 
+pub use geometry::{LinkGeometry, PackagePath, Shape};
 pub use load::{
     Location, Scene, SceneController, SceneError, SceneObstacle, ScenePath, SceneRobot, Settings,
-    load_scene, parse_scene,
+    load_scene, load_scene_with, parse_scene, parse_scene_with,
 };
 pub use urdf::{JointModel, RobotModel, UrdfError};

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use gantry_plugin_api::abi::{JointKind, JointLimits};
 use nalgebra::{Isometry3, Matrix3, Translation3, Vector3};
 
+use super::geometry::{LinkGeometry, PackagePath, link_geometry};
 use crate::world::keyframes::rpy_to_rotation;
 
 /// How a body moves relative to its parent.
@@ -46,6 +47,10 @@ pub struct Body {
     pub com: Vector3<f64>,
     /// Inertia about the centre of mass, in link-frame axes, kg·m².
     pub inertia: Matrix3<f64>,
+    /// The link's `<visual>` shapes, in the link frame.
+    pub visuals: Vec<LinkGeometry>,
+    /// The link's `<collision>` shapes, in the link frame.
+    pub collisions: Vec<LinkGeometry>,
 }
 
 /// An actuated joint of a robot model.
@@ -96,8 +101,15 @@ pub struct UrdfError {
 }
 
 impl RobotModel {
-    /// Reads a URDF file. Xacro files are not expanded: run xacro first.
+    /// Reads a URDF file, resolving `package://` URIs through
+    /// `ROS_PACKAGE_PATH` and the URDF's ancestor folders.
     pub fn from_file(file: &Path) -> Result<Self, UrdfError> {
+        Self::load(file, &PackagePath::new(&[]))
+    }
+
+    /// Reads a URDF file, resolving `package://` URIs through `packages`.
+    /// Xacro files are not expanded: run xacro first.
+    pub fn load(file: &Path, packages: &PackagePath) -> Result<Self, UrdfError> {
         let fail = |message: String| UrdfError {
             file: file.to_path_buf(),
             message,
@@ -108,13 +120,17 @@ impl RobotModel {
         let text = text.replace("<texture />", "").replace("<texture/>", "");
         let robot =
             urdf_rs::read_from_string(&text).map_err(|e| fail(format!("not a valid URDF: {e}")))?;
-        let mut model = Self::from_urdf(&robot).map_err(fail)?;
+        let mut model = Self::from_urdf(&robot, packages, file).map_err(fail)?;
         model.file = file.to_path_buf();
         Ok(model)
     }
 
     /// Builds the model from parsed URDF, checking the tree's structure.
-    fn from_urdf<'a>(robot: &'a urdf_rs::Robot) -> Result<Self, String> {
+    fn from_urdf<'a>(
+        robot: &'a urdf_rs::Robot,
+        packages: &PackagePath,
+        file: &Path,
+    ) -> Result<Self, String> {
         if robot.links.is_empty() {
             return Err(format!("robot `{}` has no <link>", robot.name));
         }
@@ -160,6 +176,7 @@ impl RobotModel {
             robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
         let root_link = links[root];
         let (mass, com, inertia) = inertial(root_link)?;
+        let (visuals, collisions) = geometries(root_link, packages, file)?;
         let mut bodies = vec![Body {
             name: root.to_owned(),
             parent: None,
@@ -171,6 +188,8 @@ impl RobotModel {
             mass,
             com,
             inertia,
+            visuals,
+            collisions,
         }];
         // Depth-first from the root, children in file order.
         let mut joints = Vec::new();
@@ -206,7 +225,9 @@ impl RobotModel {
                 ));
             }
             let parent = bodies.iter().position(|b| b.name == joint.parent.link);
-            let (mass, com, inertia) = inertial(links[joint.child.link.as_str()])?;
+            let child = links[joint.child.link.as_str()];
+            let (mass, com, inertia) = inertial(child)?;
+            let (visuals, collisions) = geometries(child, packages, file)?;
             bodies.push(Body {
                 name: joint.child.link.clone(),
                 parent,
@@ -225,6 +246,8 @@ impl RobotModel {
                 mass,
                 com,
                 inertia,
+                visuals,
+                collisions,
             });
             push_children(&mut stack, &joint.child.link);
         }
@@ -239,6 +262,38 @@ impl RobotModel {
             bodies,
         })
     }
+}
+
+/// A link's visual and collision shapes.
+type Geometries = (Vec<LinkGeometry>, Vec<LinkGeometry>);
+
+fn geometries(
+    link: &urdf_rs::Link,
+    packages: &PackagePath,
+    file: &Path,
+) -> Result<Geometries, String> {
+    // A visual that cannot be found only costs a picture: warn and go on.
+    let visuals = link
+        .visual
+        .iter()
+        .enumerate()
+        .filter_map(|(i, v)| {
+            let element = format!("<link name=\"{}\"> <visual> {}", link.name, i + 1);
+            link_geometry(&v.origin, &v.geometry, packages, file, &element)
+                .map_err(|e| log::warn!("{}: {e}; the visual is left out", file.display()))
+                .ok()
+        })
+        .collect();
+    let collisions = link
+        .collision
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let element = format!("<link name=\"{}\"> <collision> {}", link.name, i + 1);
+            link_geometry(&c.origin, &c.geometry, packages, file, &element)
+        })
+        .collect::<Result<_, _>>()?;
+    Ok((visuals, collisions))
 }
 
 /// A URDF `<origin>` as an isometry, refusing non-finite values.
@@ -332,7 +387,8 @@ mod tests {
     use super::*;
 
     fn model(xml: &str) -> Result<RobotModel, String> {
-        RobotModel::from_urdf(&urdf_rs::read_from_string(xml).expect("valid XML"))
+        let robot = urdf_rs::read_from_string(xml).expect("valid XML");
+        RobotModel::from_urdf(&robot, &PackagePath::default(), Path::new("test.urdf"))
     }
 
     fn joint(name: &str, kind: &str, parent: &str, child: &str, limit: &str) -> String {
