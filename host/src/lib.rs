@@ -7,6 +7,7 @@
 #![warn(missing_docs)]
 
 pub mod cli;
+pub mod collision;
 pub mod kinematics;
 pub mod plugins;
 pub mod record;

@@ -171,3 +171,37 @@ fn plugins_get_the_same_kinematics_through_the_host_api() {
     let jd: Vec<Vec<f64>> = serde_json::from_value(k["jacobian_dot"].clone()).unwrap();
     assert!(jd.iter().flatten().any(|x| x.abs() > 1e-6));
 }
+
+/// Collision and distance on the demo scene, against hand geometry:
+/// arm_west's links lie at z = 0.1 (forearm cylinder r 0.02 over the
+/// table, whose top is z = 0); the drone (r 0.08, z 0.15) is at x = 0.3 at
+/// t = 0 and x = -0.3, right above the forearm, at t = 2.
+#[test]
+fn collide_and_distance_follow_the_geometry_and_the_time() {
+    let answers = ask(
+        &["scenes/demo.toml"],
+        &[
+            r#"{"op":"distance","robot":"arm_west","q":{}}"#,
+            r#"{"op":"collide","robot":"arm_west","q":{},"t":0.0}"#,
+            r#"{"op":"collide","robot":"arm_west","q":{},"t":2.0}"#,
+        ],
+    );
+    let d = &answers[0];
+    assert!((d["distance"].as_f64().unwrap() - 0.08).abs() < 1e-5, "{d}");
+    assert_eq!(d["pair"], serde_json::json!(["fore", "table"]));
+    let lower = d["points"][1][2].as_f64().unwrap();
+    assert!(
+        lower.abs() < 1e-5,
+        "the closest point on the table is on its top: {d}"
+    );
+    assert_eq!(answers[1]["collision"], false, "{}", answers[1]);
+    assert_eq!(answers[2]["collision"], true, "{}", answers[2]);
+    assert!(
+        answers[2]["pairs"]
+            .as_array()
+            .unwrap()
+            .contains(&serde_json::json!(["fore", "drone"])),
+        "{}",
+        answers[2]
+    );
+}

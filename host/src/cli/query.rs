@@ -9,6 +9,9 @@
 //! - `{"op":"com","robot":R,"q":{…}}` → `{"com","mass","jacobian"}`
 //! - `{"op":"rnea","robot":R,"q":{…},"v":{…},"a":{…}}` → `{"tau":{joint: value}}`
 //! - `{"op":"mass_matrix","robot":R,"q":{…}}` → `{"joints","B"}`
+//! - `{"op":"collide","robot":R,"q":{…},"t":T}` → `{"collision","pairs"}` (against
+//!   the scene's obstacles at time T, and self-collision)
+//! - `{"op":"distance","robot":R,"q":{…},"t":T}` → `{"distance","pair","points"}`
 
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
@@ -20,8 +23,9 @@ use nalgebra::{
 };
 use serde_json::{Map, Value, json};
 
+use crate::collision::{MeshCache, Obstacles, RobotCollision};
 use crate::kinematics::Workspace;
-use crate::scene::{RobotModel, load_scene_with};
+use crate::scene::{RobotModel, Scene, load_scene_with};
 
 /// Arguments of `gantry query`.
 #[derive(Debug, Args)]
@@ -42,12 +46,19 @@ struct Queryable {
     model: RobotModel,
     base: Isometry3<f64>,
     workspace: Workspace,
+    /// Built on the first collision request (meshes are read then).
+    collision: Option<RobotCollision>,
 }
 
 /// Everything requests are answered from.
 struct Robots {
     robots: Vec<Queryable>,
     gravity: Vector3<f64>,
+    /// The scene, for its obstacles (none with `--urdf`).
+    scene: Option<Scene>,
+    /// Built on the first collision request.
+    obstacles: Option<Obstacles>,
+    meshes: MeshCache,
 }
 
 /// Runs the query loop on stdin/stdout.
@@ -61,8 +72,12 @@ pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
                     workspace: Workspace::new(&model),
                     model,
                     base: Isometry3::identity(),
+                    collision: None,
                 }],
                 gravity: Vector3::new(0.0, 0.0, -9.81),
+                scene: None,
+                obstacles: None,
+                meshes: MeshCache::default(),
             }
         }
         (Some(scene), None) => {
@@ -71,14 +86,18 @@ pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
                 gravity: Vector3::from(scene.settings.gravity),
                 robots: scene
                     .robots
-                    .into_iter()
+                    .iter()
                     .map(|r| Queryable {
-                        name: r.name,
+                        name: r.name.clone(),
                         workspace: Workspace::new(&r.model),
-                        model: r.model,
+                        model: r.model.clone(),
                         base: r.base,
+                        collision: None,
                     })
                     .collect(),
+                scene: Some(scene),
+                obstacles: None,
+                meshes: MeshCache::default(),
             }
         }
         (None, None) => anyhow::bail!("give a scene file or --urdf FILE"),
@@ -113,7 +132,23 @@ impl Robots {
             .and_then(Value::as_str)
             .ok_or("the request needs an \"op\"")?;
         let gravity = self.gravity;
-        let robot = self.robot(request)?;
+        let time = match request.get("t") {
+            Some(t) => t
+                .as_f64()
+                .filter(|t| t.is_finite())
+                .ok_or("\"t\" must be a number of seconds")?,
+            None => 0.0,
+        };
+        if matches!(op, "collide" | "distance") && self.obstacles.is_none() {
+            let obstacles = match &self.scene {
+                Some(scene) => Obstacles::from_scene(scene, &mut self.meshes)?,
+                None => Obstacles::none(),
+            };
+            self.obstacles = Some(obstacles);
+        }
+        let meshes = &mut self.meshes;
+        let obstacles = self.obstacles.as_ref();
+        let robot = Self::robot(&mut self.robots, request)?;
         let (model, ws) = (&robot.model, &mut robot.workspace);
         let base = match request.get("base") {
             Some(value) => pose(value)?,
@@ -174,28 +209,52 @@ impl Robots {
                 ws.mass_matrix(model, &mut b).map_err(|e| e.to_string())?;
                 Ok(json!({ "joints": names, "B": rows(n, n, |i, j| b[(i, j)]) }))
             }
-            "collide" | "distance" | "ik" => Err(format!("op `{op}` is not available yet")),
+            "collide" | "distance" => {
+                if robot.collision.is_none() {
+                    robot.collision = Some(RobotCollision::new(model, meshes)?);
+                }
+                let collision = robot.collision.as_ref().ok_or("no collision model")?;
+                let obstacles = obstacles.ok_or("no obstacles")?;
+                if op == "collide" {
+                    let pairs = collision.collisions(ws, obstacles, time, false);
+                    let pairs: Vec<[&String; 2]> = pairs.iter().map(|(a, b)| [a, b]).collect();
+                    Ok(json!({ "collision": !pairs.is_empty(), "pairs": pairs }))
+                } else {
+                    let p = collision
+                        .min_distance(ws, obstacles, time)
+                        .ok_or("no obstacle (or no collision shape) to measure a distance to")?;
+                    Ok(json!({
+                        "distance": p.distance,
+                        "pair": [p.pair.0, p.pair.1],
+                        "points": [p.points.0.as_slice(), p.points.1.as_slice()],
+                    }))
+                }
+            }
+            "ik" => Err("op `ik` is not available yet".to_owned()),
             other => Err(format!(
-                "unknown op `{other}`; known: fk, com, rnea, mass_matrix"
+                "unknown op `{other}`; known: fk, com, rnea, mass_matrix, collide, distance"
             )),
         }
     }
 
     /// The robot a request names (or the only one).
-    fn robot(&mut self, request: &Map<String, Value>) -> Result<&mut Queryable, String> {
+    fn robot<'r>(
+        robots: &'r mut [Queryable],
+        request: &Map<String, Value>,
+    ) -> Result<&'r mut Queryable, String> {
         match request.get("robot") {
             Some(Value::String(name)) => {
-                let known: Vec<String> = self.robots.iter().map(|r| r.name.clone()).collect();
-                self.robots
+                let known: Vec<String> = robots.iter().map(|r| r.name.clone()).collect();
+                robots
                     .iter_mut()
                     .find(|r| &r.name == name)
                     .ok_or_else(|| format!("no robot `{name}`; robots: {}", known.join(", ")))
             }
             Some(_) => Err("\"robot\" must be a robot name".to_owned()),
-            None if self.robots.len() == 1 => Ok(&mut self.robots[0]),
+            None if robots.len() == 1 => Ok(&mut robots[0]),
             None => Err(format!(
                 "the scene has {} robots: name one with \"robot\"",
-                self.robots.len()
+                robots.len()
             )),
         }
     }
