@@ -205,3 +205,29 @@ fn collide_and_distance_follow_the_geometry_and_the_time() {
         answers[2]
     );
 }
+
+/// `ik` answers a solution that `fk` confirms, and says when it cannot.
+#[test]
+fn ik_solutions_check_out_with_fk() {
+    let answers = ask(
+        &["--urdf", "scenes/robots/lwr4.urdf"],
+        &[
+            r#"{"op":"ik","frame":"tool","position":[0.4,0.1,0.6],"quaternion":[1,0,0,0],"restarts":5}"#,
+            r#"{"op":"ik","frame":"tool","position":[3,0,0]}"#,
+        ],
+    );
+    let s = &answers[0];
+    assert_eq!(s["status"], "converged", "{s}");
+    let fk = ask(
+        &["--urdf", "scenes/robots/lwr4.urdf"],
+        &[&format!(r#"{{"op":"fk","frame":"tool","q":{}}}"#, s["q"])],
+    );
+    let p: Vec<f64> = serde_json::from_value(fk[0]["position"].clone()).unwrap();
+    for (got, want) in p.iter().zip([0.4, 0.1, 0.6]) {
+        assert!((got - want).abs() < 1e-6, "{p:?}");
+    }
+    // quaternion [1, 0, 0, 0] is a half turn about x: the tool's z points down.
+    let r: Vec<Vec<f64>> = serde_json::from_value(fk[0]["rotation"].clone()).unwrap();
+    assert!((r[2][2] + 1.0).abs() < 1e-6, "{r:?}");
+    assert_ne!(answers[1]["status"], "converged", "{}", answers[1]);
+}

@@ -12,6 +12,8 @@
 //! - `{"op":"collide","robot":R,"q":{…},"t":T}` → `{"collision","pairs"}` (against
 //!   the scene's obstacles at time T, and self-collision)
 //! - `{"op":"distance","robot":R,"q":{…},"t":T}` → `{"distance","pair","points"}`
+//! - `{"op":"ik","robot":R,"frame":F,"position":[…],"quaternion":[x,y,z,w],"q":{seed},
+//!   "restarts":N,"seed":S}` → `{"q","status","iterations","error"}`
 
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
@@ -25,6 +27,7 @@ use serde_json::{Map, Value, json};
 
 use crate::collision::{MeshCache, Obstacles, RobotCollision};
 use crate::kinematics::Workspace;
+use crate::kinematics::ik::{IkGoal, IkOptions, IkTask};
 use crate::scene::{RobotModel, Scene, load_scene_with};
 
 /// Arguments of `gantry query`.
@@ -230,7 +233,63 @@ impl Robots {
                     }))
                 }
             }
-            "ik" => Err("op `ik` is not available yet".to_owned()),
+            "ik" => {
+                let frame = request
+                    .get("frame")
+                    .and_then(Value::as_str)
+                    .ok_or("\"ik\" needs a \"frame\" (a link name)")?;
+                let body = model
+                    .body_index(frame)
+                    .ok_or_else(|| format!("robot `{}` has no link `{frame}`", robot.name))?;
+                let position = request
+                    .get("position")
+                    .map(|v| numbers::<3>(v, "position"))
+                    .transpose()?;
+                let rotation = request
+                    .get("quaternion")
+                    .map(|v| numbers::<4>(v, "quaternion"))
+                    .transpose()?
+                    .map(|[x, y, z, w]| {
+                        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
+                    });
+                let goal = match (position, rotation) {
+                    (Some(p), Some(r)) => {
+                        IkGoal::Pose(Isometry3::from_parts(Translation3::from(p), r))
+                    }
+                    (Some(p), None) => IkGoal::Position(Vector3::from(p)),
+                    (None, Some(r)) => IkGoal::Orientation(r),
+                    (None, None) => {
+                        return Err(
+                            "\"ik\" needs a \"position\" and/or a \"quaternion\"".to_owned()
+                        );
+                    }
+                };
+                let count = |key: &str| request.get(key).and_then(Value::as_u64).unwrap_or(0);
+                let options = IkOptions {
+                    restarts: count("restarts") as usize,
+                    seed: count("seed"),
+                    ..IkOptions::default()
+                };
+                let task = IkTask {
+                    body,
+                    point: Vector3::zeros(),
+                    goal,
+                };
+                let s = ws
+                    .inverse_kinematics(model, &base, &[task], &q, &options)
+                    .map_err(|e| e.to_string())?;
+                let solution: Map<String, Value> = names
+                    .iter()
+                    .zip(&s.q)
+                    .map(|(k, v)| ((*k).to_owned(), json!(v)))
+                    .collect();
+                Ok(json!({
+                    "q": solution,
+                    "status": s.status.as_str(),
+                    "iterations": s.iterations,
+                    "error": s.error,
+                }))
+            }
             other => Err(format!(
                 "unknown op `{other}`; known: fk, com, rnea, mass_matrix, collide, distance"
             )),
@@ -284,6 +343,19 @@ fn joint_vector(model: &RobotModel, value: Option<&Value>, what: &str) -> Result
             .ok_or_else(|| format!("\"{what}\".{name} must be a finite number"))?;
     }
     Ok(q)
+}
+
+/// A JSON array of exactly `N` finite numbers.
+fn numbers<const N: usize>(value: &Value, what: &str) -> Result<[f64; N], String> {
+    let values: Vec<f64> = value
+        .as_array()
+        .map(|a| a.iter().filter_map(Value::as_f64).collect())
+        .unwrap_or_default();
+    values
+        .try_into()
+        .ok()
+        .filter(|v: &[f64; N]| v.iter().all(|x| x.is_finite()))
+        .ok_or_else(|| format!("\"{what}\" must be {N} finite numbers"))
 }
 
 /// `[x, y, z, qx, qy, qz, qw]` as an isometry.

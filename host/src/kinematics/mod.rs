@@ -14,6 +14,7 @@
 //! velocity-dependent ones need [`Workspace::forward_velocity`] too.
 
 mod dynamics;
+pub mod ik;
 mod jacobian;
 #[cfg(test)]
 mod tests;

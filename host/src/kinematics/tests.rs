@@ -428,3 +428,144 @@ fn lwr4_matches_hand_computed_height_mass_and_holding_torque() {
     // Joints whose axes are vertical carry no gravity load.
     assert!(tau[0].abs() < 1e-12);
 }
+
+mod ik {
+    use super::super::ik::{IkGoal, IkOptions, IkStatus, IkTask};
+    use super::*;
+
+    fn tool_pose(m: &RobotModel, q: &[f64]) -> Isometry3<f64> {
+        let mut ws = Workspace::new(m);
+        ws.forward(m, &Isometry3::identity(), q).unwrap();
+        ws.pose(m.body_index("tool").unwrap())
+    }
+
+    #[test]
+    fn reaches_a_pose_that_forward_kinematics_confirms() {
+        let m = lwr4();
+        let tool = m.body_index("tool").unwrap();
+        let q_true = [0.4, -0.8, 0.3, 1.2, -0.5, 0.7, 0.2];
+        let target = tool_pose(&m, &q_true);
+        let task = IkTask {
+            body: tool,
+            point: Vector3::zeros(),
+            goal: IkGoal::Pose(target),
+        };
+        let options = IkOptions {
+            restarts: 5,
+            seed: 3,
+            ..IkOptions::default()
+        };
+        let mut ws = Workspace::new(&m);
+        let s = ws
+            .inverse_kinematics(&m, &Isometry3::identity(), &[task], &[0.1; 7], &options)
+            .unwrap();
+        assert_eq!(s.status, IkStatus::Converged, "{s:?}");
+        let reached = tool_pose(&m, &s.q);
+        assert!((reached.translation.vector - target.translation.vector).norm() < 1e-6);
+        assert!(reached.rotation.angle_to(&target.rotation) < 1e-6);
+        for (q, j) in s.q.iter().zip(&m.joints) {
+            assert!(j.limits.lower <= *q && *q <= j.limits.upper);
+        }
+    }
+
+    #[test]
+    fn an_unreachable_goal_is_reported_not_converged() {
+        let m = lwr4();
+        let tool = m.body_index("tool").unwrap();
+        let far = IkTask {
+            body: tool,
+            point: Vector3::zeros(),
+            goal: IkGoal::Position(Vector3::new(3.0, 0.0, 0.5)),
+        };
+        let mut ws = Workspace::new(&m);
+        let s = ws
+            .inverse_kinematics(
+                &m,
+                &Isometry3::identity(),
+                &[far],
+                &[0.0; 7],
+                &IkOptions::default(),
+            )
+            .unwrap();
+        assert_ne!(s.status, IkStatus::Converged);
+        // The arm reaches 1.2085 m from the shoulder at best: the error is at
+        // least the rest of the way.
+        let shoulder = Vector3::new(0.0, 0.0, 0.3105);
+        let gap = (Vector3::new(3.0, 0.0, 0.5) - shoulder).norm() - (1.2085 - 0.3105);
+        assert!(s.error >= gap - 1e-6, "{} vs {gap}", s.error);
+    }
+
+    #[test]
+    fn a_lower_task_that_cannot_be_met_leaves_the_higher_one_met() {
+        let m = lwr4();
+        let tool = m.body_index("tool").unwrap();
+        let elbow = m.body_index("link4").unwrap();
+        let target = tool_pose(&m, &[0.2, 0.6, 0.0, -1.0, 0.0, 0.5, 0.0])
+            .translation
+            .vector;
+        let primary = IkTask {
+            body: tool,
+            point: Vector3::zeros(),
+            goal: IkGoal::Position(target),
+        };
+        // An elbow goal that cannot be met together with the primary one.
+        let secondary = IkTask {
+            body: elbow,
+            point: Vector3::zeros(),
+            goal: IkGoal::Position(Vector3::new(-0.5, 0.5, 0.2)),
+        };
+        let options = IkOptions {
+            max_iterations: 500,
+            ..IkOptions::default()
+        };
+        let mut ws = Workspace::new(&m);
+        let s = ws
+            .inverse_kinematics(
+                &m,
+                &Isometry3::identity(),
+                &[primary, secondary],
+                &[0.1; 7],
+                &options,
+            )
+            .unwrap();
+        let primary_error = (tool_pose(&m, &s.q).translation.vector - target).norm();
+        assert!(primary_error < 1e-6, "{primary_error} {s:?}");
+        assert_ne!(
+            s.status,
+            IkStatus::Converged,
+            "the elbow goal is out of reach"
+        );
+    }
+
+    #[test]
+    fn restarts_are_reproducible_from_the_seed() {
+        let m = lwr4();
+        let tool = m.body_index("tool").unwrap();
+        let target = tool_pose(&m, &[-1.0, 1.0, 0.5, -1.5, 0.5, -0.5, 1.0]);
+        let task = IkTask {
+            body: tool,
+            point: Vector3::zeros(),
+            goal: IkGoal::Pose(target),
+        };
+        let options = IkOptions {
+            max_iterations: 30,
+            restarts: 4,
+            seed: 11,
+            ..IkOptions::default()
+        };
+        let mut ws = Workspace::new(&m);
+        let a = ws
+            .inverse_kinematics(
+                &m,
+                &Isometry3::identity(),
+                std::slice::from_ref(&task),
+                &[0.0; 7],
+                &options,
+            )
+            .unwrap();
+        let b = ws
+            .inverse_kinematics(&m, &Isometry3::identity(), &[task], &[0.0; 7], &options)
+            .unwrap();
+        assert_eq!(a, b);
+    }
+}

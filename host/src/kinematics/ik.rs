@@ -1,0 +1,370 @@
+//! Inverse kinematics for any chain of a tree: damped least squares on a
+//! stack of prioritised tasks (each lower task works in the null space of
+//! those above it), joint limits, a joint-centring secondary objective in
+//! the remaining null space, a convergence status, and seeded random
+//! restarts for "a random IK solution of y".
+
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix6xX, UnitQuaternion, Vector3};
+
+use super::{SizeMismatch, Workspace, check};
+use crate::scene::RobotModel;
+
+/// What a task asks of a point fixed to a body.
+#[derive(Debug, Clone, PartialEq)]
+pub enum IkGoal {
+    /// Reach this world position.
+    Position(Vector3<f64>),
+    /// Take this world orientation.
+    Orientation(UnitQuaternion<f64>),
+    /// Both: reach the position with this orientation.
+    Pose(Isometry3<f64>),
+}
+
+/// One task: a point on a body and its goal.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IkTask {
+    /// The body (link) index.
+    pub body: usize,
+    /// The controlled point, in the body's frame.
+    pub point: Vector3<f64>,
+    /// Its goal.
+    pub goal: IkGoal,
+}
+
+/// Solver settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IkOptions {
+    /// Damping λ of the damped least-squares pseudoinverse (0: plain
+    /// pseudoinverse).
+    pub damping: f64,
+    /// Iterations per attempt.
+    pub max_iterations: usize,
+    /// Position tolerance, m.
+    pub tolerance: f64,
+    /// Orientation tolerance, rad.
+    pub angle_tolerance: f64,
+    /// Largest joint change per iteration, rad or m.
+    pub max_step: f64,
+    /// Gain of the joint-centring objective in the null space (0: off).
+    pub centring: f64,
+    /// Extra attempts from random configurations when one fails.
+    pub restarts: usize,
+    /// Seed of those random configurations.
+    pub seed: u64,
+}
+
+impl Default for IkOptions {
+    fn default() -> Self {
+        IkOptions {
+            damping: 1e-3,
+            max_iterations: 200,
+            tolerance: 1e-6,
+            angle_tolerance: 1e-6,
+            max_step: 0.3,
+            centring: 0.0,
+            restarts: 0,
+            seed: 0,
+        }
+    }
+}
+
+/// How a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IkStatus {
+    /// Every task is met within tolerance.
+    Converged,
+    /// No more progress, with joints at their limits in the way.
+    LimitBound,
+    /// No more progress (a singularity, or an unreachable goal).
+    Stalled,
+    /// The iteration budget ran out while still progressing.
+    MaxIterations,
+}
+
+impl IkStatus {
+    /// The status as a snake_case word.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            IkStatus::Converged => "converged",
+            IkStatus::LimitBound => "limit_bound",
+            IkStatus::Stalled => "stalled",
+            IkStatus::MaxIterations => "max_iterations",
+        }
+    }
+}
+
+/// The result of a solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IkSolution {
+    /// The joint positions reached (inside the limits).
+    pub q: Vec<f64>,
+    /// How it ended.
+    pub status: IkStatus,
+    /// Iterations used, all attempts together.
+    pub iterations: usize,
+    /// The largest remaining task error (m or rad).
+    pub error: f64,
+}
+
+/// Rows of one task's error and Jacobian at the current configuration.
+fn task_rows(
+    ws: &Workspace,
+    model: &RobotModel,
+    task: &IkTask,
+    jacobian: &mut Matrix6xX<f64>,
+) -> (DVector<f64>, DMatrix<f64>, f64, f64) {
+    let frame = ws.pose(task.body);
+    let point = frame * nalgebra::Point3::from(task.point);
+    // A body index from the caller was checked before the first call.
+    let _ = ws.point_jacobian(model, task.body, &point.coords, jacobian);
+    let position_error = |target: &Vector3<f64>| target - point.coords;
+    let angle_error =
+        |target: &UnitQuaternion<f64>| (target * frame.rotation.inverse()).scaled_axis();
+    let rows = |start: usize, count: usize| {
+        DMatrix::from_fn(count, model.dof(), |r, c| jacobian[(start + r, c)])
+    };
+    match &task.goal {
+        IkGoal::Position(target) => {
+            let e = position_error(target);
+            (
+                DVector::from_column_slice(e.as_slice()),
+                rows(0, 3),
+                e.norm(),
+                0.0,
+            )
+        }
+        IkGoal::Orientation(target) => {
+            let e = angle_error(target);
+            (
+                DVector::from_column_slice(e.as_slice()),
+                rows(3, 3),
+                0.0,
+                e.norm(),
+            )
+        }
+        IkGoal::Pose(target) => {
+            let (ep, ea) = (
+                position_error(&target.translation.vector),
+                angle_error(&target.rotation),
+            );
+            let e = DVector::from_iterator(6, ep.iter().chain(ea.iter()).copied());
+            (e, rows(0, 6), ep.norm(), ea.norm())
+        }
+    }
+}
+
+/// The damped least-squares pseudoinverse Jᵀ (J Jᵀ + λ² I)⁻¹.
+fn damped_pinv(j: &DMatrix<f64>, damping: f64) -> DMatrix<f64> {
+    let rows = j.nrows();
+    let jjt = j * j.transpose() + DMatrix::identity(rows, rows) * (damping * damping);
+    match jjt.clone().cholesky() {
+        Some(c) => j.transpose() * c.inverse(),
+        None => {
+            j.transpose()
+                * jjt
+                    .pseudo_inverse(1e-12)
+                    .unwrap_or_else(|_| DMatrix::zeros(rows, rows))
+        }
+    }
+}
+
+impl Workspace {
+    /// Solves `tasks` (highest priority first) from `q0`, with the robot's
+    /// base at `base`. Leaves the workspace at the solution's configuration.
+    pub fn inverse_kinematics(
+        &mut self,
+        model: &RobotModel,
+        base: &Isometry3<f64>,
+        tasks: &[IkTask],
+        q0: &[f64],
+        options: &IkOptions,
+    ) -> Result<IkSolution, SizeMismatch> {
+        let n = model.dof();
+        check("q0", q0.len(), n)?;
+        if let Some(task) = tasks.iter().find(|t| t.body >= model.bodies.len()) {
+            return Err(SizeMismatch {
+                what: "task body index",
+                given: task.body,
+                needed: model.bodies.len(),
+            });
+        }
+        let limits: Vec<(f64, f64)> = model
+            .joints
+            .iter()
+            .map(|j| (j.limits.lower, j.limits.upper))
+            .collect();
+        let mut rng = options.seed;
+        let mut random_q = || -> Vec<f64> {
+            limits
+                .iter()
+                .map(|&(lo, hi)| {
+                    // SplitMix64, mapped to [0, 1).
+                    rng = rng.wrapping_add(0x9e37_79b9_7f4a_7c15);
+                    let mut z = rng;
+                    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+                    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+                    let u = ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64;
+                    let (lo, hi) = (lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI));
+                    lo + (hi - lo) * u
+                })
+                .collect()
+        };
+        let mut best: Option<IkSolution> = None;
+        let mut used = 0;
+        for attempt in 0..=options.restarts {
+            let start = if attempt == 0 {
+                q0.to_vec()
+            } else {
+                random_q()
+            };
+            let mut solution = self.descend(model, base, tasks, start, &limits, options)?;
+            // When the whole stack cannot be met, meet as many of the highest
+            // tasks as can be: polish with the lowest tasks dropped.
+            for keep in (1..tasks.len()).rev() {
+                if solution.status == IkStatus::Converged {
+                    break;
+                }
+                let polished = self.descend(
+                    model,
+                    base,
+                    &tasks[..keep],
+                    solution.q.clone(),
+                    &limits,
+                    options,
+                )?;
+                used += polished.iterations;
+                if polished.status == IkStatus::Converged {
+                    solution.q = polished.q;
+                    solution.error = self.task_error(model, base, tasks, &solution.q)?;
+                    break;
+                }
+            }
+            used += solution.iterations;
+            solution.iterations = used;
+            let done = solution.status == IkStatus::Converged;
+            if best.as_ref().is_none_or(|b| solution.error < b.error) || done {
+                best = Some(solution);
+            }
+            if done {
+                break;
+            }
+        }
+        let mut best = best.expect("at least one attempt runs");
+        best.iterations = used;
+        self.forward(model, base, &best.q)?;
+        Ok(best)
+    }
+
+    /// The largest task error (m or rad) at `q`.
+    fn task_error(
+        &mut self,
+        model: &RobotModel,
+        base: &Isometry3<f64>,
+        tasks: &[IkTask],
+        q: &[f64],
+    ) -> Result<f64, SizeMismatch> {
+        self.forward(model, base, q)?;
+        let mut jacobian = Matrix6xX::zeros(model.dof());
+        Ok(tasks
+            .iter()
+            .map(|t| {
+                let (_, _, position, angle) = task_rows(self, model, t, &mut jacobian);
+                position.max(angle)
+            })
+            .fold(0.0, f64::max))
+    }
+
+    /// One damped least-squares descent from `q`.
+    fn descend(
+        &mut self,
+        model: &RobotModel,
+        base: &Isometry3<f64>,
+        tasks: &[IkTask],
+        mut q: Vec<f64>,
+        limits: &[(f64, f64)],
+        options: &IkOptions,
+    ) -> Result<IkSolution, SizeMismatch> {
+        let n = model.dof();
+        for (value, &(lo, hi)) in q.iter_mut().zip(limits) {
+            *value = value.clamp(lo, hi);
+        }
+        let mut jacobian = Matrix6xX::zeros(n);
+        let mut status = IkStatus::MaxIterations;
+        let mut error = f64::INFINITY;
+        let mut iterations = 0;
+        while iterations < options.max_iterations {
+            self.forward(model, base, &q)?;
+            // Stacked tasks: each correction acts in the null space of those above.
+            let mut dq = DVector::zeros(n);
+            let mut null = DMatrix::identity(n, n);
+            let mut met = true;
+            error = 0.0;
+            for task in tasks {
+                let (e, j, position, angle) = task_rows(self, model, task, &mut jacobian);
+                met &= position <= options.tolerance && angle <= options.angle_tolerance;
+                error = error.max(position).max(angle);
+                let jn = &j * &null;
+                let pinv = damped_pinv(&jn, options.damping);
+                // Each task's increment is limited on its own, so that a
+                // lower task pulling hard cannot shrink a higher one's step.
+                let mut increment = &pinv * (e - &j * &dq);
+                let largest = increment.amax();
+                if largest > options.max_step {
+                    increment *= options.max_step / largest;
+                }
+                dq += increment;
+                // The projector uses the exact pseudoinverse: a damped one
+                // would leak lower tasks into higher ones.
+                let exact = jn
+                    .clone()
+                    .pseudo_inverse(1e-9)
+                    .unwrap_or_else(|_| DMatrix::zeros(n, jn.nrows()));
+                null -= exact * jn;
+            }
+            if met {
+                status = IkStatus::Converged;
+                break;
+            }
+            if options.centring > 0.0 {
+                let centre = DVector::from_iterator(
+                    n,
+                    q.iter().zip(limits).map(|(value, &(lo, hi))| {
+                        if lo.is_finite() && hi.is_finite() {
+                            (lo + hi) / 2.0 - value
+                        } else {
+                            0.0
+                        }
+                    }),
+                );
+                dq += &null * centre * options.centring;
+            }
+            let mut moved = 0.0_f64;
+            let mut blocked = false;
+            for (k, value) in q.iter_mut().enumerate() {
+                let (lo, hi) = limits[k];
+                let next = (*value + dq[k]).clamp(lo, hi);
+                blocked |= next != *value + dq[k];
+                moved = moved.max((next - *value).abs());
+                *value = next;
+            }
+            iterations += 1;
+            if moved < 1e-12 {
+                status = if blocked {
+                    IkStatus::LimitBound
+                } else {
+                    IkStatus::Stalled
+                };
+                break;
+            }
+        }
+        if status == IkStatus::MaxIterations {
+            error = self.task_error(model, base, tasks, &q)?;
+        }
+        Ok(IkSolution {
+            q,
+            status,
+            iterations,
+            error,
+        })
+    }
+}
