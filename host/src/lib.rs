@@ -9,8 +9,10 @@
 pub mod cli;
 pub mod collision;
 pub mod kinematics;
+pub mod planning;
 pub mod plugins;
 pub mod record;
+pub mod rng;
 pub mod scene;
 pub mod sim;
 pub mod world;

@@ -3,7 +3,8 @@
      0.3105 m base to shoulder, 0.4 m shoulder to elbow, 0.39 m elbow to wrist,
      0.078 m wrist to flange; ranges ±170°/±120°, speed and torque limits from the
      LWR4+ data sheet; masses after Jubien, Gautier and Janot (2014), rounded;
-     inertias of solid cylinders of radius 0.06 m about their centres. -->
+     inertias of solid cylinders of radius 0.06 m about their centres;
+     collision capsules of radius 0.06 m covering each link's length. -->
 <robot name="lwr4">
   <link name="base">
     <inertial><origin xyz="0 0 0.055"/><mass value="2.0"/>
@@ -18,7 +19,7 @@
   <link name="link1">
     <inertial><origin xyz="0 0 0.1"/><mass value="2.7"/>
       <inertia ixx="0.01143" ixy="0" ixz="0" iyy="0.01143" iyz="0" izz="0.00486"/></inertial>
-    <collision><origin xyz="0 0 0.1000"/><geometry><cylinder radius="0.06" length="0.2"/></geometry></collision>
+    <collision><origin xyz="0 0 0.1000"/><geometry><capsule radius="0.06" length="0.0800"/></geometry></collision>
   </link>
   <joint name="a2" type="revolute">
     <parent link="link1"/><child link="link2"/>
@@ -28,7 +29,7 @@
   <link name="link2">
     <inertial><origin xyz="0 0 0.1"/><mass value="2.7"/>
       <inertia ixx="0.01143" ixy="0" ixz="0" iyy="0.01143" iyz="0" izz="0.00486"/></inertial>
-    <collision><origin xyz="0 0 0.1000"/><geometry><cylinder radius="0.06" length="0.2"/></geometry></collision>
+    <collision><origin xyz="0 0 0.1000"/><geometry><capsule radius="0.06" length="0.0800"/></geometry></collision>
   </link>
   <joint name="e1" type="revolute">
     <parent link="link2"/><child link="link3"/>
@@ -38,7 +39,7 @@
   <link name="link3">
     <inertial><origin xyz="0 0 0.1"/><mass value="2.7"/>
       <inertia ixx="0.01143" ixy="0" ixz="0" iyy="0.01143" iyz="0" izz="0.00486"/></inertial>
-    <collision><origin xyz="0 0 0.1000"/><geometry><cylinder radius="0.06" length="0.2"/></geometry></collision>
+    <collision><origin xyz="0 0 0.1000"/><geometry><capsule radius="0.06" length="0.0800"/></geometry></collision>
   </link>
   <joint name="a3" type="revolute">
     <parent link="link3"/><child link="link4"/>
@@ -48,7 +49,7 @@
   <link name="link4">
     <inertial><origin xyz="0 0 0.1"/><mass value="2.7"/>
       <inertia ixx="0.0109856" ixy="0" ixz="0" iyy="0.0109856" iyz="0" izz="0.00486"/></inertial>
-    <collision><origin xyz="0 0 0.0975"/><geometry><cylinder radius="0.06" length="0.195"/></geometry></collision>
+    <collision><origin xyz="0 0 0.0975"/><geometry><capsule radius="0.06" length="0.0750"/></geometry></collision>
   </link>
   <joint name="a4" type="revolute">
     <parent link="link4"/><child link="link5"/>
@@ -58,7 +59,7 @@
   <link name="link5">
     <inertial><origin xyz="0 0 0.1"/><mass value="1.7"/>
       <inertia ixx="0.00691687" ixy="0" ixz="0" iyy="0.00691687" iyz="0" izz="0.00306"/></inertial>
-    <collision><origin xyz="0 0 0.0975"/><geometry><cylinder radius="0.06" length="0.195"/></geometry></collision>
+    <collision><origin xyz="0 0 0.0975"/><geometry><capsule radius="0.06" length="0.0750"/></geometry></collision>
   </link>
   <joint name="a5" type="revolute">
     <parent link="link5"/><child link="link6"/>
@@ -68,7 +69,7 @@
   <link name="link6">
     <inertial><origin xyz="0 0 0.02"/><mass value="1.6"/>
       <inertia ixx="0.0022512" ixy="0" ixz="0" iyy="0.0022512" iyz="0" izz="0.00288"/></inertial>
-    <collision><origin xyz="0 0 0.0390"/><geometry><cylinder radius="0.06" length="0.078"/></geometry></collision>
+    <collision><origin xyz="0 0 0.0390"/><geometry><capsule radius="0.06" length="0.0000"/></geometry></collision>
   </link>
   <joint name="a6" type="revolute">
     <parent link="link6"/><child link="link7"/>
@@ -78,7 +79,7 @@
   <link name="link7">
     <inertial><origin xyz="0 0 0.015"/><mass value="0.3"/>
       <inertia ixx="0.0002925" ixy="0" ixz="0" iyy="0.0002925" iyz="0" izz="0.00054"/></inertial>
-    <collision><origin xyz="0 0 0.0150"/><geometry><cylinder radius="0.06" length="0.03"/></geometry></collision>
+    <collision><origin xyz="0 0 0.0150"/><geometry><capsule radius="0.06" length="0.0000"/></geometry></collision>
   </link>
   <joint name="flange" type="fixed"><parent link="link7"/><child link="tool"/><origin xyz="0 0 0.03"/></joint>
   <link name="tool"/>

@@ -5,6 +5,7 @@
 
 mod bench;
 mod new_plugin;
+mod plan;
 mod plugins_cmd;
 mod query;
 mod run;
@@ -74,11 +75,21 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Answer kinematics and dynamics requests (JSON Lines on stdin).
     Query(query::QueryArgs),
+    /// Plan a collision-free joint-space path with a built-in planner.
+    Plan(plan::PlanArgs),
 }
 
 /// Parses the arguments, runs the command and returns the exit code (an
 /// error from a command is bad input: exit code 2).
 pub fn main() -> i32 {
+    // Like other command-line tools, end quietly when the reader of our
+    // output goes away (`gantry plan … | head`), instead of panicking.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE at start-up,
+    // before any thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let default_level = if cli.quiet { "warn" } else { "info" };
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(default_level))
@@ -91,6 +102,7 @@ pub fn main() -> i32 {
         Command::NewPlugin(args) => new_plugin::scaffold(&args).map(|()| 0),
         Command::Bench(args) => bench::bench(&args).map(|()| 0),
         Command::Query(args) => query::query(&args),
+        Command::Plan(args) => plan::plan(&args),
     };
     match result {
         Ok(code) => code,

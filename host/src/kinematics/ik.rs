@@ -7,6 +7,7 @@
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix6xX, UnitQuaternion, Vector3};
 
 use super::{SizeMismatch, Workspace, check};
+use crate::rng::SplitMix64;
 use crate::scene::RobotModel;
 
 /// What a task asks of a point fixed to a body.
@@ -193,20 +194,12 @@ impl Workspace {
             .iter()
             .map(|j| (j.limits.lower, j.limits.upper))
             .collect();
-        let mut rng = options.seed;
+        let mut rng = SplitMix64::new(options.seed);
         let mut random_q = || -> Vec<f64> {
+            let pi = std::f64::consts::PI;
             limits
                 .iter()
-                .map(|&(lo, hi)| {
-                    // SplitMix64, mapped to [0, 1).
-                    rng = rng.wrapping_add(0x9e37_79b9_7f4a_7c15);
-                    let mut z = rng;
-                    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-                    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-                    let u = ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64;
-                    let (lo, hi) = (lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI));
-                    lo + (hi - lo) * u
-                })
+                .map(|&(lo, hi)| rng.range(lo.max(-pi), hi.min(pi)))
                 .collect()
         };
         let mut best: Option<IkSolution> = None;

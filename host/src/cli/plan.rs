@@ -1,0 +1,161 @@
+//! `gantry plan SCENE --robot R --goal …`: a built-in sampling planner on
+//! one robot of a scene, against its obstacles (at `--at` seconds) and
+//! itself; prints the status, time, collision checks and the path, which is
+//! re-validated at half the planning resolution before it is reported.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::{Args, ValueEnum};
+use gantry_plugin_api::abi::PlanStatus;
+use serde_json::json;
+
+use super::PackageDirs;
+use crate::collision::{MeshCache, Obstacles, RobotCollision};
+use crate::kinematics::Workspace;
+use crate::planning::{Checker, PlannerSettings, rrt_connect};
+use crate::scene::load_scene_with;
+
+/// The built-in planners.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Planner {
+    /// RRT-Connect (bidirectional RRT).
+    RrtConnect,
+}
+
+/// Arguments of `gantry plan`.
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// The scene.
+    scene: PathBuf,
+    /// The robot to plan for.
+    #[arg(long)]
+    robot: String,
+    /// The planner.
+    #[arg(long, value_enum, default_value = "rrt-connect")]
+    planner: Planner,
+    /// Goal joint positions, comma-separated in joint order.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        required = true
+    )]
+    goal: Vec<f64>,
+    /// Start joint positions (default: the robot's initial ones).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    start: Option<Vec<f64>>,
+    /// Time budget, s.
+    #[arg(long, default_value_t = 5.0)]
+    time: f64,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Longest extension, rad.
+    #[arg(long, default_value_t = 0.5)]
+    range: f64,
+    /// Edge-check resolution, rad.
+    #[arg(long, default_value_t = 0.02)]
+    resolution: f64,
+    /// Simulation time at which moving obstacles are taken, s.
+    #[arg(long, default_value_t = 0.0)]
+    at: f64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    packages: PackageDirs,
+}
+
+/// Plans and prints; exit 0 with a solution, 1 without.
+pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
+    let scene = load_scene_with(&args.scene, &args.packages.search_path())?;
+    let robot = scene
+        .robots
+        .iter()
+        .find(|r| r.name == args.robot)
+        .ok_or_else(|| anyhow::anyhow!("{}: no robot `{}`", scene.file.display(), args.robot))?;
+    let n = robot.model.dof();
+    let start = args.start.clone().unwrap_or_else(|| robot.initial.clone());
+    for (what, q) in [("--start", &start), ("--goal", &args.goal)] {
+        anyhow::ensure!(
+            q.len() == n,
+            "{what} has {} values; robot `{}` has {n} joints",
+            q.len(),
+            robot.name
+        );
+    }
+    anyhow::ensure!(
+        args.time > 0.0 && args.range > 0.0 && args.resolution > 0.0,
+        "--time, --range and --resolution must be positive"
+    );
+    let mut meshes = MeshCache::default();
+    let collision = RobotCollision::new(&robot.model, &mut meshes).map_err(anyhow::Error::msg)?;
+    let obstacles = Obstacles::from_scene(&scene, &mut meshes).map_err(anyhow::Error::msg)?;
+    let mut checker = Checker {
+        model: &robot.model,
+        base: robot.base,
+        collision: &collision,
+        obstacles: &obstacles,
+        time: args.at,
+        workspace: Workspace::new(&robot.model),
+        checks: 0,
+    };
+    let settings = PlannerSettings {
+        range: args.range,
+        resolution: args.resolution,
+        time_limit: Duration::from_secs_f64(args.time),
+        seed: args.seed,
+        ..PlannerSettings::default()
+    };
+    let result = match args.planner {
+        Planner::RrtConnect => rrt_connect(&mut checker, &start, &args.goal, &settings),
+    };
+    let checks = checker.checks;
+    // Independent re-validation of the returned path, twice as fine.
+    let validated = !result.path.is_empty()
+        && result
+            .path
+            .windows(2)
+            .all(|w| checker.edge_valid(&w[0], &w[1], args.resolution / 2.0));
+    let solved = result.status == PlanStatus::ExactSolution && validated;
+    if args.json {
+        println!(
+            "{}",
+            json!({
+                "status": result.status.as_str(),
+                "seconds": result.seconds,
+                "collision_checks": checks,
+                "tree_size": result.tree_size,
+                "validated": validated,
+                "resolution": args.resolution,
+                "joints": robot.model.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>(),
+                "path": result.path,
+            })
+        );
+    } else {
+        println!(
+            "{}: {} in {:.4} s, {checks} collision checks, {} tree vertices, {} waypoints{}",
+            robot.name,
+            result.status.as_str(),
+            result.seconds,
+            result.tree_size,
+            result.path.len(),
+            if validated {
+                format!(", re-validated at {} rad", args.resolution / 2.0)
+            } else {
+                String::new()
+            }
+        );
+        for q in &result.path {
+            println!(
+                "  {}",
+                q.iter()
+                    .map(|v| format!("{v:.4}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+    }
+    Ok(if solved { 0 } else { 1 })
+}

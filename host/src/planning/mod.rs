@@ -1,0 +1,286 @@
+//! Built-in sampling planners in joint space (V-REP's path-planning
+//! module, OMPL-like): RRT-Connect for any robot of a scene, against its
+//! obstacles at a fixed time and itself, with a time budget, a seed, a range
+//! (longest extension) and a resolution (edge-check step), path
+//! shortcutting, and an OMPL-style status. The baseline the research
+//! planners are compared with.
+
+use std::time::{Duration, Instant};
+
+use gantry_plugin_api::abi::PlanStatus;
+use nalgebra::Isometry3;
+
+use crate::collision::{Obstacles, RobotCollision};
+use crate::kinematics::Workspace;
+use crate::rng::SplitMix64;
+use crate::scene::RobotModel;
+
+/// Planner parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannerSettings {
+    /// Longest joint-space step of one extension (max-norm), rad or m.
+    pub range: f64,
+    /// Edge-check resolution: the largest joint change between two checked
+    /// configurations, rad or m.
+    pub resolution: f64,
+    /// Wall-clock budget.
+    pub time_limit: Duration,
+    /// Seed of the sampler.
+    pub seed: u64,
+    /// Shortcutting attempts on the found path (0: none).
+    pub shortcut_attempts: usize,
+}
+
+impl Default for PlannerSettings {
+    fn default() -> Self {
+        PlannerSettings {
+            range: 0.5,
+            resolution: 0.02,
+            time_limit: Duration::from_secs(5),
+            seed: 0,
+            shortcut_attempts: 100,
+        }
+    }
+}
+
+/// The outcome of a planning call.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanResult {
+    /// OMPL-style status.
+    pub status: PlanStatus,
+    /// The path, start to goal (empty without a solution).
+    pub path: Vec<Vec<f64>>,
+    /// Configurations checked for collision.
+    pub collision_checks: u64,
+    /// Vertices in both trees.
+    pub tree_size: usize,
+    /// Wall time, s.
+    pub seconds: f64,
+}
+
+/// What a planner needs to check configurations of one robot.
+pub struct Checker<'a> {
+    /// The robot.
+    pub model: &'a RobotModel,
+    /// Its base pose.
+    pub base: Isometry3<f64>,
+    /// Its collision shapes.
+    pub collision: &'a RobotCollision,
+    /// The obstacles.
+    pub obstacles: &'a Obstacles,
+    /// The time at which obstacles are taken.
+    pub time: f64,
+    /// Kinematics buffers.
+    pub workspace: Workspace,
+    /// Configurations checked so far.
+    pub checks: u64,
+}
+
+impl Checker<'_> {
+    /// Whether `q` is inside the joint limits and collision-free.
+    pub fn valid(&mut self, q: &[f64]) -> bool {
+        self.checks += 1;
+        let inside = q
+            .iter()
+            .zip(&self.model.joints)
+            .all(|(v, j)| j.limits.lower <= *v && *v <= j.limits.upper);
+        inside
+            && self.workspace.forward(self.model, &self.base, q).is_ok()
+            && self
+                .collision
+                .collisions(&self.workspace, self.obstacles, self.time, true)
+                .is_empty()
+    }
+
+    /// Whether the straight joint-space segment a → b is valid at
+    /// `resolution` (b itself included, a assumed valid).
+    pub fn edge_valid(&mut self, a: &[f64], b: &[f64], resolution: f64) -> bool {
+        let steps = (distance(a, b) / resolution).ceil().max(1.0) as usize;
+        let mut q = vec![0.0; a.len()];
+        (1..=steps).all(|i| {
+            let u = i as f64 / steps as f64;
+            for (k, v) in q.iter_mut().enumerate() {
+                *v = a[k] + (b[k] - a[k]) * u;
+            }
+            self.valid(&q)
+        })
+    }
+}
+
+/// Max-norm joint-space distance.
+fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// A tree of configurations with parent links.
+struct Tree {
+    nodes: Vec<Vec<f64>>,
+    parents: Vec<usize>,
+}
+
+impl Tree {
+    fn new(root: Vec<f64>) -> Self {
+        Tree {
+            nodes: vec![root],
+            parents: vec![0],
+        }
+    }
+
+    fn nearest(&self, q: &[f64]) -> usize {
+        let mut best = (0, f64::INFINITY);
+        for (i, node) in self.nodes.iter().enumerate() {
+            let d = distance(node, q);
+            if d < best.1 {
+                best = (i, d);
+            }
+        }
+        best.0
+    }
+
+    fn add(&mut self, q: Vec<f64>, parent: usize) -> usize {
+        self.nodes.push(q);
+        self.parents.push(parent);
+        self.nodes.len() - 1
+    }
+
+    /// The configurations from the root to `node`.
+    fn path_to(&self, mut node: usize) -> Vec<Vec<f64>> {
+        let mut path = vec![self.nodes[node].clone()];
+        while node != 0 {
+            node = self.parents[node];
+            path.push(self.nodes[node].clone());
+        }
+        path.reverse();
+        path
+    }
+}
+
+/// How an extension towards a target ended.
+enum Extension {
+    Reached(usize),
+    Advanced(usize),
+    Trapped,
+}
+
+/// Extends `tree` from its nearest node towards `target` by at most `range`.
+fn extend(
+    tree: &mut Tree,
+    target: &[f64],
+    checker: &mut Checker<'_>,
+    settings: &PlannerSettings,
+) -> Extension {
+    let near = tree.nearest(target);
+    let from = tree.nodes[near].clone();
+    let d = distance(&from, target);
+    let (q, reached) = if d <= settings.range {
+        (target.to_vec(), true)
+    } else {
+        let u = settings.range / d;
+        (
+            from.iter()
+                .zip(target)
+                .map(|(a, b)| a + (b - a) * u)
+                .collect(),
+            false,
+        )
+    };
+    if !checker.edge_valid(&from, &q, settings.resolution) {
+        return Extension::Trapped;
+    }
+    let node = tree.add(q, near);
+    if reached {
+        Extension::Reached(node)
+    } else {
+        Extension::Advanced(node)
+    }
+}
+
+/// RRT-Connect (Kuffner & LaValle 2000): two trees, one extended towards a
+/// random sample, the other connected greedily towards the new vertex.
+pub fn rrt_connect(
+    checker: &mut Checker<'_>,
+    start: &[f64],
+    goal: &[f64],
+    settings: &PlannerSettings,
+) -> PlanResult {
+    let started = Instant::now();
+    let finish = |checker: &Checker<'_>, status, path, tree_size| PlanResult {
+        status,
+        path,
+        collision_checks: checker.checks,
+        tree_size,
+        seconds: started.elapsed().as_secs_f64(),
+    };
+    if !checker.valid(start) {
+        return finish(checker, PlanStatus::InvalidStart, Vec::new(), 0);
+    }
+    if !checker.valid(goal) {
+        return finish(checker, PlanStatus::InvalidGoal, Vec::new(), 0);
+    }
+    let limits: Vec<(f64, f64)> = checker
+        .model
+        .joints
+        .iter()
+        .map(|j| {
+            let pi = std::f64::consts::PI;
+            (j.limits.lower.max(-pi), j.limits.upper.min(pi))
+        })
+        .collect();
+    let mut rng = SplitMix64::new(settings.seed);
+    let (mut a, mut b) = (Tree::new(start.to_vec()), Tree::new(goal.to_vec()));
+    let mut a_is_start = true;
+    while started.elapsed() < settings.time_limit {
+        let sample: Vec<f64> = limits.iter().map(|&(lo, hi)| rng.range(lo, hi)).collect();
+        if let Extension::Reached(new) | Extension::Advanced(new) =
+            extend(&mut a, &sample, checker, settings)
+        {
+            let target = a.nodes[new].clone();
+            loop {
+                match extend(&mut b, &target, checker, settings) {
+                    Extension::Advanced(_) => continue,
+                    Extension::Reached(joined) => {
+                        let (mut from_a, from_b) = (a.path_to(new), b.path_to(joined));
+                        from_a.extend(from_b.into_iter().rev().skip(1));
+                        if !a_is_start {
+                            from_a.reverse();
+                        }
+                        let size = a.nodes.len() + b.nodes.len();
+                        let path = shortcut(from_a, checker, settings, &mut rng);
+                        return finish(checker, PlanStatus::ExactSolution, path, size);
+                    }
+                    Extension::Trapped => break,
+                }
+            }
+        }
+        std::mem::swap(&mut a, &mut b);
+        a_is_start = !a_is_start;
+    }
+    let size = a.nodes.len() + b.nodes.len();
+    finish(checker, PlanStatus::Timeout, Vec::new(), size)
+}
+
+/// Random shortcutting: replaces the part between two random waypoints by a
+/// straight segment when that segment is valid.
+fn shortcut(
+    mut path: Vec<Vec<f64>>,
+    checker: &mut Checker<'_>,
+    settings: &PlannerSettings,
+    rng: &mut SplitMix64,
+) -> Vec<Vec<f64>> {
+    for _ in 0..settings.shortcut_attempts {
+        if path.len() < 3 {
+            break;
+        }
+        let i = (rng.unit() * path.len() as f64) as usize % path.len();
+        let j = (rng.unit() * path.len() as f64) as usize % path.len();
+        let (i, j) = (i.min(j), i.max(j));
+        if j > i + 1 && checker.edge_valid(&path[i].clone(), &path[j].clone(), settings.resolution)
+        {
+            path.drain(i + 1..j);
+        }
+    }
+    path
+}
