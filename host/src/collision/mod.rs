@@ -8,6 +8,7 @@ mod convert;
 #[cfg(test)]
 mod tests;
 
+use std::cell::RefCell;
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -16,7 +17,7 @@ use parry3d::bounding_volume::{Aabb, BoundingVolume};
 use parry3d::query::{self, ClosestPoints};
 use parry3d::shape::SharedShape;
 
-use crate::kinematics::Workspace;
+use crate::kinematics::{Frame, Workspace};
 use crate::scene::format::ShapeSpec;
 use crate::scene::{RobotModel, Scene, Shape};
 use crate::world::keyframes::Keyframes;
@@ -26,8 +27,24 @@ use crate::world::keyframes::Keyframes;
 struct Placed {
     /// Offset from the owner's frame (a link frame, or an obstacle's pose).
     local: Isometry3<f64>,
+    /// The same offset as a rotation-matrix frame, for link shapes.
+    local_frame: Frame,
     shape: SharedShape,
 }
+
+impl Placed {
+    fn new(local: Isometry3<f64>, shape: SharedShape) -> Self {
+        let local_frame = Frame::from_parts(local.translation, local.rotation.to_rotation_matrix());
+        Placed {
+            local,
+            local_frame,
+            shape,
+        }
+    }
+}
+
+/// World poses and AABBs of shapes.
+type Snapshot = Vec<(parry3d::math::Pose, Aabb)>;
 
 /// Loads each mesh file once, scaled.
 #[derive(Default)]
@@ -147,6 +164,9 @@ pub struct RobotCollision {
 /// The scene's collidable obstacles.
 pub struct Obstacles {
     items: Vec<(String, Placed, Keyframes)>,
+    /// Their poses at the last time asked for (planners ask for one time
+    /// many times over).
+    cache: RefCell<Option<(f64, Snapshot)>>,
 }
 
 /// The closest pair between a robot and the obstacles.
@@ -167,25 +187,40 @@ impl Obstacles {
         for o in scene.obstacles.iter().filter(|o| o.collidable) {
             let (shape, local) = parry_shape(&obstacle_shape(&o.shape), meshes)
                 .map_err(|e| format!("obstacle `{}`: {e}", o.name))?;
-            items.push((o.name.clone(), Placed { local, shape }, o.motion.clone()));
+            items.push((o.name.clone(), Placed::new(local, shape), o.motion.clone()));
         }
-        Ok(Obstacles { items })
+        Ok(Obstacles {
+            items,
+            cache: RefCell::new(None),
+        })
     }
 
     /// No obstacles.
     pub fn none() -> Self {
-        Obstacles { items: Vec::new() }
+        Obstacles {
+            items: Vec::new(),
+            cache: RefCell::new(None),
+        }
     }
 
     /// World pose and AABB of every obstacle at time `t`.
-    fn at(&self, t: f64) -> Vec<(parry3d::math::Pose, Aabb)> {
-        self.items
-            .iter()
-            .map(|(_, placed, motion)| {
-                let pose = convert::pose(&(motion.sample(t) * placed.local));
-                (pose, placed.shape.compute_aabb(&pose))
-            })
-            .collect()
+    fn at(&self, t: f64) -> std::cell::Ref<'_, Snapshot> {
+        let fresh =
+            matches!(&*self.cache.borrow(), Some((time, _)) if time.to_bits() == t.to_bits());
+        if !fresh {
+            let snapshot = self
+                .items
+                .iter()
+                .map(|(_, placed, motion)| {
+                    let pose = convert::pose(&(motion.sample(t) * placed.local));
+                    (pose, placed.shape.compute_aabb(&pose))
+                })
+                .collect();
+            *self.cache.borrow_mut() = Some((t, snapshot));
+        }
+        std::cell::Ref::map(self.cache.borrow(), |c| {
+            &c.as_ref().expect("filled above").1
+        })
     }
 }
 
@@ -205,10 +240,7 @@ impl RobotCollision {
                 links.push((
                     b,
                     body.name.clone(),
-                    Placed {
-                        local: geometry.origin * fix,
-                        shape,
-                    },
+                    Placed::new(geometry.origin * fix, shape),
                 ));
             }
         }
@@ -227,11 +259,11 @@ impl RobotCollision {
     }
 
     /// World pose and AABB of every link shape (after `ws.forward`).
-    fn placed(&self, ws: &Workspace) -> Vec<(parry3d::math::Pose, Aabb)> {
+    fn placed(&self, ws: &Workspace) -> Snapshot {
         self.links
             .iter()
             .map(|(body, _, placed)| {
-                let pose = convert::pose(&(ws.pose(*body) * placed.local));
+                let pose = convert::frame(&(ws.frames[*body] * placed.local_frame));
                 (pose, placed.shape.compute_aabb(&pose))
             })
             .collect()

@@ -115,24 +115,43 @@ fn distance(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// A tree of configurations with parent links.
+/// A tree of configurations with parent links, stored flat (one row of
+/// `dof` values per vertex) for fast nearest-neighbour scans.
 struct Tree {
-    nodes: Vec<Vec<f64>>,
+    dof: usize,
+    values: Vec<f64>,
     parents: Vec<usize>,
 }
 
 impl Tree {
     fn new(root: Vec<f64>) -> Self {
         Tree {
-            nodes: vec![root],
+            dof: root.len(),
+            values: root,
             parents: vec![0],
         }
     }
 
+    fn len(&self) -> usize {
+        self.parents.len()
+    }
+
+    fn node(&self, i: usize) -> &[f64] {
+        &self.values[i * self.dof..(i + 1) * self.dof]
+    }
+
+    /// The vertex nearest to `q` (max-norm), abandoning a vertex as soon as
+    /// one coordinate is farther than the best so far.
     fn nearest(&self, q: &[f64]) -> usize {
         let mut best = (0, f64::INFINITY);
-        for (i, node) in self.nodes.iter().enumerate() {
-            let d = distance(node, q);
+        for (i, node) in self.values.chunks_exact(self.dof).enumerate() {
+            let mut d = 0.0_f64;
+            for (a, b) in node.iter().zip(q) {
+                d = d.max((a - b).abs());
+                if d >= best.1 {
+                    break;
+                }
+            }
             if d < best.1 {
                 best = (i, d);
             }
@@ -140,18 +159,18 @@ impl Tree {
         best.0
     }
 
-    fn add(&mut self, q: Vec<f64>, parent: usize) -> usize {
-        self.nodes.push(q);
+    fn add(&mut self, q: &[f64], parent: usize) -> usize {
+        self.values.extend_from_slice(q);
         self.parents.push(parent);
-        self.nodes.len() - 1
+        self.len() - 1
     }
 
     /// The configurations from the root to `node`.
     fn path_to(&self, mut node: usize) -> Vec<Vec<f64>> {
-        let mut path = vec![self.nodes[node].clone()];
+        let mut path = vec![self.node(node).to_vec()];
         while node != 0 {
             node = self.parents[node];
-            path.push(self.nodes[node].clone());
+            path.push(self.node(node).to_vec());
         }
         path.reverse();
         path
@@ -173,7 +192,7 @@ fn extend(
     settings: &PlannerSettings,
 ) -> Extension {
     let near = tree.nearest(target);
-    let from = tree.nodes[near].clone();
+    let from = tree.node(near).to_vec();
     let d = distance(&from, target);
     let (q, reached) = if d <= settings.range {
         (target.to_vec(), true)
@@ -190,7 +209,7 @@ fn extend(
     if !checker.edge_valid(&from, &q, settings.resolution) {
         return Extension::Trapped;
     }
-    let node = tree.add(q, near);
+    let node = tree.add(&q, near);
     if reached {
         Extension::Reached(node)
     } else {
@@ -237,7 +256,7 @@ pub fn rrt_connect(
         if let Extension::Reached(new) | Extension::Advanced(new) =
             extend(&mut a, &sample, checker, settings)
         {
-            let target = a.nodes[new].clone();
+            let target = a.node(new).to_vec();
             loop {
                 match extend(&mut b, &target, checker, settings) {
                     Extension::Advanced(_) => continue,
@@ -247,7 +266,7 @@ pub fn rrt_connect(
                         if !a_is_start {
                             from_a.reverse();
                         }
-                        let size = a.nodes.len() + b.nodes.len();
+                        let size = a.len() + b.len();
                         let path = shortcut(from_a, checker, settings, &mut rng);
                         return finish(checker, PlanStatus::ExactSolution, path, size);
                     }
@@ -258,7 +277,7 @@ pub fn rrt_connect(
         std::mem::swap(&mut a, &mut b);
         a_is_start = !a_is_start;
     }
-    let size = a.nodes.len() + b.nodes.len();
+    let size = a.len() + b.len();
     finish(checker, PlanStatus::Timeout, Vec::new(), size)
 }
 
