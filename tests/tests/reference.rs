@@ -1,41 +1,74 @@
-//! Kinematics and dynamics against an independent library on published
-//! robots: `tests/reference/pinocchio_reference.py` compares `gantry query`
-//! with Pinocchio on every URDF of the `example-robot-data` package (arms,
-//! hands, quadrupeds, humanoids; 66 load), to 1e-9.
+//! Kinematics, dynamics and collision against independent libraries on
+//! published robots (the URDFs and meshes of the `example-robot-data`
+//! package):
+//! - `tests/reference/pinocchio_reference.py` compares `gantry query` with
+//!   Pinocchio on every loadable robot (66): FK, Jacobians, CoM, RNEA and
+//!   CRBA, to 1e-9;
+//! - `tests/reference/coal_collision_reference.py` compares collision
+//!   verdicts against a box with coal (hpp-fcl) on 6 robots with mesh
+//!   collision geometry, on thousands of random configurations.
 //!
-//! Needs Python with `pin` and `example-robot-data` (`.ci/run` installs
-//! them). Without them the test says so and passes, unless
+//! They need Python with `pin` and `example-robot-data` (`.ci/run` installs
+//! them). Without them each test says so and passes, unless
 //! `GANTRY_REQUIRE_REFERENCES` is set (as CI does), when it fails.
 
 use std::process::Command;
 
 use gantry_tests::{gantry_exe, repo_root};
 
-#[test]
-fn kinematics_and_dynamics_agree_with_pinocchio_on_published_robots() {
-    let script = repo_root().join("tests/reference/pinocchio_reference.py");
-    let output = Command::new("python3")
-        .arg(&script)
-        .arg(gantry_exe())
-        .args(["--samples", "3", "--tolerance", "1e-9"])
-        .output();
+/// Runs a reference script and returns its JSON summary (its last line), or
+/// `None` when the reference libraries are missing and not required.
+fn reference(script: &str, args: &[&str]) -> Option<serde_json::Value> {
     let required = std::env::var_os("GANTRY_REQUIRE_REFERENCES").is_some();
-    let output = match output {
+    let output = match Command::new("python3")
+        .arg(repo_root().join("tests/reference").join(script))
+        .arg(gantry_exe())
+        .args(args)
+        .output()
+    {
         Ok(output) => output,
         Err(e) if !required => {
             eprintln!("skipped: python3 is not available ({e})");
-            return;
+            return None;
         }
-        Err(e) => panic!("python3 is needed for the reference check: {e}"),
+        Err(e) => panic!("python3 is needed for the reference checks: {e}"),
     };
     let stdout = String::from_utf8_lossy(&output.stdout);
     let stderr = String::from_utf8_lossy(&output.stderr);
     if output.status.code() == Some(2) && !required {
         eprintln!("skipped: {}", stderr.trim());
-        return;
+        return None;
     }
-    assert!(output.status.success(), "{stdout}\n{stderr}");
-    let summary: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
-    assert!(summary["agree"].as_u64().unwrap() >= 60, "{stdout}");
-    assert_eq!(summary["disagree"], serde_json::json!([]), "{stdout}");
+    assert!(output.status.success(), "{script}:\n{stdout}\n{stderr}");
+    Some(
+        serde_json::from_str(stdout.lines().last().expect("a summary line"))
+            .expect("a JSON summary"),
+    )
+}
+
+#[test]
+fn kinematics_and_dynamics_agree_with_pinocchio_on_published_robots() {
+    let Some(summary) = reference(
+        "pinocchio_reference.py",
+        &["--samples", "3", "--tolerance", "1e-9"],
+    ) else {
+        return;
+    };
+    assert!(summary["agree"].as_u64().unwrap() >= 60, "{summary}");
+    assert_eq!(summary["disagree"], serde_json::json!([]), "{summary}");
+}
+
+#[test]
+fn collision_verdicts_agree_with_coal_on_published_meshes() {
+    let Some(summary) = reference(
+        "coal_collision_reference.py",
+        &["--samples", "500", "--margin", "1e-3"],
+    ) else {
+        return;
+    };
+    assert!(
+        summary["configurations"].as_u64().unwrap() >= 3000,
+        "{summary}"
+    );
+    assert_eq!(summary["disagree"], serde_json::json!([]), "{summary}");
 }
