@@ -43,6 +43,15 @@ impl Placed {
     }
 }
 
+/// The distance between two AABBs (0 when they overlap): a lower bound of
+/// the distance between the shapes inside.
+fn aabb_gap(a: &Aabb, b: &Aabb) -> f32 {
+    let gap = (a.mins - b.maxs)
+        .max(b.mins - a.maxs)
+        .max(parry3d::math::Vector::ZERO);
+    gap.length()
+}
+
 /// World poses and AABBs of shapes.
 type Snapshot = Vec<(parry3d::math::Pose, Aabb)>;
 
@@ -321,57 +330,70 @@ impl RobotCollision {
     pub fn min_distance(&self, ws: &Workspace, obstacles: &Obstacles, t: f64) -> Option<Proximity> {
         let links = self.placed(ws);
         let others = obstacles.at(t);
+        // Cheapest bound first: visit pairs by the distance between their
+        // world AABBs, and stop once that bound exceeds the best distance.
+        let mut candidates: Vec<(f32, usize, usize)> =
+            Vec::with_capacity(links.len() * others.len());
+        for (i, (_, a)) in links.iter().enumerate() {
+            for (k, (_, b)) in others.iter().enumerate() {
+                candidates.push((aabb_gap(a, b), i, k));
+            }
+        }
+        candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
         let mut best: Option<Proximity> = None;
-        for (i, (_, name, placed)) in self.links.iter().enumerate() {
-            for (k, (obstacle, o_placed, _)) in obstacles.items.iter().enumerate() {
-                let bound = best.as_ref().map_or(f32::MAX, |b| b.distance as f32);
-                let ((pa, _), (pb, _)) = (&links[i], &others[k]);
-                let found = query::closest_points(
-                    pa,
-                    placed.shape.as_ref(),
-                    pb,
-                    o_placed.shape.as_ref(),
-                    bound,
-                );
-                let (distance, points) = match found {
-                    Ok(ClosestPoints::Intersecting) => {
-                        // Touching or overlapping: the deepest contact points.
-                        match query::contact(
-                            pa,
-                            placed.shape.as_ref(),
-                            pb,
-                            o_placed.shape.as_ref(),
+        for (gap, i, k) in candidates {
+            if best.as_ref().is_some_and(|b| f64::from(gap) >= b.distance) {
+                break;
+            }
+            let (name, placed) = (&self.links[i].1, &self.links[i].2);
+            let (obstacle, o_placed) = (&obstacles.items[k].0, &obstacles.items[k].1);
+            let bound = best.as_ref().map_or(f32::MAX, |b| b.distance as f32);
+            let ((pa, _), (pb, _)) = (&links[i], &others[k]);
+            let found = query::closest_points(
+                pa,
+                placed.shape.as_ref(),
+                pb,
+                o_placed.shape.as_ref(),
+                bound,
+            );
+            let (distance, points) = match found {
+                Ok(ClosestPoints::Intersecting) => {
+                    // Touching or overlapping: the deepest contact points.
+                    match query::contact(
+                        pa,
+                        placed.shape.as_ref(),
+                        pb,
+                        o_placed.shape.as_ref(),
+                        0.0,
+                    ) {
+                        Ok(Some(c)) => (
                             0.0,
-                        ) {
-                            Ok(Some(c)) => (
-                                0.0,
-                                (
-                                    convert::from_vector(c.point1),
-                                    convert::from_vector(c.point2),
-                                ),
+                            (
+                                convert::from_vector(c.point1),
+                                convert::from_vector(c.point2),
                             ),
-                            _ => (
-                                0.0,
-                                (
-                                    convert::from_vector(pa.translation),
-                                    convert::from_vector(pb.translation),
-                                ),
+                        ),
+                        _ => (
+                            0.0,
+                            (
+                                convert::from_vector(pa.translation),
+                                convert::from_vector(pb.translation),
                             ),
-                        }
+                        ),
                     }
-                    Ok(ClosestPoints::WithinMargin(a, b)) => {
-                        let (a, b) = (convert::from_vector(a), convert::from_vector(b));
-                        ((a - b).norm(), (a, b))
-                    }
-                    _ => continue,
-                };
-                if best.as_ref().is_none_or(|b| distance < b.distance) {
-                    best = Some(Proximity {
-                        distance,
-                        pair: (name.clone(), obstacle.clone()),
-                        points,
-                    });
                 }
+                Ok(ClosestPoints::WithinMargin(a, b)) => {
+                    let (a, b) = (convert::from_vector(a), convert::from_vector(b));
+                    ((a - b).norm(), (a, b))
+                }
+                _ => continue,
+            };
+            if best.as_ref().is_none_or(|b| distance < b.distance) {
+                best = Some(Proximity {
+                    distance,
+                    pair: (name.clone(), obstacle.clone()),
+                    points,
+                });
             }
         }
         best
