@@ -94,6 +94,37 @@ pub fn gantry(args: &[&str]) -> Run {
         .into()
 }
 
+/// Sends JSON Lines `requests` to `gantry query ARGS` and returns its
+/// answers, one per request.
+pub fn query(args: &[&str], requests: &[String]) -> Vec<serde_json::Value> {
+    use std::io::Write;
+    use std::process::Stdio;
+    let mut child = Command::new(gantry_exe())
+        .arg("query")
+        .args(args)
+        .current_dir(repo_root())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("gantry query starts");
+    let mut stdin = child.stdin.take().expect("a piped stdin");
+    for request in requests {
+        writeln!(stdin, "{request}").expect("gantry query reads its input");
+    }
+    drop(stdin);
+    let output = child.wait_with_output().expect("gantry query ends");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    String::from_utf8(output.stdout)
+        .expect("UTF-8 answers")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("one JSON answer per line"))
+        .collect()
+}
+
 /// Writes a scene file into `dir` that refers to the repository's robots.
 pub fn write_scene(dir: &Path, name: &str, body: &str) -> PathBuf {
     let robots = repo_root().join("scenes/robots");

@@ -3,10 +3,7 @@
 //! here, independently of the planner, with `gantry query collide` at 0.01
 //! rad steps, and must start and end where asked.
 
-use std::io::Write;
-use std::process::{Command, Stdio};
-
-use gantry_tests::{gantry, gantry_exe, repo_root};
+use gantry_tests::gantry;
 
 /// Through the window (found with `gantry query ik`): tool at (0.75, 0, 0.6)
 /// pointing along +x.
@@ -22,32 +19,20 @@ const GOAL: [f64; 7] = [
 const JOINTS: [&str; 7] = ["a1", "a2", "e1", "a3", "a4", "a5", "a6"];
 
 fn collides(configurations: &[Vec<f64>]) -> Vec<bool> {
-    let mut child = Command::new(gantry_exe())
-        .args(["query", "scenes/planning/lwr_window.toml"])
-        .current_dir(repo_root())
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stdin = child.stdin.take().unwrap();
-    for q in configurations {
-        let map: serde_json::Map<String, serde_json::Value> = JOINTS
-            .iter()
-            .zip(q)
-            .map(|(k, v)| ((*k).to_owned(), serde_json::json!(v)))
-            .collect();
-        writeln!(stdin, "{}", serde_json::json!({"op": "collide", "q": map})).unwrap();
-    }
-    drop(stdin);
-    let output = child.wait_with_output().unwrap();
-    String::from_utf8(output.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| {
-            serde_json::from_str::<serde_json::Value>(l).unwrap()["collision"]
-                .as_bool()
-                .unwrap()
+    let requests: Vec<String> = configurations
+        .iter()
+        .map(|q| {
+            let map: serde_json::Map<String, serde_json::Value> = JOINTS
+                .iter()
+                .zip(q)
+                .map(|(k, v)| ((*k).to_owned(), serde_json::json!(v)))
+                .collect();
+            serde_json::json!({"op": "collide", "q": map}).to_string()
         })
+        .collect();
+    gantry_tests::query(&["scenes/planning/lwr_window.toml"], &requests)
+        .iter()
+        .map(|answer| answer["collision"].as_bool().expect("a collide answer"))
         .collect()
 }
 

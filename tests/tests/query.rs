@@ -3,31 +3,9 @@
 //! closed forms of the planar3 arm (joints about z; links 0.4, 0.3 and
 //! 0.2 m; the base joint 0.1 m up).
 
-use std::io::Write;
-use std::process::{Command, Stdio};
-
-use gantry_tests::{gantry_exe, repo_root};
-
 fn ask(args: &[&str], requests: &[&str]) -> Vec<serde_json::Value> {
-    let mut child = Command::new(gantry_exe())
-        .arg("query")
-        .args(args)
-        .current_dir(repo_root())
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stdin = child.stdin.take().unwrap();
-    for r in requests {
-        writeln!(stdin, "{r}").unwrap();
-    }
-    drop(stdin);
-    let output = child.wait_with_output().unwrap();
-    assert!(output.status.success());
-    let text = String::from_utf8(output.stdout).unwrap();
-    text.lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
+    let requests: Vec<String> = requests.iter().map(|r| (*r).to_owned()).collect();
+    gantry_tests::query(args, &requests)
 }
 
 #[test]
