@@ -93,17 +93,36 @@ impl Checker<'_> {
     }
 
     /// Whether the straight joint-space segment a → b is valid at
-    /// `resolution` (b itself included, a assumed valid).
+    /// `resolution` (b itself included, a assumed valid). The end is checked
+    /// first, then the samples in bisection order, so that a blocked segment
+    /// is usually rejected after a few checks.
     pub fn edge_valid(&mut self, a: &[f64], b: &[f64], resolution: f64) -> bool {
         let steps = (distance(a, b) / resolution).ceil().max(1.0) as usize;
         let mut q = vec![0.0; a.len()];
-        (1..=steps).all(|i| {
+        let mut at = |checker: &mut Self, i: usize| {
             let u = i as f64 / steps as f64;
             for (k, v) in q.iter_mut().enumerate() {
                 *v = a[k] + (b[k] - a[k]) * u;
             }
-            self.valid(&q)
-        })
+            checker.valid(&q)
+        };
+        if !at(self, steps) {
+            return false;
+        }
+        // Every index in 0..steps, breadth-first by halving intervals.
+        let mut intervals = std::collections::VecDeque::from([(0, steps)]);
+        while let Some((lo, hi)) = intervals.pop_front() {
+            if hi - lo < 2 {
+                continue;
+            }
+            let mid = (lo + hi) / 2;
+            if !at(self, mid) {
+                return false;
+            }
+            intervals.push_back((lo, mid));
+            intervals.push_back((mid, hi));
+        }
+        true
     }
 }
 
