@@ -121,3 +121,40 @@ fn bad_goals_are_refused() {
     assert_eq!(run.code, 1);
     assert!(run.stdout.contains("invalid_goal"), "{}", run.stdout);
 }
+
+#[test]
+fn rrt_solves_an_open_goal_and_times_out_cleanly_on_the_window() {
+    let run = gantry(&[
+        "plan",
+        "scenes/planning/lwr_window.toml",
+        "--robot",
+        "lwr",
+        "--planner",
+        "rrt",
+        "--goal",
+        "1.5,-0.5,0.5,1.0,0,0.5,0",
+        "--json",
+    ]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let result: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
+    assert_eq!(result["status"], "exact_solution");
+    assert_eq!(result["validated"], true);
+    let goal: Vec<String> = GOAL.iter().map(f64::to_string).collect();
+    let run = gantry(&[
+        "plan",
+        "scenes/planning/lwr_window.toml",
+        "--robot",
+        "lwr",
+        "--planner",
+        "rrt",
+        "--goal",
+        &goal.join(","),
+        "--time",
+        "0.2",
+        "--json",
+    ]);
+    assert_eq!(run.code, 1);
+    let result: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
+    assert_eq!(result["status"], "timeout");
+    assert!(result["seconds"].as_f64().unwrap() < 1.0);
+}

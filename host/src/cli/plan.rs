@@ -13,12 +13,14 @@ use serde_json::json;
 use super::PackageDirs;
 use crate::collision::{MeshCache, Obstacles, RobotCollision};
 use crate::kinematics::Workspace;
-use crate::planning::{Checker, PlannerSettings, rrt_connect};
+use crate::planning::{Checker, PlannerSettings, rrt, rrt_connect};
 use crate::scene::load_scene_with;
 
 /// The built-in planners.
 #[derive(Debug, Clone, Copy, ValueEnum)]
 enum Planner {
+    /// RRT with a 5 % goal bias.
+    Rrt,
     /// RRT-Connect (bidirectional RRT).
     RrtConnect,
 }
@@ -109,6 +111,7 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
         ..PlannerSettings::default()
     };
     let result = match args.planner {
+        Planner::Rrt => rrt(&mut checker, &start, &args.goal, &settings),
         Planner::RrtConnect => rrt_connect(&mut checker, &start, &args.goal, &settings),
     };
     let checks = checker.checks;

@@ -1,5 +1,5 @@
 //! Built-in sampling planners in joint space (V-REP's path-planning
-//! module, OMPL-like): RRT-Connect for any robot of a scene, against its
+//! module, OMPL-like): RRT and RRT-Connect for any robot of a scene, against its
 //! obstacles at a fixed time and itself, with a time budget, a seed, a range
 //! (longest extension) and a resolution (edge-check step), path
 //! shortcutting, and an OMPL-style status. The baseline the research
@@ -236,6 +236,94 @@ fn extend(
     }
 }
 
+/// The result of a planning call that started at `started`.
+fn outcome(
+    checker: &Checker<'_>,
+    started: Instant,
+    status: PlanStatus,
+    path: Vec<Vec<f64>>,
+    tree_size: usize,
+) -> PlanResult {
+    PlanResult {
+        status,
+        path,
+        collision_checks: checker.checks,
+        tree_size,
+        seconds: started.elapsed().as_secs_f64(),
+    }
+}
+
+/// Checks the start and the goal and returns the sampling box (the joint
+/// limits, at most ±π).
+fn prepare(
+    checker: &mut Checker<'_>,
+    start: &[f64],
+    goal: &[f64],
+) -> Result<Vec<(f64, f64)>, PlanStatus> {
+    if !checker.valid(start) {
+        return Err(PlanStatus::InvalidStart);
+    }
+    if !checker.valid(goal) {
+        return Err(PlanStatus::InvalidGoal);
+    }
+    let pi = std::f64::consts::PI;
+    Ok(checker
+        .model
+        .joints
+        .iter()
+        .map(|j| (j.limits.lower.max(-pi), j.limits.upper.min(pi)))
+        .collect())
+}
+
+/// RRT (LaValle 1998) with a 5 % goal bias: one tree from the start,
+/// connected to the goal whenever a new vertex is within range of it.
+pub fn rrt(
+    checker: &mut Checker<'_>,
+    start: &[f64],
+    goal: &[f64],
+    settings: &PlannerSettings,
+) -> PlanResult {
+    let started = Instant::now();
+    let limits = match prepare(checker, start, goal) {
+        Ok(limits) => limits,
+        Err(status) => return outcome(checker, started, status, Vec::new(), 0),
+    };
+    let mut rng = SplitMix64::new(settings.seed);
+    let mut tree = Tree::new(start.to_vec());
+    while started.elapsed() < settings.time_limit {
+        let sample: Vec<f64> = if rng.unit() < 0.05 {
+            goal.to_vec()
+        } else {
+            limits.iter().map(|&(lo, hi)| rng.range(lo, hi)).collect()
+        };
+        if let Extension::Reached(new) | Extension::Advanced(new) =
+            extend(&mut tree, &sample, checker, settings)
+        {
+            let vertex = tree.node(new).to_vec();
+            if distance(&vertex, goal) <= settings.range
+                && checker.edge_valid(&vertex, goal, settings.resolution)
+            {
+                let end = tree.add(goal, new);
+                let path = shortcut(tree.path_to(end), checker, settings, &mut rng);
+                return outcome(
+                    checker,
+                    started,
+                    PlanStatus::ExactSolution,
+                    path,
+                    tree.len(),
+                );
+            }
+        }
+    }
+    outcome(
+        checker,
+        started,
+        PlanStatus::Timeout,
+        Vec::new(),
+        tree.len(),
+    )
+}
+
 /// RRT-Connect (Kuffner & LaValle 2000): two trees, one extended towards a
 /// random sample, the other connected greedily towards the new vertex.
 pub fn rrt_connect(
@@ -245,28 +333,10 @@ pub fn rrt_connect(
     settings: &PlannerSettings,
 ) -> PlanResult {
     let started = Instant::now();
-    let finish = |checker: &Checker<'_>, status, path, tree_size| PlanResult {
-        status,
-        path,
-        collision_checks: checker.checks,
-        tree_size,
-        seconds: started.elapsed().as_secs_f64(),
+    let limits = match prepare(checker, start, goal) {
+        Ok(limits) => limits,
+        Err(status) => return outcome(checker, started, status, Vec::new(), 0),
     };
-    if !checker.valid(start) {
-        return finish(checker, PlanStatus::InvalidStart, Vec::new(), 0);
-    }
-    if !checker.valid(goal) {
-        return finish(checker, PlanStatus::InvalidGoal, Vec::new(), 0);
-    }
-    let limits: Vec<(f64, f64)> = checker
-        .model
-        .joints
-        .iter()
-        .map(|j| {
-            let pi = std::f64::consts::PI;
-            (j.limits.lower.max(-pi), j.limits.upper.min(pi))
-        })
-        .collect();
     let mut rng = SplitMix64::new(settings.seed);
     let (mut a, mut b) = (Tree::new(start.to_vec()), Tree::new(goal.to_vec()));
     let mut a_is_start = true;
@@ -287,7 +357,7 @@ pub fn rrt_connect(
                         }
                         let size = a.len() + b.len();
                         let path = shortcut(from_a, checker, settings, &mut rng);
-                        return finish(checker, PlanStatus::ExactSolution, path, size);
+                        return outcome(checker, started, PlanStatus::ExactSolution, path, size);
                     }
                     Extension::Trapped => break,
                 }
@@ -297,7 +367,7 @@ pub fn rrt_connect(
         a_is_start = !a_is_start;
     }
     let size = a.len() + b.len();
-    finish(checker, PlanStatus::Timeout, Vec::new(), size)
+    outcome(checker, started, PlanStatus::Timeout, Vec::new(), size)
 }
 
 /// Random shortcutting: replaces the part between two random waypoints by a
