@@ -66,7 +66,7 @@ struct Robots {
 
 /// Runs the query loop on stdin/stdout.
 pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
-    let robots = match (&args.scene, &args.urdf) {
+    let mut robots = match (&args.scene, &args.urdf) {
         (_, Some(urdf)) => {
             let model = RobotModel::load(urdf, &args.packages.search_path())?;
             Robots {
@@ -105,7 +105,6 @@ pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
         }
         (None, None) => anyhow::bail!("give a scene file or --urdf FILE"),
     };
-    let mut robots = robots;
     let stdin = std::io::stdin();
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     for (number, line) in stdin.lock().lines().enumerate() {

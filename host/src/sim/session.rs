@@ -11,6 +11,7 @@ use crate::plugins::instance::{Assignment, CallContext};
 use crate::plugins::params::resolve_parameters;
 use crate::plugins::{Instance, PluginRegistry};
 use crate::record::report::{RunOutcome, RunReport, TimingReport};
+use crate::rng::SplitMix64;
 use crate::scene::{Location, Scene, SceneController};
 use crate::world::World;
 
@@ -53,10 +54,7 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// scene seed xor the FNV-1a hash of the instance name, so that it does not
 /// change when other controllers are added or reordered.
 pub fn instance_seed(scene_seed: u64, instance_name: &str) -> u64 {
-    let mut z = (scene_seed ^ fnv1a(instance_name.as_bytes())).wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
+    SplitMix64::new(scene_seed ^ fnv1a(instance_name.as_bytes())).next_u64()
 }
 
 /// Checks one controller against its plugin's declarations and creates its
