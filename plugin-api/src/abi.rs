@@ -415,7 +415,10 @@ pub trait HostApi {
 
     /// World pose of a link frame at joint positions `q` (the robot's base
     /// at its scene pose). The kinematics calls work at any `q`: they do not
-    /// read or change the simulated state.
+    /// read or change the simulated state. Below, n is the number of
+    /// velocity variables: the joints, plus six first for a floating-base
+    /// robot (the world linear velocity of the base origin, then the world
+    /// angular velocity); `q` always holds the joints only.
     fn frame_pose(
         &mut self,
         robot: RobotId,
@@ -424,7 +427,7 @@ pub trait HostApi {
     ) -> RResult<Pose, HostError>;
 
     /// The frame's 6×n Jacobian at `q`: world-aligned at the frame origin,
-    /// linear rows first, one column per joint, written column-major into
+    /// linear rows first, one column per velocity variable, column-major into
     /// `out` (length 6n).
     fn frame_jacobian(
         &mut self,

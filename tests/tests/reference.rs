@@ -2,8 +2,8 @@
 //! published robots (the URDFs and meshes of the `example-robot-data`
 //! package):
 //! - `tests/reference/pinocchio_reference.py` compares `gantry query` with
-//!   Pinocchio on every loadable robot (66): FK, Jacobians, CoM, RNEA and
-//!   CRBA, to 1e-9;
+//!   Pinocchio on every loadable robot (66), with a fixed and with a
+//!   floating base: FK, Jacobians, CoM, RNEA and CRBA, to 1e-9;
 //! - `tests/reference/coal_collision_reference.py` compares collision
 //!   verdicts against a box with coal (hpp-fcl) on 6 robots with mesh
 //!   collision geometry, on thousands of random configurations.
@@ -51,6 +51,20 @@ fn kinematics_and_dynamics_agree_with_pinocchio_on_published_robots() {
     let Some(summary) = reference(
         "pinocchio_reference.py",
         &["--samples", "3", "--tolerance", "1e-9"],
+    ) else {
+        return;
+    };
+    assert!(summary["agree"].as_u64().unwrap() >= 60, "{summary}");
+    assert_eq!(summary["disagree"], serde_json::json!([]), "{summary}");
+}
+
+#[test]
+fn floating_base_kinematics_and_dynamics_agree_with_pinocchio() {
+    // Humanoids and quadrupeds as they walk: a free-flyer base at a random
+    // pose, its six velocity variables in every Jacobian, torque and B.
+    let Some(summary) = reference(
+        "pinocchio_reference.py",
+        &["--samples", "3", "--tolerance", "1e-9", "--floating-base"],
     ) else {
         return;
     };

@@ -28,6 +28,7 @@ use serde_json::{Map, Value, json};
 use crate::collision::{MeshCache, Obstacles, RobotCollision};
 use crate::kinematics::Workspace;
 use crate::kinematics::ik::{IkGoal, IkOptions, IkTask};
+use crate::scene::urdf::ModelOptions;
 use crate::scene::{RobotModel, Scene, load_scene_with};
 
 /// Arguments of `gantry query`.
@@ -39,6 +40,9 @@ pub struct QueryArgs {
     /// Query one robot from this URDF, at the origin, instead of a scene.
     #[arg(long, value_name = "FILE")]
     urdf: Option<PathBuf>,
+    /// With `--urdf`: give the robot a free 6-DOF base.
+    #[arg(long, requires = "urdf")]
+    floating_base: bool,
     #[command(flatten)]
     packages: super::PackageDirs,
 }
@@ -68,7 +72,11 @@ struct Robots {
 pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
     let mut robots = match (&args.scene, &args.urdf) {
         (_, Some(urdf)) => {
-            let model = RobotModel::load(urdf, &args.packages.search_path())?;
+            let options = ModelOptions {
+                floating_base: args.floating_base,
+                ..ModelOptions::default()
+            };
+            let model = RobotModel::load(urdf, &args.packages.search_path(), &options)?;
             Robots {
                 robots: vec![Queryable {
                     name: model.name.clone(),
@@ -156,10 +164,12 @@ impl Robots {
             Some(value) => pose(value)?,
             None => robot.base,
         };
-        let q = joint_vector(model, request.get("q"), "q")?;
+        let joint_names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
+        let q = named_vector(model, &joint_names, request.get("q"), "q")?;
         ws.forward(model, &base, &q).map_err(|e| e.to_string())?;
-        let names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
-        let n = model.dof();
+        // Velocity variables: the floating base's six, if any, then the joints.
+        let names = model.velocity_names();
+        let n = model.nv();
         match op {
             "fk" => {
                 let frame = request
@@ -194,8 +204,8 @@ impl Robots {
                 }))
             }
             "rnea" => {
-                let v = joint_vector(model, request.get("v"), "v")?;
-                let a = joint_vector(model, request.get("a"), "a")?;
+                let v = named_vector(model, &names, request.get("v"), "v")?;
+                let a = named_vector(model, &names, request.get("a"), "a")?;
                 let mut tau = vec![0.0; n];
                 ws.inverse_dynamics(model, &v, &a, &gravity, &mut tau)
                     .map_err(|e| e.to_string())?;
@@ -277,13 +287,24 @@ impl Robots {
                 let s = ws
                     .inverse_kinematics(model, &base, &[task], &q, &options)
                     .map_err(|e| e.to_string())?;
-                let solution: Map<String, Value> = names
+                let solution: Map<String, Value> = joint_names
                     .iter()
                     .zip(&s.q)
                     .map(|(k, v)| ((*k).to_owned(), json!(v)))
                     .collect();
+                let b = &s.base;
+                let base = [
+                    b.translation.x,
+                    b.translation.y,
+                    b.translation.z,
+                    b.rotation.i,
+                    b.rotation.j,
+                    b.rotation.k,
+                    b.rotation.w,
+                ];
                 Ok(json!({
                     "q": solution,
+                    "base": base,
                     "status": s.status.as_str(),
                     "iterations": s.iterations,
                     "error": s.error,
@@ -318,24 +339,31 @@ impl Robots {
     }
 }
 
-/// A joint map `{name: value}` as a joint vector (missing joints are 0).
-fn joint_vector(model: &RobotModel, value: Option<&Value>, what: &str) -> Result<Vec<f64>, String> {
-    let mut q = vec![0.0; model.dof()];
+/// A map `{name: value}` as a vector ordered as `names` (missing entries
+/// are 0).
+fn named_vector(
+    model: &RobotModel,
+    names: &[&str],
+    value: Option<&Value>,
+    what: &str,
+) -> Result<Vec<f64>, String> {
+    let mut q = vec![0.0; names.len()];
     let Some(value) = value else { return Ok(q) };
     let map = value
         .as_object()
         .ok_or_else(|| format!("\"{what}\" must be an object of joint values"))?;
     for (name, v) in map {
-        let index = model
-            .joints
-            .iter()
-            .position(|j| &j.name == name)
-            .ok_or_else(|| {
-                format!(
-                    "\"{what}\": robot `{}` has no actuated joint `{name}`",
-                    model.name
-                )
-            })?;
+        let index = names.iter().position(|j| j == name).ok_or_else(|| {
+            format!(
+                "\"{what}\": robot `{}` has no {} `{name}`",
+                model.name,
+                if names.len() == model.dof() {
+                    "actuated joint"
+                } else {
+                    "velocity variable"
+                }
+            )
+        })?;
         q[index] = v
             .as_f64()
             .filter(|x| x.is_finite())

@@ -254,7 +254,7 @@ impl RobotCollision {
             }
         }
         let adjacent = |a: usize, b: usize| {
-            a == b || model.bodies[a].parent == Some(b) || model.bodies[b].parent == Some(a)
+            a == b || model.link_parent(a) == Some(b) || model.link_parent(b) == Some(a)
         };
         let mut self_pairs = Vec::new();
         for i in 0..links.len() {

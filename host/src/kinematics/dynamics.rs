@@ -6,7 +6,6 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use super::{SizeMismatch, Workspace, check, world_com};
 use crate::scene::RobotModel;
-use crate::scene::urdf::Motion;
 
 /// The inertia of a point mass at offset `d`: |d|² I − d dᵀ (per kg).
 fn parallel_axis(d: &Vector3<f64>) -> Matrix3<f64> {
@@ -14,42 +13,55 @@ fn parallel_axis(d: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 impl Workspace {
-    /// Inverse dynamics τ = B(q) q̈ + n(q, q̇) at the configuration of the
-    /// last `forward`, with the base at rest in a field of acceleration
-    /// `gravity` (say `[0, 0, -9.81]`). Writes one torque (or force) per
-    /// actuated joint into `tau`.
+    /// Inverse dynamics τ = B(q) v̇ + n(q, v) at the configuration of the
+    /// last `forward`, in a field of acceleration `gravity` (say
+    /// `[0, 0, -9.81]`). `v`, `a` and `tau` have one entry per velocity
+    /// variable: for a floating base first its six (`a` holding the base
+    /// origin's linear and the base's angular acceleration, `tau` the force
+    /// and the moment about the base origin it needs), then one torque (or
+    /// force) per actuated joint. A fixed base is at rest.
     pub fn inverse_dynamics(
         &mut self,
         model: &RobotModel,
-        qd: &[f64],
-        qdd: &[f64],
+        v: &[f64],
+        a: &[f64],
         gravity: &Vector3<f64>,
         tau: &mut [f64],
     ) -> Result<(), SizeMismatch> {
-        let n = model.dof();
-        check("qd", qd.len(), n)?;
-        check("qdd", qdd.len(), n)?;
-        check("tau", tau.len(), n)?;
+        let nv = model.nv();
+        check("v", v.len(), nv)?;
+        check("a", a.len(), nv)?;
+        check("tau", tau.len(), nv)?;
+        let (base_v, qd) = v.split_at(model.base_dof());
+        let (base_a, qdd) = a.split_at(model.base_dof());
+        let triple = |x: &[f64], at: usize| {
+            x.get(at..at + 3)
+                .map_or(Vector3::zeros(), |s| Vector3::new(s[0], s[1], s[2]))
+        };
         let s = &mut self.scratch;
         for (i, body) in model.bodies.iter().enumerate() {
             let p = self.frames[i].translation.vector;
-            // The base accelerates upward at -gravity: gravity for free.
+            // The world accelerates upward at -gravity: gravity for free.
             let (w_p, al_p, a_p, p_p) = match body.parent {
                 Some(q) => (s.a[q], s.b[q], s.c[q], self.frames[q].translation.vector),
-                None => (Vector3::zeros(), Vector3::zeros(), -gravity, p),
+                None => (
+                    triple(base_v, 3),
+                    triple(base_a, 3),
+                    triple(base_a, 0) - gravity,
+                    p,
+                ),
             };
             let r = p - p_p;
             let z = self.axes[i];
             let (rate, accel) = body.dof.map_or((0.0, 0.0), |k| (qd[k], qdd[k]));
-            let mut a = a_p + al_p.cross(&r) + w_p.cross(&w_p.cross(&r));
-            let (w, al) = match body.motion {
-                Motion::Revolute => (w_p + z * rate, al_p + z * accel + w_p.cross(&(z * rate))),
-                Motion::Prismatic => {
-                    a += z * accel + 2.0 * w_p.cross(&(z * rate));
-                    (w_p, al_p)
-                }
-                Motion::Fixed => (w_p, al_p),
-            };
+            let (turn, slide) = super::jacobian::motion_shares(body.motion);
+            let drive = z * accel + w_p.cross(&(z * rate));
+            let w = w_p + z * (turn * rate);
+            let al = al_p + drive * turn;
+            let a = a_p
+                + al_p.cross(&r)
+                + w_p.cross(&w_p.cross(&r))
+                + (drive + w_p.cross(&(z * rate))) * slide;
             if body.mass == 0.0 && body.inertia == Matrix3::zeros() {
                 s.force[i] = Vector3::zeros();
                 s.moment[i] = Vector3::zeros();
@@ -73,10 +85,9 @@ impl Workspace {
         // backwards, its force and moment include its whole subtree.
         for (i, body) in model.bodies.iter().enumerate().rev() {
             if let Some(k) = body.dof {
-                tau[k] = match body.motion {
-                    Motion::Prismatic => self.axes[i].dot(&s.force[i]),
-                    _ => self.axes[i].dot(&s.moment[i]),
-                };
+                let (turn, slide) = super::jacobian::motion_shares(body.motion);
+                let z = self.axes[i];
+                tau[model.base_dof() + k] = z.dot(&s.moment[i]) * turn + z.dot(&s.force[i]) * slide;
             }
             if let Some(q) = body.parent {
                 let arm = self.frames[i].translation.vector - self.frames[q].translation.vector;
@@ -85,17 +96,22 @@ impl Workspace {
                 s.moment[q] += m + arm.cross(&f);
             }
         }
+        if model.floating_base {
+            tau[..3].copy_from_slice(s.force[0].as_slice());
+            tau[3..6].copy_from_slice(s.moment[0].as_slice());
+        }
         Ok(())
     }
 
-    /// The joint-space mass matrix B(q) at the configuration of the last
-    /// `forward`, written into `out` (n×n, symmetric).
+    /// The mass matrix B(q) at the configuration of the last `forward`,
+    /// written into `out` (nv×nv, symmetric; velocity variables ordered as
+    /// in [`Workspace::inverse_dynamics`]).
     pub fn mass_matrix(
         &mut self,
         model: &RobotModel,
         out: &mut DMatrix<f64>,
     ) -> Result<(), SizeMismatch> {
-        let n = model.dof();
+        let n = model.nv();
         check("mass matrix rows", out.nrows(), n)?;
         check("mass matrix columns", out.ncols(), n)?;
         let s = &mut self.scratch;
@@ -118,37 +134,21 @@ impl Workspace {
             s.inertia[q] = i1 + parallel_axis(&(c1 - c)) * m1 + i2 + parallel_axis(&(c2 - c)) * m2;
         }
         out.fill(0.0);
-        for (i, body) in model.bodies.iter().enumerate() {
-            let Some(k) = body.dof else { continue };
-            // The force and moment (about this joint's origin) that give the
-            // subtree a unit acceleration of joint k from rest ...
-            let z = self.axes[i];
-            let p = self.frames[i].translation.vector;
-            let offset = s.a[i] - p;
-            let (force, moment) = match body.motion {
-                Motion::Revolute => {
-                    let force = z.cross(&offset) * s.mass[i];
-                    (force, s.inertia[i] * z + offset.cross(&force))
-                }
-                _ => {
-                    let force = z * s.mass[i];
-                    (force, offset.cross(&force))
-                }
-            };
-            // ... projected on this joint and every actuated ancestor.
-            let mut b = Some(i);
-            while let Some(a) = b {
-                let ancestor = &model.bodies[a];
-                if let Some(l) = ancestor.dof {
-                    let arm = p - self.frames[a].translation.vector;
-                    let value = match ancestor.motion {
-                        Motion::Prismatic => self.axes[a].dot(&force),
-                        _ => self.axes[a].dot(&(moment + arm.cross(&force))),
-                    };
-                    out[(l, k)] = value;
-                    out[(k, l)] = value;
-                }
-                b = ancestor.parent;
+        let s = &self.scratch;
+        let own = (0..model.bodies.len()).filter_map(|i| self.joint_twist(model, i));
+        for twist in self.base_twists(model).chain(own) {
+            // The force and moment (about the twist's origin) that give the
+            // subtree a unit acceleration of this variable from rest ...
+            let i = twist.body;
+            let offset = s.a[i] - twist.origin;
+            let force = twist.velocity_at(&s.a[i]) * s.mass[i];
+            let moment = s.inertia[i] * twist.angular + offset.cross(&force);
+            // ... projected on this variable and every one above it.
+            for other in self.chain(model, i) {
+                let arm = twist.origin - other.origin;
+                let value = other.work(&force, &(moment + arm.cross(&force)));
+                out[(other.column, twist.column)] = value;
+                out[(twist.column, other.column)] = value;
             }
         }
         Ok(())

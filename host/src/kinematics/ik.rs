@@ -2,7 +2,9 @@
 //! stack of prioritised tasks (each lower task works in the null space of
 //! those above it), joint limits, a joint-centring secondary objective in
 //! the remaining null space, a convergence status, and seeded random
-//! restarts for "a random IK solution of y".
+//! restarts for "a random IK solution of y". A floating base moves too:
+//! its six velocity variables join the joints' (so a humanoid can keep its
+//! feet planted while its centre of mass shifts).
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix6xX, UnitQuaternion, Vector3};
 
@@ -19,6 +21,9 @@ pub enum IkGoal {
     Orientation(UnitQuaternion<f64>),
     /// Both: reach the position with this orientation.
     Pose(Isometry3<f64>),
+    /// Bring the robot's centre of mass to this world position (the task's
+    /// body and point are not used): balance for a humanoid.
+    CenterOfMass(Vector3<f64>),
 }
 
 /// One task: a point on a body and its goal.
@@ -99,6 +104,8 @@ impl IkStatus {
 pub struct IkSolution {
     /// The joint positions reached (inside the limits).
     pub q: Vec<f64>,
+    /// The base pose reached (the given one unless the base floats).
+    pub base: Isometry3<f64>,
     /// How it ended.
     pub status: IkStatus,
     /// Iterations used, all attempts together.
@@ -114,6 +121,19 @@ fn task_rows(
     task: &IkTask,
     jacobian: &mut Matrix6xX<f64>,
 ) -> (DVector<f64>, DMatrix<f64>, f64, f64) {
+    if let IkGoal::CenterOfMass(target) = &task.goal {
+        let mut com_jacobian = nalgebra::Matrix3xX::zeros(model.nv());
+        // The Jacobian's size is the model's: this cannot fail.
+        let _ = ws.com_jacobian(model, &mut com_jacobian);
+        let e = target - ws.center_of_mass(model).1;
+        let rows = DMatrix::from_fn(3, model.nv(), |r, c| com_jacobian[(r, c)]);
+        return (
+            DVector::from_column_slice(e.as_slice()),
+            rows,
+            e.norm(),
+            0.0,
+        );
+    }
     let frame = ws.pose(task.body);
     let point = frame * nalgebra::Point3::from(task.point);
     // A body index from the caller was checked before the first call.
@@ -122,7 +142,7 @@ fn task_rows(
     let angle_error =
         |target: &UnitQuaternion<f64>| (target * frame.rotation.inverse()).scaled_axis();
     let rows = |start: usize, count: usize| {
-        DMatrix::from_fn(count, model.dof(), |r, c| jacobian[(start + r, c)])
+        DMatrix::from_fn(count, model.nv(), |r, c| jacobian[(start + r, c)])
     };
     match &task.goal {
         IkGoal::Position(target) => {
@@ -151,6 +171,7 @@ fn task_rows(
             let e = DVector::from_iterator(6, ep.iter().chain(ea.iter()).copied());
             (e, rows(0, 6), ep.norm(), ea.norm())
         }
+        IkGoal::CenterOfMass(_) => unreachable!("answered above"),
     }
 }
 
@@ -189,15 +210,20 @@ impl Workspace {
                 needed: model.bodies.len(),
             });
         }
-        let limits: Vec<(f64, f64)> = model
-            .joints
-            .iter()
-            .map(|j| (j.limits.lower, j.limits.upper))
+        // The floating base's six variables (if any) are free.
+        let free = (f64::NEG_INFINITY, f64::INFINITY);
+        let limits: Vec<(f64, f64)> = std::iter::repeat_n(free, model.base_dof())
+            .chain(
+                model
+                    .joints
+                    .iter()
+                    .map(|j| (j.limits.lower, j.limits.upper)),
+            )
             .collect();
         let mut rng = SplitMix64::new(options.seed);
         let mut random_q = || -> Vec<f64> {
             let pi = std::f64::consts::PI;
-            limits
+            limits[model.base_dof()..]
                 .iter()
                 .map(|&(lo, hi)| rng.range(lo.max(-pi), hi.min(pi)))
                 .collect()
@@ -210,7 +236,7 @@ impl Workspace {
             } else {
                 random_q()
             };
-            let mut solution = self.descend(model, base, tasks, start, &limits, options)?;
+            let mut solution = self.descend(model, *base, tasks, start, &limits, options)?;
             // When the whole stack cannot be met, meet as many of the highest
             // tasks as can be: polish with the lowest tasks dropped.
             for keep in (1..tasks.len()).rev() {
@@ -219,7 +245,7 @@ impl Workspace {
                 }
                 let polished = self.descend(
                     model,
-                    base,
+                    solution.base,
                     &tasks[..keep],
                     solution.q.clone(),
                     &limits,
@@ -228,7 +254,8 @@ impl Workspace {
                 used += polished.iterations;
                 if polished.status == IkStatus::Converged {
                     solution.q = polished.q;
-                    solution.error = self.task_error(model, base, tasks, &solution.q)?;
+                    solution.base = polished.base;
+                    solution.error = self.task_error(model, &solution.base, tasks, &solution.q)?;
                     break;
                 }
             }
@@ -244,7 +271,7 @@ impl Workspace {
         }
         let mut best = best.expect("at least one attempt runs");
         best.iterations = used;
-        self.forward(model, base, &best.q)?;
+        self.forward(model, &best.base, &best.q)?;
         Ok(best)
     }
 
@@ -257,7 +284,7 @@ impl Workspace {
         q: &[f64],
     ) -> Result<f64, SizeMismatch> {
         self.forward(model, base, q)?;
-        let mut jacobian = Matrix6xX::zeros(model.dof());
+        let mut jacobian = Matrix6xX::zeros(model.nv());
         Ok(tasks
             .iter()
             .map(|t| {
@@ -267,18 +294,20 @@ impl Workspace {
             .fold(0.0, f64::max))
     }
 
-    /// One damped least-squares descent from `q`.
+    /// One damped least-squares descent from `q` and `base`, over the
+    /// velocity variables (`limits` has one interval per variable).
     fn descend(
         &mut self,
         model: &RobotModel,
-        base: &Isometry3<f64>,
+        mut base: Isometry3<f64>,
         tasks: &[IkTask],
         mut q: Vec<f64>,
         limits: &[(f64, f64)],
         options: &IkOptions,
     ) -> Result<IkSolution, SizeMismatch> {
-        let n = model.dof();
-        for (value, &(lo, hi)) in q.iter_mut().zip(limits) {
+        let n = model.nv();
+        let offset = model.base_dof();
+        for (value, &(lo, hi)) in q.iter_mut().zip(&limits[offset..]) {
             *value = value.clamp(lo, hi);
         }
         let mut jacobian = Matrix6xX::zeros(n);
@@ -286,7 +315,7 @@ impl Workspace {
         let mut error = f64::INFINITY;
         let mut iterations = 0;
         while iterations < options.max_iterations {
-            self.forward(model, base, &q)?;
+            self.forward(model, &base, &q)?;
             // Stacked tasks: each correction acts in the null space of those above.
             let mut dq = DVector::zeros(n);
             let mut null = DMatrix::identity(n, n);
@@ -321,22 +350,33 @@ impl Workspace {
             if options.centring > 0.0 {
                 let centre = DVector::from_iterator(
                     n,
-                    q.iter().zip(limits).map(|(value, &(lo, hi))| {
-                        if lo.is_finite() && hi.is_finite() {
-                            (lo + hi) / 2.0 - value
-                        } else {
-                            0.0
-                        }
-                    }),
+                    std::iter::repeat_n(0.0, offset).chain(q.iter().zip(&limits[offset..]).map(
+                        |(value, &(lo, hi))| {
+                            if lo.is_finite() && hi.is_finite() {
+                                (lo + hi) / 2.0 - value
+                            } else {
+                                0.0
+                            }
+                        },
+                    )),
                 );
                 dq += &null * centre * options.centring;
             }
             let mut moved = 0.0_f64;
             let mut blocked = false;
+            if offset == 6 {
+                // The base moves by the twist: its origin by the linear part,
+                // its orientation turned (in world axes) by the angular part.
+                let (linear, angular) = (dq.fixed_rows::<3>(0), dq.fixed_rows::<3>(3));
+                base.translation.vector += linear;
+                base.rotation =
+                    UnitQuaternion::from_scaled_axis(angular.into_owned()) * base.rotation;
+                moved = dq.rows(0, 6).amax();
+            }
             for (k, value) in q.iter_mut().enumerate() {
-                let (lo, hi) = limits[k];
-                let next = (*value + dq[k]).clamp(lo, hi);
-                blocked |= next != *value + dq[k];
+                let (lo, hi) = limits[offset + k];
+                let next = (*value + dq[offset + k]).clamp(lo, hi);
+                blocked |= next != *value + dq[offset + k];
                 moved = moved.max((next - *value).abs());
                 *value = next;
             }
@@ -351,10 +391,11 @@ impl Workspace {
             }
         }
         if status == IkStatus::MaxIterations {
-            error = self.task_error(model, base, tasks, &q)?;
+            error = self.task_error(model, &base, tasks, &q)?;
         }
         Ok(IkSolution {
             q,
+            base,
             status,
             iterations,
             error,

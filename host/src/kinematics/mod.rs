@@ -8,7 +8,9 @@
 //! model: the hot paths write into the workspace and into caller-provided
 //! outputs and never allocate. Quantities are in the world frame; Jacobians
 //! are world-aligned at the frame (or point) origin, linear rows first, one
-//! column per actuated joint in joint-vector order.
+//! column per velocity variable: for a floating base first its six (the
+//! world linear velocity of the base origin, then the world angular
+//! velocity), then one per actuated joint in joint-vector order.
 //!
 //! Usage: [`Workspace::forward`] (positions), then any of the queries; the
 //! velocity-dependent ones need [`Workspace::forward_velocity`] too.
@@ -223,6 +225,11 @@ impl Workspace {
                     turn(&mut rotation, joint.axis, sin, cos);
                 }
                 (Motion::Prismatic, Some(k)) => translation += rotation * (body.axis * q[k]),
+                (Motion::Screw { pitch }, Some(k)) => {
+                    translation += rotation * (body.axis * (pitch * q[k]));
+                    let (sin, cos) = q[k].sin_cos();
+                    turn(&mut rotation, joint.axis, sin, cos);
+                }
                 _ => {}
             }
             self.axes[i] = match joint.axis {
@@ -237,10 +244,16 @@ impl Workspace {
         Ok(())
     }
 
-    /// Body velocities for joint velocities `qd` at the configuration of the
-    /// last [`Workspace::forward`] (the base is at rest).
-    pub fn forward_velocity(&mut self, model: &RobotModel, qd: &[f64]) -> Result<(), SizeMismatch> {
-        check("qd", qd.len(), model.dof())?;
+    /// Body velocities for the velocity vector `v` (the floating base's
+    /// six, if any, then one per joint) at the configuration of the last
+    /// [`Workspace::forward`]. A fixed base is at rest.
+    pub fn forward_velocity(&mut self, model: &RobotModel, v: &[f64]) -> Result<(), SizeMismatch> {
+        check("v", v.len(), model.nv())?;
+        let (base, qd) = v.split_at(model.base_dof());
+        let (base_linear, base_angular) = match base {
+            [x, y, z, wx, wy, wz] => (Vector3::new(*x, *y, *z), Vector3::new(*wx, *wy, *wz)),
+            _ => (Vector3::zeros(), Vector3::zeros()),
+        };
         for (i, body) in model.bodies.iter().enumerate() {
             let (w_parent, v_parent, p_parent) = match body.parent {
                 Some(p) => (
@@ -248,22 +261,14 @@ impl Workspace {
                     self.linear[p],
                     self.frames[p].translation.vector,
                 ),
-                None => (
-                    Vector3::zeros(),
-                    Vector3::zeros(),
-                    self.frames[i].translation.vector,
-                ),
+                None => (base_angular, base_linear, self.frames[i].translation.vector),
             };
             let r = self.frames[i].translation.vector - p_parent;
             let rate = body.dof.map_or(0.0, |k| qd[k]);
+            let (turn, slide) = jacobian::motion_shares(body.motion);
             let z = self.axes[i];
-            let (w, v) = match body.motion {
-                Motion::Revolute => (w_parent + z * rate, v_parent + w_parent.cross(&r)),
-                Motion::Prismatic => (w_parent, v_parent + w_parent.cross(&r) + z * rate),
-                Motion::Fixed => (w_parent, v_parent + w_parent.cross(&r)),
-            };
-            self.angular[i] = w;
-            self.linear[i] = v;
+            self.angular[i] = w_parent + z * (turn * rate);
+            self.linear[i] = v_parent + w_parent.cross(&r) + z * (slide * rate);
         }
         Ok(())
     }

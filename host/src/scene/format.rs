@@ -5,8 +5,12 @@
 //! so a typo is reported with its line and column instead of being ignored.
 //! `scenes/README.md` documents the format with examples.
 
+use std::collections::BTreeMap;
+
 use serde::Deserialize;
 use toml::Spanned;
+
+use super::urdf::JointOverride;
 
 /// A whole scene file.
 #[derive(Debug, Deserialize)]
@@ -96,6 +100,15 @@ pub struct RobotSpec {
     /// Initial joint positions by joint name; unnamed joints start at 0
     /// (clamped into their limits).
     pub initial: Option<Spanned<toml::Table>>,
+    /// Give the robot a free 6-DOF base (humanoids). Without it a base is
+    /// floating only when the URDF joins its root to an empty link by a
+    /// floating joint.
+    #[serde(default)]
+    pub floating_base: bool,
+    /// Joint types URDF cannot express, by joint name:
+    /// `{ type = "screw", pitch = 0.01 }` (m/rad) or `{ type = "spherical" }`.
+    #[serde(default)]
+    pub joint_types: BTreeMap<String, JointOverride>,
 }
 
 /// `[[controller]]`: one plugin instance and the robots it controls.

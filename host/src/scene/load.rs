@@ -13,7 +13,7 @@ use super::format::{
     TrajectorySpec,
 };
 use super::geometry::PackagePath;
-use super::urdf::RobotModel;
+use super::urdf::{ModelOptions, RobotModel};
 use crate::world::keyframes::{Interpolation, Keyframes, rpy_to_rotation};
 
 /// A place in a scene file, printed as `file:line:column`.
@@ -368,7 +368,11 @@ impl Ctx<'_> {
         let r = spec.get_ref();
         let base = self.placement(spec.span(), r.position, r.rpy, r.quaternion)?;
         let urdf_path = self.resolve(r.urdf.get_ref());
-        let model = RobotModel::load(&urdf_path, self.packages)
+        let options = ModelOptions {
+            floating_base: r.floating_base,
+            joint_types: r.joint_types.clone(),
+        };
+        let model = RobotModel::load(&urdf_path, self.packages, &options)
             .map_err(|e| self.error(r.urdf.span(), format!("robot `{}`: {e}", r.name.get_ref())))?;
         let mut initial: Vec<f64> = model
             .joints

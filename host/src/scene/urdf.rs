@@ -1,8 +1,19 @@
 //! URDF import (urdf-rs): the robot's name, its kinematic tree (bodies with
 //! joint origins, axes and inertials) and the actuated joints with their
 //! limits.
+//!
+//! Every body moves on at most one axis. Multi-DOF joints become chains of
+//! massless, shapeless intermediate bodies, one per degree of freedom
+//! (V-REP models its spherical joint the same way): `planar` = translations
+//! `<name>_tx`, `<name>_ty` in the plane and rotation `<name>_rz` about its
+//! normal; `spherical` = rotations `<name>_rx`, `<name>_ry`, `<name>_rz`
+//! about the joint frame's axes in turn (XYZ Euler angles: gimbal lock when
+//! the middle one is ±90°); `floating` below the root = `_tx, _ty, _tz`,
+//! then `_rx, _ry, _rz`. A floating joint from an empty root link (the
+//! usual `world` link), or [`ModelOptions::floating_base`], instead gives
+//! the robot a free 6-DOF base (see [`RobotModel::floating_base`]).
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 use gantry_plugin_api::abi::{JointKind, JointLimits};
@@ -12,7 +23,7 @@ use super::geometry::{LinkGeometry, PackagePath, link_geometry};
 use crate::world::keyframes::rpy_to_rotation;
 
 /// How a body moves relative to its parent.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Motion {
     /// Rigidly attached (a fixed joint, or the root).
     Fixed,
@@ -20,7 +31,44 @@ pub enum Motion {
     Revolute,
     /// Translation along the joint axis.
     Prismatic,
+    /// V-REP's screw joint: rotation by q about the axis together with a
+    /// translation of `pitch`·q along it (metres per radian).
+    Screw {
+        /// Translation per radian of turn, m/rad.
+        pitch: f64,
+    },
 }
+
+/// A joint type set by the scene, replacing the URDF's: the joints V-REP
+/// has and URDF does not. In a scene: `{ type = "screw", pitch = 0.01 }` or
+/// `{ type = "spherical" }`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum JointOverride {
+    /// A revolute or continuous joint becomes a screw with this pitch (m/rad).
+    Screw {
+        /// Translation per radian of turn, m/rad.
+        pitch: f64,
+    },
+    /// The joint becomes a ball joint (three rotations, see the module docs).
+    Spherical,
+}
+
+/// How to read a robot beyond what its URDF file says.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ModelOptions {
+    /// Give the root link a free 6-DOF base (humanoids, mobile bases).
+    pub floating_base: bool,
+    /// Joint types replaced by the scene, by joint name.
+    pub joint_types: BTreeMap<String, JointOverride>,
+}
+
+/// Names of the six velocity variables of a floating base, in order: the
+/// world-frame linear velocity of the base origin, then the world-frame
+/// angular velocity of the base.
+pub const BASE_VELOCITY_NAMES: [&str; 6] = [
+    "base_vx", "base_vy", "base_vz", "base_wx", "base_wy", "base_wz",
+];
 
 /// One link of the kinematic tree and the joint that attaches it.
 #[derive(Debug, Clone, PartialEq)]
@@ -51,6 +99,8 @@ pub struct Body {
     pub visuals: Vec<LinkGeometry>,
     /// The link's `<collision>` shapes, in the link frame.
     pub collisions: Vec<LinkGeometry>,
+    /// True for the intermediate bodies of a multi-DOF joint (no URDF link).
+    pub intermediate: bool,
 }
 
 /// An actuated joint of a robot model.
@@ -74,14 +124,52 @@ pub struct RobotModel {
     /// The actuated joints, depth-first from the root (children in file
     /// order): the order of every joint vector in Gantry.
     pub joints: Vec<JointModel>,
-    /// Every link, depth-first from the root (parents before children).
+    /// Every link, depth-first from the root (parents before children),
+    /// with the intermediate bodies of multi-DOF joints.
     pub bodies: Vec<Body>,
+    /// True when the root has a free 6-DOF base. Its pose is given apart
+    /// from the joint vector (the `base` of [`crate::kinematics::Workspace::forward`]);
+    /// velocity vectors, Jacobian columns, torques and the mass matrix then
+    /// start with the six base variables of [`BASE_VELOCITY_NAMES`].
+    pub floating_base: bool,
 }
 
 impl RobotModel {
     /// Number of actuated joints (the length of joint vectors).
     pub fn dof(&self) -> usize {
         self.joints.len()
+    }
+
+    /// Number of velocity variables: 6 for a floating base, plus the joints
+    /// (the columns of Jacobians and the size of the mass matrix).
+    pub fn nv(&self) -> usize {
+        self.base_dof() + self.dof()
+    }
+
+    /// 6 for a floating base, else 0: the offset of joint `k`'s velocity
+    /// variable (`base_dof() + k`).
+    pub fn base_dof(&self) -> usize {
+        if self.floating_base { 6 } else { 0 }
+    }
+
+    /// Names of the velocity variables: the base's (if floating), then the
+    /// joints'.
+    pub fn velocity_names(&self) -> Vec<&str> {
+        BASE_VELOCITY_NAMES[..self.base_dof()]
+            .iter()
+            .copied()
+            .chain(self.joints.iter().map(|j| j.name.as_str()))
+            .collect()
+    }
+
+    /// The nearest ancestor of body `i` that is a URDF link (skipping the
+    /// intermediate bodies of multi-DOF joints).
+    pub fn link_parent(&self, i: usize) -> Option<usize> {
+        let mut parent = self.bodies[i].parent;
+        while let Some(p) = parent.filter(|&p| self.bodies[p].intermediate) {
+            parent = self.bodies[p].parent;
+        }
+        parent
     }
 
     /// Index of the body (link) with this name.
@@ -104,12 +192,16 @@ impl RobotModel {
     /// Reads a URDF file, resolving `package://` URIs through
     /// `ROS_PACKAGE_PATH` and the URDF's ancestor folders.
     pub fn from_file(file: &Path) -> Result<Self, UrdfError> {
-        Self::load(file, &PackagePath::new(&[]))
+        Self::load(file, &PackagePath::new(&[]), &ModelOptions::default())
     }
 
-    /// Reads a URDF file, resolving `package://` URIs through `packages`.
-    /// Xacro files are not expanded: run xacro first.
-    pub fn load(file: &Path, packages: &PackagePath) -> Result<Self, UrdfError> {
+    /// Reads a URDF file, resolving `package://` URIs through `packages`
+    /// and applying `options`. Xacro files are not expanded: run xacro first.
+    pub fn load(
+        file: &Path,
+        packages: &PackagePath,
+        options: &ModelOptions,
+    ) -> Result<Self, UrdfError> {
         let fail = |message: String| UrdfError {
             file: file.to_path_buf(),
             message,
@@ -120,7 +212,7 @@ impl RobotModel {
         let text = text.replace("<texture />", "").replace("<texture/>", "");
         let robot =
             urdf_rs::read_from_string(&text).map_err(|e| fail(format!("not a valid URDF: {e}")))?;
-        let mut model = Self::from_urdf(&robot, packages, file).map_err(fail)?;
+        let mut model = Self::from_urdf(&robot, packages, file, options).map_err(fail)?;
         model.file = file.to_path_buf();
         Ok(model)
     }
@@ -130,6 +222,7 @@ impl RobotModel {
         robot: &'a urdf_rs::Robot,
         packages: &PackagePath,
         file: &Path,
+        options: &ModelOptions,
     ) -> Result<Self, String> {
         if robot.links.is_empty() {
             return Err(format!("robot `{}` has no <link>", robot.name));
@@ -139,6 +232,15 @@ impl RobotModel {
             if seen_links.insert(link.name.as_str(), ()).is_some() {
                 return Err(format!("<link name=\"{}\"> is defined twice", link.name));
             }
+        }
+        if let Some(name) = options
+            .joint_types
+            .keys()
+            .find(|name| !robot.joints.iter().any(|j| &j.name == *name))
+        {
+            return Err(format!(
+                "the scene sets the type of joint `{name}`, which the URDF does not have"
+            ));
         }
         let mut children: HashMap<&'a str, Vec<&'a urdf_rs::Joint>> = HashMap::new();
         let mut parent_of: HashMap<&str, &str> = HashMap::new();
@@ -165,7 +267,7 @@ impl RobotModel {
             .map(|l| l.name.as_str())
             .filter(|l| !parent_of.contains_key(l))
             .collect();
-        let [root] = roots[..] else {
+        let [mut root] = roots[..] else {
             return Err(format!(
                 "the links must form one tree, but {} links have no parent joint: {}",
                 roots.len(),
@@ -174,6 +276,17 @@ impl RobotModel {
         };
         let links: HashMap<&str, &urdf_rs::Link> =
             robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        // `world` —floating→ base: the floating joint is the robot's free base.
+        let mut floating_base = options.floating_base;
+        let mut links_skipped = 0;
+        if let Some([joint]) = children.get(root).map(Vec::as_slice)
+            && joint.joint_type == urdf_rs::JointType::Floating
+            && is_empty(links[root])
+        {
+            floating_base = true;
+            links_skipped = 1;
+            root = joint.child.link.as_str();
+        }
         let root_link = links[root];
         let (mass, com, inertia) = inertial(root_link)?;
         let (visuals, collisions) = geometries(root_link, packages, file)?;
@@ -190,6 +303,7 @@ impl RobotModel {
             inertia,
             visuals,
             collisions,
+            intermediate: false,
         }];
         // Depth-first from the root, children in file order.
         let mut joints = Vec::new();
@@ -203,55 +317,62 @@ impl RobotModel {
         push_children(&mut stack, root);
         while let Some(joint) = stack.pop() {
             reached += 1;
-            let limits = joint_limits(joint)?;
-            let dof = limits.map(|limits| {
-                joints.push(JointModel {
-                    name: joint.name.clone(),
-                    limits,
+            let origin = pose(
+                &joint.origin,
+                &format!("<joint name=\"{}\"> <origin>", joint.name),
+            )?;
+            let stages = joint_stages(joint, options.joint_types.get(&joint.name))?;
+            let mut parent = bodies.iter().position(|b| b.name == joint.parent.link);
+            let last = stages.len().saturating_sub(1);
+            for (s, stage) in stages.iter().enumerate() {
+                let dof = stage.limits.map(|limits| {
+                    joints.push(JointModel {
+                        name: format!("{}{}", joint.name, stage.suffix),
+                        limits,
+                    });
+                    joints.len() - 1
                 });
-                joints.len() - 1
-            });
-            let motion = match limits.map(|l| l.kind) {
-                None => Motion::Fixed,
-                Some(JointKind::Prismatic) => Motion::Prismatic,
-                Some(JointKind::Revolute | JointKind::Continuous) => Motion::Revolute,
-            };
-            let axis = Vector3::from(joint.axis.xyz.0);
-            let norm = axis.norm();
-            if motion != Motion::Fixed && !(norm.is_finite() && norm > 1e-12) {
-                return Err(format!(
-                    "<joint name=\"{}\">: <axis xyz=\"{:?}\"> must be a non-zero direction",
-                    joint.name, joint.axis.xyz.0
-                ));
-            }
-            let parent = bodies.iter().position(|b| b.name == joint.parent.link);
-            let child = links[joint.child.link.as_str()];
-            let (mass, com, inertia) = inertial(child)?;
-            let (visuals, collisions) = geometries(child, packages, file)?;
-            bodies.push(Body {
-                name: joint.child.link.clone(),
-                parent,
-                joint: joint.name.clone(),
-                motion,
-                origin: pose(
-                    &joint.origin,
-                    &format!("<joint name=\"{}\"> <origin>", joint.name),
-                )?,
-                axis: if norm > 1e-12 {
-                    axis / norm
+                let common = Body {
+                    name: format!("{}::{}", joint.name, stage.suffix.trim_start_matches('_')),
+                    parent,
+                    joint: format!("{}{}", joint.name, stage.suffix),
+                    motion: stage.motion,
+                    origin: if s == 0 {
+                        origin
+                    } else {
+                        Isometry3::identity()
+                    },
+                    axis: stage.axis,
+                    dof,
+                    mass: 0.0,
+                    com: Vector3::zeros(),
+                    inertia: Matrix3::zeros(),
+                    visuals: Vec::new(),
+                    collisions: Vec::new(),
+                    intermediate: true,
+                };
+                if s == last {
+                    let child = links[joint.child.link.as_str()];
+                    let (mass, com, inertia) = inertial(child)?;
+                    let (visuals, collisions) = geometries(child, packages, file)?;
+                    bodies.push(Body {
+                        name: joint.child.link.clone(),
+                        mass,
+                        com,
+                        inertia,
+                        visuals,
+                        collisions,
+                        intermediate: false,
+                        ..common
+                    });
                 } else {
-                    Vector3::x()
-                },
-                dof,
-                mass,
-                com,
-                inertia,
-                visuals,
-                collisions,
-            });
+                    bodies.push(common);
+                    parent = Some(bodies.len() - 1);
+                }
+            }
             push_children(&mut stack, &joint.child.link);
         }
-        if reached != robot.links.len() {
+        if reached + links_skipped != robot.links.len() {
             return Err("the joints form a cycle".to_owned());
         }
         Ok(RobotModel {
@@ -260,8 +381,113 @@ impl RobotModel {
             root_link: root.to_owned(),
             joints,
             bodies,
+            floating_base,
         })
     }
+}
+
+/// True for a link with no mass and no geometry (like the usual `world`).
+fn is_empty(link: &urdf_rs::Link) -> bool {
+    link.inertial.mass.value == 0.0 && link.visual.is_empty() && link.collision.is_empty()
+}
+
+/// One degree of freedom of a joint (or the whole of a fixed one).
+struct Stage {
+    /// Appended to the joint's name for the joint-vector entry.
+    suffix: &'static str,
+    motion: Motion,
+    /// Unit axis in the joint frame.
+    axis: Vector3<f64>,
+    /// `None` for a fixed joint.
+    limits: Option<JointLimits>,
+}
+
+/// A joint as its single-axis stages, in order from the parent.
+fn joint_stages(
+    joint: &urdf_rs::Joint,
+    set_by_scene: Option<&JointOverride>,
+) -> Result<Vec<Stage>, String> {
+    use urdf_rs::JointType as T;
+    let element = format!("<joint name=\"{}\">", joint.name);
+    let given = Vector3::from(joint.axis.xyz.0);
+    let norm = given.norm();
+    let axis = if norm.is_finite() && norm > 1e-12 {
+        given / norm
+    } else if matches!(
+        joint.joint_type,
+        T::Revolute | T::Continuous | T::Prismatic | T::Planar
+    ) {
+        return Err(format!(
+            "{element}: <axis xyz=\"{:?}\"> must be a non-zero direction",
+            joint.axis.xyz.0
+        ));
+    } else {
+        Vector3::x()
+    };
+    let free = |kind| JointLimits {
+        kind,
+        lower: f64::NEG_INFINITY,
+        upper: f64::INFINITY,
+        velocity: f64::INFINITY,
+        effort: f64::INFINITY,
+    };
+    let stage = |suffix, motion, axis, limits| Stage {
+        suffix,
+        motion,
+        axis,
+        limits: Some(limits),
+    };
+    let (x, y, z) = (Vector3::x(), Vector3::y(), Vector3::z());
+    let rotations = || {
+        [("_rx", x), ("_ry", y), ("_rz", z)]
+            .map(|(s, a)| stage(s, Motion::Revolute, a, free(JointKind::Continuous)))
+    };
+    let single = |motion, limits| vec![stage("", motion, axis, limits)];
+    Ok(match (joint.joint_type.clone(), set_by_scene) {
+        (_, Some(JointOverride::Spherical)) => rotations().into(),
+        (T::Revolute | T::Continuous, Some(JointOverride::Screw { pitch })) => {
+            if !pitch.is_finite() {
+                return Err(format!("{element}: the screw pitch must be finite"));
+            }
+            single(Motion::Screw { pitch: *pitch }, joint_limits(joint)?)
+        }
+        (_, Some(JointOverride::Screw { .. })) => {
+            return Err(format!(
+                "{element}: only a revolute or continuous joint can be made a screw"
+            ));
+        }
+        (T::Fixed, None) => vec![Stage {
+            suffix: "",
+            motion: Motion::Fixed,
+            axis,
+            limits: None,
+        }],
+        (T::Revolute | T::Continuous, None) => single(Motion::Revolute, joint_limits(joint)?),
+        (T::Prismatic, None) => single(Motion::Prismatic, joint_limits(joint)?),
+        (T::Spherical, None) => rotations().into(),
+        (T::Planar, None) => {
+            // Two directions spanning the plane normal to the axis.
+            let u = if axis.x.abs() < 0.9 { x } else { y };
+            let u = (u - axis * axis.dot(&u)).normalize();
+            let v = axis.cross(&u);
+            let slide = free(JointKind::Prismatic);
+            vec![
+                stage("_tx", Motion::Prismatic, u, slide),
+                stage("_ty", Motion::Prismatic, v, slide),
+                stage("_rz", Motion::Revolute, axis, free(JointKind::Continuous)),
+            ]
+        }
+        (T::Floating, None) => {
+            let slide = free(JointKind::Prismatic);
+            let mut stages = vec![
+                stage("_tx", Motion::Prismatic, x, slide),
+                stage("_ty", Motion::Prismatic, y, slide),
+                stage("_tz", Motion::Prismatic, z, slide),
+            ];
+            stages.extend(rotations());
+            stages
+        }
+    })
 }
 
 /// A link's visual and collision shapes.
@@ -346,20 +572,12 @@ fn inertial(link: &urdf_rs::Link) -> Result<(f64, Vector3<f64>, Matrix3<f64>), S
     ))
 }
 
-/// The limits of an actuated joint, `None` for a fixed one.
-fn joint_limits(joint: &urdf_rs::Joint) -> Result<Option<JointLimits>, String> {
-    use urdf_rs::JointType as T;
+/// The limits of a revolute, continuous or prismatic joint.
+fn joint_limits(joint: &urdf_rs::Joint) -> Result<JointLimits, String> {
     let kind = match joint.joint_type {
-        T::Fixed => return Ok(None),
-        T::Revolute => JointKind::Revolute,
-        T::Continuous => JointKind::Continuous,
-        T::Prismatic => JointKind::Prismatic,
-        T::Floating | T::Planar | T::Spherical => {
-            return Err(format!(
-                "<joint name=\"{}\" type=\"{:?}\">: multi-DOF joints are not supported yet",
-                joint.name, joint.joint_type
-            ));
-        }
+        urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+        urdf_rs::JointType::Continuous => JointKind::Continuous,
+        _ => JointKind::Revolute,
     };
     let l = &joint.limit;
     let positive_or_inf = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
@@ -373,13 +591,13 @@ fn joint_limits(joint: &urdf_rs::Joint) -> Result<Option<JointLimits>, String> {
             joint.name
         ));
     }
-    Ok(Some(JointLimits {
+    Ok(JointLimits {
         kind,
         lower,
         upper,
         velocity: positive_or_inf(l.velocity),
         effort: positive_or_inf(l.effort),
-    }))
+    })
 }
 
 #[cfg(test)]
@@ -388,7 +606,12 @@ mod tests {
 
     fn model(xml: &str) -> Result<RobotModel, String> {
         let robot = urdf_rs::read_from_string(xml).expect("valid XML");
-        RobotModel::from_urdf(&robot, &PackagePath::default(), Path::new("test.urdf"))
+        RobotModel::from_urdf(
+            &robot,
+            &PackagePath::default(),
+            Path::new("test.urdf"),
+            &ModelOptions::default(),
+        )
     }
 
     fn joint(name: &str, kind: &str, parent: &str, child: &str, limit: &str) -> String {
@@ -455,14 +678,23 @@ mod tests {
                 .unwrap_err()
                 .contains("<link name=\"a\"> is defined twice")
         );
-        let floating = format!(
+        let slide = "<limit lower=\"0\" upper=\"1\" velocity=\"1\" effort=\"1\"/>";
+        let prismatic = format!(
             "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/>{}</robot>",
-            joint("f", "floating", "a", "b", "")
+            joint("p", "prismatic", "a", "b", slide)
         );
-        assert!(
-            model(&floating)
+        let robot = urdf_rs::read_from_string(&prismatic).unwrap();
+        let with = |name: &str| ModelOptions {
+            joint_types: [(name.to_owned(), JointOverride::Screw { pitch: 0.1 })].into(),
+            ..ModelOptions::default()
+        };
+        let load = |options: &ModelOptions| {
+            RobotModel::from_urdf(&robot, &PackagePath::default(), Path::new("t"), options)
                 .unwrap_err()
-                .contains("multi-DOF joints are not supported yet")
+        };
+        assert!(
+            load(&with("p")).contains("only a revolute or continuous joint can be made a screw")
         );
+        assert!(load(&with("q")).contains("joint `q`, which the URDF does not have"));
     }
 }

@@ -29,17 +29,18 @@ pub struct RobotState {
 pub struct KinematicsBuffers {
     /// Frames, axes and dynamics scratch.
     pub workspace: Workspace,
-    /// A 6×n frame Jacobian (or its derivative).
+    /// A 6×nv frame Jacobian (or its derivative).
     pub jacobian: Matrix6xX<f64>,
-    /// The 3×n centre-of-mass Jacobian.
+    /// The 3×nv centre-of-mass Jacobian.
     pub com_jacobian: Matrix3xX<f64>,
-    /// The n×n mass matrix.
+    /// The nv×nv mass matrix.
     pub mass_matrix: DMatrix<f64>,
 }
 
 impl KinematicsBuffers {
     fn new(model: &RobotModel) -> Self {
-        let n = model.dof();
+        // One column per velocity variable (a floating base adds six).
+        let n = model.nv();
         KinematicsBuffers {
             workspace: Workspace::new(model),
             jacobian: Matrix6xX::zeros(n),
