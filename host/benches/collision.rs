@@ -1,6 +1,8 @@
-//! Per-call cost of collision checking on the 7-DOF LWR4 (capsule links)
-//! among the four boxes of `scenes/planning/lwr_window.toml`, over 64
-//! pseudo-random configurations: `cargo bench -p gantry-host --bench collision`.
+//! Per-call cost of collision checking on the 7-DOF LWR4 among the four
+//! boxes of `scenes/planning/lwr_window.toml`, over 64 pseudo-random
+//! configurations, with capsule links (`lwr4.urdf`) and with triangle-mesh
+//! links (`lwr4_mesh.urdf`, 15 040 triangles):
+//! `cargo bench -p gantry-host --bench collision`.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -9,17 +11,15 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use gantry_host::collision::{MeshCache, Obstacles, RobotCollision};
 use gantry_host::kinematics::Workspace;
 use gantry_host::rng::SplitMix64;
-use gantry_host::scene::load_scene;
+use gantry_host::scene::{RobotModel, load_scene};
 
 fn collision(c: &mut Criterion) {
-    let scene = load_scene(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/planning/lwr_window.toml"),
-    )
-    .expect("the window scene loads");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
+    let scene = load_scene(&root.join("planning/lwr_window.toml")).expect("the window scene loads");
     let robot = &scene.robots[0];
     let mut meshes = MeshCache::default();
-    let shapes = RobotCollision::new(&robot.model, &mut meshes).expect("collision shapes");
     let obstacles = Obstacles::from_scene(&scene, &mut meshes).expect("obstacles");
+    let mesh_arm = RobotModel::from_file(&root.join("robots/lwr4_mesh.urdf")).expect("mesh arm");
     let mut rng = SplitMix64::new(7);
     let qs: Vec<Vec<f64>> = (0..64)
         .map(|_| {
@@ -31,26 +31,36 @@ fn collision(c: &mut Criterion) {
                 .collect()
         })
         .collect();
-    let mut ws = Workspace::new(&robot.model);
-    let mut i = 0;
-    let mut next = move || {
-        i = (i + 1) % 64;
-        i
-    };
-    c.bench_function("lwr4 FK + full collision check (first contact)", |b| {
-        b.iter(|| {
-            ws.forward(&robot.model, &robot.base, black_box(&qs[next()]))
-                .unwrap();
-            black_box(shapes.collisions(&ws, &obstacles, 0.0, true));
-        })
-    });
-    c.bench_function("lwr4 FK + minimum distance to the boxes", |b| {
-        b.iter(|| {
-            ws.forward(&robot.model, &robot.base, black_box(&qs[next()]))
-                .unwrap();
-            black_box(shapes.min_distance(&ws, &obstacles, 0.0));
-        })
-    });
+    for (label, model) in [("capsules", &robot.model), ("meshes", &mesh_arm)] {
+        let shapes =
+            RobotCollision::new(model, &robot.collision, &mut meshes).expect("collision shapes");
+        let mut ws = Workspace::new(model);
+        let mut i = 0;
+        let mut next = move || {
+            i = (i + 1) % 64;
+            i
+        };
+        c.bench_function(
+            &format!("lwr4 ({label}) FK + full collision check (first contact)"),
+            |b| {
+                b.iter(|| {
+                    ws.forward(model, &robot.base, black_box(&qs[next()]))
+                        .unwrap();
+                    black_box(shapes.in_collision(&ws, &obstacles, 0.0));
+                })
+            },
+        );
+        c.bench_function(
+            &format!("lwr4 ({label}) FK + minimum distance to the boxes"),
+            |b| {
+                b.iter(|| {
+                    ws.forward(model, &robot.base, black_box(&qs[next()]))
+                        .unwrap();
+                    black_box(shapes.min_distance(&ws, &obstacles, 0.0));
+                })
+            },
+        );
+    }
 }
 
 criterion_group!(benches, collision);

@@ -4,9 +4,11 @@ Pinocchio) on published robots with mesh collision geometry.
 
 For each robot of `example-robot-data` listed below, a 0.3 m box is put in
 its workspace; for N random configurations both libraries decide whether any
-collision shape of the robot touches the box. Verdicts may differ only when
-the two shapes are within `--margin` of touching (coal's exact distance),
-where single-precision arithmetic (parry runs in f32) can tip them.
+collision shape of the robot touches the box, and measure the robot's
+minimum distance to it. Verdicts may differ only when the two shapes are
+within `--margin` of touching (coal's exact distance), where
+single-precision arithmetic (parry runs in f32) can tip them; distances of
+separated configurations must agree to `--distance-tolerance`.
 
 Usage: coal_collision_reference.py GANTRY_EXE [--samples N] [--margin M]
 Prints one line per robot and a JSON summary; exits 1 on a disagreement
@@ -28,14 +30,22 @@ except ImportError as e:  # pragma: no cover
     print(f"pinocchio/coal is not installed ({e}); pip install pin example-robot-data", file=sys.stderr)
     sys.exit(2)
 
+# (URDF, box centre, distance tolerance or None for --distance-tolerance).
+# Z1's collision shapes are cylinders: parry's GJK stops at a relative gap of
+# sqrt(10 f32 eps) ≈ 1e-3 and converges slowly on curved support maps, so its
+# cylinder-box distances run up to ~2.5 mm (2 %) long (coal agrees with a
+# dense sampling of the surface to 1e-6 m); meshes and boxes are exact.
 ROBOTS = [
-    ("panda_description/urdf/panda.urdf", [0.45, 0.0, 0.45]),
-    ("ur_description/urdf/ur5_robot.urdf", [0.45, 0.1, 0.3]),
-    ("z1_description/urdf/z1.urdf", [0.3, 0.0, 0.3]),
-    ("xarm_description/urdf/xarm7.urdf", [0.4, 0.0, 0.35]),
-    ("so_arm_description/urdf/so100.urdf", [0.0, -0.3, 0.25]),
-    ("talos_data/robots/talos_left_arm.urdf", [0.3, 0.45, 0.0]),
+    ("panda_description/urdf/panda.urdf", [0.45, 0.0, 0.45], None),
+    ("ur_description/urdf/ur5_robot.urdf", [0.45, 0.1, 0.3], None),
+    ("z1_description/urdf/z1.urdf", [0.3, 0.0, 0.3], 3e-3),
+    ("xarm_description/urdf/xarm7.urdf", [0.4, 0.0, 0.35], None),
+    ("so_arm_description/urdf/so100.urdf", [0.0, -0.3, 0.25], None),
+    ("talos_data/robots/talos_left_arm.urdf", [0.3, 0.45, 0.0], None),
+    # Gantry's own 15k-triangle benchmark arm (a path from the repository).
+    ("/scenes/robots/lwr4_mesh.urdf", [0.45, 0.0, 0.6], None),
 ]
+REPOSITORY = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 BOX = 0.3
 
 
@@ -53,13 +63,18 @@ def main():
     parser.add_argument("gantry")
     parser.add_argument("--samples", type=int, default=400)
     parser.add_argument("--margin", type=float, default=1e-3)
+    parser.add_argument("--distance-tolerance", type=float, default=1e-4)
     args = parser.parse_args()
     pin.seed(5)
     share = share_root()
-    total, failures, near = 0, [], 0
-    for relative, centre in ROBOTS:
-        urdf = os.path.join(share, "example-robot-data", "robots", relative)
-        model, cmodel = pin.buildModelsFromUrdf(urdf, package_dirs=[share], geometry_types=pin.GeometryType.COLLISION)[:2]
+    total, failures, near, worst_distance = 0, [], 0, 0.0
+    for relative, centre, own_tolerance in ROBOTS:
+        tolerance = own_tolerance or args.distance_tolerance
+        if relative.startswith("/"):
+            urdf = REPOSITORY + relative
+        else:
+            urdf = os.path.join(share, "example-robot-data", "robots", relative)
+        model, cmodel = pin.buildModelsFromUrdf(urdf, package_dirs=[share, os.path.dirname(urdf)], geometry_types=pin.GeometryType.COLLISION)[:2]
         data, cdata = model.createData(), cmodel.createData()
         box = coal.Box(BOX, BOX, BOX)
         box_pose = coal.Transform3s(np.eye(3), np.array(centre))
@@ -85,28 +100,38 @@ def main():
                     hit |= coal.collide(g.geometry, pose, box, box_pose, coal.CollisionRequest(), collision) > 0
                 qmap = {name: float(math.atan2(q[i + 1], q[i]) if nq == 2 else q[i]) for name, (i, nq) in joints.items()}
                 configurations.append(json.dumps({"op": "collide", "q": qmap}))
+                configurations.append(json.dumps({"op": "distance", "q": qmap}))
                 expected.append(hit)
                 gaps.append(gap)
             answers = subprocess.run([args.gantry, "query", scene], input="\n".join(configurations) + "\n",
                                      capture_output=True, text=True, check=True).stdout.splitlines()
-        disagree = 0
-        for answer, hit, gap in zip(answers, expected, gaps):
-            reply = json.loads(answer)
-            if "error" in reply:
-                raise SystemExit(f"{relative}: {reply['error']}")
+        disagree, distance_error = 0, 0.0
+        for collide, distance, hit, gap in zip(answers[::2], answers[1::2], expected, gaps):
+            reply, measured = json.loads(collide), json.loads(distance)
+            for r in (reply, measured):
+                if "error" in r:
+                    raise SystemExit(f"{relative}: {r['error']}")
+            if gap > args.margin:
+                error = abs(measured["distance"] - gap)
+                distance_error = max(distance_error, error)
+                if error > tolerance:
+                    disagree += 1
             ours = any(pair[1] == "reference_box" for pair in reply["pairs"])
             if ours != hit:
                 if abs(gap) <= args.margin:
                     near += 1
                 else:
                     disagree += 1
-        total += len(answers)
+        total += len(expected)
+        worst_distance = max(worst_distance, distance_error)
         hits = sum(expected)
-        print(f"{'ok  ' if disagree == 0 else 'FAIL'} {relative}: {len(answers)} configurations, "
-              f"{hits} in contact, {disagree} disagreements beyond {args.margin} m")
+        print(f"{'ok  ' if disagree == 0 else 'FAIL'} {relative}: {len(expected)} configurations, "
+              f"{hits} in contact, {disagree} disagreements (verdicts beyond {args.margin} m, "
+              f"distances beyond {tolerance} m); worst distance difference {distance_error:.1e} m")
         if disagree:
             failures.append(relative)
-    print(json.dumps({"configurations": total, "near_contact_differences": near, "disagree": failures}))
+    print(json.dumps({"configurations": total, "near_contact_differences": near,
+                      "worst_distance_difference": worst_distance, "disagree": failures}))
     sys.exit(1 if failures else 0)
 
 

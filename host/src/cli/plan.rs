@@ -92,7 +92,8 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
         "--time, --range and --resolution must be positive"
     );
     let mut meshes = MeshCache::default();
-    let collision = RobotCollision::new(&robot.model, &mut meshes).map_err(anyhow::Error::msg)?;
+    let collision = RobotCollision::new(&robot.model, &robot.collision, &mut meshes)
+        .map_err(anyhow::Error::msg)?;
     let obstacles = Obstacles::from_scene(&scene, &mut meshes).map_err(anyhow::Error::msg)?;
     let mut checker = Checker {
         model: &robot.model,

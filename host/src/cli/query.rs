@@ -29,7 +29,7 @@ use crate::collision::{MeshCache, Obstacles, RobotCollision};
 use crate::kinematics::Workspace;
 use crate::kinematics::ik::{IkGoal, IkOptions, IkTask};
 use crate::scene::urdf::ModelOptions;
-use crate::scene::{RobotModel, Scene, load_scene_with};
+use crate::scene::{CollisionOptions, RobotModel, Scene, load_scene_with};
 
 /// Arguments of `gantry query`.
 #[derive(Debug, Args)]
@@ -53,6 +53,8 @@ struct Queryable {
     model: RobotModel,
     base: Isometry3<f64>,
     workspace: Workspace,
+    /// The scene's collision settings for it.
+    collision_options: CollisionOptions,
     /// Built on the first collision request (meshes are read then).
     collision: Option<RobotCollision>,
 }
@@ -83,6 +85,7 @@ pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
                     workspace: Workspace::new(&model),
                     model,
                     base: Isometry3::identity(),
+                    collision_options: CollisionOptions::default(),
                     collision: None,
                 }],
                 gravity: Vector3::new(0.0, 0.0, -9.81),
@@ -103,6 +106,7 @@ pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
                         workspace: Workspace::new(&r.model),
                         model: r.model.clone(),
                         base: r.base,
+                        collision_options: r.collision.clone(),
                         collision: None,
                     })
                     .collect(),
@@ -223,7 +227,11 @@ impl Robots {
             }
             "collide" | "distance" => {
                 if robot.collision.is_none() {
-                    robot.collision = Some(RobotCollision::new(model, meshes)?);
+                    robot.collision = Some(RobotCollision::new(
+                        model,
+                        &robot.collision_options,
+                        meshes,
+                    )?);
                 }
                 let collision = robot.collision.as_ref().ok_or("no collision model")?;
                 let obstacles = obstacles.ok_or("no obstacles")?;

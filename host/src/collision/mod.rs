@@ -1,14 +1,17 @@
 //! Collision detection and minimum distance (parry3d): a robot's links
 //! against obstacles (evaluated at a given time, so moving obstacles are
 //! where their trajectories put them) and against each other (parent–child
-//! pairs skipped), with a world-AABB broad phase in front of every exact
-//! test. Meshes are triangle meshes with a BVH.
+//! pairs and pairs the scene excludes skipped), with a world-AABB broad
+//! phase in front of every exact test. Meshes are triangle meshes with a
+//! BVH, tested against convex shapes by the traversals of [`mesh`] — or, by
+//! the scene's choice, their convex hulls.
 
 mod convert;
+pub mod mesh;
 #[cfg(test)]
 mod tests;
 
-use std::cell::RefCell;
+use std::cell::{RefCell, RefMut};
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -19,7 +22,7 @@ use parry3d::shape::SharedShape;
 
 use crate::kinematics::{Frame, Workspace};
 use crate::scene::format::ShapeSpec;
-use crate::scene::{RobotModel, Scene, Shape};
+use crate::scene::{CollisionOptions, RobotModel, Scene, Shape};
 use crate::world::keyframes::Keyframes;
 
 /// A shape ready for parry, with its fixed offset in its owner's frame.
@@ -55,64 +58,111 @@ fn aabb_gap(a: &Aabb, b: &Aabb) -> f32 {
 /// World poses and AABBs of shapes.
 type Snapshot = Vec<(parry3d::math::Pose, Aabb)>;
 
-/// Loads each mesh file once, scaled.
+/// Loads each mesh file once, scaled (and as a convex hull, if asked).
 #[derive(Default)]
 pub struct MeshCache {
-    meshes: HashMap<(PathBuf, [u64; 3]), SharedShape>,
+    meshes: HashMap<(PathBuf, [u64; 3], bool), SharedShape>,
 }
 
 impl MeshCache {
-    /// The triangle mesh of `file` scaled by `scale` (all sub-meshes merged).
+    /// The triangle mesh of `file` scaled by `scale` (all sub-meshes
+    /// merged), or its convex hull.
     pub fn mesh(
         &mut self,
         file: &std::path::Path,
         scale: &Vector3<f64>,
+        convex_hull: bool,
     ) -> Result<SharedShape, String> {
         let key = (
             file.to_path_buf(),
             [scale.x.to_bits(), scale.y.to_bits(), scale.z.to_bits()],
+            convex_hull,
         );
         if let Some(shape) = self.meshes.get(&key) {
             return Ok(shape.clone());
         }
-        let scene = mesh_loader::Loader::default()
-            .load(file)
-            .map_err(|e| format!("cannot read mesh {}: {e}", file.display()))?;
-        let mut vertices = Vec::new();
-        let mut triangles = Vec::new();
-        for mesh in &scene.meshes {
-            let base = vertices.len() as u32;
-            vertices.extend(mesh.vertices.iter().map(|v| {
-                parry3d::math::Vector::new(
-                    v[0] * scale.x as f32,
-                    v[1] * scale.y as f32,
-                    v[2] * scale.z as f32,
+        let bytes =
+            std::fs::read(file).map_err(|e| format!("cannot read mesh {}: {e}", file.display()))?;
+        let mut shape = triangle_mesh(&bytes, file, scale)?;
+        if convex_hull {
+            let vertices = shape.as_trimesh().map_or(&[][..], |m| m.vertices());
+            shape = SharedShape::convex_hull(vertices).ok_or_else(|| {
+                format!(
+                    "mesh {}: its convex hull is degenerate (flat?)",
+                    file.display()
                 )
-            }));
-            triangles.extend(
-                mesh.faces
-                    .iter()
-                    .map(|f| [f[0] + base, f[1] + base, f[2] + base]),
-            );
+            })?;
         }
-        if triangles.is_empty() {
-            return Err(format!("mesh {} has no triangles", file.display()));
-        }
-        let shape = SharedShape::trimesh(vertices, triangles).map_err(|e| {
-            format!(
-                "mesh {} is not a valid triangle mesh: {e:?}",
-                file.display()
-            )
-        })?;
         self.meshes.insert(key, shape.clone());
         Ok(shape)
     }
 }
 
+/// The triangle mesh in `bytes` (STL, COLLADA or OBJ, told by `file`'s
+/// extension) scaled by `scale`, all sub-meshes merged. Refuses meshes with
+/// no triangles, non-finite vertices or faces naming missing vertices.
+pub fn triangle_mesh(
+    bytes: &[u8],
+    file: &std::path::Path,
+    scale: &Vector3<f64>,
+) -> Result<SharedShape, String> {
+    let fail = |what: String| format!("mesh {}: {what}", file.display());
+    // mesh-loader 0.1.13 indexes out of bounds on some malformed COLLADA
+    // files (found by fuzzing): its panic becomes this file's error.
+    let loaded =
+        std::panic::catch_unwind(|| mesh_loader::Loader::default().load_from_slice(bytes, file))
+            .map_err(|panic| {
+                let why = panic
+                    .downcast_ref::<String>()
+                    .map(String::as_str)
+                    .or_else(|| panic.downcast_ref::<&str>().copied())
+                    .unwrap_or("no message");
+                fail(format!("the mesh reader failed on it ({why})"))
+            })?;
+    let scene = loaded.map_err(|e| fail(format!("cannot read: {e}")))?;
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    for (m, mesh) in scene.meshes.iter().enumerate() {
+        let base = vertices.len() as u32;
+        if let Some(v) = mesh
+            .vertices
+            .iter()
+            .find(|v| !v.iter().all(|x| x.is_finite()))
+        {
+            return Err(fail(format!("sub-mesh {m} has a non-finite vertex {v:?}")));
+        }
+        let count = mesh.vertices.len() as u32;
+        if let Some(f) = mesh.faces.iter().find(|f| f.iter().any(|&i| i >= count)) {
+            return Err(fail(format!(
+                "sub-mesh {m}: face {f:?} names a vertex beyond its {count}"
+            )));
+        }
+        vertices.extend(mesh.vertices.iter().map(|v| {
+            parry3d::math::Vector::new(
+                v[0] * scale.x as f32,
+                v[1] * scale.y as f32,
+                v[2] * scale.z as f32,
+            )
+        }));
+        triangles.extend(
+            mesh.faces
+                .iter()
+                .map(|f| [f[0] + base, f[1] + base, f[2] + base]),
+        );
+    }
+    if triangles.is_empty() {
+        return Err(fail("no triangles".to_owned()));
+    }
+    SharedShape::trimesh(vertices, triangles)
+        .map_err(|e| fail(format!("not a valid triangle mesh: {e:?}")))
+}
+
 /// A parry shape for a Gantry shape; cylinders and capsules are along z.
+/// With `hulls`, every mesh becomes its convex hull.
 fn parry_shape(
     shape: &Shape,
     meshes: &mut MeshCache,
+    hulls: bool,
 ) -> Result<(SharedShape, Isometry3<f64>), String> {
     // parry's cylinders run along y: turn them onto z.
     let y_to_z = Isometry3::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
@@ -136,7 +186,14 @@ fn parry_shape(
             SharedShape::capsule_z(*half_length as f32, *radius as f32),
             Isometry3::identity(),
         ),
-        Shape::Mesh { file, scale } => (meshes.mesh(file, scale)?, Isometry3::identity()),
+        Shape::Mesh {
+            file,
+            scale,
+            convex_hull,
+        } => (
+            meshes.mesh(file, scale, *convex_hull || hulls)?,
+            Isometry3::identity(),
+        ),
     })
 }
 
@@ -155,9 +212,14 @@ fn obstacle_shape(spec: &ShapeSpec) -> Shape {
             radius: *radius,
             half_length: length / 2.0,
         },
-        ShapeSpec::Mesh { file, scale } => Shape::Mesh {
+        ShapeSpec::Mesh {
+            file,
+            scale,
+            convex_hull,
+        } => Shape::Mesh {
             file: file.into(),
             scale: Vector3::from(*scale),
+            convex_hull: *convex_hull,
         },
     }
 }
@@ -168,6 +230,61 @@ pub struct RobotCollision {
     links: Vec<(usize, String, Placed)>,
     /// Pairs of indices into `links` tested for self-collision.
     self_pairs: Vec<(usize, usize)>,
+    /// World pose and AABB of every link shape at the last check, kept so
+    /// that checks do not allocate.
+    placed: RefCell<Snapshot>,
+}
+
+/// One colliding pair, as indices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Contact {
+    /// Link shape `i` touches obstacle `k`.
+    Obstacle(usize, usize),
+    /// Link shapes `i` and `j` touch.
+    SelfPair(usize, usize),
+}
+
+/// Whether two placed shapes touch: world AABBs first, then a mesh's BVH
+/// against a convex shape, or parry's test for other pairs.
+fn touching(
+    a: &(parry3d::math::Pose, Aabb),
+    shape_a: &SharedShape,
+    b: &(parry3d::math::Pose, Aabb),
+    shape_b: &SharedShape,
+) -> bool {
+    if !a.1.intersects(&b.1) {
+        return false;
+    }
+    match (shape_a.as_trimesh(), shape_b.as_trimesh()) {
+        (Some(m), None) if shape_b.is_convex() => mesh::intersects(m, &a.0, shape_b.as_ref(), &b.0),
+        (None, Some(m)) if shape_a.is_convex() => mesh::intersects(m, &b.0, shape_a.as_ref(), &a.0),
+        _ => query::intersection_test(&a.0, shape_a.as_ref(), &b.0, shape_b.as_ref())
+            .is_ok_and(|r| r.intersecting),
+    }
+}
+
+/// The closest points of two placed shapes nearer than `max_distance`
+/// (a mesh against a convex shape by branch and bound on its BVH).
+fn nearest(
+    a: &parry3d::math::Pose,
+    shape_a: &SharedShape,
+    b: &parry3d::math::Pose,
+    shape_b: &SharedShape,
+    max_distance: f32,
+) -> ClosestPoints {
+    match (shape_a.as_trimesh(), shape_b.as_trimesh()) {
+        (Some(m), None) if shape_b.is_convex() => {
+            mesh::closest_points(m, a, shape_b.as_ref(), b, max_distance)
+        }
+        (None, Some(m)) if shape_a.is_convex() => {
+            match mesh::closest_points(m, b, shape_a.as_ref(), a, max_distance) {
+                ClosestPoints::WithinMargin(pb, pa) => ClosestPoints::WithinMargin(pa, pb),
+                other => other,
+            }
+        }
+        _ => query::closest_points(a, shape_a.as_ref(), b, shape_b.as_ref(), max_distance)
+            .unwrap_or(ClosestPoints::Disjoint),
+    }
 }
 
 /// The scene's collidable obstacles.
@@ -194,7 +311,7 @@ impl Obstacles {
     pub fn from_scene(scene: &Scene, meshes: &mut MeshCache) -> Result<Self, String> {
         let mut items = Vec::new();
         for o in scene.obstacles.iter().filter(|o| o.collidable) {
-            let (shape, local) = parry_shape(&obstacle_shape(&o.shape), meshes)
+            let (shape, local) = parry_shape(&obstacle_shape(&o.shape), meshes, false)
                 .map_err(|e| format!("obstacle `{}`: {e}", o.name))?;
             items.push((o.name.clone(), Placed::new(local, shape), o.motion.clone()));
         }
@@ -234,18 +351,27 @@ impl Obstacles {
 }
 
 impl RobotCollision {
-    /// The collision shapes of `model` (meshes loaded through `meshes`).
-    pub fn new(model: &RobotModel, meshes: &mut MeshCache) -> Result<Self, String> {
+    /// The collision shapes of `model` (meshes loaded through `meshes`),
+    /// with the scene's collision settings for it.
+    pub fn new(
+        model: &RobotModel,
+        options: &CollisionOptions,
+        meshes: &mut MeshCache,
+    ) -> Result<Self, String> {
         let mut links = Vec::new();
         for (b, body) in model.bodies.iter().enumerate() {
+            if options.disabled || options.ignored_links.contains(&body.name) {
+                continue;
+            }
             for geometry in &body.collisions {
-                let (shape, fix) = parry_shape(&geometry.shape, meshes).map_err(|e| {
-                    format!(
-                        "{}: <link name=\"{}\"> <collision>: {e}",
-                        model.file.display(),
-                        body.name
-                    )
-                })?;
+                let (shape, fix) = parry_shape(&geometry.shape, meshes, options.convex_hulls)
+                    .map_err(|e| {
+                        format!(
+                            "{}: <link name=\"{}\"> <collision>: {e}",
+                            model.file.display(),
+                            body.name
+                        )
+                    })?;
                 links.push((
                     b,
                     body.name.clone(),
@@ -256,26 +382,77 @@ impl RobotCollision {
         let adjacent = |a: usize, b: usize| {
             a == b || model.link_parent(a) == Some(b) || model.link_parent(b) == Some(a)
         };
+        let ignored = |a: &str, b: &str| {
+            options
+                .ignored_pairs
+                .iter()
+                .any(|[x, y]| (x == a && y == b) || (x == b && y == a))
+        };
         let mut self_pairs = Vec::new();
         for i in 0..links.len() {
             for j in i + 1..links.len() {
-                if !adjacent(links[i].0, links[j].0) {
+                if !adjacent(links[i].0, links[j].0) && !ignored(&links[i].1, &links[j].1) {
                     self_pairs.push((i, j));
                 }
             }
         }
-        Ok(RobotCollision { links, self_pairs })
+        let placed = RefCell::new(Vec::with_capacity(links.len()));
+        Ok(RobotCollision {
+            links,
+            self_pairs,
+            placed,
+        })
     }
 
-    /// World pose and AABB of every link shape (after `ws.forward`).
-    fn placed(&self, ws: &Workspace) -> Snapshot {
-        self.links
-            .iter()
-            .map(|(body, _, placed)| {
-                let pose = convert::frame(&(ws.frames[*body] * placed.local_frame));
-                (pose, placed.shape.compute_aabb(&pose))
-            })
-            .collect()
+    /// World pose and AABB of every link shape (after `ws.forward`), in the
+    /// kept buffer.
+    fn place(&self, ws: &Workspace) -> RefMut<'_, Snapshot> {
+        let mut placed = self.placed.borrow_mut();
+        placed.clear();
+        placed.extend(self.links.iter().map(|(body, _, shape)| {
+            let pose = convert::frame(&(ws.frames[*body] * shape.local_frame));
+            (pose, shape.shape.compute_aabb(&pose))
+        }));
+        placed
+    }
+
+    /// Calls `visit` on each colliding pair at the last `ws.forward` and
+    /// time `t`, obstacles first, until it returns false.
+    fn contacts(
+        &self,
+        ws: &Workspace,
+        obstacles: &Obstacles,
+        t: f64,
+        mut visit: impl FnMut(Contact) -> bool,
+    ) {
+        let links = self.place(ws);
+        let others = obstacles.at(t);
+        for (i, (_, _, placed)) in self.links.iter().enumerate() {
+            for (k, (_, o_placed, _)) in obstacles.items.iter().enumerate() {
+                if touching(&links[i], &placed.shape, &others[k], &o_placed.shape)
+                    && !visit(Contact::Obstacle(i, k))
+                {
+                    return;
+                }
+            }
+        }
+        for &(i, j) in &self.self_pairs {
+            let (a, b) = (&self.links[i].2.shape, &self.links[j].2.shape);
+            if touching(&links[i], a, &links[j], b) && !visit(Contact::SelfPair(i, j)) {
+                return;
+            }
+        }
+    }
+
+    /// Whether anything touches at the last `ws.forward` and time `t` (the
+    /// planners' check: stops at the first contact, allocates nothing).
+    pub fn in_collision(&self, ws: &Workspace, obstacles: &Obstacles, t: f64) -> bool {
+        let mut hit = false;
+        self.contacts(ws, obstacles, t, |_| {
+            hit = true;
+            false
+        });
+        hit
     }
 
     /// The colliding pairs at the configuration of the last `ws.forward`
@@ -288,47 +465,21 @@ impl RobotCollision {
         t: f64,
         first_only: bool,
     ) -> Vec<(String, String)> {
-        let links = self.placed(ws);
-        let others = obstacles.at(t);
         let mut pairs = Vec::new();
-        let hit = |a: &(parry3d::math::Pose, Aabb),
-                   sa: &SharedShape,
-                   b: &(parry3d::math::Pose, Aabb),
-                   sb: &SharedShape| {
-            a.1.intersects(&b.1)
-                && query::intersection_test(&a.0, sa.as_ref(), &b.0, sb.as_ref())
-                    .is_ok_and(|r| r.intersecting)
-        };
-        for (i, (_, name, placed)) in self.links.iter().enumerate() {
-            for (k, (obstacle, o_placed, _)) in obstacles.items.iter().enumerate() {
-                if hit(&links[i], &placed.shape, &others[k], &o_placed.shape) {
-                    pairs.push((name.clone(), obstacle.clone()));
-                    if first_only {
-                        return pairs;
-                    }
-                }
-            }
-        }
-        for &(i, j) in &self.self_pairs {
-            if hit(
-                &links[i],
-                &self.links[i].2.shape,
-                &links[j],
-                &self.links[j].2.shape,
-            ) {
-                pairs.push((self.links[i].1.clone(), self.links[j].1.clone()));
-                if first_only {
-                    return pairs;
-                }
-            }
-        }
+        self.contacts(ws, obstacles, t, |contact| {
+            pairs.push(match contact {
+                Contact::Obstacle(i, k) => (self.links[i].1.clone(), obstacles.items[k].0.clone()),
+                Contact::SelfPair(i, j) => (self.links[i].1.clone(), self.links[j].1.clone()),
+            });
+            !first_only
+        });
         pairs
     }
 
     /// The closest (link, obstacle) pair at the last `ws.forward` and time
     /// `t`, or `None` without obstacles or link shapes.
     pub fn min_distance(&self, ws: &Workspace, obstacles: &Obstacles, t: f64) -> Option<Proximity> {
-        let links = self.placed(ws);
+        let links = self.place(ws);
         let others = obstacles.at(t);
         // Cheapest bound first: visit pairs by the distance between their
         // world AABBs, and stop once that bound exceeds the best distance.
@@ -349,15 +500,9 @@ impl RobotCollision {
             let (obstacle, o_placed) = (&obstacles.items[k].0, &obstacles.items[k].1);
             let bound = best.as_ref().map_or(f32::MAX, |b| b.distance as f32);
             let ((pa, _), (pb, _)) = (&links[i], &others[k]);
-            let found = query::closest_points(
-                pa,
-                placed.shape.as_ref(),
-                pb,
-                o_placed.shape.as_ref(),
-                bound,
-            );
+            let found = nearest(pa, &placed.shape, pb, &o_placed.shape, bound);
             let (distance, points) = match found {
-                Ok(ClosestPoints::Intersecting) => {
+                ClosestPoints::Intersecting => {
                     // Touching or overlapping: the deepest contact points.
                     match query::contact(
                         pa,
@@ -382,7 +527,7 @@ impl RobotCollision {
                         ),
                     }
                 }
-                Ok(ClosestPoints::WithinMargin(a, b)) => {
+                ClosestPoints::WithinMargin(a, b) => {
                     let (a, b) = (convert::from_vector(a), convert::from_vector(b));
                     ((a - b).norm(), (a, b))
                 }

@@ -1,6 +1,6 @@
 //! Collision verdicts and distances against hand-computed geometry.
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Vector3};
 
 use super::{MeshCache, Obstacles, RobotCollision};
 use crate::kinematics::Workspace;
@@ -30,7 +30,7 @@ fn setup(obstacles: &str) -> (RobotModel, RobotCollision, Obstacles) {
     let scene = parse_scene(&dir.join("scene.toml"), &text).unwrap();
     let mut meshes = MeshCache::default();
     let model = scene.robots[0].model.clone();
-    let robot = RobotCollision::new(&model, &mut meshes).unwrap();
+    let robot = RobotCollision::new(&model, &scene.robots[0].collision, &mut meshes).unwrap();
     let obstacles = Obstacles::from_scene(&scene, &mut meshes).unwrap();
     (model, robot, obstacles)
 }
@@ -127,5 +127,19 @@ fn self_collision_pairs_skip_parent_and_child_links() {
         robot
             .collisions(&at(&model, &[0.0, 0.0]), &obstacles, 0.0, false)
             .is_empty()
+    );
+}
+
+#[test]
+fn a_collada_file_that_crashed_mesh_loader_is_an_error_naming_the_file() {
+    // Found by `cargo fuzz run mesh`: mesh-loader 0.1.13 indexes out of
+    // bounds on it. The first byte picked the format (1 = COLLADA).
+    let input = include_bytes!("../../fuzz/regressions/collada-index-out-of-bounds.bin");
+    let file = std::path::Path::new("robots/meshes/broken.dae");
+    let error = super::triangle_mesh(&input[1..], file, &Vector3::new(1.0, 1.0, 1.0))
+        .expect_err("refused");
+    assert!(
+        error.starts_with("mesh robots/meshes/broken.dae:"),
+        "{error}"
     );
 }

@@ -86,10 +86,9 @@ impl Checker<'_> {
             .all(|(v, j)| j.limits.lower <= *v && *v <= j.limits.upper);
         inside
             && self.workspace.forward(self.model, &self.base, q).is_ok()
-            && self
+            && !self
                 .collision
-                .collisions(&self.workspace, self.obstacles, self.time, true)
-                .is_empty()
+                .in_collision(&self.workspace, self.obstacles, self.time)
     }
 
     /// Whether the straight joint-space segment a → b is valid at

@@ -109,6 +109,31 @@ pub struct RobotSpec {
     /// `{ type = "screw", pitch = 0.01 }` (m/rad) or `{ type = "spherical" }`.
     #[serde(default)]
     pub joint_types: BTreeMap<String, JointOverride>,
+    /// Whether collision checks consider the robot at all (default true).
+    #[serde(default = "yes")]
+    pub collidable: bool,
+    /// Mesh links collide as `"triangles"` (default) or `"convex_hull"`s.
+    #[serde(default)]
+    pub mesh_collision: MeshCollision,
+    /// Links left out of every collision check, by link name.
+    #[serde(default)]
+    pub ignore_links: Vec<String>,
+    /// Link pairs never checked against each other (parent–child pairs
+    /// never are).
+    #[serde(default)]
+    pub ignore_pairs: Vec<[String; 2]>,
+}
+
+/// How mesh collision geometry is used.
+#[derive(Debug, Deserialize, Clone, Copy, Default, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum MeshCollision {
+    /// The triangles themselves, in a BVH: exact.
+    #[default]
+    Triangles,
+    /// The convex hull of the vertices: faster, and larger than the mesh
+    /// where it is concave.
+    ConvexHull,
 }
 
 /// `[[controller]]`: one plugin instance and the robots it controls.
@@ -167,6 +192,9 @@ pub enum ShapeSpec {
         /// Scale per axis.
         #[serde(default = "unit_scale")]
         scale: [f64; 3],
+        /// Collide as the mesh's convex hull instead of its triangles.
+        #[serde(default)]
+        convex_hull: bool,
     },
 }
 

@@ -51,6 +51,8 @@ pub enum Shape {
         file: PathBuf,
         /// Scale per axis.
         scale: Vector3<f64>,
+        /// Collide as the convex hull of its vertices.
+        convex_hull: bool,
     },
 }
 
@@ -187,6 +189,7 @@ pub fn link_geometry(
             Shape::Mesh {
                 file,
                 scale: Vector3::from(scale),
+                convex_hull: false,
             }
         }
         other => {

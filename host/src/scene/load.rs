@@ -9,8 +9,8 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use toml::Spanned;
 
 use super::format::{
-    InterpolationSpec, ObstacleSpec, PathSpec, PlacementSpec, RobotSpec, SceneFile, ShapeSpec,
-    TrajectorySpec,
+    InterpolationSpec, MeshCollision, ObstacleSpec, PathSpec, PlacementSpec, RobotSpec, SceneFile,
+    ShapeSpec, TrajectorySpec,
 };
 use super::geometry::PackagePath;
 use super::urdf::{ModelOptions, RobotModel};
@@ -102,6 +102,21 @@ pub struct SceneRobot {
     pub base: Isometry3<f64>,
     /// Initial joint positions, in model joint order.
     pub initial: Vec<f64>,
+    /// How its links collide.
+    pub collision: CollisionOptions,
+}
+
+/// How a robot's links collide (its scene entry's collision settings).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CollisionOptions {
+    /// False: no collision check considers the robot.
+    pub disabled: bool,
+    /// Mesh links collide as their convex hulls.
+    pub convex_hulls: bool,
+    /// Links left out of every check.
+    pub ignored_links: Vec<String>,
+    /// Link pairs never checked against each other.
+    pub ignored_pairs: Vec<[String; 2]>,
 }
 
 /// A plugin instance the scene asks for.
@@ -418,11 +433,27 @@ impl Ctx<'_> {
             }
             initial[index] = q;
         }
+        let links = r.ignore_links.iter().chain(r.ignore_pairs.iter().flatten());
+        if let Some(unknown) = links.clone().find(|l| model.body_index(l).is_none()) {
+            return Err(self.error(
+                spec.span(),
+                format!(
+                    "robot `{}` has no link `{unknown}` (in `ignore_links` or `ignore_pairs`)",
+                    r.name.get_ref()
+                ),
+            ));
+        }
         Ok(SceneRobot {
             name: r.name.get_ref().clone(),
             model,
             base,
             initial,
+            collision: CollisionOptions {
+                disabled: !r.collidable,
+                convex_hulls: r.mesh_collision == MeshCollision::ConvexHull,
+                ignored_links: r.ignore_links.clone(),
+                ignored_pairs: r.ignore_pairs.clone(),
+            },
         })
     }
 
@@ -434,7 +465,11 @@ impl Ctx<'_> {
             ShapeSpec::Cylinder { radius, length } | ShapeSpec::Capsule { radius, length } => {
                 ok(&[*radius, *length])
             }
-            ShapeSpec::Mesh { file, scale } => {
+            ShapeSpec::Mesh {
+                file,
+                scale,
+                convex_hull,
+            } => {
                 let resolved = self.resolve(file);
                 if !resolved.is_file() {
                     return Err(self.error(
@@ -448,6 +483,7 @@ impl Ctx<'_> {
                 return Ok(ShapeSpec::Mesh {
                     file: resolved.to_string_lossy().into_owned(),
                     scale: *scale,
+                    convex_hull: *convex_hull,
                 });
             }
         };

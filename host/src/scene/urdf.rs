@@ -207,6 +207,21 @@ impl RobotModel {
             message,
         };
         let text = std::fs::read_to_string(file).map_err(|e| fail(format!("cannot read: {e}")))?;
+        Self::parse(&text, file, packages, options)
+    }
+
+    /// Reads URDF text as if from `file` (for relative mesh URIs and error
+    /// messages).
+    pub fn parse(
+        text: &str,
+        file: &Path,
+        packages: &PackagePath,
+        options: &ModelOptions,
+    ) -> Result<Self, UrdfError> {
+        let fail = |message: String| UrdfError {
+            file: file.to_path_buf(),
+            message,
+        };
         // urdfdom (ROS) accepts `<texture/>` without a file name and some
         // published models have them; urdf-rs does not. They carry nothing.
         let text = text.replace("<texture />", "").replace("<texture/>", "");
