@@ -5,8 +5,10 @@
 //!   Pinocchio on every loadable robot (66), with a fixed and with a
 //!   floating base: FK, Jacobians, CoM, RNEA and CRBA, to 1e-9;
 //! - `tests/reference/coal_collision_reference.py` compares collision
-//!   verdicts against a box with coal (hpp-fcl) on 6 robots with mesh
-//!   collision geometry, on thousands of random configurations.
+//!   verdicts against a box, minimum distances to it and self-collision
+//!   pairs with coal (hpp-fcl) on 6 published robots with mesh collision
+//!   geometry and Gantry's 15k-triangle LWR4, on thousands of random
+//!   configurations.
 //!
 //! They need Python with `pin` and `example-robot-data` (`.ci/run` installs
 //! them). Without them each test says so and passes, unless

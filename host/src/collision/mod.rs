@@ -7,6 +7,7 @@
 //! the scene's choice, their convex hulls.
 
 mod convert;
+pub mod gjk;
 pub mod mesh;
 #[cfg(test)]
 mod tests;
@@ -256,10 +257,10 @@ fn touching(
         return false;
     }
     match (shape_a.as_trimesh(), shape_b.as_trimesh()) {
+        (Some(ma), Some(mb)) => mesh::meshes_intersect(ma, &a.0, mb, &b.0),
         (Some(m), None) if shape_b.is_convex() => mesh::intersects(m, &a.0, shape_b.as_ref(), &b.0),
         (None, Some(m)) if shape_a.is_convex() => mesh::intersects(m, &b.0, shape_a.as_ref(), &a.0),
-        _ => query::intersection_test(&a.0, shape_a.as_ref(), &b.0, shape_b.as_ref())
-            .is_ok_and(|r| r.intersecting),
+        _ => mesh::convex_intersect(&a.0, shape_a.as_ref(), &b.0, shape_b.as_ref()),
     }
 }
 
@@ -282,8 +283,7 @@ fn nearest(
                 other => other,
             }
         }
-        _ => query::closest_points(a, shape_a.as_ref(), b, shape_b.as_ref(), max_distance)
-            .unwrap_or(ClosestPoints::Disjoint),
+        _ => mesh::convex_closest_points(a, shape_a.as_ref(), b, shape_b.as_ref(), max_distance),
     }
 }
 

@@ -136,10 +136,215 @@ fn a_collada_file_that_crashed_mesh_loader_is_an_error_naming_the_file() {
     // bounds on it. The first byte picked the format (1 = COLLADA).
     let input = include_bytes!("../../fuzz/regressions/collada-index-out-of-bounds.bin");
     let file = std::path::Path::new("robots/meshes/broken.dae");
-    let error = super::triangle_mesh(&input[1..], file, &Vector3::new(1.0, 1.0, 1.0))
-        .expect_err("refused");
+    let error =
+        super::triangle_mesh(&input[1..], file, &Vector3::new(1.0, 1.0, 1.0)).expect_err("refused");
     assert!(
         error.starts_with("mesh robots/meshes/broken.dae:"),
         "{error}"
     );
+}
+
+fn fixture(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenes/robots/meshes/fixtures")
+        .join(name)
+}
+
+#[test]
+fn mesh_fixtures_load_alike_in_every_format() {
+    let mut meshes = MeshCache::default();
+    for name in ["cube.stl", "cube_ascii.stl", "cube.obj", "cube.dae"] {
+        let shape = meshes
+            .mesh(&fixture(name), &Vector3::new(2.0, 1.0, 0.5), false)
+            .unwrap();
+        let mesh = shape.as_trimesh().expect("a triangle mesh");
+        assert_eq!(mesh.indices().len(), 12, "{name}");
+        let aabb = mesh.local_aabb();
+        assert_eq!(
+            (aabb.mins.to_array(), aabb.maxs.to_array()),
+            ([0.0; 3], [2.0, 1.0, 0.5]),
+            "{name}: scaled by (2, 1, 0.5)"
+        );
+    }
+}
+
+#[test]
+fn a_mesh_and_a_rotated_box_touch_only_where_the_geometry_says() {
+    use parry3d::math::{Pose, Rotation, Vector};
+    use parry3d::query::ClosestPoints;
+    use parry3d::shape::Cuboid;
+    let mut meshes = MeshCache::default();
+    let cube = meshes
+        .mesh(&fixture("cube.stl"), &Vector3::new(1.0, 1.0, 1.0), false)
+        .unwrap();
+    let mesh = cube.as_trimesh().unwrap();
+    // A bar turned 45° about z, pointing at the cube's vertical edge at
+    // x = y = 1 from (1.2, 1.2): its end is 0.2√2 − a from the edge. Its
+    // axis-aligned bound overlaps the cube either way.
+    let pose = Pose::from_parts(
+        Vector::new(1.2, 1.2, 0.5),
+        Rotation::from_rotation_z(std::f32::consts::FRAC_PI_4),
+    );
+    for (a, expected) in [(0.25_f32, 0.2 * 2f32.sqrt() - 0.25), (0.3, 0.0)] {
+        let bar = Cuboid::new(Vector::new(a, 0.05, 0.05));
+        let touching = super::mesh::intersects(mesh, &Pose::IDENTITY, &bar, &pose);
+        assert_eq!(touching, expected == 0.0, "half length {a}");
+        match super::mesh::closest_points(mesh, &Pose::IDENTITY, &bar, &pose, 1.0) {
+            ClosestPoints::WithinMargin(p, q) => {
+                assert!((p.distance(q) - expected).abs() < 1e-5, "{a}: {p} {q}");
+                assert!(
+                    (p - Vector::new(1.0, 1.0, p.z)).length() < 1e-5,
+                    "on the edge: {p}"
+                );
+            }
+            ClosestPoints::Intersecting => assert_eq!(expected, 0.0),
+            ClosestPoints::Disjoint => panic!("within 1 m"),
+        }
+    }
+}
+
+#[test]
+fn ignored_links_and_robots_that_do_not_collide_are_left_out() {
+    // The wall's face at x = 1.5 and the hand box reaching x = q + 0.55.
+    let touching_hand = [1.0, 0.0];
+    let (model, robot, obstacles) = setup(WALL);
+    assert!(robot.in_collision(&at(&model, &touching_hand), &obstacles, 0.0));
+    for settings in ["ignore_links = [\"hand\"]", "collidable = false"] {
+        let text = format!("{settings}\n{WALL}");
+        let (model, robot, obstacles) = setup(&text);
+        assert!(
+            !robot.in_collision(&at(&model, &touching_hand), &obstacles, 0.0),
+            "{settings}"
+        );
+    }
+}
+
+#[test]
+fn a_convex_hull_is_never_farther_than_its_mesh() {
+    // The LWR4 mesh links ripple by 3 % of their 0.06 m radius: their hulls
+    // are up to ~2 mm larger, never smaller.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
+    let scene = crate::scene::load_scene(&root.join("planning/lwr_window.toml")).unwrap();
+    let model = RobotModel::from_file(&root.join("robots/lwr4_mesh.urdf")).unwrap();
+    let mut meshes = MeshCache::default();
+    let obstacles = Obstacles::from_scene(&scene, &mut meshes).unwrap();
+    let hulls = crate::scene::CollisionOptions {
+        convex_hulls: true,
+        ..Default::default()
+    };
+    let exact = RobotCollision::new(&model, &Default::default(), &mut meshes).unwrap();
+    let hull = RobotCollision::new(&model, &hulls, &mut meshes).unwrap();
+    let mut rng = crate::rng::SplitMix64::new(3);
+    let mut compared = 0;
+    for _ in 0..40 {
+        let q: Vec<f64> = (0..7).map(|_| rng.range(-1.5, 1.5)).collect();
+        let ws = at(&model, &q);
+        let (Some(e), Some(h)) = (
+            exact.min_distance(&ws, &obstacles, 0.0),
+            hull.min_distance(&ws, &obstacles, 0.0),
+        ) else {
+            continue;
+        };
+        // GJK on the hulls stops within ~1e-3 of the distance (f32).
+        assert!(h.distance <= e.distance * 1.001, "{q:?}: {h:?} vs {e:?}");
+        assert!(e.distance - h.distance < 0.0025, "{q:?}: {h:?} vs {e:?}");
+        compared += 1;
+    }
+    assert!(compared > 30);
+}
+
+#[test]
+fn parry_triangle_cuboid_closest_points_are_not_trusted() {
+    // parry 0.31's `closest_points` on this triangle (a face of the unit
+    // cube) and the 45° bar of the test above returns a pair 0.45 m apart
+    // although `distance` says 0.0328 m; Gantry's GJK route gives the pair.
+    use parry3d::math::{Pose, Rotation, Vector};
+    use parry3d::query::{self, ClosestPoints};
+    use parry3d::shape::{Cuboid, Triangle};
+    let triangle = Triangle::new(
+        Vector::new(1.0, 1.0, 0.0),
+        Vector::new(0.0, 1.0, 1.0),
+        Vector::new(1.0, 1.0, 1.0),
+    );
+    let pose = Pose::from_parts(
+        Vector::new(1.2, 1.2, 0.5),
+        Rotation::from_rotation_z(std::f32::consts::FRAC_PI_4),
+    );
+    let bar = Cuboid::new(Vector::new(0.25, 0.05, 0.05));
+    let exact = 0.2 * 2f32.sqrt() - 0.25;
+    let reached = |found| match found {
+        ClosestPoints::WithinMargin(p, q) => p.distance(q),
+        other => panic!("{other:?}"),
+    };
+    let stock = query::closest_points(&Pose::IDENTITY, &triangle, &pose, &bar, 1.0).unwrap();
+    assert!(reached(stock) > 0.4, "parry fixed? then drop the GJK route");
+    let ours = super::mesh::convex_closest_points(&Pose::IDENTITY, &triangle, &pose, &bar, 1.0);
+    assert!((reached(ours) - exact).abs() < 1e-5);
+}
+
+#[test]
+fn thin_triangles_five_millimetres_apart_do_not_touch() {
+    // Two triangles of the Panda's link1 and link6 meshes (example-robot-
+    // data, link1's frame) at a configuration coal measures 3.3 mm apart:
+    // parry 0.31's `intersection_test` (GJK) said they intersect, its
+    // `distance` says 4.75 mm.
+    use parry3d::math::{Pose, Vector};
+    use parry3d::shape::Triangle;
+    let a = Triangle::new(
+        Vector::new(-0.053404752, 0.013622073, -0.11847576),
+        Vector::new(-0.054942023, 0.004025678, -0.19200045),
+        Vector::new(-0.05476839, -0.00060218846, 0.007516771),
+    );
+    let b = Triangle::new(
+        Vector::new(-0.053761166, -0.00054261275, -0.19537273),
+        Vector::new(-0.048294462, 0.012960378, -0.19888486),
+        Vector::new(-0.071166635, 0.008161871, -0.19404952),
+    );
+    let distance = parry3d::query::distance(&Pose::IDENTITY, &a, &Pose::IDENTITY, &b).unwrap();
+    assert!(distance.distance > 0.004);
+    let points = |t: &Triangle| [t.a, t.b, t.c].map(|v| Vector3::new(v.x, v.y, v.z).cast::<f64>());
+    assert!(!super::mesh::triangles_intersect(points(&a), points(&b)));
+    // Moved onto each other they do touch, also when coplanar.
+    let shifted = points(&b).map(|p| p + Vector3::new(0.0, 0.0, 0.01));
+    assert!(super::mesh::triangles_intersect(points(&a), shifted));
+    let flat = |x: f64| {
+        [
+            Vector3::new(x, 0.0, 0.0),
+            Vector3::new(x + 1.0, 0.0, 0.0),
+            Vector3::new(x, 1.0, 0.0),
+        ]
+    };
+    assert!(super::mesh::triangles_intersect(flat(0.0), flat(0.5)));
+    assert!(!super::mesh::triangles_intersect(flat(0.0), flat(1.01)));
+}
+#[test]
+fn a_triangle_near_a_cylinder_is_not_touching_it() {
+    // A triangle of the Talos arm_6 collision mesh and the wrist F/T
+    // cylinder (example-robot-data) at a configuration coal measures 4.1 mm
+    // apart; a dense sampling of the triangle gives 4.637 mm to the solid
+    // cylinder. parry 0.31's GJK said they intersect (in the mesh's frame).
+    use parry3d::math::{Pose, Rotation, Vector};
+    use parry3d::shape::{Cylinder, Triangle};
+    let triangle = Triangle::new(
+        Vector::new(0.016197938, 0.5490647, -0.31565365),
+        Vector::new(0.017346218, 0.54656404, -0.31250066),
+        Vector::new(0.023409918, 0.535901, -0.32627714),
+    );
+    let cylinder = Cylinder::new(0.00785, 0.0225);
+    let pose = Pose::from_parts(
+        Vector::new(0.02470589, 0.56085664, -0.32323575),
+        Rotation::from_xyzw(-0.41753167, 0.002101996, 0.8731498, 0.25153992),
+    );
+    assert!(!super::mesh::convex_intersect(
+        &Pose::IDENTITY,
+        &triangle,
+        &pose,
+        &cylinder
+    ));
+    match super::mesh::convex_closest_points(&Pose::IDENTITY, &triangle, &pose, &cylinder, 1.0) {
+        parry3d::query::ClosestPoints::WithinMargin(p, q) => {
+            assert!((p.distance(q) - 0.004637).abs() < 2e-6, "{}", p.distance(q));
+        }
+        other => panic!("{other:?}"),
+    }
 }
