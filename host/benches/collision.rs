@@ -1,7 +1,9 @@
 //! Per-call cost of collision checking on the 7-DOF LWR4 among the four
 //! boxes of `scenes/planning/lwr_window.toml`, over 64 pseudo-random
 //! configurations, with capsule links (`lwr4.urdf`) and with triangle-mesh
-//! links (`lwr4_mesh.urdf`, 15 040 triangles):
+//! links (`lwr4_mesh.urdf`, 15 040 triangles): the full check (obstacles,
+//! then self-collision, stopping at the first contact), the check against
+//! the boxes alone, and the exact minimum distance to the boxes:
 //! `cargo bench -p gantry-host --bench collision`.
 
 use std::hint::black_box;
@@ -47,6 +49,16 @@ fn collision(c: &mut Criterion) {
                     ws.forward(model, &robot.base, black_box(&qs[next()]))
                         .unwrap();
                     black_box(shapes.in_collision(&ws, &obstacles, 0.0));
+                })
+            },
+        );
+        c.bench_function(
+            &format!("lwr4 ({label}) FK + check against the boxes only"),
+            |b| {
+                b.iter(|| {
+                    ws.forward(model, &robot.base, black_box(&qs[next()]))
+                        .unwrap();
+                    black_box(shapes.touches_obstacles(&ws, &obstacles, 0.0));
                 })
             },
         );

@@ -12,39 +12,114 @@
 
 use nalgebra::{Matrix3, Vector3};
 use parry3d::math::{Pose, Vector};
-use parry3d::shape::SupportMap;
+use parry3d::shape::{Shape, SupportMap};
 
-/// A convex shape placed in the world, its support points in f64.
-pub struct Placed<'a> {
-    shape: &'a dyn SupportMap,
-    rotation: Matrix3<f64>,
-    translation: Vector3<f64>,
+/// A convex shape placed in the world, with its support points in f64:
+/// triangles and boxes exactly, other shapes through parry's support map.
+pub enum Convex<'a> {
+    /// A triangle's corners.
+    Triangle([Vector3<f64>; 3]),
+    /// A box: its rotation (axes as columns), centre and half extents.
+    Cuboid {
+        /// Axes as columns.
+        rotation: Matrix3<f64>,
+        /// Centre.
+        translation: Vector3<f64>,
+        /// Half extents along its axes.
+        half: Vector3<f64>,
+    },
+    /// Any other support-mapped shape at a pose.
+    Other {
+        /// The shape.
+        shape: &'a dyn SupportMap,
+        /// Its rotation.
+        rotation: Matrix3<f64>,
+        /// Its position.
+        translation: Vector3<f64>,
+    },
 }
 
-impl<'a> Placed<'a> {
-    /// `shape` at `pose`.
-    pub fn new(shape: &'a dyn SupportMap, pose: &Pose) -> Self {
+/// A parry vector in f64.
+pub fn to_f64(v: Vector) -> Vector3<f64> {
+    Vector3::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
+}
+
+impl<'a> Convex<'a> {
+    /// `shape` at `pose`, if it has a support map.
+    pub fn new(shape: &'a dyn Shape, pose: &Pose) -> Option<Self> {
+        if let Some(t) = shape.as_triangle() {
+            return Some(Convex::Triangle(
+                [t.a, t.b, t.c].map(|v| to_f64(pose.transform_point(v))),
+            ));
+        }
         let m = parry3d::math::Mat3::from_quat(pose.rotation);
-        let column = |c: Vector| Vector3::new(f64::from(c.x), f64::from(c.y), f64::from(c.z));
         let rotation =
-            Matrix3::from_columns(&[column(m.x_axis), column(m.y_axis), column(m.z_axis)]);
-        Placed {
-            shape,
+            Matrix3::from_columns(&[to_f64(m.x_axis), to_f64(m.y_axis), to_f64(m.z_axis)]);
+        let translation = to_f64(pose.translation);
+        if let Some(c) = shape.as_cuboid() {
+            return Some(Convex::Cuboid {
+                rotation,
+                translation,
+                half: to_f64(c.half_extents),
+            });
+        }
+        Some(Convex::Other {
+            shape: shape.as_support_map()?,
             rotation,
-            translation: column(pose.translation),
+            translation,
+        })
+    }
+
+    /// A point inside, to start from.
+    fn centre(&self) -> Vector3<f64> {
+        match self {
+            Convex::Triangle(p) => (p[0] + p[1] + p[2]) / 3.0,
+            Convex::Cuboid { translation, .. } | Convex::Other { translation, .. } => *translation,
         }
     }
 
     /// The shape's farthest point in world direction `direction`.
+    #[inline]
     fn support(&self, direction: &Vector3<f64>) -> Vector3<f64> {
-        let local = self.rotation.tr_mul(direction);
-        let p = self.shape.local_support_point(Vector::new(
-            local.x as f32,
-            local.y as f32,
-            local.z as f32,
-        ));
-        self.rotation * Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z))
-            + self.translation
+        match self {
+            Convex::Triangle(p) => {
+                let d = p.map(|v| v.dot(direction));
+                let i = if d[0] >= d[1] && d[0] >= d[2] {
+                    0
+                } else if d[1] >= d[2] {
+                    1
+                } else {
+                    2
+                };
+                p[i]
+            }
+            Convex::Cuboid {
+                rotation,
+                translation,
+                half,
+            } => {
+                let local = rotation.tr_mul(direction);
+                let corner = Vector3::new(
+                    half.x.copysign(local.x),
+                    half.y.copysign(local.y),
+                    half.z.copysign(local.z),
+                );
+                rotation * corner + translation
+            }
+            Convex::Other {
+                shape,
+                rotation,
+                translation,
+            } => {
+                let local = rotation.tr_mul(direction);
+                let p = shape.local_support_point(Vector::new(
+                    local.x as f32,
+                    local.y as f32,
+                    local.z as f32,
+                ));
+                rotation * to_f64(p) + translation
+            }
+        }
     }
 }
 
@@ -77,8 +152,8 @@ struct Vertex {
 
 /// The separation of `a` and `b`; `Beyond` as soon as they are proved to
 /// be farther apart than `max_distance`.
-pub fn separation(a: &Placed, b: &Placed, max_distance: f64) -> Separation {
-    let start = a.translation - b.translation;
+pub fn separation(a: &Convex, b: &Convex, max_distance: f64) -> Separation {
+    let start = a.centre() - b.centre();
     let direction = if start.norm_squared() > 1e-24 {
         start
     } else {
@@ -131,7 +206,7 @@ pub fn separation(a: &Placed, b: &Placed, max_distance: f64) -> Separation {
 }
 
 /// The Minkowski-difference vertex in direction `direction`.
-fn vertex(a: &Placed, b: &Placed, direction: &Vector3<f64>) -> Vertex {
+fn vertex(a: &Convex, b: &Convex, direction: &Vector3<f64>) -> Vertex {
     let (pa, pb) = (a.support(direction), b.support(&-direction));
     Vertex {
         w: pa - pb,

@@ -10,19 +10,26 @@ use parry3d::bounding_volume::Aabb;
 use parry3d::math::{Mat3, Pose, Vector};
 use parry3d::partitioning::{BvhLeafCost, TraversalAction};
 use parry3d::query::{self, ClosestPoints};
-use parry3d::shape::{Shape, TriMesh, Triangle};
+use parry3d::shape::{Segment, Shape, TriMesh, Triangle};
 
 use super::{aabb_gap, gjk};
 
 /// A convex shape's extent in the mesh frame, for tests against BVH nodes.
 enum Bound {
-    /// An oriented box: centre, axes (columns) and their absolute values,
-    /// half extents.
+    /// An oriented box.
     Oriented {
+        /// Its centre.
         center: Vector,
+        /// Its axes (columns).
         axes: Mat3,
-        abs_axes: Mat3,
+        /// The transposed axes (rows), to project on them.
+        axes_t: Mat3,
+        /// |axes|ᵀ, to project a node's extents on its axes.
+        abs_axes_t: Mat3,
+        /// Its half extents along its axes.
         half: Vector,
+        /// Its radius along the mesh frame's axes, |axes| half.
+        radius: Vector,
     },
     /// Any other convex shape, by its AABB in the mesh frame.
     Aligned(Aabb),
@@ -33,65 +40,147 @@ impl Bound {
         match shape.as_cuboid() {
             Some(cuboid) => {
                 let axes = Mat3::from_quat(pose.rotation);
+                let abs_axes =
+                    Mat3::from_cols(axes.x_axis.abs(), axes.y_axis.abs(), axes.z_axis.abs());
+                let half = cuboid.half_extents;
                 Bound::Oriented {
                     center: pose.translation,
-                    abs_axes: Mat3::from_cols(
-                        axes.x_axis.abs(),
-                        axes.y_axis.abs(),
-                        axes.z_axis.abs(),
-                    ),
                     axes,
-                    half: cuboid.half_extents,
+                    axes_t: axes.transpose(),
+                    abs_axes_t: abs_axes.transpose(),
+                    half,
+                    radius: abs_axes * half,
                 }
             }
             None => Bound::Aligned(shape.compute_aabb(pose)),
         }
     }
 
+    /// A lower bound of the distance between a triangle (corners in the
+    /// mesh frame) and the shape: the largest separation along the box's
+    /// axes, which is the distance itself when the nearest point lies over
+    /// a face. Without a box, 0.
+    fn triangle_gap(&self, corners: &[Vector; 3]) -> f32 {
+        let Bound::Oriented {
+            center, axes, half, ..
+        } = self
+        else {
+            return 0.0;
+        };
+        let mut gap = 0.0_f32;
+        for k in 0..3 {
+            let axis = axes.col(k);
+            let d = corners.map(|c| (c - *center).dot(axis));
+            let (low, high) = (d[0].min(d[1]).min(d[2]), d[0].max(d[1]).max(d[2]));
+            gap = gap.max(low - half[k]).max(-half[k] - high);
+        }
+        gap
+    }
+
     /// A lower bound of the distance between `node` and the shape: the
     /// largest separation along the six face normals of the two boxes (0
     /// when no face normal separates them).
+    #[inline]
     fn gap(&self, node: &Aabb) -> f32 {
         match self {
             Bound::Aligned(aabb) => aabb_gap(aabb, node),
             Bound::Oriented {
                 center,
-                axes,
-                abs_axes,
+                axes_t,
+                abs_axes_t,
                 half,
+                radius,
+                ..
             } => {
                 let extent = node.half_extents();
                 let offset = *center - node.center();
-                // Along the node's axes: the box's projected radius is |A| h.
-                let along_node = offset.abs() - extent - *abs_axes * *half;
-                // Along the box's axes: the node's projected radius is |A|ᵀ e.
-                let along_box =
-                    (axes.transpose() * offset).abs() - *half - abs_axes.transpose() * extent;
+                let along_node = offset.abs() - extent - *radius;
+                let along_box = (*axes_t * offset).abs() - *half - *abs_axes_t * extent;
                 along_node.max(along_box).max_element().max(0.0)
             }
         }
     }
 }
 
-/// Whether `mesh` at `mesh_pose` touches the convex `shape` at `pose`.
-pub fn intersects(mesh: &TriMesh, mesh_pose: &Pose, shape: &dyn Shape, pose: &Pose) -> bool {
+/// The first triangle of `mesh` at `mesh_pose` found touching the convex
+/// `shape` at `pose`, if any.
+pub fn touching_triangle(
+    mesh: &TriMesh,
+    mesh_pose: &Pose,
+    shape: &dyn Shape,
+    pose: &Pose,
+) -> Option<u32> {
     let relative = mesh_pose.inverse() * *pose;
     let bound = Bound::new(shape, &relative);
-    let mut hit = false;
+    let mut hit = None;
     mesh.bvh().traverse(|node| {
         if bound.gap(&node.aabb()) > 0.0 {
             return TraversalAction::Prune;
         }
-        if let Some(i) = node.leaf_data() {
-            let triangle = mesh.triangle(i);
-            if convex_intersect(&Pose::IDENTITY, &triangle, &relative, shape) {
-                hit = true;
-                return TraversalAction::EarlyExit;
-            }
+        if let Some(i) = node.leaf_data()
+            && convex_intersect(&Pose::IDENTITY, &mesh.triangle(i), &relative, shape)
+        {
+            hit = Some(i);
+            return TraversalAction::EarlyExit;
         }
         TraversalAction::Continue
     });
     hit
+}
+
+/// A capsule holding every vertex of a mesh, in the mesh's frame: along
+/// the vertices' principal axis, as short and thin as that axis allows. A
+/// cheap first test before a mesh's BVH: shapes farther from this capsule
+/// than nothing cannot touch the mesh, and the distance to it bounds the
+/// distance to the mesh from below.
+pub fn swept_bound(mesh: &TriMesh) -> (Segment, f32) {
+    let points: Vec<Vector3<f64>> = mesh
+        .vertices()
+        .iter()
+        .map(|v| Vector3::new(f64::from(v.x), f64::from(v.y), f64::from(v.z)))
+        .collect();
+    let n = points.len().max(1) as f64;
+    let centre = points.iter().sum::<Vector3<f64>>() / n;
+    let covariance = points
+        .iter()
+        .map(|p| (p - centre) * (p - centre).transpose())
+        .sum::<nalgebra::Matrix3<f64>>();
+    let eigen = covariance.symmetric_eigen();
+    let axis = eigen
+        .eigenvectors
+        .column(eigen.eigenvalues.imax())
+        .into_owned();
+    let along = |p: &Vector3<f64>| (p - centre).dot(&axis);
+    let radial = |p: &Vector3<f64>| ((p - centre) - axis * along(p)).norm();
+    let radius = points.iter().map(radial).fold(0.0, f64::max);
+    // Each vertex is inside if the segment reaches within √(r² − ρ²) of it.
+    let reach = |p: &Vector3<f64>| (radius * radius - radial(p).powi(2)).max(0.0).sqrt();
+    let start = points
+        .iter()
+        .map(|p| along(p) + reach(p))
+        .fold(f64::INFINITY, f64::min);
+    let end = points
+        .iter()
+        .map(|p| along(p) - reach(p))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let (start, end, radius) = if start <= end {
+        (start, end, radius)
+    } else {
+        // Shorter than it is wide: a ball about the middle.
+        let middle = (start + end) / 2.0;
+        let c = centre + axis * middle;
+        let r = points.iter().map(|p| (p - c).norm()).fold(0.0, f64::max);
+        (middle, middle, r)
+    };
+    let point = |t: f64| {
+        let p = centre + axis * t;
+        Vector::new(p.x as f32, p.y as f32, p.z as f32)
+    };
+    // Rounding to f32 must not leave a vertex outside.
+    (
+        Segment::new(point(start), point(end)),
+        (radius * (1.0 + 1e-6) + 1e-6) as f32,
+    )
 }
 
 /// Whether two triangle meshes touch: a simultaneous traversal of their
@@ -101,20 +190,63 @@ pub fn meshes_intersect(a: &TriMesh, pose_a: &Pose, b: &TriMesh, pose_b: &Pose) 
     let relative = pose_a.inverse() * *pose_b;
     let axes = Mat3::from_quat(relative.rotation);
     let abs_axes = Mat3::from_cols(axes.x_axis.abs(), axes.y_axis.abs(), axes.z_axis.abs());
+    // |R| padded against rounding, as Gottschalk et al. do for OBB trees.
+    let padded = Mat3::from_cols(
+        abs_axes.x_axis + Vector::splat(1e-6),
+        abs_axes.y_axis + Vector::splat(1e-6),
+        abs_axes.z_axis + Vector::splat(1e-6),
+    );
     let mut pairs = a.bvh().leaf_pairs(b.bvh(), |node_a, node_b| {
-        let aabb = node_b.aabb();
-        let bound = Bound::Oriented {
-            center: relative.transform_point(aabb.center()),
-            axes,
-            abs_axes,
-            half: aabb.half_extents(),
-        };
-        bound.gap(&node_a.aabb()) <= 0.0
+        let (box_a, box_b) = (node_a.aabb(), node_b.aabb());
+        boxes_overlap(
+            box_a.half_extents(),
+            relative.transform_point(box_b.center()) - box_a.center(),
+            &axes,
+            &padded,
+            box_b.half_extents(),
+        )
     });
     pairs.any(|(i, j)| {
         let [p, q, r] = triangle_points(&a.triangle(i), &Pose::IDENTITY);
         triangles_intersect([p, q, r], triangle_points(&b.triangle(j), &relative))
     })
+}
+
+/// The 15-axis separating-axis test of two boxes (Gottschalk, Lin and
+/// Manocha 1996): box A axis-aligned with half extents `a`, box B at offset
+/// `t` with axes `r` (columns), `abs_r` = |r| padded, half extents `b`.
+fn boxes_overlap(a: Vector, t: Vector, r: &Mat3, abs_r: &Mat3, b: Vector) -> bool {
+    let col = |m: &Mat3, j: usize| m.col(j);
+    // R[i][j] = component i of B's axis j.
+    let (ra, rb) = (
+        |i: usize, j: usize| col(abs_r, j)[i],
+        |i: usize, j: usize| col(r, j)[i],
+    );
+    for i in 0..3 {
+        let extent = b.x * ra(i, 0) + b.y * ra(i, 1) + b.z * ra(i, 2);
+        if t[i].abs() > a[i] + extent {
+            return false;
+        }
+    }
+    for j in 0..3 {
+        let extent = a.x * ra(0, j) + a.y * ra(1, j) + a.z * ra(2, j);
+        if col(r, j).dot(t).abs() > extent + b[j] {
+            return false;
+        }
+    }
+    for i in 0..3 {
+        let (i1, i2) = ((i + 1) % 3, (i + 2) % 3);
+        for j in 0..3 {
+            let (j1, j2) = ((j + 1) % 3, (j + 2) % 3);
+            let extent_a = a[i1] * ra(i2, j) + a[i2] * ra(i1, j);
+            let extent_b = b[j1] * ra(i, j2) + b[j2] * ra(i, j1);
+            let distance = (t[i2] * rb(i1, j) - t[i1] * rb(i2, j)).abs();
+            if distance > extent_a + extent_b {
+                return false;
+            }
+        }
+    }
+    true
 }
 
 /// A triangle's corners placed by `pose`, in f64.
@@ -183,15 +315,29 @@ pub fn closest_points(
 ) -> ClosestPoints {
     let relative = mesh_pose.inverse() * *pose;
     let bound = Bound::new(shape, &relative);
+    let Some(other) = gjk::Convex::new(shape, &relative) else {
+        return query::closest_points(mesh_pose, mesh, pose, shape, max_distance)
+            .unwrap_or(ClosestPoints::Disjoint);
+    };
     // Branch and bound, nearer child first: a subtree whose bound is no
     // nearer than the best triangle so far cannot hold a nearer one.
     let best = mesh.bvh().find_best(
         max_distance,
         |node, _| bound.gap(&node.aabb()),
         |i, best| {
-            let triangle = mesh.triangle(i);
-            let found = convex_closest_points(&Pose::IDENTITY, &triangle, &relative, shape, best);
-            (!matches!(found, ClosestPoints::Disjoint)).then_some(Candidate(found))
+            let t = mesh.triangle(i);
+            let corners = [t.a, t.b, t.c];
+            if bound.triangle_gap(&corners) >= best {
+                return None;
+            }
+            let triangle = gjk::Convex::Triangle([t.a, t.b, t.c].map(gjk::to_f64));
+            match gjk::separation(&triangle, &other, f64::from(best)) {
+                gjk::Separation::Intersecting => Some(Candidate(ClosestPoints::Intersecting)),
+                gjk::Separation::Apart { distance, a, b } if distance < f64::from(best) => {
+                    Some(Candidate(ClosestPoints::WithinMargin(to_f32(a), to_f32(b))))
+                }
+                _ => None,
+            }
         },
     );
     match best {
@@ -201,6 +347,11 @@ pub fn closest_points(
         Some((_, Candidate(found))) => found,
         None => ClosestPoints::Disjoint,
     }
+}
+
+/// An f64 point in f32.
+fn to_f32(p: Vector3<f64>) -> Vector {
+    Vector::new(p.x as f32, p.y as f32, p.z as f32)
 }
 
 /// A triangle's closest points to the shape, ranked by their distance.
@@ -229,17 +380,14 @@ pub fn convex_closest_points(
     max_distance: f32,
 ) -> ClosestPoints {
     let balls = a.as_ball().is_some() || b.as_ball().is_some();
-    match (a.as_support_map(), b.as_support_map()) {
-        (Some(sa), Some(sb)) if !balls => {
-            let (placed_a, placed_b) = (gjk::Placed::new(sa, pose_a), gjk::Placed::new(sb, pose_b));
-            match gjk::separation(&placed_a, &placed_b, f64::from(max_distance)) {
+    match (gjk::Convex::new(a, pose_a), gjk::Convex::new(b, pose_b)) {
+        (Some(convex_a), Some(convex_b)) if !balls => {
+            match gjk::separation(&convex_a, &convex_b, f64::from(max_distance)) {
                 gjk::Separation::Intersecting => ClosestPoints::Intersecting,
                 gjk::Separation::Apart { distance, a, b }
                     if distance <= f64::from(max_distance) =>
                 {
-                    let point =
-                        |p: nalgebra::Vector3<f64>| Vector::new(p.x as f32, p.y as f32, p.z as f32);
-                    ClosestPoints::WithinMargin(point(a), point(b))
+                    ClosestPoints::WithinMargin(to_f32(a), to_f32(b))
                 }
                 _ => ClosestPoints::Disjoint,
             }
@@ -263,10 +411,9 @@ pub fn convex_intersect(pose_a: &Pose, a: &dyn Shape, pose_b: &Pose, b: &dyn Sha
     if let (Some(ta), Some(tb)) = (a.as_triangle(), b.as_triangle()) {
         return triangles_intersect(triangle_points(ta, pose_a), triangle_points(tb, pose_b));
     }
-    match (a.as_support_map(), b.as_support_map()) {
-        (Some(sa), Some(sb)) if !dedicated => {
-            let (placed_a, placed_b) = (gjk::Placed::new(sa, pose_a), gjk::Placed::new(sb, pose_b));
-            match gjk::separation(&placed_a, &placed_b, 0.0) {
+    match (gjk::Convex::new(a, pose_a), gjk::Convex::new(b, pose_b)) {
+        (Some(convex_a), Some(convex_b)) if !dedicated => {
+            match gjk::separation(&convex_a, &convex_b, 0.0) {
                 gjk::Separation::Intersecting => true,
                 gjk::Separation::Apart { distance, .. } => distance <= 1e-9,
                 gjk::Separation::Beyond => false,

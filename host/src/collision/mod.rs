@@ -19,7 +19,7 @@ use std::path::PathBuf;
 use nalgebra::{Isometry3, Vector3};
 use parry3d::bounding_volume::{Aabb, BoundingVolume};
 use parry3d::query::{self, ClosestPoints};
-use parry3d::shape::SharedShape;
+use parry3d::shape::{Segment, SharedShape};
 
 use crate::kinematics::{Frame, Workspace};
 use crate::scene::format::ShapeSpec;
@@ -34,6 +34,8 @@ struct Placed {
     /// The same offset as a rotation-matrix frame, for link shapes.
     local_frame: Frame,
     shape: SharedShape,
+    /// For a triangle mesh, the capsule (segment, radius) holding it.
+    swept: Option<(Segment, f32)>,
 }
 
 impl Placed {
@@ -42,6 +44,7 @@ impl Placed {
         Placed {
             local,
             local_frame,
+            swept: shape.as_trimesh().map(mesh::swept_bound),
             shape,
         }
     }
@@ -234,6 +237,8 @@ pub struct RobotCollision {
     /// World pose and AABB of every link shape at the last check, kept so
     /// that checks do not allocate.
     placed: RefCell<Snapshot>,
+    /// (AABB gap, link shape, obstacle) pairs of the last distance query.
+    candidates: RefCell<Vec<(f32, usize, usize)>>,
 }
 
 /// One colliding pair, as indices.
@@ -245,21 +250,63 @@ enum Contact {
     SelfPair(usize, usize),
 }
 
-/// Whether two placed shapes touch: world AABBs first, then a mesh's BVH
-/// against a convex shape, or parry's test for other pairs.
+/// A lower bound of the distance between two placed shapes when one of
+/// them is a mesh, from the capsule around each mesh (a convex shape
+/// stands for itself); `f64::INFINITY` once it exceeds `max_distance`.
+fn swept_gap(
+    pose_a: &parry3d::math::Pose,
+    a: &Placed,
+    pose_b: &parry3d::math::Pose,
+    b: &Placed,
+    max_distance: f64,
+) -> Option<f64> {
+    if a.swept.is_none() && b.swept.is_none() {
+        return None;
+    }
+    let ((core_a, ra), (core_b, rb)) = (core(a), core(b));
+    let convex_a = gjk::Convex::new(core_a, pose_a)?;
+    let convex_b = gjk::Convex::new(core_b, pose_b)?;
+    Some(
+        match gjk::separation(&convex_a, &convex_b, max_distance + ra + rb) {
+            gjk::Separation::Intersecting => 0.0,
+            gjk::Separation::Apart { distance, .. } => (distance - ra - rb).max(0.0),
+            gjk::Separation::Beyond => f64::INFINITY,
+        },
+    )
+}
+
+/// The convex core of a placed shape and the radius around it: a mesh's
+/// capsule, or a convex shape itself.
+fn core(p: &Placed) -> (&dyn parry3d::shape::Shape, f64) {
+    match &p.swept {
+        Some((segment, radius)) => (segment, f64::from(*radius)),
+        None => (p.shape.as_ref(), 0.0),
+    }
+}
+
+/// Whether two placed shapes touch: world AABBs first, then the capsules
+/// around meshes, then a mesh's BVH against a convex shape or another
+/// mesh, or the convex test.
 fn touching(
     a: &(parry3d::math::Pose, Aabb),
-    shape_a: &SharedShape,
+    placed_a: &Placed,
     b: &(parry3d::math::Pose, Aabb),
-    shape_b: &SharedShape,
+    placed_b: &Placed,
 ) -> bool {
-    if !a.1.intersects(&b.1) {
+    if !a.1.intersects(&b.1)
+        || swept_gap(&a.0, placed_a, &b.0, placed_b, 0.0).is_some_and(|gap| gap > 0.0)
+    {
         return false;
     }
+    let (shape_a, shape_b) = (&placed_a.shape, &placed_b.shape);
     match (shape_a.as_trimesh(), shape_b.as_trimesh()) {
         (Some(ma), Some(mb)) => mesh::meshes_intersect(ma, &a.0, mb, &b.0),
-        (Some(m), None) if shape_b.is_convex() => mesh::intersects(m, &a.0, shape_b.as_ref(), &b.0),
-        (None, Some(m)) if shape_a.is_convex() => mesh::intersects(m, &b.0, shape_a.as_ref(), &a.0),
+        (Some(m), None) if shape_b.is_convex() => {
+            mesh::touching_triangle(m, &a.0, shape_b.as_ref(), &b.0).is_some()
+        }
+        (None, Some(m)) if shape_a.is_convex() => {
+            mesh::touching_triangle(m, &b.0, shape_a.as_ref(), &a.0).is_some()
+        }
         _ => mesh::convex_intersect(&a.0, shape_a.as_ref(), &b.0, shape_b.as_ref()),
     }
 }
@@ -401,6 +448,7 @@ impl RobotCollision {
             links,
             self_pairs,
             placed,
+            candidates: RefCell::new(Vec::new()),
         })
     }
 
@@ -417,27 +465,29 @@ impl RobotCollision {
     }
 
     /// Calls `visit` on each colliding pair at the last `ws.forward` and
-    /// time `t`, obstacles first, until it returns false.
+    /// time `t`, obstacles first (with `obstacles`), then self-collision
+    /// (with `itself`), until it returns false.
     fn contacts(
         &self,
         ws: &Workspace,
         obstacles: &Obstacles,
         t: f64,
+        itself: bool,
         mut visit: impl FnMut(Contact) -> bool,
     ) {
         let links = self.place(ws);
         let others = obstacles.at(t);
         for (i, (_, _, placed)) in self.links.iter().enumerate() {
             for (k, (_, o_placed, _)) in obstacles.items.iter().enumerate() {
-                if touching(&links[i], &placed.shape, &others[k], &o_placed.shape)
+                if touching(&links[i], placed, &others[k], o_placed)
                     && !visit(Contact::Obstacle(i, k))
                 {
                     return;
                 }
             }
         }
-        for &(i, j) in &self.self_pairs {
-            let (a, b) = (&self.links[i].2.shape, &self.links[j].2.shape);
+        for &(i, j) in self.self_pairs.iter().filter(|_| itself) {
+            let (a, b) = (&self.links[i].2, &self.links[j].2);
             if touching(&links[i], a, &links[j], b) && !visit(Contact::SelfPair(i, j)) {
                 return;
             }
@@ -447,8 +497,18 @@ impl RobotCollision {
     /// Whether anything touches at the last `ws.forward` and time `t` (the
     /// planners' check: stops at the first contact, allocates nothing).
     pub fn in_collision(&self, ws: &Workspace, obstacles: &Obstacles, t: f64) -> bool {
+        self.any_contact(ws, obstacles, t, true)
+    }
+
+    /// Whether a link touches an obstacle at the last `ws.forward` and time
+    /// `t`, self-collision left out (allocates nothing).
+    pub fn touches_obstacles(&self, ws: &Workspace, obstacles: &Obstacles, t: f64) -> bool {
+        self.any_contact(ws, obstacles, t, false)
+    }
+
+    fn any_contact(&self, ws: &Workspace, obstacles: &Obstacles, t: f64, itself: bool) -> bool {
         let mut hit = false;
-        self.contacts(ws, obstacles, t, |_| {
+        self.contacts(ws, obstacles, t, itself, |_| {
             hit = true;
             false
         });
@@ -466,7 +526,7 @@ impl RobotCollision {
         first_only: bool,
     ) -> Vec<(String, String)> {
         let mut pairs = Vec::new();
-        self.contacts(ws, obstacles, t, |contact| {
+        self.contacts(ws, obstacles, t, true, |contact| {
             pairs.push(match contact {
                 Contact::Obstacle(i, k) => (self.links[i].1.clone(), obstacles.items[k].0.clone()),
                 Contact::SelfPair(i, j) => (self.links[i].1.clone(), self.links[j].1.clone()),
@@ -483,8 +543,8 @@ impl RobotCollision {
         let others = obstacles.at(t);
         // Cheapest bound first: visit pairs by the distance between their
         // world AABBs, and stop once that bound exceeds the best distance.
-        let mut candidates: Vec<(f32, usize, usize)> =
-            Vec::with_capacity(links.len() * others.len());
+        let mut candidates = self.candidates.borrow_mut();
+        candidates.clear();
         for (i, (_, a)) in links.iter().enumerate() {
             for (k, (_, b)) in others.iter().enumerate() {
                 candidates.push((aabb_gap(a, b), i, k));
@@ -492,7 +552,7 @@ impl RobotCollision {
         }
         candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
         let mut best: Option<Proximity> = None;
-        for (gap, i, k) in candidates {
+        for &(gap, i, k) in candidates.iter() {
             if best.as_ref().is_some_and(|b| f64::from(gap) >= b.distance) {
                 break;
             }
@@ -500,17 +560,26 @@ impl RobotCollision {
             let (obstacle, o_placed) = (&obstacles.items[k].0, &obstacles.items[k].1);
             let bound = best.as_ref().map_or(f32::MAX, |b| b.distance as f32);
             let ((pa, _), (pb, _)) = (&links[i], &others[k]);
+            // Then the capsule around a mesh, then the mesh.
+            if swept_gap(pa, placed, pb, o_placed, f64::from(bound))
+                .is_some_and(|gap| gap >= f64::from(bound))
+            {
+                continue;
+            }
             let found = nearest(pa, &placed.shape, pb, &o_placed.shape, bound);
             let (distance, points) = match found {
                 ClosestPoints::Intersecting => {
-                    // Touching or overlapping: the deepest contact points.
-                    match query::contact(
-                        pa,
-                        placed.shape.as_ref(),
-                        pb,
-                        o_placed.shape.as_ref(),
-                        0.0,
-                    ) {
+                    // Touching or overlapping: the deepest contact points (of
+                    // a mesh, at the first triangle found touching).
+                    let triangle = placed.shape.as_trimesh().and_then(|m| {
+                        mesh::touching_triangle(m, pa, o_placed.shape.as_ref(), pb)
+                            .map(|t| m.triangle(t))
+                    });
+                    let shape_a: &dyn parry3d::shape::Shape = match &triangle {
+                        Some(t) => t,
+                        None => placed.shape.as_ref(),
+                    };
+                    match query::contact(pa, shape_a, pb, o_placed.shape.as_ref(), 0.0) {
                         Ok(Some(c)) => (
                             0.0,
                             (

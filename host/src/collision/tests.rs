@@ -187,7 +187,7 @@ fn a_mesh_and_a_rotated_box_touch_only_where_the_geometry_says() {
     );
     for (a, expected) in [(0.25_f32, 0.2 * 2f32.sqrt() - 0.25), (0.3, 0.0)] {
         let bar = Cuboid::new(Vector::new(a, 0.05, 0.05));
-        let touching = super::mesh::intersects(mesh, &Pose::IDENTITY, &bar, &pose);
+        let touching = super::mesh::touching_triangle(mesh, &Pose::IDENTITY, &bar, &pose).is_some();
         assert_eq!(touching, expected == 0.0, "half length {a}");
         match super::mesh::closest_points(mesh, &Pose::IDENTITY, &bar, &pose, 1.0) {
             ClosestPoints::WithinMargin(p, q) => {
@@ -346,5 +346,29 @@ fn a_triangle_near_a_cylinder_is_not_touching_it() {
             assert!((p.distance(q) - 0.004637).abs() < 2e-6, "{}", p.distance(q));
         }
         other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn the_capsule_around_a_mesh_holds_every_vertex_and_is_tight() {
+    use parry3d::query::PointQuery;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/robots/meshes");
+    let mut meshes = MeshCache::default();
+    // The lumpy capsule of an LWR4 link: radius 0.06 plus its 3 % ripple.
+    // The unit cube: no wider than the ball through its corners.
+    for (file, widest) in [
+        ("lwr4/link2.stl", 0.06 * 1.03 + 1e-4),
+        ("fixtures/cube.stl", 0.8661),
+    ] {
+        let shape = meshes
+            .mesh(&root.join(file), &Vector3::new(1.0, 1.0, 1.0), false)
+            .unwrap();
+        let mesh = shape.as_trimesh().unwrap();
+        let (segment, r) = super::mesh::swept_bound(mesh);
+        for v in mesh.vertices() {
+            let projected = segment.project_local_point(*v, true).point;
+            assert!(projected.distance(*v) <= r, "{file}: {v} outside");
+        }
+        assert!(r <= widest, "{file}: radius {r}");
     }
 }
