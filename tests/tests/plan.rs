@@ -1,7 +1,8 @@
-//! `gantry plan`: RRT-Connect on the LWR4 through the 30 cm window of
-//! `scenes/planning/lwr_window.toml`. The path it returns is re-checked
-//! here, independently of the planner, with `gantry query collide` at 0.01
-//! rad steps, and must start and end where asked.
+//! `gantry plan`: the built-in planners on the LWR4 of
+//! `scenes/planning/lwr_window.toml`, through its 30 cm window (RRT-Connect,
+//! PRM) and to open goals (RRT, RRT*). Every path is re-checked here,
+//! independently of the planner, with `gantry query collide` at 0.01 rad
+//! steps, and must start and end where asked.
 
 use gantry_tests::gantry;
 
@@ -36,9 +37,62 @@ fn collides(configurations: &[Vec<f64>]) -> Vec<bool> {
         .collect()
 }
 
+/// Runs `gantry plan` and checks the path independently: it starts at the
+/// start (all zeros), ends at `goal`, and every 0.01 rad along every segment
+/// is collision-free. Returns the path's max-norm length.
+fn plan_and_check(planner: &str, goal: &[f64], seed: &str, time: &str) -> f64 {
+    let goal_text: Vec<String> = goal.iter().map(f64::to_string).collect();
+    let run = gantry(&[
+        "plan",
+        "scenes/planning/lwr_window.toml",
+        "--robot",
+        "lwr",
+        "--planner",
+        planner,
+        "--goal",
+        &goal_text.join(","),
+        "--seed",
+        seed,
+        "--time",
+        time,
+        "--json",
+    ]);
+    assert_eq!(run.code, 0, "{planner}: {}\n{}", run.stdout, run.stderr);
+    let result: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
+    assert_eq!(result["status"], "exact_solution", "{planner}");
+    assert_eq!(result["validated"], true, "{planner}");
+    let path: Vec<Vec<f64>> = serde_json::from_value(result["path"].clone()).unwrap();
+    assert_eq!(path.first().unwrap(), &vec![0.0; 7], "{planner}");
+    assert_eq!(path.last().unwrap(), &goal.to_vec(), "{planner}");
+    let mut samples = Vec::new();
+    let mut length = 0.0;
+    for w in path.windows(2) {
+        let d = w[0]
+            .iter()
+            .zip(&w[1])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        length += d;
+        let steps = (d / 0.01).ceil() as usize;
+        for i in 0..=steps {
+            let u = i as f64 / steps.max(1) as f64;
+            samples.push(
+                w[0].iter()
+                    .zip(&w[1])
+                    .map(|(a, b)| a + (b - a) * u)
+                    .collect(),
+            );
+        }
+    }
+    assert!(
+        collides(&samples).iter().all(|c| !c),
+        "{planner}, seed {seed}: the path collides"
+    );
+    length
+}
+
 #[test]
-fn rrt_connect_finds_a_path_through_the_window_that_checks_out() {
-    let goal: Vec<String> = GOAL.iter().map(f64::to_string).collect();
+fn rrt_connect_and_prm_find_paths_through_the_window_that_check_out() {
     // The straight line from the start (all zeros) to the goal hits the wall.
     let midway: Vec<f64> = GOAL.iter().map(|g| g / 2.0).collect();
     assert_eq!(
@@ -46,50 +100,19 @@ fn rrt_connect_finds_a_path_through_the_window_that_checks_out() {
         [false, true, false]
     );
     for seed in ["1", "2"] {
-        let run = gantry(&[
-            "plan",
-            "scenes/planning/lwr_window.toml",
-            "--robot",
-            "lwr",
-            "--goal",
-            &goal.join(","),
-            "--seed",
-            seed,
-            "--time",
-            "20",
-            "--json",
-        ]);
-        assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
-        let result: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
-        assert_eq!(result["status"], "exact_solution");
-        assert_eq!(result["validated"], true);
-        let path: Vec<Vec<f64>> = serde_json::from_value(result["path"].clone()).unwrap();
-        assert_eq!(path.first().unwrap(), &vec![0.0; 7]);
-        assert_eq!(path.last().unwrap(), &GOAL.to_vec());
-        // Every 0.01 rad along every segment is collision-free.
-        let mut samples = Vec::new();
-        for w in path.windows(2) {
-            let d = w[0]
-                .iter()
-                .zip(&w[1])
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-            let steps = (d / 0.01).ceil() as usize;
-            for i in 0..=steps {
-                let u = i as f64 / steps.max(1) as f64;
-                samples.push(
-                    w[0].iter()
-                        .zip(&w[1])
-                        .map(|(a, b)| a + (b - a) * u)
-                        .collect(),
-                );
-            }
-        }
-        assert!(
-            collides(&samples).iter().all(|c| !c),
-            "seed {seed}: the path collides"
-        );
+        plan_and_check("rrt-connect", &GOAL, seed, "20");
     }
+    plan_and_check("prm", &GOAL, "3", "30");
+}
+
+#[test]
+fn rrt_star_reaches_an_open_goal_using_its_whole_budget() {
+    // Turned to the side (a1 = 1.5 rad), away from the wall in front.
+    let open = [1.5, -0.5, 0.3, 0.8, 0.0, 0.3, 0.0];
+    // RRT* is anytime: it spends its whole budget improving the path.
+    let started = std::time::Instant::now();
+    plan_and_check("rrt-star", &open, "1", "1");
+    assert!(started.elapsed().as_secs_f64() >= 1.0);
 }
 
 #[test]

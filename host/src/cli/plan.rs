@@ -13,16 +13,20 @@ use serde_json::json;
 use super::PackageDirs;
 use crate::collision::{MeshCache, Obstacles, RobotCollision};
 use crate::kinematics::Workspace;
-use crate::planning::{Checker, PlannerSettings, rrt, rrt_connect};
+use crate::planning::{Checker, Planner, PlannerSettings};
 use crate::scene::load_scene_with;
 
 /// The built-in planners.
 #[derive(Debug, Clone, Copy, ValueEnum)]
-enum Planner {
+enum PlannerName {
     /// RRT with a 5 % goal bias.
     Rrt,
     /// RRT-Connect (bidirectional RRT).
     RrtConnect,
+    /// Probabilistic roadmap (single query).
+    Prm,
+    /// RRT* (anytime: uses the whole --time).
+    RrtStar,
 }
 
 /// Arguments of `gantry plan`.
@@ -35,7 +39,7 @@ pub struct PlanArgs {
     robot: String,
     /// The planner.
     #[arg(long, value_enum, default_value = "rrt-connect")]
-    planner: Planner,
+    planner: PlannerName,
     /// Goal joint positions, comma-separated in joint order.
     #[arg(
         long,
@@ -111,10 +115,13 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
         seed: args.seed,
         ..PlannerSettings::default()
     };
-    let result = match args.planner {
-        Planner::Rrt => rrt(&mut checker, &start, &args.goal, &settings),
-        Planner::RrtConnect => rrt_connect(&mut checker, &start, &args.goal, &settings),
+    let planner = match args.planner {
+        PlannerName::Rrt => Planner::Rrt,
+        PlannerName::RrtConnect => Planner::RrtConnect,
+        PlannerName::Prm => Planner::Prm,
+        PlannerName::RrtStar => Planner::RrtStar,
     };
+    let result = planner.solve(&mut checker, &start, &args.goal, &settings);
     let checks = checker.checks;
     // Independent re-validation of the returned path, twice as fine.
     let validated = !result.path.is_empty()

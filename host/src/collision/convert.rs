@@ -1,18 +1,8 @@
 //! The one place where Gantry's nalgebra f64 types meet parry3d's glam f32
 //! types. Kinematics and planning stay in f64; collision queries run in f32.
 
-use nalgebra::{Isometry3, IsometryMatrix3, Vector3};
+use nalgebra::{IsometryMatrix3, Vector3};
 use parry3d::math::{Mat3, Pose, Rotation, Vector};
-
-/// A nalgebra isometry as a parry pose.
-pub fn pose(iso: &Isometry3<f64>) -> Pose {
-    let t = iso.translation.vector;
-    let q = iso.rotation.quaternion();
-    Pose::from_parts(
-        Vector::new(t.x as f32, t.y as f32, t.z as f32),
-        Rotation::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32).normalize(),
-    )
-}
 
 /// A rotation-matrix isometry (a kinematics frame) as a parry pose.
 pub fn frame(f: &IsometryMatrix3<f64>) -> Pose {

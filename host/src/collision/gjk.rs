@@ -17,6 +17,10 @@ use parry3d::shape::{Shape, SupportMap};
 /// A convex shape placed in the world, with its support points in f64:
 /// triangles and boxes exactly, other shapes through parry's support map.
 pub enum Convex<'a> {
+    /// One point (a ball's centre).
+    Point(Vector3<f64>),
+    /// A segment's ends (a capsule's axis).
+    Segment([Vector3<f64>; 2]),
     /// A triangle's corners.
     Triangle([Vector3<f64>; 3]),
     /// A box: its rotation (axes as columns), centre and half extents.
@@ -45,6 +49,25 @@ pub fn to_f64(v: Vector) -> Vector3<f64> {
 }
 
 impl<'a> Convex<'a> {
+    /// `shape` at `pose` as a core and the radius around it: a ball as its
+    /// centre, a capsule as its axis (GJK then works on polytopes, which it
+    /// solves exactly, instead of curved surfaces), anything else as itself
+    /// with radius 0.
+    pub fn rounded(shape: &'a dyn Shape, pose: &Pose) -> Option<(Self, f64)> {
+        if let Some(ball) = shape.as_ball() {
+            return Some((
+                Convex::Point(to_f64(pose.translation)),
+                f64::from(ball.radius),
+            ));
+        }
+        if let Some(capsule) = shape.as_capsule() {
+            let ends =
+                [capsule.segment.a, capsule.segment.b].map(|v| to_f64(pose.transform_point(v)));
+            return Some((Convex::Segment(ends), f64::from(capsule.radius)));
+        }
+        Some((Convex::new(shape, pose)?, 0.0))
+    }
+
     /// `shape` at `pose`, if it has a support map.
     pub fn new(shape: &'a dyn Shape, pose: &Pose) -> Option<Self> {
         if let Some(t) = shape.as_triangle() {
@@ -73,6 +96,8 @@ impl<'a> Convex<'a> {
     /// A point inside, to start from.
     fn centre(&self) -> Vector3<f64> {
         match self {
+            Convex::Point(p) => *p,
+            Convex::Segment(p) => (p[0] + p[1]) / 2.0,
             Convex::Triangle(p) => (p[0] + p[1] + p[2]) / 3.0,
             Convex::Cuboid { translation, .. } | Convex::Other { translation, .. } => *translation,
         }
@@ -82,6 +107,14 @@ impl<'a> Convex<'a> {
     #[inline]
     fn support(&self, direction: &Vector3<f64>) -> Vector3<f64> {
         match self {
+            Convex::Point(p) => *p,
+            Convex::Segment([a, b]) => {
+                if a.dot(direction) >= b.dot(direction) {
+                    *a
+                } else {
+                    *b
+                }
+            }
             Convex::Triangle(p) => {
                 let d = p.map(|v| v.dot(direction));
                 let i = if d[0] >= d[1] && d[0] >= d[2] {
@@ -148,6 +181,29 @@ struct Vertex {
     w: Vector3<f64>,
     a: Vector3<f64>,
     b: Vector3<f64>,
+}
+
+/// The separation of rounded shapes: cores `a` and `b` with radii
+/// `ra`, `rb` around them (see [`Convex::rounded`]), closest points moved
+/// out onto the rounded surfaces; `Beyond` past `max_distance`.
+pub fn rounded_separation(
+    (a, ra): &(Convex, f64),
+    (b, rb): &(Convex, f64),
+    max_distance: f64,
+) -> Separation {
+    let radii = ra + rb;
+    match separation(a, b, max_distance + radii) {
+        Separation::Apart { distance, .. } if distance <= radii => Separation::Intersecting,
+        Separation::Apart { distance, a, b } => {
+            let direction = (b - a) / distance;
+            Separation::Apart {
+                distance: distance - radii,
+                a: a + direction * *ra,
+                b: b - direction * *rb,
+            }
+        }
+        other => other,
+    }
 }
 
 /// The separation of `a` and `b`; `Beyond` as soon as they are proved to

@@ -315,7 +315,7 @@ pub fn closest_points(
 ) -> ClosestPoints {
     let relative = mesh_pose.inverse() * *pose;
     let bound = Bound::new(shape, &relative);
-    let Some(other) = gjk::Convex::new(shape, &relative) else {
+    let Some(other) = gjk::Convex::rounded(shape, &relative) else {
         return query::closest_points(mesh_pose, mesh, pose, shape, max_distance)
             .unwrap_or(ClosestPoints::Disjoint);
     };
@@ -330,8 +330,8 @@ pub fn closest_points(
             if bound.triangle_gap(&corners) >= best {
                 return None;
             }
-            let triangle = gjk::Convex::Triangle([t.a, t.b, t.c].map(gjk::to_f64));
-            match gjk::separation(&triangle, &other, f64::from(best)) {
+            let triangle = (gjk::Convex::Triangle([t.a, t.b, t.c].map(gjk::to_f64)), 0.0);
+            match gjk::rounded_separation(&triangle, &other, f64::from(best)) {
                 gjk::Separation::Intersecting => Some(Candidate(ClosestPoints::Intersecting)),
                 gjk::Separation::Apart { distance, a, b } if distance < f64::from(best) => {
                     Some(Candidate(ClosestPoints::WithinMargin(to_f32(a), to_f32(b))))
@@ -367,11 +367,12 @@ impl BvhLeafCost for Candidate {
 }
 
 /// The closest points of two convex shapes, in world coordinates, if
-/// nearer than `max_distance`: by Gantry's f64 GJK ([`super::gjk`]) for
-/// every pair of support-mapped shapes without a ball, by parry otherwise.
-/// (parry 0.31's dedicated triangle–cuboid routine can return a pair that
-/// is not the closest, see `parry_triangle_cuboid_closest_points_are_not_trusted`,
-/// and its f32 GJK stops within ~1e-3 of the distance.)
+/// nearer than `max_distance`, by Gantry's f64 GJK ([`super::gjk`]) on
+/// their cores (balls as points, capsules as segments) for every pair of
+/// support-mapped shapes, by parry otherwise. (parry 0.31's dedicated
+/// triangle–cuboid routine can return a pair that is not the closest, see
+/// `parry_triangle_cuboid_closest_points_are_not_trusted`, and its f32 GJK
+/// stops within ~1e-3 of the distance.)
 pub fn convex_closest_points(
     pose_a: &Pose,
     a: &dyn Shape,
@@ -379,10 +380,12 @@ pub fn convex_closest_points(
     b: &dyn Shape,
     max_distance: f32,
 ) -> ClosestPoints {
-    let balls = a.as_ball().is_some() || b.as_ball().is_some();
-    match (gjk::Convex::new(a, pose_a), gjk::Convex::new(b, pose_b)) {
-        (Some(convex_a), Some(convex_b)) if !balls => {
-            match gjk::separation(&convex_a, &convex_b, f64::from(max_distance)) {
+    match (
+        gjk::Convex::rounded(a, pose_a),
+        gjk::Convex::rounded(b, pose_b),
+    ) {
+        (Some(convex_a), Some(convex_b)) => {
+            match gjk::rounded_separation(&convex_a, &convex_b, f64::from(max_distance)) {
                 gjk::Separation::Intersecting => ClosestPoints::Intersecting,
                 gjk::Separation::Apart { distance, a, b }
                     if distance <= f64::from(max_distance) =>
@@ -397,23 +400,26 @@ pub fn convex_closest_points(
     }
 }
 
-/// Whether two convex shapes touch. Balls, and boxes against boxes and
-/// triangles, take parry's dedicated tests; triangle pairs the separating
-/// axes of [`triangles_intersect`]; every other pair Gantry's f64 GJK.
-/// (parry 0.31's GJK reports thin triangles millimetres from a cylinder or
-/// another triangle as touching: found against coal on the Talos arm and
-/// the Panda.)
+/// Whether two convex shapes touch: boxes against boxes and triangles by
+/// parry's separating-axis tests, triangle pairs by [`triangles_intersect`],
+/// every other pair by Gantry's f64 GJK on their cores. (parry 0.31's GJK
+/// reports thin triangles millimetres from a cylinder or another triangle
+/// as touching: found against coal on the Talos arm and the Panda.)
 pub fn convex_intersect(pose_a: &Pose, a: &dyn Shape, pose_b: &Pose, b: &dyn Shape) -> bool {
     let polytope = |s: &dyn Shape| s.as_cuboid().is_some() || s.as_triangle().is_some();
-    let boxes = a.as_cuboid().is_some() || b.as_cuboid().is_some();
-    let dedicated =
-        a.as_ball().is_some() || b.as_ball().is_some() || (boxes && polytope(a) && polytope(b));
     if let (Some(ta), Some(tb)) = (a.as_triangle(), b.as_triangle()) {
         return triangles_intersect(triangle_points(ta, pose_a), triangle_points(tb, pose_b));
     }
-    match (gjk::Convex::new(a, pose_a), gjk::Convex::new(b, pose_b)) {
-        (Some(convex_a), Some(convex_b)) if !dedicated => {
-            match gjk::separation(&convex_a, &convex_b, 0.0) {
+    let boxes = a.as_cuboid().is_some() || b.as_cuboid().is_some();
+    if boxes && polytope(a) && polytope(b) {
+        return query::intersection_test(pose_a, a, pose_b, b).is_ok_and(|r| r.intersecting);
+    }
+    match (
+        gjk::Convex::rounded(a, pose_a),
+        gjk::Convex::rounded(b, pose_b),
+    ) {
+        (Some(convex_a), Some(convex_b)) => {
+            match gjk::rounded_separation(&convex_a, &convex_b, 0.0) {
                 gjk::Separation::Intersecting => true,
                 gjk::Separation::Apart { distance, .. } => distance <= 1e-9,
                 gjk::Separation::Beyond => false,

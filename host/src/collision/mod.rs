@@ -12,7 +12,7 @@ pub mod mesh;
 #[cfg(test)]
 mod tests;
 
-use std::cell::{RefCell, RefMut};
+use std::cell::{Cell, RefCell, RefMut};
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -59,8 +59,75 @@ fn aabb_gap(a: &Aabb, b: &Aabb) -> f32 {
     gap.length()
 }
 
-/// World poses and AABBs of shapes.
-type Snapshot = Vec<(parry3d::math::Pose, Aabb)>;
+/// A shape's world placement at one instant: its world AABB at once, its
+/// parry pose (a quaternion, costly to take from the kinematics' rotation
+/// matrix) only when an exact test needs it.
+struct Posed {
+    frame: Frame,
+    aabb: Aabb,
+    pose: Cell<Option<parry3d::math::Pose>>,
+}
+
+impl Posed {
+    fn new(frame: Frame, shape: &SharedShape) -> Self {
+        let (aabb, pose) = match world_aabb(shape, &frame) {
+            Some(aabb) => (aabb, None),
+            None => {
+                let pose = convert::frame(&frame);
+                (shape.compute_aabb(&pose), Some(pose))
+            }
+        };
+        Posed {
+            frame,
+            aabb,
+            pose: Cell::new(pose),
+        }
+    }
+
+    fn pose(&self) -> parry3d::math::Pose {
+        self.pose.get().unwrap_or_else(|| {
+            let pose = convert::frame(&self.frame);
+            self.pose.set(Some(pose));
+            pose
+        })
+    }
+}
+
+/// World AABB of a box, ball, capsule or cylinder straight from its f64
+/// frame (`None` for other shapes).
+fn world_aabb(shape: &SharedShape, frame: &Frame) -> Option<Aabb> {
+    let r = frame.rotation.matrix();
+    let centre = frame.translation.vector;
+    let extent: Vector3<f64> = if let Some(c) = shape.as_cuboid() {
+        let h = gjk::to_f64(c.half_extents);
+        r.abs() * h
+    } else if let Some(b) = shape.as_ball() {
+        Vector3::repeat(f64::from(b.radius))
+    } else if let Some(c) = shape.as_capsule() {
+        // A capsule centred on its frame (Gantry builds them so).
+        let half = r * (gjk::to_f64(c.segment.b) - gjk::to_f64(c.segment.a)) / 2.0;
+        let centre = centre + r * (gjk::to_f64(c.segment.a) + gjk::to_f64(c.segment.b)) / 2.0;
+        let extent = half.abs().add_scalar(f64::from(c.radius));
+        return Some(aabb_of(centre - extent, centre + extent));
+    } else if let Some(c) = shape.as_cylinder() {
+        // Along the local y axis.
+        let axis = r.column(1);
+        let (h, radius) = (f64::from(c.half_height), f64::from(c.radius));
+        axis.map(|a| h * a.abs() + radius * (1.0 - a * a).max(0.0).sqrt())
+    } else {
+        return None;
+    };
+    Some(aabb_of(centre - extent, centre + extent))
+}
+
+/// An f64 box as a parry AABB, widened by f32 rounding.
+fn aabb_of(mins: Vector3<f64>, maxs: Vector3<f64>) -> Aabb {
+    let f = |v: Vector3<f64>| parry3d::math::Vector::new(v.x as f32, v.y as f32, v.z as f32);
+    Aabb::new(f(mins), f(maxs)).loosened(1e-6)
+}
+
+/// World placements of shapes.
+type Snapshot = Vec<Posed>;
 
 /// Loads each mesh file once, scaled (and as a convex hull, if asked).
 #[derive(Default)]
@@ -287,27 +354,24 @@ fn core(p: &Placed) -> (&dyn parry3d::shape::Shape, f64) {
 /// Whether two placed shapes touch: world AABBs first, then the capsules
 /// around meshes, then a mesh's BVH against a convex shape or another
 /// mesh, or the convex test.
-fn touching(
-    a: &(parry3d::math::Pose, Aabb),
-    placed_a: &Placed,
-    b: &(parry3d::math::Pose, Aabb),
-    placed_b: &Placed,
-) -> bool {
-    if !a.1.intersects(&b.1)
-        || swept_gap(&a.0, placed_a, &b.0, placed_b, 0.0).is_some_and(|gap| gap > 0.0)
-    {
+fn touching(a: &Posed, placed_a: &Placed, b: &Posed, placed_b: &Placed) -> bool {
+    if !a.aabb.intersects(&b.aabb) {
+        return false;
+    }
+    let (pose_a, pose_b) = (a.pose(), b.pose());
+    if swept_gap(&pose_a, placed_a, &pose_b, placed_b, 0.0).is_some_and(|gap| gap > 0.0) {
         return false;
     }
     let (shape_a, shape_b) = (&placed_a.shape, &placed_b.shape);
     match (shape_a.as_trimesh(), shape_b.as_trimesh()) {
-        (Some(ma), Some(mb)) => mesh::meshes_intersect(ma, &a.0, mb, &b.0),
+        (Some(ma), Some(mb)) => mesh::meshes_intersect(ma, &pose_a, mb, &pose_b),
         (Some(m), None) if shape_b.is_convex() => {
-            mesh::touching_triangle(m, &a.0, shape_b.as_ref(), &b.0).is_some()
+            mesh::touching_triangle(m, &pose_a, shape_b.as_ref(), &pose_b).is_some()
         }
         (None, Some(m)) if shape_a.is_convex() => {
-            mesh::touching_triangle(m, &b.0, shape_a.as_ref(), &a.0).is_some()
+            mesh::touching_triangle(m, &pose_b, shape_a.as_ref(), &pose_a).is_some()
         }
-        _ => mesh::convex_intersect(&a.0, shape_a.as_ref(), &b.0, shape_b.as_ref()),
+        _ => mesh::convex_intersect(&pose_a, shape_a.as_ref(), &pose_b, shape_b.as_ref()),
     }
 }
 
@@ -385,8 +449,10 @@ impl Obstacles {
                 .items
                 .iter()
                 .map(|(_, placed, motion)| {
-                    let pose = convert::pose(&(motion.sample(t) * placed.local));
-                    (pose, placed.shape.compute_aabb(&pose))
+                    let world = motion.sample(t) * placed.local;
+                    let frame =
+                        Frame::from_parts(world.translation, world.rotation.to_rotation_matrix());
+                    Posed::new(frame, &placed.shape)
                 })
                 .collect();
             *self.cache.borrow_mut() = Some((t, snapshot));
@@ -458,8 +524,7 @@ impl RobotCollision {
         let mut placed = self.placed.borrow_mut();
         placed.clear();
         placed.extend(self.links.iter().map(|(body, _, shape)| {
-            let pose = convert::frame(&(ws.frames[*body] * shape.local_frame));
-            (pose, shape.shape.compute_aabb(&pose))
+            Posed::new(ws.frames[*body] * shape.local_frame, &shape.shape)
         }));
         placed
     }
@@ -545,9 +610,9 @@ impl RobotCollision {
         // world AABBs, and stop once that bound exceeds the best distance.
         let mut candidates = self.candidates.borrow_mut();
         candidates.clear();
-        for (i, (_, a)) in links.iter().enumerate() {
-            for (k, (_, b)) in others.iter().enumerate() {
-                candidates.push((aabb_gap(a, b), i, k));
+        for (i, a) in links.iter().enumerate() {
+            for (k, b) in others.iter().enumerate() {
+                candidates.push((aabb_gap(&a.aabb, &b.aabb), i, k));
             }
         }
         candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
@@ -559,7 +624,7 @@ impl RobotCollision {
             let (name, placed) = (&self.links[i].1, &self.links[i].2);
             let (obstacle, o_placed) = (&obstacles.items[k].0, &obstacles.items[k].1);
             let bound = best.as_ref().map_or(f32::MAX, |b| b.distance as f32);
-            let ((pa, _), (pb, _)) = (&links[i], &others[k]);
+            let (pa, pb) = (&links[i].pose(), &others[k].pose());
             // Then the capsule around a mesh, then the mesh.
             if swept_gap(pa, placed, pb, o_placed, f64::from(bound))
                 .is_some_and(|gap| gap >= f64::from(bound))

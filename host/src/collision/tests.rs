@@ -372,3 +372,44 @@ fn the_capsule_around_a_mesh_holds_every_vertex_and_is_tight() {
         assert!(r <= widest, "{file}: radius {r}");
     }
 }
+
+#[test]
+fn closed_form_world_aabbs_match_parrys() {
+    use parry3d::shape::SharedShape;
+    let shapes = [
+        SharedShape::cuboid(0.3, 0.1, 0.05),
+        SharedShape::ball(0.2),
+        SharedShape::capsule_z(0.15, 0.06),
+        SharedShape::cylinder(0.2, 0.07),
+    ];
+    let mut rng = crate::rng::SplitMix64::new(9);
+    for _ in 0..200 {
+        let iso = Isometry3::new(
+            Vector3::new(
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+            ),
+            Vector3::new(
+                rng.range(-3.0, 3.0),
+                rng.range(-3.0, 3.0),
+                rng.range(-3.0, 3.0),
+            ),
+        );
+        let frame = crate::kinematics::Frame::from_parts(
+            iso.translation,
+            iso.rotation.to_rotation_matrix(),
+        );
+        for shape in &shapes {
+            let ours = super::world_aabb(shape, &frame).unwrap();
+            let parry = shape.compute_aabb(&super::convert::frame(&frame));
+            for (a, b) in [(ours.mins, parry.mins), (ours.maxs, parry.maxs)] {
+                assert!(
+                    (a - b).abs().max_element() < 1e-5,
+                    "{:?}: {a} vs {b}",
+                    shape.shape_type()
+                );
+            }
+        }
+    }
+}

@@ -6,6 +6,7 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use super::{SizeMismatch, Workspace, check, world_com};
 use crate::scene::RobotModel;
+use crate::scene::urdf::Motion;
 
 /// The inertia of a point mass at offset `d`: |d|² I − d dᵀ (per kg).
 fn parallel_axis(d: &Vector3<f64>) -> Matrix3<f64> {
@@ -54,14 +55,29 @@ impl Workspace {
             let r = p - p_p;
             let z = self.axes[i];
             let (rate, accel) = body.dof.map_or((0.0, 0.0), |k| (qd[k], qdd[k]));
-            let (turn, slide) = super::jacobian::motion_shares(body.motion);
-            let drive = z * accel + w_p.cross(&(z * rate));
-            let w = w_p + z * (turn * rate);
-            let al = al_p + drive * turn;
-            let a = a_p
-                + al_p.cross(&r)
-                + w_p.cross(&w_p.cross(&r))
-                + (drive + w_p.cross(&(z * rate))) * slide;
+            // The frame origin's acceleration carried from the parent, then
+            // what the joint adds (z q̈ and the Coriolis term ω × z q̇).
+            let carried = a_p + al_p.cross(&r) + w_p.cross(&w_p.cross(&r));
+            let (w, al, a) = match body.motion {
+                Motion::Fixed => (w_p, al_p, carried),
+                Motion::Revolute => {
+                    let spin = z * rate;
+                    (w_p + spin, al_p + z * accel + w_p.cross(&spin), carried)
+                }
+                Motion::Prismatic => {
+                    let slide = z * rate;
+                    (w_p, al_p, carried + z * accel + w_p.cross(&slide) * 2.0)
+                }
+                Motion::Screw { pitch } => {
+                    let spin = z * rate;
+                    let drive = z * accel + w_p.cross(&spin);
+                    (
+                        w_p + spin,
+                        al_p + drive,
+                        carried + (drive + w_p.cross(&spin)) * pitch,
+                    )
+                }
+            };
             if body.mass == 0.0 && body.inertia == Matrix3::zeros() {
                 s.force[i] = Vector3::zeros();
                 s.moment[i] = Vector3::zeros();

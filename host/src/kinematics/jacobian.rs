@@ -126,12 +126,13 @@ impl Workspace {
         check_body(model, body)?;
         check("jacobian columns", out.ncols(), model.nv())?;
         out.fill(0.0);
+        // Column-major storage: column c is out[6c..6c + 6].
+        let data = out.as_mut_slice();
         for twist in self.chain(model, body) {
-            let mut column = out.column_mut(twist.column);
-            column
-                .fixed_rows_mut::<3>(0)
-                .copy_from(&twist.velocity_at(point));
-            column.fixed_rows_mut::<3>(3).copy_from(&twist.angular);
+            let linear = twist.velocity_at(point);
+            let column = &mut data[6 * twist.column..6 * twist.column + 6];
+            column[..3].copy_from_slice(linear.as_slice());
+            column[3..].copy_from_slice(twist.angular.as_slice());
         }
         Ok(())
     }

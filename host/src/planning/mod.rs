@@ -1,5 +1,6 @@
 //! Built-in sampling planners in joint space (V-REP's path-planning
-//! module, OMPL-like): RRT and RRT-Connect for any robot of a scene, against its
+//! module, OMPL-like): RRT, RRT-Connect, PRM and RRT* for any robot of a
+//! scene, against its
 //! obstacles at a fixed time and itself, with a time budget, a seed, a range
 //! (longest extension) and a resolution (edge-check step), path
 //! shortcutting, and an OMPL-style status. The baseline the research
@@ -14,6 +15,15 @@ use crate::collision::{Obstacles, RobotCollision};
 use crate::kinematics::Workspace;
 use crate::rng::SplitMix64;
 use crate::scene::RobotModel;
+
+mod nearest;
+mod prm;
+mod rrt_star;
+
+pub use prm::prm;
+pub use rrt_star::rrt_star;
+
+use nearest::{Neighbours, max_norm as distance};
 
 /// Planner parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -56,6 +66,55 @@ pub struct PlanResult {
     pub tree_size: usize,
     /// Wall time, s.
     pub seconds: f64,
+}
+
+/// The built-in planners, run the same way by [`Planner::solve`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Planner {
+    /// RRT with a 5 % goal bias.
+    Rrt,
+    /// RRT-Connect (bidirectional, greedy connection).
+    RrtConnect,
+    /// Probabilistic roadmap, single query.
+    Prm,
+    /// RRT* (asymptotically optimal; uses the whole time budget).
+    RrtStar,
+}
+
+impl Planner {
+    /// Every planner.
+    pub const ALL: [Planner; 4] = [
+        Planner::Rrt,
+        Planner::RrtConnect,
+        Planner::Prm,
+        Planner::RrtStar,
+    ];
+
+    /// The planner's name as the CLI spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Planner::Rrt => "rrt",
+            Planner::RrtConnect => "rrt-connect",
+            Planner::Prm => "prm",
+            Planner::RrtStar => "rrt-star",
+        }
+    }
+
+    /// Plans from `start` to `goal`.
+    pub fn solve(
+        self,
+        checker: &mut Checker<'_>,
+        start: &[f64],
+        goal: &[f64],
+        settings: &PlannerSettings,
+    ) -> PlanResult {
+        match self {
+            Planner::Rrt => rrt(checker, start, goal, settings),
+            Planner::RrtConnect => rrt_connect(checker, start, goal, settings),
+            Planner::Prm => prm(checker, start, goal, settings),
+            Planner::RrtStar => rrt_star(checker, start, goal, settings),
+        }
+    }
 }
 
 /// What a planner needs to check configurations of one robot.
@@ -125,28 +184,24 @@ impl Checker<'_> {
     }
 }
 
-/// Max-norm joint-space distance.
-fn distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
-}
-
 /// A tree of configurations with parent links, stored flat (one row of
-/// `dof` values per vertex) for fast nearest-neighbour scans.
+/// `dof` values per vertex), with a kd-tree for nearest-neighbour queries.
 struct Tree {
     dof: usize,
     values: Vec<f64>,
     parents: Vec<usize>,
+    neighbours: Neighbours,
 }
 
 impl Tree {
     fn new(root: Vec<f64>) -> Self {
+        let mut neighbours = Neighbours::new(root.len());
+        neighbours.add(&root, 0);
         Tree {
             dof: root.len(),
             values: root,
             parents: vec![0],
+            neighbours,
         }
     }
 
@@ -158,29 +213,17 @@ impl Tree {
         &self.values[i * self.dof..(i + 1) * self.dof]
     }
 
-    /// The vertex nearest to `q` (max-norm), abandoning a vertex as soon as
-    /// one coordinate is farther than the best so far.
+    /// The vertex nearest to `q` (max-norm).
     fn nearest(&self, q: &[f64]) -> usize {
-        let mut best = (0, f64::INFINITY);
-        for (i, node) in self.values.chunks_exact(self.dof).enumerate() {
-            let mut d = 0.0_f64;
-            for (a, b) in node.iter().zip(q) {
-                d = d.max((a - b).abs());
-                if d >= best.1 {
-                    break;
-                }
-            }
-            if d < best.1 {
-                best = (i, d);
-            }
-        }
-        best.0
+        self.neighbours.nearest(q).unwrap_or(0)
     }
 
     fn add(&mut self, q: &[f64], parent: usize) -> usize {
         self.values.extend_from_slice(q);
         self.parents.push(parent);
-        self.len() - 1
+        let node = self.len() - 1;
+        self.neighbours.add(q, node);
+        node
     }
 
     /// The configurations from the root to `node`.
