@@ -476,6 +476,178 @@ pub trait HostApi {
         q: RSlice<'_, f64>,
         out: RSliceMut<'_, f64>,
     ) -> RResult<(), HostError>;
+
+    // Calculation modules added after the kinematics (optional in the
+    // prefix layout: a host without them answers with a panic the plugin's
+    // guard turns into an error).
+
+    /// Whether the robot at `q` touches an obstacle (where its trajectory
+    /// puts it at simulation time `time`) or itself.
+    fn in_collision(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        time: f64,
+    ) -> RResult<bool, HostError>;
+
+    /// The robot's closest link–obstacle pair at `q` and `time` (none
+    /// without obstacles or collision shapes).
+    fn min_distance(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        time: f64,
+    ) -> RResult<ROption<Proximity>, HostError>;
+
+    /// Whether the straight joint-space motion `from` → `to` is
+    /// collision-free at `time`, checked at least every `resolution` (the
+    /// largest joint change between two checked configurations).
+    fn motion_valid(
+        &mut self,
+        robot: RobotId,
+        from: RSlice<'_, f64>,
+        to: RSlice<'_, f64>,
+        resolution: f64,
+        time: f64,
+    ) -> RResult<bool, HostError>;
+
+    /// Plans a collision-free joint-space path `start` → `goal` with one of
+    /// the host's planners, within `settings.time_limit` and the calling
+    /// message's remaining budget.
+    fn plan_motion(
+        &mut self,
+        robot: RobotId,
+        start: RSlice<'_, f64>,
+        goal: RSlice<'_, f64>,
+        settings: MotionPlanSettings,
+    ) -> RResult<PlannedPath, HostError>;
+
+    /// Inverse kinematics of one frame from the seed `q0` (damped least
+    /// squares within the joint limits, with random restarts).
+    fn inverse_kinematics(
+        &mut self,
+        robot: RobotId,
+        frame: FrameId,
+        request: IkRequest,
+        q0: RSlice<'_, f64>,
+    ) -> RResult<IkReply, HostError>;
+}
+
+/// The closest pair between a robot and the obstacles.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct Proximity {
+    /// Distance, m (0 when touching).
+    pub distance: f64,
+    /// The robot link.
+    pub link: RString,
+    /// The obstacle.
+    pub obstacle: RString,
+    /// The closest point on the link, world frame.
+    pub link_point: [f64; 3],
+    /// The closest point on the obstacle, world frame.
+    pub obstacle_point: [f64; 3],
+}
+
+/// The host's built-in sampling planners.
+#[repr(u8)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BuiltinPlanner {
+    /// RRT with a 5 % goal bias.
+    Rrt,
+    /// RRT-Connect.
+    RrtConnect,
+    /// Probabilistic roadmap (single query).
+    Prm,
+    /// RRT* (uses its whole time limit).
+    RrtStar,
+}
+
+/// How [`HostApi::plan_motion`] plans.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq)]
+pub struct MotionPlanSettings {
+    /// The planner.
+    pub planner: BuiltinPlanner,
+    /// Wall-clock limit, s.
+    pub time_limit: f64,
+    /// Longest extension (max joint change), rad or m.
+    pub range: f64,
+    /// Edge-check resolution (max joint change), rad or m.
+    pub resolution: f64,
+    /// Sampler seed.
+    pub seed: u64,
+    /// Simulation time at which moving obstacles are taken, s.
+    pub time: f64,
+}
+
+/// A planned path and how it was found.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct PlannedPath {
+    /// OMPL-style status.
+    pub status: PlanStatus,
+    /// Waypoints, start to goal, one row of n joint values each (empty
+    /// without a solution).
+    pub waypoints: RVec<f64>,
+    /// Configurations checked for collision.
+    pub collision_checks: u64,
+    /// Wall time, s.
+    pub seconds: f64,
+}
+
+/// What an IK target asks of the frame.
+#[repr(u8)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum IkGoalKind {
+    /// The target's position only.
+    Position,
+    /// The target's orientation only.
+    Orientation,
+    /// Both.
+    Pose,
+}
+
+/// What [`HostApi::inverse_kinematics`] solves for.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq)]
+pub struct IkRequest {
+    /// The world pose the frame should reach.
+    pub target: Pose,
+    /// Which part of it: position, orientation or both.
+    pub goal: IkGoalKind,
+    /// Extra attempts from random configurations when one fails.
+    pub restarts: u32,
+    /// Seed of those configurations.
+    pub seed: u64,
+}
+
+/// How an IK solve ended.
+#[repr(u8)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum IkOutcome {
+    /// The target is met within tolerance.
+    Converged,
+    /// No more progress, with joints at their limits in the way.
+    LimitBound,
+    /// No more progress (a singularity, or an unreachable target).
+    Stalled,
+    /// The iteration budget ran out while still progressing.
+    MaxIterations,
+}
+
+/// The result of [`HostApi::inverse_kinematics`].
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct IkReply {
+    /// The joint positions reached (inside the limits).
+    pub q: RVec<f64>,
+    /// How it ended.
+    pub outcome: IkOutcome,
+    /// The remaining error, m or rad.
+    pub error: f64,
+    /// Iterations used.
+    pub iterations: u32,
 }
 
 /// A borrowed host API object, as passed to each plugin message.

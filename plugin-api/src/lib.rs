@@ -50,11 +50,13 @@ pub const API_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// Everything a plugin author needs, in one import.
 pub mod prelude {
     pub use crate::abi::{
-        FrameId, JointKind, JointLimits, ObjectKind, ObjectRef, PlanStatus, RobotId,
+        BuiltinPlanner, FrameId, IkGoalKind, IkOutcome, JointKind, JointLimits, MotionPlanSettings,
+        ObjectKind, ObjectRef, PlanStatus, RobotId,
     };
     pub use crate::export_plugin;
     pub use crate::sdk::{
-        CreateContext, Host, HostError, Manifest, Outcome, Parameters, Plugin, PluginError, Report,
+        CreateContext, Host, HostError, Manifest, MotionPlan, Outcome, Parameters, Plugin,
+        PluginError, Report,
     };
     pub use log::{debug, error, info, trace, warn};
     pub use nalgebra;

@@ -14,7 +14,10 @@ use crate::abi::{
     self, FrameId, HostErrorKind, HostRef, ObjectRef, ParamValue, PlanStatus, RobotId,
 };
 
-pub use crate::abi::{JointKind, JointLimits};
+pub use crate::abi::{
+    BuiltinPlanner, IkGoalKind, IkOutcome, IkReply, JointKind, JointLimits, MotionPlanSettings,
+    Proximity,
+};
 
 /// An error a plugin returns from a message; the host disables the instance
 /// and reports the message with the plugin's name.
@@ -509,6 +512,99 @@ impl<'a, 'h> Host<'a, 'h> {
             .into_result()?)
     }
 
+    /// Whether the robot at `q` touches an obstacle (as placed at
+    /// simulation time `time`) or itself.
+    pub fn in_collision(
+        &mut self,
+        robot: RobotId,
+        q: &[f64],
+        time: f64,
+    ) -> Result<bool, HostError> {
+        Ok(self
+            .api
+            .in_collision(robot, RSlice::from_slice(q), time)
+            .into_result()?)
+    }
+
+    /// The robot's closest link–obstacle pair at `q` and `time`.
+    pub fn min_distance(
+        &mut self,
+        robot: RobotId,
+        q: &[f64],
+        time: f64,
+    ) -> Result<Option<Proximity>, HostError> {
+        Ok(self
+            .api
+            .min_distance(robot, RSlice::from_slice(q), time)
+            .into_result()?
+            .into_option())
+    }
+
+    /// Whether the straight motion `from` → `to` is collision-free at
+    /// `time`, checked at least every `resolution` (largest joint change).
+    pub fn motion_valid(
+        &mut self,
+        robot: RobotId,
+        from: &[f64],
+        to: &[f64],
+        resolution: f64,
+        time: f64,
+    ) -> Result<bool, HostError> {
+        let (from, to) = (RSlice::from_slice(from), RSlice::from_slice(to));
+        Ok(self
+            .api
+            .motion_valid(robot, from, to, resolution, time)
+            .into_result()?)
+    }
+
+    /// Plans a collision-free joint-space path with one of the host's
+    /// planners (within the settings' time limit and this message's
+    /// budget). The waypoints run from `start` to `goal`.
+    pub fn plan_motion(
+        &mut self,
+        robot: RobotId,
+        start: &[f64],
+        goal: &[f64],
+        settings: MotionPlanSettings,
+    ) -> Result<MotionPlan, HostError> {
+        let (from, to) = (RSlice::from_slice(start), RSlice::from_slice(goal));
+        let reply = self
+            .api
+            .plan_motion(robot, from, to, settings)
+            .into_result()?;
+        let n = start.len().max(1);
+        Ok(MotionPlan {
+            status: reply.status,
+            waypoints: reply.waypoints.chunks(n).map(<[f64]>::to_vec).collect(),
+            collision_checks: reply.collision_checks,
+            seconds: reply.seconds,
+        })
+    }
+
+    /// Inverse kinematics of `frame` from the seed `q0`: its position,
+    /// orientation or both (`goal`) reach `target`, with `restarts` random
+    /// restarts drawn from `seed`.
+    pub fn inverse_kinematics(
+        &mut self,
+        robot: RobotId,
+        frame: FrameId,
+        target: &Isometry3<f64>,
+        goal: IkGoalKind,
+        q0: &[f64],
+        (restarts, seed): (u32, u64),
+    ) -> Result<IkReply, HostError> {
+        let request = abi::IkRequest {
+            target: isometry_to_pose(target),
+            goal,
+            restarts,
+            seed,
+        };
+        Ok(self
+            .api
+            .inverse_kinematics(robot, frame, request, RSlice::from_slice(q0))
+            .into_result()?)
+    }
+
     /// Sets the joint position targets of one of this instance's robots.
     /// NaN, infinite or out-of-limit values are refused (the previous targets
     /// stay) with an error naming the joint.
@@ -518,6 +614,19 @@ impl<'a, 'h> Host<'a, 'h> {
             .set_joint_targets(robot, RSlice::from_slice(targets))
             .into_result()?)
     }
+}
+
+/// A path from [`Host::plan_motion`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionPlan {
+    /// OMPL-style status.
+    pub status: PlanStatus,
+    /// Waypoints, start to goal (empty without a solution).
+    pub waypoints: Vec<Vec<f64>>,
+    /// Configurations checked for collision.
+    pub collision_checks: u64,
+    /// Wall time, s.
+    pub seconds: f64,
 }
 
 /// The scene-object handle of a robot.

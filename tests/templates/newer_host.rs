@@ -11,7 +11,7 @@ use abi_stable::sabi_types::RMut;
 use abi_stable::std_types::{RErr, RNone, ROption, RResult, RSlice, RSliceMut, RStr, RString, RVec};
 use gantry_plugin_api::abi::{
     Budget, CenterOfMass, FrameId, HostApi, HostApi_TO, HostError, HostErrorKind, InstanceConfig, JointLimits, ObjectRef,
-    Param, Pose, RobotId,
+    IkReply, IkRequest, MotionPlanSettings, Param, PlannedPath, Pose, Proximity, RobotId,
 };
 
 /// A host with no robots and no objects.
@@ -109,6 +109,21 @@ impl HostApi for EmptyHost {
         none()
     }
     fn mass_matrix(&mut self, _: RobotId, _: RSlice<'_, f64>, _: RSliceMut<'_, f64>) -> RResult<(), HostError> {
+        none()
+    }
+    fn in_collision(&mut self, _: RobotId, _: RSlice<'_, f64>, _: f64) -> RResult<bool, HostError> {
+        none()
+    }
+    fn min_distance(&mut self, _: RobotId, _: RSlice<'_, f64>, _: f64) -> RResult<ROption<Proximity>, HostError> {
+        none()
+    }
+    fn motion_valid(&mut self, _: RobotId, _: RSlice<'_, f64>, _: RSlice<'_, f64>, _: f64, _: f64) -> RResult<bool, HostError> {
+        none()
+    }
+    fn plan_motion(&mut self, _: RobotId, _: RSlice<'_, f64>, _: RSlice<'_, f64>, _: MotionPlanSettings) -> RResult<PlannedPath, HostError> {
+        none()
+    }
+    fn inverse_kinematics(&mut self, _: RobotId, _: FrameId, _: IkRequest, _: RSlice<'_, f64>) -> RResult<IkReply, HostError> {
         none()
     }
     fn added_later(&self) -> u32 {

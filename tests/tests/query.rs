@@ -209,3 +209,126 @@ fn ik_solutions_check_out_with_fk() {
     assert!((r[2][2] + 1.0).abs() < 1e-6, "{r:?}");
     assert_ne!(answers[1]["status"], "converged", "{}", answers[1]);
 }
+
+/// The collision, distance, motion, planning and IK host calls: the probe
+/// plugin's answers agree with `gantry query` on the same scene, and its
+/// planned path checks out sample by sample.
+#[test]
+fn plugins_get_collision_planning_and_ik_through_the_host_api() {
+    let dir = gantry_tests::scratch_dir("query-host-calculations");
+    let scene = gantry_tests::write_scene(
+        &dir,
+        "arm.toml",
+        "[simulation]\nduration = 0.02\n\n[[robot]]\nname = \"arm\"\nurdf = \"@ROBOTS@/lwr4.urdf\"\n\
+         initial = { a2 = -0.6, a3 = 1.0 }\n\n\
+         [[obstacle]]\nname = \"block\"\nshape = { type = \"box\", size = [0.1, 0.1, 0.1] }\n\
+         position = [0.55, 0.13, 0.63]\n\n\
+         [[controller]]\nname = \"probe\"\nplugin = \"probe\"\nrobots = [\"arm\"]\n\
+         [controller.parameters]\nkinematics_frame = \"tool\"\ncalculations = true\n",
+    );
+    let (run, report) = gantry_tests::run_scene(&scene, &[]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let c = &gantry_tests::controller(&report, "probe")["report"]["calculations"];
+    let names = ["a1", "a2", "e1", "a3", "a4", "a5", "a6"];
+    let as_map = |q: &serde_json::Value| -> String {
+        let q: Vec<f64> = serde_json::from_value(q.clone()).unwrap();
+        let map: serde_json::Map<String, serde_json::Value> = names
+            .iter()
+            .zip(q)
+            .map(|(k, v)| ((*k).to_owned(), serde_json::json!(v)))
+            .collect();
+        serde_json::Value::Object(map).to_string()
+    };
+    let q = as_map(&c["q"]);
+    let answers = ask(
+        &[scene.to_str().unwrap()],
+        &[
+            &format!(r#"{{"op":"collide","q":{q}}}"#),
+            &format!(r#"{{"op":"distance","q":{q}}}"#),
+            &format!(r#"{{"op":"fk","frame":"tool","q":{q}}}"#),
+            &format!(r#"{{"op":"fk","frame":"tool","q":{}}}"#, as_map(&c["ik_q"])),
+        ],
+    );
+    assert_eq!(c["in_collision"], answers[0]["collision"]);
+    assert_eq!(c["distance"], answers[1]["distance"]);
+    assert_eq!(c["pair"], answers[1]["pair"]);
+    // Turning a1 by 0.5 rad sweeps the forearm through the block: the
+    // straight motion is refused, the planner goes around it.
+    let turned: Vec<f64> = serde_json::from_value(c["turned"].clone()).unwrap();
+    let start: Vec<f64> = serde_json::from_value(c["q"].clone()).unwrap();
+    let samples: Vec<String> = (0..=50)
+        .map(|i| {
+            let u = f64::from(i) / 50.0;
+            let q: Vec<f64> = start
+                .iter()
+                .zip(&turned)
+                .map(|(a, b)| a + (b - a) * u)
+                .collect();
+            format!(
+                r#"{{"op":"collide","q":{}}}"#,
+                as_map(&serde_json::json!(q))
+            )
+        })
+        .collect();
+    let refs: Vec<&str> = samples.iter().map(String::as_str).collect();
+    let straight_hits = ask(&[scene.to_str().unwrap()], &refs)
+        .iter()
+        .any(|a| a["collision"] == true);
+    assert!(straight_hits, "the test needs the straight motion blocked");
+    assert_eq!(c["motion_valid"], false);
+    assert_eq!(c["plan_status"], "ExactSolution");
+    let waypoints: Vec<Vec<f64>> = serde_json::from_value(c["waypoints"].clone()).unwrap();
+    assert_eq!(waypoints.first(), Some(&start));
+    assert_eq!(waypoints.last(), Some(&turned));
+    assert!(waypoints.len() > 2, "a detour: {waypoints:?}");
+    let along: Vec<String> = waypoints
+        .windows(2)
+        .flat_map(|w| {
+            let d = w[0]
+                .iter()
+                .zip(&w[1])
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            let steps = (d / 0.01).ceil().max(1.0) as usize;
+            (0..=steps).map(move |i| {
+                let u = i as f64 / steps as f64;
+                let q: Vec<f64> = w[0]
+                    .iter()
+                    .zip(&w[1])
+                    .map(|(a, b)| a + (b - a) * u)
+                    .collect();
+                q
+            })
+        })
+        .map(|q| {
+            format!(
+                r#"{{"op":"collide","q":{}}}"#,
+                as_map(&serde_json::json!(q))
+            )
+        })
+        .collect();
+    let refs: Vec<&str> = along.iter().map(String::as_str).collect();
+    assert!(
+        ask(&[scene.to_str().unwrap()], &refs)
+            .iter()
+            .all(|a| a["collision"] == false),
+        "the planned path collides"
+    );
+    assert_eq!(c["ik_outcome"], "Converged");
+    let tool = |answer: &serde_json::Value| -> Vec<f64> {
+        serde_json::from_value(answer["position"].clone()).unwrap()
+    };
+    for (a, b) in tool(&answers[2]).iter().zip(tool(&answers[3])) {
+        assert!(
+            (a - b).abs() < 1e-6,
+            "IK solution's tool position {b} vs {a}"
+        );
+    }
+    assert!(
+        c["bad_plan"]
+            .as_str()
+            .unwrap()
+            .contains("the goal has 1 values, robot `arm` has 7 joints"),
+        "{c}"
+    );
+}

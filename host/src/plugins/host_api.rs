@@ -2,7 +2,7 @@
 //! during one message.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use abi_stable::std_types::{RErr, ROk, ROption, RResult, RSlice, RSliceMut, RStr, RString, RVec};
 use gantry_plugin_api::abi::{
@@ -10,6 +10,8 @@ use gantry_plugin_api::abi::{
 };
 use gantry_plugin_api::sdk::{HostError, isometry_to_pose};
 
+use crate::kinematics::ik::{IkGoal, IkOptions, IkStatus, IkTask};
+use crate::planning::{Checker, Planner, PlannerSettings};
 use crate::world::{RobotState, World, size_error};
 
 /// Targets a plugin tried to set and the host refused.
@@ -346,9 +348,207 @@ impl HostApi for HostContext<'_> {
             )
         }))
     }
+
+    fn in_collision(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        time: f64,
+    ) -> RResult<bool, abi::HostError> {
+        to_abi(finite_time(time).and_then(|()| {
+            let view = self.world.collision_at(robot, &q)?;
+            Ok(view
+                .robot
+                .in_collision(&view.buffers.workspace, view.obstacles, time))
+        }))
+    }
+
+    fn min_distance(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        time: f64,
+    ) -> RResult<ROption<abi::Proximity>, abi::HostError> {
+        to_abi(finite_time(time).and_then(|()| {
+            let view = self.world.collision_at(robot, &q)?;
+            let found = view
+                .robot
+                .min_distance(&view.buffers.workspace, view.obstacles, time);
+            Ok(found
+                .map(|p| abi::Proximity {
+                    distance: p.distance,
+                    link: p.pair.0.into(),
+                    obstacle: p.pair.1.into(),
+                    link_point: p.points.0.into(),
+                    obstacle_point: p.points.1.into(),
+                })
+                .into())
+        }))
+    }
+
+    fn motion_valid(
+        &mut self,
+        robot: RobotId,
+        from: RSlice<'_, f64>,
+        to: RSlice<'_, f64>,
+        resolution: f64,
+        time: f64,
+    ) -> RResult<bool, abi::HostError> {
+        to_abi(finite_time(time).and_then(|()| {
+            if !(resolution.is_finite() && resolution > 0.0) {
+                return Err(invalid(format!(
+                    "motion_valid: resolution {resolution} must be positive"
+                )));
+            }
+            let view = self.world.collision_at(robot, &to)?;
+            if from.len() != to.len() || to.iter().any(|v| !v.is_finite()) {
+                return Err(invalid(format!(
+                    "motion_valid: `from` has {} values, `to` {}",
+                    from.len(),
+                    to.len()
+                )));
+            }
+            let mut checker = checker(&view, time);
+            Ok(checker.valid(&from) && checker.edge_valid(&from, &to, resolution))
+        }))
+    }
+
+    fn plan_motion(
+        &mut self,
+        robot: RobotId,
+        start: RSlice<'_, f64>,
+        goal: RSlice<'_, f64>,
+        settings: abi::MotionPlanSettings,
+    ) -> RResult<abi::PlannedPath, abi::HostError> {
+        let remaining = self.deadline.saturating_duration_since(Instant::now());
+        let name = self.robot_name(robot);
+        to_abi(finite_time(settings.time).and_then(|()| {
+            let positive = |x: f64| x.is_finite() && x > 0.0;
+            if !(positive(settings.time_limit)
+                && positive(settings.range)
+                && positive(settings.resolution))
+            {
+                return Err(invalid(format!(
+                    "plan_motion: time_limit {}, range {} and resolution {} must be positive",
+                    settings.time_limit, settings.range, settings.resolution
+                )));
+            }
+            let view = self.world.collision_at(robot, &start)?;
+            let n = view.model.dof();
+            if goal.len() != n || goal.iter().any(|v| !v.is_finite()) {
+                return Err(invalid(format!(
+                    "plan_motion: the goal has {} values, robot `{name}` has {n} joints",
+                    goal.len(),
+                )));
+            }
+            let planner = match settings.planner {
+                abi::BuiltinPlanner::Rrt => Planner::Rrt,
+                abi::BuiltinPlanner::RrtConnect => Planner::RrtConnect,
+                abi::BuiltinPlanner::Prm => Planner::Prm,
+                abi::BuiltinPlanner::RrtStar => Planner::RrtStar,
+            };
+            let limit = Duration::from_secs_f64(settings.time_limit).min(remaining);
+            let planner_settings = PlannerSettings {
+                range: settings.range,
+                resolution: settings.resolution,
+                time_limit: limit,
+                seed: settings.seed,
+                ..PlannerSettings::default()
+            };
+            let mut checker = checker(&view, settings.time);
+            let result = planner.solve(&mut checker, &start, &goal, &planner_settings);
+            Ok(abi::PlannedPath {
+                status: result.status,
+                waypoints: result.path.concat().into(),
+                collision_checks: result.collision_checks,
+                seconds: result.seconds,
+            })
+        }))
+    }
+
+    fn inverse_kinematics(
+        &mut self,
+        robot: RobotId,
+        frame: FrameId,
+        request: abi::IkRequest,
+        q0: RSlice<'_, f64>,
+    ) -> RResult<abi::IkReply, abi::HostError> {
+        let base = self
+            .world
+            .scene
+            .robots
+            .get(robot.0 as usize)
+            .map(|r| r.base);
+        to_abi(self.at(robot, &q0).and_then(|(model, k)| {
+            let body = frame_body(model, frame)?;
+            let target = gantry_plugin_api::sdk::pose_to_isometry(request.target);
+            let goal = match request.goal {
+                abi::IkGoalKind::Position => IkGoal::Position(target.translation.vector),
+                abi::IkGoalKind::Orientation => IkGoal::Orientation(target.rotation),
+                abi::IkGoalKind::Pose => IkGoal::Pose(target),
+            };
+            let task = IkTask {
+                body,
+                point: nalgebra::Vector3::zeros(),
+                goal,
+            };
+            let options = IkOptions {
+                restarts: request.restarts as usize,
+                seed: request.seed,
+                ..IkOptions::default()
+            };
+            let base = base.unwrap_or_default();
+            let solution = k
+                .workspace
+                .inverse_kinematics(model, &base, &[task], &q0, &options)
+                .map_err(|e| crate::world::size_error(&model.name, &e))?;
+            Ok(abi::IkReply {
+                q: solution.q.into(),
+                outcome: match solution.status {
+                    IkStatus::Converged => abi::IkOutcome::Converged,
+                    IkStatus::LimitBound => abi::IkOutcome::LimitBound,
+                    IkStatus::Stalled => abi::IkOutcome::Stalled,
+                    IkStatus::MaxIterations => abi::IkOutcome::MaxIterations,
+                },
+                error: solution.error,
+                iterations: solution.iterations as u32,
+            })
+        }))
+    }
 }
 
 /// The body of a frame handle, checked.
+/// Refuses a non-finite simulation time.
+fn finite_time(time: f64) -> Result<(), HostError> {
+    if time.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(format!("time {time} must be finite")))
+    }
+}
+
+/// An error for a non-finite or non-positive setting.
+fn invalid(message: String) -> HostError {
+    HostError {
+        kind: HostErrorKind::InvalidValue,
+        message,
+    }
+}
+
+/// A planning checker over one robot's collision view (its own copy of the
+/// kinematics workspace).
+fn checker<'v>(view: &'v crate::world::CollisionView<'_>, time: f64) -> Checker<'v> {
+    Checker {
+        model: view.model,
+        base: view.base,
+        collision: view.robot,
+        obstacles: view.obstacles,
+        time,
+        workspace: view.buffers.workspace.clone(),
+        checks: 0,
+    }
+}
+
 fn frame_body(model: &crate::scene::RobotModel, frame: FrameId) -> Result<usize, HostError> {
     let body = frame.0 as usize;
     if body < model.bodies.len() {

@@ -9,6 +9,7 @@ use gantry_plugin_api::abi::{HostErrorKind, ObjectKind, ObjectRef, RobotId};
 use gantry_plugin_api::sdk::HostError;
 use nalgebra::{DMatrix, Isometry3, Matrix3xX, Matrix6xX};
 
+use crate::collision::{MeshCache, Obstacles, RobotCollision};
 use crate::kinematics::{SizeMismatch, Workspace};
 use crate::scene::{RobotModel, Scene};
 
@@ -59,8 +60,38 @@ pub struct World {
     pub robots: Vec<RobotState>,
     /// Each robot's kinematics buffers, for queries at any configuration.
     kinematics: Vec<KinematicsBuffers>,
+    /// Collision models, built on the first collision query.
+    collision: Option<CollisionWorld>,
     step: u64,
     by_name: HashMap<String, ObjectRef>,
+}
+
+/// Every robot's collision model and the collidable obstacles.
+pub struct CollisionWorld {
+    /// By robot index.
+    pub robots: Vec<RobotCollision>,
+    /// The scene's collidable obstacles.
+    pub obstacles: Obstacles,
+}
+
+impl std::fmt::Debug for CollisionWorld {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "CollisionWorld({} robots)", self.robots.len())
+    }
+}
+
+/// What a collision query on one robot works with.
+pub struct CollisionView<'a> {
+    /// The robot's model.
+    pub model: &'a RobotModel,
+    /// Its base pose.
+    pub base: Isometry3<f64>,
+    /// Its kinematics buffers, after forward kinematics at the query's `q`.
+    pub buffers: &'a mut KinematicsBuffers,
+    /// Its collision model.
+    pub robot: &'a RobotCollision,
+    /// The obstacles.
+    pub obstacles: &'a Obstacles,
 }
 
 impl World {
@@ -109,6 +140,7 @@ impl World {
                 .collect(),
             scene,
             robots,
+            collision: None,
             step: 0,
             by_name,
         }
@@ -215,6 +247,42 @@ impl World {
             .forward(model, base, q)
             .map_err(|e| size_error(&scene_robot.name, &e))?;
         Ok((model, buffers))
+    }
+
+    /// Like [`World::kinematics_at`], with the robot's collision model and
+    /// the obstacles (built on first use; a mesh that cannot be read is an
+    /// error naming it).
+    pub fn collision_at(
+        &mut self,
+        robot: RobotId,
+        q: &[f64],
+    ) -> Result<CollisionView<'_>, HostError> {
+        if self.collision.is_none() {
+            let mut meshes = MeshCache::default();
+            let failed = |message: String| HostError {
+                kind: HostErrorKind::InvalidValue,
+                message,
+            };
+            let robots = self
+                .scene
+                .robots
+                .iter()
+                .map(|r| RobotCollision::new(&r.model, &r.collision, &mut meshes))
+                .collect::<Result<_, _>>()
+                .map_err(failed)?;
+            let obstacles = Obstacles::from_scene(&self.scene, &mut meshes).map_err(failed)?;
+            self.collision = Some(CollisionWorld { robots, obstacles });
+        }
+        self.kinematics_at(robot, q)?;
+        let index = robot.0 as usize;
+        let collision = self.collision.as_ref().expect("built above");
+        Ok(CollisionView {
+            model: &self.scene.robots[index].model,
+            base: self.scene.robots[index].base,
+            buffers: &mut self.kinematics[index],
+            robot: &collision.robots[index],
+            obstacles: &collision.obstacles,
+        })
     }
 
     /// Makes a robot hold its current configuration (targets := positions),
