@@ -55,9 +55,9 @@ impl Workspace {
     /// actuated.
     #[inline]
     pub(super) fn joint_twist(&self, model: &RobotModel, b: usize) -> Option<UnitTwist> {
-        let body = &model.bodies[b];
-        let k = body.dof?;
-        let (turn, slide) = motion_shares(body.motion);
+        let joint = &self.joints[b];
+        let k = joint.dof?;
+        let (turn, slide) = motion_shares(joint.motion);
         let z = self.axes[b];
         Some(UnitTwist {
             column: model.base_dof() + k,
@@ -97,7 +97,7 @@ impl Workspace {
         model: &'a RobotModel,
         body: usize,
     ) -> impl Iterator<Item = UnitTwist> + 'a {
-        std::iter::successors(Some(body), |&b| model.bodies[b].parent)
+        std::iter::successors(Some(body), |&b| self.joints[b].parent)
             .filter_map(|b| self.joint_twist(model, b))
             .chain(self.base_twists(model))
     }
@@ -126,13 +126,33 @@ impl Workspace {
         check_body(model, body)?;
         check("jacobian columns", out.ncols(), model.nv())?;
         out.fill(0.0);
-        // Column-major storage: column c is out[6c..6c + 6].
+        // The hot path of the planners and IK: a plain walk up the chain
+        // (the same columns as `chain`), writing the column-major storage
+        // directly, column c at out[6c..6c + 6].
         let data = out.as_mut_slice();
-        for twist in self.chain(model, body) {
-            let linear = twist.velocity_at(point);
-            let column = &mut data[6 * twist.column..6 * twist.column + 6];
-            column[..3].copy_from_slice(linear.as_slice());
-            column[3..].copy_from_slice(twist.angular.as_slice());
+        let mut column = |c: usize, linear: &Vector3<f64>, angular: &Vector3<f64>| {
+            let slot = &mut data[6 * c..6 * c + 6];
+            slot[..3].copy_from_slice(linear.as_slice());
+            slot[3..].copy_from_slice(angular.as_slice());
+        };
+        let offset = model.base_dof();
+        let mut next = Some(body);
+        while let Some(b) = next {
+            let joint = &self.joints[b];
+            if let Some(k) = joint.dof {
+                let z = self.axes[b];
+                let arm = point - self.frames[b].translation.vector;
+                match joint.motion {
+                    Motion::Revolute => column(offset + k, &z.cross(&arm), &z),
+                    Motion::Prismatic => column(offset + k, &z, &Vector3::zeros()),
+                    Motion::Screw { pitch } => column(offset + k, &(z.cross(&arm) + z * pitch), &z),
+                    Motion::Fixed => {}
+                }
+            }
+            next = joint.parent;
+        }
+        for twist in self.base_twists(model) {
+            column(twist.column, &twist.velocity_at(point), &twist.angular);
         }
         Ok(())
     }

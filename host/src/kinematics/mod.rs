@@ -92,9 +92,13 @@ enum Axis {
     General(Vector3<f64>),
 }
 
-/// A body's joint origin and axis in the form the forward pass uses.
+/// A body's joint in the compact form the hot loops read (the model's
+/// `Body` also carries names and geometry).
 #[derive(Debug, Clone, Copy)]
 struct PreparedJoint {
+    parent: Option<usize>,
+    dof: Option<usize>,
+    motion: Motion,
     origin_rotation: Matrix3<f64>,
     origin_translation: Vector3<f64>,
     /// True when the origin has no rotation (most URDF joints).
@@ -113,6 +117,9 @@ impl PreparedJoint {
             })
             .map_or(Axis::General(a), |k| Axis::Coordinate(k, a[k].signum()));
         PreparedJoint {
+            parent: body.parent,
+            dof: body.dof,
+            motion: body.motion,
             origin_unrotated: origin_rotation == Matrix3::identity(),
             origin_rotation,
             origin_translation: body.origin.translation.vector,
@@ -205,8 +212,8 @@ impl Workspace {
         check("model bodies", self.joints.len(), model.bodies.len())?;
         let base_rotation = *base.rotation.to_rotation_matrix().matrix();
         let base_translation = base.translation.vector;
-        for (i, (body, joint)) in model.bodies.iter().zip(&self.joints).enumerate() {
-            let (parent_rotation, parent_translation) = match body.parent {
+        for (i, joint) in self.joints.iter().enumerate() {
+            let (parent_rotation, parent_translation) = match joint.parent {
                 Some(p) => (
                     self.frames[p].rotation.matrix(),
                     &self.frames[p].translation.vector,
@@ -219,23 +226,22 @@ impl Workspace {
             } else {
                 parent_rotation * joint.origin_rotation
             };
-            match (body.motion, body.dof) {
-                (Motion::Revolute, Some(k)) => {
-                    let (sin, cos) = q[k].sin_cos();
-                    turn(&mut rotation, joint.axis, sin, cos);
-                }
-                (Motion::Prismatic, Some(k)) => translation += rotation * (body.axis * q[k]),
-                (Motion::Screw { pitch }, Some(k)) => {
-                    translation += rotation * (body.axis * (pitch * q[k]));
-                    let (sin, cos) = q[k].sin_cos();
-                    turn(&mut rotation, joint.axis, sin, cos);
-                }
-                _ => {}
+            let turned = matches!(joint.motion, Motion::Revolute | Motion::Screw { .. });
+            if let (Some(k), true) = (joint.dof, turned) {
+                let (sin, cos) = q[k].sin_cos();
+                turn(&mut rotation, joint.axis, sin, cos);
             }
-            self.axes[i] = match joint.axis {
+            // Turning about the axis leaves it where it is.
+            let axis = match joint.axis {
                 Axis::Coordinate(k, sign) => rotation.column(k) * sign,
                 Axis::General(a) => rotation * a,
             };
+            match (joint.motion, joint.dof) {
+                (Motion::Prismatic, Some(k)) => translation += axis * q[k],
+                (Motion::Screw { pitch }, Some(k)) => translation += axis * (pitch * q[k]),
+                _ => {}
+            }
+            self.axes[i] = axis;
             self.frames[i] = Frame::from_parts(
                 Translation3::from(translation),
                 Rotation3::from_matrix_unchecked(rotation),
