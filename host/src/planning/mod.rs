@@ -227,15 +227,26 @@ impl Tree {
     }
 
     /// The configurations from the root to `node`.
-    fn path_to(&self, mut node: usize) -> Vec<Vec<f64>> {
-        let mut path = vec![self.node(node).to_vec()];
-        while node != 0 {
-            node = self.parents[node];
-            path.push(self.node(node).to_vec());
-        }
-        path.reverse();
-        path
+    fn path_to(&self, node: usize) -> Vec<Vec<f64>> {
+        path_back(node, 0, |i| self.parents[i], |i| self.node(i))
     }
+}
+
+/// The configurations from `root` to `node`, following `parent` links back
+/// from `node`.
+fn path_back<'a>(
+    mut node: usize,
+    root: usize,
+    parent: impl Fn(usize) -> usize,
+    point: impl Fn(usize) -> &'a [f64],
+) -> Vec<Vec<f64>> {
+    let mut path = vec![point(node).to_vec()];
+    while node != root {
+        node = parent(node);
+        path.push(point(node).to_vec());
+    }
+    path.reverse();
+    path
 }
 
 /// How an extension towards a target ended.

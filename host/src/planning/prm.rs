@@ -11,7 +11,7 @@ use std::time::Instant;
 use gantry_plugin_api::abi::PlanStatus;
 
 use super::nearest::{Neighbours, max_norm};
-use super::{Checker, PlanResult, PlannerSettings, outcome, prepare, shortcut};
+use super::{Checker, PlanResult, PlannerSettings, outcome, path_back, prepare, shortcut};
 use crate::rng::SplitMix64;
 
 /// Milestones tried per new sample.
@@ -96,14 +96,7 @@ impl Roadmap {
                 }
             }
         }
-        let mut path = vec![self.milestones[to].clone()];
-        let mut i = to;
-        while i != from {
-            i = previous[i];
-            path.push(self.milestones[i].clone());
-        }
-        path.reverse();
-        path
+        path_back(to, from, |i| previous[i], |i| &self.milestones[i])
     }
 }
 

@@ -9,7 +9,7 @@ use std::time::Instant;
 use gantry_plugin_api::abi::PlanStatus;
 
 use super::nearest::{Neighbours, max_norm};
-use super::{Checker, PlanResult, PlannerSettings, outcome, prepare, shortcut};
+use super::{Checker, PlanResult, PlannerSettings, outcome, path_back, prepare, shortcut};
 use crate::rng::SplitMix64;
 
 /// A tree with costs-to-come and children, for rewiring.
@@ -60,14 +60,8 @@ impl CostTree {
         }
     }
 
-    fn path_to(&self, mut node: usize) -> Vec<Vec<f64>> {
-        let mut path = vec![self.nodes[node].clone()];
-        while node != 0 {
-            node = self.parents[node];
-            path.push(self.nodes[node].clone());
-        }
-        path.reverse();
-        path
+    fn path_to(&self, node: usize) -> Vec<Vec<f64>> {
+        path_back(node, 0, |i| self.parents[i], |i| &self.nodes[i])
     }
 }
 

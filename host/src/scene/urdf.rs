@@ -202,11 +202,10 @@ impl RobotModel {
         packages: &PackagePath,
         options: &ModelOptions,
     ) -> Result<Self, UrdfError> {
-        let fail = |message: String| UrdfError {
+        let text = std::fs::read_to_string(file).map_err(|e| UrdfError {
             file: file.to_path_buf(),
-            message,
-        };
-        let text = std::fs::read_to_string(file).map_err(|e| fail(format!("cannot read: {e}")))?;
+            message: format!("cannot read: {e}"),
+        })?;
         Self::parse(&text, file, packages, options)
     }
 
