@@ -40,7 +40,9 @@ impl Workspace {
                 .map_or(Vector3::zeros(), |s| Vector3::new(s[0], s[1], s[2]))
         };
         let s = &mut self.scratch;
-        for (i, body) in model.bodies.iter().enumerate() {
+        // The compact per-body data: the model's bodies also carry names
+        // and geometry, which the loops do not need.
+        for (i, body) in self.joints.iter().enumerate() {
             let p = self.frames[i].translation.vector;
             // The world accelerates upward at -gravity: gravity for free.
             let (w_p, al_p, a_p, p_p) = match body.parent {
@@ -78,11 +80,11 @@ impl Workspace {
                     )
                 }
             };
-            if body.mass == 0.0 && body.inertia == Matrix3::zeros() {
+            if body.inert {
                 s.force[i] = Vector3::zeros();
                 s.moment[i] = Vector3::zeros();
             } else {
-                let c = world_com(&self.frames[i], body) - p;
+                let c = self.frames[i].rotation * body.com;
                 let a_com = a + al.cross(&c) + w.cross(&w.cross(&c));
                 // Euler's equation in the body's own axes, where its inertia
                 // is constant, then back to world axes.
@@ -99,7 +101,7 @@ impl Workspace {
         }
         // Children have higher indices: by the time a body is reached going
         // backwards, its force and moment include its whole subtree.
-        for (i, body) in model.bodies.iter().enumerate().rev() {
+        for (i, body) in self.joints.iter().enumerate().rev() {
             if let Some(k) = body.dof {
                 let (turn, slide) = super::jacobian::motion_shares(body.motion);
                 let z = self.axes[i];

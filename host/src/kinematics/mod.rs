@@ -99,6 +99,12 @@ struct PreparedJoint {
     parent: Option<usize>,
     dof: Option<usize>,
     motion: Motion,
+    /// The body's mass, centre of mass and inertia (as in the model).
+    mass: f64,
+    com: Vector3<f64>,
+    inertia: Matrix3<f64>,
+    /// No mass and no inertia: the dynamics skip it.
+    inert: bool,
     origin_rotation: Matrix3<f64>,
     origin_translation: Vector3<f64>,
     /// True when the origin has no rotation (most URDF joints).
@@ -120,6 +126,10 @@ impl PreparedJoint {
             parent: body.parent,
             dof: body.dof,
             motion: body.motion,
+            mass: body.mass,
+            com: body.com,
+            inertia: body.inertia,
+            inert: body.mass == 0.0 && body.inertia == Matrix3::zeros(),
             origin_unrotated: origin_rotation == Matrix3::identity(),
             origin_rotation,
             origin_translation: body.origin.translation.vector,
