@@ -153,6 +153,33 @@ fn a_bad_urdf_names_the_file_and_element() {
 }
 
 #[test]
+fn a_broken_collision_mesh_is_reported_with_its_file_and_link() {
+    let dir = scratch_dir("scenes-mesh");
+    std::fs::write(dir.join("junk.stl"), "solid nothing\nthis is not a facet\n").unwrap();
+    std::fs::write(
+        dir.join("meshy.urdf"),
+        "<robot name=\"r\"><link name=\"shell\"><collision><geometry>\
+         <mesh filename=\"junk.stl\"/></geometry></collision></link></robot>",
+    )
+    .unwrap();
+    let scene = write_scene(
+        &dir,
+        "scene.toml",
+        "[[robot]]\nname = \"r\"\nurdf = \"meshy.urdf\"\n",
+    );
+    let run = gantry(&["check", scene.to_str().unwrap()]);
+    assert_eq!(run.code, 2, "{}", run.stdout);
+    for part in [
+        "robot `r`",
+        "meshy.urdf",
+        "<link name=\"shell\"> <collision>",
+        "junk.stl",
+    ] {
+        assert!(run.stderr.contains(part), "{part}: {}", run.stderr);
+    }
+}
+
+#[test]
 fn bad_parameters_are_refused_before_anything_runs() {
     let dir = scratch_dir("scenes-params");
     let body = format!(
