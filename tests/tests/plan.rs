@@ -143,6 +143,28 @@ fn bad_goals_are_refused() {
     ]);
     assert_eq!(run.code, 1);
     assert!(run.stdout.contains("invalid_goal"), "{}", run.stdout);
+    assert!(
+        run.stderr
+            .contains("the goal is refused: it is in collision: link6–wall_above"),
+        "{}",
+        run.stderr
+    );
+    // Outside a joint's range (a2 within ±2.094 rad): named with its limits.
+    let run = gantry(&[
+        "plan",
+        "scenes/planning/lwr_window.toml",
+        "--robot",
+        "lwr",
+        "--goal",
+        "0,2.5,0,0,0,0,0",
+    ]);
+    assert_eq!(run.code, 1);
+    assert!(
+        run.stderr
+            .contains("the goal is refused: joint `a2` = 2.5 is outside its limits"),
+        "{}",
+        run.stderr
+    );
 }
 
 #[test]

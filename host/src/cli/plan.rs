@@ -130,6 +130,37 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
             .windows(2)
             .all(|w| checker.edge_valid(&w[0], &w[1], args.resolution / 2.0));
     let solved = result.status == PlanStatus::ExactSolution && validated;
+    // Say why a start or goal is refused: a joint outside its limits, or
+    // the colliding pairs.
+    let refused = match result.status {
+        PlanStatus::InvalidStart => Some(("start", &start)),
+        PlanStatus::InvalidGoal => Some(("goal", &args.goal)),
+        _ => None,
+    };
+    if let Some((what, q)) = refused {
+        let outside = robot
+            .model
+            .joints
+            .iter()
+            .zip(q.iter())
+            .find(|(j, v)| !(j.limits.lower <= **v && **v <= j.limits.upper));
+        let why = match outside {
+            Some((j, v)) => format!(
+                "joint `{}` = {v} is outside its limits [{}, {}]",
+                j.name, j.limits.lower, j.limits.upper
+            ),
+            None => {
+                checker
+                    .workspace
+                    .forward(&robot.model, &robot.base, q)
+                    .map_err(anyhow::Error::msg)?;
+                let pairs = collision.collisions(&checker.workspace, &obstacles, args.at, false);
+                let pairs: Vec<String> = pairs.iter().map(|(a, b)| format!("{a}–{b}")).collect();
+                format!("it is in collision: {}", pairs.join(", "))
+            }
+        };
+        eprintln!("the {what} is refused: {why}");
+    }
     if args.json {
         println!(
             "{}",
