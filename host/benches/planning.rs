@@ -10,7 +10,6 @@ use std::path::Path;
 use std::time::Duration;
 
 use gantry_host::collision::{MeshCache, Obstacles, RobotCollision};
-use gantry_host::kinematics::Workspace;
 use gantry_host::planning::{Checker, Planner, PlannerSettings};
 use gantry_host::scene::load_scene;
 use gantry_plugin_api::abi::PlanStatus;
@@ -52,15 +51,7 @@ fn main() {
         };
         let (mut seconds, mut checks, mut solved) = (Vec::new(), Vec::new(), 0);
         for seed in 1..=10 {
-            let mut checker = Checker {
-                model: &robot.model,
-                base: robot.base,
-                collision: &collision,
-                obstacles: &obstacles,
-                time: 0.0,
-                workspace: Workspace::new(&robot.model),
-                checks: 0,
-            };
+            let mut checker = Checker::new(&robot.model, robot.base, &collision, &obstacles, 0.0);
             let settings = PlannerSettings {
                 seed,
                 time_limit: Duration::from_secs_f64(budget),

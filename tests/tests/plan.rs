@@ -4,7 +4,14 @@
 //! independently of the planner, with `gantry query collide` at 0.01 rad
 //! steps, and must start and end where asked.
 
-use gantry_tests::gantry;
+use gantry_tests::{Run, gantry};
+
+/// `gantry plan` on the LWR4 of the window scene, with these arguments.
+fn plan_window(args: &[&str]) -> Run {
+    let mut all = vec!["plan", "scenes/planning/lwr_window.toml", "--robot", "lwr"];
+    all.extend_from_slice(args);
+    gantry(&all)
+}
 
 /// Through the window (found with `gantry query ik`): tool at (0.75, 0, 0.6)
 /// pointing along +x.
@@ -42,11 +49,7 @@ fn collides(configurations: &[Vec<f64>]) -> Vec<bool> {
 /// is collision-free. Returns the path's max-norm length.
 fn plan_and_check(planner: &str, goal: &[f64], seed: &str, time: &str) -> f64 {
     let goal_text: Vec<String> = goal.iter().map(f64::to_string).collect();
-    let run = gantry(&[
-        "plan",
-        "scenes/planning/lwr_window.toml",
-        "--robot",
-        "lwr",
+    let run = plan_window(&[
         "--planner",
         planner,
         "--goal",
@@ -117,14 +120,7 @@ fn rrt_star_reaches_an_open_goal_using_its_whole_budget() {
 
 #[test]
 fn bad_goals_are_refused() {
-    let run = gantry(&[
-        "plan",
-        "scenes/planning/lwr_window.toml",
-        "--robot",
-        "lwr",
-        "--goal",
-        "0,0",
-    ]);
+    let run = plan_window(&["--goal", "0,0"]);
     assert_eq!(run.code, 2);
     assert!(
         run.stderr
@@ -133,14 +129,7 @@ fn bad_goals_are_refused() {
         run.stderr
     );
     // Inside the wall: an invalid goal, exit 1.
-    let run = gantry(&[
-        "plan",
-        "scenes/planning/lwr_window.toml",
-        "--robot",
-        "lwr",
-        "--goal",
-        "0,-0.34,0,0.47,0,0.026,0",
-    ]);
+    let run = plan_window(&["--goal", "0,-0.34,0,0.47,0,0.026,0"]);
     assert_eq!(run.code, 1);
     assert!(run.stdout.contains("invalid_goal"), "{}", run.stdout);
     assert!(
@@ -150,14 +139,7 @@ fn bad_goals_are_refused() {
         run.stderr
     );
     // Outside a joint's range (a2 within ±2.094 rad): named with its limits.
-    let run = gantry(&[
-        "plan",
-        "scenes/planning/lwr_window.toml",
-        "--robot",
-        "lwr",
-        "--goal",
-        "0,2.5,0,0,0,0,0",
-    ]);
+    let run = plan_window(&["--goal", "0,2.5,0,0,0,0,0"]);
     assert_eq!(run.code, 1);
     assert!(
         run.stderr
@@ -169,11 +151,7 @@ fn bad_goals_are_refused() {
 
 #[test]
 fn rrt_solves_an_open_goal_and_times_out_cleanly_on_the_window() {
-    let run = gantry(&[
-        "plan",
-        "scenes/planning/lwr_window.toml",
-        "--robot",
-        "lwr",
+    let run = plan_window(&[
         "--planner",
         "rrt",
         "--goal",
@@ -185,11 +163,7 @@ fn rrt_solves_an_open_goal_and_times_out_cleanly_on_the_window() {
     assert_eq!(result["status"], "exact_solution");
     assert_eq!(result["validated"], true);
     let goal: Vec<String> = GOAL.iter().map(f64::to_string).collect();
-    let run = gantry(&[
-        "plan",
-        "scenes/planning/lwr_window.toml",
-        "--robot",
-        "lwr",
+    let run = plan_window(&[
         "--planner",
         "rrt",
         "--goal",

@@ -6,28 +6,14 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 use gantry_plugin_api::abi::PlanStatus;
 use serde_json::json;
 
 use super::PackageDirs;
 use crate::collision::{MeshCache, Obstacles, RobotCollision};
-use crate::kinematics::Workspace;
 use crate::planning::{Checker, Planner, PlannerSettings};
 use crate::scene::load_scene_with;
-
-/// The built-in planners.
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum PlannerName {
-    /// RRT with a 5 % goal bias.
-    Rrt,
-    /// RRT-Connect (bidirectional RRT).
-    RrtConnect,
-    /// Probabilistic roadmap (single query).
-    Prm,
-    /// RRT* (anytime: uses the whole --time).
-    RrtStar,
-}
 
 /// Arguments of `gantry plan`.
 #[derive(Debug, Args)]
@@ -37,9 +23,10 @@ pub struct PlanArgs {
     /// The robot to plan for.
     #[arg(long)]
     robot: String,
-    /// The planner.
-    #[arg(long, value_enum, default_value = "rrt-connect")]
-    planner: PlannerName,
+    /// The planner: rrt-connect, rrt (5 % goal bias), prm (single-query roadmap) or
+    /// rrt-star (anytime: spends all of --time).
+    #[arg(long, default_value = "rrt-connect", value_parser = parse_planner)]
+    planner: Planner,
     /// Goal joint positions, comma-separated in joint order.
     #[arg(
         long,
@@ -99,15 +86,7 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
     let collision = RobotCollision::new(&robot.model, &robot.collision, &mut meshes)
         .map_err(anyhow::Error::msg)?;
     let obstacles = Obstacles::from_scene(&scene, &mut meshes).map_err(anyhow::Error::msg)?;
-    let mut checker = Checker {
-        model: &robot.model,
-        base: robot.base,
-        collision: &collision,
-        obstacles: &obstacles,
-        time: args.at,
-        workspace: Workspace::new(&robot.model),
-        checks: 0,
-    };
+    let mut checker = Checker::new(&robot.model, robot.base, &collision, &obstacles, args.at);
     let settings = PlannerSettings {
         range: args.range,
         resolution: args.resolution,
@@ -115,13 +94,9 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
         seed: args.seed,
         ..PlannerSettings::default()
     };
-    let planner = match args.planner {
-        PlannerName::Rrt => Planner::Rrt,
-        PlannerName::RrtConnect => Planner::RrtConnect,
-        PlannerName::Prm => Planner::Prm,
-        PlannerName::RrtStar => Planner::RrtStar,
-    };
-    let result = planner.solve(&mut checker, &start, &args.goal, &settings);
+    let result = args
+        .planner
+        .solve(&mut checker, &start, &args.goal, &settings);
     let checks = checker.checks;
     // Independent re-validation of the returned path, twice as fine.
     let validated = !result.path.is_empty()
@@ -200,4 +175,12 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
         }
     }
     Ok(if solved { 0 } else { 1 })
+}
+
+/// A planner by its CLI name.
+fn parse_planner(name: &str) -> Result<Planner, String> {
+    Planner::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = Planner::ALL.iter().map(|p| p.name()).collect();
+        format!("unknown planner `{name}`; planners: {}", names.join(", "))
+    })
 }

@@ -176,13 +176,7 @@ impl Robots {
         let n = model.nv();
         match op {
             "fk" => {
-                let frame = request
-                    .get("frame")
-                    .and_then(Value::as_str)
-                    .ok_or("\"fk\" needs a \"frame\" (a link name)")?;
-                let body = model
-                    .body_index(frame)
-                    .ok_or_else(|| format!("robot `{}` has no link `{frame}`", robot.name))?;
+                let body = frame_body(request, op, model, &robot.name)?;
                 let mut jacobian = Matrix6xX::zeros(n);
                 ws.frame_jacobian(model, body, &mut jacobian)
                     .map_err(|e| e.to_string())?;
@@ -251,13 +245,7 @@ impl Robots {
                 }
             }
             "ik" => {
-                let frame = request
-                    .get("frame")
-                    .and_then(Value::as_str)
-                    .ok_or("\"ik\" needs a \"frame\" (a link name)")?;
-                let body = model
-                    .body_index(frame)
-                    .ok_or_else(|| format!("robot `{}` has no link `{frame}`", robot.name))?;
+                let body = frame_body(request, op, model, &robot.name)?;
                 let position = request
                     .get("position")
                     .map(|v| numbers::<3>(v, "position"))
@@ -345,6 +333,22 @@ impl Robots {
             )),
         }
     }
+}
+
+/// The body of the link a request's `"frame"` names.
+fn frame_body(
+    request: &Map<String, Value>,
+    op: &str,
+    model: &RobotModel,
+    robot: &str,
+) -> Result<usize, String> {
+    let frame = request
+        .get("frame")
+        .and_then(Value::as_str)
+        .ok_or_else(|| format!("\"{op}\" needs a \"frame\" (a link name)"))?;
+    model
+        .body_index(frame)
+        .ok_or_else(|| format!("robot `{robot}` has no link `{frame}`"))
 }
 
 /// A map `{name: value}` as a vector ordered as `names` (missing entries

@@ -251,10 +251,7 @@ fn boxes_overlap(a: Vector, t: Vector, r: &Mat3, abs_r: &Mat3, b: Vector) -> boo
 
 /// A triangle's corners placed by `pose`, in f64.
 fn triangle_points(t: &Triangle, pose: &Pose) -> [Vector3<f64>; 3] {
-    [t.a, t.b, t.c].map(|v| {
-        let w = pose.transform_point(v);
-        Vector3::new(f64::from(w.x), f64::from(w.y), f64::from(w.z))
-    })
+    [t.a, t.b, t.c].map(|v| gjk::to_f64(pose.transform_point(v)))
 }
 
 /// Whether two triangles touch, by separating axes in f64: the two normals,

@@ -100,6 +100,11 @@ impl Planner {
         }
     }
 
+    /// The planner the CLI calls `name`.
+    pub fn from_name(name: &str) -> Option<Planner> {
+        Planner::ALL.into_iter().find(|p| p.name() == name)
+    }
+
     /// Plans from `start` to `goal`.
     pub fn solve(
         self,
@@ -113,6 +118,18 @@ impl Planner {
             Planner::RrtConnect => rrt_connect(checker, start, goal, settings),
             Planner::Prm => prm(checker, start, goal, settings),
             Planner::RrtStar => rrt_star(checker, start, goal, settings),
+        }
+    }
+}
+
+impl From<gantry_plugin_api::abi::BuiltinPlanner> for Planner {
+    fn from(planner: gantry_plugin_api::abi::BuiltinPlanner) -> Self {
+        use gantry_plugin_api::abi::BuiltinPlanner as B;
+        match planner {
+            B::Rrt => Planner::Rrt,
+            B::RrtConnect => Planner::RrtConnect,
+            B::Prm => Planner::Prm,
+            B::RrtStar => Planner::RrtStar,
         }
     }
 }
@@ -135,7 +152,27 @@ pub struct Checker<'a> {
     pub checks: u64,
 }
 
-impl Checker<'_> {
+impl<'a> Checker<'a> {
+    /// A checker for `model` at `base` against `obstacles` as they are at
+    /// simulation time `time`, with its own kinematics buffers.
+    pub fn new(
+        model: &'a RobotModel,
+        base: Isometry3<f64>,
+        collision: &'a RobotCollision,
+        obstacles: &'a Obstacles,
+        time: f64,
+    ) -> Self {
+        Checker {
+            model,
+            base,
+            collision,
+            obstacles,
+            time,
+            workspace: Workspace::new(model),
+            checks: 0,
+        }
+    }
+
     /// Whether `q` is inside the joint limits and collision-free.
     pub fn valid(&mut self, q: &[f64]) -> bool {
         self.checks += 1;
@@ -306,13 +343,40 @@ fn outcome(
     }
 }
 
-/// Checks the start and the goal and returns the sampling box (the joint
-/// limits, at most ±π).
+/// Uniform joint-space samples inside the sampling box (the joint limits,
+/// at most ±π), from the planner's seed.
+struct Sampler {
+    limits: Vec<(f64, f64)>,
+    rng: SplitMix64,
+}
+
+impl Sampler {
+    fn uniform(&mut self) -> Vec<f64> {
+        let rng = &mut self.rng;
+        self.limits
+            .iter()
+            .map(|&(lo, hi)| rng.range(lo, hi))
+            .collect()
+    }
+
+    /// The goal one time in twenty, else a uniform sample.
+    fn toward(&mut self, goal: &[f64]) -> Vec<f64> {
+        if self.rng.unit() < 0.05 {
+            goal.to_vec()
+        } else {
+            self.uniform()
+        }
+    }
+}
+
+/// Checks the start and the goal (every planner's first step) and returns
+/// the sampler.
 fn prepare(
     checker: &mut Checker<'_>,
     start: &[f64],
     goal: &[f64],
-) -> Result<Vec<(f64, f64)>, PlanStatus> {
+    settings: &PlannerSettings,
+) -> Result<Sampler, PlanStatus> {
     if !checker.valid(start) {
         return Err(PlanStatus::InvalidStart);
     }
@@ -320,12 +384,15 @@ fn prepare(
         return Err(PlanStatus::InvalidGoal);
     }
     let pi = std::f64::consts::PI;
-    Ok(checker
-        .model
-        .joints
-        .iter()
-        .map(|j| (j.limits.lower.max(-pi), j.limits.upper.min(pi)))
-        .collect())
+    Ok(Sampler {
+        limits: checker
+            .model
+            .joints
+            .iter()
+            .map(|j| (j.limits.lower.max(-pi), j.limits.upper.min(pi)))
+            .collect(),
+        rng: SplitMix64::new(settings.seed),
+    })
 }
 
 /// RRT (LaValle 1998) with a 5 % goal bias: one tree from the start,
@@ -337,18 +404,13 @@ pub fn rrt(
     settings: &PlannerSettings,
 ) -> PlanResult {
     let started = Instant::now();
-    let limits = match prepare(checker, start, goal) {
-        Ok(limits) => limits,
+    let mut sampler = match prepare(checker, start, goal, settings) {
+        Ok(sampler) => sampler,
         Err(status) => return outcome(checker, started, status, Vec::new(), 0),
     };
-    let mut rng = SplitMix64::new(settings.seed);
     let mut tree = Tree::new(start.to_vec());
     while started.elapsed() < settings.time_limit {
-        let sample: Vec<f64> = if rng.unit() < 0.05 {
-            goal.to_vec()
-        } else {
-            limits.iter().map(|&(lo, hi)| rng.range(lo, hi)).collect()
-        };
+        let sample = sampler.toward(goal);
         if let Extension::Reached(new) | Extension::Advanced(new) =
             extend(&mut tree, &sample, checker, settings)
         {
@@ -357,7 +419,7 @@ pub fn rrt(
                 && checker.edge_valid(&vertex, goal, settings.resolution)
             {
                 let end = tree.add(goal, new);
-                let path = shortcut(tree.path_to(end), checker, settings, &mut rng);
+                let path = shortcut(tree.path_to(end), checker, settings, &mut sampler.rng);
                 return outcome(
                     checker,
                     started,
@@ -386,15 +448,14 @@ pub fn rrt_connect(
     settings: &PlannerSettings,
 ) -> PlanResult {
     let started = Instant::now();
-    let limits = match prepare(checker, start, goal) {
-        Ok(limits) => limits,
+    let mut sampler = match prepare(checker, start, goal, settings) {
+        Ok(sampler) => sampler,
         Err(status) => return outcome(checker, started, status, Vec::new(), 0),
     };
-    let mut rng = SplitMix64::new(settings.seed);
     let (mut a, mut b) = (Tree::new(start.to_vec()), Tree::new(goal.to_vec()));
     let mut a_is_start = true;
     while started.elapsed() < settings.time_limit {
-        let sample: Vec<f64> = limits.iter().map(|&(lo, hi)| rng.range(lo, hi)).collect();
+        let sample = sampler.uniform();
         if let Extension::Reached(new) | Extension::Advanced(new) =
             extend(&mut a, &sample, checker, settings)
         {
@@ -409,7 +470,7 @@ pub fn rrt_connect(
                             from_a.reverse();
                         }
                         let size = a.len() + b.len();
-                        let path = shortcut(from_a, checker, settings, &mut rng);
+                        let path = shortcut(from_a, checker, settings, &mut sampler.rng);
                         return outcome(checker, started, PlanStatus::ExactSolution, path, size);
                     }
                     Extension::Trapped => break,

@@ -12,7 +12,6 @@ use gantry_plugin_api::abi::PlanStatus;
 
 use super::nearest::{Neighbours, max_norm};
 use super::{Checker, PlanResult, PlannerSettings, outcome, path_back, prepare, shortcut};
-use crate::rng::SplitMix64;
 
 /// Milestones tried per new sample.
 const NEIGHBOURS: usize = 10;
@@ -108,18 +107,17 @@ pub fn prm(
     settings: &PlannerSettings,
 ) -> PlanResult {
     let started = Instant::now();
-    let limits = match prepare(checker, start, goal) {
-        Ok(limits) => limits,
+    let mut sampler = match prepare(checker, start, goal, settings) {
+        Ok(sampler) => sampler,
         Err(status) => return outcome(checker, started, status, Vec::new(), 0),
     };
-    let mut rng = SplitMix64::new(settings.seed);
     let mut map = Roadmap::new(start.len());
     let (s, g) = (map.add(start.to_vec()), map.add(goal.to_vec()));
     if checker.edge_valid(start, goal, settings.resolution) {
         map.join(s, g);
     }
     while map.root(s) != map.root(g) && started.elapsed() < settings.time_limit {
-        let sample: Vec<f64> = limits.iter().map(|&(lo, hi)| rng.range(lo, hi)).collect();
+        let sample = sampler.uniform();
         if !checker.valid(&sample) {
             continue;
         }
@@ -141,6 +139,6 @@ pub fn prm(
     if map.root(s) != map.root(g) {
         return outcome(checker, started, PlanStatus::Timeout, Vec::new(), size);
     }
-    let path = shortcut(map.shortest(s, g), checker, settings, &mut rng);
+    let path = shortcut(map.shortest(s, g), checker, settings, &mut sampler.rng);
     outcome(checker, started, PlanStatus::ExactSolution, path, size)
 }

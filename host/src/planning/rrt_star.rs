@@ -10,7 +10,6 @@ use gantry_plugin_api::abi::PlanStatus;
 
 use super::nearest::{Neighbours, max_norm};
 use super::{Checker, PlanResult, PlannerSettings, outcome, path_back, prepare, shortcut};
-use crate::rng::SplitMix64;
 
 /// A tree with costs-to-come and children, for rewiring.
 struct CostTree {
@@ -74,21 +73,16 @@ pub fn rrt_star(
     settings: &PlannerSettings,
 ) -> PlanResult {
     let started = Instant::now();
-    let limits = match prepare(checker, start, goal) {
-        Ok(limits) => limits,
+    let mut sampler = match prepare(checker, start, goal, settings) {
+        Ok(sampler) => sampler,
         Err(status) => return outcome(checker, started, status, Vec::new(), 0),
     };
     let dof = start.len() as f64;
-    let mut rng = SplitMix64::new(settings.seed);
     let mut tree = CostTree::new(start);
     // (cost, vertex joined to the goal) of the best solution so far.
     let mut best: Option<(f64, usize)> = None;
     while started.elapsed() < settings.time_limit {
-        let sample: Vec<f64> = if rng.unit() < 0.05 {
-            goal.to_vec()
-        } else {
-            limits.iter().map(|&(lo, hi)| rng.range(lo, hi)).collect()
-        };
+        let sample = sampler.toward(goal);
         let Some(nearest) = tree.index.nearest(&sample) else {
             break;
         };
@@ -148,12 +142,11 @@ pub fn rrt_star(
         }
     }
     let size = tree.nodes.len();
-    // Rewiring may have lowered the costs since: take the cheapest now.
     match best {
         Some((_, joined)) => {
             let mut path = tree.path_to(joined);
             path.push(goal.to_vec());
-            let path = shortcut(path, checker, settings, &mut rng);
+            let path = shortcut(path, checker, settings, &mut sampler.rng);
             outcome(checker, started, PlanStatus::ExactSolution, path, size)
         }
         None => outcome(checker, started, PlanStatus::Timeout, Vec::new(), size),

@@ -408,7 +408,7 @@ impl HostApi for HostContext<'_> {
                     to.len()
                 )));
             }
-            let mut checker = checker(&view, time);
+            let mut checker = Checker::new(view.model, view.base, view.robot, view.obstacles, time);
             Ok(checker.valid(&from) && checker.edge_valid(&from, &to, resolution))
         }))
     }
@@ -441,12 +441,7 @@ impl HostApi for HostContext<'_> {
                     goal.len(),
                 )));
             }
-            let planner = match settings.planner {
-                abi::BuiltinPlanner::Rrt => Planner::Rrt,
-                abi::BuiltinPlanner::RrtConnect => Planner::RrtConnect,
-                abi::BuiltinPlanner::Prm => Planner::Prm,
-                abi::BuiltinPlanner::RrtStar => Planner::RrtStar,
-            };
+            let planner = Planner::from(settings.planner);
             let limit = Duration::from_secs_f64(settings.time_limit).min(remaining);
             let planner_settings = PlannerSettings {
                 range: settings.range,
@@ -455,7 +450,13 @@ impl HostApi for HostContext<'_> {
                 seed: settings.seed,
                 ..PlannerSettings::default()
             };
-            let mut checker = checker(&view, settings.time);
+            let mut checker = Checker::new(
+                view.model,
+                view.base,
+                view.robot,
+                view.obstacles,
+                settings.time,
+            );
             let result = planner.solve(&mut checker, &start, &goal, &planner_settings);
             Ok(abi::PlannedPath {
                 status: result.status,
@@ -532,20 +533,6 @@ fn invalid(message: String) -> HostError {
     HostError {
         kind: HostErrorKind::InvalidValue,
         message,
-    }
-}
-
-/// A planning checker over one robot's collision view (its own copy of the
-/// kinematics workspace).
-fn checker<'v>(view: &'v crate::world::CollisionView<'_>, time: f64) -> Checker<'v> {
-    Checker {
-        model: view.model,
-        base: view.base,
-        collision: view.robot,
-        obstacles: view.obstacles,
-        time,
-        workspace: view.buffers.workspace.clone(),
-        checks: 0,
     }
 }
 
