@@ -40,12 +40,20 @@ impl Workspace {
                 .map_or(Vector3::zeros(), |s| Vector3::new(s[0], s[1], s[2]))
         };
         let s = &mut self.scratch;
+        // The previous body's state, kept in registers for the chain case
+        // (reading it back from the scratch vectors just after writing them
+        // stalls on store-to-load forwarding).
+        let mut previous = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
         // The compact per-body data: the model's bodies also carry names
         // and geometry, which the loops do not need.
         for (i, body) in self.joints.iter().enumerate() {
             let p = self.frames[i].translation.vector;
             // The world accelerates upward at -gravity: gravity for free.
             let (w_p, al_p, a_p, p_p) = match body.parent {
+                Some(q) if q + 1 == i => {
+                    let (w, al, a) = previous;
+                    (w, al, a, self.frames[q].translation.vector)
+                }
                 Some(q) => (s.a[q], s.b[q], s.c[q], self.frames[q].translation.vector),
                 None => (
                     triple(base_v, 3),
@@ -98,20 +106,37 @@ impl Workspace {
             s.a[i] = w;
             s.b[i] = al;
             s.c[i] = a;
+            previous = (w, al, a);
         }
         // Children have higher indices: by the time a body is reached going
         // backwards, its force and moment include its whole subtree.
+        // What the previous (child) body passed to body i - 1, in registers.
+        let mut passed = (Vector3::zeros(), Vector3::zeros());
         for (i, body) in self.joints.iter().enumerate().rev() {
+            let (mut f, mut m) = (s.force[i], s.moment[i]);
+            if i + 1 < self.joints.len() && self.joints[i + 1].parent == Some(i) {
+                f += passed.0;
+                m += passed.1;
+            }
             if let Some(k) = body.dof {
                 let (turn, slide) = super::jacobian::motion_shares(body.motion);
                 let z = self.axes[i];
-                tau[model.base_dof() + k] = z.dot(&s.moment[i]) * turn + z.dot(&s.force[i]) * slide;
+                tau[model.base_dof() + k] = z.dot(&m) * turn + z.dot(&f) * slide;
             }
-            if let Some(q) = body.parent {
-                let arm = self.frames[i].translation.vector - self.frames[q].translation.vector;
-                let (f, m) = (s.force[i], s.moment[i]);
-                s.force[q] += f;
-                s.moment[q] += m + arm.cross(&f);
+            s.force[i] = f;
+            s.moment[i] = m;
+            match body.parent {
+                Some(q) => {
+                    let arm = self.frames[i].translation.vector - self.frames[q].translation.vector;
+                    let moment = m + arm.cross(&f);
+                    if q + 1 == i {
+                        passed = (f, moment);
+                    } else {
+                        s.force[q] += f;
+                        s.moment[q] += moment;
+                    }
+                }
+                None => passed = (Vector3::zeros(), Vector3::zeros()),
             }
         }
         if model.floating_base {
@@ -151,7 +176,7 @@ impl Workspace {
             s.a[q] = c;
             s.inertia[q] = i1 + parallel_axis(&(c1 - c)) * m1 + i2 + parallel_axis(&(c2 - c)) * m2;
         }
-        out.fill(0.0);
+        out.as_mut_slice().fill(0.0);
         let s = &self.scratch;
         let own = (0..model.bodies.len()).filter_map(|i| self.joint_twist(model, i));
         for twist in self.base_twists(model).chain(own) {

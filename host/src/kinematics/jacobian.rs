@@ -125,7 +125,9 @@ impl Workspace {
     ) -> Result<(), SizeMismatch> {
         check_body(model, body)?;
         check("jacobian columns", out.ncols(), model.nv())?;
-        out.fill(0.0);
+        // A memset (nalgebra's `fill` walks element by element: half the
+        // cost of this call).
+        out.as_mut_slice().fill(0.0);
         // The hot path of the planners and IK: a plain walk up the chain
         // (the same columns as `chain`), writing the column-major storage
         // directly, column c at out[6c..6c + 6].
@@ -169,7 +171,7 @@ impl Workspace {
     ) -> Result<(), SizeMismatch> {
         check_body(model, body)?;
         check("jacobian columns", out.ncols(), model.nv())?;
-        out.fill(0.0);
+        out.as_mut_slice().fill(0.0);
         let origin = self.frames[body].translation.vector;
         let point_velocity = self.linear[body] + self.angular[body].cross(&(point - origin));
         for twist in self.chain(model, body) {
@@ -198,7 +200,7 @@ impl Workspace {
         out: &mut Matrix3xX<f64>,
     ) -> Result<(), SizeMismatch> {
         check("jacobian columns", out.ncols(), model.nv())?;
-        out.fill(0.0);
+        out.as_mut_slice().fill(0.0);
         let (total, _) = self.center_of_mass(model);
         if total <= 0.0 {
             return Ok(());

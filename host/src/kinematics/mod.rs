@@ -20,6 +20,7 @@ pub mod ik;
 mod jacobian;
 #[cfg(test)]
 mod tests;
+mod trig;
 
 use nalgebra::{
     Isometry3, IsometryMatrix3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
@@ -73,6 +74,8 @@ pub struct Workspace {
     pub linear: Vec<Vector3<f64>>,
     /// Per-body constants of the model, prepared for fast forward kinematics.
     joints: Vec<PreparedJoint>,
+    /// (sin, cos) of every joint position of the last `forward`.
+    sin_cos: Vec<(f64, f64)>,
     /// Scratch space for the dynamics.
     scratch: Scratch,
 }
@@ -139,31 +142,29 @@ impl PreparedJoint {
 }
 
 /// `r` turned by angle `q` (sine, cosine) about its own `axis`: r · R_axis(q).
+///
+/// Built column by column as values so that the result stays in registers:
+/// writing it element by element and reading it back as columns would
+/// stall store-to-load forwarding in the forward-kinematics chain.
 #[inline]
-fn turn(r: &mut Matrix3<f64>, axis: Axis, sin: f64, cos: f64) {
+fn turned(r: &Matrix3<f64>, axis: Axis, sin: f64, cos: f64) -> Matrix3<f64> {
     match axis {
         Axis::Coordinate(k, sign) => {
             // Columns i, j with (i, j, k) cyclic: c_i' = c_i cos + c_j sin,
             // c_j' = c_j cos − c_i sin.
-            let (i, j) = match k {
-                0 => (1, 2),
-                1 => (2, 0),
-                _ => (0, 1),
-            };
             let sin = sin * sign;
-            let m = r.as_mut_slice();
-            for row in 0..3 {
-                let (a, b) = (m[3 * i + row], m[3 * j + row]);
-                m[3 * i + row] = a * cos + b * sin;
-                m[3 * j + row] = b * cos - a * sin;
-            }
+            let [c0, c1, c2] = [r.column(0), r.column(1), r.column(2)].map(|c| c.into_owned());
+            let columns = match k {
+                0 => [c0, c1 * cos + c2 * sin, c2 * cos - c1 * sin],
+                1 => [c0 * cos - c2 * sin, c1, c2 * cos + c0 * sin],
+                _ => [c0 * cos + c1 * sin, c1 * cos - c0 * sin, c2],
+            };
+            Matrix3::from_columns(&columns)
         }
         Axis::General(a) => {
             // Rodrigues: R = cos I + sin [a]× + (1 − cos) a aᵀ.
             let cross = Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0);
-            let rotation =
-                Matrix3::identity() * cos + cross * sin + a * a.transpose() * (1.0 - cos);
-            *r *= rotation;
+            r * (Matrix3::identity() * cos + cross * sin + a * a.transpose() * (1.0 - cos))
         }
     }
 }
@@ -195,6 +196,7 @@ impl Workspace {
         Workspace {
             frames: vec![Frame::identity(); n],
             joints: model.bodies.iter().map(PreparedJoint::new).collect(),
+            sin_cos: vec![(0.0, 1.0); model.dof()],
             axes: zeros.clone(),
             angular: zeros.clone(),
             linear: zeros.clone(),
@@ -220,30 +222,40 @@ impl Workspace {
     ) -> Result<(), SizeMismatch> {
         check("q", q.len(), model.dof())?;
         check("model bodies", self.joints.len(), model.bodies.len())?;
+        check("model joints", self.sin_cos.len(), model.dof())?;
+        trig::sin_cos_all(q, &mut self.sin_cos);
         let base_rotation = *base.rotation.to_rotation_matrix().matrix();
         let base_translation = base.translation.vector;
+        // The previous body's pose, kept in registers: it is the parent in
+        // a chain, and reading it back from `frames` just after writing it
+        // would stall on store-to-load forwarding.
+        let (mut previous_rotation, mut previous_translation) = (base_rotation, base_translation);
         for (i, joint) in self.joints.iter().enumerate() {
             let (parent_rotation, parent_translation) = match joint.parent {
+                Some(p) if p + 1 == i => (previous_rotation, previous_translation),
                 Some(p) => (
-                    self.frames[p].rotation.matrix(),
-                    &self.frames[p].translation.vector,
+                    *self.frames[p].rotation.matrix(),
+                    self.frames[p].translation.vector,
                 ),
-                None => (&base_rotation, &base_translation),
+                None => (base_rotation, base_translation),
             };
             let mut translation = parent_translation + parent_rotation * joint.origin_translation;
             let mut rotation = if joint.origin_unrotated {
-                *parent_rotation
+                parent_rotation
             } else {
                 parent_rotation * joint.origin_rotation
             };
-            let turned = matches!(joint.motion, Motion::Revolute | Motion::Screw { .. });
-            if let (Some(k), true) = (joint.dof, turned) {
-                let (sin, cos) = q[k].sin_cos();
-                turn(&mut rotation, joint.axis, sin, cos);
+            let turns = matches!(joint.motion, Motion::Revolute | Motion::Screw { .. });
+            if let (Some(k), true) = (joint.dof, turns) {
+                let (sin, cos) = self.sin_cos[k];
+                rotation = turned(&rotation, joint.axis, sin, cos);
             }
             // Turning about the axis leaves it where it is.
+            // (Constant column indices keep the matrix in registers.)
             let axis = match joint.axis {
-                Axis::Coordinate(k, sign) => rotation.column(k) * sign,
+                Axis::Coordinate(0, sign) => rotation.column(0) * sign,
+                Axis::Coordinate(1, sign) => rotation.column(1) * sign,
+                Axis::Coordinate(_, sign) => rotation.column(2) * sign,
                 Axis::General(a) => rotation * a,
             };
             match (joint.motion, joint.dof) {
@@ -252,6 +264,7 @@ impl Workspace {
                 _ => {}
             }
             self.axes[i] = axis;
+            (previous_rotation, previous_translation) = (rotation, translation);
             self.frames[i] = Frame::from_parts(
                 Translation3::from(translation),
                 Rotation3::from_matrix_unchecked(rotation),
