@@ -4,7 +4,10 @@
      0.078 m wrist to flange; ranges ±170°/±120°, speed and torque limits from the
      LWR4+ data sheet; masses after Jubien, Gautier and Janot (2014), rounded;
      inertias of solid cylinders of radius 0.06 m about their centres;
-     collision capsules of radius 0.06 m covering each link's length. -->
+     collision capsules of radius 0.06 m covering each link's length; at the wrist the
+     forearm capsule stops 0.125 m short of the a5 axis, a capsule about that axis
+     (link6) covers the joint, and the flange (link7) is a 0.045 m ball, so that
+     link5 and link7 stay 11 mm apart at a5 = ±120° (the real wrist folds that far). -->
 <robot name="lwr4">
   <link name="base">
     <inertial><origin xyz="0 0 0.055"/><mass value="2.0"/>
@@ -59,7 +62,7 @@
   <link name="link5">
     <inertial><origin xyz="0 0 0.1"/><mass value="1.7"/>
       <inertia ixx="0.00691687" ixy="0" ixz="0" iyy="0.00691687" iyz="0" izz="0.00306"/></inertial>
-    <collision><origin xyz="0 0 0.0975"/><geometry><capsule radius="0.06" length="0.0750"/></geometry></collision>
+    <collision><origin xyz="0 0 0.0650"/><geometry><capsule radius="0.06" length="0.0100"/></geometry></collision>
   </link>
   <joint name="a5" type="revolute">
     <parent link="link5"/><child link="link6"/>
@@ -69,7 +72,7 @@
   <link name="link6">
     <inertial><origin xyz="0 0 0.02"/><mass value="1.6"/>
       <inertia ixx="0.0022512" ixy="0" ixz="0" iyy="0.0022512" iyz="0" izz="0.00288"/></inertial>
-    <collision><origin xyz="0 0 0.0390"/><geometry><capsule radius="0.06" length="0.0000"/></geometry></collision>
+    <collision><origin xyz="0 0 0.0000"/><geometry><capsule radius="0.06" length="0.0780"/></geometry></collision>
   </link>
   <joint name="a6" type="revolute">
     <parent link="link6"/><child link="link7"/>
@@ -79,7 +82,7 @@
   <link name="link7">
     <inertial><origin xyz="0 0 0.015"/><mass value="0.3"/>
       <inertia ixx="0.0002925" ixy="0" ixz="0" iyy="0.0002925" iyz="0" izz="0.00054"/></inertial>
-    <collision><origin xyz="0 0 0.0150"/><geometry><capsule radius="0.06" length="0.0000"/></geometry></collision>
+    <collision><origin xyz="0 0 0.0150"/><geometry><capsule radius="0.045" length="0.0000"/></geometry></collision>
   </link>
   <joint name="flange" type="fixed"><parent link="link7"/><child link="tool"/><origin xyz="0 0 0.03"/></joint>
   <link name="tool"/>

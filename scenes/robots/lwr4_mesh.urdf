@@ -6,7 +6,10 @@
      0.078 m wrist to flange; ranges ±170°/±120°, speed and torque limits from the
      LWR4+ data sheet; masses after Jubien, Gautier and Janot (2014), rounded;
      inertias of solid cylinders of radius 0.06 m about their centres;
-     collision capsules of radius 0.06 m covering each link's length. -->
+     collision capsules of radius 0.06 m covering each link's length; at the wrist the
+     forearm capsule stops 0.125 m short of the a5 axis, a capsule about that axis
+     (link6) covers the joint, and the flange (link7) is a 0.045 m ball, so that
+     link5 and link7 stay 11 mm apart at a5 = ±120° (the real wrist folds that far). -->
 <robot name="lwr4_mesh">
   <link name="base">
     <inertial><origin xyz="0 0 0.055"/><mass value="2.0"/>
