@@ -56,25 +56,52 @@ impl Bound {
         }
     }
 
-    /// A lower bound of the distance between a triangle (corners in the
-    /// mesh frame) and the shape: the largest separation along the box's
-    /// axes, which is the distance itself when the nearest point lies over
-    /// a face. Without a box, 0.
-    fn triangle_gap(&self, corners: &[Vector; 3]) -> f32 {
+    /// What the box's face planes tell of the distance between a triangle
+    /// (corners in the mesh frame) and the shape.
+    fn face_test(&self, corners: &[Vector; 3]) -> FaceTest {
         let Bound::Oriented {
             center, axes, half, ..
         } = self
         else {
-            return 0.0;
+            return FaceTest::AtLeast(0.0);
         };
-        let mut gap = 0.0_f32;
+        let center = gjk::to_f64(*center);
+        let axes = [0, 1, 2].map(|k| gjk::to_f64(axes.col(k)));
+        let half = gjk::to_f64(*half);
+        let local = corners.map(|c| {
+            let d = gjk::to_f64(c) - center;
+            Vector3::new(d.dot(&axes[0]), d.dot(&axes[1]), d.dot(&axes[2]))
+        });
+        let mut gap = 0.0_f64;
         for k in 0..3 {
-            let axis = axes.col(k);
-            let d = corners.map(|c| (c - *center).dot(axis));
-            let (low, high) = (d[0].min(d[1]).min(d[2]), d[0].max(d[1]).max(d[2]));
-            gap = gap.max(low - half[k]).max(-half[k] - high);
+            for side in [1.0, -1.0] {
+                // Heights over the plane of face (k, side), outward.
+                let heights = local.map(|p| side * p[k] - half[k]);
+                let nearest = if heights[0] <= heights[1] { 0 } else { 1 };
+                let nearest = if heights[2] < heights[nearest] {
+                    2
+                } else {
+                    nearest
+                };
+                let height = heights[nearest];
+                if height <= 0.0 {
+                    continue;
+                }
+                // The whole triangle is beyond the plane; with its nearest
+                // corner over the face, that corner's height is the distance.
+                let corner = local[nearest];
+                if (0..3).all(|j| j == k || corner[j].abs() <= half[j]) {
+                    let mut foot = corner;
+                    foot[k] = side * half[k];
+                    let world = |p: Vector3<f64>| {
+                        to_f32(center + axes[0] * p.x + axes[1] * p.y + axes[2] * p.z)
+                    };
+                    return FaceTest::Exact(height, world(corner), world(foot));
+                }
+                gap = gap.max(height);
+            }
         }
-        gap
+        FaceTest::AtLeast(gap)
     }
 
     /// A lower bound of the distance between `node` and the shape: the
@@ -100,6 +127,18 @@ impl Bound {
             }
         }
     }
+}
+
+/// See [`Bound::face_test`].
+enum FaceTest {
+    /// The distance and the closest points (triangle, shape; mesh frame):
+    /// the triangle lies wholly beyond a face plane of the box with its
+    /// corner nearest that plane over the face — the common case of a
+    /// tessellated surface near a box face, which then needs no GJK.
+    Exact(f64, Vector, Vector),
+    /// A lower bound of the distance: the largest height of the triangle
+    /// over a face plane (0 when none separates, or the shape is no box).
+    AtLeast(f64),
 }
 
 /// The first triangle of `mesh` at `mesh_pose` found touching the convex
@@ -324,8 +363,13 @@ pub fn closest_points(
         |i, best| {
             let t = mesh.triangle(i);
             let corners = [t.a, t.b, t.c];
-            if bound.triangle_gap(&corners) >= best {
-                return None;
+            match bound.face_test(&corners) {
+                FaceTest::Exact(distance, a, b) => {
+                    return (distance < f64::from(best))
+                        .then_some(Candidate(ClosestPoints::WithinMargin(a, b)));
+                }
+                FaceTest::AtLeast(gap) if gap >= f64::from(best) => return None,
+                FaceTest::AtLeast(_) => {}
             }
             let triangle = (gjk::Convex::Triangle([t.a, t.b, t.c].map(gjk::to_f64)), 0.0);
             match gjk::rounded_separation(&triangle, &other, f64::from(best)) {

@@ -304,8 +304,9 @@ pub struct RobotCollision {
     /// World pose and AABB of every link shape at the last check, kept so
     /// that checks do not allocate.
     placed: RefCell<Snapshot>,
-    /// (AABB gap, link shape, obstacle) pairs of the last distance query.
-    candidates: RefCell<Vec<(f32, usize, usize)>>,
+    /// (distance bound, link shape, obstacle) pairs of the last distance
+    /// query.
+    candidates: RefCell<Vec<(f64, usize, usize)>>,
 }
 
 /// One colliding pair, as indices.
@@ -603,78 +604,117 @@ impl RobotCollision {
 
     /// The closest (link, obstacle) pair at the last `ws.forward` and time
     /// `t`, or `None` without obstacles or link shapes.
+    ///
+    /// Cheapest bound first: pairs ranked by the gap between their world
+    /// AABBs; the nearest of them by that bound get the tighter bound of the
+    /// capsules around meshes and are searched exactly in that order, so the
+    /// first exact search usually finds the closest pair and the bounds of
+    /// the others then rule them out. Allocates only the names of the pair
+    /// it returns.
     pub fn min_distance(&self, ws: &Workspace, obstacles: &Obstacles, t: f64) -> Option<Proximity> {
         let links = self.place(ws);
         let others = obstacles.at(t);
-        // Cheapest bound first: visit pairs by the distance between their
-        // world AABBs, and stop once that bound exceeds the best distance.
         let mut candidates = self.candidates.borrow_mut();
         candidates.clear();
         for (i, a) in links.iter().enumerate() {
             for (k, b) in others.iter().enumerate() {
-                candidates.push((aabb_gap(&a.aabb, &b.aabb), i, k));
+                candidates.push((f64::from(aabb_gap(&a.aabb, &b.aabb)), i, k));
             }
         }
         candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let mut best: Option<Proximity> = None;
-        for &(gap, i, k) in candidates.iter() {
-            if best.as_ref().is_some_and(|b| f64::from(gap) >= b.distance) {
+        // The capsule bound for the leading pairs, until the AABB bound of
+        // the next is no better than the best capsule bound so far; those
+        // pairs first, by that bound.
+        let mut promising = f64::INFINITY;
+        let mut ranked = 0;
+        for candidate in candidates.iter_mut() {
+            if candidate.0 >= promising {
                 break;
             }
-            let (name, placed) = (&self.links[i].1, &self.links[i].2);
-            let (obstacle, o_placed) = (&obstacles.items[k].0, &obstacles.items[k].1);
-            let bound = best.as_ref().map_or(f32::MAX, |b| b.distance as f32);
+            let (gap, i, k) = *candidate;
             let (pa, pb) = (&links[i].pose(), &others[k].pose());
-            // Then the capsule around a mesh, then the mesh.
-            if swept_gap(pa, placed, pb, o_placed, f64::from(bound))
-                .is_some_and(|gap| gap >= f64::from(bound))
+            let (placed, o_placed) = (&self.links[i].2, &obstacles.items[k].1);
+            let capsule_gap = swept_gap(pa, placed, pb, o_placed, f64::INFINITY).unwrap_or(gap);
+            candidate.0 = capsule_gap.max(gap);
+            promising = promising.min(candidate.0);
+            ranked += 1;
+        }
+        candidates[..ranked].sort_by(|x, y| x.0.total_cmp(&y.0));
+        // (distance, link shape, obstacle, closest points)
+        let mut best: Option<(f64, usize, usize, PointPair)> = None;
+        for (n, &(lower, i, k)) in candidates.iter().enumerate() {
+            let bound = best.as_ref().map_or(f64::from(f32::MAX), |b| b.0);
+            if lower >= bound {
+                if n < ranked {
+                    // The ranked rest are no nearer; on to the unranked.
+                    continue;
+                }
+                break;
+            }
+            let placed = &self.links[i].2;
+            let o_placed = &obstacles.items[k].1;
+            let (pa, pb) = (&links[i].pose(), &others[k].pose());
+            // Unranked pairs: the capsule bound now, against the best.
+            if n >= ranked
+                && swept_gap(pa, placed, pb, o_placed, bound).is_some_and(|gap| gap >= bound)
             {
                 continue;
             }
-            let found = nearest(pa, &placed.shape, pb, &o_placed.shape, bound);
-            let (distance, points) = match found {
-                ClosestPoints::Intersecting => {
-                    // Touching or overlapping: the deepest contact points (of
-                    // a mesh, at the first triangle found touching).
-                    let triangle = placed.shape.as_trimesh().and_then(|m| {
-                        mesh::touching_triangle(m, pa, o_placed.shape.as_ref(), pb)
-                            .map(|t| m.triangle(t))
-                    });
-                    let shape_a: &dyn parry3d::shape::Shape = match &triangle {
-                        Some(t) => t,
-                        None => placed.shape.as_ref(),
-                    };
-                    match query::contact(pa, shape_a, pb, o_placed.shape.as_ref(), 0.0) {
-                        Ok(Some(c)) => (
-                            0.0,
-                            (
-                                convert::from_vector(c.point1),
-                                convert::from_vector(c.point2),
-                            ),
-                        ),
-                        _ => (
-                            0.0,
-                            (
-                                convert::from_vector(pa.translation),
-                                convert::from_vector(pb.translation),
-                            ),
-                        ),
-                    }
-                }
-                ClosestPoints::WithinMargin(a, b) => {
-                    let (a, b) = (convert::from_vector(a), convert::from_vector(b));
-                    ((a - b).norm(), (a, b))
-                }
-                _ => continue,
+            let found = nearest(pa, &placed.shape, pb, &o_placed.shape, bound as f32);
+            let Some((distance, points)) = closest_pair(found, placed, pa, o_placed, pb) else {
+                continue;
             };
-            if best.as_ref().is_none_or(|b| distance < b.distance) {
-                best = Some(Proximity {
-                    distance,
-                    pair: (name.clone(), obstacle.clone()),
-                    points,
-                });
+            if distance < bound {
+                best = Some((distance, i, k, points));
             }
         }
-        best
+        best.map(|(distance, i, k, points)| Proximity {
+            distance,
+            pair: (self.links[i].1.clone(), obstacles.items[k].0.clone()),
+            points,
+        })
+    }
+}
+
+/// Two world points: the closest points of a pair.
+type PointPair = (Vector3<f64>, Vector3<f64>);
+
+/// The distance and world closest points of one (link, obstacle) pair from
+/// what [`nearest`] found; `None` when it found nothing nearer than asked.
+fn closest_pair(
+    found: ClosestPoints,
+    placed: &Placed,
+    pa: &parry3d::math::Pose,
+    o_placed: &Placed,
+    pb: &parry3d::math::Pose,
+) -> Option<(f64, PointPair)> {
+    match found {
+        ClosestPoints::Intersecting => {
+            // Touching or overlapping: the deepest contact points (of a
+            // mesh, at the first triangle found touching).
+            let triangle = placed.shape.as_trimesh().and_then(|m| {
+                mesh::touching_triangle(m, pa, o_placed.shape.as_ref(), pb).map(|t| m.triangle(t))
+            });
+            let shape_a: &dyn parry3d::shape::Shape = match &triangle {
+                Some(t) => t,
+                None => placed.shape.as_ref(),
+            };
+            let points = match query::contact(pa, shape_a, pb, o_placed.shape.as_ref(), 0.0) {
+                Ok(Some(c)) => (
+                    convert::from_vector(c.point1),
+                    convert::from_vector(c.point2),
+                ),
+                _ => (
+                    convert::from_vector(pa.translation),
+                    convert::from_vector(pb.translation),
+                ),
+            };
+            Some((0.0, points))
+        }
+        ClosestPoints::WithinMargin(a, b) => {
+            let (a, b) = (convert::from_vector(a), convert::from_vector(b));
+            Some(((a - b).norm(), (a, b)))
+        }
+        ClosestPoints::Disjoint => None,
     }
 }

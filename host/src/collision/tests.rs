@@ -413,3 +413,67 @@ fn closed_form_world_aabbs_match_parrys() {
         }
     }
 }
+
+#[test]
+fn mesh_box_distance_matches_an_exhaustive_search_over_every_triangle() {
+    // The branch and bound (with its exact corner-over-face shortcut) must
+    // find what GJK on each of the mesh's triangles in turn finds.
+    use parry3d::math::{Pose, Rotation, Vector};
+    use parry3d::query::ClosestPoints;
+    use parry3d::shape::Cuboid;
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenes/robots/meshes/lwr4/link5.stl");
+    let shape = MeshCache::default()
+        .mesh(&file, &Vector3::repeat(1.0), false)
+        .unwrap();
+    let mesh = shape.as_trimesh().unwrap();
+    let mut rng = crate::rng::SplitMix64::new(11);
+    let mut r = |lo: f64, hi: f64| rng.range(lo, hi) as f32;
+    let mut over_a_face = 0;
+    for _ in 0..100 {
+        let cuboid = Cuboid::new(Vector::new(r(0.02, 0.3), r(0.02, 0.3), r(0.02, 0.3)));
+        let axis = Vector::new(r(-1.0, 1.0), r(-1.0, 1.0), r(-1.0, 1.0)).normalize();
+        let pose = Pose::from_parts(
+            Vector::new(r(-0.5, 0.5), r(-0.5, 0.5), r(-0.4, 0.6)),
+            Rotation::from_scaled_axis(axis * r(0.0, 3.0)),
+        );
+        let other = super::gjk::Convex::rounded(&cuboid, &pose).unwrap();
+        let exhaustive = (0..mesh.num_triangles() as u32)
+            .map(|i| {
+                let t = mesh.triangle(i);
+                let triangle =
+                    super::gjk::Convex::Triangle([t.a, t.b, t.c].map(super::gjk::to_f64));
+                match super::gjk::rounded_separation(&(triangle, 0.0), &other, 10.0) {
+                    super::gjk::Separation::Apart { distance, .. } => distance,
+                    _ => 0.0,
+                }
+            })
+            .fold(f64::INFINITY, f64::min);
+        let found = super::mesh::closest_points(mesh, &Pose::IDENTITY, &cuboid, &pose, 10.0);
+        match found {
+            ClosestPoints::WithinMargin(a, b) => {
+                let d = f64::from(a.distance(b));
+                assert!((d - exhaustive).abs() < 2e-6, "{d} vs {exhaustive}");
+                // The box's point is on its surface.
+                let local = pose.inverse_transform_point(b).abs();
+                let surface = (local - cuboid.half_extents).max_element();
+                assert!(
+                    surface.abs() < 1e-5,
+                    "{local:?} vs {:?}",
+                    cuboid.half_extents
+                );
+                over_a_face += usize::from(
+                    (0..3)
+                        .filter(|&k| (local[k] - cuboid.half_extents[k]).abs() < 1e-6)
+                        .count()
+                        == 1,
+                );
+            }
+            ClosestPoints::Intersecting => assert_eq!(exhaustive, 0.0),
+            ClosestPoints::Disjoint => panic!("nothing within 10 m"),
+        }
+    }
+    // Both kinds of nearest feature were met: box faces and box edges.
+    eprintln!("{over_a_face} of 100 nearest points inside a box face");
+    assert!((10..90).contains(&over_a_face), "{over_a_face}");
+}
