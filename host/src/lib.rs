@@ -9,6 +9,7 @@
 pub mod cli;
 pub mod collision;
 pub mod kinematics;
+pub mod physics;
 pub mod planning;
 pub mod plugins;
 pub mod record;

@@ -45,13 +45,6 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
     {
         anyhow::bail!("--duration must be a number of seconds ≥ 0, not {d}");
     }
-    if scene.settings.physics {
-        log::warn!(
-            "{}: `physics = true`, but the dynamics engine is not available yet; joints move \
-             kinematically toward their targets",
-            scene.file.display()
-        );
-    }
     let registry = PluginRegistry::scan(&plugin_dirs(&args.dirs.dirs));
     let options = SessionOptions {
         seed: args.seed,

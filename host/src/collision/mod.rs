@@ -230,7 +230,7 @@ pub fn triangle_mesh(
 
 /// A parry shape for a Gantry shape; cylinders and capsules are along z.
 /// With `hulls`, every mesh becomes its convex hull.
-fn parry_shape(
+pub fn parry_shape(
     shape: &Shape,
     meshes: &mut MeshCache,
     hulls: bool,
@@ -269,6 +269,17 @@ fn parry_shape(
 }
 
 /// A scene obstacle as a Gantry shape.
+/// The parry shape of an obstacle's shape spec and its fixed offset from
+/// the obstacle's pose (meshes as their convex hulls with `hull`), for the
+/// dynamics engine's colliders.
+pub fn obstacle_collider(
+    spec: &ShapeSpec,
+    meshes: &mut MeshCache,
+    hull: bool,
+) -> Result<(SharedShape, Isometry3<f64>), String> {
+    parry_shape(&obstacle_shape(spec), meshes, hull)
+}
+
 fn obstacle_shape(spec: &ShapeSpec) -> Shape {
     match spec {
         ShapeSpec::Box { size } => Shape::Box {
@@ -517,6 +528,38 @@ impl RobotCollision {
             placed,
             candidates: RefCell::new(Vec::new()),
         })
+    }
+
+    /// Calls `visit(body, point)` with the lowest world point of every link
+    /// shape reaching below the height `z` (after `ws.forward`): the
+    /// contact points of the links with a ground at that height.
+    pub fn points_below(&self, ws: &Workspace, z: f64, mut visit: impl FnMut(usize, Vector3<f64>)) {
+        for (body, _, placed) in &self.links {
+            let frame = ws.frames[*body] * placed.local_frame;
+            let below = match world_aabb(&placed.shape, &frame) {
+                Some(aabb) => f64::from(aabb.mins.z) < z,
+                None => true,
+            };
+            if !below {
+                continue;
+            }
+            let pose = convert::frame(&frame);
+            let down = parry3d::math::Vector::NEG_Z;
+            let lowest = if let Some(mesh) = placed.shape.as_trimesh() {
+                mesh.vertices()
+                    .iter()
+                    .map(|v| pose.transform_point(*v))
+                    .min_by(|a, b| a.z.total_cmp(&b.z))
+            } else {
+                placed
+                    .shape
+                    .as_support_map()
+                    .map(|convex| convex.support_point(&pose, down))
+            };
+            if let Some(point) = lowest.filter(|p| f64::from(p.z) < z) {
+                visit(*body, convert::from_vector(point));
+            }
+        }
     }
 
     /// World pose and AABB of every link shape (after `ws.forward`), in the

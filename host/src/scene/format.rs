@@ -46,6 +46,9 @@ pub struct SimulationSpec {
     /// Whether the dynamics engine runs (otherwise joints follow their
     /// targets kinematically, at most at their velocity limits).
     pub physics: bool,
+    /// A ground plane at z = 0 (with `physics`): robots' links and free
+    /// bodies rest on it.
+    pub ground: bool,
     /// Seed from which every plugin instance's seed is derived.
     pub seed: u64,
     /// Default offline planning budget per controller, in seconds.
@@ -61,6 +64,7 @@ impl Default for SimulationSpec {
             duration: Spanned::new(0..0, 10.0),
             gravity: Spanned::new(0..0, [0.0, 0.0, -9.81]),
             physics: false,
+            ground: false,
             seed: 0,
             planning_budget: Spanned::new(0..0, 10.0),
             step_budget: Spanned::new(0..0, 0.01),
@@ -122,6 +126,52 @@ pub struct RobotSpec {
     /// never are).
     #[serde(default)]
     pub ignore_pairs: Vec<[String; 2]>,
+    /// With `physics`: `"dynamic"` (default: joint motors under dynamics)
+    /// or `"kinematic"` (joints follow their targets exactly, at most at
+    /// their velocity limits, as planners' plans are executed).
+    pub mode: Option<Spanned<DriveMode>>,
+    /// The joint motors of a dynamic robot.
+    #[serde(default)]
+    pub control: ControlSpec,
+}
+
+/// How a robot is driven when physics runs.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum DriveMode {
+    /// Joint motors under the robot's dynamics.
+    Dynamic,
+    /// Joints set from the targets, no dynamics.
+    Kinematic,
+}
+
+/// `[robot.control]`: joint motor gains (PD on position, or on velocity
+/// for joints given velocity targets).
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlSpec {
+    /// Natural frequency (Hz) of the default gains: each joint a critically
+    /// damped oscillator about its target for the inertia it sees at the
+    /// initial configuration.
+    pub frequency: f64,
+    /// Position gains by joint name (N·m/rad or N/m), overriding the
+    /// defaults.
+    pub kp: BTreeMap<String, f64>,
+    /// Velocity gains by joint name (N·m·s/rad or N·s/m).
+    pub kd: BTreeMap<String, f64>,
+    /// Whether the motors add the gravity torque (default true).
+    pub gravity_compensation: bool,
+}
+
+impl Default for ControlSpec {
+    fn default() -> Self {
+        ControlSpec {
+            frequency: 10.0,
+            kp: BTreeMap::new(),
+            kd: BTreeMap::new(),
+            gravity_compensation: true,
+        }
+    }
 }
 
 /// How mesh collision geometry is used.
@@ -222,6 +272,19 @@ pub struct ObstacleSpec {
     pub collidable: bool,
     /// Makes the obstacle move: waypoints with times.
     pub trajectory: Option<Spanned<TrajectorySpec>>,
+    /// With `physics`: a free rigid body of this mass (kg) instead of a
+    /// fixed obstacle; it falls, slides and is pushed by robots.
+    pub mass: Option<Spanned<f64>>,
+    /// Friction coefficient of its surface with physics (default 0.5).
+    #[serde(default = "half")]
+    pub friction: f64,
+    /// Restitution (bounciness, 0 to 1) with physics (default 0).
+    #[serde(default)]
+    pub restitution: f64,
+}
+
+fn half() -> f64 {
+    0.5
 }
 
 fn yes() -> bool {

@@ -9,8 +9,8 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use toml::Spanned;
 
 use super::format::{
-    InterpolationSpec, MeshCollision, ObstacleSpec, PathSpec, PlacementSpec, RobotSpec, SceneFile,
-    ShapeSpec, TrajectorySpec,
+    DriveMode, InterpolationSpec, MeshCollision, ObstacleSpec, PathSpec, PlacementSpec, RobotSpec,
+    SceneFile, ShapeSpec, TrajectorySpec,
 };
 use super::geometry::PackagePath;
 use super::urdf::{ModelOptions, RobotModel};
@@ -83,6 +83,8 @@ pub struct Settings {
     pub gravity: [f64; 3],
     /// Whether dynamics run.
     pub physics: bool,
+    /// Whether a ground plane at z = 0 takes part in the dynamics.
+    pub ground: bool,
     /// The scene seed.
     pub seed: u64,
     /// Default offline budget per controller, s.
@@ -104,6 +106,29 @@ pub struct SceneRobot {
     pub initial: Vec<f64>,
     /// How its links collide.
     pub collision: CollisionOptions,
+    /// How its joints are driven.
+    pub drive: Drive,
+}
+
+/// How a robot's joints are driven.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Drive {
+    /// Joints follow their targets at most at their velocity limits, no
+    /// dynamics (always so without physics).
+    Kinematic,
+    /// Joint motors with these gains under the robot's dynamics.
+    Dynamic(crate::physics::Gains),
+}
+
+/// A free rigid body (an obstacle with a mass, under physics).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FreeBody {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Friction coefficient.
+    pub friction: f64,
+    /// Restitution, 0 to 1.
+    pub restitution: f64,
 }
 
 /// How a robot's links collide (its scene entry's collision settings).
@@ -155,6 +180,9 @@ pub struct SceneObstacle {
     pub moving: bool,
     /// Whether collision checks consider it.
     pub collidable: bool,
+    /// Under physics, a free rigid body rather than a fixed (or
+    /// trajectory-following) obstacle.
+    pub free: Option<FreeBody>,
 }
 
 /// A path object.
@@ -239,12 +267,12 @@ pub fn parse_scene_with(
     let mut robots = Vec::new();
     for spec in &raw.robot {
         claim(&spec.get_ref().name, "robot")?;
-        robots.push(ctx.robot(spec)?);
+        robots.push(ctx.robot(spec, &settings)?);
     }
     let mut obstacles = Vec::new();
     for spec in &raw.obstacle {
         claim(&spec.get_ref().name, "obstacle")?;
-        obstacles.push(ctx.obstacle(spec)?);
+        obstacles.push(ctx.obstacle(spec, &settings)?);
     }
     let mut paths = Vec::new();
     for spec in &raw.path {
@@ -334,6 +362,7 @@ impl Ctx<'_> {
             duration,
             gravity: *s.gravity.get_ref(),
             physics: s.physics,
+            ground: s.ground,
             seed: s.seed,
             planning_budget: self.positive(&s.planning_budget, "`planning_budget`")?,
             step_budget: self.positive(&s.step_budget, "`step_budget`")?,
@@ -379,7 +408,11 @@ impl Ctx<'_> {
         ))
     }
 
-    fn robot(&self, spec: &Spanned<RobotSpec>) -> Result<SceneRobot, SceneError> {
+    fn robot(
+        &self,
+        spec: &Spanned<RobotSpec>,
+        settings: &Settings,
+    ) -> Result<SceneRobot, SceneError> {
         let r = spec.get_ref();
         let base = self.placement(spec.span(), r.position, r.rpy, r.quaternion)?;
         let urdf_path = self.resolve(r.urdf.get_ref());
@@ -443,8 +476,10 @@ impl Ctx<'_> {
                 ),
             ));
         }
+        let drive = self.drive(r, &model, &initial, settings)?;
         Ok(SceneRobot {
             name: r.name.get_ref().clone(),
+            drive,
             model,
             base,
             initial,
@@ -497,8 +532,104 @@ impl Ctx<'_> {
         }
     }
 
-    fn obstacle(&self, spec: &Spanned<ObstacleSpec>) -> Result<SceneObstacle, SceneError> {
+    /// How robot `r` is driven: kinematic without physics or when asked;
+    /// otherwise motors with the default gains and the scene's overrides.
+    fn drive(
+        &self,
+        r: &RobotSpec,
+        model: &RobotModel,
+        initial: &[f64],
+        settings: &Settings,
+    ) -> Result<Drive, SceneError> {
+        let name = r.name.get_ref();
+        let asked = r.mode.as_ref().map(|m| (*m.get_ref(), m.span()));
+        let dynamic = match asked {
+            Some((DriveMode::Dynamic, span)) if !settings.physics => {
+                return Err(self.error(
+                    span,
+                    format!(
+                        "robot `{name}`: `mode = \"dynamic\"` needs `physics = true` in [simulation]"
+                    ),
+                ));
+            }
+            Some((DriveMode::Dynamic, span)) if model.floating_base => {
+                return Err(self.error(
+                    span,
+                    format!(
+                        "robot `{name}`: floating-base robots run kinematically only so far; \
+                         set `mode = \"kinematic\"`"
+                    ),
+                ));
+            }
+            Some((mode, _)) => mode == DriveMode::Dynamic,
+            None => settings.physics && !model.floating_base,
+        };
+        if !dynamic {
+            return Ok(Drive::Kinematic);
+        }
+        let control = &r.control;
+        if !(control.frequency.is_finite() && control.frequency > 0.0) {
+            return Err(self.error(
+                r.name.span(),
+                format!("robot `{name}`: `control.frequency` must be positive"),
+            ));
+        }
+        let mut gains = crate::physics::Gains::critically_damped(model, initial, control.frequency)
+            .map_err(|e| self.error(r.name.span(), format!("robot `{name}`: {e}")))?;
+        gains.gravity_compensation = control.gravity_compensation;
+        for (table, values) in [(&control.kp, &mut gains.kp), (&control.kd, &mut gains.kd)] {
+            for (joint, gain) in table {
+                let Some(i) = model.joints.iter().position(|j| &j.name == joint) else {
+                    return Err(self.error(
+                        r.name.span(),
+                        format!("robot `{name}`: `control` names no joint of it: `{joint}`"),
+                    ));
+                };
+                if !(gain.is_finite() && *gain >= 0.0) {
+                    return Err(self.error(
+                        r.name.span(),
+                        format!("robot `{name}`: gain {gain} of `{joint}` must be ≥ 0"),
+                    ));
+                }
+                values[i] = *gain;
+            }
+        }
+        Ok(Drive::Dynamic(gains))
+    }
+
+    fn obstacle(
+        &self,
+        spec: &Spanned<ObstacleSpec>,
+        settings: &Settings,
+    ) -> Result<SceneObstacle, SceneError> {
         let o = spec.get_ref();
+        let name = o.name.get_ref();
+        let free = match &o.mass {
+            None => None,
+            Some(mass) => {
+                let fail =
+                    |why: &str| Err(self.error(mass.span(), format!("obstacle `{name}`: {why}")));
+                if !settings.physics {
+                    return fail(
+                        "`mass` makes it a free body, which needs `physics = true` in [simulation]",
+                    );
+                }
+                if o.trajectory.is_some() {
+                    return fail("a free body (`mass`) cannot also follow a `trajectory`");
+                }
+                if !(mass.get_ref().is_finite() && *mass.get_ref() > 0.0) {
+                    return fail("`mass` must be positive");
+                }
+                if !(o.friction >= 0.0 && (0.0..=1.0).contains(&o.restitution)) {
+                    return fail("`friction` must be ≥ 0 and `restitution` within [0, 1]");
+                }
+                Some(FreeBody {
+                    mass: *mass.get_ref(),
+                    friction: o.friction,
+                    restitution: o.restitution,
+                })
+            }
+        };
         let shape = self.shape(spec.span(), &o.shape)?;
         let (motion, moving) = match &o.trajectory {
             Some(trajectory) => (self.trajectory(trajectory)?, true),
@@ -516,6 +647,7 @@ impl Ctx<'_> {
             motion,
             moving,
             collidable: o.collidable,
+            free,
         })
     }
 

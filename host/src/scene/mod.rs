@@ -7,7 +7,7 @@ pub mod urdf;
 
 pub use geometry::{LinkGeometry, PackagePath, Shape};
 pub use load::{
-    CollisionOptions, Location, Scene, SceneController, SceneError, SceneObstacle, ScenePath,
-    SceneRobot, Settings, load_scene, load_scene_with, parse_scene, parse_scene_with,
+    CollisionOptions, Drive, FreeBody, Location, Scene, SceneController, SceneError, SceneObstacle,
+    ScenePath, SceneRobot, Settings, load_scene, load_scene_with, parse_scene, parse_scene_with,
 };
 pub use urdf::{JointModel, RobotModel, UrdfError};

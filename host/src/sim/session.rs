@@ -146,6 +146,13 @@ impl Session {
         if let Some(duration) = options.duration {
             scene.settings.duration = duration;
         }
+        let at = Location {
+            file: scene.file.clone(),
+            line: 0,
+            column: 0,
+        };
+        let world = World::with_physics(scene).map_err(|message| SessionError { at, message })?;
+        let scene = &world.scene;
         let mut instances: Vec<Instance> = Vec::new();
         for controller in &scene.controllers {
             match create_instance(controller, registry, scene.settings.seed) {
@@ -163,7 +170,7 @@ impl Session {
         // A stable sort keeps scene order among equal priorities.
         instances.sort_by_key(|i| i.priority);
         Ok(Session {
-            world: World::new(scene),
+            world,
             instances,
             cancel: Arc::new(AtomicBool::new(false)),
         })

@@ -11,6 +11,7 @@ use nalgebra::{DMatrix, Isometry3, Matrix3xX, Matrix6xX};
 
 use crate::collision::{MeshCache, Obstacles, RobotCollision};
 use crate::kinematics::{SizeMismatch, Workspace};
+use crate::physics::Physics;
 use crate::scene::{RobotModel, Scene};
 
 /// The joint state of one robot.
@@ -22,6 +23,11 @@ pub struct RobotState {
     pub velocities: Vec<f64>,
     /// Position targets set by the robot's controller.
     pub targets: Vec<f64>,
+    /// Velocity targets of the joint motors (dynamic robots; 0 unless set).
+    pub velocity_targets: Vec<f64>,
+    /// Motor efforts over the last step, N·m or N (dynamic robots; 0 for
+    /// kinematic ones).
+    pub efforts: Vec<f64>,
 }
 
 /// A robot's kinematics workspace and output matrices, reused by every
@@ -62,6 +68,8 @@ pub struct World {
     kinematics: Vec<KinematicsBuffers>,
     /// Collision models, built on the first collision query.
     collision: Option<CollisionWorld>,
+    /// The dynamics, with `physics = true`.
+    physics: Option<Physics>,
     step: u64,
     by_name: HashMap<String, ObjectRef>,
 }
@@ -95,15 +103,35 @@ pub struct CollisionView<'a> {
 }
 
 impl World {
-    /// A world at time 0 with every robot at its initial configuration.
+    /// A world at time 0 with every robot at its initial configuration,
+    /// with the dynamics when the scene asks for physics (reading the
+    /// meshes the free bodies and the ground contacts need).
+    pub fn with_physics(scene: Scene) -> Result<Self, String> {
+        let physics = if scene.settings.physics {
+            Some(Physics::new(&scene, &mut MeshCache::default())?)
+        } else {
+            None
+        };
+        let mut world = World::new(scene);
+        world.physics = physics;
+        Ok(world)
+    }
+
+    /// A world at time 0 with every robot at its initial configuration,
+    /// moved kinematically (no dynamics, whatever the scene says).
     pub fn new(scene: Scene) -> Self {
         let robots = scene
             .robots
             .iter()
-            .map(|r| RobotState {
-                positions: r.initial.clone(),
-                velocities: vec![0.0; r.initial.len()],
-                targets: r.initial.clone(),
+            .map(|r| {
+                let n = r.initial.len();
+                RobotState {
+                    positions: r.initial.clone(),
+                    velocities: vec![0.0; n],
+                    targets: r.initial.clone(),
+                    velocity_targets: vec![0.0; n],
+                    efforts: vec![0.0; n],
+                }
             })
             .collect();
         let mut by_name = HashMap::new();
@@ -141,6 +169,7 @@ impl World {
             scene,
             robots,
             collision: None,
+            physics: None,
             step: 0,
             by_name,
         }
@@ -156,16 +185,26 @@ impl World {
         self.step as f64 * self.scene.settings.dt
     }
 
-    /// Moves every joint toward its target, at most at its velocity limit
-    /// (kinematic execution), and advances time by one step.
+    /// Advances time by one step: kinematic robots move every joint toward
+    /// its target, at most at its velocity limit; with physics, dynamic
+    /// robots and free bodies move under their dynamics.
     pub fn advance(&mut self) {
         let dt = self.scene.settings.dt;
-        for (state, robot) in self.robots.iter_mut().zip(&self.scene.robots) {
+        for (r, (state, robot)) in self.robots.iter_mut().zip(&self.scene.robots).enumerate() {
+            if self.physics.as_ref().is_some_and(|p| p.is_dynamic(r)) {
+                continue;
+            }
             for (i, joint) in robot.model.joints.iter().enumerate() {
                 let max_move = joint.limits.velocity * dt;
                 let delta = (state.targets[i] - state.positions[i]).clamp(-max_move, max_move);
                 state.positions[i] += delta;
                 state.velocities[i] = delta / dt;
+            }
+        }
+        if let Some(physics) = &mut self.physics {
+            let t_next = (self.step + 1) as f64 * dt;
+            if let Err(error) = physics.step(&self.scene, t_next, &mut self.robots) {
+                log::error!("dynamics: {error}");
             }
         }
         self.step += 1;
@@ -192,11 +231,14 @@ impl World {
         let index = object.index as usize;
         let pose = match object.kind {
             ObjectKind::Robot => self.scene.robots.get(index).map(|r| r.base),
-            ObjectKind::Obstacle => self
-                .scene
-                .obstacles
-                .get(index)
-                .map(|o| o.motion.sample(time)),
+            // A free body is where the dynamics put it (now, whatever
+            // `time` says); other obstacles where their trajectory says.
+            ObjectKind::Obstacle => self.scene.obstacles.get(index).map(|o| {
+                self.physics
+                    .as_ref()
+                    .and_then(|p| p.free_pose(index))
+                    .unwrap_or_else(|| o.motion.sample(time))
+            }),
             ObjectKind::Path => self.scene.paths.get(index).map(|p| p.points.sample(0.0)),
         };
         pose.ok_or_else(|| unknown(object))

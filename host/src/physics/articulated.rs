@@ -1,0 +1,297 @@
+//! Gantry's own reduced-coordinate dynamics for a fixed-base robot: the
+//! mass matrix by CRBA and the bias forces by RNEA (both checked against
+//! Pinocchio, see `kinematics`), joint motors as implicit PD controllers
+//! with torque limits, semi-implicit Euler, hard joint stops.
+//!
+//! One step, with h the time step, B the mass matrix, b = C(q, v) v + g(q)
+//! the bias and the motor torque τ = Kp (q* − q′) + Kd (v* − v′) taken at
+//! the end of the step (q′ = q + h v′, v′ = v + h q̈), so that stiff gains
+//! stay stable at large steps:
+//!
+//! (B + h Kd + h² Kp) q̈ = Kp (q* − q − h v) + Kd (v* − v) + τ_ff − b,
+//!
+//! where τ_ff is the gravity feed-forward when asked for. A joint whose
+//! torque would exceed its effort limit is saturated at the limit and the
+//! system solved again without its motor terms.
+//!
+//! Contacts (a link point below the ground) push back along their normal
+//! as implicit spring-dampers in the same way: a contact of depth d and
+//! normal Jacobian row jₙ adds (c h + k h²) jₙᵀ jₙ to the left side and
+//! jₙᵀ (k (d − h jₙ v) − c jₙ v) to the right; a contact that would pull
+//! is dropped and the system solved again.
+
+use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
+
+use crate::kinematics::{SizeMismatch, Workspace};
+use crate::scene::RobotModel;
+
+/// How a robot's joint motors follow their targets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gains {
+    /// Position gain per joint, N·m/rad or N/m.
+    pub kp: Vec<f64>,
+    /// Velocity gain per joint, N·m·s/rad or N·s/m.
+    pub kd: Vec<f64>,
+    /// Whether the motors add the gravity torque of the current
+    /// configuration (PD with gravity compensation, as arm controllers do).
+    pub gravity_compensation: bool,
+}
+
+impl Gains {
+    /// Gains that make each joint a critically damped oscillator of natural
+    /// frequency `hertz` about its target, for the inertia it sees at `q`
+    /// (the mass matrix's diagonal, at least `min_inertia`).
+    pub fn critically_damped(
+        model: &RobotModel,
+        q: &[f64],
+        hertz: f64,
+    ) -> Result<Self, SizeMismatch> {
+        const MIN_INERTIA: f64 = 1e-3;
+        let n = model.dof();
+        let mut ws = Workspace::new(model);
+        let mut mass = DMatrix::zeros(n, n);
+        ws.forward(model, &Isometry3::identity(), q)?;
+        ws.mass_matrix(model, &mut mass)?;
+        let omega = 2.0 * std::f64::consts::PI * hertz;
+        let inertia: Vec<f64> = (0..n).map(|i| mass[(i, i)].max(MIN_INERTIA)).collect();
+        Ok(Gains {
+            kp: inertia.iter().map(|m| m * omega * omega).collect(),
+            kd: inertia.iter().map(|m| 2.0 * m * omega).collect(),
+            gravity_compensation: true,
+        })
+    }
+}
+
+/// The joint-space state of a robot and the motor torques of its last
+/// step, borrowed from wherever the caller keeps them.
+#[derive(Debug)]
+pub struct JointState<'a> {
+    /// Positions, rad or m.
+    pub q: &'a mut [f64],
+    /// Velocities, rad/s or m/s.
+    pub v: &'a mut [f64],
+    /// Motor torques (forces) applied over the last step, N·m or N.
+    pub effort: &'a mut [f64],
+}
+
+/// A point contact pushing a robot along a world direction: the normal's
+/// row of the point Jacobian, the penetration depth and the spring-damper.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Contact {
+    /// nᵀ J_p: the normal velocity per unit joint velocity (one per joint).
+    pub normal_row: Vec<f64>,
+    /// How deep the point is, m (> 0).
+    pub depth: f64,
+    /// Stiffness, N/m.
+    pub stiffness: f64,
+    /// Damping, N·s/m.
+    pub damping: f64,
+}
+
+/// What the motors aim at in one step.
+#[derive(Debug, Clone, Copy)]
+pub struct Targets<'a> {
+    /// Target positions (ignored by joints whose position gain is 0).
+    pub q: &'a [f64],
+    /// Target velocities.
+    pub v: &'a [f64],
+}
+
+/// Buffers for stepping one robot, made once: a step allocates nothing.
+#[derive(Debug, Clone)]
+pub struct Articulated {
+    workspace: Workspace,
+    mass: DMatrix<f64>,
+    bias: Vec<f64>,
+    gravity_torque: Vec<f64>,
+    acceleration: DVector<f64>,
+    zeros: Vec<f64>,
+    saturated: Vec<bool>,
+    /// Per contact: still pushing (not dropped for pulling).
+    pushing: Vec<bool>,
+}
+
+impl Articulated {
+    /// Buffers for `model` (a fixed-base robot).
+    pub fn new(model: &RobotModel) -> Self {
+        let n = model.dof();
+        Articulated {
+            workspace: Workspace::new(model),
+            mass: DMatrix::zeros(n, n),
+            bias: vec![0.0; n],
+            gravity_torque: vec![0.0; n],
+            acceleration: DVector::zeros(n),
+            zeros: vec![0.0; n],
+            saturated: vec![false; n],
+            pushing: Vec::new(),
+        }
+    }
+
+    /// Advances `state` by `h` seconds under gravity `gravity` with the
+    /// motors driving toward `targets` and `contacts` pushing; positions
+    /// stop at the joint limits (the velocity into a limit is removed).
+    /// Afterwards [`Articulated::workspace`] holds the forward kinematics
+    /// of the new positions.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        model: &RobotModel,
+        base: &Isometry3<f64>,
+        gravity: &Vector3<f64>,
+        gains: &Gains,
+        targets: Targets<'_>,
+        contacts: &[Contact],
+        h: f64,
+        state: JointState<'_>,
+    ) -> Result<(), SizeMismatch> {
+        let n = model.dof();
+        for (what, len) in [
+            ("state velocities", state.v.len()),
+            ("state efforts", state.effort.len()),
+            ("target positions", targets.q.len()),
+            ("target velocities", targets.v.len()),
+            ("position gains", gains.kp.len()),
+            ("velocity gains", gains.kd.len()),
+        ] {
+            if len != n {
+                return Err(SizeMismatch {
+                    what,
+                    given: len,
+                    needed: n,
+                });
+            }
+        }
+        let ws = &mut self.workspace;
+        ws.forward(model, base, state.q)?;
+        ws.inverse_dynamics(model, state.v, &self.zeros, gravity, &mut self.bias)?;
+        if gains.gravity_compensation {
+            ws.inverse_dynamics(
+                model,
+                &self.zeros,
+                &self.zeros,
+                gravity,
+                &mut self.gravity_torque,
+            )?;
+        }
+        self.saturated.fill(false);
+        self.pushing.clear();
+        self.pushing.resize(contacts.len(), true);
+        // At most one re-solve per joint or contact: each pass saturates a
+        // joint or drops a contact, or ends.
+        for _ in 0..=n + contacts.len() {
+            ws.mass_matrix(model, &mut self.mass)?;
+            for i in 0..n {
+                let feed_forward = if gains.gravity_compensation {
+                    self.gravity_torque[i]
+                } else {
+                    0.0
+                };
+                let rhs = if self.saturated[i] {
+                    state.effort[i] - self.bias[i]
+                } else {
+                    self.mass[(i, i)] += h * gains.kd[i] + h * h * gains.kp[i];
+                    gains.kp[i] * (targets.q[i] - state.q[i] - h * state.v[i])
+                        + gains.kd[i] * (targets.v[i] - state.v[i])
+                        + feed_forward
+                        - self.bias[i]
+                };
+                self.acceleration[i] = rhs;
+            }
+            for (contact, _) in contacts.iter().zip(&self.pushing).filter(|(_, p)| **p) {
+                let j = &contact.normal_row;
+                let (k, c) = (contact.stiffness, contact.damping);
+                let normal_speed: f64 = j.iter().zip(state.v.iter()).map(|(a, b)| a * b).sum();
+                let force = k * (contact.depth - h * normal_speed) - c * normal_speed;
+                let implicit = c * h + k * h * h;
+                for r in 0..n {
+                    self.acceleration[r] += j[r] * force;
+                    for col in 0..n {
+                        self.mass[(r, col)] += implicit * j[r] * j[col];
+                    }
+                }
+            }
+            let mass = std::mem::replace(&mut self.mass, DMatrix::zeros(0, 0));
+            let Some(cholesky) = mass.cholesky() else {
+                // Not positive definite (a massless chain): no motion.
+                self.acceleration.fill(0.0);
+                self.mass = DMatrix::zeros(n, n);
+                break;
+            };
+            cholesky.solve_mut(&mut self.acceleration);
+            self.mass = cholesky.unpack();
+            // The motor torques this acceleration implies; saturate those
+            // over their limit and solve again.
+            let mut changed = false;
+            for i in 0..n {
+                if self.saturated[i] {
+                    continue;
+                }
+                let v_next = state.v[i] + h * self.acceleration[i];
+                let q_next = state.q[i] + h * v_next;
+                let feed_forward = if gains.gravity_compensation {
+                    self.gravity_torque[i]
+                } else {
+                    0.0
+                };
+                let torque = gains.kp[i] * (targets.q[i] - q_next)
+                    + gains.kd[i] * (targets.v[i] - v_next)
+                    + feed_forward;
+                let limit = model.joints[i].limits.effort;
+                if torque.abs() > limit {
+                    self.saturated[i] = true;
+                    state.effort[i] = limit.copysign(torque);
+                    changed = true;
+                } else {
+                    state.effort[i] = torque;
+                }
+            }
+            // A contact whose spring-damper would pull lets go.
+            for (contact, pushing) in contacts.iter().zip(self.pushing.iter_mut()) {
+                if !*pushing {
+                    continue;
+                }
+                let j = &contact.normal_row;
+                let speed: f64 = (0..n)
+                    .map(|r| j[r] * (state.v[r] + h * self.acceleration[r]))
+                    .sum();
+                let force =
+                    contact.stiffness * (contact.depth - h * speed) - contact.damping * speed;
+                if force < 0.0 {
+                    *pushing = false;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        for i in 0..n {
+            let limits = &model.joints[i].limits;
+            let mut v = state.v[i] + h * self.acceleration[i];
+            let mut q = state.q[i] + h * v;
+            if q < limits.lower || q > limits.upper {
+                q = q.clamp(limits.lower, limits.upper);
+                v = 0.0;
+            }
+            state.q[i] = q;
+            state.v[i] = v;
+        }
+        self.workspace.forward(model, base, state.q)
+    }
+
+    /// Forward kinematics at `q` into [`Articulated::workspace`] (a step
+    /// does it itself; this is for looking at the robot before one).
+    pub fn forward(
+        &mut self,
+        model: &RobotModel,
+        base: &Isometry3<f64>,
+        q: &[f64],
+    ) -> Result<(), SizeMismatch> {
+        self.workspace.forward(model, base, q)
+    }
+
+    /// The forward kinematics of the positions after the last step.
+    pub fn workspace(&self) -> &Workspace {
+        &self.workspace
+    }
+}
