@@ -531,6 +531,27 @@ pub trait HostApi {
         request: IkRequest,
         q0: RSlice<'_, f64>,
     ) -> RResult<IkReply, HostError>;
+
+    // Dynamics, added after the calculation modules (optional in the prefix
+    // layout, as above).
+
+    /// Switches the robot's joint motors to velocity control toward these
+    /// joint velocities (rad/s or m/s) from this step on: a dynamic robot's
+    /// motors drive τ = Kd (v* − v) (within their effort limits), a
+    /// kinematic robot's joints move at v* (within their limits).
+    /// `set_joint_targets` switches back to position control. Only robots
+    /// assigned to the caller; NaN or values over a joint's velocity limit
+    /// are refused and the previous targets kept.
+    fn set_joint_velocity_targets(
+        &mut self,
+        robot: RobotId,
+        targets: RSlice<'_, f64>,
+    ) -> RResult<(), HostError>;
+
+    /// Writes the joint motor efforts of the last step (N·m or N) into
+    /// `out`: what the motors of a dynamic robot applied, 0 for a kinematic
+    /// robot.
+    fn joint_efforts(&self, robot: RobotId, out: RSliceMut<'_, f64>) -> RResult<(), HostError>;
 }
 
 /// The closest pair between a robot and the obstacles.

@@ -614,6 +614,30 @@ impl<'a, 'h> Host<'a, 'h> {
             .set_joint_targets(robot, RSlice::from_slice(targets))
             .into_result()?)
     }
+
+    /// Switches one of this instance's robots to velocity control toward
+    /// `velocities` (rad/s or m/s) until the next
+    /// [`Host::set_joint_targets`]. NaN or values over a joint's velocity
+    /// limit are refused with an error naming the joint.
+    pub fn set_joint_velocity_targets(
+        &mut self,
+        robot: RobotId,
+        velocities: &[f64],
+    ) -> Result<(), HostError> {
+        Ok(self
+            .api
+            .set_joint_velocity_targets(robot, RSlice::from_slice(velocities))
+            .into_result()?)
+    }
+
+    /// Writes the motor efforts of the last step (N·m or N; 0 for a
+    /// kinematic robot) into `out` (length = joint count).
+    pub fn joint_efforts(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {
+        Ok(self
+            .api
+            .joint_efforts(robot, RSliceMut::from_mut_slice(out))
+            .into_result()?)
+    }
 }
 
 /// A path from [`Host::plan_motion`].

@@ -126,6 +126,12 @@ impl HostApi for EmptyHost {
     fn inverse_kinematics(&mut self, _: RobotId, _: FrameId, _: IkRequest, _: RSlice<'_, f64>) -> RResult<IkReply, HostError> {
         none()
     }
+    fn set_joint_velocity_targets(&mut self, _: RobotId, _: RSlice<'_, f64>) -> RResult<(), HostError> {
+        none()
+    }
+    fn joint_efforts(&self, _: RobotId, _: RSliceMut<'_, f64>) -> RResult<(), HostError> {
+        none()
+    }
     fn added_later(&self) -> u32 {
         7
     }

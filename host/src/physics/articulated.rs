@@ -91,10 +91,12 @@ pub struct Contact {
 /// What the motors aim at in one step.
 #[derive(Debug, Clone, Copy)]
 pub struct Targets<'a> {
-    /// Target positions (ignored by joints whose position gain is 0).
+    /// Target positions (ignored under velocity control).
     pub q: &'a [f64],
     /// Target velocities.
     pub v: &'a [f64],
+    /// Velocity control: the position gains are left out (τ = Kd (v* − v)).
+    pub velocity_only: bool,
 }
 
 /// Buffers for stepping one robot, made once: a step allocates nothing.
@@ -162,6 +164,13 @@ impl Articulated {
             }
         }
         let ws = &mut self.workspace;
+        let kp = |i: usize| {
+            if targets.velocity_only {
+                0.0
+            } else {
+                gains.kp[i]
+            }
+        };
         ws.forward(model, base, state.q)?;
         ws.inverse_dynamics(model, state.v, &self.zeros, gravity, &mut self.bias)?;
         if gains.gravity_compensation {
@@ -189,8 +198,8 @@ impl Articulated {
                 let rhs = if self.saturated[i] {
                     state.effort[i] - self.bias[i]
                 } else {
-                    self.mass[(i, i)] += h * gains.kd[i] + h * h * gains.kp[i];
-                    gains.kp[i] * (targets.q[i] - state.q[i] - h * state.v[i])
+                    self.mass[(i, i)] += h * gains.kd[i] + h * h * kp(i);
+                    kp(i) * (targets.q[i] - state.q[i] - h * state.v[i])
                         + gains.kd[i] * (targets.v[i] - state.v[i])
                         + feed_forward
                         - self.bias[i]
@@ -233,7 +242,7 @@ impl Articulated {
                 } else {
                     0.0
                 };
-                let torque = gains.kp[i] * (targets.q[i] - q_next)
+                let torque = kp(i) * (targets.q[i] - q_next)
                     + gains.kd[i] * (targets.v[i] - v_next)
                     + feed_forward;
                 let limit = model.joints[i].limits.effort;

@@ -127,6 +127,7 @@ impl Physics {
                     let targets = Targets {
                         q: &s.targets,
                         v: &s.velocity_targets,
+                        velocity_only: s.velocity_control,
                     };
                     let contacts = &dynamic.contacts[..dynamic.active];
                     dynamic

@@ -90,6 +90,7 @@ fn simulate(
         let targets = Targets {
             q: &zeros,
             v: &zeros,
+            velocity_only: false,
         };
         engine
             .step(
@@ -235,6 +236,7 @@ fn track(
         let targets = Targets {
             q: &target,
             v: &zeros,
+            velocity_only: false,
         };
         engine
             .step(
@@ -311,6 +313,7 @@ fn motor_torques_stay_within_their_limits() {
         let targets = Targets {
             q: &target,
             v: &zeros,
+            velocity_only: false,
         };
         engine
             .step(
@@ -416,4 +419,47 @@ fn a_pendulum_bob_rests_on_the_ground_instead_of_passing_through() {
         (q - resting).abs() < 0.02,
         "rests at {q} rad, the ground contact at {resting} rad"
     );
+}
+
+#[test]
+fn velocity_control_brings_a_joint_to_its_target_speed() {
+    // Zero gravity, a 1.28 kg·m² pendulum, τ = Kd (v* − v): the speed
+    // approaches v* as 1 − e^(−t Kd/I).
+    let (length, mass) = (0.8, 2.0);
+    let model = model(&pendulum_urdf(length, mass, ""));
+    let inertia = mass * length * length + 1e-6;
+    let gains = Gains::critically_damped(&model, &[0.0], 2.0).unwrap();
+    let mut engine = Articulated::new(&model);
+    let (mut q, mut v, mut effort) = ([0.0], [0.0], [0.0]);
+    let h = 1e-3;
+    let (position, speed) = ([3.0], [0.7]);
+    let steps = 500;
+    for _ in 0..steps {
+        let state = JointState {
+            q: &mut q,
+            v: &mut v,
+            effort: &mut effort,
+        };
+        let targets = Targets {
+            q: &position,
+            v: &speed,
+            velocity_only: true,
+        };
+        engine
+            .step(
+                &model,
+                &Isometry3::identity(),
+                &Vector3::zeros(),
+                &gains,
+                targets,
+                &[],
+                h,
+                state,
+            )
+            .unwrap();
+    }
+    let t = steps as f64 * h;
+    let exact = 0.7 * (1.0 - (-t * gains.kd[0] / inertia).exp());
+    assert!((v[0] - exact).abs() < 0.01 * 0.7, "{} vs {exact}", v[0]);
+    assert!(v[0] > 0.6, "{}", v[0]);
 }

@@ -96,6 +96,40 @@ impl HostContext<'_> {
         }))
     }
 
+    /// Sets `what` of an assigned robot through `set`; refusals (another
+    /// controller's robot, bad values) are counted for the report.
+    fn drive(
+        &mut self,
+        robot: RobotId,
+        what: &str,
+        set: impl FnOnce(&mut crate::world::World) -> Result<(), HostError>,
+    ) -> RResult<(), abi::HostError> {
+        let result = if self.assigned.contains(&robot) {
+            set(self.world)
+        } else {
+            let name = self
+                .world
+                .object_name(gantry_plugin_api::sdk::robot_object(robot))
+                .map(str::to_owned);
+            Err(match name {
+                Ok(name) => HostError {
+                    kind: HostErrorKind::NotAssigned,
+                    message: format!(
+                        "robot `{name}` is not assigned to this controller; it cannot set its {what}"
+                    ),
+                },
+                Err(unknown) => unknown,
+            })
+        };
+        if let Err(error) = &result {
+            self.rejections.count += 1;
+            self.rejections
+                .first
+                .get_or_insert_with(|| error.message.clone());
+        }
+        to_abi(result)
+    }
+
     fn model(&self, robot: RobotId) -> Result<&crate::scene::RobotModel, HostError> {
         self.world.robot(robot)?;
         Ok(&self.world.scene.robots[robot.0 as usize].model)
@@ -198,30 +232,25 @@ impl HostApi for HostContext<'_> {
         robot: RobotId,
         targets: RSlice<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        let result = if self.assigned.contains(&robot) {
-            self.world.set_targets(robot, &targets)
-        } else {
-            let name = self
-                .world
-                .object_name(gantry_plugin_api::sdk::robot_object(robot))
-                .map(str::to_owned);
-            Err(match name {
-                Ok(name) => HostError {
-                    kind: HostErrorKind::NotAssigned,
-                    message: format!(
-                        "robot `{name}` is not assigned to this controller; it cannot set its targets"
-                    ),
-                },
-                Err(unknown) => unknown,
-            })
-        };
-        if let Err(error) = &result {
-            self.rejections.count += 1;
-            self.rejections
-                .first
-                .get_or_insert_with(|| error.message.clone());
-        }
-        to_abi(result)
+        self.drive(robot, "targets", |world| world.set_targets(robot, &targets))
+    }
+
+    fn set_joint_velocity_targets(
+        &mut self,
+        robot: RobotId,
+        targets: RSlice<'_, f64>,
+    ) -> RResult<(), abi::HostError> {
+        self.drive(robot, "velocity targets", |world| {
+            world.set_velocity_targets(robot, &targets)
+        })
+    }
+
+    fn joint_efforts(
+        &self,
+        robot: RobotId,
+        out: RSliceMut<'_, f64>,
+    ) -> RResult<(), abi::HostError> {
+        self.read_joints(robot, out, |s| &s.efforts, "joint_efforts")
     }
 
     fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, abi::HostError> {

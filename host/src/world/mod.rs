@@ -28,6 +28,9 @@ pub struct RobotState {
     /// Motor efforts over the last step, N·m or N (dynamic robots; 0 for
     /// kinematic ones).
     pub efforts: Vec<f64>,
+    /// Whether the joints follow `velocity_targets` (velocity control)
+    /// rather than `targets` (position control).
+    pub velocity_control: bool,
 }
 
 /// A robot's kinematics workspace and output matrices, reused by every
@@ -131,6 +134,7 @@ impl World {
                     targets: r.initial.clone(),
                     velocity_targets: vec![0.0; n],
                     efforts: vec![0.0; n],
+                    velocity_control: false,
                 }
             })
             .collect();
@@ -195,10 +199,17 @@ impl World {
                 continue;
             }
             for (i, joint) in robot.model.joints.iter().enumerate() {
-                let max_move = joint.limits.velocity * dt;
-                let delta = (state.targets[i] - state.positions[i]).clamp(-max_move, max_move);
-                state.positions[i] += delta;
-                state.velocities[i] = delta / dt;
+                let l = &joint.limits;
+                let max_move = l.velocity * dt;
+                let wanted = if state.velocity_control {
+                    state.velocity_targets[i] * dt
+                } else {
+                    state.targets[i] - state.positions[i]
+                };
+                let next = (state.positions[i] + wanted.clamp(-max_move, max_move))
+                    .clamp(l.lower, l.upper);
+                state.velocities[i] = (next - state.positions[i]) / dt;
+                state.positions[i] = next;
             }
         }
         if let Some(physics) = &mut self.physics {
@@ -369,7 +380,51 @@ impl World {
                 });
             }
         }
-        self.robots[index].targets.copy_from_slice(targets);
+        let state = &mut self.robots[index];
+        state.targets.copy_from_slice(targets);
+        state.velocity_targets.fill(0.0);
+        state.velocity_control = false;
+        Ok(())
+    }
+
+    /// Switches `robot` to velocity control toward `velocities` (one per
+    /// joint, within each joint's velocity limit) from the next step on.
+    pub fn set_velocity_targets(
+        &mut self,
+        robot: RobotId,
+        velocities: &[f64],
+    ) -> Result<(), HostError> {
+        let index = robot.0 as usize;
+        let robot_spec = self
+            .scene
+            .robots
+            .get(index)
+            .ok_or_else(|| unknown_robot(robot))?;
+        let (model, name) = (&robot_spec.model, &robot_spec.name);
+        if velocities.len() != model.joints.len() {
+            return Err(HostError {
+                kind: HostErrorKind::SizeMismatch,
+                message: format!(
+                    "robot `{name}` has {} joints but {} velocity targets were given",
+                    model.joints.len(),
+                    velocities.len()
+                ),
+            });
+        }
+        for (joint, &v) in model.joints.iter().zip(velocities) {
+            if !(v.is_finite() && v.abs() <= joint.limits.velocity) {
+                return Err(HostError {
+                    kind: HostErrorKind::InvalidValue,
+                    message: format!(
+                        "velocity target {v} for joint `{}` of robot `{name}` is over its limit {}; targets unchanged",
+                        joint.name, joint.limits.velocity
+                    ),
+                });
+            }
+        }
+        let state = &mut self.robots[index];
+        state.velocity_targets.copy_from_slice(velocities);
+        state.velocity_control = true;
         Ok(())
     }
 }
@@ -432,6 +487,35 @@ mod tests {
         assert!((s.velocities[0] - 2.0).abs() < 1e-12);
         assert!((s.velocities[1] + 1.0).abs() < 1e-12);
         assert!((w.time() - 0.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn velocity_targets_move_joints_at_that_speed_until_position_targets_return() {
+        let mut w = world();
+        w.set_velocity_targets(RobotId(0), &[1.5, -0.5, 0.0])
+            .unwrap();
+        for _ in 0..4 {
+            w.advance();
+        }
+        let s = &w.robots[0];
+        assert!((s.positions[0] - 0.6).abs() < 1e-12, "{:?}", s.positions);
+        assert!((s.positions[1] + 0.2).abs() < 1e-12, "{:?}", s.positions);
+        assert!((s.velocities[0] - 1.5).abs() < 1e-12);
+        // Over the shoulder's 2.0 rad/s limit: refused, targets kept.
+        let error = w
+            .set_velocity_targets(RobotId(0), &[2.5, 0.0, 0.0])
+            .unwrap_err();
+        assert!(
+            error.message.contains("over its limit 2"),
+            "{}",
+            error.message
+        );
+        assert!(w.robots[0].velocity_control);
+        // Position targets take over again.
+        w.set_targets(RobotId(0), &[0.6, -0.2, 0.0]).unwrap();
+        w.advance();
+        assert!(!w.robots[0].velocity_control);
+        assert!(w.robots[0].velocities[0].abs() < 1e-12);
     }
 
     #[test]
