@@ -39,15 +39,14 @@ fn scene(arms: usize, with_box: bool) -> World {
 /// Simulated seconds per wall-clock second over `seconds` of simulation.
 fn real_time_factor(world: &mut World, seconds: f64) -> f64 {
     let steps = (seconds * RATE) as usize;
-    let n = world.robots.len();
     let initial: Vec<Vec<f64>> = world.robots.iter().map(|r| r.positions.clone()).collect();
     let mut target = vec![0.0; 7];
     let start = Instant::now();
     for k in 0..steps {
         let t = k as f64 / RATE;
-        for r in 0..n {
+        for (r, start) in initial.iter().enumerate() {
             for (j, q) in target.iter_mut().enumerate() {
-                *q = initial[r][j] + 0.3 * (std::f64::consts::TAU * 0.5 * t + j as f64).sin();
+                *q = start[j] + 0.3 * (std::f64::consts::TAU * 0.5 * t + j as f64).sin();
             }
             world
                 .set_targets(RobotId(r as u32), &target)
