@@ -552,6 +552,12 @@ pub trait HostApi {
     /// `out`: what the motors of a dynamic robot applied, 0 for a kinematic
     /// robot.
     fn joint_efforts(&self, robot: RobotId, out: RSliceMut<'_, f64>) -> RResult<(), HostError>;
+
+    /// Appends `value` to the graph stream `<instance name>/<name>` at the
+    /// current step (recorded with `gantry run --record`, plotted by
+    /// `gantry plot`); a second value in the same step replaces the first.
+    /// Refuses an empty name or a non-finite value.
+    fn record_value(&mut self, name: RStr<'_>, value: f64) -> RResult<(), HostError>;
 }
 
 /// The closest pair between a robot and the obstacles.

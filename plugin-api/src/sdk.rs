@@ -630,6 +630,16 @@ impl<'a, 'h> Host<'a, 'h> {
             .into_result()?)
     }
 
+    /// Appends `value` to this instance's graph stream `name` (recorded as
+    /// `<instance>/<name>` with `gantry run --record`, plotted by `gantry
+    /// plot`): task errors, costs, anything worth a curve over time.
+    pub fn record_value(&mut self, name: &str, value: f64) -> Result<(), HostError> {
+        Ok(self
+            .api
+            .record_value(RStr::from_str(name), value)
+            .into_result()?)
+    }
+
     /// Writes the motor efforts of the last step (N·m or N; 0 for a
     /// kinematic robot) into `out` (length = joint count).
     pub fn joint_efforts(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {

@@ -132,6 +132,9 @@ impl HostApi for EmptyHost {
     fn joint_efforts(&self, _: RobotId, _: RSliceMut<'_, f64>) -> RResult<(), HostError> {
         none()
     }
+    fn record_value(&mut self, _: RStr<'_>, _: f64) -> RResult<(), HostError> {
+        none()
+    }
     fn added_later(&self) -> u32 {
         7
     }

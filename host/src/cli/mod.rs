@@ -8,6 +8,7 @@ mod new_plugin;
 mod plan;
 mod plugins_cmd;
 mod query;
+mod replay;
 mod run;
 
 use std::path::PathBuf;
@@ -77,6 +78,8 @@ enum Command {
     Query(query::QueryArgs),
     /// Plan a collision-free joint-space path with a built-in planner.
     Plan(plan::PlanArgs),
+    /// Read a run's record (`gantry run --record`) and convert it.
+    Replay(replay::ReplayArgs),
 }
 
 /// Parses the arguments, runs the command and returns the exit code (an
@@ -103,6 +106,7 @@ pub fn main() -> i32 {
         Command::Bench(args) => bench::bench(&args).map(|()| 0),
         Command::Query(args) => query::query(&args),
         Command::Plan(args) => plan::plan(&args),
+        Command::Replay(args) => replay::replay(&args),
     };
     match result {
         Ok(code) => code,

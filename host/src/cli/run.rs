@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::{PackageDirs, PluginDirs};
 use crate::plugins::{PluginRegistry, plugin_dirs};
-use crate::record::{RunReport, TimingReport};
+use crate::record::{Recorder, RunReport, TimingReport};
 use crate::scene::load_scene_with;
 use crate::sim::{Session, SessionOptions};
 
@@ -34,6 +34,10 @@ pub struct RunArgs {
     /// Include wall-clock timings in the report (they differ between runs).
     #[arg(long)]
     timing: bool,
+    /// Record every step (joint states, moving objects, graph streams) to
+    /// this file as the run goes (JSON Lines; see `gantry replay`).
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
 }
 
 /// Runs the scene and returns the exit code.
@@ -59,6 +63,13 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
         }
     });
     session.prepare();
+    let mut recorder = match &args.record {
+        Some(file) => Some(
+            Recorder::create(file, &session.world)
+                .with_context(|| format!("cannot write the record {}", file.display()))?,
+        ),
+        None => None,
+    };
     let total = session.total_steps();
     let bar = if quiet {
         ProgressBar::hidden()
@@ -69,9 +80,20 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {elapsed} elapsed, ETA {eta}")
             .expect("the progress template is valid"),
     );
-    let interrupted = session.run(|step| {
+    let interrupted = session.run(|world| {
+        let step = world.step_index();
         if step % 64 == 0 {
             bar.set_position(step);
+        }
+        if let Some(r) = &mut recorder
+            && let Err(error) = r.write(world, &world.graphs)
+        {
+            // Keep simulating: what was written stays readable.
+            log::error!(
+                "recording to {} stopped at step {step}: {error}",
+                r.file().display()
+            );
+            recorder = None;
         }
     });
     bar.finish_and_clear();

@@ -27,6 +27,8 @@ pub struct Rejections {
 pub struct HostContext<'a> {
     /// The world (read, and targets written).
     pub world: &'a mut World,
+    /// The calling instance's name (the prefix of its graph streams).
+    pub instance: &'a str,
     /// Robots assigned to the calling instance.
     pub assigned: &'a [RobotId],
     /// When the current call's budget runs out.
@@ -251,6 +253,20 @@ impl HostApi for HostContext<'_> {
         out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
         self.read_joints(robot, out, |s| &s.efforts, "joint_efforts")
+    }
+
+    fn record_value(&mut self, name: RStr<'_>, value: f64) -> RResult<(), abi::HostError> {
+        if name.trim().is_empty() || !value.is_finite() {
+            return to_abi(Err(HostError {
+                kind: HostErrorKind::InvalidValue,
+                message: format!(
+                    "record_value: a graph stream needs a name and a finite value (got `{name}` = {value})"
+                ),
+            }));
+        }
+        let stream = format!("{}/{}", self.instance, name.as_str());
+        self.world.record_value(&stream, value);
+        ROk(())
     }
 
     fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, abi::HostError> {

@@ -218,6 +218,7 @@ impl Instance {
         let step = ctx.world.step_index();
         let mut host = HostContext {
             world: ctx.world,
+            instance: &self.name,
             assigned: &self.robots,
             deadline,
             cancel: ctx.cancel,

@@ -1,5 +1,7 @@
-//! What a run leaves behind: the run report (and, later, recordings).
+//! What a run leaves behind: the run report and the record of every step.
 
+pub mod recording;
 pub mod report;
 
+pub use recording::{Record, RecordError, Recorder};
 pub use report::{RunOutcome, RunReport, TimingReport};

@@ -7,7 +7,7 @@
 
 use std::collections::BTreeMap;
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use toml::Spanned;
 
 use super::urdf::JointOverride;
@@ -208,7 +208,7 @@ pub struct ControllerSpec {
 }
 
 /// A collision shape. Sizes are full extents, as in URDF.
-#[derive(Debug, Deserialize, Clone, PartialEq)]
+#[derive(Debug, Deserialize, Serialize, Clone, PartialEq)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ShapeSpec {
     /// A box with the given full sizes along x, y, z.

@@ -206,6 +206,7 @@ impl Session {
 
     /// One simulation step: every stepping instance, then the world advances.
     pub fn step(&mut self) {
+        self.world.graphs.clear();
         let mut ctx = CallContext {
             world: &mut self.world,
             cancel: &self.cancel,
@@ -219,14 +220,14 @@ impl Session {
 
     /// Runs the remaining steps, calling `progress` after each; stops early
     /// when the cancel flag is set. Returns whether it was interrupted.
-    pub fn run(&mut self, mut progress: impl FnMut(u64)) -> bool {
+    pub fn run(&mut self, mut progress: impl FnMut(&World)) -> bool {
         let total = self.total_steps();
         while self.world.step_index() < total {
             if self.cancel.load(Ordering::Relaxed) {
                 return true;
             }
             self.step();
-            progress(self.world.step_index());
+            progress(&self.world);
         }
         false
     }

@@ -73,6 +73,8 @@ pub struct World {
     collision: Option<CollisionWorld>,
     /// The dynamics, with `physics = true`.
     physics: Option<Physics>,
+    /// Graph values written during the current step, by stream name.
+    pub graphs: std::collections::BTreeMap<String, f64>,
     step: u64,
     by_name: HashMap<String, ObjectRef>,
 }
@@ -174,6 +176,7 @@ impl World {
             robots,
             collision: None,
             physics: None,
+            graphs: std::collections::BTreeMap::new(),
             step: 0,
             by_name,
         }
@@ -253,6 +256,26 @@ impl World {
             ObjectKind::Path => self.scene.paths.get(index).map(|p| p.points.sample(0.0)),
         };
         pose.ok_or_else(|| unknown(object))
+    }
+
+    /// Where obstacle `k` is now: a free body where the dynamics put it,
+    /// any other where its trajectory says at the current time.
+    pub fn obstacle_pose(&self, k: usize) -> Isometry3<f64> {
+        self.physics
+            .as_ref()
+            .and_then(|p| p.free_pose(k))
+            .unwrap_or_else(|| self.scene.obstacles[k].motion.sample(self.time()))
+    }
+
+    /// Records `value` in the graph stream `name` for the current step
+    /// (a later write in the same step replaces it).
+    pub fn record_value(&mut self, name: &str, value: f64) {
+        match self.graphs.get_mut(name) {
+            Some(slot) => *slot = value,
+            None => {
+                self.graphs.insert(name.to_owned(), value);
+            }
+        }
     }
 
     /// The pose on a path at arc-length fraction `s` (clamped to [0, 1]).
