@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
+use super::PackageDirs;
 use crate::record::Record;
+use crate::scene::load_scene_with;
 
 /// Arguments of `gantry replay`.
 #[derive(Debug, Args)]
@@ -17,6 +19,14 @@ pub struct ReplayArgs {
     /// robot its joint names and one series per joint).
     #[arg(long, value_name = "FILE.json")]
     json: Option<PathBuf>,
+    /// Write the 3D replay viewer: one self-contained HTML file.
+    #[arg(long, value_name = "FILE.html")]
+    html: Option<PathBuf>,
+    /// The scene the record was made from (default: the one it names).
+    #[arg(long, value_name = "SCENE")]
+    scene: Option<PathBuf>,
+    #[command(flatten)]
+    packages: PackageDirs,
 }
 
 /// Reads the record, prints what it holds and writes the asked-for forms.
@@ -44,6 +54,16 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<i32> {
         std::fs::write(file, text + "\n")
             .with_context(|| format!("cannot write {}", file.display()))?;
         println!("columns written to {}", file.display());
+    }
+    if let Some(file) = &args.html {
+        let scene_file = args.scene.as_ref().unwrap_or(&record.header.scene);
+        let scene = load_scene_with(scene_file, &args.packages.search_path())
+            .with_context(|| format!("the record's scene {}", scene_file.display()))?;
+        crate::record::viewer::write_html(&record, &scene, file).map_err(anyhow::Error::msg)?;
+        println!(
+            "viewer written to {} (open it in a browser)",
+            file.display()
+        );
     }
     Ok(0)
 }

@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::{PackageDirs, PluginDirs};
 use crate::plugins::{PluginRegistry, plugin_dirs};
-use crate::record::{Recorder, RunReport, TimingReport};
+use crate::record::{Record, Recorder, RunReport, TimingReport, viewer};
 use crate::scene::load_scene_with;
 use crate::sim::{Session, SessionOptions};
 
@@ -38,6 +38,10 @@ pub struct RunArgs {
     /// this file as the run goes (JSON Lines; see `gantry replay`).
     #[arg(long, value_name = "FILE")]
     record: Option<PathBuf>,
+    /// Write the 3D replay viewer of the run (one self-contained HTML file;
+    /// records the run, to a temporary file without `--record`).
+    #[arg(long, value_name = "FILE.html")]
+    html: Option<PathBuf>,
 }
 
 /// Runs the scene and returns the exit code.
@@ -63,7 +67,16 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
         }
     });
     session.prepare();
-    let mut recorder = match &args.record {
+    let record_file = match (&args.record, &args.html) {
+        (Some(file), _) => Some(file.clone()),
+        (None, Some(html)) => Some(std::env::temp_dir().join(format!(
+            "gantry-{}-{}.rec",
+            std::process::id(),
+            html.file_stem().unwrap_or_default().to_string_lossy()
+        ))),
+        (None, None) => None,
+    };
+    let mut recorder = match &record_file {
         Some(file) => Some(
             Recorder::create(file, &session.world)
                 .with_context(|| format!("cannot write the record {}", file.display()))?,
@@ -97,11 +110,21 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
         }
     });
     bar.finish_and_clear();
+    let scene = session.world.scene.clone();
     let (mut report, mut timing) = session.finish(interrupted);
     timing.wall_s = wall.elapsed().as_secs_f64();
     print_summary(&report, &timing);
     if args.timing {
         report.timing = Some(timing);
+    }
+    drop(recorder);
+    if let (Some(html), Some(file)) = (&args.html, &record_file) {
+        let record = Record::read(file)?;
+        viewer::write_html(&record, &scene, html).map_err(anyhow::Error::msg)?;
+        if args.record.is_none() {
+            let _ = std::fs::remove_file(file);
+        }
+        println!("viewer written to {}", html.display());
     }
     if let Some(path) = &args.report {
         let text = serde_json::to_string_pretty(&report)?;

@@ -2,6 +2,7 @@
 
 pub mod recording;
 pub mod report;
+pub mod viewer;
 
 pub use recording::{Record, RecordError, Recorder};
 pub use report::{RunOutcome, RunReport, TimingReport};

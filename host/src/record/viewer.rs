@@ -1,0 +1,349 @@
+//! The replay viewer: one self-contained HTML file (no network, no CDN)
+//! that shows a record in 3D — robots' links and obstacles, meshes
+//! included — with play/pause, a time slider, speed, an orbit camera, the
+//! end-effector traces and the scene's paths. The WebGL viewer itself is
+//! `viewer.html` beside this file (Gantry's own); this module computes the
+//! link poses of every frame by forward kinematics and embeds them.
+//!
+//! Opening `FILE.html#t=1.5` shows that instant, paused; the `<html>`
+//! element's `data-state` attribute becomes `ready` once it has drawn (or
+//! `error: …`), which the browser test reads.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use nalgebra::{Isometry3, Vector3};
+use serde::Serialize;
+
+use super::recording::{PoseArray, Record, pose_array};
+use crate::collision::triangle_mesh;
+use crate::kinematics::Workspace;
+use crate::scene::format::ShapeSpec;
+use crate::scene::{Scene, Shape};
+
+/// The viewer page, with `/*GANTRY_DATA*/null` where the data goes.
+const TEMPLATE: &str = include_str!("viewer.html");
+
+/// At most this many frames are embedded (longer records are thinned
+/// evenly, keeping the last sample).
+pub const MAX_FRAMES: usize = 2000;
+
+/// A shape as the viewer draws it.
+#[derive(Debug, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+enum ViewShape {
+    /// Full sizes along x, y, z.
+    Box {
+        size: [f32; 3],
+    },
+    Sphere {
+        radius: f32,
+    },
+    /// Along z.
+    Cylinder {
+        radius: f32,
+        length: f32,
+    },
+    /// Along z; `length` between the hemisphere centres.
+    Capsule {
+        radius: f32,
+        length: f32,
+    },
+    /// An index into `meshes`.
+    Mesh {
+        mesh: usize,
+    },
+}
+
+/// One drawn shape: which body it moves with, its offset and colour.
+#[derive(Debug, Serialize)]
+struct Part {
+    body: usize,
+    local: [f32; 7],
+    shape: ViewShape,
+    color: [f32; 3],
+}
+
+/// A triangle mesh, scale applied.
+#[derive(Debug, Serialize)]
+struct ViewMesh {
+    positions: Vec<f32>,
+    indices: Vec<u32>,
+}
+
+/// Everything the page shows.
+#[derive(Debug, Serialize)]
+struct ViewData {
+    title: String,
+    times: Vec<f64>,
+    /// Body names (robot links as `robot/link`, obstacles by name).
+    bodies: Vec<String>,
+    /// Per body: one pose (static) or one per frame, flattened.
+    tracks: Vec<Vec<f32>>,
+    parts: Vec<Part>,
+    meshes: Vec<ViewMesh>,
+    /// Per robot: its end-effector (last link) positions per frame.
+    traces: Vec<Vec<f32>>,
+    /// The scene's paths as polylines.
+    paths: Vec<Vec<f32>>,
+}
+
+/// Colours for robots (cycled) and obstacles.
+const ROBOT_COLORS: [[f32; 3]; 4] = [
+    [0.93, 0.55, 0.18],
+    [0.25, 0.55, 0.85],
+    [0.35, 0.70, 0.35],
+    [0.80, 0.35, 0.60],
+];
+const OBSTACLE_COLOR: [f32; 3] = [0.62, 0.64, 0.68];
+const FREE_COLOR: [f32; 3] = [0.85, 0.75, 0.30];
+
+fn pose_f32(p: &PoseArray) -> [f32; 7] {
+    p.map(|x| x as f32)
+}
+
+/// Mesh index of a file (read once), for `meshes`.
+struct Meshes<'a> {
+    by_key: HashMap<(std::path::PathBuf, [u64; 3]), usize>,
+    meshes: &'a mut Vec<ViewMesh>,
+}
+
+impl Meshes<'_> {
+    fn get(&mut self, file: &Path, scale: &Vector3<f64>) -> Result<usize, String> {
+        let key = (
+            file.to_path_buf(),
+            [scale.x, scale.y, scale.z].map(f64::to_bits),
+        );
+        if let Some(&index) = self.by_key.get(&key) {
+            return Ok(index);
+        }
+        let bytes =
+            std::fs::read(file).map_err(|e| format!("cannot read mesh {}: {e}", file.display()))?;
+        let shape = triangle_mesh(&bytes, file, scale)?;
+        let mesh = shape
+            .as_trimesh()
+            .ok_or_else(|| format!("mesh {}: no triangles", file.display()))?;
+        let view = ViewMesh {
+            positions: mesh
+                .vertices()
+                .iter()
+                .flat_map(|v| [v.x, v.y, v.z])
+                .collect(),
+            indices: mesh.indices().iter().flatten().copied().collect(),
+        };
+        self.meshes.push(view);
+        self.by_key.insert(key, self.meshes.len() - 1);
+        Ok(self.meshes.len() - 1)
+    }
+}
+
+/// A URDF shape for the viewer.
+fn link_shape(shape: &Shape, meshes: &mut Meshes<'_>) -> Result<ViewShape, String> {
+    Ok(match shape {
+        Shape::Box { half_extents: h } => ViewShape::Box {
+            size: [h.x, h.y, h.z].map(|x| (2.0 * x) as f32),
+        },
+        Shape::Sphere { radius } => ViewShape::Sphere {
+            radius: *radius as f32,
+        },
+        Shape::Cylinder {
+            radius,
+            half_length,
+        } => ViewShape::Cylinder {
+            radius: *radius as f32,
+            length: (2.0 * half_length) as f32,
+        },
+        Shape::Capsule {
+            radius,
+            half_length,
+        } => ViewShape::Capsule {
+            radius: *radius as f32,
+            length: (2.0 * half_length) as f32,
+        },
+        Shape::Mesh { file, scale, .. } => ViewShape::Mesh {
+            mesh: meshes.get(file, scale)?,
+        },
+    })
+}
+
+/// An obstacle's shape for the viewer (mesh paths as the scene resolved
+/// them).
+fn obstacle_shape(spec: &ShapeSpec, meshes: &mut Meshes<'_>) -> Result<ViewShape, String> {
+    Ok(match spec {
+        ShapeSpec::Box { size } => ViewShape::Box {
+            size: size.map(|x| x as f32),
+        },
+        ShapeSpec::Sphere { radius } => ViewShape::Sphere {
+            radius: *radius as f32,
+        },
+        ShapeSpec::Cylinder { radius, length } => ViewShape::Cylinder {
+            radius: *radius as f32,
+            length: *length as f32,
+        },
+        ShapeSpec::Capsule { radius, length } => ViewShape::Capsule {
+            radius: *radius as f32,
+            length: *length as f32,
+        },
+        ShapeSpec::Mesh { file, scale, .. } => ViewShape::Mesh {
+            mesh: meshes.get(Path::new(file), &Vector3::from(*scale))?,
+        },
+    })
+}
+
+/// The frames shown: every sample, or `MAX_FRAMES` spread evenly.
+fn frame_indices(samples: usize) -> Vec<usize> {
+    if samples <= MAX_FRAMES {
+        return (0..samples).collect();
+    }
+    (0..MAX_FRAMES)
+        .map(|k| k * (samples - 1) / (MAX_FRAMES - 1))
+        .collect()
+}
+
+/// Writes the viewer page for `record` (of a run of `scene`) to `out`.
+pub fn write_html(record: &Record, scene: &Scene, out: &Path) -> Result<(), String> {
+    let header = &record.header;
+    if header.robots.len() != scene.robots.len() || header.objects.len() != scene.obstacles.len() {
+        return Err(format!(
+            "the record has {} robots and {} objects but the scene {} has {} and {}: not the scene it was recorded from",
+            header.robots.len(),
+            header.objects.len(),
+            scene.file.display(),
+            scene.robots.len(),
+            scene.obstacles.len()
+        ));
+    }
+    let frames = frame_indices(record.samples.len());
+    let mut mesh_list = Vec::new();
+    let mut meshes = Meshes {
+        by_key: HashMap::new(),
+        meshes: &mut mesh_list,
+    };
+    let (mut bodies, mut tracks, mut parts) = (Vec::new(), Vec::new(), Vec::new());
+    let mut traces = Vec::new();
+    for (r, robot) in scene.robots.iter().enumerate() {
+        let model = &robot.model;
+        if header.robots[r].joints.len() != model.dof() {
+            return Err(format!(
+                "robot `{}`: the record's joints differ from the scene's",
+                robot.name
+            ));
+        }
+        let color = ROBOT_COLORS[r % ROBOT_COLORS.len()];
+        let mut ws = Workspace::new(model);
+        let first = bodies.len();
+        let mut link_tracks: Vec<Vec<f32>> =
+            vec![Vec::with_capacity(frames.len() * 7); model.bodies.len()];
+        let mut trace = Vec::with_capacity(frames.len() * 3);
+        for &k in &frames {
+            let sample = &record.samples[k].robots[r];
+            let base = sample.base.map_or(robot.base, |b| {
+                Isometry3::from_parts(
+                    nalgebra::Translation3::new(b[0], b[1], b[2]),
+                    nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                        b[6], b[3], b[4], b[5],
+                    )),
+                )
+            });
+            ws.forward(model, &base, &sample.q).map_err(|e| {
+                format!("robot `{}` at t = {}: {e}", robot.name, record.samples[k].t)
+            })?;
+            for (b, track) in link_tracks.iter_mut().enumerate() {
+                track.extend(pose_f32(&pose_array(&ws.pose(b))));
+            }
+            let tip = ws.frames[model.bodies.len() - 1].translation.vector;
+            trace.extend([tip.x, tip.y, tip.z].map(|x| x as f32));
+        }
+        for (b, body) in model.bodies.iter().enumerate() {
+            bodies.push(format!("{}/{}", robot.name, body.name));
+            let geometry = if body.visuals.is_empty() {
+                &body.collisions
+            } else {
+                &body.visuals
+            };
+            for g in geometry {
+                // A visual mesh that cannot be read is left out (as the
+                // loader warned); the rest of the robot is still shown.
+                let shape = match link_shape(&g.shape, &mut meshes) {
+                    Ok(shape) => shape,
+                    Err(error) => {
+                        log::warn!(
+                            "viewer: robot `{}` link `{}`: {error}",
+                            robot.name,
+                            body.name
+                        );
+                        continue;
+                    }
+                };
+                parts.push(Part {
+                    body: first + b,
+                    local: pose_f32(&pose_array(&g.origin)),
+                    shape,
+                    color,
+                });
+            }
+        }
+        tracks.extend(link_tracks);
+        traces.push(trace);
+    }
+    for (k, o) in scene.obstacles.iter().enumerate() {
+        let name = &o.name;
+        let index = bodies.len();
+        bodies.push(name.clone());
+        let track: Vec<f32> = if o.moving || o.free.is_some() {
+            frames
+                .iter()
+                .flat_map(|&f| {
+                    let pose = record.samples[f]
+                        .objects
+                        .get(name)
+                        .copied()
+                        .unwrap_or(header.objects[k].pose);
+                    pose_f32(&pose)
+                })
+                .collect()
+        } else {
+            pose_f32(&header.objects[k].pose).to_vec()
+        };
+        tracks.push(track);
+        let color = if o.free.is_some() {
+            FREE_COLOR
+        } else {
+            OBSTACLE_COLOR
+        };
+        parts.push(Part {
+            body: index,
+            local: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+            shape: obstacle_shape(&o.shape, &mut meshes)
+                .map_err(|e| format!("obstacle `{name}`: {e}"))?,
+            color,
+        });
+    }
+    let paths = scene
+        .paths
+        .iter()
+        .map(|p| {
+            (0..=100)
+                .flat_map(|i| {
+                    let t = p.points.sample(f64::from(i) / 100.0).translation.vector;
+                    [t.x, t.y, t.z].map(|x| x as f32)
+                })
+                .collect()
+        })
+        .collect();
+    let data = ViewData {
+        title: format!("{} — Gantry replay", scene.file.display()),
+        times: frames.iter().map(|&k| record.samples[k].t).collect(),
+        bodies,
+        tracks,
+        parts,
+        meshes: mesh_list,
+        traces,
+        paths,
+    };
+    let json = serde_json::to_string(&data).map_err(|e| e.to_string())?;
+    // `</` cannot close the script element from inside the data.
+    let json = json.replace("</", "<\\/");
+    let page = TEMPLATE.replacen("/*GANTRY_DATA*/null", &json, 1);
+    std::fs::write(out, page).map_err(|e| format!("cannot write {}: {e}", out.display()))
+}

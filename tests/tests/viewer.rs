@@ -1,0 +1,129 @@
+//! The HTML replay viewer in headless Chromium (Debian's `chromium`): the
+//! demo's replay loads without errors and a screenshot at a given time
+//! shows the robots. Skipped when Chromium is missing, unless
+//! `GANTRY_REQUIRE_BROWSER=1` (CI installs it).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use gantry_tests::{gantry, repo_root, scratch_dir};
+
+/// Chromium's path, or `None` (skipping) when it is not installed.
+fn chromium() -> Option<PathBuf> {
+    let found = ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
+        .into_iter()
+        .map(PathBuf::from)
+        .find(|p| p.exists());
+    if found.is_none() {
+        assert!(
+            std::env::var_os("GANTRY_REQUIRE_BROWSER").is_none(),
+            "GANTRY_REQUIRE_BROWSER is set but Chromium is not installed (apt-get install chromium)"
+        );
+        eprintln!("skipped: Chromium is not installed");
+    }
+    found
+}
+
+/// Runs headless Chromium on `url` with `extra` arguments; returns stdout
+/// and stderr.
+fn headless(browser: &Path, profile: &Path, url: &str, extra: &[&str]) -> (String, String) {
+    let output = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--enable-unsafe-swiftshader",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--enable-logging=stderr",
+            "--virtual-time-budget=5000",
+            "--window-size=1000,700",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .args(extra)
+        .arg(url)
+        .output()
+        .expect("Chromium starts");
+    (
+        String::from_utf8_lossy(&output.stdout).into_owned(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn the_demo_replay_opens_in_chromium_and_shows_the_robots() {
+    let Some(browser) = chromium() else { return };
+    let dir = scratch_dir("viewer-demo");
+    let html = dir.join("demo.html");
+    let scene = repo_root().join("scenes/demo.toml");
+    let run = gantry(&[
+        "-q",
+        "run",
+        scene.to_str().unwrap(),
+        "--duration",
+        "4",
+        "--html",
+        html.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let page = std::fs::read_to_string(&html).unwrap();
+    // Self-contained: nothing fetched from anywhere.
+    for remote in ["http://", "https://", "<script src", "<link "] {
+        assert!(!page.contains(remote), "the page refers to {remote}");
+    }
+    let url = format!("file://{}#t=3", html.display());
+    let profile = dir.join("profile");
+    let (dom, log) = headless(&browser, &profile, &url, &["--dump-dom"]);
+    assert!(
+        dom.contains(r#"data-state="ready""#),
+        "not ready:\n{}\n{log}",
+        &dom[..dom.len().min(400)]
+    );
+    assert!(!log.contains("Uncaught"), "console errors:\n{log}");
+
+    let shot = dir.join("shot.png");
+    let (_, log) = headless(
+        &browser,
+        &profile,
+        &url,
+        &[&format!("--screenshot={}", shot.display())],
+    );
+    let decoder =
+        png::Decoder::new(std::fs::File::open(&shot).unwrap_or_else(|e| panic!("{e}\n{log}")));
+    let mut reader = decoder.read_info().unwrap();
+    let mut pixels = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut pixels).unwrap();
+    let channels = info.color_type.samples();
+    assert!(
+        info.width >= 900 && info.height >= 600,
+        "{}x{}",
+        info.width,
+        info.height
+    );
+    // The four arms are drawn in orange, blue, green and pink (lit, so
+    // brightness varies): count pixels of each hue.
+    let mut counts = [0usize; 4];
+    for p in pixels[..info.buffer_size()].chunks(channels) {
+        let (r, g, b) = (f32::from(p[0]), f32::from(p[1]), f32::from(p[2]));
+        let hue = [
+            r > 1.4 * g && g > 1.4 * b && r > 90.0,  // orange
+            b > 1.3 * r && b > 1.15 * g && b > 90.0, // blue
+            g > 1.4 * r && g > 1.3 * b && g > 90.0,  // green
+            r > 1.3 * g && b > 1.3 * g && r > 90.0,  // pink
+        ];
+        for (count, is) in counts.iter_mut().zip(hue) {
+            *count += usize::from(is);
+        }
+    }
+    eprintln!("robot-coloured pixels (orange, blue, green, pink): {counts:?}");
+    for (count, colour) in counts.iter().zip(["orange", "blue", "green", "pink"]) {
+        assert!(
+            *count > 300,
+            "{colour}: {count} pixels; counts {counts:?} ({})",
+            shot.display()
+        );
+    }
+}
