@@ -134,3 +134,53 @@ fn a_killed_run_leaves_a_record_that_loads_up_to_its_last_step() {
         "{t} after {samples} samples"
     );
 }
+
+#[test]
+fn plot_draws_joints_against_limits_distances_and_graph_streams() {
+    let dir = scratch_dir("record-plot");
+    let record = dir.join("demo.rec");
+    let scene = repo_root().join("scenes/demo.toml");
+    let run = gantry(&[
+        "-q",
+        "run",
+        scene.to_str().unwrap(),
+        "--duration",
+        "2",
+        "--record",
+        record.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let out = dir.join("plots");
+    let plot = gantry(&[
+        "plot",
+        record.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(plot.code, 0, "{}", plot.stderr);
+    let svg = |name: &str| {
+        std::fs::read_to_string(out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+    };
+    let positions = svg("arm_south-positions.svg");
+    for text in [
+        "arm_south: joint positions",
+        "shoulder",
+        "elbow",
+        "wrist",
+        "time (s)",
+    ] {
+        assert!(
+            positions.contains(text),
+            "no `{text}` in the positions figure"
+        );
+    }
+    // The waypoints plugin's tracking error, recorded through the host API.
+    let graph = svg("graph-tour_arm_south_tracking_error.svg");
+    assert!(graph.contains("tour/arm_south/tracking_error"));
+    assert!(svg("arm_south-distance.svg").contains("minimum obstacle distance"));
+    let index = svg("index.html");
+    assert_eq!(
+        index.matches("<img").count(),
+        plot.stdout.lines().count() - 1
+    );
+}

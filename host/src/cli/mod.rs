@@ -6,6 +6,7 @@
 mod bench;
 mod new_plugin;
 mod plan;
+mod plot;
 mod plugins_cmd;
 mod query;
 mod replay;
@@ -80,6 +81,8 @@ enum Command {
     Plan(plan::PlanArgs),
     /// Read a run's record (`gantry run --record`) and convert it.
     Replay(replay::ReplayArgs),
+    /// Draw a record's figures (joints against limits, distances, graphs).
+    Plot(plot::PlotArgs),
 }
 
 /// Parses the arguments, runs the command and returns the exit code (an
@@ -107,6 +110,7 @@ pub fn main() -> i32 {
         Command::Query(args) => query::query(&args),
         Command::Plan(args) => plan::plan(&args),
         Command::Replay(args) => replay::replay(&args),
+        Command::Plot(args) => plot::plot(&args),
     };
     match result {
         Ok(code) => code,

@@ -1,5 +1,6 @@
 //! What a run leaves behind: the run report and the record of every step.
 
+pub mod plots;
 pub mod recording;
 pub mod report;
 pub mod viewer;

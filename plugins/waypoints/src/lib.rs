@@ -19,6 +19,10 @@ struct Timed {
     times: Vec<f64>,
     /// Target buffer reused at every step.
     targets: Vec<f64>,
+    /// Joint positions read at every step.
+    positions: Vec<f64>,
+    /// The graph stream of its tracking error.
+    stream: String,
 }
 
 impl Timed {
@@ -119,11 +123,14 @@ impl Plugin for WaypointsPlugin {
                     .fold(0.0, f64::max);
                 times.push(times.last().copied().unwrap_or(0.0) + slowest);
             }
+            let name = host.object_name(robot_object(robot))?;
             self.paths.push(Timed {
                 robot,
                 targets: points[0].clone(),
+                positions: points[0].clone(),
                 points,
                 times,
+                stream: format!("{name}/tracking_error"),
             });
         }
         let total = self
@@ -138,10 +145,22 @@ impl Plugin for WaypointsPlugin {
     }
 
     fn step(&mut self, host: &mut Host<'_, '_>) -> Result<(), PluginError> {
-        let t = host.time() + host.dt();
+        let now = host.time();
         for path in &mut self.paths {
             let robot = path.robot;
-            host.set_joint_targets(robot, path.sample(t))?;
+            // How far the robot is from where the path says it should be
+            // now (the largest joint error), as a graph stream.
+            host.joint_positions(robot, &mut path.positions)?;
+            let positions = std::mem::take(&mut path.positions);
+            let error = path
+                .sample(now)
+                .iter()
+                .zip(&positions)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            path.positions = positions;
+            host.record_value(&path.stream, error)?;
+            host.set_joint_targets(robot, path.sample(now + host.dt()))?;
         }
         Ok(())
     }
