@@ -15,5 +15,6 @@ pub mod plugins;
 pub mod record;
 pub mod rng;
 pub mod scene;
+pub mod sensors;
 pub mod sim;
 pub mod world;

@@ -558,6 +558,46 @@ pub trait HostApi {
     /// `gantry plot`); a second value in the same step replaces the first.
     /// Refuses an empty name or a non-finite value.
     fn record_value(&mut self, name: RStr<'_>, value: f64) -> RResult<(), HostError>;
+
+    // Sensors (scene `[[sensor]]` objects), added after the dynamics.
+
+    /// Renders depth camera `sensor` now into `out` (resized to width ×
+    /// height, row-major from the top-left pixel): depth along the camera's
+    /// +z, m, `inf` where nothing lies within its range.
+    fn depth_image(
+        &mut self,
+        sensor: RStr<'_>,
+        out: &mut RVec<f32>,
+    ) -> RResult<ImageSize, HostError>;
+
+    /// The world points depth camera `sensor` sees now, as x, y, z triples
+    /// in `out`; returns how many points.
+    fn point_cloud(&mut self, sensor: RStr<'_>, out: &mut RVec<f64>) -> RResult<u32, HostError>;
+
+    /// The nearest surface proximity sensor `sensor` detects now, if any.
+    fn proximity(&mut self, sensor: RStr<'_>) -> RResult<ROption<SensorDetection>, HostError>;
+}
+
+/// The size of a depth image, pixels.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ImageSize {
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+}
+
+/// What a proximity sensor detects.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct SensorDetection {
+    /// Distance from the sensor to the detected point, m.
+    pub distance: f64,
+    /// The detected point, world frame, m.
+    pub point: [f64; 3],
+    /// The detected object: `robot/link` or the obstacle's name.
+    pub object: RString,
 }
 
 /// The closest pair between a robot and the obstacles.

@@ -5,7 +5,7 @@
 
 use std::fmt;
 
-use abi_stable::std_types::{RSlice, RSliceMut, RStr, RString};
+use abi_stable::std_types::{RSlice, RSliceMut, RStr, RString, RVec};
 use nalgebra::{
     DMatrix, Isometry3, Matrix3xX, Matrix6xX, Quaternion, Translation3, UnitQuaternion, Vector3,
 };
@@ -638,6 +638,52 @@ impl<'a, 'h> Host<'a, 'h> {
             .api
             .record_value(RStr::from_str(name), value)
             .into_result()?)
+    }
+
+    /// Renders depth camera `sensor` into `out` (resized; row-major from the
+    /// top-left pixel; depth along the camera's +z in m, `inf` for nothing
+    /// in range) and returns (width, height).
+    pub fn depth_image(
+        &mut self,
+        sensor: &str,
+        out: &mut Vec<f32>,
+    ) -> Result<(usize, usize), HostError> {
+        let mut buffer = RVec::from(std::mem::take(out));
+        let size = self
+            .api
+            .depth_image(RStr::from_str(sensor), &mut buffer)
+            .into_result();
+        *out = buffer.into_vec();
+        let size = size?;
+        Ok((size.width as usize, size.height as usize))
+    }
+
+    /// The world points depth camera `sensor` sees now.
+    pub fn point_cloud(&mut self, sensor: &str) -> Result<Vec<nalgebra::Vector3<f64>>, HostError> {
+        let mut buffer = RVec::new();
+        self.api
+            .point_cloud(RStr::from_str(sensor), &mut buffer)
+            .into_result()?;
+        Ok(buffer
+            .chunks_exact(3)
+            .map(|p| nalgebra::Vector3::new(p[0], p[1], p[2]))
+            .collect())
+    }
+
+    /// The nearest surface proximity sensor `sensor` detects now: (distance,
+    /// world point, object name).
+    pub fn proximity(
+        &mut self,
+        sensor: &str,
+    ) -> Result<Option<(f64, nalgebra::Vector3<f64>, String)>, HostError> {
+        let found = self.api.proximity(RStr::from_str(sensor)).into_result()?;
+        Ok(found.into_option().map(|d| {
+            (
+                d.distance,
+                nalgebra::Vector3::from(d.point),
+                d.object.into_string(),
+            )
+        }))
     }
 
     /// Writes the motor efforts of the last step (N·m or N; 0 for a

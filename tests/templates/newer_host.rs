@@ -11,7 +11,7 @@ use abi_stable::sabi_types::RMut;
 use abi_stable::std_types::{RErr, RNone, ROption, RResult, RSlice, RSliceMut, RStr, RString, RVec};
 use gantry_plugin_api::abi::{
     Budget, CenterOfMass, FrameId, HostApi, HostApi_TO, HostError, HostErrorKind, InstanceConfig, JointLimits, ObjectRef,
-    IkReply, IkRequest, MotionPlanSettings, Param, PlannedPath, Pose, Proximity, RobotId,
+    IkReply, IkRequest, ImageSize, MotionPlanSettings, Param, PlannedPath, Pose, Proximity, RobotId, SensorDetection,
 };
 
 /// A host with no robots and no objects.
@@ -133,6 +133,15 @@ impl HostApi for EmptyHost {
         none()
     }
     fn record_value(&mut self, _: RStr<'_>, _: f64) -> RResult<(), HostError> {
+        none()
+    }
+    fn depth_image(&mut self, _: RStr<'_>, _: &mut RVec<f32>) -> RResult<ImageSize, HostError> {
+        none()
+    }
+    fn point_cloud(&mut self, _: RStr<'_>, _: &mut RVec<f64>) -> RResult<u32, HostError> {
+        none()
+    }
+    fn proximity(&mut self, _: RStr<'_>) -> RResult<ROption<SensorDetection>, HostError> {
         none()
     }
     fn added_later(&self) -> u32 {

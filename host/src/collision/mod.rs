@@ -135,6 +135,12 @@ pub struct MeshCache {
     meshes: HashMap<(PathBuf, [u64; 3], bool), SharedShape>,
 }
 
+impl std::fmt::Debug for MeshCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "MeshCache({} meshes)", self.meshes.len())
+    }
+}
+
 impl MeshCache {
     /// The triangle mesh of `file` scaled by `scale` (all sub-meshes
     /// merged), or its convex hull.

@@ -269,6 +269,59 @@ impl HostApi for HostContext<'_> {
         ROk(())
     }
 
+    fn depth_image(
+        &mut self,
+        sensor: RStr<'_>,
+        out: &mut RVec<f32>,
+    ) -> RResult<abi::ImageSize, abi::HostError> {
+        let mut image = crate::sensors::DepthImage::new();
+        to_abi(
+            self.world
+                .depth_image(sensor.as_str(), &mut image)
+                .map(|_| {
+                    out.clear();
+                    out.extend_from_slice(&image.depth);
+                    abi::ImageSize {
+                        width: image.width as u32,
+                        height: image.height as u32,
+                    }
+                }),
+        )
+    }
+
+    fn point_cloud(
+        &mut self,
+        sensor: RStr<'_>,
+        out: &mut RVec<f64>,
+    ) -> RResult<u32, abi::HostError> {
+        let mut image = crate::sensors::DepthImage::new();
+        to_abi(
+            self.world
+                .depth_image(sensor.as_str(), &mut image)
+                .map(|(camera, pose)| {
+                    let points = image.point_cloud(&camera, &pose);
+                    out.clear();
+                    for p in &points {
+                        out.extend_from_slice(&[p.x, p.y, p.z]);
+                    }
+                    points.len() as u32
+                }),
+        )
+    }
+
+    fn proximity(
+        &mut self,
+        sensor: RStr<'_>,
+    ) -> RResult<ROption<abi::SensorDetection>, abi::HostError> {
+        to_abi(self.world.proximity(sensor.as_str()).map(|found| {
+            ROption::from(found.map(|d| abi::SensorDetection {
+                distance: d.distance,
+                point: [d.point.x, d.point.y, d.point.z],
+                object: d.object.into(),
+            }))
+        }))
+    }
+
     fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, abi::HostError> {
         to_abi(self.model(robot).and_then(|m| {
             m.body_index(link.as_str())

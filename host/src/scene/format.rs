@@ -31,6 +31,9 @@ pub struct SceneFile {
     /// Path objects (6D control points).
     #[serde(default)]
     pub path: Vec<Spanned<PathSpec>>,
+    /// `[[sensor]]` entries.
+    #[serde(default)]
+    pub sensor: Vec<Spanned<SensorSpec>>,
 }
 
 /// `[simulation]`: time step, duration, gravity, physics, seed.
@@ -346,4 +349,70 @@ pub struct PathSpec {
     pub closed: bool,
     /// At least two control points.
     pub points: Vec<PlacementSpec>,
+}
+
+/// What a `[[sensor]]` measures.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum SensorType {
+    /// A depth camera (vision sensor): depth image and point cloud.
+    DepthCamera,
+    /// A proximity sensor: the nearest surface in a volume.
+    Proximity,
+}
+
+/// A proximity sensor's detection volume.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum VolumeSpec {
+    /// One ray.
+    #[default]
+    Ray,
+    /// A cone of half-angle `angle`.
+    Cone,
+    /// A square pyramid of half-angle `angle`.
+    Pyramid,
+}
+
+/// `[[sensor]]`: a depth camera or proximity sensor, in the world or on a
+/// robot link. It looks along its frame's +z (for cameras x is to the
+/// right of the image, y down).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// Unique object name.
+    pub name: Spanned<String>,
+    /// `"depth_camera"` or `"proximity"`.
+    #[serde(rename = "type")]
+    pub kind: SensorType,
+    /// Mount on this robot's `link` (with `link`); in the world otherwise.
+    pub robot: Option<String>,
+    /// The link it is mounted on.
+    pub link: Option<String>,
+    /// Position in the link frame (or the world), m.
+    #[serde(default)]
+    pub position: [f64; 3],
+    /// Orientation as roll, pitch, yaw (radians).
+    pub rpy: Option<[f64; 3]>,
+    /// Orientation as a quaternion `[x, y, z, w]`.
+    pub quaternion: Option<[f64; 4]>,
+    /// Depth camera: image width and height, pixels (default 320 × 240).
+    pub resolution: Option<[usize; 2]>,
+    /// Depth camera: vertical field of view, degrees (default 60).
+    pub fov: Option<f64>,
+    /// Depth camera: orthographic instead, over an image this high, m.
+    pub ortho_height: Option<f64>,
+    /// Depth camera: nearest depth, m (default 0.05).
+    pub near: Option<f64>,
+    /// Depth camera: farthest depth, m (default 10).
+    pub far: Option<f64>,
+    /// Proximity: `"ray"` (default), `"cone"` or `"pyramid"`.
+    #[serde(default)]
+    pub volume: VolumeSpec,
+    /// Proximity: range, m (default 1).
+    pub range: Option<f64>,
+    /// Proximity: half-angle of a cone or pyramid, degrees (default 20).
+    pub angle: Option<f64>,
+    /// Proximity: rays across the volume (default 8).
+    pub rays: Option<usize>,
 }

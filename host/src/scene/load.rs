@@ -10,7 +10,7 @@ use toml::Spanned;
 
 use super::format::{
     DriveMode, InterpolationSpec, MeshCollision, ObstacleSpec, PathSpec, PlacementSpec, RobotSpec,
-    SceneFile, ShapeSpec, TrajectorySpec,
+    SceneFile, SensorSpec, SensorType, ShapeSpec, TrajectorySpec, VolumeSpec,
 };
 use super::geometry::PackagePath;
 use super::urdf::{ModelOptions, RobotModel};
@@ -209,6 +209,8 @@ pub struct Scene {
     pub obstacles: Vec<SceneObstacle>,
     /// Paths, in file order.
     pub paths: Vec<ScenePath>,
+    /// Sensors, in file order.
+    pub sensors: Vec<crate::sensors::SceneSensor>,
 }
 
 /// Reads and validates a scene file, parsing the URDFs it refers to
@@ -279,6 +281,11 @@ pub fn parse_scene_with(
         claim(&spec.get_ref().name, "path")?;
         paths.push(ctx.path(spec)?);
     }
+    let mut sensors = Vec::new();
+    for spec in &raw.sensor {
+        claim(&spec.get_ref().name, "sensor")?;
+        sensors.push(ctx.sensor(spec, &robots)?);
+    }
     let controllers = ctx.controllers(&raw, &robots, &settings)?;
     Ok(Scene {
         file: file.to_path_buf(),
@@ -287,6 +294,7 @@ pub fn parse_scene_with(
         controllers,
         obstacles,
         paths,
+        sensors,
     })
 }
 
@@ -682,6 +690,113 @@ impl Ctx<'_> {
             interpolation(t.interpolation),
             t.looping,
         ))
+    }
+
+    fn sensor(
+        &self,
+        spec: &Spanned<SensorSpec>,
+        robots: &[SceneRobot],
+    ) -> Result<crate::sensors::SceneSensor, SceneError> {
+        use crate::sensors::{DepthCamera, Mount, Projection, ProximitySensor, SensorKind, Volume};
+        let s = spec.get_ref();
+        let name = s.name.get_ref();
+        let fail =
+            |message: String| Err(self.error(spec.span(), format!("sensor `{name}`: {message}")));
+        let offset = self.placement(spec.span(), s.position, s.rpy, s.quaternion)?;
+        let link = match (&s.robot, &s.link) {
+            (None, None) => None,
+            (Some(robot), Some(link)) => {
+                let Some(r) = robots.iter().position(|x| &x.name == robot) else {
+                    return fail(format!("no robot `{robot}` in the scene"));
+                };
+                let Some(b) = robots[r].model.body_index(link) else {
+                    return fail(format!("robot `{robot}` has no link `{link}`"));
+                };
+                Some((r, b))
+            }
+            _ => {
+                return fail(
+                    "`robot` and `link` go together (or neither, for a sensor in the world)"
+                        .to_owned(),
+                );
+            }
+        };
+        let positive = |value: Option<f64>, default: f64, what: &str| -> Result<f64, SceneError> {
+            let v = value.unwrap_or(default);
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(self.error(
+                    spec.span(),
+                    format!("sensor `{name}`: `{what}` must be positive, not {v}"),
+                ))
+            }
+        };
+        let kind = match s.kind {
+            SensorType::DepthCamera => {
+                let [width, height] = s.resolution.unwrap_or([320, 240]);
+                if width == 0 || height == 0 || width * height > 16_000_000 {
+                    return fail(format!(
+                        "resolution {width} × {height} must be 1 to 16 million pixels"
+                    ));
+                }
+                let projection = match s.ortho_height {
+                    Some(h) => Projection::Orthographic {
+                        height: positive(Some(h), 1.0, "ortho_height")?,
+                    },
+                    None => {
+                        let fov = positive(s.fov, 60.0, "fov")?;
+                        if fov >= 180.0 {
+                            return fail(format!("`fov` must be under 180 degrees, not {fov}"));
+                        }
+                        Projection::Perspective {
+                            fov_y: fov.to_radians(),
+                        }
+                    }
+                };
+                let near = positive(s.near, 0.05, "near")?;
+                let far = positive(s.far, 10.0, "far")?;
+                if far <= near {
+                    return fail(format!("`far` ({far}) must exceed `near` ({near})"));
+                }
+                SensorKind::DepthCamera(DepthCamera {
+                    width,
+                    height,
+                    projection,
+                    near,
+                    far,
+                })
+            }
+            SensorType::Proximity => {
+                let angle = positive(s.angle, 20.0, "angle")?;
+                if angle >= 90.0 {
+                    return fail(format!("`angle` must be under 90 degrees, not {angle}"));
+                }
+                let half = angle.to_radians();
+                let volume = match s.volume {
+                    VolumeSpec::Ray => Volume::Ray,
+                    VolumeSpec::Cone => Volume::Cone { half_angle: half },
+                    VolumeSpec::Pyramid => Volume::Pyramid {
+                        half_x: half,
+                        half_y: half,
+                    },
+                };
+                let rays = s.rays.unwrap_or(8);
+                if !(2..=256).contains(&rays) {
+                    return fail(format!("`rays` must be 2 to 256, not {rays}"));
+                }
+                SensorKind::Proximity(ProximitySensor {
+                    volume,
+                    range: positive(s.range, 1.0, "range")?,
+                    rays,
+                })
+            }
+        };
+        Ok(crate::sensors::SceneSensor {
+            name: name.clone(),
+            kind,
+            mount: Mount { link, offset },
+        })
     }
 
     fn path(&self, spec: &Spanned<PathSpec>) -> Result<ScenePath, SceneError> {

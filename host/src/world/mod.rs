@@ -13,6 +13,8 @@ use crate::collision::{MeshCache, Obstacles, RobotCollision};
 use crate::kinematics::{SizeMismatch, Workspace};
 use crate::physics::Physics;
 use crate::scene::{RobotModel, Scene};
+use crate::sensors::raycast::RayScene;
+use crate::sensors::{DepthCamera, DepthImage, Detection, SensorKind};
 
 /// The joint state of one robot.
 #[derive(Debug, Clone, PartialEq)]
@@ -75,6 +77,10 @@ pub struct World {
     physics: Option<Physics>,
     /// Graph values written during the current step, by stream name.
     pub graphs: std::collections::BTreeMap<String, f64>,
+    /// The shapes sensors see, built once per step (at that step's index).
+    ray_scene: Option<(u64, RayScene)>,
+    /// Meshes read for the sensors.
+    sensor_meshes: MeshCache,
     step: u64,
     by_name: HashMap<String, ObjectRef>,
 }
@@ -177,6 +183,8 @@ impl World {
             collision: None,
             physics: None,
             graphs: std::collections::BTreeMap::new(),
+            ray_scene: None,
+            sensor_meshes: MeshCache::default(),
             step: 0,
             by_name,
         }
@@ -265,6 +273,103 @@ impl World {
             .as_ref()
             .and_then(|p| p.free_pose(k))
             .unwrap_or_else(|| self.scene.obstacles[k].motion.sample(self.time()))
+    }
+
+    /// The sensor named `name`, by index.
+    fn sensor(&self, name: &str) -> Result<usize, HostError> {
+        self.scene
+            .sensors
+            .iter()
+            .position(|s| s.name == name)
+            .ok_or_else(|| {
+                let known: Vec<&str> = self.scene.sensors.iter().map(|s| s.name.as_str()).collect();
+                HostError {
+                    kind: HostErrorKind::UnknownObject,
+                    message: format!(
+                        "no sensor `{name}`; the scene's sensors: [{}]",
+                        known.join(", ")
+                    ),
+                }
+            })
+    }
+
+    /// The world pose of sensor `k` now.
+    pub fn sensor_pose(&mut self, k: usize) -> Isometry3<f64> {
+        let mount = self.scene.sensors[k].mount;
+        match mount.link {
+            None => mount.offset,
+            Some((r, b)) => {
+                let robot = &self.scene.robots[r];
+                let ws = &mut self.kinematics[r].workspace;
+                // Sizes match by construction (the state is the model's).
+                let _ = ws.forward(&robot.model, &robot.base, &self.robots[r].positions);
+                ws.pose(b) * mount.offset
+            }
+        }
+    }
+
+    /// The shapes the sensors see now (built once per step).
+    fn ray_scene(&mut self) -> Result<&RayScene, HostError> {
+        let fresh = matches!(&self.ray_scene, Some((step, _)) if *step == self.step);
+        if !fresh {
+            for (r, robot) in self.scene.robots.iter().enumerate() {
+                let _ = self.kinematics[r].workspace.forward(
+                    &robot.model,
+                    &robot.base,
+                    &self.robots[r].positions,
+                );
+            }
+            let poses: Vec<Isometry3<f64>> = (0..self.scene.obstacles.len())
+                .map(|k| self.obstacle_pose(k))
+                .collect();
+            let workspaces: Vec<&Workspace> =
+                self.kinematics.iter().map(|k| &k.workspace).collect();
+            let scene = RayScene::build(
+                &self.scene,
+                &workspaces,
+                |k| poses[k],
+                &mut self.sensor_meshes,
+            )
+            .map_err(|message| HostError {
+                kind: HostErrorKind::InvalidValue,
+                message,
+            })?;
+            self.ray_scene = Some((self.step, scene));
+        }
+        Ok(&self.ray_scene.as_ref().expect("built above").1)
+    }
+
+    /// Renders depth camera `name` into `out` (on every core); returns the
+    /// camera and its world pose.
+    pub fn depth_image(
+        &mut self,
+        name: &str,
+        out: &mut DepthImage,
+    ) -> Result<(DepthCamera, Isometry3<f64>), HostError> {
+        let k = self.sensor(name)?;
+        let SensorKind::DepthCamera(camera) = self.scene.sensors[k].kind else {
+            return Err(HostError {
+                kind: HostErrorKind::InvalidValue,
+                message: format!("sensor `{name}` is not a depth camera"),
+            });
+        };
+        let pose = self.sensor_pose(k);
+        let threads = std::thread::available_parallelism().map_or(1, usize::from);
+        camera.render(&pose, self.ray_scene()?, threads, out);
+        Ok((camera, pose))
+    }
+
+    /// What proximity sensor `name` detects now.
+    pub fn proximity(&mut self, name: &str) -> Result<Option<Detection>, HostError> {
+        let k = self.sensor(name)?;
+        let SensorKind::Proximity(sensor) = self.scene.sensors[k].kind else {
+            return Err(HostError {
+                kind: HostErrorKind::InvalidValue,
+                message: format!("sensor `{name}` is not a proximity sensor"),
+            });
+        };
+        let pose = self.sensor_pose(k);
+        Ok(sensor.detect(&pose, self.ray_scene()?))
     }
 
     /// Records `value` in the graph stream `name` for the current step
