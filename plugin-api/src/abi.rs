@@ -576,6 +576,19 @@ pub trait HostApi {
 
     /// The nearest surface proximity sensor `sensor` detects now, if any.
     fn proximity(&mut self, sensor: RStr<'_>) -> RResult<ROption<SensorDetection>, HostError>;
+
+    /// What force/torque sensor `sensor` measures now, in its own frame.
+    fn force_torque(&mut self, sensor: RStr<'_>) -> RResult<Wrench, HostError>;
+}
+
+/// A force and a torque, N and N·m.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq)]
+pub struct Wrench {
+    /// Force.
+    pub force: [f64; 3],
+    /// Torque about the sensor origin.
+    pub torque: [f64; 3],
 }
 
 /// The size of a depth image, pixels.

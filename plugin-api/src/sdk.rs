@@ -686,6 +686,19 @@ impl<'a, 'h> Host<'a, 'h> {
         }))
     }
 
+    /// What force/torque sensor `sensor` measures now: (force N, torque
+    /// N·m about its origin), in its own frame.
+    pub fn force_torque(
+        &mut self,
+        sensor: &str,
+    ) -> Result<(Vector3<f64>, Vector3<f64>), HostError> {
+        let w = self
+            .api
+            .force_torque(RStr::from_str(sensor))
+            .into_result()?;
+        Ok((Vector3::from(w.force), Vector3::from(w.torque)))
+    }
+
     /// Writes the motor efforts of the last step (N·m or N; 0 for a
     /// kinematic robot) into `out` (length = joint count).
     pub fn joint_efforts(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {

@@ -146,6 +146,14 @@ impl Workspace {
         Ok(())
     }
 
+    /// The wrench body `body`'s parent exerts on it through its joint, as
+    /// found by the last [`Workspace::inverse_dynamics`]: (force, moment
+    /// about the body frame's origin), world axes — what a force/torque
+    /// sensor in that joint measures (external contacts aside).
+    pub fn joint_wrench(&self, body: usize) -> (Vector3<f64>, Vector3<f64>) {
+        (self.scratch.force[body], self.scratch.moment[body])
+    }
+
     /// The mass matrix B(q) at the configuration of the last `forward`,
     /// written into `out` (nv×nv, symmetric; velocity variables ordered as
     /// in [`Workspace::inverse_dynamics`]).

@@ -322,6 +322,17 @@ impl HostApi for HostContext<'_> {
         }))
     }
 
+    fn force_torque(&mut self, sensor: RStr<'_>) -> RResult<abi::Wrench, abi::HostError> {
+        to_abi(
+            self.world
+                .force_torque(sensor.as_str())
+                .map(|(f, t)| abi::Wrench {
+                    force: [f.x, f.y, f.z],
+                    torque: [t.x, t.y, t.z],
+                }),
+        )
+    }
+
     fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, abi::HostError> {
         to_abi(self.model(robot).and_then(|m| {
             m.body_index(link.as_str())

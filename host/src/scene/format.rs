@@ -359,6 +359,8 @@ pub enum SensorType {
     DepthCamera,
     /// A proximity sensor: the nearest surface in a volume.
     Proximity,
+    /// A force/torque sensor in the joint of `link` (of `robot`).
+    ForceTorque,
 }
 
 /// A proximity sensor's detection volume.
@@ -382,7 +384,7 @@ pub enum VolumeSpec {
 pub struct SensorSpec {
     /// Unique object name.
     pub name: Spanned<String>,
-    /// `"depth_camera"` or `"proximity"`.
+    /// `"depth_camera"`, `"proximity"` or `"force_torque"`.
     #[serde(rename = "type")]
     pub kind: SensorType,
     /// Mount on this robot's `link` (with `link`); in the world otherwise.

@@ -791,6 +791,15 @@ impl Ctx<'_> {
                     rays,
                 })
             }
+            SensorType::ForceTorque => {
+                if link.is_none() {
+                    return fail(
+                        "a force/torque sensor needs the `robot` and `link` whose joint it is in"
+                            .to_owned(),
+                    );
+                }
+                SensorKind::ForceTorque
+            }
         };
         Ok(crate::sensors::SceneSensor {
             name: name.clone(),

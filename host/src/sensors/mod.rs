@@ -1,7 +1,8 @@
 //! Sensors, as scene objects plugins read through the host API: depth
 //! cameras ([`depth`]) and proximity sensors ([`proximity`]), both by ray
 //! casting against the world's shapes ([`raycast`]), mounted in the world
-//! or on a robot link.
+//! or on a robot link; and force/torque sensors in a link's joint, from
+//! the robot's inverse dynamics.
 
 pub mod depth;
 pub mod proximity;
@@ -22,6 +23,10 @@ pub enum SensorKind {
     DepthCamera(DepthCamera),
     /// The nearest surface in a detection volume.
     Proximity(ProximitySensor),
+    /// The force and torque a robot link's joint transmits (from the
+    /// robot's inverse dynamics at its current motion; external contacts
+    /// aside).
+    ForceTorque,
 }
 
 /// Where a sensor sits.

@@ -311,3 +311,46 @@ fn scene_sensors_mounted_on_links_move_with_the_robot() {
         "{error}"
     );
 }
+
+#[test]
+fn a_force_torque_sensor_measures_the_weight_and_the_centripetal_pull_beyond_its_joint() {
+    use crate::scene::parse_scene;
+    use crate::world::World;
+    use gantry_plugin_api::abi::RobotId;
+    // planar3 stretched along x: beyond the shoulder, 0.8 kg at 0.2 m,
+    // 0.6 kg at 0.55 m and 0.3 kg at 0.8 m (Σm = 1.7 kg, Σmx = 0.73 kg·m).
+    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/robots/planar3.urdf");
+    let text = format!(
+        "[simulation]\ndt = 0.01\n[[robot]]\nname = \"arm\"\nurdf = \"{urdf}\"\n\
+         [[sensor]]\nname = \"ft\"\ntype = \"force_torque\"\nrobot = \"arm\"\nlink = \"upper\"\n"
+    );
+    let mut world = World::new(parse_scene(std::path::Path::new("test.toml"), &text).unwrap());
+    let g = 9.81;
+    let (force, torque) = world.force_torque("ft").unwrap();
+    // At rest the joint holds the weight up and its moment, −g Σmx about y.
+    assert!(
+        (force - Vector3::new(0.0, 0.0, 1.7 * g)).norm() < 1e-9,
+        "{force:?}"
+    );
+    assert!(
+        (torque - Vector3::new(0.0, -0.73 * g, 0.0)).norm() < 1e-9,
+        "{torque:?}"
+    );
+    // Spinning at 1 rad/s about z (steady), it also pulls the links in:
+    // −ω² Σmx along the arm, in the link's own axes.
+    world
+        .set_velocity_targets(RobotId(0), &[1.0, 0.0, 0.0])
+        .unwrap();
+    for _ in 0..5 {
+        world.advance();
+    }
+    let (force, torque) = world.force_torque("ft").unwrap();
+    assert!(
+        (force - Vector3::new(-0.73, 0.0, 1.7 * g)).norm() < 1e-9,
+        "{force:?}"
+    );
+    assert!(
+        (torque - Vector3::new(0.0, -0.73 * g, 0.0)).norm() < 1e-9,
+        "{torque:?}"
+    );
+}

@@ -7,7 +7,7 @@ use std::collections::HashMap;
 
 use gantry_plugin_api::abi::{HostErrorKind, ObjectKind, ObjectRef, RobotId};
 use gantry_plugin_api::sdk::HostError;
-use nalgebra::{DMatrix, Isometry3, Matrix3xX, Matrix6xX};
+use nalgebra::{DMatrix, Isometry3, Matrix3xX, Matrix6xX, Vector3};
 
 use crate::collision::{MeshCache, Obstacles, RobotCollision};
 use crate::kinematics::{SizeMismatch, Workspace};
@@ -33,6 +33,8 @@ pub struct RobotState {
     /// Whether the joints follow `velocity_targets` (velocity control)
     /// rather than `targets` (position control).
     pub velocity_control: bool,
+    /// Joint accelerations over the last step (change of velocity / dt).
+    pub accelerations: Vec<f64>,
 }
 
 /// A robot's kinematics workspace and output matrices, reused by every
@@ -143,6 +145,7 @@ impl World {
                     velocity_targets: vec![0.0; n],
                     efforts: vec![0.0; n],
                     velocity_control: false,
+                    accelerations: vec![0.0; n],
                 }
             })
             .collect();
@@ -205,6 +208,9 @@ impl World {
     /// robots and free bodies move under their dynamics.
     pub fn advance(&mut self) {
         let dt = self.scene.settings.dt;
+        for state in &mut self.robots {
+            state.accelerations.clone_from(&state.velocities);
+        }
         for (r, (state, robot)) in self.robots.iter_mut().zip(&self.scene.robots).enumerate() {
             if self.physics.as_ref().is_some_and(|p| p.is_dynamic(r)) {
                 continue;
@@ -227,6 +233,11 @@ impl World {
             let t_next = (self.step + 1) as f64 * dt;
             if let Err(error) = physics.step(&self.scene, t_next, &mut self.robots) {
                 log::error!("dynamics: {error}");
+            }
+        }
+        for state in &mut self.robots {
+            for (a, v) in state.accelerations.iter_mut().zip(&state.velocities) {
+                *a = (v - *a) / dt;
             }
         }
         self.step += 1;
@@ -370,6 +381,48 @@ impl World {
         };
         let pose = self.sensor_pose(k);
         Ok(sensor.detect(&pose, self.ray_scene()?))
+    }
+
+    /// What force/torque sensor `name` measures now: (force, torque about
+    /// the sensor origin), in the sensor frame — the wrench the parent side
+    /// of its link's joint exerts on the link, from the robot's inverse
+    /// dynamics at its current positions, velocities and accelerations.
+    pub fn force_torque(&mut self, name: &str) -> Result<(Vector3<f64>, Vector3<f64>), HostError> {
+        let k = self.sensor(name)?;
+        let sensor = &self.scene.sensors[k];
+        let (SensorKind::ForceTorque, Some((r, b))) = (sensor.kind, sensor.mount.link) else {
+            return Err(HostError {
+                kind: HostErrorKind::InvalidValue,
+                message: format!("sensor `{name}` is not a force/torque sensor"),
+            });
+        };
+        let offset = sensor.mount.offset;
+        let robot = &self.scene.robots[r];
+        let state = &self.robots[r];
+        let gravity = Vector3::from(self.scene.settings.gravity);
+        let buffers = &mut self.kinematics[r];
+        let n = robot.model.dof();
+        let mut tau = vec![0.0; n];
+        let ws = &mut buffers.workspace;
+        ws.forward(&robot.model, &robot.base, &state.positions)
+            .and_then(|()| {
+                ws.inverse_dynamics(
+                    &robot.model,
+                    &state.velocities,
+                    &state.accelerations,
+                    &gravity,
+                    &mut tau,
+                )
+            })
+            .map_err(|e| size_error(&robot.name, &e))?;
+        let (force, moment) = ws.joint_wrench(b);
+        let link = ws.pose(b);
+        let sensor_pose = link * offset;
+        // About the sensor's origin, then in its axes.
+        let arm = link.translation.vector - sensor_pose.translation.vector;
+        let torque = moment + arm.cross(&force);
+        let to_sensor = sensor_pose.rotation.inverse();
+        Ok((to_sensor * force, to_sensor * torque))
     }
 
     /// Records `value` in the graph stream `name` for the current step
