@@ -579,6 +579,30 @@ pub trait HostApi {
 
     /// What force/torque sensor `sensor` measures now, in its own frame.
     fn force_torque(&mut self, sensor: RStr<'_>) -> RResult<Wrench, HostError>;
+
+    /// Draws (or redraws, by name) the overlay `<instance name>/<name>` in
+    /// the replay viewer from this step on: line segments, six numbers
+    /// each (x, y, z of both ends, world frame, m), in colour `rgb` (0 to
+    /// 1). An empty `segments` clears it. For planned trees, paths,
+    /// targets.
+    fn draw_lines(
+        &mut self,
+        name: RStr<'_>,
+        segments: RSlice<'_, f64>,
+        rgb: Rgb,
+    ) -> RResult<(), HostError>;
+}
+
+/// A colour, each channel from 0 to 1.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq)]
+pub struct Rgb {
+    /// Red.
+    pub r: f32,
+    /// Green.
+    pub g: f32,
+    /// Blue.
+    pub b: f32,
 }
 
 /// A force and a torque, N and N·m.

@@ -56,7 +56,7 @@ pub mod prelude {
     pub use crate::export_plugin;
     pub use crate::sdk::{
         CreateContext, Host, HostError, Manifest, MotionPlan, Outcome, Parameters, Plugin,
-        PluginError, Report, robot_object,
+        PluginError, Report,
     };
     pub use log::{debug, error, info, trace, warn};
     pub use nalgebra;

@@ -699,6 +699,33 @@ impl<'a, 'h> Host<'a, 'h> {
         Ok((Vector3::from(w.force), Vector3::from(w.torque)))
     }
 
+    /// Draws (or redraws) the replay viewer's overlay `name` from this step
+    /// on: line segments as pairs of world points, in colour `rgb` (0 to
+    /// 1); none clears it. For planned trees and paths.
+    pub fn draw_lines(
+        &mut self,
+        name: &str,
+        segments: &[(Vector3<f64>, Vector3<f64>)],
+        rgb: [f32; 3],
+    ) -> Result<(), HostError> {
+        let flat: Vec<f64> = segments
+            .iter()
+            .flat_map(|(a, b)| [a.x, a.y, a.z, b.x, b.y, b.z])
+            .collect();
+        Ok(self
+            .api
+            .draw_lines(
+                RStr::from_str(name),
+                RSlice::from_slice(&flat),
+                abi::Rgb {
+                    r: rgb[0],
+                    g: rgb[1],
+                    b: rgb[2],
+                },
+            )
+            .into_result()?)
+    }
+
     /// Writes the motor efforts of the last step (N·m or N; 0 for a
     /// kinematic robot) into `out` (length = joint count).
     pub fn joint_efforts(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {

@@ -11,7 +11,7 @@ use abi_stable::sabi_types::RMut;
 use abi_stable::std_types::{RErr, RNone, ROption, RResult, RSlice, RSliceMut, RStr, RString, RVec};
 use gantry_plugin_api::abi::{
     Budget, CenterOfMass, FrameId, HostApi, HostApi_TO, HostError, HostErrorKind, InstanceConfig, JointLimits, ObjectRef,
-    IkReply, IkRequest, ImageSize, MotionPlanSettings, Param, PlannedPath, Pose, Proximity, RobotId, SensorDetection, Wrench,
+    IkReply, IkRequest, ImageSize, MotionPlanSettings, Param, PlannedPath, Pose, Proximity, Rgb, RobotId, SensorDetection, Wrench,
 };
 
 /// A host with no robots and no objects.
@@ -145,6 +145,9 @@ impl HostApi for EmptyHost {
         none()
     }
     fn force_torque(&mut self, _: RStr<'_>) -> RResult<Wrench, HostError> {
+        none()
+    }
+    fn draw_lines(&mut self, _: RStr<'_>, _: RSlice<'_, f64>, _: Rgb) -> RResult<(), HostError> {
         none()
     }
     fn added_later(&self) -> u32 {

@@ -150,6 +150,15 @@ fn plot_draws_joints_against_limits_distances_and_graph_streams() {
         record.to_str().unwrap(),
     ]);
     assert_eq!(run.code, 0, "{}", run.stderr);
+    // The waypoints plugin drew its tool's path (100 segments) in `start`:
+    // it is in the record's first sample.
+    let first = &lines(&record)[1];
+    let overlay = &first["overlays"]["tour/arm_south/path"];
+    assert_eq!(
+        overlay["segments"].as_array().map(Vec::len),
+        Some(600),
+        "{first}"
+    );
     let out = dir.join("plots");
     let plot = gantry(&[
         "plot",

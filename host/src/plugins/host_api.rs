@@ -333,6 +333,31 @@ impl HostApi for HostContext<'_> {
         )
     }
 
+    fn draw_lines(
+        &mut self,
+        name: RStr<'_>,
+        segments: RSlice<'_, f64>,
+        color: abi::Rgb,
+    ) -> RResult<(), abi::HostError> {
+        let rgb = [color.r, color.g, color.b];
+        let valid = !name.trim().is_empty()
+            && segments.len().is_multiple_of(6)
+            && segments.iter().all(|x| x.is_finite())
+            && rgb.iter().all(|c| (0.0..=1.0).contains(c));
+        if !valid {
+            return to_abi(Err(HostError {
+                kind: HostErrorKind::InvalidValue,
+                message: format!(
+                    "draw_lines `{name}`: needs a name, six finite numbers per segment ({} given) and a colour within 0..1",
+                    segments.len()
+                ),
+            }));
+        }
+        let overlay = format!("{}/{}", self.instance, name.as_str());
+        self.world.draw_lines(&overlay, &segments, rgb);
+        ROk(())
+    }
+
     fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, abi::HostError> {
         to_abi(self.model(robot).and_then(|m| {
             m.body_index(link.as_str())

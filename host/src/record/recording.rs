@@ -27,7 +27,9 @@
 //! m, m/s, N for prismatic joints); a floating-base robot's line also has
 //! `"base"`. `objects` holds the moving obstacles and free bodies only
 //! (the others stay at their header pose); `graphs` the streams written
-//! during that step. Poses are x, y, z (m) then the unit quaternion qx, qy,
+//! during that step; `overlays`, when a plugin drew some that step,
+//! `{"name": {"color": [r, g, b], "segments": [x, y, z, x, y, z, …]}}`.
+//! Poses are x, y, z (m) then the unit quaternion qx, qy,
 //! qz, qw. Positions are in the world frame, z up.
 //!
 //! A reader takes every complete line: a run killed midway leaves a record
@@ -43,7 +45,7 @@ use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use crate::scene::format::ShapeSpec;
-use crate::world::World;
+use crate::world::{Overlay, World};
 
 /// A pose as `[x, y, z, qx, qy, qz, qw]`.
 pub type PoseArray = [f64; 7];
@@ -133,6 +135,10 @@ pub struct Sample {
     /// Graph values written during the step, by stream name.
     #[serde(default)]
     pub graphs: BTreeMap<String, f64>,
+    /// Viewer overlays drawn during the step, by name (each replaces the
+    /// one of that name until redrawn; no segments clear it).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub overlays: BTreeMap<String, Overlay>,
 }
 
 /// Writes a record as the run goes.
@@ -188,6 +194,7 @@ impl Recorder {
                 robots: Vec::new(),
                 objects: BTreeMap::new(),
                 graphs: BTreeMap::new(),
+                overlays: BTreeMap::new(),
             },
         };
         recorder.write(world, &BTreeMap::new())?;
@@ -233,6 +240,7 @@ impl Recorder {
             }
         }
         sample.graphs.clone_from(graphs);
+        sample.overlays.clone_from(&world.overlays);
         serde_json::to_writer(&mut self.out, &self.sample)?;
         self.out.write_all(b"\n")?;
         self.out.flush()

@@ -86,6 +86,18 @@ struct ViewData {
     traces: Vec<Vec<f32>>,
     /// The scene's paths as polylines.
     paths: Vec<Vec<f32>>,
+    /// Plugins' overlays, each version from the frame it was drawn at.
+    overlays: Vec<ViewOverlay>,
+}
+
+/// One version of a plugin's overlay.
+#[derive(Debug, Serialize)]
+struct ViewOverlay {
+    name: String,
+    from_frame: usize,
+    color: [f32; 3],
+    /// Segment end points, x, y, z each.
+    segments: Vec<f32>,
 }
 
 /// Colours for robots (cycled) and obstacles.
@@ -331,6 +343,21 @@ pub fn write_html(record: &Record, scene: &Scene, out: &Path) -> Result<(), Stri
                 .collect()
         })
         .collect();
+    let mut overlays = Vec::new();
+    for (k, sample) in record.samples.iter().enumerate() {
+        // Shown from the first embedded frame at or after its sample.
+        let from_frame = frames
+            .partition_point(|&f| f < k)
+            .min(frames.len().saturating_sub(1));
+        for (name, overlay) in &sample.overlays {
+            overlays.push(ViewOverlay {
+                name: name.clone(),
+                from_frame,
+                color: overlay.color,
+                segments: overlay.segments.iter().map(|&x| x as f32).collect(),
+            });
+        }
+    }
     let data = ViewData {
         title: format!("{} — Gantry replay", scene.file.display()),
         times: frames.iter().map(|&k| record.samples[k].t).collect(),
@@ -340,6 +367,7 @@ pub fn write_html(record: &Record, scene: &Scene, out: &Path) -> Result<(), Stri
         meshes: mesh_list,
         traces,
         paths,
+        overlays,
     };
     let json = serde_json::to_string(&data).map_err(|e| e.to_string())?;
     // `</` cannot close the script element from inside the data.

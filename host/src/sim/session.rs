@@ -207,6 +207,7 @@ impl Session {
     /// One simulation step: every stepping instance, then the world advances.
     pub fn step(&mut self) {
         self.world.graphs.clear();
+        self.world.overlays.clear();
         let mut ctx = CallContext {
             world: &mut self.world,
             cancel: &self.cancel,

@@ -37,6 +37,15 @@ pub struct RobotState {
     pub accelerations: Vec<f64>,
 }
 
+/// Line segments a plugin drew for the replay viewer.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Overlay {
+    /// Colour, RGB from 0 to 1.
+    pub color: [f32; 3],
+    /// x, y, z of both ends of each segment, world frame, m.
+    pub segments: Vec<f64>,
+}
+
 /// A robot's kinematics workspace and output matrices, reused by every
 /// kinematics call of the host API.
 #[derive(Debug, Clone)]
@@ -79,6 +88,9 @@ pub struct World {
     physics: Option<Physics>,
     /// Graph values written during the current step, by stream name.
     pub graphs: std::collections::BTreeMap<String, f64>,
+    /// Viewer overlays drawn during the current step, by name: colour and
+    /// segment end points (x, y, z, x, y, z per segment).
+    pub overlays: std::collections::BTreeMap<String, Overlay>,
     /// The shapes sensors see, built once per step (at that step's index).
     ray_scene: Option<(u64, RayScene)>,
     /// Meshes read for the sensors.
@@ -186,6 +198,7 @@ impl World {
             collision: None,
             physics: None,
             graphs: std::collections::BTreeMap::new(),
+            overlays: std::collections::BTreeMap::new(),
             ray_scene: None,
             sensor_meshes: MeshCache::default(),
             step: 0,
@@ -423,6 +436,17 @@ impl World {
         let torque = moment + arm.cross(&force);
         let to_sensor = sensor_pose.rotation.inverse();
         Ok((to_sensor * force, to_sensor * torque))
+    }
+
+    /// Draws (or redraws) the viewer overlay `name` from this step on.
+    pub fn draw_lines(&mut self, name: &str, segments: &[f64], rgb: [f32; 3]) {
+        self.overlays.insert(
+            name.to_owned(),
+            Overlay {
+                color: rgb,
+                segments: segments.to_vec(),
+            },
+        );
     }
 
     /// Records `value` in the graph stream `name` for the current step

@@ -51,6 +51,7 @@ impl Timed {
 pub struct WaypointsPlugin {
     flat: Vec<f64>,
     speed_scale: f64,
+    trace_link: String,
     paths: Vec<Timed>,
 }
 
@@ -66,12 +67,18 @@ impl Plugin for WaypointsPlugin {
                 1e3,
             )
             .number("speed_scale", "fraction of each joint's velocity limit to move at", 0.5, 1e-3, 1.0)
+            .text(
+                "trace_link",
+                "a link whose path to draw in the replay viewer (none by default)",
+                "",
+            )
     }
 
     fn create(context: &CreateContext) -> Result<Self, PluginError> {
         Ok(WaypointsPlugin {
             flat: context.parameters.numbers("waypoints")?.to_vec(),
             speed_scale: context.parameters.number("speed_scale")?,
+            trace_link: context.parameters.text("trace_link")?.to_owned(),
             paths: Vec::new(),
         })
     }
@@ -123,15 +130,18 @@ impl Plugin for WaypointsPlugin {
                     .fold(0.0, f64::max);
                 times.push(times.last().copied().unwrap_or(0.0) + slowest);
             }
-            let name = host.object_name(robot_object(robot))?;
-            self.paths.push(Timed {
+            let mut path = Timed {
                 robot,
                 targets: points[0].clone(),
                 positions: points[0].clone(),
                 points,
                 times,
                 stream: format!("{name}/tracking_error"),
-            });
+            };
+            if !self.trace_link.is_empty() {
+                draw_link_path(host, &mut path, &self.trace_link, &name)?;
+            }
+            self.paths.push(path);
         }
         let total = self
             .paths
@@ -180,6 +190,26 @@ impl Plugin for WaypointsPlugin {
         report.insert("finished".into(), json!(host.time() >= duration));
         Ok(report)
     }
+}
+
+/// Draws the path `link` takes along `path` (100 samples) as the viewer
+/// overlay `<robot>/path`.
+fn draw_link_path(
+    host: &mut Host<'_, '_>,
+    path: &mut Timed,
+    link: &str,
+    robot_name: &str,
+) -> Result<(), PluginError> {
+    let frame = host.find_frame(path.robot, link)?;
+    let total = path.times.last().copied().unwrap_or(0.0);
+    let mut points = Vec::with_capacity(101);
+    for k in 0..=100 {
+        let q = path.sample(total * f64::from(k) / 100.0).to_vec();
+        points.push(host.frame_pose(path.robot, frame, &q)?.translation.vector);
+    }
+    let segments: Vec<_> = points.windows(2).map(|w| (w[0], w[1])).collect();
+    host.draw_lines(&format!("{robot_name}/path"), &segments, [0.3, 0.9, 0.4])?;
+    Ok(())
 }
 
 export_plugin!(WaypointsPlugin);
