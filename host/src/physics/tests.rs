@@ -82,30 +82,47 @@ fn simulate(
     let mut effort = vec![0.0; n];
     let steps = (duration / h).round() as usize;
     for k in 1..=steps {
-        let state = JointState {
-            q: &mut *q,
-            v: &mut *v,
-            effort: &mut effort,
-        };
         let targets = Targets {
             q: &zeros,
             v: &zeros,
             velocity_only: false,
         };
-        engine
-            .step(
-                model,
-                &Isometry3::identity(),
-                &gravity,
-                &gains,
-                targets,
-                &[],
-                h,
-                state,
-            )
-            .unwrap();
+        step(
+            &mut engine,
+            model,
+            &gravity,
+            &gains,
+            targets,
+            h,
+            (&mut *q, &mut *v, &mut effort),
+        );
         observe(k as f64 * h, q, v);
     }
+}
+
+/// One engine step of `model` (fixed base at the origin, no contacts).
+fn step(
+    engine: &mut Articulated,
+    model: &RobotModel,
+    gravity: &Vector3<f64>,
+    gains: &Gains,
+    targets: Targets<'_>,
+    h: f64,
+    (q, v, effort): (&mut [f64], &mut [f64], &mut [f64]),
+) {
+    let state = JointState { q, v, effort };
+    engine
+        .step(
+            model,
+            &Isometry3::identity(),
+            gravity,
+            gains,
+            targets,
+            &[],
+            h,
+            state,
+        )
+        .unwrap();
 }
 
 /// Times at which `q` crosses zero upward, linearly interpolated.
@@ -228,28 +245,20 @@ fn track(
     for k in 1..=(duration / h).round() as usize {
         let t = k as f64 * h;
         let target = reference(t);
-        let state = JointState {
-            q: &mut q,
-            v: &mut v,
-            effort: &mut effort,
-        };
         let targets = Targets {
             q: &target,
             v: &zeros,
             velocity_only: false,
         };
-        engine
-            .step(
-                &model,
-                &Isometry3::identity(),
-                &gravity,
-                gains,
-                targets,
-                &[],
-                h,
-                state,
-            )
-            .unwrap();
+        step(
+            &mut engine,
+            &model,
+            &gravity,
+            gains,
+            targets,
+            h,
+            (&mut q, &mut v, &mut effort),
+        );
         observe(t, &q, &effort, &target);
     }
 }
@@ -305,28 +314,20 @@ fn motor_torques_stay_within_their_limits() {
     let mut swings = Vec::new();
     for k in 1..=(8.0 / h) as usize {
         let before = v[0];
-        let state = JointState {
-            q: &mut q,
-            v: &mut v,
-            effort: &mut effort,
-        };
         let targets = Targets {
             q: &target,
             v: &zeros,
             velocity_only: false,
         };
-        engine
-            .step(
-                &model,
-                &Isometry3::identity(),
-                &Vector3::zeros(),
-                &gains,
-                targets,
-                &[],
-                h,
-                state,
-            )
-            .unwrap();
+        step(
+            &mut engine,
+            &model,
+            &Vector3::zeros(),
+            &gains,
+            targets,
+            h,
+            (&mut q, &mut v, &mut effort),
+        );
         assert!(effort[0].abs() <= limit + 1e-12, "{effort:?}");
         if before * v[0] < 0.0 {
             swings.push((q[0] - 1.5).abs());
@@ -435,28 +436,20 @@ fn velocity_control_brings_a_joint_to_its_target_speed() {
     let (position, speed) = ([3.0], [0.7]);
     let steps = 500;
     for _ in 0..steps {
-        let state = JointState {
-            q: &mut q,
-            v: &mut v,
-            effort: &mut effort,
-        };
         let targets = Targets {
             q: &position,
             v: &speed,
             velocity_only: true,
         };
-        engine
-            .step(
-                &model,
-                &Isometry3::identity(),
-                &Vector3::zeros(),
-                &gains,
-                targets,
-                &[],
-                h,
-                state,
-            )
-            .unwrap();
+        step(
+            &mut engine,
+            &model,
+            &Vector3::zeros(),
+            &gains,
+            targets,
+            h,
+            (&mut q, &mut v, &mut effort),
+        );
     }
     let t = steps as f64 * h;
     let exact = 0.7 * (1.0 - (-t * gains.kd[0] / inertia).exp());
