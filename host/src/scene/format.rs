@@ -331,8 +331,15 @@ pub struct TrajectorySpec {
     /// time − first time); otherwise the obstacle rests at the ends.
     #[serde(default, rename = "loop")]
     pub looping: bool,
-    /// At least two waypoints with strictly increasing times.
+    /// At least two waypoints with strictly increasing times (or none,
+    /// with `path`).
+    #[serde(default)]
     pub waypoints: Vec<WaypointSpec>,
+    /// Follow this `[[path]]` instead, start to end in `duration` seconds
+    /// (at constant arc-length speed; `loop` repeats it).
+    pub path: Option<String>,
+    /// Seconds to follow `path` from start to end.
+    pub duration: Option<f64>,
 }
 
 /// `[[path]]`: 6D control points, parameterised by arc length s in [0, 1].

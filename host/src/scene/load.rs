@@ -271,15 +271,16 @@ pub fn parse_scene_with(
         claim(&spec.get_ref().name, "robot")?;
         robots.push(ctx.robot(spec, &settings)?);
     }
-    let mut obstacles = Vec::new();
-    for spec in &raw.obstacle {
-        claim(&spec.get_ref().name, "obstacle")?;
-        obstacles.push(ctx.obstacle(spec, &settings)?);
-    }
+    // Paths first: an obstacle's trajectory may follow one.
     let mut paths = Vec::new();
     for spec in &raw.path {
         claim(&spec.get_ref().name, "path")?;
         paths.push(ctx.path(spec)?);
+    }
+    let mut obstacles = Vec::new();
+    for spec in &raw.obstacle {
+        claim(&spec.get_ref().name, "obstacle")?;
+        obstacles.push(ctx.obstacle(spec, &settings, &paths)?);
     }
     let mut sensors = Vec::new();
     for spec in &raw.sensor {
@@ -609,6 +610,7 @@ impl Ctx<'_> {
         &self,
         spec: &Spanned<ObstacleSpec>,
         settings: &Settings,
+        paths: &[ScenePath],
     ) -> Result<SceneObstacle, SceneError> {
         let o = spec.get_ref();
         let name = o.name.get_ref();
@@ -640,7 +642,7 @@ impl Ctx<'_> {
         };
         let shape = self.shape(spec.span(), &o.shape)?;
         let (motion, moving) = match &o.trajectory {
-            Some(trajectory) => (self.trajectory(trajectory)?, true),
+            Some(trajectory) => (self.trajectory(trajectory, paths)?, true),
             None => {
                 let pose = self.placement(spec.span(), o.position, o.rpy, o.quaternion)?;
                 (
@@ -659,8 +661,40 @@ impl Ctx<'_> {
         })
     }
 
-    fn trajectory(&self, spec: &Spanned<TrajectorySpec>) -> Result<Keyframes, SceneError> {
+    fn trajectory(
+        &self,
+        spec: &Spanned<TrajectorySpec>,
+        paths: &[ScenePath],
+    ) -> Result<Keyframes, SceneError> {
         let t = spec.get_ref();
+        match (&t.path, t.duration) {
+            (Some(name), Some(duration)) if t.waypoints.is_empty() => {
+                let Some(path) = paths.iter().find(|p| &p.name == name) else {
+                    let known: Vec<&str> = paths.iter().map(|p| p.name.as_str()).collect();
+                    return Err(self.error(
+                        spec.span(),
+                        format!(
+                            "no path `{name}` to follow; the scene's paths: [{}]",
+                            known.join(", ")
+                        ),
+                    ));
+                };
+                if !(duration.is_finite() && duration > 0.0) {
+                    return Err(self.error(
+                        spec.span(),
+                        format!("`duration` must be positive, not {duration}"),
+                    ));
+                }
+                return Ok(path.points.retimed(duration, t.looping));
+            }
+            (None, None) => {}
+            _ => {
+                return Err(self.error(
+                    spec.span(),
+                    "a trajectory has either `waypoints`, or a `path` to follow with its `duration` (s)".to_owned(),
+                ));
+            }
+        }
         if t.waypoints.len() < 2 {
             return Err(self.error(
                 spec.span(),

@@ -42,6 +42,23 @@ impl Keyframes {
         }
     }
 
+    /// The same poses with keys scaled to span [0, `span`] (a path's
+    /// arc-length fractions as times), looping or not.
+    pub fn retimed(&self, span: f64, looping: bool) -> Keyframes {
+        let (first, last) = (self.first_key(), self.last_key());
+        let scale = if last > first {
+            span / (last - first)
+        } else {
+            0.0
+        };
+        Keyframes {
+            keys: self.keys.iter().map(|k| (k - first) * scale).collect(),
+            poses: self.poses.clone(),
+            interpolation: self.interpolation,
+            looping,
+        }
+    }
+
     /// The first key.
     pub fn first_key(&self) -> f64 {
         self.keys[0]

@@ -695,6 +695,30 @@ mod tests {
     }
 
     #[test]
+    fn an_obstacle_can_follow_a_path_in_a_given_time() {
+        let text = "[[path]]\nname = \"loop\"\npoints = [{ position = [0, 0, 0] }, { position = [2, 0, 0] }, { position = [2, 1, 0] }]\n\
+                    [[obstacle]]\nname = \"cart\"\nshape = { type = \"sphere\", radius = 0.1 }\n\
+                    [obstacle.trajectory]\npath = \"loop\"\nduration = 6.0\n";
+        let w = World::new(parse_scene(std::path::Path::new("test.toml"), text).unwrap());
+        let cart = w.find_object("cart").unwrap();
+        let path = w.find_object("loop").unwrap();
+        // Arc length 3 m in 6 s: at t = 2 s, s = 1/3 of the way: (1, 0, 0).
+        for (t, s) in [(0.0, 0.0), (2.0, 1.0 / 3.0), (5.0, 5.0 / 6.0), (9.0, 1.0)] {
+            let at = w.object_pose(cart, t).unwrap().translation.vector;
+            let on = w.path_pose(path, s).unwrap().translation.vector;
+            assert!((at - on).norm() < 1e-9, "t = {t}: {at:?} vs {on:?}");
+        }
+        let bad = text.replace("duration = 6.0\n", "");
+        let error = parse_scene(std::path::Path::new("test.toml"), &bad)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("a `path` to follow with its `duration`"),
+            "{error}"
+        );
+    }
+
+    #[test]
     fn velocity_targets_move_joints_at_that_speed_until_position_targets_return() {
         let mut w = world();
         w.set_velocity_targets(RobotId(0), &[1.5, -0.5, 0.0])
