@@ -591,6 +591,12 @@ pub trait HostApi {
         segments: RSlice<'_, f64>,
         rgb: Rgb,
     ) -> RResult<(), HostError>;
+
+    /// Moves the floating base of one of the caller's robots to `pose` (a
+    /// plan executed kinematically: it is there from this step on; read it
+    /// back with `object_pose`). Fixed-base robots and non-finite poses are
+    /// refused.
+    fn set_base_pose(&mut self, robot: RobotId, pose: Pose) -> RResult<(), HostError>;
 }
 
 /// A colour, each channel from 0 to 1.

@@ -726,6 +726,19 @@ impl<'a, 'h> Host<'a, 'h> {
             .into_result()?)
     }
 
+    /// Moves the floating base of one of this instance's robots to `pose`
+    /// from this step on (kinematic execution of a whole-body plan).
+    pub fn set_base_pose(
+        &mut self,
+        robot: RobotId,
+        pose: &Isometry3<f64>,
+    ) -> Result<(), HostError> {
+        Ok(self
+            .api
+            .set_base_pose(robot, isometry_to_pose(pose))
+            .into_result()?)
+    }
+
     /// Writes the motor efforts of the last step (N·m or N; 0 for a
     /// kinematic robot) into `out` (length = joint count).
     pub fn joint_efforts(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {

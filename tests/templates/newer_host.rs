@@ -150,6 +150,9 @@ impl HostApi for EmptyHost {
     fn draw_lines(&mut self, _: RStr<'_>, _: RSlice<'_, f64>, _: Rgb) -> RResult<(), HostError> {
         none()
     }
+    fn set_base_pose(&mut self, _: RobotId, _: Pose) -> RResult<(), HostError> {
+        none()
+    }
     fn added_later(&self) -> u32 {
         7
     }

@@ -146,7 +146,7 @@ impl Physics {
                 }
                 None => {
                     if let (Some(ws), true) = (&mut self.kinematic[r], self.rigid.is_some()) {
-                        ws.forward(&robot.model, &robot.base, &s.positions)
+                        ws.forward(&robot.model, &s.base, &s.positions)
                             .map_err(fail)?;
                     }
                 }

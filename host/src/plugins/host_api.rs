@@ -358,6 +358,11 @@ impl HostApi for HostContext<'_> {
         ROk(())
     }
 
+    fn set_base_pose(&mut self, robot: RobotId, pose: Pose) -> RResult<(), abi::HostError> {
+        let pose = gantry_plugin_api::sdk::pose_to_isometry(pose);
+        self.drive(robot, "base pose", |world| world.set_base_pose(robot, pose))
+    }
+
     fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, abi::HostError> {
         to_abi(self.model(robot).and_then(|m| {
             m.body_index(link.as_str())
@@ -608,12 +613,7 @@ impl HostApi for HostContext<'_> {
         request: abi::IkRequest,
         q0: RSlice<'_, f64>,
     ) -> RResult<abi::IkReply, abi::HostError> {
-        let base = self
-            .world
-            .scene
-            .robots
-            .get(robot.0 as usize)
-            .map(|r| r.base);
+        let base = self.world.robots.get(robot.0 as usize).map(|r| r.base);
         to_abi(self.at(robot, &q0).and_then(|(model, k)| {
             let body = frame_body(model, frame)?;
             let target = gantry_plugin_api::sdk::pose_to_isometry(request.target);

@@ -229,7 +229,7 @@ impl Recorder {
             out.q.clone_from(&state.positions);
             out.v.clone_from(&state.velocities);
             out.effort.clone_from(&state.efforts);
-            out.base = robot.model.floating_base.then(|| pose_array(&robot.base));
+            out.base = robot.model.floating_base.then(|| pose_array(&state.base));
         }
         sample.objects.clear();
         for (k, o) in world.scene.obstacles.iter().enumerate() {

@@ -35,6 +35,9 @@ pub struct RobotState {
     pub velocity_control: bool,
     /// Joint accelerations over the last step (change of velocity / dt).
     pub accelerations: Vec<f64>,
+    /// The base pose now: the scene's, or where a plugin set a floating
+    /// base (`set_base_pose`).
+    pub base: Isometry3<f64>,
 }
 
 /// Line segments a plugin drew for the replay viewer.
@@ -158,6 +161,7 @@ impl World {
                     efforts: vec![0.0; n],
                     velocity_control: false,
                     accelerations: vec![0.0; n],
+                    base: r.base,
                 }
             })
             .collect();
@@ -276,7 +280,7 @@ impl World {
     pub fn object_pose(&self, object: ObjectRef, time: f64) -> Result<Isometry3<f64>, HostError> {
         let index = object.index as usize;
         let pose = match object.kind {
-            ObjectKind::Robot => self.scene.robots.get(index).map(|r| r.base),
+            ObjectKind::Robot => self.robots.get(index).map(|r| r.base),
             // A free body is where the dynamics put it (now, whatever
             // `time` says); other obstacles where their trajectory says.
             ObjectKind::Obstacle => self.scene.obstacles.get(index).map(|o| {
@@ -326,7 +330,11 @@ impl World {
                 let robot = &self.scene.robots[r];
                 let ws = &mut self.kinematics[r].workspace;
                 // Sizes match by construction (the state is the model's).
-                let _ = ws.forward(&robot.model, &robot.base, &self.robots[r].positions);
+                let _ = ws.forward(
+                    &robot.model,
+                    &self.robots[r].base,
+                    &self.robots[r].positions,
+                );
                 ws.pose(b) * mount.offset
             }
         }
@@ -339,7 +347,7 @@ impl World {
             for (r, robot) in self.scene.robots.iter().enumerate() {
                 let _ = self.kinematics[r].workspace.forward(
                     &robot.model,
-                    &robot.base,
+                    &self.robots[r].base,
                     &self.robots[r].positions,
                 );
             }
@@ -417,7 +425,7 @@ impl World {
         let n = robot.model.dof();
         let mut tau = vec![0.0; n];
         let ws = &mut buffers.workspace;
-        ws.forward(&robot.model, &robot.base, &state.positions)
+        ws.forward(&robot.model, &state.base, &state.positions)
             .and_then(|()| {
                 ws.inverse_dynamics(
                     &robot.model,
@@ -492,7 +500,7 @@ impl World {
             .robots
             .get(index)
             .ok_or_else(|| unknown_robot(robot))?;
-        let (model, base) = (&scene_robot.model, &scene_robot.base);
+        let (model, base) = (&scene_robot.model, &self.robots[index].base);
         if let Some(bad) = q.iter().find(|v| !v.is_finite()) {
             return Err(HostError {
                 kind: HostErrorKind::InvalidValue,
@@ -536,7 +544,7 @@ impl World {
         let collision = self.collision.as_ref().expect("built above");
         Ok(CollisionView {
             model: &self.scene.robots[index].model,
-            base: self.scene.robots[index].base,
+            base: self.robots[index].base,
             buffers: &mut self.kinematics[index],
             robot: &collision.robots[index],
             obstacles: &collision.obstacles,
@@ -589,6 +597,36 @@ impl World {
         state.targets.copy_from_slice(targets);
         state.velocity_targets.fill(0.0);
         state.velocity_control = false;
+        Ok(())
+    }
+
+    /// Moves a floating-base robot's base to `pose` (kinematic execution of
+    /// a plan: it is there from now on).
+    pub fn set_base_pose(&mut self, robot: RobotId, pose: Isometry3<f64>) -> Result<(), HostError> {
+        let index = robot.0 as usize;
+        let spec = self
+            .scene
+            .robots
+            .get(index)
+            .ok_or_else(|| unknown_robot(robot))?;
+        let fail = |message: String| {
+            Err(HostError {
+                kind: HostErrorKind::InvalidValue,
+                message,
+            })
+        };
+        if !spec.model.floating_base {
+            return fail(format!(
+                "robot `{}` has a fixed base; its base cannot be moved",
+                spec.name
+            ));
+        }
+        let t = pose.translation.vector;
+        let q = pose.rotation.quaternion();
+        if !(t.iter().chain(q.coords.iter()).all(|x| x.is_finite())) {
+            return fail(format!("base pose of robot `{}` is not finite", spec.name));
+        }
+        self.robots[index].base = pose;
         Ok(())
     }
 
@@ -692,6 +730,38 @@ mod tests {
         assert!((s.velocities[0] - 2.0).abs() < 1e-12);
         assert!((s.velocities[1] + 1.0).abs() < 1e-12);
         assert!((w.time() - 0.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_floating_base_moves_where_it_is_set_and_a_fixed_one_is_refused() {
+        let nao = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../scenes/robots/nao_like.urdf"
+        );
+        let arm = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/robots/planar3.urdf");
+        let text = format!(
+            "[[robot]]\nname = \"nao\"\nurdf = \"{nao}\"\nfloating_base = true\nposition = [0, 0, 0.33]\n\
+             [[robot]]\nname = \"arm\"\nurdf = \"{arm}\"\n"
+        );
+        let mut w = World::new(parse_scene(std::path::Path::new("test.toml"), &text).unwrap());
+        let nao = w.find_object("nao").unwrap();
+        assert!((w.object_pose(nao, 0.0).unwrap().translation.z - 0.33).abs() < 1e-12);
+        let moved = Isometry3::translation(0.1, 0.0, 0.3);
+        w.set_base_pose(RobotId(0), moved).unwrap();
+        assert_eq!(w.object_pose(nao, 0.0).unwrap(), moved);
+        // Queries at a configuration use the moved base.
+        let q = vec![0.0; w.scene.robots[0].model.dof()];
+        let (_, buffers) = w.kinematics_at(RobotId(0), &q).unwrap();
+        assert!(
+            (buffers.workspace.frames[0].translation.vector - moved.translation.vector).norm()
+                < 1e-12
+        );
+        let error = w.set_base_pose(RobotId(1), moved).unwrap_err();
+        assert!(
+            error.message.contains("robot `arm` has a fixed base"),
+            "{}",
+            error.message
+        );
     }
 
     #[test]
