@@ -438,8 +438,22 @@ pub struct Proximity {
 impl Obstacles {
     /// The collidable obstacles of a scene.
     pub fn from_scene(scene: &Scene, meshes: &mut MeshCache) -> Result<Self, String> {
+        Self::matching(scene, meshes, |_| true)
+    }
+
+    /// The collidable obstacles of a scene that are not free bodies (those
+    /// move under the dynamics, not on their keyframes).
+    pub fn not_free(scene: &Scene, meshes: &mut MeshCache) -> Result<Self, String> {
+        Self::matching(scene, meshes, |o| o.free.is_none())
+    }
+
+    fn matching(
+        scene: &Scene,
+        meshes: &mut MeshCache,
+        keep: impl Fn(&crate::scene::SceneObstacle) -> bool,
+    ) -> Result<Self, String> {
         let mut items = Vec::new();
-        for o in scene.obstacles.iter().filter(|o| o.collidable) {
+        for o in scene.obstacles.iter().filter(|o| o.collidable && keep(o)) {
             let (shape, local) = parry_shape(&obstacle_shape(&o.shape), meshes, false)
                 .map_err(|e| format!("obstacle `{}`: {e}", o.name))?;
             items.push((o.name.clone(), Placed::new(local, shape), o.motion.clone()));
@@ -448,6 +462,11 @@ impl Obstacles {
             items,
             cache: RefCell::new(None),
         })
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
     }
 
     /// No obstacles.
@@ -564,6 +583,45 @@ impl RobotCollision {
             };
             if let Some(point) = lowest.filter(|p| f64::from(p.z) < z) {
                 visit(*body, convert::from_vector(point));
+            }
+        }
+    }
+
+    /// Calls `visit(body, point, push, depth)` for every link shape that
+    /// penetrates an obstacle at time `t` (after `ws.forward`): the deepest
+    /// point on the link, the unit direction the obstacle pushes it along
+    /// and the depth, m.
+    pub fn obstacle_contacts(
+        &self,
+        ws: &Workspace,
+        obstacles: &Obstacles,
+        t: f64,
+        mut visit: impl FnMut(usize, Vector3<f64>, Vector3<f64>, f64),
+    ) {
+        let links = self.place(ws);
+        let others = obstacles.at(t);
+        for (i, (body, _, placed)) in self.links.iter().enumerate() {
+            for (k, (_, o_placed, _)) in obstacles.items.iter().enumerate() {
+                if !links[i].aabb.intersects(&others[k].aabb) {
+                    continue;
+                }
+                let (pa, pb) = (links[i].pose(), others[k].pose());
+                if let Ok(Some(c)) = query::contact(
+                    &pa,
+                    placed.shape.as_ref(),
+                    &pb,
+                    o_placed.shape.as_ref(),
+                    0.0,
+                ) && c.dist < 0.0
+                {
+                    let push = -convert::from_vector(c.normal1);
+                    visit(
+                        *body,
+                        convert::from_vector(c.point1),
+                        push,
+                        -f64::from(c.dist),
+                    );
+                }
             }
         }
     }

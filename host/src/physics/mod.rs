@@ -17,14 +17,14 @@ pub use articulated::{Articulated, Contact, Gains, JointState, Targets};
 mod tests;
 use rigid::RigidWorld;
 
-use crate::collision::{MeshCache, RobotCollision};
+use crate::collision::{MeshCache, Obstacles, RobotCollision};
 use crate::kinematics::Workspace;
 use crate::scene::{Drive, Scene};
 use crate::world::RobotState;
 
-/// Stiffness of the ground under robot links, N/m.
+/// Stiffness of the ground and obstacles under robot links, N/m.
 pub const GROUND_STIFFNESS: f64 = 5.0e4;
-/// Damping of the ground under robot links, N·s/m.
+/// Damping of the ground and obstacles under robot links, N·s/m.
 pub const GROUND_DAMPING: f64 = 1.0e3;
 
 /// A dynamic robot's engine, gains and scratch.
@@ -36,8 +36,9 @@ struct DynamicRobot {
     contacts: Vec<Contact>,
     /// How many of `contacts` are touching this step.
     active: usize,
-    /// (body, world point) of the contacts found this step.
-    touching: Vec<(usize, Vector3<f64>)>,
+    /// (body, world point, push direction, depth) of the contacts found
+    /// this step.
+    touching: Vec<(usize, Vector3<f64>, Vector3<f64>, f64)>,
     jacobian: Matrix6xX<f64>,
 }
 
@@ -47,6 +48,11 @@ pub struct Physics {
     robots: Vec<Option<DynamicRobot>>,
     rigid: Option<RigidWorld>,
     gravity: Vector3<f64>,
+    /// Whether the ground at z = 0 takes part.
+    ground: bool,
+    /// The fixed and moving obstacles robots touch (free bodies are
+    /// rapier's).
+    obstacles: Obstacles,
     /// Forward kinematics of the kinematic robots, for placing their links
     /// among the free bodies.
     kinematic: Vec<Option<Workspace>>,
@@ -71,7 +77,7 @@ impl Physics {
                     kinematic.push(Some(Workspace::new(&robot.model)));
                 }
                 Drive::Dynamic(gains) => {
-                    let collision = if scene.settings.ground && !robot.collision.disabled {
+                    let collision = if !robot.collision.disabled {
                         Some(RobotCollision::new(&robot.model, &robot.collision, meshes)?)
                     } else {
                         None
@@ -89,7 +95,10 @@ impl Physics {
                 }
             }
         }
+        let obstacles = Obstacles::not_free(scene, meshes)?;
         Ok(Physics {
+            ground: scene.settings.ground,
+            obstacles,
             robots,
             rigid: RigidWorld::new(scene, meshes)?,
             gravity: Vector3::from(scene.settings.gravity),
@@ -118,7 +127,8 @@ impl Physics {
             let fail = |e: crate::kinematics::SizeMismatch| format!("robot `{}`: {e}", robot.name);
             match slot {
                 Some(dynamic) => {
-                    dynamic.find_ground_contacts(robot, &s.positions)?;
+                    let (ground, obstacles) = (self.ground, &self.obstacles);
+                    dynamic.find_contacts(robot, &s.positions, ground, obstacles, t_next - h)?;
                     let state = JointState {
                         q: &mut s.positions,
                         v: &mut s.velocities,
@@ -175,12 +185,16 @@ impl Physics {
 }
 
 impl DynamicRobot {
-    /// The links' points below the ground at `q`, as the first
-    /// `self.active` of `self.contacts` (their buffers reused step to step).
-    fn find_ground_contacts(
+    /// The links' points below the ground (with `ground`) or inside an
+    /// obstacle at time `t`, at `q`, as the first `self.active` of
+    /// `self.contacts` (their buffers reused step to step).
+    fn find_contacts(
         &mut self,
         robot: &crate::scene::SceneRobot,
         q: &[f64],
+        ground: bool,
+        obstacles: &Obstacles,
+        t: f64,
     ) -> Result<(), String> {
         self.active = 0;
         let Some(collision) = &self.collision else {
@@ -193,9 +207,18 @@ impl DynamicRobot {
         let ws = self.engine.workspace();
         self.touching.clear();
         let touching = &mut self.touching;
-        collision.points_below(ws, 0.0, |body, point| touching.push((body, point)));
+        if ground {
+            collision.points_below(ws, 0.0, |body, point| {
+                touching.push((body, point, Vector3::z(), -point.z));
+            });
+        }
+        if !obstacles.is_empty() {
+            collision.obstacle_contacts(ws, obstacles, t, |body, point, push, depth| {
+                touching.push((body, point, push, depth));
+            });
+        }
         let n = robot.model.dof();
-        for &(body, point) in &self.touching {
+        for &(body, point, push, depth) in &self.touching {
             ws.point_jacobian(&robot.model, body, &point, &mut self.jacobian)
                 .map_err(fail)?;
             if self.active == self.contacts.len() {
@@ -207,11 +230,13 @@ impl DynamicRobot {
                 });
             }
             let contact = &mut self.contacts[self.active];
-            // The ground's normal is +z: the Jacobian's z row.
+            // The push direction's row of the point Jacobian.
             for (c, value) in contact.normal_row.iter_mut().enumerate() {
-                *value = self.jacobian[(2, c)];
+                *value = push.x * self.jacobian[(0, c)]
+                    + push.y * self.jacobian[(1, c)]
+                    + push.z * self.jacobian[(2, c)];
             }
-            contact.depth = -point.z;
+            contact.depth = depth;
             self.active += 1;
         }
         Ok(())

@@ -456,3 +456,43 @@ fn velocity_control_brings_a_joint_to_its_target_speed() {
     assert!((v[0] - exact).abs() < 0.01 * 0.7, "{} vs {exact}", v[0]);
     assert!(v[0] > 0.6, "{}", v[0]);
 }
+
+#[test]
+fn a_robot_link_stops_at_an_obstacle_instead_of_passing_through() {
+    // A pendulum released at 1 rad swings to −1 rad; a wall whose face is
+    // at x = 0.5 stops its bob (a 0.1 m ball 0.8 m below the hinge) where
+    // 0.8 sin|q| + 0.1 = 0.5, at q = −asin(0.5) = −0.524 rad.
+    let urdf = pendulum_urdf(
+        0.8,
+        1.0,
+        r#"<collision><origin xyz="0 0 -0.8"/><geometry><sphere radius="0.1"/></geometry></collision>"#,
+    );
+    let scene = |wall: &str| {
+        format!(
+            "[simulation]\ndt = 0.001\nphysics = true\n\
+             [[robot]]\nname = \"p\"\nurdf = \"robot.urdf\"\n\
+             initial = {{ swing = 1.0 }}\ncontrol = {{ gravity_compensation = false, kp = {{ swing = 0.0 }}, kd = {{ swing = 0.0 }} }}\n{wall}"
+        )
+    };
+    let lowest = |name: &str, text: &str| {
+        let mut world = scene_with(name, &urdf, text);
+        let mut lowest = f64::INFINITY;
+        for _ in 0..2500 {
+            world.advance();
+            lowest = lowest.min(world.robots[0].positions[0]);
+        }
+        lowest
+    };
+    let free = lowest("swing-free", &scene(""));
+    assert!(
+        (free + 1.0).abs() < 0.01,
+        "without the wall it swings to {free}"
+    );
+    let wall = "[[obstacle]]\nname = \"wall\"\nshape = { type = \"box\", size = [0.2, 1, 2] }\nposition = [0.6, 0, 0]\n";
+    let stopped = lowest("swing-wall", &scene(wall));
+    let contact = -(0.5_f64).asin();
+    assert!(
+        stopped > contact - 0.03 && stopped < contact + 0.01,
+        "stopped at {stopped}, the wall at {contact}"
+    );
+}
