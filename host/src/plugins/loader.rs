@@ -10,12 +10,12 @@
 
 use std::path::{Path, PathBuf};
 
-use abi_stable::library::{LibraryError, lib_header_from_path};
+use abi_stable::library::{LibHeader, LibraryError, lib_header_from_path};
 use abi_stable::std_types::RStr;
 use gantry_plugin_api::abi::{
     LogLevel, LogSink, ParamSpec, ParamValue, PluginInfo, PluginModuleRef,
 };
-use gantry_plugin_api::host::init_plugin_module;
+use gantry_plugin_api::host::{built_against_older_patch, init_plugin_module};
 
 /// The environment variable listing extra plugin directories
 /// (separated like `PATH`).
@@ -75,8 +75,27 @@ impl PluginRegistry {
             dirs: dirs.to_vec(),
             ..Default::default()
         };
-        for file in library_files(dirs) {
-            match load_library(&file) {
+        // Libraries built against an older patch of the API are
+        // initialised last (see `built_against_older_patch`); they are
+        // listed, and win name clashes, in scan order all the same.
+        let files = library_files(dirs);
+        let headers: Vec<_> = files.iter().map(|file| open_library(file)).collect();
+        let mut order: Vec<usize> = (0..files.len()).collect();
+        order.sort_by_key(|&i| {
+            headers[i]
+                .as_ref()
+                .is_ok_and(|h| built_against_older_patch(h))
+        });
+        let mut results: Vec<Option<Result<LoadedPlugin, LoadFailure>>> =
+            files.iter().map(|_| None).collect();
+        for i in order {
+            results[i] = Some(match &headers[i] {
+                Ok(header) => init_library(&files[i], header),
+                Err(failure) => Err(failure.clone()),
+            });
+        }
+        for (file, result) in files.into_iter().zip(results.into_iter().flatten()) {
+            match result {
                 Ok(plugin) => match registry.find(plugin.name()) {
                     Some(first) => registry.failures.push(LoadFailure {
                         path: file,
@@ -182,14 +201,29 @@ fn library_files(dirs: &[PathBuf]) -> Vec<PathBuf> {
 
 /// Opens one library by absolute path and reads its plugin info.
 pub fn load_library(path: &Path) -> Result<LoadedPlugin, LoadFailure> {
-    let fail = |reason: String| LoadFailure {
+    init_library(path, open_library(path)?)
+}
+
+/// A failure of the library at `path`, with no name or version known.
+fn failure(path: &Path, reason: String) -> LoadFailure {
+    LoadFailure {
         path: path.to_path_buf(),
         name: None,
         api_version: None,
         reason,
-    };
-    bind_now(path).map_err(fail)?;
-    let header = lib_header_from_path(path).map_err(|e| fail(describe(&e)))?;
+    }
+}
+
+/// Opens one library (every symbol bound) and finds its abi_stable header.
+fn open_library(path: &Path) -> Result<&'static LibHeader, LoadFailure> {
+    bind_now(path).map_err(|reason| failure(path, reason))?;
+    lib_header_from_path(path).map_err(|e| failure(path, describe(&e)))
+}
+
+/// Checks an opened library's layout, initialises it and reads its plugin
+/// info.
+fn init_library(path: &Path, header: &'static LibHeader) -> Result<LoadedPlugin, LoadFailure> {
+    let fail = |reason: String| failure(path, reason);
     let module = init_plugin_module(header).map_err(|e| {
         let mut failure = fail(describe(&e));
         failure.api_version = built_against(&e);
