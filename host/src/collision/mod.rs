@@ -24,7 +24,7 @@ use parry3d::shape::{Segment, SharedShape};
 use crate::kinematics::{Frame, Workspace};
 use crate::scene::format::ShapeSpec;
 use crate::scene::{CollisionOptions, RobotModel, Scene, Shape};
-use crate::world::keyframes::Keyframes;
+use crate::world::keyframes::{Interpolation, Keyframes};
 
 /// A shape ready for parry, with its fixed offset in its owner's frame.
 #[derive(Clone)]
@@ -419,6 +419,8 @@ fn nearest(
 /// The scene's collidable obstacles.
 pub struct Obstacles {
     items: Vec<(String, Placed, Keyframes)>,
+    /// The scene index of each item.
+    scene_indices: Vec<usize>,
     /// Their poses at the last time asked for (planners ask for one time
     /// many times over).
     cache: RefCell<Option<(f64, Snapshot)>>,
@@ -453,15 +455,33 @@ impl Obstacles {
         keep: impl Fn(&crate::scene::SceneObstacle) -> bool,
     ) -> Result<Self, String> {
         let mut items = Vec::new();
-        for o in scene.obstacles.iter().filter(|o| o.collidable && keep(o)) {
+        let mut scene_indices = Vec::new();
+        for (k, o) in scene
+            .obstacles
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| o.collidable && keep(o))
+        {
+            scene_indices.push(k);
             let (shape, local) = parry_shape(&obstacle_shape(&o.shape), meshes, false)
                 .map_err(|e| format!("obstacle `{}`: {e}", o.name))?;
             items.push((o.name.clone(), Placed::new(local, shape), o.motion.clone()));
         }
         Ok(Obstacles {
             items,
+            scene_indices,
             cache: RefCell::new(None),
         })
+    }
+
+    /// Puts scene obstacle `k` at `pose` for every time from now on (a free
+    /// body where the dynamics left it); no effect if it is not among
+    /// these obstacles.
+    pub fn place(&mut self, k: usize, pose: Isometry3<f64>) {
+        if let Some(i) = self.scene_indices.iter().position(|&s| s == k) {
+            self.items[i].2 = Keyframes::new(vec![0.0], vec![pose], Interpolation::Linear, false);
+            *self.cache.get_mut() = None;
+        }
     }
 
     /// Whether there are none.
@@ -473,6 +493,7 @@ impl Obstacles {
     pub fn none() -> Self {
         Obstacles {
             items: Vec::new(),
+            scene_indices: Vec::new(),
             cache: RefCell::new(None),
         }
     }

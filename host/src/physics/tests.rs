@@ -496,3 +496,38 @@ fn a_robot_link_stops_at_an_obstacle_instead_of_passing_through() {
         "stopped at {stopped}, the wall at {contact}"
     );
 }
+
+#[test]
+fn collision_queries_see_a_free_body_where_it_fell() {
+    // A box dropped from 1.5 m lands on the ground, away from the robot
+    // (swung aside at q = 1.5); queried at q = 0, the robot's ball (z from
+    // 0.05 to 0.25 at x = 1) is inside the box where it fell, and was clear
+    // of it where it started.
+    use gantry_plugin_api::abi::RobotId;
+    let urdf = pendulum_urdf(
+        0.8,
+        1.0,
+        r#"<collision><origin xyz="0 0 -0.8"/><geometry><sphere radius="0.1"/></geometry></collision>"#,
+    );
+    // The hinge 0.95 m up: the ball spans z 0.05..0.25 at x = 1 (q = 0).
+    let text = "[simulation]\ndt = 0.004166666666666667\nphysics = true\nground = true\n\
+                [[robot]]\nname = \"p\"\nurdf = \"robot.urdf\"\nposition = [1, 0, 0.95]\nmode = \"kinematic\"\ninitial = { swing = 1.5 }\n\
+                [[obstacle]]\nname = \"box\"\nshape = { type = \"box\", size = [0.3, 0.3, 0.3] }\n\
+                position = [1, 0, 1.5]\nmass = 1.0\n";
+    let mut world = scene_with("free-collision", &urdf, text);
+    let q = [0.0];
+    let before = world.collision_at(RobotId(0), &q).unwrap();
+    assert!(
+        !before
+            .robot
+            .in_collision(&before.buffers.workspace, before.obstacles, 0.0)
+    );
+    for _ in 0..480 {
+        world.advance();
+    }
+    let view = world.collision_at(RobotId(0), &q).unwrap();
+    assert!(
+        view.robot
+            .in_collision(&view.buffers.workspace, view.obstacles, 0.0)
+    );
+}

@@ -251,6 +251,14 @@ impl World {
             if let Err(error) = physics.step(&self.scene, t_next, &mut self.robots) {
                 log::error!("dynamics: {error}");
             }
+            // Collision queries see free bodies where they are now.
+            if let Some(collision) = &mut self.collision {
+                for k in 0..self.scene.obstacles.len() {
+                    if let Some(pose) = physics.free_pose(k) {
+                        collision.obstacles.place(k, pose);
+                    }
+                }
+            }
         }
         for state in &mut self.robots {
             for (a, v) in state.accelerations.iter_mut().zip(&state.velocities) {
@@ -536,7 +544,12 @@ impl World {
                 .map(|r| RobotCollision::new(&r.model, &r.collision, &mut meshes))
                 .collect::<Result<_, _>>()
                 .map_err(failed)?;
-            let obstacles = Obstacles::from_scene(&self.scene, &mut meshes).map_err(failed)?;
+            let mut obstacles = Obstacles::from_scene(&self.scene, &mut meshes).map_err(failed)?;
+            for k in 0..self.scene.obstacles.len() {
+                if let Some(pose) = self.physics.as_ref().and_then(|p| p.free_pose(k)) {
+                    obstacles.place(k, pose);
+                }
+            }
             self.collision = Some(CollisionWorld { robots, obstacles });
         }
         self.kinematics_at(robot, q)?;
