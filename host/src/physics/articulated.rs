@@ -18,7 +18,9 @@
 //! as implicit spring-dampers in the same way: a contact of depth d and
 //! normal Jacobian row jₙ adds (c h + k h²) jₙᵀ jₙ to the left side and
 //! jₙᵀ (k (d − h jₙ v) − c jₙ v) to the right; a contact that would pull
-//! is dropped and the system solved again.
+//! is dropped and the system solved again. Friction acts along two
+//! tangents as implicit dampers whose coefficient is capped so that the
+//! force stays within μ k d (regularised Coulomb friction).
 
 use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
 
@@ -75,17 +77,45 @@ pub struct JointState<'a> {
 }
 
 /// A point contact pushing a robot along a world direction: the normal's
-/// row of the point Jacobian, the penetration depth and the spring-damper.
+/// row of the point Jacobian, the penetration depth and the spring-damper,
+/// and friction along two tangents.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Contact {
     /// nᵀ J_p: the normal velocity per unit joint velocity (one per joint).
     pub normal_row: Vec<f64>,
+    /// t₁ᵀ J_p and t₂ᵀ J_p for two unit tangents orthogonal to n.
+    pub tangent_rows: [Vec<f64>; 2],
     /// How deep the point is, m (> 0).
     pub depth: f64,
     /// Stiffness, N/m.
     pub stiffness: f64,
-    /// Damping, N·s/m.
+    /// Damping, N·s/m (also the friction damper's largest coefficient).
     pub damping: f64,
+    /// Friction coefficient μ.
+    pub friction: f64,
+}
+
+/// Σ a_i b_i.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Adds a constraint row's force `force` · rowᵀ to the right side and its
+/// implicit term `implicit` · row rowᵀ to the matrix.
+fn add_row(
+    mass: &mut DMatrix<f64>,
+    rhs: &mut DVector<f64>,
+    row: &[f64],
+    force: f64,
+    implicit: f64,
+) {
+    let n = row.len();
+    for r in 0..n {
+        rhs[r] += row[r] * force;
+        for c in 0..n {
+            mass[(r, c)] += implicit * row[r] * row[c];
+        }
+    }
 }
 
 /// What the motors aim at in one step.
@@ -209,14 +239,29 @@ impl Articulated {
             for (contact, _) in contacts.iter().zip(&self.pushing).filter(|(_, p)| **p) {
                 let j = &contact.normal_row;
                 let (k, c) = (contact.stiffness, contact.damping);
-                let normal_speed: f64 = j.iter().zip(state.v.iter()).map(|(a, b)| a * b).sum();
+                let normal_speed = dot(j, state.v);
                 let force = k * (contact.depth - h * normal_speed) - c * normal_speed;
-                let implicit = c * h + k * h * h;
-                for r in 0..n {
-                    self.acceleration[r] += j[r] * force;
-                    for col in 0..n {
-                        self.mass[(r, col)] += implicit * j[r] * j[col];
-                    }
+                add_row(
+                    &mut self.mass,
+                    &mut self.acceleration,
+                    j,
+                    force,
+                    c * h + k * h * h,
+                );
+                // Friction: an implicit tangential damper whose coefficient
+                // is capped so that its force stays within μ k d (Coulomb,
+                // regularised: sticking below the cap, sliding at it).
+                let limit = contact.friction * k * contact.depth;
+                for t in &contact.tangent_rows {
+                    let speed = dot(t, state.v);
+                    let damping = c.min(limit / speed.abs().max(1e-9));
+                    add_row(
+                        &mut self.mass,
+                        &mut self.acceleration,
+                        t,
+                        -damping * speed,
+                        damping * h,
+                    );
                 }
             }
             let mass = std::mem::replace(&mut self.mass, DMatrix::zeros(0, 0));

@@ -26,6 +26,8 @@ use crate::world::RobotState;
 pub const GROUND_STIFFNESS: f64 = 5.0e4;
 /// Damping of the ground and obstacles under robot links, N·s/m.
 pub const GROUND_DAMPING: f64 = 1.0e3;
+/// Friction coefficient between robot links and the ground or obstacles.
+pub const CONTACT_FRICTION: f64 = 0.8;
 
 /// A dynamic robot's engine, gains and scratch.
 struct DynamicRobot {
@@ -224,18 +226,33 @@ impl DynamicRobot {
             if self.active == self.contacts.len() {
                 self.contacts.push(Contact {
                     normal_row: vec![0.0; n],
+                    tangent_rows: [vec![0.0; n], vec![0.0; n]],
                     depth: 0.0,
                     stiffness: GROUND_STIFFNESS,
                     damping: GROUND_DAMPING,
+                    friction: CONTACT_FRICTION,
                 });
             }
             let contact = &mut self.contacts[self.active];
-            // The push direction's row of the point Jacobian.
-            for (c, value) in contact.normal_row.iter_mut().enumerate() {
-                *value = push.x * self.jacobian[(0, c)]
-                    + push.y * self.jacobian[(1, c)]
-                    + push.z * self.jacobian[(2, c)];
-            }
+            // The rows of the point Jacobian along the push and two tangents.
+            let side = if push.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            };
+            let t1 = push.cross(&side).normalize();
+            let t2 = push.cross(&t1);
+            let jacobian = &self.jacobian;
+            let project = |d: &Vector3<f64>, row: &mut [f64]| {
+                for (c, value) in row.iter_mut().enumerate() {
+                    *value =
+                        d.x * jacobian[(0, c)] + d.y * jacobian[(1, c)] + d.z * jacobian[(2, c)];
+                }
+            };
+            project(&push, &mut contact.normal_row);
+            let [r1, r2] = &mut contact.tangent_rows;
+            project(&t1, r1);
+            project(&t2, r2);
             contact.depth = depth;
             self.active += 1;
         }

@@ -531,3 +531,72 @@ fn collision_queries_see_a_free_body_where_it_fell() {
             .in_collision(&view.buffers.workspace, view.obstacles, 0.0)
     );
 }
+
+#[test]
+fn friction_brakes_a_sliding_link_at_mu_times_the_normal_force() {
+    // A 2 kg slider on a prismatic joint along x, pressed 1 mm into a
+    // surface (k = 50 kN/m: N = 50 N), sliding at 1 m/s with μ = 0.5:
+    // Coulomb friction brakes it at μN/m = 12.5 m/s², to a stop after
+    // v²/2a = 0.04 m, where it stays.
+    let urdf = r#"<robot name="slider">
+  <link name="base"/>
+  <joint name="x" type="prismatic"><parent link="base"/><child link="block"/>
+    <axis xyz="1 0 0"/><limit lower="-10" upper="10" effort="1000" velocity="10"/></joint>
+  <link name="block"><inertial><mass value="2"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+</robot>"#;
+    let model = model(urdf);
+    let contact = super::Contact {
+        normal_row: vec![0.0],
+        tangent_rows: [vec![1.0], vec![0.0]],
+        depth: 1e-3,
+        stiffness: 5e4,
+        damping: 1e3,
+        friction: 0.5,
+    };
+    let mut engine = Articulated::new(&model);
+    let (mut q, mut v, mut effort) = ([0.0], [1.0], [0.0]);
+    let h = 1e-4;
+    let zeros = [0.0];
+    let mut stopped_at = None;
+    for k in 1..=3000 {
+        let state = JointState {
+            q: &mut q,
+            v: &mut v,
+            effort: &mut effort,
+        };
+        let targets = Targets {
+            q: &zeros,
+            v: &zeros,
+            velocity_only: true,
+        };
+        engine
+            .step(
+                &model,
+                &Isometry3::identity(),
+                &Vector3::zeros(),
+                &passive(1),
+                targets,
+                std::slice::from_ref(&contact),
+                h,
+                state,
+            )
+            .unwrap();
+        // Below μN/c = 0.025 m/s the regularised friction turns viscous:
+        // time the Coulomb phase down to 0.05 m/s, (1 − 0.05)/12.5 s.
+        if stopped_at.is_none() && v[0] < 0.05 {
+            stopped_at = Some(k as f64 * h);
+        }
+    }
+    let t = stopped_at.expect("it slows down");
+    assert!(
+        (t / 0.076 - 1.0).abs() < 0.02,
+        "reached 0.05 m/s after {t} s, Coulomb says 0.076 s"
+    );
+    assert!(
+        (q[0] / 0.04 - 1.0).abs() < 0.02,
+        "slid {} m, Coulomb says 0.04 m",
+        q[0]
+    );
+    assert!(v[0].abs() < 1e-6, "it stays: {} m/s", v[0]);
+}
