@@ -41,6 +41,7 @@ pub mod abi;
 #[doc(hidden)]
 pub mod export;
 pub mod host;
+pub mod rng;
 pub mod sdk;
 
 /// The version of this API crate a plugin is built against; plugins built

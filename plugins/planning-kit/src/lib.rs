@@ -1,0 +1,21 @@
+//! What Gantry's research planner plugins (TCMP-MO, opportunistic STCMP,
+//! anytime whole-body planning) share, in one place:
+//!
+//! - [`task`]: task paths y_d(s), s ∈ [0, 1] (line, circle, polyline, or
+//!   samples of a scene path), their derivatives, and tolerances Δy(s);
+//! - [`step`]: the damped pseudoinverse and the task-space integration
+//!   step q' = J#(rhs) + (I − J#J) w with its null-space projector;
+//! - [`tree`]: search trees over (q, t) states with nearest-vertex queries
+//!   that respect the direction of time;
+//! - [`SplitMix64`]: the seeded, reproducible generator of the plugin API;
+//! - [`stop`]: termination conditions (deadline, iterations, cancel).
+//!
+//! Plain Rust and nalgebra (and the plugin API's generator), no host
+//! calls, so that every piece is tested on its own.
+
+pub mod step;
+pub mod stop;
+pub mod task;
+pub mod tree;
+
+pub use gantry_plugin_api::rng::SplitMix64;

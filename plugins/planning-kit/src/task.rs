@@ -1,0 +1,274 @@
+//! Task paths y_d(s), s ∈ [0, 1], for the end-effector position, with
+//! their first and second derivatives in s, and tolerances Δy(s).
+
+use nalgebra::{Unit, Vector3};
+
+/// A desired task path in 3D.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TaskPath {
+    /// From `from` to `to` at constant speed.
+    Line {
+        /// y_d(0).
+        from: Vector3<f64>,
+        /// y_d(1).
+        to: Vector3<f64>,
+    },
+    /// A full circle (once round) about `center`, in the plane normal to
+    /// `normal`, starting at `center + radius · start` and turning
+    /// counter-clockwise about `normal`.
+    Circle {
+        /// Centre.
+        center: Vector3<f64>,
+        /// Radius, m.
+        radius: f64,
+        /// Plane normal.
+        normal: Unit<Vector3<f64>>,
+        /// Unit direction from the centre to y_d(0) (orthogonal to
+        /// `normal`).
+        start: Unit<Vector3<f64>>,
+    },
+    /// Straight segments through the points, s proportional to arc length
+    /// (also the form of a sampled scene path).
+    Polyline {
+        /// At least two points.
+        points: Vec<Vector3<f64>>,
+    },
+}
+
+impl TaskPath {
+    /// A circle of `radius` about `center` in the plane normal to
+    /// `normal`, starting in the direction closest to `toward` (projected
+    /// into the plane).
+    pub fn circle(
+        center: Vector3<f64>,
+        radius: f64,
+        normal: Vector3<f64>,
+        toward: Vector3<f64>,
+    ) -> Self {
+        let normal = Unit::new_normalize(normal);
+        let mut start = toward - normal.into_inner() * toward.dot(&normal);
+        if start.norm() < 1e-9 {
+            start = normal.cross(&Vector3::x());
+            if start.norm() < 1e-9 {
+                start = normal.cross(&Vector3::y());
+            }
+        }
+        TaskPath::Circle {
+            center,
+            radius,
+            normal,
+            start: Unit::new_normalize(start),
+        }
+    }
+
+    /// y_d(s), s clamped to [0, 1].
+    pub fn position(&self, s: f64) -> Vector3<f64> {
+        let s = s.clamp(0.0, 1.0);
+        match self {
+            TaskPath::Line { from, to } => from + (to - from) * s,
+            TaskPath::Circle {
+                center,
+                radius,
+                normal,
+                start,
+            } => {
+                let (u, v) = (start.into_inner(), normal.cross(start));
+                let a = std::f64::consts::TAU * s;
+                center + (u * a.cos() + v * a.sin()) * *radius
+            }
+            TaskPath::Polyline { points } => {
+                let (i, u, _) = self.segment(points, s);
+                points[i] + (points[i + 1] - points[i]) * u
+            }
+        }
+    }
+
+    /// dy_d/ds at s.
+    pub fn derivative(&self, s: f64) -> Vector3<f64> {
+        let s = s.clamp(0.0, 1.0);
+        match self {
+            TaskPath::Line { from, to } => to - from,
+            TaskPath::Circle {
+                radius,
+                normal,
+                start,
+                ..
+            } => {
+                let (u, v) = (start.into_inner(), normal.cross(start));
+                let a = std::f64::consts::TAU * s;
+                (v * a.cos() - u * a.sin()) * (std::f64::consts::TAU * radius)
+            }
+            TaskPath::Polyline { points } => {
+                let (i, _, total) = self.segment(points, s);
+                let d = points[i + 1] - points[i];
+                d / d.norm().max(1e-12) * total
+            }
+        }
+    }
+
+    /// d²y_d/ds² at s (zero on lines and polyline segments).
+    pub fn second_derivative(&self, s: f64) -> Vector3<f64> {
+        match self {
+            TaskPath::Circle { center, .. } => {
+                let tau = std::f64::consts::TAU;
+                (center - self.position(s)) * (tau * tau)
+            }
+            _ => Vector3::zeros(),
+        }
+    }
+
+    /// The total length of the path, m.
+    pub fn length(&self) -> f64 {
+        match self {
+            TaskPath::Line { from, to } => (to - from).norm(),
+            TaskPath::Circle { radius, .. } => std::f64::consts::TAU * radius,
+            TaskPath::Polyline { points } => points.windows(2).map(|w| (w[1] - w[0]).norm()).sum(),
+        }
+    }
+
+    /// The segment holding arc-length fraction s: (index, fraction along
+    /// it, total length).
+    fn segment(&self, points: &[Vector3<f64>], s: f64) -> (usize, f64, f64) {
+        let lengths: Vec<f64> = points.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
+        let total: f64 = lengths.iter().sum();
+        let mut along = s * total;
+        for (i, l) in lengths.iter().enumerate() {
+            if along <= *l || i + 1 == lengths.len() {
+                return (
+                    i,
+                    if *l > 0.0 {
+                        (along / l).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    },
+                    total,
+                );
+            }
+            along -= l;
+        }
+        (0, 0.0, total)
+    }
+}
+
+/// The samples s_0 = 0 < s_1 < … < s_N = 1, evenly spaced.
+pub fn samples(n: usize) -> Vec<f64> {
+    let n = n.max(1);
+    (0..=n).map(|i| i as f64 / n as f64).collect()
+}
+
+/// A per-component task tolerance Δy(s) ≥ 0 (constant here).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerance {
+    /// Δy per component, m.
+    pub per_component: Vector3<f64>,
+}
+
+impl Tolerance {
+    /// Whether the task error `e` is within the tolerance.
+    pub fn admits(&self, e: &Vector3<f64>) -> bool {
+        e.iter()
+            .zip(self.per_component.iter())
+            .all(|(x, d)| x.abs() <= *d)
+    }
+
+    /// max_i |e_i| / Δy_i (∞ when a component with zero tolerance errs).
+    pub fn ratio(&self, e: &Vector3<f64>) -> f64 {
+        e.iter()
+            .zip(self.per_component.iter())
+            .map(|(x, d)| {
+                if *d > 0.0 {
+                    x.abs() / d
+                } else if *x == 0.0 {
+                    0.0
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paths() -> Vec<TaskPath> {
+        vec![
+            TaskPath::Line {
+                from: Vector3::new(0.1, 0.2, 0.3),
+                to: Vector3::new(0.5, -0.2, 0.4),
+            },
+            TaskPath::circle(
+                Vector3::new(0.5, 0.0, 0.4),
+                0.1,
+                Vector3::new(0.0, 0.3, 1.0),
+                Vector3::x(),
+            ),
+            TaskPath::Polyline {
+                points: vec![
+                    Vector3::zeros(),
+                    Vector3::new(0.3, 0.0, 0.0),
+                    Vector3::new(0.3, 0.4, 0.0),
+                ],
+            },
+        ]
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences() {
+        let h = 1e-6;
+        for path in paths() {
+            for s in [0.05, 0.2, 0.41, 0.77, 0.95] {
+                let fd = (path.position(s + h) - path.position(s - h)) / (2.0 * h);
+                assert!((fd - path.derivative(s)).norm() < 1e-6, "{path:?} at {s}");
+                let fd2 = (path.derivative(s + h) - path.derivative(s - h)) / (2.0 * h);
+                assert!(
+                    (fd2 - path.second_derivative(s)).norm() < 1e-4,
+                    "{path:?} at {s}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_circle_keeps_its_radius_its_plane_and_closes() {
+        let TaskPath::Circle {
+            center,
+            radius,
+            normal,
+            ..
+        } = paths()[1].clone()
+        else {
+            unreachable!()
+        };
+        let path = &paths()[1];
+        for s in samples(40) {
+            let p = path.position(s);
+            assert!(((p - center).norm() - radius).abs() < 1e-12);
+            assert!((p - center).dot(&normal).abs() < 1e-12);
+        }
+        assert!((path.position(0.0) - path.position(1.0)).norm() < 1e-12);
+        // Starts toward +x projected into the plane.
+        assert!((path.position(0.0) - center).x > 0.09);
+        assert!((path.length() - std::f64::consts::TAU * 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_polyline_is_parameterised_by_arc_length() {
+        let path = &paths()[2];
+        // Length 0.7: s = 3/7 is the corner.
+        assert!((path.position(3.0 / 7.0) - Vector3::new(0.3, 0.0, 0.0)).norm() < 1e-12);
+        assert!((path.position(1.0) - Vector3::new(0.3, 0.4, 0.0)).norm() < 1e-12);
+        assert!((path.derivative(0.2).norm() - 0.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn tolerances_admit_and_rate_errors() {
+        let t = Tolerance {
+            per_component: Vector3::new(0.01, 0.02, 0.0),
+        };
+        assert!(t.admits(&Vector3::new(0.005, -0.02, 0.0)));
+        assert!(!t.admits(&Vector3::new(0.005, 0.0, 1e-9)));
+        assert!((t.ratio(&Vector3::new(0.005, -0.01, 0.0)) - 0.5).abs() < 1e-12);
+    }
+}
