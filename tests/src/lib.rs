@@ -108,11 +108,16 @@ pub fn query(args: &[&str], requests: &[String]) -> Vec<serde_json::Value> {
         .spawn()
         .expect("gantry query starts");
     let mut stdin = child.stdin.take().expect("a piped stdin");
-    for request in requests {
-        writeln!(stdin, "{request}").expect("gantry query reads its input");
-    }
-    drop(stdin);
+    // Written from another thread: with many requests the answers fill the
+    // output pipe before the input is all written.
+    let input: Vec<String> = requests.to_vec();
+    let writer = std::thread::spawn(move || {
+        for request in input {
+            writeln!(stdin, "{request}").expect("gantry query reads its input");
+        }
+    });
     let output = child.wait_with_output().expect("gantry query ends");
+    writer.join().expect("the writer thread ends");
     assert!(
         output.status.success(),
         "{}",

@@ -1,0 +1,502 @@
+//! TCMP-MO, kinematic case (PLANNERS.md §1): task-constrained motion
+//! planning with moving obstacles, as a Gantry plugin.
+//!
+//! Offline (`start`), within the host's budget, it grows a tree in the
+//! task-constrained state-time space: each iteration takes a random task
+//! sample y_d(s_j), a random IK solution of it and a random time, finds the
+//! vertex nearest to that state among those earlier in time, and from it
+//! integrates a forward motion (to the next sample) and a backward one (to
+//! the previous) with random path speeds ṡ and random null-space
+//! residuals w̃ (or, every `exploit_every`-th time, the joint-centring
+//! gradient −∇H):
+//!
+//! q' = J#(±y_d' + k_p e_y) + (I − J#J) w̃, with q̇ = ṡ q'.
+//!
+//! A motion is kept when every substep is collision-free against the
+//! obstacles *at its own time*, inside the joint limits and under the
+//! velocity limits. The plan is found when a vertex reaches the last
+//! sample. Online (`step`) it plays the timed joint path back.
+//!
+//! Task: the position of `link` along a circle (`center`, `radius`,
+//! `normal`) or a scene `[[path]]` (`path`), in `samples` pieces. The
+//! robot must start on the task (its link at y_d(0)).
+
+use gantry_planning_kit::SplitMix64;
+use gantry_planning_kit::step::task_step;
+use gantry_planning_kit::stop::Termination;
+use gantry_planning_kit::task::TaskPath;
+use gantry_planning_kit::tree::Tree;
+use gantry_plugin_api::prelude::nalgebra::{DMatrix, DVector, Matrix6xX, Vector3};
+use gantry_plugin_api::prelude::*;
+
+/// The task is met when the link is this close to y_d(s), m.
+const TASK_TOLERANCE: f64 = 1e-3;
+
+/// The plugin's settings and, after `start`, its plan.
+pub struct TcmpMo {
+    settings: Settings,
+    rng: SplitMix64,
+    plan: Option<Plan>,
+}
+
+/// What the scene sets.
+#[derive(Debug, Clone)]
+struct Settings {
+    link: String,
+    path: String,
+    center: Vector3<f64>,
+    radius: f64,
+    normal: Vector3<f64>,
+    samples: usize,
+    substeps: usize,
+    kp: f64,
+    speed: (f64, f64),
+    residual: f64,
+    horizon: f64,
+    backward: bool,
+    exploit_every: u64,
+    max_iterations: u64,
+    time_weight: f64,
+    frontier_bias: f64,
+}
+
+/// A timed joint path and what the search cost.
+struct Plan {
+    robot: RobotId,
+    /// (t, s, q) in time order.
+    samples: TimedPath,
+    tree_size: usize,
+    iterations: u64,
+    planning_s: f64,
+    max_task_error: f64,
+    max_velocity_ratio: f64,
+}
+
+/// (time, path parameter s, joint positions), in time order.
+type TimedPath = Vec<(f64, f64, Vec<f64>)>;
+
+/// One robot's view for the search: host calls with scratch buffers.
+struct Search<'a, 'h, 'w> {
+    host: &'a mut Host<'h, 'w>,
+    robot: RobotId,
+    frame: FrameId,
+    limits: Vec<JointLimits>,
+    task: TaskPath,
+    jacobian: Matrix6xX<f64>,
+}
+
+impl Search<'_, '_, '_> {
+    /// The link position at q.
+    fn position(&mut self, q: &[f64]) -> Result<Vector3<f64>, PluginError> {
+        Ok(self
+            .host
+            .frame_pose(self.robot, self.frame, q)?
+            .translation
+            .vector)
+    }
+
+    /// The position rows of the link's Jacobian at q (3 × n).
+    fn jacobian(&mut self, q: &[f64]) -> Result<DMatrix<f64>, PluginError> {
+        self.host
+            .frame_jacobian(self.robot, self.frame, q, &mut self.jacobian)?;
+        let n = q.len();
+        Ok(DMatrix::from_fn(3, n, |r, c| self.jacobian[(r, c)]))
+    }
+
+    /// The gradient of H(q) = Σ ((q_i − c_i) / range_i)², the distance from
+    /// the joint-range centres (finite ranges only).
+    fn centring_gradient(&self, q: &[f64]) -> DVector<f64> {
+        DVector::from_iterator(
+            q.len(),
+            q.iter().zip(&self.limits).map(|(x, l)| {
+                let range = l.upper - l.lower;
+                if range.is_finite() && range > 0.0 {
+                    2.0 * (x - (l.upper + l.lower) / 2.0) / (range * range)
+                } else {
+                    0.0
+                }
+            }),
+        )
+    }
+
+    /// Integrates from (q, t) at sample `from` to sample `to` (±1) at path
+    /// speed |ṡ| = `speed`, with null-space residual `residual`. Returns the
+    /// substeps (t, q), the last on sample `to`, or `None` if any is
+    /// invalid.
+    fn motion(
+        &mut self,
+        settings: &Settings,
+        (q, t): (&[f64], f64),
+        (from, to): (usize, usize),
+        speed: f64,
+        residual: &DVector<f64>,
+    ) -> Result<Option<TimedPath>, PluginError> {
+        let n_samples = settings.samples as f64;
+        let (s0, s1) = (from as f64 / n_samples, to as f64 / n_samples);
+        let m = settings.substeps;
+        let ds = (s1 - s0) / m as f64;
+        let dt = ds.abs() / speed;
+        let mut q = DVector::from_column_slice(q);
+        let mut out = Vec::with_capacity(m);
+        // The fraction of the task error corrected per substep: k_p |ds|.
+        let correction = (settings.kp * ds.abs()).min(1.0);
+        let residual = residual * ds.abs();
+        for k in 0..m {
+            let s = s0 + ds * k as f64;
+            let error = self.task.position(s) - self.position(q.as_slice())?;
+            // Δq = J#(Δy_d + k_p |ds| e) + (I − J#J) w̃ |ds|: the
+            // integration of q' = J#(±y_d' + k_p e) + (I − J#J) w̃ over one
+            // substep, with the path's own chord for ±y_d' |ds|.
+            let wanted = self.task.position(s + ds) - self.task.position(s) + error * correction;
+            let j = self.jacobian(q.as_slice())?;
+            let rhs = DVector::from_column_slice(wanted.as_slice());
+            let Some(dq) = task_step(&j, &rhs, &residual, 1e-4) else {
+                return Ok(None);
+            };
+            let next = &q + dq;
+            let time = t + dt * (k + 1) as f64;
+            for (i, l) in self.limits.iter().enumerate() {
+                let v = (next[i] - q[i]) / dt;
+                if next[i] < l.lower || next[i] > l.upper || v.abs() > l.velocity {
+                    return Ok(None);
+                }
+            }
+            if self.host.in_collision(self.robot, next.as_slice(), time)? {
+                return Ok(None);
+            }
+            q = next;
+            out.push((time, s + ds, q.as_slice().to_vec()));
+        }
+        // It must end on the task.
+        let end = self.position(q.as_slice())?;
+        if (self.task.position(s1) - end).norm() > TASK_TOLERANCE {
+            return Ok(None);
+        }
+        Ok(Some(out))
+    }
+}
+
+impl Plugin for TcmpMo {
+    fn manifest() -> Manifest {
+        Manifest::new("tcmp-mo")
+            .description("Task-constrained motion planning with moving obstacles (kinematic case, PLANNERS.md §1).")
+            .robots(1, 1)
+            .text("link", "the link that follows the task path", "tool")
+            .text("path", "follow this scene path (else the circle below)", "")
+            .numbers("center", "circle centre, m", &[0.5, 0.0, 0.5], -100.0, 100.0)
+            .number("radius", "circle radius, m", 0.1, 1e-3, 10.0)
+            .numbers("normal", "circle plane normal", &[1.0, 0.0, 0.0], -1.0, 1.0)
+            .integer("samples", "task samples N", 40, 2, 10_000)
+            .integer("substeps", "integration substeps per sample interval", 8, 1, 1000)
+            .number("kp", "task error gain, per unit of s (k_p |ds| ≥ 1 corrects the whole error at each substep)", 1000.0, 0.0, 1e6)
+            .numbers("speed", "range of path speeds |ds/dt|, 1/s", &[0.02, 0.3], 1e-4, 100.0)
+            .number("residual", "scale of the random null-space residual, rad", 0.5, 0.0, 100.0)
+            .number("horizon", "latest random time t_rand, s (0: the scene's duration)", 0.0, 0.0, 1e6)
+            .flag("backward", "also grow backward motions along the task", true)
+            .integer("exploit_every", "every k-th motion uses the joint-centring gradient instead of a random residual (0: never)", 4, 0, 1_000_000)
+            .integer("max_iterations", "iteration limit (0: only the time budget)", 0, 0, 1 << 40)
+            .number("time_weight", "weight of time against joint distance (rad per s) in the nearest-vertex metric", 0.2, 0.0, 100.0)
+            .number("frontier_bias", "probability of extending the vertex furthest along the task instead of the nearest", 0.2, 0.0, 1.0)
+    }
+
+    fn create(context: &CreateContext) -> Result<Self, PluginError> {
+        let p = &context.parameters;
+        let vector = |name: &str| -> Result<Vector3<f64>, PluginError> {
+            match p.numbers(name)? {
+                [x, y, z] => Ok(Vector3::new(*x, *y, *z)),
+                other => Err(PluginError::new(format!(
+                    "`{name}` needs 3 numbers, not {}",
+                    other.len()
+                ))),
+            }
+        };
+        let speed = match p.numbers("speed")? {
+            [lo, hi] if lo <= hi => (*lo, *hi),
+            other => {
+                return Err(PluginError::new(format!(
+                    "`speed` needs [min, max], not {other:?}"
+                )));
+            }
+        };
+        let normal = vector("normal")?;
+        if normal.norm() < 1e-9 {
+            return Err(PluginError::new("`normal` must not be zero"));
+        }
+        Ok(TcmpMo {
+            settings: Settings {
+                link: p.text("link")?.to_owned(),
+                path: p.text("path")?.to_owned(),
+                center: vector("center")?,
+                radius: p.number("radius")?,
+                normal,
+                samples: p.integer("samples")? as usize,
+                substeps: p.integer("substeps")? as usize,
+                kp: p.number("kp")?,
+                speed,
+                residual: p.number("residual")?,
+                horizon: p.number("horizon")?,
+                backward: p.flag("backward")?,
+                exploit_every: p.integer("exploit_every")? as u64,
+                max_iterations: p.integer("max_iterations")? as u64,
+                time_weight: p.number("time_weight")?,
+                frontier_bias: p.number("frontier_bias")?,
+            },
+            rng: SplitMix64::new(context.seed),
+            plan: None,
+        })
+    }
+
+    fn start(&mut self, host: &mut Host<'_, '_>) -> Result<Outcome, PluginError> {
+        let started = std::time::Instant::now();
+        let robot = host.robots()[0];
+        let settings = self.settings.clone();
+        let frame = host.find_frame(robot, &settings.link)?;
+        let limits = host.joint_limits(robot)?;
+        let n = limits.len();
+        let mut q0 = vec![0.0; n];
+        host.joint_positions(robot, &mut q0)?;
+        let task = if settings.path.is_empty() {
+            let here = host.frame_pose(robot, frame, &q0)?.translation.vector;
+            TaskPath::circle(
+                settings.center,
+                settings.radius,
+                settings.normal,
+                here - settings.center,
+            )
+        } else {
+            let path = host.find_object(&settings.path).ok_or_else(|| {
+                PluginError::new(format!("no path `{}` in the scene", settings.path))
+            })?;
+            let points = (0..=settings.samples)
+                .map(|i| {
+                    host.path_pose(path, i as f64 / settings.samples as f64)
+                        .map(|p| p.translation.vector)
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            TaskPath::Polyline { points }
+        };
+        let horizon = if settings.horizon > 0.0 {
+            settings.horizon
+        } else {
+            host.duration()
+        };
+        let mut search = Search {
+            host,
+            robot,
+            frame,
+            limits,
+            task,
+            jacobian: Matrix6xX::zeros(n),
+        };
+        let start_error = (search.task.position(0.0) - search.position(&q0)?).norm();
+        if start_error > TASK_TOLERANCE {
+            return Ok(Outcome::new(
+                PlanStatus::InvalidStart,
+                format!(
+                    "`{}` starts {start_error:.4} m from the task's first point",
+                    settings.link
+                ),
+            ));
+        }
+        if search.host.in_collision(robot, &q0, 0.0)? {
+            return Ok(Outcome::new(
+                PlanStatus::InvalidStart,
+                "the start is in collision",
+            ));
+        }
+        let mut tree = Tree::new(q0.clone(), 0.0, 0);
+        // The subpath leading to each vertex (the root has none).
+        let mut subpaths: Vec<TimedPath> = vec![Vec::new()];
+        let limit = (settings.max_iterations > 0).then_some(settings.max_iterations);
+        let mut stop = Termination::new(None, limit);
+        let mut motions = 0u64;
+        let mut goal = None;
+        let mut frontier = 0;
+        let rng = &mut self.rng;
+        while goal.is_none() && !stop.next(search.host.should_stop()) {
+            // 1–3: a random task sample, a random IK solution of it, a
+            // random time.
+            let j = 1 + rng.index(settings.samples);
+            let y = search.task.position(j as f64 / settings.samples as f64);
+            let seed: Vec<f64> = search
+                .limits
+                .iter()
+                .map(|l| {
+                    rng.range(
+                        l.lower.max(-std::f64::consts::PI),
+                        l.upper.min(std::f64::consts::PI),
+                    )
+                })
+                .collect();
+            let target =
+                gantry_plugin_api::prelude::nalgebra::Isometry3::translation(y.x, y.y, y.z);
+            let ik = search.host.inverse_kinematics(
+                robot,
+                frame,
+                &target,
+                IkGoalKind::Position,
+                &seed,
+                (0, rng.next_u64()),
+            )?;
+            let q_rand: Vec<f64> = ik.q.to_vec();
+            let t_rand = rng.range(0.0, horizon);
+            // 4: the nearest vertex that can reach it in time (or, with
+            // probability `frontier_bias`, the vertex furthest along the
+            // task: our addition, to make progress along long tasks).
+            let near = if rng.unit() < settings.frontier_bias {
+                frontier
+            } else {
+                match tree.nearest(&q_rand, t_rand, settings.time_weight, true) {
+                    Some(near) => near,
+                    None => continue,
+                }
+            };
+            let (q_near, t_near, k) = {
+                let v = &tree.vertices[near];
+                (v.q.clone(), v.t, v.sample)
+            };
+            // 5–6: a forward and a backward motion.
+            let mut directions = vec![(k + 1).min(settings.samples)];
+            if settings.backward && k > 0 {
+                directions.push(k - 1);
+            }
+            for to in directions {
+                if to == k {
+                    continue;
+                }
+                motions += 1;
+                let exploit =
+                    settings.exploit_every > 0 && motions.is_multiple_of(settings.exploit_every);
+                let residual = if exploit {
+                    -search.centring_gradient(&q_near) * settings.residual
+                } else {
+                    DVector::from_fn(n, |_, _| rng.normal() * settings.residual)
+                };
+                let speed = rng.range(settings.speed.0, settings.speed.1);
+                if let Some(sub) =
+                    search.motion(&settings, (&q_near, t_near), (k, to), speed, &residual)?
+                {
+                    let (t_new, _, q_new) = sub.last().cloned().expect("at least one substep");
+                    let id = tree.add(q_new, t_new, to, near);
+                    subpaths.push(sub);
+                    if to > tree.vertices[frontier].sample {
+                        frontier = id;
+                    }
+                    if to == settings.samples {
+                        goal = Some(id);
+                        break;
+                    }
+                }
+            }
+        }
+        let Some(goal) = goal else {
+            return Ok(Outcome::new(
+                PlanStatus::Timeout,
+                format!(
+                    "no plan after {} iterations ({} vertices, up to sample {} of {})",
+                    stop.iterations(),
+                    tree.vertices.len(),
+                    tree.vertices[frontier].sample,
+                    settings.samples
+                ),
+            ));
+        };
+        let mut samples = vec![(0.0, 0.0, q0)];
+        for v in tree.path_to(goal).into_iter().skip(1) {
+            samples.extend(subpaths[v].iter().cloned());
+        }
+        // Figures of the plan, checked on its own samples.
+        let mut max_task_error: f64 = 0.0;
+        let mut max_velocity_ratio: f64 = 0.0;
+        for w in samples.windows(2) {
+            let ((t0, _, a), (t1, _, b)) = (&w[0], &w[1]);
+            for (i, l) in search.limits.iter().enumerate() {
+                max_velocity_ratio =
+                    max_velocity_ratio.max((b[i] - a[i]).abs() / (t1 - t0) / l.velocity);
+            }
+        }
+        for (_, s, q) in &samples {
+            let error = (search.task.position(*s) - search.position(q)?).norm();
+            max_task_error = max_task_error.max(error);
+        }
+        // For the replay viewer: the task path and the tree (the link's
+        // positions at each vertex joined to its parent's).
+        let task_points: Vec<Vector3<f64>> = (0..=settings.samples * 4)
+            .map(|i| {
+                search
+                    .task
+                    .position(i as f64 / (settings.samples * 4) as f64)
+            })
+            .collect();
+        let task_lines: Vec<_> = task_points.windows(2).map(|w| (w[0], w[1])).collect();
+        search
+            .host
+            .draw_lines("task", &task_lines, [0.3, 0.8, 1.0])?;
+        let mut at = Vec::with_capacity(tree.vertices.len());
+        for v in &tree.vertices {
+            at.push(search.position(&v.q)?);
+        }
+        let edges: Vec<_> = tree
+            .vertices
+            .iter()
+            .enumerate()
+            .filter_map(|(i, v)| v.parent.map(|p| (at[p], at[i])))
+            .collect();
+        search.host.draw_lines("tree", &edges, [0.9, 0.5, 0.9])?;
+        let duration = samples.last().map_or(0.0, |s| s.0);
+        let message = format!(
+            "plan of {duration:.2} s, {} vertices, {} iterations",
+            tree.vertices.len(),
+            stop.iterations()
+        );
+        self.plan = Some(Plan {
+            robot,
+            samples,
+            tree_size: tree.vertices.len(),
+            iterations: stop.iterations(),
+            planning_s: started.elapsed().as_secs_f64(),
+            max_task_error,
+            max_velocity_ratio,
+        });
+        Ok(Outcome::new(PlanStatus::ExactSolution, message))
+    }
+
+    fn step(&mut self, host: &mut Host<'_, '_>) -> Result<(), PluginError> {
+        let Some(plan) = &self.plan else {
+            return Ok(());
+        };
+        // Where the plan is at the end of this step.
+        let t = host.time() + host.dt();
+        let i = plan.samples.partition_point(|(ti, _, _)| *ti <= t);
+        let q = if i == 0 {
+            plan.samples[0].2.clone()
+        } else if i >= plan.samples.len() {
+            plan.samples[plan.samples.len() - 1].2.clone()
+        } else {
+            let ((t0, _, a), (t1, _, b)) = (&plan.samples[i - 1], &plan.samples[i]);
+            let u = (t - t0) / (t1 - t0);
+            a.iter().zip(b).map(|(x, y)| x + (y - x) * u).collect()
+        };
+        host.set_joint_targets(plan.robot, &q)?;
+        Ok(())
+    }
+
+    fn end(&mut self, _host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
+        let mut report = Report::new();
+        if let Some(plan) = &self.plan {
+            report.insert("planning_s".into(), json!(plan.planning_s));
+            report.insert("tree_size".into(), json!(plan.tree_size));
+            report.insert("iterations".into(), json!(plan.iterations));
+            report.insert(
+                "path_duration_s".into(),
+                json!(plan.samples.last().map_or(0.0, |s| s.0)),
+            );
+            report.insert("max_task_error_m".into(), json!(plan.max_task_error));
+            report.insert("max_velocity_ratio".into(), json!(plan.max_velocity_ratio));
+            report.insert("samples".into(), json!(plan.samples.len()));
+        }
+        Ok(report)
+    }
+}
+
+export_plugin!(TcmpMo);
