@@ -28,6 +28,15 @@ fn pendulum_urdf(length: f64, mass: f64, collision: &str) -> String {
     )
 }
 
+/// A 1 kg pendulum 0.8 m long whose bob is a 0.1 m collision ball.
+fn ball_pendulum() -> String {
+    pendulum_urdf(
+        0.8,
+        1.0,
+        r#"<collision><origin xyz="0 0 -0.8"/><geometry><sphere radius="0.1"/></geometry></collision>"#,
+    )
+}
+
 fn model(urdf: &str) -> RobotModel {
     RobotModel::parse(
         urdf,
@@ -401,11 +410,7 @@ fn a_dropped_box_falls_in_the_free_fall_time_and_rests_on_the_ground() {
 fn a_pendulum_bob_rests_on_the_ground_instead_of_passing_through() {
     // Hinge 0.5 m up, bob (a 0.1 m ball) 0.8 m below it: it hangs into the
     // ground, which must hold it up at its surface.
-    let urdf = pendulum_urdf(
-        0.8,
-        1.0,
-        r#"<collision><origin xyz="0 0 -0.8"/><geometry><sphere radius="0.1"/></geometry></collision>"#,
-    );
+    let urdf = ball_pendulum();
     let text = "[simulation]\ndt = 0.004166666666666667\nphysics = true\nground = true\n\
                 [[robot]]\nname = \"p\"\nurdf = \"robot.urdf\"\nposition = [0, 0, 0.5]\n\
                 initial = { swing = 1.2 }\ncontrol = { gravity_compensation = false, kp = { swing = 0.0 }, kd = { swing = 0.5 } }\n";
@@ -462,11 +467,7 @@ fn a_robot_link_stops_at_an_obstacle_instead_of_passing_through() {
     // A pendulum released at 1 rad swings to −1 rad; a wall whose face is
     // at x = 0.5 stops its bob (a 0.1 m ball 0.8 m below the hinge) where
     // 0.8 sin|q| + 0.1 = 0.5, at q = −asin(0.5) = −0.524 rad.
-    let urdf = pendulum_urdf(
-        0.8,
-        1.0,
-        r#"<collision><origin xyz="0 0 -0.8"/><geometry><sphere radius="0.1"/></geometry></collision>"#,
-    );
+    let urdf = ball_pendulum();
     let scene = |wall: &str| {
         format!(
             "[simulation]\ndt = 0.001\nphysics = true\n\
@@ -504,11 +505,7 @@ fn collision_queries_see_a_free_body_where_it_fell() {
     // 0.05 to 0.25 at x = 1) is inside the box where it fell, and was clear
     // of it where it started.
     use gantry_plugin_api::abi::RobotId;
-    let urdf = pendulum_urdf(
-        0.8,
-        1.0,
-        r#"<collision><origin xyz="0 0 -0.8"/><geometry><sphere radius="0.1"/></geometry></collision>"#,
-    );
+    let urdf = ball_pendulum();
     // The hinge 0.95 m up: the ball spans z 0.05..0.25 at x = 1 (q = 0).
     let text = "[simulation]\ndt = 0.004166666666666667\nphysics = true\nground = true\n\
                 [[robot]]\nname = \"p\"\nurdf = \"robot.urdf\"\nposition = [1, 0, 0.95]\nmode = \"kinematic\"\ninitial = { swing = 1.5 }\n\
