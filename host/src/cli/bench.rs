@@ -5,7 +5,11 @@
 //!   path the simulation uses (host context, fault containment, timing);
 //! * start-up time of `gantry run` on a 3-robot, 4-controller scene with
 //!   zero duration, as whole processes (exec, plugin scan and load, scene and
-//!   URDF parsing, instance creation, `scene_loaded`, `start`, report).
+//!   URDF parsing, instance creation, `scene_loaded`, `start`, report);
+//! * with `--planners SCENE`, instead: the scene's offline planning over
+//!   `--seeds` seeds, per controller the success rate, the median and 90th
+//!   percentile planning time and the median tree size (a planner's
+//!   `tree_size` report entry), OMPL-benchmark style.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -35,6 +39,12 @@ pub struct BenchArgs {
     /// Start-up runs (the median is reported).
     #[arg(long, default_value_t = 21)]
     runs: usize,
+    /// Benchmark the planners of this scene instead (offline planning only).
+    #[arg(long, value_name = "SCENE")]
+    planners: Option<PathBuf>,
+    /// Seeds 1..=N for `--planners`.
+    #[arg(long, default_value_t = 20)]
+    seeds: u64,
 }
 
 /// Runs both benchmarks and prints their figures.
@@ -42,8 +52,11 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     let scene_path = args.scene.clone().unwrap_or_else(|| {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/bench/startup.toml")
     });
-    if args.calls == 0 || args.runs == 0 {
-        bail!("--calls and --runs must be positive");
+    if args.calls == 0 || args.runs == 0 || args.seeds == 0 {
+        bail!("--calls, --runs and --seeds must be positive");
+    }
+    if let Some(scene) = &args.planners {
+        return planners(args, scene);
     }
     message_overhead(args, &scene_path)?;
     startup(args, &scene_path)
@@ -137,5 +150,69 @@ fn startup(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
         times[0],
         times[times.len() - 1]
     );
+    Ok(())
+}
+
+/// The value at fraction `p` of sorted `values` (nearest rank).
+fn percentile(values: &mut [f64], p: f64) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let rank = ((p * values.len() as f64).ceil() as usize).clamp(1, values.len());
+    values[rank - 1]
+}
+
+/// `gantry bench --planners SCENE`: each controller's offline planning
+/// over seeds 1..=N.
+fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
+    let registry = PluginRegistry::scan(&plugin_dirs(&args.dirs.dirs));
+    let scene = load_scene(scene_path)?;
+    // Per controller: (solved, planning times, tree sizes).
+    let mut figures: Vec<(String, u64, Vec<f64>, Vec<f64>)> = scene
+        .controllers
+        .iter()
+        .map(|c| (c.name.clone(), 0, Vec::new(), Vec::new()))
+        .collect();
+    for seed in 1..=args.seeds {
+        let options = SessionOptions {
+            seed: Some(seed),
+            duration: None,
+        };
+        let mut session = Session::new(scene.clone(), &registry, &options)?;
+        session.prepare();
+        let (report, timing) = session.finish(false);
+        for (figure, (c, t)) in figures
+            .iter_mut()
+            .zip(report.controllers.iter().zip(&timing.controllers))
+        {
+            if matches!(c.status, Some("exact_solution") | Some("ready")) {
+                figure.1 += 1;
+            }
+            figure.2.push(t.start_s);
+            if let Some(size) = c
+                .report
+                .get("tree_size")
+                .and_then(serde_json::Value::as_f64)
+            {
+                figure.3.push(size);
+            }
+        }
+    }
+    println!(
+        "{}: offline planning over seeds 1-{}",
+        scene_path.display(),
+        args.seeds
+    );
+    for (name, solved, mut times, mut sizes) in figures {
+        let tree = if sizes.is_empty() {
+            "-".to_owned()
+        } else {
+            format!("{:.0}", percentile(&mut sizes, 0.5))
+        };
+        println!(
+            "  {name:<16} solved {solved:>3}/{}   planning median {:.3} s, 90th percentile {:.3} s   median tree size {tree}",
+            args.seeds,
+            percentile(&mut times, 0.5),
+            percentile(&mut times, 0.9),
+        );
+    }
     Ok(())
 }
