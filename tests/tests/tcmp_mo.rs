@@ -99,3 +99,27 @@ fn the_same_seed_gives_the_same_run_bit_for_bit() {
     let (_, _, second) = run(7, &again);
     assert!(first == second, "two runs with seed 7 differ");
 }
+
+#[test]
+fn gantry_bench_reports_the_planners_success_rate_and_times() {
+    let scene = repo_root().join("scenes/tcmp-mo-circle.toml");
+    let run = gantry(&[
+        "-q",
+        "bench",
+        "--planners",
+        scene.to_str().unwrap(),
+        "--seeds",
+        "3",
+    ]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let line = run
+        .stdout
+        .lines()
+        .find(|l| l.contains("welder"))
+        .unwrap_or_else(|| panic!("{}", run.stdout));
+    assert!(line.contains("solved   3/3"), "{line}");
+    assert!(
+        line.contains("90th percentile") && line.contains("median tree size"),
+        "{line}"
+    );
+}
