@@ -13,6 +13,8 @@
 //! Plain Rust and nalgebra (and the plugin API's generator), no host
 //! calls, so that every piece is tested on its own.
 
+#![warn(missing_docs)]
+
 pub mod step;
 pub mod stop;
 pub mod task;
