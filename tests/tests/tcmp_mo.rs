@@ -123,3 +123,42 @@ fn gantry_bench_reports_the_planners_success_rate_and_times() {
         "{line}"
     );
 }
+
+#[test]
+fn the_naive_baseline_collides_with_the_sweeping_ball() {
+    // Following the circle by pseudoinverse integration at constant speed,
+    // ignoring the ball, runs into it: the case for planning at all. The
+    // collisions are counted through the host's own collision check.
+    let scene = repo_root().join("scenes/tcmp-mo-circle.toml");
+    let run = gantry(&[
+        "-q",
+        "bench",
+        "--planners",
+        scene.to_str().unwrap(),
+        "--seeds",
+        "2",
+        "--set",
+        "welder.baseline=true",
+    ]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(
+        run.stdout.contains("with welder.baseline=true"),
+        "{}",
+        run.stdout
+    );
+    assert!(run.stdout.contains("2 plans collide"), "{}", run.stdout);
+    let bad = gantry(&[
+        "-q",
+        "bench",
+        "--planners",
+        scene.to_str().unwrap(),
+        "--set",
+        "nobody.x=1",
+    ]);
+    assert_eq!(bad.code, 2);
+    assert!(
+        bad.stderr.contains("the scene has no controller `nobody`"),
+        "{}",
+        bad.stderr
+    );
+}

@@ -45,6 +45,11 @@ pub struct BenchArgs {
     /// Seeds 1..=N for `--planners`.
     #[arg(long, default_value_t = 20)]
     seeds: u64,
+    /// With `--planners`: override a controller parameter,
+    /// `CONTROLLER.KEY=VALUE` (VALUE in TOML: `false`, `3`, `[0.1, 0.5]`);
+    /// repeatable. For ablations.
+    #[arg(long = "set", value_name = "CONTROLLER.KEY=VALUE")]
+    overrides: Vec<String>,
 }
 
 /// Runs both benchmarks and prints their figures.
@@ -164,12 +169,28 @@ fn percentile(values: &mut [f64], p: f64) -> f64 {
 /// over seeds 1..=N.
 fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
     let registry = PluginRegistry::scan(&plugin_dirs(&args.dirs.dirs));
-    let scene = load_scene(scene_path)?;
-    // Per controller: (solved, planning times, tree sizes).
-    let mut figures: Vec<(String, u64, Vec<f64>, Vec<f64>)> = scene
+    let mut scene = load_scene(scene_path)?;
+    for set in &args.overrides {
+        let parsed = set.split_once('=').and_then(|(path, value)| {
+            let (controller, key) = path.split_once('.')?;
+            let value: toml::Table = toml::from_str(&format!("v = {value}")).ok()?;
+            Some((controller, key, value.get("v")?.clone()))
+        });
+        let Some((controller, key, value)) = parsed else {
+            bail!("--set {set}: expected CONTROLLER.KEY=VALUE with a TOML value");
+        };
+        let Some(c) = scene.controllers.iter_mut().find(|c| c.name == controller) else {
+            bail!("--set {set}: the scene has no controller `{controller}`");
+        };
+        c.parameters.insert(key.to_owned(), value);
+    }
+    let mut figures: Vec<PlannerFigures> = scene
         .controllers
         .iter()
-        .map(|c| (c.name.clone(), 0, Vec::new(), Vec::new()))
+        .map(|c| PlannerFigures {
+            name: c.name.clone(),
+            ..PlannerFigures::default()
+        })
         .collect();
     for seed in 1..=args.seeds {
         let options = SessionOptions {
@@ -183,36 +204,56 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
             .iter_mut()
             .zip(report.controllers.iter().zip(&timing.controllers))
         {
-            if matches!(c.status, Some("exact_solution") | Some("ready")) {
-                figure.1 += 1;
-            }
-            figure.2.push(t.start_s);
-            if let Some(size) = c
-                .report
-                .get("tree_size")
-                .and_then(serde_json::Value::as_f64)
-            {
-                figure.3.push(size);
-            }
+            let entry = |key: &str| c.report.get(key).and_then(serde_json::Value::as_f64);
+            figure.solved += u64::from(matches!(c.status, Some("exact_solution") | Some("ready")));
+            figure.times.push(t.start_s);
+            figure.sizes.extend(entry("tree_size"));
+            figure.colliding += u64::from(entry("collisions").is_some_and(|n| n > 0.0));
         }
     }
+    let with = if args.overrides.is_empty() {
+        String::new()
+    } else {
+        format!(" with {}", args.overrides.join(", "))
+    };
     println!(
-        "{}: offline planning over seeds 1-{}",
+        "{}{with}: offline planning over seeds 1-{}",
         scene_path.display(),
         args.seeds
     );
-    for (name, solved, mut times, mut sizes) in figures {
-        let tree = if sizes.is_empty() {
+    for mut f in figures {
+        let tree = if f.sizes.is_empty() {
             "-".to_owned()
         } else {
-            format!("{:.0}", percentile(&mut sizes, 0.5))
+            format!("{:.0}", percentile(&mut f.sizes, 0.5))
+        };
+        let colliding = if f.colliding > 0 {
+            format!("   {} plans collide (as the planner reports)", f.colliding)
+        } else {
+            String::new()
         };
         println!(
-            "  {name:<16} solved {solved:>3}/{}   planning median {:.3} s, 90th percentile {:.3} s   median tree size {tree}",
+            "  {:<16} solved {:>3}/{}   planning median {:.3} s, 90th percentile {:.3} s   median tree size {tree}{colliding}",
+            f.name,
+            f.solved,
             args.seeds,
-            percentile(&mut times, 0.5),
-            percentile(&mut times, 0.9),
+            percentile(&mut f.times, 0.5),
+            percentile(&mut f.times, 0.9),
         );
     }
     Ok(())
+}
+
+/// One controller's figures over the seeds of `gantry bench --planners`.
+#[derive(Debug, Default)]
+struct PlannerFigures {
+    name: String,
+    solved: u64,
+    /// Offline planning times, s.
+    times: Vec<f64>,
+    /// Tree sizes (from the planner's `tree_size` report entry).
+    sizes: Vec<f64>,
+    /// Seeds whose plan the planner reports colliding (its `collisions`
+    /// entry; baselines that ignore obstacles).
+    colliding: u64,
 }

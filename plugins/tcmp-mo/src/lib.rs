@@ -58,6 +58,7 @@ struct Settings {
     max_iterations: u64,
     time_weight: f64,
     frontier_bias: f64,
+    baseline: bool,
 }
 
 /// A timed joint path and what the search cost.
@@ -67,6 +68,8 @@ struct Plan {
     samples: TimedPath,
     tree_size: usize,
     iterations: u64,
+    /// Samples of the plan in collision (the baseline's; 0 otherwise).
+    collisions: usize,
     planning_s: f64,
     max_task_error: f64,
     max_velocity_ratio: f64,
@@ -126,10 +129,35 @@ impl Search<'_, '_, '_> {
     fn motion(
         &mut self,
         settings: &Settings,
+        start: (&[f64], f64),
+        samples: (usize, usize),
+        speed: f64,
+        residual: &DVector<f64>,
+    ) -> Result<Option<TimedPath>, PluginError> {
+        self.integrate(settings, start, samples, speed, residual, true)
+    }
+
+    /// [`Search::motion`] without the collision and limit checks (the
+    /// naive baseline's).
+    fn unchecked_motion(
+        &mut self,
+        settings: &Settings,
+        start: (&[f64], f64),
+        samples: (usize, usize),
+        speed: f64,
+        residual: &DVector<f64>,
+    ) -> Result<Option<TimedPath>, PluginError> {
+        self.integrate(settings, start, samples, speed, residual, false)
+    }
+
+    fn integrate(
+        &mut self,
+        settings: &Settings,
         (q, t): (&[f64], f64),
         (from, to): (usize, usize),
         speed: f64,
         residual: &DVector<f64>,
+        checked: bool,
     ) -> Result<Option<TimedPath>, PluginError> {
         let n_samples = settings.samples as f64;
         let (s0, s1) = (from as f64 / n_samples, to as f64 / n_samples);
@@ -155,14 +183,16 @@ impl Search<'_, '_, '_> {
             };
             let next = &q + dq;
             let time = t + dt * (k + 1) as f64;
-            for (i, l) in self.limits.iter().enumerate() {
-                let v = (next[i] - q[i]) / dt;
-                if next[i] < l.lower || next[i] > l.upper || v.abs() > l.velocity {
+            if checked {
+                for (i, l) in self.limits.iter().enumerate() {
+                    let v = (next[i] - q[i]) / dt;
+                    if next[i] < l.lower || next[i] > l.upper || v.abs() > l.velocity {
+                        return Ok(None);
+                    }
+                }
+                if self.host.in_collision(self.robot, next.as_slice(), time)? {
                     return Ok(None);
                 }
-            }
-            if self.host.in_collision(self.robot, next.as_slice(), time)? {
-                return Ok(None);
             }
             q = next;
             out.push((time, s + ds, q.as_slice().to_vec()));
@@ -197,6 +227,7 @@ impl Plugin for TcmpMo {
             .integer("max_iterations", "iteration limit (0: only the time budget)", 0, 0, 1 << 40)
             .number("time_weight", "weight of time against joint distance (rad per s) in the nearest-vertex metric", 0.2, 0.0, 100.0)
             .number("frontier_bias", "probability of extending the vertex furthest along the task instead of the nearest", 0.2, 0.0, 1.0)
+            .flag("baseline", "no search: follow the task by pseudoinverse integration at the middle path speed, ignoring the obstacles (the naive baseline; it reports its collisions)", false)
     }
 
     fn create(context: &CreateContext) -> Result<Self, PluginError> {
@@ -240,6 +271,7 @@ impl Plugin for TcmpMo {
                 max_iterations: p.integer("max_iterations")? as u64,
                 time_weight: p.number("time_weight")?,
                 frontier_bias: p.number("frontier_bias")?,
+                baseline: p.flag("baseline")?,
             },
             rng: SplitMix64::new(context.seed),
             plan: None,
@@ -303,6 +335,9 @@ impl Plugin for TcmpMo {
                 PlanStatus::InvalidStart,
                 "the start is in collision",
             ));
+        }
+        if settings.baseline {
+            return naive_baseline(&mut search, &settings, q0, started, &mut self.plan);
         }
         let mut tree = Tree::new(q0.clone(), 0.0, 0);
         // The subpath leading to each vertex (the root has none).
@@ -454,6 +489,7 @@ impl Plugin for TcmpMo {
             samples,
             tree_size: tree.vertices.len(),
             iterations: stop.iterations(),
+            collisions: 0,
             planning_s: started.elapsed().as_secs_f64(),
             max_task_error,
             max_velocity_ratio,
@@ -494,9 +530,56 @@ impl Plugin for TcmpMo {
             report.insert("max_task_error_m".into(), json!(plan.max_task_error));
             report.insert("max_velocity_ratio".into(), json!(plan.max_velocity_ratio));
             report.insert("samples".into(), json!(plan.samples.len()));
+            report.insert("collisions".into(), json!(plan.collisions));
         }
         Ok(report)
     }
+}
+
+/// The naive baseline of the ablations: integrate along the whole task at
+/// the middle path speed with no residual and no search, ignoring the
+/// obstacles, then count the plan's samples in collision (at their times).
+fn naive_baseline(
+    search: &mut Search<'_, '_, '_>,
+    settings: &Settings,
+    q0: Vec<f64>,
+    started: std::time::Instant,
+    plan: &mut Option<Plan>,
+) -> Result<Outcome, PluginError> {
+    let speed = (settings.speed.0 + settings.speed.1) / 2.0;
+    let n = q0.len();
+    let (mut samples, mut q, mut t) = (vec![(0.0, 0.0, q0.clone())], q0, 0.0);
+    let mut collisions = 0;
+    let zero = DVector::zeros(n);
+    for k in 0..settings.samples {
+        let Some(sub) = search.unchecked_motion(settings, (&q, t), (k, k + 1), speed, &zero)?
+        else {
+            return Ok(Outcome::new(
+                PlanStatus::Infeasible,
+                format!("the task integration failed at sample {k}"),
+            ));
+        };
+        for (ti, _, qi) in &sub {
+            collisions += usize::from(search.host.in_collision(search.robot, qi, *ti)?);
+        }
+        let (t_end, _, q_end) = sub.last().cloned().expect("at least one substep");
+        (t, q) = (t_end, q_end);
+        samples.extend(sub);
+    }
+    *plan = Some(Plan {
+        robot: search.robot,
+        samples,
+        tree_size: 0,
+        iterations: 0,
+        collisions,
+        planning_s: started.elapsed().as_secs_f64(),
+        max_task_error: 0.0,
+        max_velocity_ratio: 0.0,
+    });
+    Ok(Outcome::new(
+        PlanStatus::ExactSolution,
+        format!("naive baseline: {collisions} samples in collision"),
+    ))
 }
 
 export_plugin!(TcmpMo);
