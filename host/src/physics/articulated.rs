@@ -141,6 +141,10 @@ pub struct Articulated {
     saturated: Vec<bool>,
     /// Per contact: still pushing (not dropped for pulling).
     pushing: Vec<bool>,
+    /// The base and positions `workspace` holds the kinematics of, if any:
+    /// a step ends with the kinematics of its new positions, which the next
+    /// step (and a contact search before it) then reuses.
+    kinematics_of: Option<(Isometry3<f64>, Vec<f64>)>,
 }
 
 impl Articulated {
@@ -156,6 +160,7 @@ impl Articulated {
             zeros: vec![0.0; n],
             saturated: vec![false; n],
             pushing: Vec::new(),
+            kinematics_of: None,
         }
     }
 
@@ -193,6 +198,7 @@ impl Articulated {
                 });
             }
         }
+        self.forward(model, base, state.q)?;
         let ws = &mut self.workspace;
         let kp = |i: usize| {
             if targets.velocity_only {
@@ -201,7 +207,6 @@ impl Articulated {
                 gains.kp[i]
             }
         };
-        ws.forward(model, base, state.q)?;
         ws.inverse_dynamics(model, state.v, &self.zeros, gravity, &mut self.bias)?;
         if gains.gravity_compensation {
             ws.inverse_dynamics(
@@ -330,18 +335,34 @@ impl Articulated {
             state.q[i] = q;
             state.v[i] = v;
         }
-        self.workspace.forward(model, base, state.q)
+        self.forward(model, base, state.q)
     }
 
-    /// Forward kinematics at `q` into [`Articulated::workspace`] (a step
-    /// does it itself; this is for looking at the robot before one).
+    /// Forward kinematics at `q` into [`Articulated::workspace`], unless it
+    /// already holds them (a step does it itself; this is for looking at
+    /// the robot before one).
     pub fn forward(
         &mut self,
         model: &RobotModel,
         base: &Isometry3<f64>,
         q: &[f64],
     ) -> Result<(), SizeMismatch> {
-        self.workspace.forward(model, base, q)
+        if let Some((at_base, at_q)) = &self.kinematics_of
+            && at_base == base
+            && at_q.as_slice() == q
+        {
+            return Ok(());
+        }
+        let result = self.workspace.forward(model, base, q);
+        match (&result, &mut self.kinematics_of) {
+            (Ok(()), Some((at_base, at_q))) if at_q.len() == q.len() => {
+                *at_base = *base;
+                at_q.copy_from_slice(q);
+            }
+            (Ok(()), slot) => *slot = Some((*base, q.to_vec())),
+            (Err(_), slot) => *slot = None,
+        }
+        result
     }
 
     /// The forward kinematics of the positions after the last step.

@@ -16,7 +16,7 @@ use nalgebra::{Isometry3, Vector3};
 use serde::Serialize;
 
 use super::recording::{PoseArray, Record, pose_array};
-use crate::collision::triangle_mesh;
+use crate::collision::MeshCache;
 use crate::kinematics::Workspace;
 use crate::scene::format::ShapeSpec;
 use crate::scene::{Scene, Shape};
@@ -114,24 +114,22 @@ fn pose_f32(p: &PoseArray) -> [f32; 7] {
     p.map(|x| x as f32)
 }
 
-/// Mesh index of a file (read once), for `meshes`.
+/// Meshes read through the collision module's cache, each converted for
+/// the page once and referred to by its index in `meshes`.
 struct Meshes<'a> {
-    by_key: HashMap<(std::path::PathBuf, [u64; 3]), usize>,
+    cache: MeshCache,
+    /// The index in `meshes` of each cached shape (by its allocation).
+    index: HashMap<*const (), usize>,
     meshes: &'a mut Vec<ViewMesh>,
 }
 
 impl Meshes<'_> {
     fn get(&mut self, file: &Path, scale: &Vector3<f64>) -> Result<usize, String> {
-        let key = (
-            file.to_path_buf(),
-            [scale.x, scale.y, scale.z].map(f64::to_bits),
-        );
-        if let Some(&index) = self.by_key.get(&key) {
+        let shape = self.cache.mesh(file, scale, false)?;
+        let key = std::sync::Arc::as_ptr(&shape.0) as *const ();
+        if let Some(&index) = self.index.get(&key) {
             return Ok(index);
         }
-        let bytes =
-            std::fs::read(file).map_err(|e| format!("cannot read mesh {}: {e}", file.display()))?;
-        let shape = triangle_mesh(&bytes, file, scale)?;
         let mesh = shape
             .as_trimesh()
             .ok_or_else(|| format!("mesh {}: no triangles", file.display()))?;
@@ -144,7 +142,7 @@ impl Meshes<'_> {
             indices: mesh.indices().iter().flatten().copied().collect(),
         };
         self.meshes.push(view);
-        self.by_key.insert(key, self.meshes.len() - 1);
+        self.index.insert(key, self.meshes.len() - 1);
         Ok(self.meshes.len() - 1)
     }
 }
@@ -228,7 +226,8 @@ pub fn write_html(record: &Record, scene: &Scene, out: &Path) -> Result<(), Stri
     let frames = frame_indices(record.samples.len());
     let mut mesh_list = Vec::new();
     let mut meshes = Meshes {
-        by_key: HashMap::new(),
+        cache: MeshCache::default(),
+        index: HashMap::new(),
         meshes: &mut mesh_list,
     };
     let (mut bodies, mut tracks, mut parts) = (Vec::new(), Vec::new(), Vec::new());

@@ -124,33 +124,11 @@ impl Search<'_, '_, '_> {
 
     /// Integrates from (q, t) at sample `from` to sample `to` (±1) at path
     /// speed |ṡ| = `speed`, with null-space residual `residual`. Returns the
-    /// substeps (t, q), the last on sample `to`, or `None` if any is
-    /// invalid.
+    /// substeps (t, s, q), the last on sample `to`, or `None` if any is
+    /// invalid: with `checked`, in collision (at its own time), out of the
+    /// joint limits or over a velocity limit (the naive baseline skips
+    /// those checks).
     fn motion(
-        &mut self,
-        settings: &Settings,
-        start: (&[f64], f64),
-        samples: (usize, usize),
-        speed: f64,
-        residual: &DVector<f64>,
-    ) -> Result<Option<TimedPath>, PluginError> {
-        self.integrate(settings, start, samples, speed, residual, true)
-    }
-
-    /// [`Search::motion`] without the collision and limit checks (the
-    /// naive baseline's).
-    fn unchecked_motion(
-        &mut self,
-        settings: &Settings,
-        start: (&[f64], f64),
-        samples: (usize, usize),
-        speed: f64,
-        residual: &DVector<f64>,
-    ) -> Result<Option<TimedPath>, PluginError> {
-        self.integrate(settings, start, samples, speed, residual, false)
-    }
-
-    fn integrate(
         &mut self,
         settings: &Settings,
         (q, t): (&[f64], f64),
@@ -408,9 +386,14 @@ impl Plugin for TcmpMo {
                     DVector::from_fn(n, |_, _| rng.normal() * settings.residual)
                 };
                 let speed = rng.range(settings.speed.0, settings.speed.1);
-                if let Some(sub) =
-                    search.motion(&settings, (&q_near, t_near), (k, to), speed, &residual)?
-                {
+                if let Some(sub) = search.motion(
+                    &settings,
+                    (&q_near, t_near),
+                    (k, to),
+                    speed,
+                    &residual,
+                    true,
+                )? {
                     let (t_new, _, q_new) = sub.last().cloned().expect("at least one substep");
                     let id = tree.add(q_new, t_new, to, near);
                     subpaths.push(sub);
@@ -552,8 +535,7 @@ fn naive_baseline(
     let mut collisions = 0;
     let zero = DVector::zeros(n);
     for k in 0..settings.samples {
-        let Some(sub) = search.unchecked_motion(settings, (&q, t), (k, k + 1), speed, &zero)?
-        else {
+        let Some(sub) = search.motion(settings, (&q, t), (k, k + 1), speed, &zero, false)? else {
             return Ok(Outcome::new(
                 PlanStatus::Infeasible,
                 format!("the task integration failed at sample {k}"),
