@@ -597,6 +597,22 @@ pub trait HostApi {
     /// back with `object_pose`). Fixed-base robots and non-finite poses are
     /// refused.
     fn set_base_pose(&mut self, robot: RobotId, pose: Pose) -> RResult<(), HostError>;
+
+    /// Shares a plan of one of the caller's robots: joint positions
+    /// `positions` (one row of joint-count values per time, flattened) at
+    /// strictly increasing `times`, s, linear in between and held after
+    /// the last. From then on every other robot's collision queries
+    /// (`in_collision`, `min_distance`, `motion_valid`, `plan_motion`) see
+    /// this robot where the plan puts it at the queried time: planners
+    /// that start later plan around it (prioritised planning). Without a
+    /// shared plan a robot is seen where it is. Rows outside the joint
+    /// limits are refused.
+    fn share_plan(
+        &mut self,
+        robot: RobotId,
+        times: RSlice<'_, f64>,
+        positions: RSlice<'_, f64>,
+    ) -> RResult<(), HostError>;
 }
 
 /// A colour, each channel from 0 to 1.

@@ -739,6 +739,25 @@ impl<'a, 'h> Host<'a, 'h> {
             .into_result()?)
     }
 
+    /// Shares a plan of one of this instance's robots, as (time, joint
+    /// positions) in time order: the other robots' collision queries see
+    /// the robot on it from now on (prioritised multi-robot planning).
+    pub fn share_plan<'q>(
+        &mut self,
+        robot: RobotId,
+        plan: impl IntoIterator<Item = (f64, &'q [f64])>,
+    ) -> Result<(), HostError> {
+        let (mut times, mut positions) = (Vec::new(), Vec::new());
+        for (t, q) in plan {
+            times.push(t);
+            positions.extend_from_slice(q);
+        }
+        Ok(self
+            .api
+            .share_plan(robot, times.as_slice().into(), positions.as_slice().into())
+            .into_result()?)
+    }
+
     /// Writes the motor efforts of the last step (N·m or N; 0 for a
     /// kinematic robot) into `out` (length = joint count).
     pub fn joint_efforts(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {

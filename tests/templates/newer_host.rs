@@ -153,6 +153,9 @@ impl HostApi for EmptyHost {
     fn set_base_pose(&mut self, _: RobotId, _: Pose) -> RResult<(), HostError> {
         none()
     }
+    fn share_plan(&mut self, _: RobotId, _: RSlice<'_, f64>, _: RSlice<'_, f64>) -> RResult<(), HostError> {
+        none()
+    }
     fn added_later(&self) -> u32 {
         7
     }

@@ -105,6 +105,24 @@ fn inconsistent_scenes_name_the_culprit() {
             "[[obstacle]]\nname = \"o\"\nshape = { type = \"sphere\", radius = -1 }\n".to_owned(),
             vec!["shape.toml:", "must be positive"],
         ),
+        (
+            "robot-trajectory.toml",
+            format!("{ROBOT}[robot.trajectory]\nwaypoints = [{{ t = 0.0 }}, {{ t = 1.0, q = {{ elbow = 9.0 }} }}]\n"),
+            vec!["robot-trajectory.toml:4:1", "trajectory value 9 of joint `elbow` is outside its limits"],
+        ),
+        (
+            "robot-trajectory-times.toml",
+            format!("{ROBOT}[robot.trajectory]\nwaypoints = [{{ t = 1.0 }}, {{ t = 1.0 }}]\n"),
+            vec!["robot-trajectory-times.toml:4:1", "robot `arm` trajectory: times must increase"],
+        ),
+        (
+            "driven-twice.toml",
+            format!(
+                "{ROBOT}[robot.trajectory]\nwaypoints = [{{ t = 0.0 }}]\n\n\
+                 [[controller]]\nname = \"c\"\nplugin = \"sine\"\nrobots = [\"arm\"]\n"
+            ),
+            vec!["driven-twice.toml:10:11", "follows its scene `trajectory`"],
+        ),
         ("dt.toml", "[simulation]\ndt = 0.0\n".to_owned(), vec!["dt.toml:2:6", "`dt` must be a positive number"]),
     ];
     for (name, body, expected) in cases {

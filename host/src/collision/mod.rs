@@ -5,6 +5,11 @@
 //! phase in front of every exact test. Meshes are triangle meshes with a
 //! BVH, tested against convex shapes by the traversals of [`mesh`] — or, by
 //! the scene's choice, their convex hulls.
+//!
+//! Other robots are obstacles too: each robot's links follow its known
+//! joint path ([`JointPath`]: a scene trajectory, a plan a plugin
+//! published, or standing still where it is), so a robot's checks at time
+//! `t` see the others where they will be at `t`.
 
 mod convert;
 pub mod gjk;
@@ -24,7 +29,7 @@ use parry3d::shape::{Segment, SharedShape};
 use crate::kinematics::{Frame, Workspace};
 use crate::scene::format::ShapeSpec;
 use crate::scene::{CollisionOptions, RobotModel, Scene, Shape};
-use crate::world::keyframes::{Interpolation, Keyframes};
+use crate::world::keyframes::{Interpolation, JointPath, Keyframes};
 
 /// A shape ready for parry, with its fixed offset in its owner's frame.
 #[derive(Clone)]
@@ -314,6 +319,9 @@ fn obstacle_shape(spec: &ShapeSpec) -> Shape {
 
 /// A robot's collision shapes and the link pairs checked for self-collision.
 pub struct RobotCollision {
+    /// The robot's scene index, when its own links are among the
+    /// obstacles (and must be skipped).
+    owner: Option<usize>,
     /// (body index, link name, shape) for every `<collision>` element.
     links: Vec<(usize, String, Placed)>,
     /// Pairs of indices into `links` tested for self-collision.
@@ -416,11 +424,41 @@ fn nearest(
     }
 }
 
-/// The scene's collidable obstacles.
+/// One obstacle: a scene obstacle on its keyframes, or a link shape of a
+/// robot on that robot's joint path.
+struct Obstacle {
+    name: String,
+    placed: Placed,
+    motion: Motion,
+    /// The scene index of the robot whose link this is.
+    owner: Option<usize>,
+}
+
+/// How an obstacle moves.
+enum Motion {
+    /// On keyframes in time.
+    Keyframes(Keyframes),
+    /// With body `body` of `Obstacles::robots[robot]`.
+    Link { robot: usize, body: usize },
+}
+
+/// A robot seen by the others: its model and joint path, and scratch for
+/// its kinematics.
+struct MovingRobot {
+    model: RobotModel,
+    base: Isometry3<f64>,
+    path: JointPath,
+    workspace: RefCell<(Workspace, Vec<f64>)>,
+}
+
+/// The scene's collidable obstacles (and, with [`Obstacles::with_robots`],
+/// the robots' links).
 pub struct Obstacles {
-    items: Vec<(String, Placed, Keyframes)>,
-    /// The scene index of each item.
+    items: Vec<Obstacle>,
+    /// The scene index of each scene obstacle (the first items).
     scene_indices: Vec<usize>,
+    /// The robots whose links are among the items, by scene index.
+    robots: Vec<MovingRobot>,
     /// Their poses at the last time asked for (planners ask for one time
     /// many times over).
     cache: RefCell<Option<(f64, Snapshot)>>,
@@ -465,13 +503,64 @@ impl Obstacles {
             scene_indices.push(k);
             let (shape, local) = parry_shape(&obstacle_shape(&o.shape), meshes, false)
                 .map_err(|e| format!("obstacle `{}`: {e}", o.name))?;
-            items.push((o.name.clone(), Placed::new(local, shape), o.motion.clone()));
+            items.push(Obstacle {
+                name: o.name.clone(),
+                placed: Placed::new(local, shape),
+                motion: Motion::Keyframes(o.motion.clone()),
+                owner: None,
+            });
         }
         Ok(Obstacles {
             items,
             scene_indices,
+            robots: Vec::new(),
             cache: RefCell::new(None),
         })
+    }
+
+    /// Adds the links of the scene's robots (their collision models
+    /// `robots`, by scene index) as obstacles, each robot standing at its
+    /// initial configuration until [`Obstacles::set_robot_path`] moves it.
+    /// Each `RobotCollision` then skips its own links.
+    pub fn with_robots(mut self, scene: &Scene, robots: &mut [RobotCollision]) -> Self {
+        for (r, (spec, collision)) in scene.robots.iter().zip(robots.iter_mut()).enumerate() {
+            collision.owner = Some(r);
+            for (body, link, placed) in &collision.links {
+                self.items.push(Obstacle {
+                    name: format!("{}/{link}", spec.name),
+                    placed: placed.clone(),
+                    motion: Motion::Link { robot: r, body: *body },
+                    owner: Some(r),
+                });
+            }
+            self.robots.push(MovingRobot {
+                model: spec.model.clone(),
+                base: spec.base,
+                path: JointPath::still(&spec.initial),
+                workspace: RefCell::new((Workspace::new(&spec.model), spec.initial.clone())),
+            });
+        }
+        self
+    }
+
+    /// Makes robot `r` (scene index) stand at `q` (reusing its path's
+    /// buffers); no effect without [`Obstacles::with_robots`].
+    pub fn hold_robot(&mut self, r: usize, base: Isometry3<f64>, q: &[f64]) {
+        if let Some(robot) = self.robots.get_mut(r) {
+            robot.base = base;
+            robot.path.hold(q);
+            *self.cache.get_mut() = None;
+        }
+    }
+
+    /// Moves robot `r` (scene index) along `path` (with base pose `base`)
+    /// as other robots see it; no effect without [`Obstacles::with_robots`].
+    pub fn set_robot_path(&mut self, r: usize, base: Isometry3<f64>, path: JointPath) {
+        if let Some(robot) = self.robots.get_mut(r) {
+            robot.base = base;
+            robot.path = path;
+            *self.cache.get_mut() = None;
+        }
     }
 
     /// Puts scene obstacle `k` at `pose` for every time from now on (a free
@@ -479,7 +568,12 @@ impl Obstacles {
     /// these obstacles.
     pub fn place(&mut self, k: usize, pose: Isometry3<f64>) {
         if let Some(i) = self.scene_indices.iter().position(|&s| s == k) {
-            self.items[i].2 = Keyframes::new(vec![0.0], vec![pose], Interpolation::Linear, false);
+            self.items[i].motion = Motion::Keyframes(Keyframes::new(
+                vec![0.0],
+                vec![pose],
+                Interpolation::Linear,
+                false,
+            ));
             *self.cache.get_mut() = None;
         }
     }
@@ -494,6 +588,7 @@ impl Obstacles {
         Obstacles {
             items: Vec::new(),
             scene_indices: Vec::new(),
+            robots: Vec::new(),
             cache: RefCell::new(None),
         }
     }
@@ -503,21 +598,40 @@ impl Obstacles {
         let fresh =
             matches!(&*self.cache.borrow(), Some((time, _)) if time.to_bits() == t.to_bits());
         if !fresh {
-            let snapshot = self
-                .items
-                .iter()
-                .map(|(_, placed, motion)| {
-                    let world = motion.sample(t) * placed.local;
-                    let frame =
-                        Frame::from_parts(world.translation, world.rotation.to_rotation_matrix());
-                    Posed::new(frame, &placed.shape)
-                })
-                .collect();
-            *self.cache.borrow_mut() = Some((t, snapshot));
+            for robot in &self.robots {
+                let (workspace, q) = &mut *robot.workspace.borrow_mut();
+                robot.path.sample_into(t, q);
+                workspace
+                    .forward(&robot.model, &robot.base, q)
+                    .expect("a path as long as the robot's joints");
+            }
+            let mut cache = self.cache.borrow_mut();
+            let mut snapshot = cache.take().map(|(_, s)| s).unwrap_or_default();
+            snapshot.clear();
+            snapshot.extend(self.items.iter().map(|item| {
+                let frame = match &item.motion {
+                    Motion::Keyframes(motion) => {
+                        let world = motion.sample(t) * item.placed.local;
+                        Frame::from_parts(world.translation, world.rotation.to_rotation_matrix())
+                    }
+                    Motion::Link { robot, body } => {
+                        let (workspace, _) = &*self.robots[*robot].workspace.borrow();
+                        workspace.frames[*body] * item.placed.local_frame
+                    }
+                };
+                Posed::new(frame, &item.placed.shape)
+            }));
+            *cache = Some((t, snapshot));
         }
         std::cell::Ref::map(self.cache.borrow(), |c| {
             &c.as_ref().expect("filled above").1
         })
+    }
+
+    /// Whether item `k` is a link of the robot `owner` (which then does
+    /// not collide with it).
+    fn owned_by(&self, k: usize, owner: Option<usize>) -> bool {
+        owner.is_some() && self.items[k].owner == owner
     }
 }
 
@@ -569,6 +683,7 @@ impl RobotCollision {
         }
         let placed = RefCell::new(Vec::with_capacity(links.len()));
         Ok(RobotCollision {
+            owner: None,
             links,
             self_pairs,
             placed,
@@ -622,8 +737,9 @@ impl RobotCollision {
         let links = self.place(ws);
         let others = obstacles.at(t);
         for (i, (body, _, placed)) in self.links.iter().enumerate() {
-            for (k, (_, o_placed, _)) in obstacles.items.iter().enumerate() {
-                if !links[i].aabb.intersects(&others[k].aabb) {
+            for (k, item) in obstacles.items.iter().enumerate() {
+                let o_placed = &item.placed;
+                if obstacles.owned_by(k, self.owner) || !links[i].aabb.intersects(&others[k].aabb) {
                     continue;
                 }
                 let (pa, pb) = (links[i].pose(), others[k].pose());
@@ -672,8 +788,9 @@ impl RobotCollision {
         let links = self.place(ws);
         let others = obstacles.at(t);
         for (i, (_, _, placed)) in self.links.iter().enumerate() {
-            for (k, (_, o_placed, _)) in obstacles.items.iter().enumerate() {
-                if touching(&links[i], placed, &others[k], o_placed)
+            for (k, item) in obstacles.items.iter().enumerate() {
+                if !obstacles.owned_by(k, self.owner)
+                    && touching(&links[i], placed, &others[k], &item.placed)
                     && !visit(Contact::Obstacle(i, k))
                 {
                     return;
@@ -722,7 +839,7 @@ impl RobotCollision {
         let mut pairs = Vec::new();
         self.contacts(ws, obstacles, t, true, |contact| {
             pairs.push(match contact {
-                Contact::Obstacle(i, k) => (self.links[i].1.clone(), obstacles.items[k].0.clone()),
+                Contact::Obstacle(i, k) => (self.links[i].1.clone(), obstacles.items[k].name.clone()),
                 Contact::SelfPair(i, j) => (self.links[i].1.clone(), self.links[j].1.clone()),
             });
             !first_only
@@ -746,6 +863,9 @@ impl RobotCollision {
         candidates.clear();
         for (i, a) in links.iter().enumerate() {
             for (k, b) in others.iter().enumerate() {
+                if obstacles.owned_by(k, self.owner) {
+                    continue;
+                }
                 candidates.push((f64::from(aabb_gap(&a.aabb, &b.aabb)), i, k));
             }
         }
@@ -761,7 +881,7 @@ impl RobotCollision {
             }
             let (gap, i, k) = *candidate;
             let (pa, pb) = (&links[i].pose(), &others[k].pose());
-            let (placed, o_placed) = (&self.links[i].2, &obstacles.items[k].1);
+            let (placed, o_placed) = (&self.links[i].2, &obstacles.items[k].placed);
             let capsule_gap = swept_gap(pa, placed, pb, o_placed, f64::INFINITY).unwrap_or(gap);
             candidate.0 = capsule_gap.max(gap);
             promising = promising.min(candidate.0);
@@ -780,7 +900,7 @@ impl RobotCollision {
                 break;
             }
             let placed = &self.links[i].2;
-            let o_placed = &obstacles.items[k].1;
+            let o_placed = &obstacles.items[k].placed;
             let (pa, pb) = (&links[i].pose(), &others[k].pose());
             // Unranked pairs: the capsule bound now, against the best.
             if n >= ranked
@@ -798,7 +918,7 @@ impl RobotCollision {
         }
         best.map(|(distance, i, k, points)| Proximity {
             distance,
-            pair: (self.links[i].1.clone(), obstacles.items[k].0.clone()),
+            pair: (self.links[i].1.clone(), obstacles.items[k].name.clone()),
             points,
         })
     }

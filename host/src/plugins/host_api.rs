@@ -12,6 +12,7 @@ use gantry_plugin_api::sdk::{HostError, isometry_to_pose};
 
 use crate::kinematics::ik::{IkGoal, IkOptions, IkStatus, IkTask};
 use crate::planning::{Checker, Planner, PlannerSettings};
+use crate::world::keyframes::JointPath;
 use crate::world::{RobotState, World, size_error};
 
 /// Targets a plugin tried to set and the host refused.
@@ -361,6 +362,24 @@ impl HostApi for HostContext<'_> {
     fn set_base_pose(&mut self, robot: RobotId, pose: Pose) -> RResult<(), abi::HostError> {
         let pose = gantry_plugin_api::sdk::pose_to_isometry(pose);
         self.drive(robot, "base pose", |world| world.set_base_pose(robot, pose))
+    }
+
+    fn share_plan(
+        &mut self,
+        robot: RobotId,
+        times: RSlice<'_, f64>,
+        positions: RSlice<'_, f64>,
+    ) -> RResult<(), abi::HostError> {
+        let joints = match self.model(robot) {
+            Ok(model) => model.joints.len(),
+            Err(error) => return RErr(error.into()),
+        };
+        let name = self.robot_name(robot);
+        self.drive(robot, "plan", |world| {
+            let path = JointPath::new(times.to_vec(), positions.to_vec(), joints)
+                .map_err(|e| invalid(format!("share_plan for robot `{name}`: {e}")))?;
+            world.share_plan(robot, path)
+        })
     }
 
     fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, abi::HostError> {

@@ -107,6 +107,9 @@ pub struct RobotSpec {
     /// Initial joint positions by joint name; unnamed joints start at 0
     /// (clamped into their limits).
     pub initial: Option<Spanned<toml::Table>>,
+    /// A known joint trajectory the host drives the robot along (no
+    /// controller may drive it); other robots' checks see it on it.
+    pub trajectory: Option<Spanned<RobotTrajectorySpec>>,
     /// Give the robot a free 6-DOF base (humanoids). Without it a base is
     /// floating only when the URDF joins its root to an empty link by a
     /// floating joint.
@@ -318,6 +321,27 @@ pub struct WaypointSpec {
     pub rpy: Option<[f64; 3]>,
     /// Orientation as a quaternion `[x, y, z, w]`.
     pub quaternion: Option<[f64; 4]>,
+}
+
+/// `[robot.trajectory]`: joint positions at strictly increasing times,
+/// linear in between.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct RobotTrajectorySpec {
+    /// `{ t = 2.0, q = { a1 = 0.5 } }`: joints a waypoint does not name
+    /// keep the robot's initial value.
+    pub waypoints: Vec<RobotWaypointSpec>,
+}
+
+/// One waypoint of a robot's trajectory.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct RobotWaypointSpec {
+    /// Time, s.
+    pub t: f64,
+    /// Joint positions by joint name.
+    #[serde(default)]
+    pub q: toml::Table,
 }
 
 /// `[obstacle.trajectory]`: a time-parameterised motion.

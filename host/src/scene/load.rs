@@ -14,7 +14,7 @@ use super::format::{
 };
 use super::geometry::PackagePath;
 use super::urdf::{ModelOptions, RobotModel};
-use crate::world::keyframes::{Interpolation, Keyframes, rpy_to_rotation};
+use crate::world::keyframes::{Interpolation, JointPath, Keyframes, rpy_to_rotation};
 
 /// A place in a scene file, printed as `file:line:column`.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -108,6 +108,9 @@ pub struct SceneRobot {
     pub collision: CollisionOptions,
     /// How its joints are driven.
     pub drive: Drive,
+    /// The joint trajectory the host drives it along, if the scene gives
+    /// one.
+    pub trajectory: Option<JointPath>,
 }
 
 /// How a robot's joints are driven.
@@ -417,6 +420,72 @@ impl Ctx<'_> {
         ))
     }
 
+    /// Joint values by joint name from `table` (at `at`), over `values`
+    /// for the joints it does not name; each must be inside its limits.
+    fn joint_values(
+        &self,
+        model: &RobotModel,
+        robot: &str,
+        table: &toml::Table,
+        at: std::ops::Range<usize>,
+        mut values: Vec<f64>,
+        what: &str,
+    ) -> Result<Vec<f64>, SceneError> {
+        for (joint, value) in table {
+            let Some(index) = model.joints.iter().position(|j| &j.name == joint) else {
+                let known: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
+                return Err(self.error(
+                    at,
+                    format!(
+                        "robot `{robot}` has no actuated joint `{joint}`; its joints are: {}",
+                        known.join(", ")
+                    ),
+                ));
+            };
+            let q = match value {
+                toml::Value::Float(x) => *x,
+                toml::Value::Integer(i) => *i as f64,
+                other => {
+                    return Err(self.error(
+                        at,
+                        format!("{what} of `{joint}` must be a number, not {other}"),
+                    ));
+                }
+            };
+            let l = &model.joints[index].limits;
+            if !(q.is_finite() && l.lower <= q && q <= l.upper) {
+                return Err(self.error(
+                    at,
+                    format!(
+                        "{what} {q} of joint `{joint}` is outside its limits [{}, {}]",
+                        l.lower, l.upper
+                    ),
+                ));
+            }
+            values[index] = q;
+        }
+        Ok(values)
+    }
+
+    /// A robot's `[robot.trajectory]`, waypoints over its initial values.
+    fn robot_trajectory(
+        &self,
+        model: &RobotModel,
+        robot: &str,
+        spec: &Spanned<crate::scene::format::RobotTrajectorySpec>,
+        initial: &[f64],
+    ) -> Result<JointPath, SceneError> {
+        let mut times = Vec::new();
+        let mut positions = Vec::new();
+        for w in &spec.get_ref().waypoints {
+            let q = self.joint_values(model, robot, &w.q, spec.span(), initial.to_vec(), "trajectory value")?;
+            times.push(w.t);
+            positions.extend(q);
+        }
+        JointPath::new(times, positions, model.joints.len())
+            .map_err(|e| self.error(spec.span(), format!("robot `{robot}` trajectory: {e}")))
+    }
+
     fn robot(
         &self,
         spec: &Spanned<RobotSpec>,
@@ -431,50 +500,20 @@ impl Ctx<'_> {
         };
         let model = RobotModel::load(&urdf_path, self.packages, &options)
             .map_err(|e| self.error(r.urdf.span(), format!("robot `{}`: {e}", r.name.get_ref())))?;
-        let mut initial: Vec<f64> = model
+        let zero: Vec<f64> = model
             .joints
             .iter()
             .map(|j| 0.0_f64.clamp(j.limits.lower, j.limits.upper))
             .collect();
-        let (given, at) = match &r.initial {
-            Some(table) => (table.get_ref().clone(), table.span()),
-            None => (toml::Table::new(), spec.span()),
+        let name = r.name.get_ref();
+        let initial = match &r.initial {
+            Some(table) => self.joint_values(&model, name, table.get_ref(), table.span(), zero, "initial value")?,
+            None => zero,
         };
-        for (joint, value) in &given {
-            let at = at.clone();
-            let Some(index) = model.joints.iter().position(|j| &j.name == joint) else {
-                let known: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
-                return Err(self.error(
-                    at,
-                    format!(
-                        "robot `{}` has no actuated joint `{joint}`; its joints are: {}",
-                        r.name.get_ref(),
-                        known.join(", ")
-                    ),
-                ));
-            };
-            let q = match value {
-                toml::Value::Float(x) => *x,
-                toml::Value::Integer(i) => *i as f64,
-                other => {
-                    return Err(self.error(
-                        at,
-                        format!("initial value of `{joint}` must be a number, not {other}"),
-                    ));
-                }
-            };
-            let l = &model.joints[index].limits;
-            if !(q.is_finite() && l.lower <= q && q <= l.upper) {
-                return Err(self.error(
-                    at,
-                    format!(
-                        "initial value {q} of joint `{joint}` is outside its limits [{}, {}]",
-                        l.lower, l.upper
-                    ),
-                ));
-            }
-            initial[index] = q;
-        }
+        let trajectory = match &r.trajectory {
+            Some(spec) => Some(self.robot_trajectory(&model, name, spec, &initial)?),
+            None => None,
+        };
         let links = r.ignore_links.iter().chain(r.ignore_pairs.iter().flatten());
         if let Some(unknown) = links.clone().find(|l| model.body_index(l).is_none()) {
             return Err(self.error(
@@ -492,6 +531,7 @@ impl Ctx<'_> {
             model,
             base,
             initial,
+            trajectory,
             collision: CollisionOptions {
                 disabled: !r.collidable,
                 convex_hulls: r.mesh_collision == MeshCollision::ConvexHull,
@@ -914,6 +954,12 @@ impl Ctx<'_> {
                         ),
                     ));
                 };
+                if robots[index].trajectory.is_some() {
+                    return Err(self.error(
+                        robot.span(),
+                        format!("robot `{}` follows its scene `trajectory`; a controller cannot drive it too", robot.get_ref()),
+                    ));
+                }
                 if let Some(other) = owner.insert(index, name) {
                     return Err(self.error(
                         robot.span(),

@@ -131,6 +131,101 @@ impl Keyframes {
     }
 }
 
+/// A robot's joint positions at strictly increasing times, linear in
+/// between and held before the first and after the last: a scene
+/// robot's `trajectory`, or a plan a plugin published.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointPath {
+    times: Vec<f64>,
+    /// One row of joint positions per time, flattened.
+    positions: Vec<f64>,
+    joints: usize,
+}
+
+impl JointPath {
+    /// Builds the path; the times must be finite and strictly increasing
+    /// (at least one) and `positions` hold `times.len()` rows of `joints`
+    /// values, or the error says what is wrong.
+    pub fn new(times: Vec<f64>, positions: Vec<f64>, joints: usize) -> Result<Self, String> {
+        if times.is_empty() {
+            return Err("a joint path needs at least one time".into());
+        }
+        if positions.len() != times.len() * joints {
+            return Err(format!(
+                "{} times need {} joint values ({joints} per time), not {}",
+                times.len(),
+                times.len() * joints,
+                positions.len()
+            ));
+        }
+        if let Some(bad) = times.iter().chain(&positions).find(|x| !x.is_finite()) {
+            return Err(format!("a joint path holds {bad}"));
+        }
+        if let Some(w) = times.windows(2).find(|w| w[0] >= w[1]) {
+            return Err(format!(
+                "times must increase: {} is followed by {}",
+                w[0], w[1]
+            ));
+        }
+        Ok(JointPath {
+            times,
+            positions,
+            joints,
+        })
+    }
+
+    /// A path that stays at `q`.
+    pub fn still(q: &[f64]) -> Self {
+        JointPath {
+            times: vec![0.0],
+            positions: q.to_vec(),
+            joints: q.len(),
+        }
+    }
+
+    /// The joint positions at time `t`, written into `q`.
+    pub fn sample_into(&self, t: f64, q: &mut [f64]) {
+        let n = self.joints;
+        let row = |i: usize| &self.positions[i * n..(i + 1) * n];
+        let i = self.times.partition_point(|&ti| ti <= t);
+        if i == 0 {
+            q.copy_from_slice(row(0));
+        } else if i == self.times.len() {
+            q.copy_from_slice(row(i - 1));
+        } else {
+            let (t0, t1) = (self.times[i - 1], self.times[i]);
+            let u = (t - t0) / (t1 - t0);
+            for ((x, a), b) in q.iter_mut().zip(row(i - 1)).zip(row(i)) {
+                *x = a + (b - a) * u;
+            }
+        }
+    }
+
+    /// Makes this a path that stays at `q` (reusing its buffers).
+    pub fn hold(&mut self, q: &[f64]) {
+        self.times.clear();
+        self.times.push(0.0);
+        self.positions.clear();
+        self.positions.extend_from_slice(q);
+        self.joints = q.len();
+    }
+
+    /// Joint values per time.
+    pub fn joints(&self) -> usize {
+        self.joints
+    }
+
+    /// The rows of joint positions, in time order.
+    pub fn rows(&self) -> impl Iterator<Item = &[f64]> {
+        self.positions.chunks(self.joints.max(1))
+    }
+
+    /// The time of the last row, s.
+    pub fn end_time(&self) -> f64 {
+        self.times[self.times.len() - 1]
+    }
+}
+
 /// Roll-pitch-yaw (URDF convention) to a unit quaternion.
 pub fn rpy_to_rotation(rpy: [f64; 3]) -> UnitQuaternion<f64> {
     UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2])
@@ -142,6 +237,21 @@ mod tests {
 
     fn at(x: f64) -> Isometry3<f64> {
         Isometry3::translation(x, 0.0, 0.0)
+    }
+
+    #[test]
+    fn a_joint_path_interpolates_linearly_holds_its_ends_and_refuses_bad_input() {
+        let path = JointPath::new(vec![1.0, 3.0], vec![0.0, 10.0, 2.0, -10.0], 2).unwrap();
+        let mut q = [0.0; 2];
+        path.sample_into(2.5, &mut q);
+        assert_eq!(q, [1.5, -5.0]);
+        path.sample_into(0.0, &mut q);
+        assert_eq!(q, [0.0, 10.0]);
+        path.sample_into(7.0, &mut q);
+        assert_eq!(q, [2.0, -10.0]);
+        assert!(JointPath::new(vec![1.0, 1.0], vec![0.0; 4], 2).is_err());
+        assert!(JointPath::new(vec![1.0], vec![0.0; 3], 2).is_err());
+        assert!(JointPath::new(vec![0.0], vec![f64::NAN], 1).is_err());
     }
 
     #[test]

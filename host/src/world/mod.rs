@@ -15,6 +15,7 @@ use crate::physics::Physics;
 use crate::scene::{RobotModel, Scene};
 use crate::sensors::raycast::RayScene;
 use crate::sensors::{DepthCamera, DepthImage, Detection, SensorKind};
+use keyframes::JointPath;
 
 /// The joint state of one robot.
 #[derive(Debug, Clone, PartialEq)]
@@ -94,6 +95,11 @@ pub struct World {
     /// Viewer overlays drawn during the current step, by name: colour and
     /// segment end points (x, y, z, x, y, z per segment).
     pub overlays: std::collections::BTreeMap<String, Overlay>,
+    /// Each robot's known joint path, by robot index: its scene
+    /// `trajectory`, or the plan its controller shared. Other robots'
+    /// collision checks see it there at any time; a robot without one is
+    /// seen where it is.
+    paths: Vec<Option<JointPath>>,
     /// The shapes sensors see, built once per step (at that step's index).
     ray_scene: Option<(u64, RayScene)>,
     /// Meshes read for the sensors.
@@ -192,6 +198,7 @@ impl World {
             }
         }
         World {
+            paths: scene.robots.iter().map(|r| r.trajectory.clone()).collect(),
             kinematics: scene
                 .robots
                 .iter()
@@ -228,6 +235,13 @@ impl World {
         for state in &mut self.robots {
             state.accelerations.clone_from(&state.velocities);
         }
+        // Robots on a scene trajectory are driven along it.
+        let t_next = (self.step + 1) as f64 * dt;
+        for (state, robot) in self.robots.iter_mut().zip(&self.scene.robots) {
+            if let Some(path) = &robot.trajectory {
+                path.sample_into(t_next, &mut state.targets);
+            }
+        }
         for (r, (state, robot)) in self.robots.iter_mut().zip(&self.scene.robots).enumerate() {
             if self.physics.as_ref().is_some_and(|p| p.is_dynamic(r)) {
                 continue;
@@ -247,7 +261,6 @@ impl World {
             }
         }
         if let Some(physics) = &mut self.physics {
-            let t_next = (self.step + 1) as f64 * dt;
             if let Err(error) = physics.step(&self.scene, t_next, &mut self.robots) {
                 log::error!("dynamics: {error}");
             }
@@ -263,6 +276,14 @@ impl World {
         for state in &mut self.robots {
             for (a, v) in state.accelerations.iter_mut().zip(&state.velocities) {
                 *a = (v - *a) / dt;
+            }
+        }
+        // Robots without a known path are seen by the others where they are.
+        if let Some(collision) = &mut self.collision {
+            for (r, state) in self.robots.iter().enumerate() {
+                if self.paths[r].is_none() {
+                    collision.obstacles.hold_robot(r, state.base, &state.positions);
+                }
             }
         }
         self.step += 1;
@@ -544,7 +565,17 @@ impl World {
                 .map(|r| RobotCollision::new(&r.model, &r.collision, &mut meshes))
                 .collect::<Result<_, _>>()
                 .map_err(failed)?;
+            let mut robots: Vec<RobotCollision> = robots;
             let mut obstacles = Obstacles::from_scene(&self.scene, &mut meshes).map_err(failed)?;
+            if robots.len() > 1 {
+                obstacles = obstacles.with_robots(&self.scene, &mut robots);
+                for (r, state) in self.robots.iter().enumerate() {
+                    match &self.paths[r] {
+                        Some(path) => obstacles.set_robot_path(r, state.base, path.clone()),
+                        None => obstacles.hold_robot(r, state.base, &state.positions),
+                    }
+                }
+            }
             for k in 0..self.scene.obstacles.len() {
                 if let Some(pose) = self.physics.as_ref().and_then(|p| p.free_pose(k)) {
                     obstacles.place(k, pose);
@@ -562,6 +593,52 @@ impl World {
             robot: &collision.robots[index],
             obstacles: &collision.obstacles,
         })
+    }
+
+    /// Shares a plan of `robot`: from now on the other robots' collision
+    /// checks see it on `path` (checked: as long as its joints, inside
+    /// its joint limits).
+    pub fn share_plan(&mut self, robot: RobotId, path: JointPath) -> Result<(), HostError> {
+        let index = robot.0 as usize;
+        let spec = self
+            .scene
+            .robots
+            .get(index)
+            .ok_or_else(|| unknown_robot(robot))?;
+        let invalid = |message: String| HostError {
+            kind: HostErrorKind::InvalidValue,
+            message,
+        };
+        let n = spec.model.joints.len();
+        if path.joints() != n {
+            return Err(HostError {
+                kind: HostErrorKind::SizeMismatch,
+                message: format!(
+                    "robot `{}` has {n} joints but the plan has {} per time",
+                    spec.name,
+                    path.joints()
+                ),
+            });
+        }
+        if let Some((joint, q)) = path.rows().find_map(|row| {
+            spec.model
+                .joints
+                .iter()
+                .zip(row)
+                .find(|(j, q)| **q < j.limits.lower || **q > j.limits.upper)
+        }) {
+            return Err(invalid(format!(
+                "the plan puts joint `{}` of robot `{}` at {q}, outside its limits [{}, {}]",
+                joint.name, spec.name, joint.limits.lower, joint.limits.upper
+            )));
+        }
+        if let Some(collision) = &mut self.collision {
+            collision
+                .obstacles
+                .set_robot_path(index, self.robots[index].base, path.clone());
+        }
+        self.paths[index] = Some(path);
+        Ok(())
     }
 
     /// Makes a robot hold its current configuration (targets := positions),
@@ -743,6 +820,65 @@ mod tests {
         assert!((s.velocities[0] - 2.0).abs() < 1e-12);
         assert!((s.velocities[1] + 1.0).abs() < 1e-12);
         assert!((w.time() - 0.1).abs() < 1e-15);
+    }
+
+    /// Robot `a` at the origin, and `b` facing it from x = 1.2 on a
+    /// trajectory that swings its shoulder from 1.5 rad (clear) at t = 0
+    /// to 0 (its links over a's at q = 0) at t = 2.
+    fn facing_arms() -> World {
+        let arm = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/robots/planar3.urdf");
+        let text = format!(
+            "[simulation]\ndt = 0.1\n\
+             [[robot]]\nname = \"a\"\nurdf = \"{arm}\"\n\
+             [[robot]]\nname = \"b\"\nurdf = \"{arm}\"\nposition = [1.2, 0, 0]\nrpy = [0, 0, 3.141592653589793]\n\
+             initial = {{ shoulder = 1.5 }}\n\
+             [robot.trajectory]\nwaypoints = [{{ t = 0.0, q = {{ shoulder = 1.5 }} }}, {{ t = 2.0, q = {{ shoulder = 0.0 }} }}]\n"
+        );
+        World::new(parse_scene(std::path::Path::new("test.toml"), &text).unwrap())
+    }
+
+    fn collides(w: &mut World, robot: u32, q: &[f64], t: f64) -> bool {
+        let view = w.collision_at(RobotId(robot), q).unwrap();
+        view.robot
+            .in_collision(&view.buffers.workspace, view.obstacles, t)
+    }
+
+    #[test]
+    fn other_robots_are_obstacles_where_their_paths_put_them() {
+        let mut w = facing_arms();
+        let straight = [0.0; 3];
+        // b follows its scene trajectory: clear of a at first, over it at 2 s.
+        assert!(!collides(&mut w, 0, &straight, 0.0));
+        assert!(collides(&mut w, 0, &straight, 2.0));
+        let view = w.collision_at(RobotId(0), &straight).unwrap();
+        let pairs = view
+            .robot
+            .collisions(&view.buffers.workspace, view.obstacles, 2.0, false);
+        assert!(pairs.iter().all(|(_, other)| other.starts_with("b/")), "{pairs:?}");
+        // Halfway (shoulder 0.75 rad) b's arm points from (1.2, 0) toward
+        // (0.54, −0.61): 0.2 m from the tip of a's links, which end at
+        // (0.9, 0).
+        assert!(!collides(&mut w, 0, &straight, 1.0));
+        // The host drives b along its trajectory.
+        for _ in 0..10 {
+            w.advance();
+        }
+        assert!((w.robots[1].positions[0] - 0.75).abs() < 1e-9);
+        // A shared plan replaces what the others see: b held at 1.5 rad.
+        let held = JointPath::new(vec![0.0], vec![1.5, 0.0, 0.0], 3).unwrap();
+        w.share_plan(RobotId(1), held).unwrap();
+        assert!(!collides(&mut w, 0, &straight, 2.0));
+        // a has no path: b's checks see it where it is, at every time.
+        assert!(collides(&mut w, 1, &straight, 5.0));
+        w.set_targets(RobotId(0), &[-1.5, 0.0, 0.0]).unwrap();
+        for _ in 0..10 {
+            w.advance();
+        }
+        assert!(!collides(&mut w, 1, &straight, 5.0));
+        // A plan outside the joint limits is refused.
+        let wild = JointPath::new(vec![0.0], vec![9.0, 0.0, 0.0], 3).unwrap();
+        let error = w.share_plan(RobotId(1), wild).unwrap_err();
+        assert!(error.message.contains("outside its limits"), "{}", error.message);
     }
 
     #[test]
