@@ -9,7 +9,10 @@
 //! * with `--planners SCENE`, instead: the scene's offline planning over
 //!   `--seeds` seeds, per controller the success rate, the median and 90th
 //!   percentile planning time and the median tree size (a planner's
-//!   `tree_size` report entry), OMPL-benchmark style.
+//!   `tree_size` report entry), OMPL-benchmark style; every plan is then
+//!   executed and checked by the host apart from the planner (a plan that
+//!   fails the checks is not counted as verified). `--variant` adds the
+//!   same figures for changed parameters, side by side (ablations).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -21,8 +24,8 @@ use clap::Args;
 use super::PluginDirs;
 use crate::plugins::instance::CallContext;
 use crate::plugins::{PluginRegistry, plugin_dirs};
-use crate::scene::load_scene;
-use crate::sim::{Session, SessionOptions};
+use crate::scene::{Scene, load_scene};
+use crate::sim::{Session, SessionOptions, Verifier};
 
 /// Arguments of `gantry bench`.
 #[derive(Debug, Args)]
@@ -50,6 +53,11 @@ pub struct BenchArgs {
     /// repeatable. For ablations.
     #[arg(long = "set", value_name = "CONTROLLER.KEY=VALUE")]
     overrides: Vec<String>,
+    /// With `--planners`: also benchmark the scene with these overrides
+    /// (`;`-separated `CONTROLLER.KEY=VALUE`s), printed side by side with
+    /// the scene as it is; repeatable. For ablations.
+    #[arg(long = "variant", value_name = "CONTROLLER.KEY=VALUE[;…]")]
+    variants: Vec<String>,
 }
 
 /// Runs both benchmarks and prints their figures.
@@ -165,51 +173,42 @@ fn percentile(values: &mut [f64], p: f64) -> f64 {
     values[rank - 1]
 }
 
+/// Parses `CONTROLLER.KEY=VALUE` (VALUE in TOML) and sets it in `scene`.
+fn apply_override(scene: &mut Scene, set: &str) -> anyhow::Result<()> {
+    let parsed = set.split_once('=').and_then(|(path, value)| {
+        let (controller, key) = path.trim().split_once('.')?;
+        let value: toml::Table = toml::from_str(&format!("v = {value}")).ok()?;
+        Some((controller, key, value.get("v")?.clone()))
+    });
+    let Some((controller, key, value)) = parsed else {
+        bail!("`{set}`: expected CONTROLLER.KEY=VALUE with a TOML value");
+    };
+    let Some(c) = scene.controllers.iter_mut().find(|c| c.name == controller) else {
+        bail!("`{set}`: the scene has no controller `{controller}`");
+    };
+    c.parameters.insert(key.to_owned(), value);
+    Ok(())
+}
+
+/// Instants the host checks between two steps of an executed plan.
+const CHECKS_BETWEEN_STEPS: usize = 3;
+
 /// `gantry bench --planners SCENE`: each controller's offline planning
-/// over seeds 1..=N.
+/// over seeds 1..=N, each plan then executed and checked by the host, for
+/// the scene as it is and for every `--variant`, side by side.
 fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
     let registry = PluginRegistry::scan(&plugin_dirs(&args.dirs.dirs));
     let mut scene = load_scene(scene_path)?;
     for set in &args.overrides {
-        let parsed = set.split_once('=').and_then(|(path, value)| {
-            let (controller, key) = path.split_once('.')?;
-            let value: toml::Table = toml::from_str(&format!("v = {value}")).ok()?;
-            Some((controller, key, value.get("v")?.clone()))
-        });
-        let Some((controller, key, value)) = parsed else {
-            bail!("--set {set}: expected CONTROLLER.KEY=VALUE with a TOML value");
-        };
-        let Some(c) = scene.controllers.iter_mut().find(|c| c.name == controller) else {
-            bail!("--set {set}: the scene has no controller `{controller}`");
-        };
-        c.parameters.insert(key.to_owned(), value);
+        apply_override(&mut scene, set).with_context(|| format!("--set {set}"))?;
     }
-    let mut figures: Vec<PlannerFigures> = scene
-        .controllers
-        .iter()
-        .map(|c| PlannerFigures {
-            name: c.name.clone(),
-            ..PlannerFigures::default()
-        })
-        .collect();
-    for seed in 1..=args.seeds {
-        let options = SessionOptions {
-            seed: Some(seed),
-            duration: None,
-        };
-        let mut session = Session::new(scene.clone(), &registry, &options)?;
-        session.prepare();
-        let (report, timing) = session.finish(false);
-        for (figure, (c, t)) in figures
-            .iter_mut()
-            .zip(report.controllers.iter().zip(&timing.controllers))
-        {
-            let entry = |key: &str| c.report.get(key).and_then(serde_json::Value::as_f64);
-            figure.solved += u64::from(matches!(c.status, Some("exact_solution") | Some("ready")));
-            figure.times.push(t.start_s);
-            figure.sizes.extend(entry("tree_size"));
-            figure.colliding += u64::from(entry("collisions").is_some_and(|n| n > 0.0));
+    let mut variants = vec![("as in the scene".to_owned(), scene.clone())];
+    for variant in &args.variants {
+        let mut changed = scene.clone();
+        for set in variant.split(';').filter(|s| !s.trim().is_empty()) {
+            apply_override(&mut changed, set).with_context(|| format!("--variant {variant}"))?;
         }
+        variants.push((variant.clone(), changed));
     }
     let with = if args.overrides.is_empty() {
         String::new()
@@ -217,43 +216,129 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
         format!(" with {}", args.overrides.join(", "))
     };
     println!(
-        "{}{with}: offline planning over seeds 1-{}",
+        "{}{with}: offline planning over seeds 1-{}; every plan is then executed, and the host checks each robot at every step and {CHECKS_BETWEEN_STEPS} instants between (collision with obstacles, other robots and itself; joint limits)",
         scene_path.display(),
         args.seeds
     );
-    for mut f in figures {
-        let tree = if f.sizes.is_empty() {
-            "-".to_owned()
-        } else {
-            format!("{:.0}", percentile(&mut f.sizes, 0.5))
-        };
-        let colliding = if f.colliding > 0 {
-            format!("   {} plans collide (as the planner reports)", f.colliding)
-        } else {
-            String::new()
-        };
-        println!(
-            "  {:<16} solved {:>3}/{}   planning median {:.3} s, 90th percentile {:.3} s   median tree size {tree}{colliding}",
-            f.name,
-            f.solved,
-            args.seeds,
-            percentile(&mut f.times, 0.5),
-            percentile(&mut f.times, 0.9),
-        );
+    println!(
+        "  {:<30} {:<12} {:>7} {:>9} {:>9} {:>9} {:>6} {:>10}",
+        "variant", "controller", "solved", "verified", "median s", "p90 s", "tree", "clearance"
+    );
+    let progress = indicatif::ProgressBar::new(args.seeds * variants.len() as u64);
+    for (label, scene) in &variants {
+        let figures = planner_figures(scene, &registry, args.seeds, &progress)?;
+        progress.suspend(|| {
+            for mut f in figures {
+                let tree = if f.sizes.is_empty() {
+                    "-".to_owned()
+                } else {
+                    format!("{:.0}", percentile(&mut f.sizes, 0.5))
+                };
+                let clearance = if f.clearance.is_finite() {
+                    format!("{:.4} m", f.clearance)
+                } else {
+                    "-".to_owned()
+                };
+                let seeds = args.seeds;
+                println!(
+                    "  {label:<30} {:<12} {:>4}/{seeds:<2} {:>6}/{seeds:<2} {:>9.3} {:>9.3} {tree:>6} {clearance:>10}{}",
+                    f.name,
+                    f.solved,
+                    f.verified,
+                    percentile(&mut f.times, 0.5),
+                    percentile(&mut f.times, 0.9),
+                    f.failure.map(|why| format!("   first failure: {why}")).unwrap_or_default(),
+                );
+            }
+        });
     }
+    progress.finish_and_clear();
     Ok(())
+}
+
+/// Each controller's figures for `scene` over seeds 1..=`seeds`.
+fn planner_figures(
+    scene: &Scene,
+    registry: &PluginRegistry,
+    seeds: u64,
+    progress: &indicatif::ProgressBar,
+) -> anyhow::Result<Vec<PlannerFigures>> {
+    let mut figures: Vec<PlannerFigures> = scene
+        .controllers
+        .iter()
+        .map(|c| PlannerFigures {
+            name: c.name.clone(),
+            clearance: f64::INFINITY,
+            ..PlannerFigures::default()
+        })
+        .collect();
+    for seed in 1..=seeds {
+        let options = SessionOptions {
+            seed: Some(seed),
+            duration: None,
+        };
+        let mut session = Session::new(scene.clone(), registry, &options)?;
+        session.prepare();
+        let mut verifier =
+            Verifier::new(scene, CHECKS_BETWEEN_STEPS).map_err(anyhow::Error::msg)?;
+        verifier.observe(scene, session.world.time(), &session.world.robots);
+        session.run(|world| verifier.observe(scene, world.time(), &world.robots));
+        let (report, timing) = session.finish(false);
+        for ((figure, (c, t)), spec) in figures
+            .iter_mut()
+            .zip(report.controllers.iter().zip(&timing.controllers))
+            .zip(&scene.controllers)
+        {
+            let entry = |key: &str| c.report.get(key).and_then(serde_json::Value::as_f64);
+            let solved =
+                matches!(c.status, Some("exact_solution") | Some("ready")) && c.failure.is_none();
+            let verdicts: Vec<_> = spec.robots.iter().map(|&r| &verifier.verdicts[r]).collect();
+            let passed = verdicts.iter().all(|v| v.passed());
+            figure.solved += u64::from(solved);
+            figure.verified += u64::from(solved && passed);
+            figure.times.push(t.start_s);
+            figure.sizes.extend(entry("tree_size"));
+            for v in &verdicts {
+                figure.clearance = figure.clearance.min(v.min_distance);
+            }
+            if figure.failure.is_none() {
+                figure.failure = if !solved {
+                    Some(format!("seed {seed}: {}", c.message))
+                } else {
+                    verdicts
+                        .iter()
+                        .find_map(|v| match (&v.first_collision, v.limit_violations) {
+                            (Some((t, link, other)), _) => Some(format!(
+                                "seed {seed}: `{link}` touches `{other}` at t = {t:.3} s"
+                            )),
+                            (None, n) if n > 0 => {
+                                Some(format!("seed {seed}: {n} steps outside the joint limits"))
+                            }
+                            _ => None,
+                        })
+                };
+            }
+        }
+        progress.inc(1);
+    }
+    Ok(figures)
 }
 
 /// One controller's figures over the seeds of `gantry bench --planners`.
 #[derive(Debug, Default)]
 struct PlannerFigures {
     name: String,
+    /// Seeds the planner reports solved.
     solved: u64,
+    /// Seeds solved whose executed plan passed the host's checks.
+    verified: u64,
     /// Offline planning times, s.
     times: Vec<f64>,
     /// Tree sizes (from the planner's `tree_size` report entry).
     sizes: Vec<f64>,
-    /// Seeds whose plan the planner reports colliding (its `collisions`
-    /// entry; baselines that ignore obstacles).
-    colliding: u64,
+    /// The smallest distance of its robots to an obstacle or another robot
+    /// over every executed plan, m.
+    clearance: f64,
+    /// Why the first failing seed failed.
+    failure: Option<String>,
 }

@@ -9,9 +9,11 @@
 //! - `{"op":"com","robot":R,"q":{…}}` → `{"com","mass","jacobian"}`
 //! - `{"op":"rnea","robot":R,"q":{…},"v":{…},"a":{…}}` → `{"tau":{joint: value}}`
 //! - `{"op":"mass_matrix","robot":R,"q":{…}}` → `{"joints","B"}`
-//! - `{"op":"collide","robot":R,"q":{…},"t":T}` → `{"collision","pairs"}` (against
-//!   the scene's obstacles at time T, and self-collision)
-//! - `{"op":"distance","robot":R,"q":{…},"t":T}` → `{"distance","pair","points"}`
+//! - `{"op":"collide","robot":R,"q":{…},"t":T,"others":{R2:{…}}}` → `{"collision","pairs"}`
+//!   (against the scene's obstacles at time T, the other robots, and
+//!   self-collision; each other robot stands where `others` puts it, or
+//!   else on its scene trajectory at T, or else at its initial q)
+//! - `{"op":"distance","robot":R,"q":{…},"t":T,"others":{…}}` → `{"distance","pair","points"}`
 //! - `{"op":"ik","robot":R,"frame":F,"position":[…],"quaternion":[x,y,z,w],"q":{seed},
 //!   "restarts":N,"seed":S}` → `{"q","status","iterations","error"}`
 
@@ -153,14 +155,9 @@ impl Robots {
                 .ok_or("\"t\" must be a number of seconds")?,
             None => 0.0,
         };
-        if matches!(op, "collide" | "distance") && self.obstacles.is_none() {
-            let obstacles = match &self.scene {
-                Some(scene) => Obstacles::from_scene(scene, &mut self.meshes)?,
-                None => Obstacles::none(),
-            };
-            self.obstacles = Some(obstacles);
+        if matches!(op, "collide" | "distance") {
+            self.place_robots(request.get("others"))?;
         }
-        let meshes = &mut self.meshes;
         let obstacles = self.obstacles.as_ref();
         let robot = Self::robot(&mut self.robots, request)?;
         let (model, ws) = (&robot.model, &mut robot.workspace);
@@ -220,13 +217,6 @@ impl Robots {
                 Ok(json!({ "joints": names, "B": rows(n, n, |i, j| b[(i, j)]) }))
             }
             "collide" | "distance" => {
-                if robot.collision.is_none() {
-                    robot.collision = Some(RobotCollision::new(
-                        model,
-                        &robot.collision_options,
-                        meshes,
-                    )?);
-                }
                 let collision = robot.collision.as_ref().ok_or("no collision model")?;
                 let obstacles = obstacles.ok_or("no obstacles")?;
                 if op == "collide" {
@@ -310,6 +300,67 @@ impl Robots {
                 "unknown op `{other}`; known: fk, com, rnea, mass_matrix, collide, distance"
             )),
         }
+    }
+
+    /// Builds the collision models and obstacles on first use (every
+    /// robot's links are obstacles to the others), then puts each robot
+    /// where `others` says (a map robot name → joint map), or else where
+    /// the scene has it.
+    fn place_robots(&mut self, others: Option<&Value>) -> Result<(), String> {
+        if self.obstacles.is_none() {
+            let mut models = Vec::new();
+            for robot in &self.robots {
+                models.push(RobotCollision::new(
+                    &robot.model,
+                    &robot.collision_options,
+                    &mut self.meshes,
+                )?);
+            }
+            let obstacles = match &self.scene {
+                Some(scene) => {
+                    let obstacles = Obstacles::from_scene(scene, &mut self.meshes)?;
+                    if models.len() > 1 {
+                        obstacles.with_robots(scene, &mut models)
+                    } else {
+                        obstacles
+                    }
+                }
+                None => Obstacles::none(),
+            };
+            for (robot, model) in self.robots.iter_mut().zip(models) {
+                robot.collision = Some(model);
+            }
+            self.obstacles = Some(obstacles);
+        }
+        let (Some(scene), Some(obstacles)) = (&self.scene, &mut self.obstacles) else {
+            return Ok(());
+        };
+        let others = match others {
+            Some(Value::Object(map)) => map.clone(),
+            Some(_) => return Err("\"others\" must map robot names to joint maps".to_owned()),
+            None => Map::new(),
+        };
+        if let Some(unknown) = others
+            .keys()
+            .find(|k| !self.robots.iter().any(|r| &r.name == *k))
+        {
+            return Err(format!(
+                "\"others\" names no robot of the scene: `{unknown}`"
+            ));
+        }
+        for (r, (robot, spec)) in self.robots.iter().zip(&scene.robots).enumerate() {
+            match (others.get(&robot.name), &spec.trajectory) {
+                (Some(q), _) => {
+                    let names: Vec<&str> =
+                        robot.model.joints.iter().map(|j| j.name.as_str()).collect();
+                    let q = named_vector(&robot.model, &names, Some(q), &robot.name)?;
+                    obstacles.hold_robot(r, robot.base, &q);
+                }
+                (None, Some(path)) => obstacles.set_robot_path(r, robot.base, path.clone()),
+                (None, None) => obstacles.hold_robot(r, robot.base, &spec.initial),
+            }
+        }
+        Ok(())
     }
 
     /// The robot a request names (or the only one).

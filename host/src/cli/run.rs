@@ -9,6 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::{PackageDirs, PluginDirs};
 use crate::plugins::{PluginRegistry, plugin_dirs};
+use crate::record::plots::write_plots;
 use crate::record::{Record, Recorder, RunReport, TimingReport, viewer};
 use crate::scene::load_scene_with;
 use crate::sim::{Session, SessionOptions};
@@ -42,6 +43,11 @@ pub struct RunArgs {
     /// records the run, to a temporary file without `--record`).
     #[arg(long, value_name = "FILE.html")]
     html: Option<PathBuf>,
+    /// Write the run's figures (SVG, with an index.html) into this folder,
+    /// as `gantry plot` does (records the run, to a temporary file without
+    /// `--record`).
+    #[arg(long, value_name = "DIR")]
+    plots: Option<PathBuf>,
 }
 
 /// Runs the scene and returns the exit code.
@@ -67,14 +73,12 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
         }
     });
     session.prepare();
-    let record_file = match (&args.record, &args.html) {
-        (Some(file), _) => Some(file.clone()),
-        (None, Some(html)) => Some(std::env::temp_dir().join(format!(
-            "gantry-{}-{}.rec",
-            std::process::id(),
-            html.file_stem().unwrap_or_default().to_string_lossy()
-        ))),
-        (None, None) => None,
+    let record_file = match &args.record {
+        Some(file) => Some(file.clone()),
+        None if args.html.is_some() || args.plots.is_some() => {
+            Some(std::env::temp_dir().join(format!("gantry-{}-run.rec", std::process::id())))
+        }
+        None => None,
     };
     let mut recorder = match &record_file {
         Some(file) => Some(
@@ -118,13 +122,26 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
         report.timing = Some(timing);
     }
     drop(recorder);
-    if let (Some(html), Some(file)) = (&args.html, &record_file) {
+    if let Some(file) = &record_file
+        && (args.html.is_some() || args.plots.is_some())
+    {
         let record = Record::read(file)?;
-        viewer::write_html(&record, &scene, html).map_err(anyhow::Error::msg)?;
         if args.record.is_none() {
             let _ = std::fs::remove_file(file);
         }
-        println!("viewer written to {}", html.display());
+        if let Some(html) = &args.html {
+            viewer::write_html(&record, &scene, html).map_err(anyhow::Error::msg)?;
+            println!("viewer written to {}", html.display());
+        }
+        if let Some(dir) = &args.plots {
+            let files = write_plots(&record, &scene, dir).map_err(anyhow::Error::msg)?;
+            println!(
+                "{} figures written to {} (open {})",
+                files.len().saturating_sub(1),
+                dir.display(),
+                dir.join("index.html").display()
+            );
+        }
     }
     if let Some(path) = &args.report {
         let text = serde_json::to_string_pretty(&report)?;
@@ -163,6 +180,16 @@ fn print_summary(report: &RunReport, timing: &TimingReport) {
             t.step_max_us,
             result
         );
+    }
+    for c in &report.controllers {
+        let entries = c.report.as_object().filter(|r| !r.is_empty());
+        if entries.is_none() && c.message.is_empty() {
+            continue;
+        }
+        println!("{}: {}", c.name, c.message);
+        for (key, value) in entries.into_iter().flatten() {
+            println!("  {key:<24} {value}");
+        }
     }
     println!(
         "outcome: {}",

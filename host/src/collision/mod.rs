@@ -529,7 +529,10 @@ impl Obstacles {
                 self.items.push(Obstacle {
                     name: format!("{}/{link}", spec.name),
                     placed: placed.clone(),
-                    motion: Motion::Link { robot: r, body: *body },
+                    motion: Motion::Link {
+                        robot: r,
+                        body: *body,
+                    },
                     owner: Some(r),
                 });
             }
@@ -839,7 +842,9 @@ impl RobotCollision {
         let mut pairs = Vec::new();
         self.contacts(ws, obstacles, t, true, |contact| {
             pairs.push(match contact {
-                Contact::Obstacle(i, k) => (self.links[i].1.clone(), obstacles.items[k].name.clone()),
+                Contact::Obstacle(i, k) => {
+                    (self.links[i].1.clone(), obstacles.items[k].name.clone())
+                }
                 Contact::SelfPair(i, j) => (self.links[i].1.clone(), self.links[j].1.clone()),
             });
             !first_only

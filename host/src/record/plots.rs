@@ -10,9 +10,8 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 
 use super::recording::Record;
-use crate::collision::{MeshCache, Obstacles, RobotCollision};
-use crate::kinematics::Workspace;
 use crate::scene::Scene;
+use crate::sim::Verifier;
 
 /// Colours of successive series.
 const PALETTE: [RGBColor; 8] = [
@@ -133,6 +132,35 @@ fn figure(file: &Path, title: &str, y_label: &str, series: &[Series]) -> Result<
     root.present().map_err(|e| fail(e.to_string()))
 }
 
+/// Each robot's distance to the nearest obstacle or other robot at every
+/// recorded sample (the other robots where the record has them), recomputed
+/// from the scene; empty for a robot with nothing to measure to.
+fn clearances(record: &Record, scene: &Scene) -> Result<Vec<Vec<(f64, f64)>>, String> {
+    let mut verifier = Verifier::new(scene, 0)?;
+    let mut out = vec![Vec::new(); scene.robots.len()];
+    for sample in &record.samples {
+        let states: Vec<_> = sample
+            .robots
+            .iter()
+            .zip(&scene.robots)
+            .map(|(s, robot)| {
+                let base = s
+                    .base
+                    .map_or(robot.base, |b| super::recording::isometry(&b));
+                (base, s.q.clone())
+            })
+            .collect();
+        for (r, distance) in verifier
+            .check(scene, sample.t, &states)
+            .into_iter()
+            .enumerate()
+        {
+            out[r].extend(distance.map(|d| (sample.t, d)));
+        }
+    }
+    Ok(out)
+}
+
 /// Writes every figure of `record` (made from `scene`) into `dir`; returns
 /// the files written, `index.html` last.
 pub fn write_plots(record: &Record, scene: &Scene, dir: &Path) -> Result<Vec<PathBuf>, String> {
@@ -146,11 +174,8 @@ pub fn write_plots(record: &Record, scene: &Scene, dir: &Path) -> Result<Vec<Pat
             scene.robots.len()
         ));
     }
-    let times: Vec<f64> = record.samples.iter().map(|s| s.t).collect();
     let mut written = Vec::new();
-    let mut meshes = MeshCache::default();
-    let obstacles = Obstacles::from_scene(scene, &mut meshes)?;
-    let has_obstacles = scene.obstacles.iter().any(|o| o.collidable);
+    let mut clearances = clearances(record, scene)?.into_iter();
     for (r, robot) in scene.robots.iter().enumerate() {
         let model = &robot.model;
         let joint_series = |pick: fn(&super::recording::RobotSample) -> &Vec<f64>,
@@ -214,32 +239,21 @@ pub fn write_plots(record: &Record, scene: &Scene, dir: &Path) -> Result<Vec<Pat
             )?;
             written.push(file);
         }
-        if has_obstacles && !robot.collision.disabled {
-            let collision = RobotCollision::new(model, &robot.collision, &mut meshes)?;
-            let mut ws = Workspace::new(model);
-            let mut points = Vec::with_capacity(times.len());
-            for sample in &record.samples {
-                ws.forward(model, &robot.base, &sample.robots[r].q)
-                    .map_err(|e| e.to_string())?;
-                if let Some(p) = collision.min_distance(&ws, &obstacles, sample.t) {
-                    points.push((sample.t, p.distance));
-                }
-            }
-            if !points.is_empty() {
-                let file = dir.join(format!("{stem}-distance.svg"));
-                let series = [Series {
-                    name: "to the nearest obstacle".to_owned(),
-                    points,
-                    limits: None,
-                }];
-                figure(
-                    &file,
-                    &format!("{}: minimum obstacle distance", robot.name),
-                    "distance (m)",
-                    &series,
-                )?;
-                written.push(file);
-            }
+        let points = clearances.next().unwrap_or_default();
+        if !points.is_empty() {
+            let file = dir.join(format!("{stem}-distance.svg"));
+            let series = [Series {
+                name: "to the nearest obstacle or other robot".to_owned(),
+                points,
+                limits: None,
+            }];
+            figure(
+                &file,
+                &format!("{}: minimum distance", robot.name),
+                "distance (m)",
+                &series,
+            )?;
+            written.push(file);
         }
     }
     let mut streams: std::collections::BTreeMap<&str, Vec<(f64, f64)>> = Default::default();

@@ -57,6 +57,14 @@ pub fn pose_array(pose: &Isometry3<f64>) -> PoseArray {
     [t.x, t.y, t.z, q.i, q.j, q.k, q.w]
 }
 
+/// A [`PoseArray`] as an isometry.
+pub fn isometry(p: &PoseArray) -> Isometry3<f64> {
+    let rotation = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        p[6], p[3], p[4], p[5],
+    ));
+    Isometry3::from_parts(nalgebra::Translation3::new(p[0], p[1], p[2]), rotation)
+}
+
 /// The record's first line.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Header {

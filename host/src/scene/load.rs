@@ -478,7 +478,14 @@ impl Ctx<'_> {
         let mut times = Vec::new();
         let mut positions = Vec::new();
         for w in &spec.get_ref().waypoints {
-            let q = self.joint_values(model, robot, &w.q, spec.span(), initial.to_vec(), "trajectory value")?;
+            let q = self.joint_values(
+                model,
+                robot,
+                &w.q,
+                spec.span(),
+                initial.to_vec(),
+                "trajectory value",
+            )?;
             times.push(w.t);
             positions.extend(q);
         }
@@ -507,7 +514,14 @@ impl Ctx<'_> {
             .collect();
         let name = r.name.get_ref();
         let initial = match &r.initial {
-            Some(table) => self.joint_values(&model, name, table.get_ref(), table.span(), zero, "initial value")?,
+            Some(table) => self.joint_values(
+                &model,
+                name,
+                table.get_ref(),
+                table.span(),
+                zero,
+                "initial value",
+            )?,
             None => zero,
         };
         let trajectory = match &r.trajectory {

@@ -2,5 +2,7 @@
 //! step loop, and collecting reports.
 
 mod session;
+pub mod verify;
 
 pub use session::{Session, SessionError, SessionOptions, instance_seed};
+pub use verify::{RobotVerdict, Verifier};

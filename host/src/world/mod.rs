@@ -282,7 +282,9 @@ impl World {
         if let Some(collision) = &mut self.collision {
             for (r, state) in self.robots.iter().enumerate() {
                 if self.paths[r].is_none() {
-                    collision.obstacles.hold_robot(r, state.base, &state.positions);
+                    collision
+                        .obstacles
+                        .hold_robot(r, state.base, &state.positions);
                 }
             }
         }
@@ -854,7 +856,10 @@ mod tests {
         let pairs = view
             .robot
             .collisions(&view.buffers.workspace, view.obstacles, 2.0, false);
-        assert!(pairs.iter().all(|(_, other)| other.starts_with("b/")), "{pairs:?}");
+        assert!(
+            pairs.iter().all(|(_, other)| other.starts_with("b/")),
+            "{pairs:?}"
+        );
         // Halfway (shoulder 0.75 rad) b's arm points from (1.2, 0) toward
         // (0.54, −0.61): 0.2 m from the tip of a's links, which end at
         // (0.9, 0).
@@ -878,7 +883,11 @@ mod tests {
         // A plan outside the joint limits is refused.
         let wild = JointPath::new(vec![0.0], vec![9.0, 0.0, 0.0], 3).unwrap();
         let error = w.share_plan(RobotId(1), wild).unwrap_err();
-        assert!(error.message.contains("outside its limits"), "{}", error.message);
+        assert!(
+            error.message.contains("outside its limits"),
+            "{}",
+            error.message
+        );
     }
 
     #[test]

@@ -59,6 +59,9 @@ struct Settings {
     time_weight: f64,
     frontier_bias: f64,
     baseline: bool,
+    check_dt: f64,
+    margin: f64,
+    share: bool,
 }
 
 /// A timed joint path and what the search cost.
@@ -73,6 +76,8 @@ struct Plan {
     planning_s: f64,
     max_task_error: f64,
     max_velocity_ratio: f64,
+    /// The smallest obstacle (and other robot) distance over its samples, m.
+    min_clearance: f64,
 }
 
 /// (time, path parameter s, joint positions), in time order.
@@ -122,6 +127,33 @@ impl Search<'_, '_, '_> {
         )
     }
 
+    /// Whether `q` at `time` is free of collision and at least `margin`
+    /// from every obstacle and other robot.
+    fn clear(&mut self, q: &[f64], time: f64, margin: f64) -> Result<bool, PluginError> {
+        if self.host.in_collision(self.robot, q, time)? {
+            return Ok(false);
+        }
+        if margin <= 0.0 {
+            return Ok(true);
+        }
+        Ok(self
+            .host
+            .min_distance(self.robot, q, time)?
+            .is_none_or(|p| p.distance > margin))
+    }
+
+    /// The smallest obstacle (and other robot) distance over `samples`, m
+    /// (infinite with nothing to measure to).
+    fn min_clearance(&mut self, samples: &TimedPath) -> Result<f64, PluginError> {
+        let mut least = f64::INFINITY;
+        for (t, _, q) in samples {
+            if let Some(p) = self.host.min_distance(self.robot, q, *t)? {
+                least = least.min(p.distance);
+            }
+        }
+        Ok(least)
+    }
+
     /// Integrates from (q, t) at sample `from` to sample `to` (±1) at path
     /// speed |ṡ| = `speed`, with null-space residual `residual`. Returns the
     /// substeps (t, s, q), the last on sample `to`, or `None` if any is
@@ -139,7 +171,11 @@ impl Search<'_, '_, '_> {
     ) -> Result<Option<TimedPath>, PluginError> {
         let n_samples = settings.samples as f64;
         let (s0, s1) = (from as f64 / n_samples, to as f64 / n_samples);
-        let m = settings.substeps;
+        // Substeps: at least `substeps`, and no longer than `check_dt` each,
+        // so that moving obstacles are checked finely enough.
+        let m = settings
+            .substeps
+            .max(((s1 - s0).abs() / speed / settings.check_dt).ceil() as usize);
         let ds = (s1 - s0) / m as f64;
         let dt = ds.abs() / speed;
         let mut q = DVector::from_column_slice(q);
@@ -168,7 +204,7 @@ impl Search<'_, '_, '_> {
                         return Ok(None);
                     }
                 }
-                if self.host.in_collision(self.robot, next.as_slice(), time)? {
+                if !self.clear(next.as_slice(), time, settings.margin)? {
                     return Ok(None);
                 }
             }
@@ -205,6 +241,9 @@ impl Plugin for TcmpMo {
             .integer("max_iterations", "iteration limit (0: only the time budget)", 0, 0, 1 << 40)
             .number("time_weight", "weight of time against joint distance (rad per s) in the nearest-vertex metric", 0.2, 0.0, 100.0)
             .number("frontier_bias", "probability of extending the vertex furthest along the task instead of the nearest", 0.2, 0.0, 1.0)
+            .number("check_dt", "longest time between two collision checks of a motion, s", 0.01, 1e-4, 10.0)
+            .number("margin", "clearance every checked state keeps from the obstacles and other robots, m", 0.005, 0.0, 1.0)
+            .flag("share", "share the plan with the host, so that robots planned later see this one as a moving obstacle", true)
             .flag("baseline", "no search: follow the task by pseudoinverse integration at the middle path speed, ignoring the obstacles (the naive baseline; it reports its collisions)", false)
     }
 
@@ -250,6 +289,9 @@ impl Plugin for TcmpMo {
                 time_weight: p.number("time_weight")?,
                 frontier_bias: p.number("frontier_bias")?,
                 baseline: p.flag("baseline")?,
+                check_dt: p.number("check_dt")?,
+                margin: p.number("margin")?,
+                share: p.flag("share")?,
             },
             rng: SplitMix64::new(context.seed),
             plan: None,
@@ -462,6 +504,12 @@ impl Plugin for TcmpMo {
             .collect();
         search.host.draw_lines("tree", &edges, [0.9, 0.5, 0.9])?;
         let duration = samples.last().map_or(0.0, |s| s.0);
+        let min_clearance = search.min_clearance(&samples)?;
+        if settings.share {
+            search
+                .host
+                .share_plan(robot, samples.iter().map(|(t, _, q)| (*t, q.as_slice())))?;
+        }
         let message = format!(
             "plan of {duration:.2} s, {} vertices, {} iterations",
             tree.vertices.len(),
@@ -476,6 +524,7 @@ impl Plugin for TcmpMo {
             planning_s: started.elapsed().as_secs_f64(),
             max_task_error,
             max_velocity_ratio,
+            min_clearance,
         });
         Ok(Outcome::new(PlanStatus::ExactSolution, message))
     }
@@ -512,6 +561,9 @@ impl Plugin for TcmpMo {
             );
             report.insert("max_task_error_m".into(), json!(plan.max_task_error));
             report.insert("max_velocity_ratio".into(), json!(plan.max_velocity_ratio));
+            if plan.min_clearance.is_finite() {
+                report.insert("min_clearance_m".into(), json!(plan.min_clearance));
+            }
             report.insert("samples".into(), json!(plan.samples.len()));
             report.insert("collisions".into(), json!(plan.collisions));
         }
@@ -548,6 +600,7 @@ fn naive_baseline(
         (t, q) = (t_end, q_end);
         samples.extend(sub);
     }
+    let min_clearance = search.min_clearance(&samples)?;
     *plan = Some(Plan {
         robot: search.robot,
         samples,
@@ -557,6 +610,7 @@ fn naive_baseline(
         planning_s: started.elapsed().as_secs_f64(),
         max_task_error: 0.0,
         max_velocity_ratio: 0.0,
+        min_clearance,
     });
     Ok(Outcome::new(
         PlanStatus::ExactSolution,
