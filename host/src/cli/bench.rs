@@ -55,8 +55,9 @@ pub struct BenchArgs {
     overrides: Vec<String>,
     /// With `--planners`: also benchmark the scene with these overrides
     /// (`;`-separated `CONTROLLER.KEY=VALUE`s), printed side by side with
-    /// the scene as it is; repeatable. For ablations.
-    #[arg(long = "variant", value_name = "CONTROLLER.KEY=VALUE[;…]")]
+    /// the scene as it is, under an optional `LABEL:` prefix; repeatable.
+    /// For ablations.
+    #[arg(long = "variant", value_name = "[LABEL:]CONTROLLER.KEY=VALUE[;…]")]
     variants: Vec<String>,
 }
 
@@ -204,11 +205,16 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
     }
     let mut variants = vec![("as in the scene".to_owned(), scene.clone())];
     for variant in &args.variants {
+        // An optional `LABEL:` names the variant in the table.
+        let (label, sets) = match variant.split_once(':') {
+            Some((label, sets)) if !label.contains('=') => (label.trim(), sets),
+            _ => (variant.as_str(), variant.as_str()),
+        };
         let mut changed = scene.clone();
-        for set in variant.split(';').filter(|s| !s.trim().is_empty()) {
+        for set in sets.split(';').filter(|s| !s.trim().is_empty()) {
             apply_override(&mut changed, set).with_context(|| format!("--variant {variant}"))?;
         }
-        variants.push((variant.clone(), changed));
+        variants.push((label.to_owned(), changed));
     }
     let with = if args.overrides.is_empty() {
         String::new()
