@@ -1,14 +1,18 @@
-//! The TCMP-MO plugin on its circle scene: every plan is re-verified
-//! independently of the planner (through `gantry query` on the recorded
-//! run: the host's own FK and collision), and the same seed gives the same
-//! run, bit for bit.
+//! The TCMP-MO plugin on scene (a), the welder and the sweeping second arm,
+//! and scene (d), three arms planned in priority order. Every plan is
+//! re-verified independently of the planner, through `gantry query` on the
+//! recorded run (the host's own FK and collision, with every other robot
+//! where the record has it) at every step and halfway between steps; the
+//! same seed gives the same run, bit for bit; `gantry bench` prints the
+//! ablations side by side.
 
 use gantry_tests::{gantry, query, repo_root, scratch_dir};
+use serde_json::{Map, Value, json};
 
-/// Runs the circle scene with `seed`, recording; returns the record lines
-/// and the report.
-fn run(seed: u64, dir: &std::path::Path) -> (Vec<serde_json::Value>, serde_json::Value, String) {
-    let scene = repo_root().join("scenes/tcmp-mo-circle.toml");
+/// Runs `scene` with `seed`, recording; returns the record lines, the
+/// report and the record's text.
+fn run(scene: &str, seed: u64, dir: &std::path::Path) -> (Vec<Value>, Value, String) {
+    let scene = repo_root().join("scenes").join(scene);
     let record = dir.join(format!("seed{seed}.rec"));
     let report = dir.join(format!("seed{seed}.json"));
     let run = gantry(&[
@@ -32,104 +36,247 @@ fn run(seed: u64, dir: &std::path::Path) -> (Vec<serde_json::Value>, serde_json:
     (lines, report, text)
 }
 
+/// A circle task: centre, unit normal, radius.
+struct Circle {
+    center: [f64; 3],
+    normal: [f64; 3],
+    radius: f64,
+}
+
+impl Circle {
+    /// The distance of `p` from the circle.
+    fn error(&self, p: &[f64]) -> f64 {
+        let d: Vec<f64> = (0..3).map(|i| p[i] - self.center[i]).collect();
+        let axial: f64 = (0..3).map(|i| d[i] * self.normal[i]).sum();
+        let radial = (0..3)
+            .map(|i| (d[i] - axial * self.normal[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        (axial.powi(2) + (radial - self.radius).powi(2)).sqrt()
+    }
+}
+
+/// What the independent check found for one robot.
+struct Verified {
+    clearance: f64,
+    off_circle: f64,
+    /// Instants checked.
+    instants: usize,
+    /// The largest path parameter reached, as the angle from the start.
+    highest: f64,
+}
+
+/// Checks robot `robot` of the recorded run of `scene` at every sample and
+/// halfway between samples (joint positions of every robot interpolated):
+/// its distance to the obstacles and the other robots (where the record
+/// has them) and its tool's distance from `circle`.
+fn verify(scene: &str, lines: &[Value], robot: usize, circle: &Circle) -> Verified {
+    let robots = lines[0]["robots"].as_array().unwrap();
+    let names: Vec<String> = robots
+        .iter()
+        .map(|r| r["name"].as_str().unwrap().to_owned())
+        .collect();
+    let joints: Vec<Vec<String>> = robots
+        .iter()
+        .map(|r| serde_json::from_value(r["joints"].clone()).unwrap())
+        .collect();
+    let q_of = |sample: &Value, r: usize| -> Vec<f64> {
+        serde_json::from_value(sample["robots"][r]["q"].clone()).unwrap()
+    };
+    let named = |r: usize, q: &[f64]| -> Map<String, Value> {
+        joints[r]
+            .iter()
+            .cloned()
+            .zip(q.iter().map(|v| json!(v)))
+            .collect()
+    };
+    let mut requests = Vec::new();
+    let samples = &lines[1..];
+    for (k, sample) in samples.iter().enumerate() {
+        let t1 = sample["t"].as_f64().unwrap();
+        let mut instants = vec![(t1, 1.0)];
+        if k > 0 {
+            let t0 = samples[k - 1]["t"].as_f64().unwrap();
+            instants.push(((t0 + t1) / 2.0, 0.5));
+        }
+        for (t, u) in instants {
+            let at = |r: usize| -> Vec<f64> {
+                let now = q_of(sample, r);
+                if u == 1.0 {
+                    return now;
+                }
+                let before = q_of(&samples[k - 1], r);
+                before
+                    .iter()
+                    .zip(&now)
+                    .map(|(a, b)| a + (b - a) * u)
+                    .collect()
+            };
+            let others: Map<String, Value> = (0..names.len())
+                .filter(|&r| r != robot)
+                .map(|r| (names[r].clone(), Value::Object(named(r, &at(r)))))
+                .collect();
+            let q = named(robot, &at(robot));
+            requests.push(
+                json!({"op": "distance", "robot": names[robot], "q": q, "t": t, "others": others})
+                    .to_string(),
+            );
+            requests.push(
+                json!({"op": "collide", "robot": names[robot], "q": q, "t": t, "others": others})
+                    .to_string(),
+            );
+            requests.push(
+                json!({"op": "fk", "robot": names[robot], "frame": "tool", "q": q}).to_string(),
+            );
+        }
+    }
+    let scene = repo_root().join("scenes").join(scene);
+    let answers = query(&[scene.to_str().unwrap()], &requests);
+    let mut verified = Verified {
+        clearance: f64::INFINITY,
+        off_circle: 0.0,
+        instants: answers.len() / 3,
+        highest: f64::NEG_INFINITY,
+    };
+    for answer in answers.chunks(3) {
+        verified.clearance = verified
+            .clearance
+            .min(answer[0]["distance"].as_f64().unwrap());
+        assert_eq!(
+            answer[1]["collision"], false,
+            "{}: {}",
+            names[robot], answer[1]
+        );
+        let p: Vec<f64> = serde_json::from_value(answer[2]["position"].clone()).unwrap();
+        verified.off_circle = verified.off_circle.max(circle.error(&p));
+        verified.highest = verified.highest.max(p[2]);
+    }
+    verified
+}
+
 #[test]
-fn plans_follow_the_circle_and_never_touch_the_sweeping_ball() {
-    let dir = scratch_dir("tcmp-mo-circle");
+fn welding_plans_follow_the_circle_and_never_touch_the_sweeping_arm() {
+    let dir = scratch_dir("tcmp-mo-weld");
+    let circle = Circle {
+        center: [0.6, 0.0, 0.6],
+        normal: [1.0, 0.0, 0.0],
+        radius: 0.1,
+    };
     for seed in 1..=3 {
-        let (lines, report, _) = run(seed, &dir);
+        let (lines, report, _) = run("tcmp-mo-weld.toml", seed, &dir);
         let controller = &report["controllers"][0];
         assert_eq!(
             controller["status"], "exact_solution",
             "seed {seed}: {controller}"
         );
-        let joints: Vec<String> =
-            serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
-        let mut requests = Vec::new();
-        for sample in &lines[1..] {
-            let q: serde_json::Map<String, serde_json::Value> = joints
-                .iter()
-                .cloned()
-                .zip(sample["robots"][0]["q"].as_array().unwrap().iter().cloned())
-                .collect();
-            let t = sample["t"].as_f64().unwrap();
-            requests.push(
-                serde_json::json!({"op": "distance", "robot": "lwr", "q": q, "t": t}).to_string(),
-            );
-            requests.push(
-                serde_json::json!({"op": "fk", "robot": "lwr", "frame": "tool", "q": q})
-                    .to_string(),
-            );
-        }
-        let scene = repo_root().join("scenes/tcmp-mo-circle.toml");
-        let answers = query(&[scene.to_str().unwrap()], &requests);
-        let mut clearance = f64::INFINITY;
-        let mut off_circle: f64 = 0.0;
-        for pair in answers.chunks(2) {
-            clearance = clearance.min(pair[0]["distance"].as_f64().unwrap());
-            let p: Vec<f64> = serde_json::from_value(pair[1]["position"].clone()).unwrap();
-            // The circle: radius 0.1 about (0.6, 0, 0.6) in the plane x = 0.6.
-            let radial = (p[1].powi(2) + (p[2] - 0.6).powi(2)).sqrt();
-            off_circle = off_circle.max(((p[0] - 0.6).powi(2) + (radial - 0.1).powi(2)).sqrt());
-        }
+        let v = verify("tcmp-mo-weld.toml", &lines, 0, &circle);
+        assert!(v.instants > 3000, "seed {seed}: {} instants", v.instants);
         assert!(
-            clearance > 0.0,
-            "seed {seed}: touches the ball (clearance {clearance})"
+            v.clearance > 0.0,
+            "seed {seed}: touches (clearance {})",
+            v.clearance
         );
         assert!(
-            off_circle < 1e-3,
-            "seed {seed}: the tool leaves the circle by {off_circle} m"
+            v.off_circle < 1e-3,
+            "seed {seed}: the tool leaves the circle by {} m",
+            v.off_circle
         );
-        // The tool went all the way round: the run ends at the start point
-        // after passing the top (z = 0.7).
-        let reported = controller["report"]["max_task_error_m"].as_f64().unwrap();
-        assert!(reported < 1e-3, "seed {seed}: reports {reported}");
-        let tops = answers
-            .chunks(2)
-            .filter(|pair| pair[1]["position"][2].as_f64().unwrap() > 0.699)
-            .count();
-        assert!(tops > 0, "seed {seed}: never reached the top of the circle");
+        // It went all the way round: past the top of the circle (z = 0.7).
+        assert!(
+            v.highest > 0.699,
+            "seed {seed}: never reached the top ({})",
+            v.highest
+        );
+        let reported = &controller["report"];
+        assert!(
+            reported["max_task_error_m"].as_f64().unwrap() < 1e-3,
+            "{reported}"
+        );
+        // The planner keeps its 5 mm margin at its own instants.
+        let own = reported["min_clearance_m"].as_f64().unwrap();
+        assert!(own >= 0.005 - 1e-9, "reports {own}");
     }
 }
 
 #[test]
-fn the_same_seed_gives_the_same_run_bit_for_bit() {
-    let dir = scratch_dir("tcmp-mo-repeat");
-    let (_, _, first) = run(7, &dir);
-    let again = scratch_dir("tcmp-mo-repeat-again");
-    let (_, _, second) = run(7, &again);
-    assert!(first == second, "two runs with seed 7 differ");
-}
-
-#[test]
-fn gantry_bench_reports_the_planners_success_rate_and_times() {
-    let scene = repo_root().join("scenes/tcmp-mo-circle.toml");
-    let run = gantry(&[
+fn arms_planned_in_priority_order_avoid_each_others_plans() {
+    let dir = scratch_dir("tcmp-mo-cell");
+    let (lines, report, _) = run("tcmp-mo-cell.toml", 4, &dir);
+    let circles = [
+        Circle {
+            center: [0.6, 0.0, 0.6],
+            normal: [1.0, 0.0, 0.0],
+            radius: 0.1,
+        },
+        Circle {
+            center: [0.67, 0.0, 0.6],
+            normal: [-1.0, 0.0, 0.0],
+            radius: 0.1,
+        },
+        Circle {
+            center: [0.65, -0.15, 0.6],
+            normal: [0.0, 1.0, 0.0],
+            radius: 0.1,
+        },
+    ];
+    for (r, circle) in circles.iter().enumerate() {
+        let controller = &report["controllers"][r];
+        assert_eq!(controller["status"], "exact_solution", "{controller}");
+        let v = verify("tcmp-mo-cell.toml", &lines, r, circle);
+        assert!(v.clearance > 0.0, "arm {r}: clearance {}", v.clearance);
+        assert!(
+            v.off_circle < 1e-3,
+            "arm {r}: off its circle by {}",
+            v.off_circle
+        );
+    }
+    // Seed 4 is one where planners that do not share their plans collide:
+    // the host's check of the executed run catches it.
+    let scene = repo_root().join("scenes/tcmp-mo-cell.toml");
+    let bench = gantry(&[
         "-q",
         "bench",
         "--planners",
         scene.to_str().unwrap(),
         "--seeds",
-        "3",
+        "4",
+        "--variant",
+        "no sharing:weld_west.share=false;weld_east.share=false;weld_south.share=false",
     ]);
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    let line = run
-        .stdout
-        .lines()
-        .find(|l| l.contains("welder"))
-        .unwrap_or_else(|| panic!("{}", run.stdout));
-    assert!(line.contains("solved   3/3"), "{line}");
-    assert!(
-        line.contains("90th percentile") && line.contains("median tree size"),
-        "{line}"
+    assert_eq!(bench.code, 0, "{}", bench.stderr);
+    let row = |label: &str, controller: &str| {
+        bench
+            .stdout
+            .lines()
+            .find(|l| l.contains(label) && l.contains(controller))
+            .unwrap_or_else(|| panic!("no {label} {controller} row in {}", bench.stdout))
+            .to_owned()
+    };
+    assert_eq!(
+        row("as in the scene", "weld_south").matches("4/4").count(),
+        2,
+        "solved and verified: {}",
+        bench.stdout
     );
+    let unshared = row("no sharing", "weld_south");
+    assert!(unshared.contains("touches `east/"), "{}", bench.stdout);
 }
 
 #[test]
-fn the_naive_baseline_collides_with_the_sweeping_ball() {
+fn the_same_seed_gives_the_same_run_bit_for_bit() {
+    let dir = scratch_dir("tcmp-mo-repeat");
+    let (_, _, first) = run("tcmp-mo-weld.toml", 7, &dir);
+    let again = scratch_dir("tcmp-mo-repeat-again");
+    let (_, _, second) = run("tcmp-mo-weld.toml", 7, &again);
+    assert!(first == second, "two runs with seed 7 differ");
+}
+
+#[test]
+fn gantry_bench_prints_the_ablations_side_by_side_and_the_baseline_collides() {
     // Following the circle by pseudoinverse integration at constant speed,
-    // ignoring the ball, runs into it: the case for planning at all. The
-    // collisions are counted through the host's own collision check.
-    let scene = repo_root().join("scenes/tcmp-mo-circle.toml");
+    // ignoring the sweeper, runs into it: the case for planning at all.
+    // The host's check of the executed plan finds the contact.
+    let scene = repo_root().join("scenes/tcmp-mo-weld.toml");
     let run = gantry(&[
         "-q",
         "bench",
@@ -137,22 +284,34 @@ fn the_naive_baseline_collides_with_the_sweeping_ball() {
         scene.to_str().unwrap(),
         "--seeds",
         "2",
-        "--set",
-        "welder.baseline=true",
+        "--variant",
+        "no exploitation:weld.exploit_every=0",
+        "--variant",
+        "naive baseline:weld.baseline=true",
     ]);
     assert_eq!(run.code, 0, "{}", run.stderr);
-    assert!(
-        run.stdout.contains("with welder.baseline=true"),
-        "{}",
+    let row = |label: &str| {
         run.stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("  {label}")))
+            .unwrap_or_else(|| panic!("no `{label}` row in {}", run.stdout))
+            .to_owned()
+    };
+    for label in ["as in the scene", "no exploitation"] {
+        assert_eq!(row(label).matches("2/2").count(), 2, "{}", run.stdout);
+    }
+    let baseline = row("naive baseline");
+    assert!(
+        baseline.contains("2/2") && baseline.contains("0/2"),
+        "solved, not verified: {baseline}"
     );
-    assert!(run.stdout.contains("2 plans collide"), "{}", run.stdout);
+    assert!(baseline.contains("touches `sweeper/"), "{baseline}");
     let bad = gantry(&[
         "-q",
         "bench",
         "--planners",
         scene.to_str().unwrap(),
-        "--set",
+        "--variant",
         "nobody.x=1",
     ]);
     assert_eq!(bad.code, 2);

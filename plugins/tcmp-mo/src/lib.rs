@@ -7,8 +7,9 @@
 //! vertex nearest to that state among those earlier in time, and from it
 //! integrates a forward motion (to the next sample) and a backward one (to
 //! the previous) with random path speeds ṡ and random null-space
-//! residuals w̃ (or, every `exploit_every`-th time, the joint-centring
-//! gradient −∇H):
+//! residuals w̃ (or, every `exploit_every`-th time, the descent direction
+//! −∇H of the chosen cost: joint-range centring, clearance or
+//! manipulability):
 //!
 //! q' = J#(±y_d' + k_p e_y) + (I − J#J) w̃, with q̇ = ṡ q'.
 //!
@@ -62,6 +63,19 @@ struct Settings {
     check_dt: f64,
     margin: f64,
     share: bool,
+    cost: Cost,
+}
+
+/// The cost H(q) whose negative gradient the exploitation motions follow
+/// in the null space.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Cost {
+    /// Σ ((q_i − c_i) / range_i)²: distance from the joint-range centres.
+    Centring,
+    /// −(distance to the nearest obstacle or other robot).
+    Clearance,
+    /// −√det(J Jᵀ) of the task rows: Yoshikawa's manipulability.
+    Manipulability,
 }
 
 /// A timed joint path and what the search cost.
@@ -109,6 +123,49 @@ impl Search<'_, '_, '_> {
             .frame_jacobian(self.robot, self.frame, q, &mut self.jacobian)?;
         let n = q.len();
         Ok(DMatrix::from_fn(3, n, |r, c| self.jacobian[(r, c)]))
+    }
+
+    /// The unit direction of −∇H(q) at time `t` (zero where H is flat).
+    fn descent(&mut self, cost: Cost, q: &[f64], t: f64) -> Result<DVector<f64>, PluginError> {
+        let gradient = match cost {
+            Cost::Centring => self.centring_gradient(q),
+            Cost::Clearance => self.numeric_gradient(q, |search, q| {
+                Ok(search
+                    .host
+                    .min_distance(search.robot, q, t)?
+                    .map_or(0.0, |p| -p.distance))
+            })?,
+            Cost::Manipulability => self.numeric_gradient(q, |search, q| {
+                let j = search.jacobian(q)?;
+                Ok(-(&j * j.transpose()).determinant().max(0.0).sqrt())
+            })?,
+        };
+        let norm = gradient.norm();
+        Ok(if norm > 1e-12 {
+            -gradient / norm
+        } else {
+            DVector::zeros(q.len())
+        })
+    }
+
+    /// ∇H at q by central differences (1e-5 rad).
+    fn numeric_gradient(
+        &mut self,
+        q: &[f64],
+        mut cost: impl FnMut(&mut Self, &[f64]) -> Result<f64, PluginError>,
+    ) -> Result<DVector<f64>, PluginError> {
+        const H: f64 = 1e-5;
+        let mut x = q.to_vec();
+        let mut gradient = DVector::zeros(q.len());
+        for i in 0..q.len() {
+            x[i] = q[i] + H;
+            let up = cost(self, &x)?;
+            x[i] = q[i] - H;
+            let down = cost(self, &x)?;
+            x[i] = q[i];
+            gradient[i] = (up - down) / (2.0 * H);
+        }
+        Ok(gradient)
     }
 
     /// The gradient of H(q) = Σ ((q_i − c_i) / range_i)², the distance from
@@ -237,13 +294,14 @@ impl Plugin for TcmpMo {
             .number("residual", "scale of the random null-space residual, rad", 0.5, 0.0, 100.0)
             .number("horizon", "latest random time t_rand, s (0: the scene's duration)", 0.0, 0.0, 1e6)
             .flag("backward", "also grow backward motions along the task", true)
-            .integer("exploit_every", "every k-th motion uses the joint-centring gradient instead of a random residual (0: never)", 4, 0, 1_000_000)
+            .integer("exploit_every", "every k-th motion follows −∇H of `cost` in the null space instead of a random residual (0: never)", 4, 0, 1_000_000)
             .integer("max_iterations", "iteration limit (0: only the time budget)", 0, 0, 1 << 40)
             .number("time_weight", "weight of time against joint distance (rad per s) in the nearest-vertex metric", 0.2, 0.0, 100.0)
             .number("frontier_bias", "probability of extending the vertex furthest along the task instead of the nearest", 0.2, 0.0, 1.0)
             .number("check_dt", "longest time between two collision checks of a motion, s", 0.01, 1e-4, 10.0)
             .number("margin", "clearance every checked state keeps from the obstacles and other robots, m", 0.005, 0.0, 1.0)
             .flag("share", "share the plan with the host, so that robots planned later see this one as a moving obstacle", true)
+            .text("cost", "H for the exploitation motions: centring (joint-range centres), clearance (from obstacles and robots) or manipulability", "centring")
             .flag("baseline", "no search: follow the task by pseudoinverse integration at the middle path speed, ignoring the obstacles (the naive baseline; it reports its collisions)", false)
     }
 
@@ -292,6 +350,16 @@ impl Plugin for TcmpMo {
                 check_dt: p.number("check_dt")?,
                 margin: p.number("margin")?,
                 share: p.flag("share")?,
+                cost: match p.text("cost")? {
+                    "centring" => Cost::Centring,
+                    "clearance" => Cost::Clearance,
+                    "manipulability" => Cost::Manipulability,
+                    other => {
+                        return Err(PluginError::new(format!(
+                            "`cost` is centring, clearance or manipulability, not `{other}`"
+                        )));
+                    }
+                },
             },
             rng: SplitMix64::new(context.seed),
             plan: None,
@@ -423,7 +491,7 @@ impl Plugin for TcmpMo {
                 let exploit =
                     settings.exploit_every > 0 && motions.is_multiple_of(settings.exploit_every);
                 let residual = if exploit {
-                    -search.centring_gradient(&q_near) * settings.residual
+                    search.descent(settings.cost, &q_near, t_near)? * settings.residual
                 } else {
                     DVector::from_fn(n, |_, _| rng.normal() * settings.residual)
                 };
