@@ -199,6 +199,76 @@ fn welding_plans_follow_the_circle_and_never_touch_the_sweeping_arm() {
 }
 
 #[test]
+fn an_orientation_task_keeps_the_tools_initial_orientation() {
+    // Scene (a) with `orientation = true`, written beside a scratch copy.
+    let dir = scratch_dir("tcmp-mo-orientation");
+    let robots = repo_root().join("scenes/robots");
+    let text = std::fs::read_to_string(repo_root().join("scenes/tcmp-mo-weld.toml"))
+        .unwrap()
+        .replace("\"robots/", &format!("\"{}/", robots.display()))
+        .replace("horizon = 16.0", "horizon = 16.0\norientation = true");
+    let scene = dir.join("weld-orientation.toml");
+    std::fs::write(&scene, text).unwrap();
+    let record = dir.join("run.rec");
+    let run = gantry(&[
+        "-q",
+        "run",
+        scene.to_str().unwrap(),
+        "--record",
+        record.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stdout.contains("max_orientation_error_rad"),
+        "{}",
+        run.stdout
+    );
+    let lines: Vec<Value> = std::fs::read_to_string(&record)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let joints: Vec<String> =
+        serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
+    let requests: Vec<String> = lines[1..]
+        .iter()
+        .map(|sample| {
+            let q: Map<String, Value> = joints
+                .iter()
+                .cloned()
+                .zip(sample["robots"][0]["q"].as_array().unwrap().iter().cloned())
+                .collect();
+            json!({"op": "fk", "robot": "welder", "frame": "tool", "q": q}).to_string()
+        })
+        .collect();
+    let answers = query(&[scene.to_str().unwrap()], &requests);
+    let rotation =
+        |a: &Value| -> Vec<Vec<f64>> { serde_json::from_value(a["rotation"].clone()).unwrap() };
+    let first = rotation(&answers[0]);
+    let circle = Circle {
+        center: [0.6, 0.0, 0.6],
+        normal: [1.0, 0.0, 0.0],
+        radius: 0.1,
+    };
+    let (mut worst_turn, mut worst_offset): (f64, f64) = (0.0, 0.0);
+    for answer in &answers {
+        let r = rotation(answer);
+        // The angle of R₀ᵀR from its trace.
+        let trace: f64 = (0..3)
+            .map(|i| (0..3).map(|k| first[k][i] * r[k][i]).sum::<f64>())
+            .sum();
+        worst_turn = worst_turn.max(((trace - 1.0) / 2.0).clamp(-1.0, 1.0).acos());
+        let p: Vec<f64> = serde_json::from_value(answer["position"].clone()).unwrap();
+        worst_offset = worst_offset.max(circle.error(&p));
+    }
+    assert!(worst_turn < 2e-3, "the tool turns by {worst_turn} rad");
+    assert!(
+        worst_offset < 1e-3,
+        "the tool leaves the circle by {worst_offset} m"
+    );
+}
+
+#[test]
 fn arms_planned_in_priority_order_avoid_each_others_plans() {
     let dir = scratch_dir("tcmp-mo-cell");
     let (lines, report, _) = run("tcmp-mo-cell.toml", 4, &dir);

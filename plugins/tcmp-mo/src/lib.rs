@@ -27,11 +27,16 @@ use gantry_planning_kit::step::task_step;
 use gantry_planning_kit::stop::Termination;
 use gantry_planning_kit::task::TaskPath;
 use gantry_planning_kit::tree::Tree;
-use gantry_plugin_api::prelude::nalgebra::{DMatrix, DVector, Matrix6xX, Vector3};
+use gantry_plugin_api::prelude::nalgebra::{
+    DMatrix, DVector, Isometry3, Matrix6xX, Translation3, UnitQuaternion, Vector3,
+};
 use gantry_plugin_api::prelude::*;
 
 /// The task is met when the link is this close to y_d(s), m.
 const TASK_TOLERANCE: f64 = 1e-3;
+
+/// An orientation task is met within this angle, rad.
+const ORIENTATION_TOLERANCE: f64 = 1e-3;
 
 /// The plugin's settings and, after `start`, its plan.
 pub struct TcmpMo {
@@ -64,6 +69,7 @@ struct Settings {
     margin: f64,
     share: bool,
     cost: Cost,
+    orientation: bool,
 }
 
 /// The cost H(q) whose negative gradient the exploitation motions follow
@@ -89,6 +95,8 @@ struct Plan {
     collisions: usize,
     planning_s: f64,
     max_task_error: f64,
+    /// The largest orientation error of an orientation task, rad.
+    max_orientation_error: f64,
     max_velocity_ratio: f64,
     /// The smallest obstacle (and other robot) distance over its samples, m.
     min_clearance: f64,
@@ -104,6 +112,8 @@ struct Search<'a, 'h, 'w> {
     frame: FrameId,
     limits: Vec<JointLimits>,
     task: TaskPath,
+    /// With an orientation task: the link's orientation to keep.
+    orientation: Option<UnitQuaternion<f64>>,
     jacobian: Matrix6xX<f64>,
 }
 
@@ -117,12 +127,26 @@ impl Search<'_, '_, '_> {
             .vector)
     }
 
-    /// The position rows of the link's Jacobian at q (3 × n).
+    /// The task rows of the link's Jacobian at q: position (3 × n), and
+    /// angular velocity below it with an orientation task (6 × n).
     fn jacobian(&mut self, q: &[f64]) -> Result<DMatrix<f64>, PluginError> {
         self.host
             .frame_jacobian(self.robot, self.frame, q, &mut self.jacobian)?;
-        let n = q.len();
-        Ok(DMatrix::from_fn(3, n, |r, c| self.jacobian[(r, c)]))
+        let rows = if self.orientation.is_some() { 6 } else { 3 };
+        Ok(DMatrix::from_fn(rows, q.len(), |r, c| {
+            self.jacobian[(r, c)]
+        }))
+    }
+
+    /// The orientation error at q, rad (the rotation vector taking the
+    /// link's orientation to the one to keep; zero without an orientation
+    /// task).
+    fn orientation_error(&mut self, q: &[f64]) -> Result<Vector3<f64>, PluginError> {
+        let Some(wanted) = self.orientation else {
+            return Ok(Vector3::zeros());
+        };
+        let now = self.host.frame_pose(self.robot, self.frame, q)?.rotation;
+        Ok((wanted * now.inverse()).scaled_axis())
     }
 
     /// The unit direction of −∇H(q) at time `t` (zero where H is flat).
@@ -248,7 +272,12 @@ impl Search<'_, '_, '_> {
             // substep, with the path's own chord for ±y_d' |ds|.
             let wanted = self.task.position(s + ds) - self.task.position(s) + error * correction;
             let j = self.jacobian(q.as_slice())?;
-            let rhs = DVector::from_column_slice(wanted.as_slice());
+            let mut rhs = DVector::from_column_slice(wanted.as_slice());
+            if self.orientation.is_some() {
+                // The orientation to keep is constant: y_d' = 0 for it.
+                let turn = self.orientation_error(q.as_slice())? * correction;
+                rhs = rhs.push(turn.x).push(turn.y).push(turn.z);
+            }
             let Some(dq) = task_step(&j, &rhs, &residual, 1e-4) else {
                 return Ok(None);
             };
@@ -270,7 +299,9 @@ impl Search<'_, '_, '_> {
         }
         // It must end on the task.
         let end = self.position(q.as_slice())?;
-        if (self.task.position(s1) - end).norm() > TASK_TOLERANCE {
+        if (self.task.position(s1) - end).norm() > TASK_TOLERANCE
+            || self.orientation_error(q.as_slice())?.norm() > ORIENTATION_TOLERANCE
+        {
             return Ok(None);
         }
         Ok(Some(out))
@@ -301,6 +332,7 @@ impl Plugin for TcmpMo {
             .number("check_dt", "longest time between two collision checks of a motion, s", 0.01, 1e-4, 10.0)
             .number("margin", "clearance every checked state keeps from the obstacles and other robots, m", 0.005, 0.0, 1.0)
             .flag("share", "share the plan with the host, so that robots planned later see this one as a moving obstacle", true)
+            .flag("orientation", "also keep the link's initial orientation all along the task (a 6-D task)", false)
             .text("cost", "H for the exploitation motions: centring (joint-range centres), clearance (from obstacles and robots) or manipulability", "centring")
             .flag("baseline", "no search: follow the task by pseudoinverse integration at the middle path speed, ignoring the obstacles (the naive baseline; it reports its collisions)", false)
     }
@@ -350,6 +382,7 @@ impl Plugin for TcmpMo {
                 check_dt: p.number("check_dt")?,
                 margin: p.number("margin")?,
                 share: p.flag("share")?,
+                orientation: p.flag("orientation")?,
                 cost: match p.text("cost")? {
                     "centring" => Cost::Centring,
                     "clearance" => Cost::Clearance,
@@ -400,12 +433,18 @@ impl Plugin for TcmpMo {
         } else {
             host.duration()
         };
+        let orientation = if settings.orientation {
+            Some(host.frame_pose(robot, frame, &q0)?.rotation)
+        } else {
+            None
+        };
         let mut search = Search {
             host,
             robot,
             frame,
             limits,
             task,
+            orientation,
             jacobian: Matrix6xX::zeros(n),
         };
         let start_error = (search.task.position(0.0) - search.position(&q0)?).norm();
@@ -451,13 +490,18 @@ impl Plugin for TcmpMo {
                     )
                 })
                 .collect();
-            let target =
-                gantry_plugin_api::prelude::nalgebra::Isometry3::translation(y.x, y.y, y.z);
+            let (target, kind) = match search.orientation {
+                Some(r) => (
+                    Isometry3::from_parts(Translation3::from(y), r),
+                    IkGoalKind::Pose,
+                ),
+                None => (Isometry3::translation(y.x, y.y, y.z), IkGoalKind::Position),
+            };
             let ik = search.host.inverse_kinematics(
                 robot,
                 frame,
                 &target,
-                IkGoalKind::Position,
+                kind,
                 &seed,
                 (0, rng.next_u64()),
             )?;
@@ -543,9 +587,11 @@ impl Plugin for TcmpMo {
                     max_velocity_ratio.max((b[i] - a[i]).abs() / (t1 - t0) / l.velocity);
             }
         }
+        let mut max_orientation_error: f64 = 0.0;
         for (_, s, q) in &samples {
             let error = (search.task.position(*s) - search.position(q)?).norm();
             max_task_error = max_task_error.max(error);
+            max_orientation_error = max_orientation_error.max(search.orientation_error(q)?.norm());
         }
         // For the replay viewer: the task path and the tree (the link's
         // positions at each vertex joined to its parent's).
@@ -591,6 +637,7 @@ impl Plugin for TcmpMo {
             collisions: 0,
             planning_s: started.elapsed().as_secs_f64(),
             max_task_error,
+            max_orientation_error,
             max_velocity_ratio,
             min_clearance,
         });
@@ -628,6 +675,12 @@ impl Plugin for TcmpMo {
                 json!(plan.samples.last().map_or(0.0, |s| s.0)),
             );
             report.insert("max_task_error_m".into(), json!(plan.max_task_error));
+            if self.settings.orientation {
+                report.insert(
+                    "max_orientation_error_rad".into(),
+                    json!(plan.max_orientation_error),
+                );
+            }
             report.insert("max_velocity_ratio".into(), json!(plan.max_velocity_ratio));
             if plan.min_clearance.is_finite() {
                 report.insert("min_clearance_m".into(), json!(plan.min_clearance));
@@ -677,6 +730,7 @@ fn naive_baseline(
         collisions,
         planning_s: started.elapsed().as_secs_f64(),
         max_task_error: 0.0,
+        max_orientation_error: 0.0,
         max_velocity_ratio: 0.0,
         min_clearance,
     });
