@@ -317,20 +317,19 @@ fn a_plugin_built_against_an_extended_api_still_loads() {
 #[test]
 fn an_older_plugin_loaded_first_does_not_keep_newer_ones_out() {
     // A plugin built against plugin-api as it was before its last host
-    // call (`set_base_pose`) was appended, named to be found first, beside
+    // call (`share_plan`) was appended, named to be found first, beside
     // the workspace's current `sine`: abi_stable records the first layout
     // it checks process-wide, so the host must initialise the older one
     // last, or `sine` is refused ("too many fields").
-    let api = edited_api("before-set-base-pose", "src/abi.rs", |text| {
-        let start = text.find("    /// Moves the floating base of one of the caller's robots")?;
+    let api = edited_api("before-share-plan", "src/abi.rs", |text| {
+        let start = text.find("    /// Shares a plan of one of the caller's robots")?;
         let end = text[start..].find("RResult<(), HostError>;")?
             + start
             + "RResult<(), HostError>;".len();
         Some(format!("{}{}", &text[..start], &text[end..]))
     });
     edit_file(&api, "src/sdk.rs", |text| {
-        let start =
-            text.find("    /// Moves the floating base of one of this instance's robots")?;
+        let start = text.find("    /// Shares a plan of one of this instance's robots")?;
         let end = text[start..].find("    /// Writes the motor efforts")? + start;
         Some(format!("{}{}", &text[..start], &text[end..]))
     });
