@@ -153,16 +153,37 @@ fn plugins_get_the_same_kinematics_through_the_host_api() {
 /// Collision and distance on the demo scene, against hand geometry:
 /// arm_west's links lie at z = 0.1 (forearm cylinder r 0.02 over the
 /// table, whose top is z = 0); the drone (r 0.08, z 0.15) is at x = 0.3 at
-/// t = 0 and x = -0.3, right above the forearm, at t = 2.
+/// t = 0 and x = -0.3, right above the forearm, at t = 2. The other three
+/// arms are turned away (shoulder 2.5 rad); at their initial
+/// configurations, arm_east's hand lies over arm_west's stretched one.
 #[test]
 fn collide_and_distance_follow_the_geometry_and_the_time() {
+    let away = r#""others":{"arm_east":{"shoulder":2.5},"arm_north":{"shoulder":2.5},"arm_south":{"shoulder":2.5}}"#;
     let answers = ask(
         &["scenes/demo.toml"],
         &[
-            r#"{"op":"distance","robot":"arm_west","q":{}}"#,
+            &format!(r#"{{"op":"distance","robot":"arm_west","q":{{}},{away}}}"#),
+            &format!(r#"{{"op":"collide","robot":"arm_west","q":{{}},"t":0.0,{away}}}"#),
+            &format!(r#"{{"op":"collide","robot":"arm_west","q":{{}},"t":2.0,{away}}}"#),
             r#"{"op":"collide","robot":"arm_west","q":{},"t":0.0}"#,
-            r#"{"op":"collide","robot":"arm_west","q":{},"t":2.0}"#,
+            r#"{"op":"collide","robot":"arm_west","q":{},"others":{"arm_wrong":{}}}"#,
         ],
+    );
+    assert_eq!(answers[3]["collision"], true, "{}", answers[3]);
+    assert!(
+        answers[3]["pairs"]
+            .as_array()
+            .unwrap()
+            .contains(&serde_json::json!(["hand", "arm_east/hand"])),
+        "{}",
+        answers[3]
+    );
+    assert!(
+        answers[4]["error"]
+            .as_str()
+            .is_some_and(|e| e.contains("`arm_wrong`")),
+        "{}",
+        answers[4]
     );
     let d = &answers[0];
     assert!((d["distance"].as_f64().unwrap() - 0.08).abs() < 1e-5, "{d}");

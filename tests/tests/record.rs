@@ -186,7 +186,7 @@ fn plot_draws_joints_against_limits_distances_and_graph_streams() {
     // The waypoints plugin's tracking error, recorded through the host API.
     let graph = svg("graph-tour_arm_south_tracking_error.svg");
     assert!(graph.contains("tour/arm_south/tracking_error"));
-    assert!(svg("arm_south-distance.svg").contains("minimum obstacle distance"));
+    assert!(svg("arm_south-distance.svg").contains("minimum distance"));
     let index = svg("index.html");
     assert_eq!(
         index.matches("<img").count(),
