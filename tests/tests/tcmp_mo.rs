@@ -199,6 +199,73 @@ fn welding_plans_follow_the_circle_and_never_touch_the_sweeping_arm() {
 }
 
 #[test]
+fn dynamic_plans_follow_the_circle_within_the_torque_limits() {
+    // Scene (b): scene (a) planned in the dynamic case.
+    let dir = scratch_dir("tcmp-mo-dynamic");
+    let circle = Circle {
+        center: [0.6, 0.0, 0.6],
+        normal: [1.0, 0.0, 0.0],
+        radius: 0.1,
+    };
+    let (lines, report, _) = run("tcmp-mo-weld-dynamic.toml", 2, &dir);
+    let controller = &report["controllers"][0];
+    assert_eq!(controller["status"], "exact_solution", "{controller}");
+    let v = verify("tcmp-mo-weld-dynamic.toml", &lines, 0, &circle);
+    assert!(v.clearance > 0.0, "clearance {}", v.clearance);
+    assert!(v.off_circle < 1e-3, "off the circle by {} m", v.off_circle);
+    assert!(v.highest > 0.699, "never reached the top ({})", v.highest);
+    let ratio = controller["report"]["max_torque_ratio"].as_f64().unwrap();
+    assert!(
+        ratio > 0.0 && ratio <= 1.0,
+        "reports a torque ratio of {ratio}"
+    );
+    // Our own torques of the executed motion: the host's RNEA through
+    // `gantry query` at the recorded q and q̇, with q̈ by central
+    // differences, against the LWR4's effort limits (its URDF).
+    let effort = [176.0, 176.0, 100.0, 100.0, 100.0, 30.0, 30.0];
+    let joints: Vec<String> =
+        serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
+    let dt = 0.01;
+    let series = |k: usize, what: &str| -> Vec<f64> {
+        serde_json::from_value(lines[k]["robots"][0][what].clone()).unwrap()
+    };
+    let named = |values: &[f64]| -> Value {
+        Value::Object(
+            joints
+                .iter()
+                .cloned()
+                .zip(values.iter().map(|x| json!(x)))
+                .collect(),
+        )
+    };
+    let requests: Vec<String> = (2..lines.len() - 1)
+        .map(|k| {
+            let (before, after) = (series(k - 1, "v"), series(k + 1, "v"));
+            let a: Vec<f64> = before.iter().zip(&after).map(|(b, c)| (c - b) / (2.0 * dt)).collect();
+            json!({"op": "rnea", "robot": "welder", "q": named(&series(k, "q")), "v": named(&series(k, "v")), "a": named(&a)})
+                .to_string()
+        })
+        .collect();
+    let answers = query(
+        &[repo_root()
+            .join("scenes/tcmp-mo-weld-dynamic.toml")
+            .to_str()
+            .unwrap()],
+        &requests,
+    );
+    let mut worst: f64 = 0.0;
+    for answer in &answers {
+        for (name, limit) in joints.iter().zip(effort) {
+            worst = worst.max(answer["tau"][name].as_f64().unwrap().abs() / limit);
+        }
+    }
+    assert!(
+        worst > 0.0 && worst < 1.0,
+        "the executed motion needs {worst} of a torque limit"
+    );
+}
+
+#[test]
 fn an_orientation_task_keeps_the_tools_initial_orientation() {
     // Scene (a) with `orientation = true`, written beside a scratch copy.
     let dir = scratch_dir("tcmp-mo-orientation");

@@ -1,5 +1,6 @@
-//! TCMP-MO, kinematic case (PLANNERS.md §1): task-constrained motion
-//! planning with moving obstacles, as a Gantry plugin.
+//! TCMP-MO (PLANNERS.md §1): task-constrained motion planning with moving
+//! obstacles, as a Gantry plugin; the kinematic case below, the dynamic
+//! case (`dynamic`) in [`Search::dynamic_motion`].
 //!
 //! Offline (`start`), within the host's budget, it grows a tree in the
 //! task-constrained state-time space: each iteration takes a random task
@@ -70,7 +71,24 @@ struct Settings {
     share: bool,
     cost: Cost,
     orientation: bool,
+    dynamic: bool,
+    acceleration: f64,
+    task_gains: (f64, f64),
+    null_damping: f64,
 }
+
+/// The state a dynamic-case vertex adds to (q, t): joint velocities and
+/// path speed (signed), and the largest torque ratio on the way there.
+#[derive(Debug, Clone, Default)]
+struct Motion {
+    qd: Vec<f64>,
+    sdot: f64,
+    torque_ratio: f64,
+}
+
+/// The chance that a dynamic motion ends at rest on its sample (from
+/// where the next may go either way, or wait).
+const REST_CHANCE: f64 = 0.2;
 
 /// The cost H(q) whose negative gradient the exploitation motions follow
 /// in the null space.
@@ -98,6 +116,8 @@ struct Plan {
     /// The largest orientation error of an orientation task, rad.
     max_orientation_error: f64,
     max_velocity_ratio: f64,
+    /// The largest |τ_i| / effort limit over the plan (dynamic case).
+    max_torque_ratio: Option<f64>,
     /// The smallest obstacle (and other robot) distance over its samples, m.
     min_clearance: f64,
 }
@@ -115,6 +135,9 @@ struct Search<'a, 'h, 'w> {
     /// With an orientation task: the link's orientation to keep.
     orientation: Option<UnitQuaternion<f64>>,
     jacobian: Matrix6xX<f64>,
+    /// Scratch for J̇ and torques (dynamic case).
+    jacobian_rate: Matrix6xX<f64>,
+    torques: Vec<f64>,
 }
 
 impl Search<'_, '_, '_> {
@@ -235,6 +258,121 @@ impl Search<'_, '_, '_> {
         Ok(least)
     }
 
+    /// The dynamic case: integrates from (q, q̇, t) at sample `from`, with
+    /// signed path speed `start.sdot`, to sample `to` (±1), at constant
+    /// path acceleration s̈ so that |ṡ| is `end_speed` on arrival:
+    ///
+    /// q̈ = J#(ÿ_d − J̇q̇ + k_p e + k_d ė) + (I − J#J) z̃, z̃ = w̃ − d q̇,
+    ///
+    /// with ÿ_d = y_d''ṡ² + y_d's̈ (the time form of the slides' s-domain
+    /// equation) and d = `null_damping`, by semi-implicit Euler in steps
+    /// of at most `check_dt`. Every step is checked like the kinematic
+    /// case's, and its torques τ = B(q)q̈ + n(q, q̇) (the host's inverse
+    /// dynamics) against the effort limits. `None` when the speeds do not
+    /// fit (|s̈| over `acceleration`, or a reversal without stopping) or a
+    /// check fails.
+    fn dynamic_motion(
+        &mut self,
+        settings: &Settings,
+        (q, t): (&[f64], f64),
+        start: &Motion,
+        (from, to): (usize, usize),
+        end_speed: f64,
+        residual: &DVector<f64>,
+    ) -> Result<Option<(TimedPath, Motion)>, PluginError> {
+        let n_samples = settings.samples as f64;
+        let (s0, s1) = (from as f64 / n_samples, to as f64 / n_samples);
+        let sigma = (s1 - s0).signum();
+        let distance = (s1 - s0).abs();
+        let u0 = start.sdot * sigma;
+        if u0 < 0.0 || u0 + end_speed <= 0.0 {
+            return Ok(None);
+        }
+        let accel = (end_speed * end_speed - u0 * u0) / (2.0 * distance);
+        if accel.abs() > settings.acceleration {
+            return Ok(None);
+        }
+        let duration = 2.0 * distance / (u0 + end_speed);
+        let m = ((duration / settings.check_dt).ceil() as usize).max(1);
+        let h = duration / m as f64;
+        let (kp, kd) = settings.task_gains;
+        let n = q.len();
+        let mut q = DVector::from_column_slice(q);
+        let mut qd = DVector::from_column_slice(&start.qd);
+        let mut out = Vec::with_capacity(m);
+        let mut torque_ratio = start.torque_ratio;
+        for k in 0..m {
+            let elapsed = h * k as f64;
+            let s = s0 + sigma * (u0 * elapsed + 0.5 * accel * elapsed * elapsed);
+            let speed = u0 + accel * elapsed;
+            let slope = self.task.derivative(s) * sigma;
+            let wanted_velocity = slope * speed;
+            let wanted_acceleration =
+                self.task.second_derivative(s) * speed * speed + slope * accel;
+            let error = self.task.position(s) - self.position(q.as_slice())?;
+            let j = self.jacobian(q.as_slice())?;
+            self.host.frame_jacobian_derivative(
+                self.robot,
+                self.frame,
+                q.as_slice(),
+                qd.as_slice(),
+                &mut self.jacobian_rate,
+            )?;
+            let bias = DVector::from_fn(3, |r, _| {
+                (0..n)
+                    .map(|c| self.jacobian_rate[(r, c)] * qd[c])
+                    .sum::<f64>()
+            });
+            let error_rate = DVector::from_column_slice(wanted_velocity.as_slice()) - &j * &qd;
+            let rhs = DVector::from_column_slice(wanted_acceleration.as_slice()) - bias
+                + DVector::from_column_slice(error.as_slice()) * kp
+                + error_rate * kd;
+            let z = residual - &qd * settings.null_damping;
+            let Some(qdd) = task_step(&j, &rhs, &z, 1e-4) else {
+                return Ok(None);
+            };
+            self.host.inverse_dynamics(
+                self.robot,
+                q.as_slice(),
+                qd.as_slice(),
+                qdd.as_slice(),
+                &mut self.torques,
+            )?;
+            for (tau, l) in self.torques.iter().zip(&self.limits) {
+                torque_ratio = torque_ratio.max(tau.abs() / l.effort);
+            }
+            if torque_ratio > 1.0 {
+                return Ok(None);
+            }
+            qd += &qdd * h;
+            q += &qd * h;
+            let time = t + h * (k + 1) as f64;
+            for (i, l) in self.limits.iter().enumerate() {
+                if q[i] < l.lower || q[i] > l.upper || qd[i].abs() > l.velocity {
+                    return Ok(None);
+                }
+            }
+            if !self.clear(q.as_slice(), time, settings.margin)? {
+                return Ok(None);
+            }
+            let elapsed = h * (k + 1) as f64;
+            let s_next = s0 + sigma * (u0 * elapsed + 0.5 * accel * elapsed * elapsed);
+            out.push((time, s_next, q.as_slice().to_vec()));
+        }
+        let end = self.position(q.as_slice())?;
+        if (self.task.position(s1) - end).norm() > TASK_TOLERANCE {
+            return Ok(None);
+        }
+        Ok(Some((
+            out,
+            Motion {
+                qd: qd.as_slice().to_vec(),
+                sdot: sigma * end_speed,
+                torque_ratio,
+            },
+        )))
+    }
+
     /// Integrates from (q, t) at sample `from` to sample `to` (±1) at path
     /// speed |ṡ| = `speed`, with null-space residual `residual`. Returns the
     /// substeps (t, s, q), the last on sample `to`, or `None` if any is
@@ -311,7 +449,7 @@ impl Search<'_, '_, '_> {
 impl Plugin for TcmpMo {
     fn manifest() -> Manifest {
         Manifest::new("tcmp-mo")
-            .description("Task-constrained motion planning with moving obstacles (kinematic case, PLANNERS.md §1).")
+            .description("Task-constrained motion planning with moving obstacles, kinematic and dynamic cases (PLANNERS.md §1).")
             .robots(1, 1)
             .text("link", "the link that follows the task path", "tool")
             .text("path", "follow this scene path (else the circle below)", "")
@@ -333,6 +471,10 @@ impl Plugin for TcmpMo {
             .number("margin", "clearance every checked state keeps from the obstacles and other robots, m", 0.005, 0.0, 1.0)
             .flag("share", "share the plan with the host, so that robots planned later see this one as a moving obstacle", true)
             .flag("orientation", "also keep the link's initial orientation all along the task (a 6-D task)", false)
+            .flag("dynamic", "the dynamic case: states (q, q̇, t), path accelerations, torque limits checked on the host's inverse dynamics", false)
+            .number("acceleration", "dynamic case: largest path acceleration |s̈|, 1/s²", 0.5, 1e-6, 1e3)
+            .numbers("task_gains", "dynamic case: task error gains [k_p, k_d], 1/s² and 1/s", &[400.0, 40.0], 0.0, 1e6)
+            .number("null_damping", "dynamic case: joint velocity damping d in the null-space term z̃ = w̃ − d q̇, 1/s", 4.0, 0.0, 1e3)
             .text("cost", "H for the exploitation motions: centring (joint-range centres), clearance (from obstacles and robots) or manipulability", "centring")
             .flag("baseline", "no search: follow the task by pseudoinverse integration at the middle path speed, ignoring the obstacles (the naive baseline; it reports its collisions)", false)
     }
@@ -356,6 +498,19 @@ impl Plugin for TcmpMo {
                 )));
             }
         };
+        let task_gains = match p.numbers("task_gains")? {
+            [kp, kd] => (*kp, *kd),
+            other => {
+                return Err(PluginError::new(format!(
+                    "`task_gains` needs [k_p, k_d], not {other:?}"
+                )));
+            }
+        };
+        if p.flag("dynamic")? && p.flag("orientation")? {
+            return Err(PluginError::new(
+                "the dynamic case follows position tasks only; `orientation` needs `dynamic = false`",
+            ));
+        }
         let normal = vector("normal")?;
         if normal.norm() < 1e-9 {
             return Err(PluginError::new("`normal` must not be zero"));
@@ -383,6 +538,10 @@ impl Plugin for TcmpMo {
                 margin: p.number("margin")?,
                 share: p.flag("share")?,
                 orientation: p.flag("orientation")?,
+                dynamic: p.flag("dynamic")?,
+                acceleration: p.number("acceleration")?,
+                task_gains,
+                null_damping: p.number("null_damping")?,
                 cost: match p.text("cost")? {
                     "centring" => Cost::Centring,
                     "clearance" => Cost::Clearance,
@@ -446,6 +605,8 @@ impl Plugin for TcmpMo {
             task,
             orientation,
             jacobian: Matrix6xX::zeros(n),
+            jacobian_rate: Matrix6xX::zeros(n),
+            torques: vec![0.0; n],
         };
         let start_error = (search.task.position(0.0) - search.position(&q0)?).norm();
         if start_error > TASK_TOLERANCE {
@@ -469,6 +630,12 @@ impl Plugin for TcmpMo {
         let mut tree = Tree::new(q0.clone(), 0.0, 0);
         // The subpath leading to each vertex (the root has none).
         let mut subpaths: Vec<TimedPath> = vec![Vec::new()];
+        // Each vertex's velocities and path speed (dynamic case): at rest
+        // at the root.
+        let mut states = vec![Motion {
+            qd: vec![0.0; n],
+            ..Motion::default()
+        }];
         let limit = (settings.max_iterations > 0).then_some(settings.max_iterations);
         let mut stop = Termination::new(None, limit);
         let mut motions = 0u64;
@@ -540,17 +707,33 @@ impl Plugin for TcmpMo {
                     DVector::from_fn(n, |_, _| rng.normal() * settings.residual)
                 };
                 let speed = rng.range(settings.speed.0, settings.speed.1);
-                if let Some(sub) = search.motion(
-                    &settings,
-                    (&q_near, t_near),
-                    (k, to),
-                    speed,
-                    &residual,
-                    true,
-                )? {
+                let found = if settings.dynamic {
+                    let end_speed = if rng.unit() < REST_CHANCE { 0.0 } else { speed };
+                    search.dynamic_motion(
+                        &settings,
+                        (&q_near, t_near),
+                        &states[near],
+                        (k, to),
+                        end_speed,
+                        &residual,
+                    )?
+                } else {
+                    search
+                        .motion(
+                            &settings,
+                            (&q_near, t_near),
+                            (k, to),
+                            speed,
+                            &residual,
+                            true,
+                        )?
+                        .map(|sub| (sub, Motion::default()))
+                };
+                if let Some((sub, state)) = found {
                     let (t_new, _, q_new) = sub.last().cloned().expect("at least one substep");
                     let id = tree.add(q_new, t_new, to, near);
                     subpaths.push(sub);
+                    states.push(state);
                     if to > tree.vertices[frontier].sample {
                         frontier = id;
                     }
@@ -639,6 +822,7 @@ impl Plugin for TcmpMo {
             max_task_error,
             max_orientation_error,
             max_velocity_ratio,
+            max_torque_ratio: settings.dynamic.then(|| states[goal].torque_ratio),
             min_clearance,
         });
         Ok(Outcome::new(PlanStatus::ExactSolution, message))
@@ -682,6 +866,9 @@ impl Plugin for TcmpMo {
                 );
             }
             report.insert("max_velocity_ratio".into(), json!(plan.max_velocity_ratio));
+            if let Some(ratio) = plan.max_torque_ratio {
+                report.insert("max_torque_ratio".into(), json!(ratio));
+            }
             if plan.min_clearance.is_finite() {
                 report.insert("min_clearance_m".into(), json!(plan.min_clearance));
             }
@@ -732,6 +919,7 @@ fn naive_baseline(
         max_task_error: 0.0,
         max_orientation_error: 0.0,
         max_velocity_ratio: 0.0,
+        max_torque_ratio: None,
         min_clearance,
     });
     Ok(Outcome::new(
