@@ -1,6 +1,6 @@
 //! TCMP-MO (PLANNERS.md §1): task-constrained motion planning with moving
 //! obstacles, as a Gantry plugin; the kinematic case below, the dynamic
-//! case (`dynamic`) in [`Search::dynamic_motion`].
+//! case (`dynamic`) in `Search::dynamic_motion`.
 //!
 //! Offline (`start`), within the host's budget, it grows a tree in the
 //! task-constrained state-time space: each iteration takes a random task
