@@ -613,6 +613,19 @@ pub trait HostApi {
         times: RSlice<'_, f64>,
         positions: RSlice<'_, f64>,
     ) -> RResult<(), HostError>;
+
+    /// The clearance of a group of robots at once (a formation planned as
+    /// one system): each robot at its slice of `q` (their joint vectors one
+    /// after another, in `robots` order) at `time`. Returns the smallest
+    /// distance of any of them to an obstacle or another robot, the
+    /// group's members included where `q` puts them; 0 when one touches
+    /// anything or itself; +inf with nothing to measure to.
+    fn group_clearance(
+        &mut self,
+        robots: RSlice<'_, RobotId>,
+        q: RSlice<'_, f64>,
+        time: f64,
+    ) -> RResult<f64, HostError>;
 }
 
 /// A colour, each channel from 0 to 1.

@@ -758,6 +758,22 @@ impl<'a, 'h> Host<'a, 'h> {
             .into_result()?)
     }
 
+    /// The clearance of a group of robots at once, each at its slice of
+    /// `q` (joint vectors one after another, in `robots` order): the
+    /// smallest distance of any to an obstacle or another robot (members
+    /// where `q` puts them), 0 on contact, +inf with nothing to measure to.
+    pub fn group_clearance(
+        &mut self,
+        robots: &[RobotId],
+        q: &[f64],
+        time: f64,
+    ) -> Result<f64, HostError> {
+        Ok(self
+            .api
+            .group_clearance(RSlice::from_slice(robots), RSlice::from_slice(q), time)
+            .into_result()?)
+    }
+
     /// Writes the motor efforts of the last step (N·m or N; 0 for a
     /// kinematic robot) into `out` (length = joint count).
     pub fn joint_efforts(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {

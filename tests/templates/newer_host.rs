@@ -156,6 +156,9 @@ impl HostApi for EmptyHost {
     fn share_plan(&mut self, _: RobotId, _: RSlice<'_, f64>, _: RSlice<'_, f64>) -> RResult<(), HostError> {
         none()
     }
+    fn group_clearance(&mut self, _: RSlice<'_, RobotId>, _: RSlice<'_, f64>, _: f64) -> RResult<f64, HostError> {
+        none()
+    }
     fn added_later(&self) -> u32 {
         7
     }

@@ -317,19 +317,20 @@ fn a_plugin_built_against_an_extended_api_still_loads() {
 #[test]
 fn an_older_plugin_loaded_first_does_not_keep_newer_ones_out() {
     // A plugin built against plugin-api as it was before its last host
-    // call (`share_plan`) was appended, named to be found first, beside
+    // call (`group_clearance`) was appended, named to be found first, beside
     // the workspace's current `sine`: abi_stable records the first layout
     // it checks process-wide, so the host must initialise the older one
     // last, or `sine` is refused ("too many fields").
-    let api = edited_api("before-share-plan", "src/abi.rs", |text| {
-        let start = text.find("    /// Shares a plan of one of the caller's robots")?;
-        let end = text[start..].find("RResult<(), HostError>;")?
+    let api = edited_api("before-group-clearance", "src/abi.rs", |text| {
+        let start = text.find("    /// The clearance of a group of robots at once (a formation")?;
+        let end = text[start..].find("RResult<f64, HostError>;")?
             + start
-            + "RResult<(), HostError>;".len();
+            + "RResult<f64, HostError>;".len();
         Some(format!("{}{}", &text[..start], &text[end..]))
     });
     edit_file(&api, "src/sdk.rs", |text| {
-        let start = text.find("    /// Shares a plan of one of this instance's robots")?;
+        let start =
+            text.find("    /// The clearance of a group of robots at once, each at its slice")?;
         let end = text[start..].find("    /// Writes the motor efforts")? + start;
         Some(format!("{}{}", &text[..start], &text[end..]))
     });

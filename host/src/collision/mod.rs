@@ -448,7 +448,12 @@ struct MovingRobot {
     model: RobotModel,
     base: Isometry3<f64>,
     path: JointPath,
+    /// Scratch for its kinematics, and its joint positions at the last
+    /// time asked for (or where it is pinned).
     workspace: RefCell<(Workspace, Vec<f64>)>,
+    /// Whether it stands at the positions in `workspace` whatever the
+    /// time ([`Obstacles::pin_robot`]).
+    pinned: bool,
 }
 
 /// The scene's collidable obstacles (and, with [`Obstacles::with_robots`],
@@ -541,9 +546,33 @@ impl Obstacles {
                 base: spec.base,
                 path: JointPath::still(&spec.initial),
                 workspace: RefCell::new((Workspace::new(&spec.model), spec.initial.clone())),
+                pinned: false,
             });
         }
         self
+    }
+
+    /// Pins robot `r` (scene index) at `q` for every time, over its path,
+    /// until [`Obstacles::unpin_robots`] (a query about a group of robots
+    /// at once); no effect without [`Obstacles::with_robots`] or with a `q`
+    /// of the wrong length.
+    pub fn pin_robot(&mut self, r: usize, q: &[f64]) {
+        if let Some(robot) = self.robots.get_mut(r) {
+            let (_, pinned) = robot.workspace.get_mut();
+            if pinned.len() == q.len() {
+                pinned.copy_from_slice(q);
+                robot.pinned = true;
+                *self.cache.get_mut() = None;
+            }
+        }
+    }
+
+    /// Returns every pinned robot to its path.
+    pub fn unpin_robots(&mut self) {
+        for robot in &mut self.robots {
+            robot.pinned = false;
+        }
+        *self.cache.get_mut() = None;
     }
 
     /// Makes robot `r` (scene index) stand at `q` (reusing its path's
@@ -603,7 +632,9 @@ impl Obstacles {
         if !fresh {
             for robot in &self.robots {
                 let (workspace, q) = &mut *robot.workspace.borrow_mut();
-                robot.path.sample_into(t, q);
+                if !robot.pinned {
+                    robot.path.sample_into(t, q);
+                }
                 workspace
                     .forward(&robot.model, &robot.base, q)
                     .expect("a path as long as the robot's joints");

@@ -382,6 +382,15 @@ impl HostApi for HostContext<'_> {
         })
     }
 
+    fn group_clearance(
+        &mut self,
+        robots: RSlice<'_, RobotId>,
+        q: RSlice<'_, f64>,
+        time: f64,
+    ) -> RResult<f64, abi::HostError> {
+        to_abi(finite_time(time).and_then(|()| self.world.group_clearance(&robots, &q, time)))
+    }
+
     fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, abi::HostError> {
         to_abi(self.model(robot).and_then(|m| {
             m.body_index(link.as_str())

@@ -597,6 +597,76 @@ impl World {
         })
     }
 
+    /// The clearance of a group of robots at once, each at its slice of
+    /// `q` (the robots' joint vectors one after another) at time `time`:
+    /// the smallest distance of any of them to an obstacle or another
+    /// robot (the group's own members where `q` puts them), 0 when one
+    /// touches anything or itself, infinite with nothing to measure to.
+    pub fn group_clearance(
+        &mut self,
+        robots: &[RobotId],
+        q: &[f64],
+        time: f64,
+    ) -> Result<f64, HostError> {
+        let mut slices = Vec::with_capacity(robots.len());
+        let mut at = 0;
+        for &robot in robots {
+            let n = self
+                .scene
+                .robots
+                .get(robot.0 as usize)
+                .ok_or_else(|| unknown_robot(robot))?
+                .model
+                .joints
+                .len();
+            q.get(at..at + n).ok_or_else(|| HostError {
+                kind: HostErrorKind::SizeMismatch,
+                message: format!(
+                    "the group's joint vectors need more than the {} values given",
+                    q.len()
+                ),
+            })?;
+            slices.push((robot, at..at + n));
+            at += n;
+        }
+        if at != q.len() {
+            return Err(HostError {
+                kind: HostErrorKind::SizeMismatch,
+                message: format!(
+                    "the group has {at} joints but {} values were given",
+                    q.len()
+                ),
+            });
+        }
+        // Builds the collision world (and checks the values) first.
+        for (robot, range) in &slices {
+            self.collision_at(*robot, &q[range.clone()])?;
+        }
+        let collision = self.collision.as_mut().expect("built above");
+        for (robot, range) in &slices {
+            collision.obstacles.pin_robot(robot.0 as usize, &q[range.clone()]);
+        }
+        let mut least = f64::INFINITY;
+        for (robot, range) in &slices {
+            let index = robot.0 as usize;
+            let spec = &self.scene.robots[index];
+            let workspace = &mut self.kinematics[index].workspace;
+            workspace
+                .forward(&spec.model, &self.robots[index].base, &q[range.clone()])
+                .map_err(|e| size_error(&spec.name, &e))?;
+            let model = &collision.robots[index];
+            if model.in_collision(workspace, &collision.obstacles, time) {
+                least = 0.0;
+                break;
+            }
+            if let Some(p) = model.min_distance(workspace, &collision.obstacles, time) {
+                least = least.min(p.distance);
+            }
+        }
+        collision.obstacles.unpin_robots();
+        Ok(least)
+    }
+
     /// Shares a plan of `robot`: from now on the other robots' collision
     /// checks see it on `path` (checked: as long as its joints, inside
     /// its joint limits).
@@ -888,6 +958,22 @@ mod tests {
             "{}",
             error.message
         );
+    }
+
+    #[test]
+    fn a_group_is_checked_with_its_members_where_the_query_puts_them() {
+        let mut w = facing_arms();
+        let (a, b) = (RobotId(0), RobotId(1));
+        // b stretched over a: contact, whatever b's trajectory says.
+        assert_eq!(w.group_clearance(&[a, b], &[0.0; 6], 0.0).unwrap(), 0.0);
+        // b turned away by 1.5 rad: clear, by more than the bases' gap.
+        let apart = [0.0, 0.0, 0.0, 1.5, 0.0, 0.0];
+        let clearance = w.group_clearance(&[a, b], &apart, 2.0).unwrap();
+        assert!(clearance > 0.1 && clearance.is_finite(), "{clearance}");
+        // Afterwards b is back on its trajectory for everyone else.
+        assert!(collides(&mut w, 0, &[0.0; 3], 2.0));
+        let error = w.group_clearance(&[a, b], &[0.0; 5], 0.0).unwrap_err();
+        assert!(error.message.contains("more than the 5 values"), "{}", error.message);
     }
 
     #[test]
