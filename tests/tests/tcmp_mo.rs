@@ -59,18 +59,33 @@ impl Circle {
 /// What the independent check found for one robot.
 struct Verified {
     clearance: f64,
-    off_circle: f64,
-    /// Instants checked.
-    instants: usize,
-    /// The largest path parameter reached, as the angle from the start.
-    highest: f64,
+    /// Where its `link` was at each instant checked.
+    positions: Vec<[f64; 3]>,
+}
+
+impl Verified {
+    /// The largest distance of the link from `circle`.
+    fn off(&self, circle: &Circle) -> f64 {
+        self.positions
+            .iter()
+            .map(|p| circle.error(p))
+            .fold(0.0, f64::max)
+    }
+
+    /// The highest the link went, m.
+    fn highest(&self) -> f64 {
+        self.positions
+            .iter()
+            .map(|p| p[2])
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
 }
 
 /// Checks robot `robot` of the recorded run of `scene` at every sample and
 /// halfway between samples (joint positions of every robot interpolated):
 /// its distance to the obstacles and the other robots (where the record
-/// has them) and its tool's distance from `circle`.
-fn verify(scene: &str, lines: &[Value], robot: usize, circle: &Circle) -> Verified {
+/// has them), that it touches nothing, and where its `link` is.
+fn verify(scene: &str, lines: &[Value], robot: usize, link: &str) -> Verified {
     let robots = lines[0]["robots"].as_array().unwrap();
     let names: Vec<String> = robots
         .iter()
@@ -126,7 +141,7 @@ fn verify(scene: &str, lines: &[Value], robot: usize, circle: &Circle) -> Verifi
                     .to_string(),
             );
             requests.push(
-                json!({"op": "fk", "robot": names[robot], "frame": "tool", "q": q}).to_string(),
+                json!({"op": "fk", "robot": names[robot], "frame": link, "q": q}).to_string(),
             );
         }
     }
@@ -134,9 +149,7 @@ fn verify(scene: &str, lines: &[Value], robot: usize, circle: &Circle) -> Verifi
     let answers = query(&[scene.to_str().unwrap()], &requests);
     let mut verified = Verified {
         clearance: f64::INFINITY,
-        off_circle: 0.0,
-        instants: answers.len() / 3,
-        highest: f64::NEG_INFINITY,
+        positions: Vec::new(),
     };
     for answer in answers.chunks(3) {
         verified.clearance = verified
@@ -147,9 +160,9 @@ fn verify(scene: &str, lines: &[Value], robot: usize, circle: &Circle) -> Verifi
             "{}: {}",
             names[robot], answer[1]
         );
-        let p: Vec<f64> = serde_json::from_value(answer[2]["position"].clone()).unwrap();
-        verified.off_circle = verified.off_circle.max(circle.error(&p));
-        verified.highest = verified.highest.max(p[2]);
+        verified
+            .positions
+            .push(serde_json::from_value(answer[2]["position"].clone()).unwrap());
     }
     verified
 }
@@ -169,23 +182,27 @@ fn welding_plans_follow_the_circle_and_never_touch_the_sweeping_arm() {
             controller["status"], "exact_solution",
             "seed {seed}: {controller}"
         );
-        let v = verify("tcmp-mo-weld.toml", &lines, 0, &circle);
-        assert!(v.instants > 3000, "seed {seed}: {} instants", v.instants);
+        let v = verify("tcmp-mo-weld.toml", &lines, 0, "tool");
+        assert!(
+            v.positions.len() > 3000,
+            "seed {seed}: {} instants",
+            v.positions.len()
+        );
         assert!(
             v.clearance > 0.0,
             "seed {seed}: touches (clearance {})",
             v.clearance
         );
         assert!(
-            v.off_circle < 1e-3,
+            v.off(&circle) < 1e-3,
             "seed {seed}: the tool leaves the circle by {} m",
-            v.off_circle
+            v.off(&circle)
         );
         // It went all the way round: past the top of the circle (z = 0.7).
         assert!(
-            v.highest > 0.699,
+            v.highest() > 0.699,
             "seed {seed}: never reached the top ({})",
-            v.highest
+            v.highest()
         );
         let reported = &controller["report"];
         assert!(
@@ -210,10 +227,18 @@ fn dynamic_plans_follow_the_circle_within_the_torque_limits() {
     let (lines, report, _) = run("tcmp-mo-weld-dynamic.toml", 2, &dir);
     let controller = &report["controllers"][0];
     assert_eq!(controller["status"], "exact_solution", "{controller}");
-    let v = verify("tcmp-mo-weld-dynamic.toml", &lines, 0, &circle);
+    let v = verify("tcmp-mo-weld-dynamic.toml", &lines, 0, "tool");
     assert!(v.clearance > 0.0, "clearance {}", v.clearance);
-    assert!(v.off_circle < 1e-3, "off the circle by {} m", v.off_circle);
-    assert!(v.highest > 0.699, "never reached the top ({})", v.highest);
+    assert!(
+        v.off(&circle) < 1e-3,
+        "off the circle by {} m",
+        v.off(&circle)
+    );
+    assert!(
+        v.highest() > 0.699,
+        "never reached the top ({})",
+        v.highest()
+    );
     let ratio = controller["report"]["max_torque_ratio"].as_f64().unwrap();
     assert!(
         ratio > 0.0 && ratio <= 1.0,
@@ -359,12 +384,12 @@ fn arms_planned_in_priority_order_avoid_each_others_plans() {
     for (r, circle) in circles.iter().enumerate() {
         let controller = &report["controllers"][r];
         assert_eq!(controller["status"], "exact_solution", "{controller}");
-        let v = verify("tcmp-mo-cell.toml", &lines, r, circle);
+        let v = verify("tcmp-mo-cell.toml", &lines, r, "tool");
         assert!(v.clearance > 0.0, "arm {r}: clearance {}", v.clearance);
         assert!(
-            v.off_circle < 1e-3,
+            v.off(circle) < 1e-3,
             "arm {r}: off its circle by {}",
-            v.off_circle
+            v.off(circle)
         );
     }
     // Seed 4 is one where planners that do not share their plans collide:
@@ -397,6 +422,54 @@ fn arms_planned_in_priority_order_avoid_each_others_plans() {
     );
     let unshared = row("no sharing", "weld_south");
     assert!(unshared.contains("touches `east/"), "{}", bench.stdout);
+}
+
+#[test]
+fn a_formation_keeps_its_centroid_on_the_lane_through_the_gate() {
+    // Scene (c): three discs planned as one system; the task is their
+    // centroid on the line y = 0, z = 0.15 from x = −2.13 to 2.
+    let dir = scratch_dir("tcmp-mo-formation");
+    let (lines, report, _) = run("tcmp-mo-formation.toml", 4, &dir);
+    let controller = &report["controllers"][0];
+    assert_eq!(controller["status"], "exact_solution", "{controller}");
+    let members: Vec<Verified> = (0..3)
+        .map(|r| verify("tcmp-mo-formation.toml", &lines, r, "center"))
+        .collect();
+    for (r, m) in members.iter().enumerate() {
+        assert!(m.clearance > 0.0, "base {r}: clearance {}", m.clearance);
+    }
+    let (mut off_lane, mut narrowest): (f64, f64) = (0.0, f64::INFINITY);
+    for k in 0..members[0].positions.len() {
+        let c: Vec<f64> = (0..3)
+            .map(|i| members.iter().map(|m| m.positions[k][i]).sum::<f64>() / 3.0)
+            .collect();
+        off_lane = off_lane.max((c[1].powi(2) + (c[2] - 0.15).powi(2)).sqrt());
+        // Through the gate (x = 0) the bases must be within its 0.7 m.
+        let spread = |i: usize| {
+            let values = members.iter().map(|m| m.positions[k][i]);
+            values.clone().fold(f64::NEG_INFINITY, f64::max) - values.fold(f64::INFINITY, f64::min)
+        };
+        if c[0].abs() < 0.01 {
+            narrowest = narrowest.min(spread(1));
+        }
+    }
+    assert!(
+        off_lane < 1e-3,
+        "the centroid leaves the lane by {off_lane} m"
+    );
+    assert!(
+        narrowest < 0.4,
+        "the formation spans {narrowest} m in y at the gate"
+    );
+    let end = &members[0].positions[members[0].positions.len() - 1];
+    let end_x = (0..3)
+        .map(|r| members[r].positions[members[r].positions.len() - 1][0])
+        .sum::<f64>()
+        / 3.0;
+    assert!(
+        (end_x - 2.0).abs() < 1e-3,
+        "the centroid ends at x = {end_x} ({end:?})"
+    );
 }
 
 #[test]

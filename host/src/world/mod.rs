@@ -644,7 +644,9 @@ impl World {
         }
         let collision = self.collision.as_mut().expect("built above");
         for (robot, range) in &slices {
-            collision.obstacles.pin_robot(robot.0 as usize, &q[range.clone()]);
+            collision
+                .obstacles
+                .pin_robot(robot.0 as usize, &q[range.clone()]);
         }
         let mut least = f64::INFINITY;
         for (robot, range) in &slices {
@@ -973,7 +975,11 @@ mod tests {
         // Afterwards b is back on its trajectory for everyone else.
         assert!(collides(&mut w, 0, &[0.0; 3], 2.0));
         let error = w.group_clearance(&[a, b], &[0.0; 5], 0.0).unwrap_err();
-        assert!(error.message.contains("more than the 5 values"), "{}", error.message);
+        assert!(
+            error.message.contains("more than the 5 values"),
+            "{}",
+            error.message
+        );
     }
 
     #[test]

@@ -100,11 +100,18 @@ enum Cost {
     Clearance,
     /// −√det(J Jᵀ) of the task rows: Yoshikawa's manipulability.
     Manipulability,
+    /// The formation's centroidal variance (mean squared distance of the
+    /// members from their centroid).
+    CentroidalVariance,
 }
+
+/// Newton steps of a formation's random IK solution.
+const FORMATION_IK_STEPS: usize = 20;
 
 /// A timed joint path and what the search cost.
 struct Plan {
-    robot: RobotId,
+    /// The planned robots and their joints in the samples.
+    members: Vec<Member>,
     /// (t, s, q) in time order.
     samples: TimedPath,
     tree_size: usize,
@@ -125,51 +132,159 @@ struct Plan {
 /// (time, path parameter s, joint positions), in time order.
 type TimedPath = Vec<(f64, f64, Vec<f64>)>;
 
-/// One robot's view for the search: host calls with scratch buffers.
-struct Search<'a, 'h, 'w> {
-    host: &'a mut Host<'h, 'w>,
+/// One robot of the planned system: its joints are `joints` of the
+/// stacked joint vector.
+#[derive(Debug, Clone)]
+struct Member {
     robot: RobotId,
     frame: FrameId,
+    joints: std::ops::Range<usize>,
+}
+
+/// The planned system's view for the search: one robot, or a formation of
+/// robots whose task is the centroid of their links (their joint vectors
+/// stacked); host calls with scratch buffers.
+struct Search<'a, 'h, 'w> {
+    host: &'a mut Host<'h, 'w>,
+    members: Vec<Member>,
+    /// The members' robots, for the group queries.
+    robots: Vec<RobotId>,
     limits: Vec<JointLimits>,
     task: TaskPath,
     /// With an orientation task: the link's orientation to keep.
     orientation: Option<UnitQuaternion<f64>>,
-    jacobian: Matrix6xX<f64>,
-    /// Scratch for J̇ and torques (dynamic case).
+    /// One 6 × n_i Jacobian per member.
+    jacobians: Vec<Matrix6xX<f64>>,
+    /// Scratch for J̇ and torques (dynamic case, one robot).
     jacobian_rate: Matrix6xX<f64>,
     torques: Vec<f64>,
 }
 
 impl Search<'_, '_, '_> {
-    /// The link position at q.
-    fn position(&mut self, q: &[f64]) -> Result<Vector3<f64>, PluginError> {
-        Ok(self
-            .host
-            .frame_pose(self.robot, self.frame, q)?
-            .translation
-            .vector)
+    /// The position of each member's link at q.
+    fn member_positions(&mut self, q: &[f64]) -> Result<Vec<Vector3<f64>>, PluginError> {
+        let Search { host, members, .. } = self;
+        members
+            .iter()
+            .map(|m| {
+                Ok(host
+                    .frame_pose(m.robot, m.frame, &q[m.joints.clone()])?
+                    .translation
+                    .vector)
+            })
+            .collect()
     }
 
-    /// The task rows of the link's Jacobian at q: position (3 × n), and
-    /// angular velocity below it with an orientation task (6 × n).
+    /// The task position at q: the link's, or the formation's centroid.
+    fn position(&mut self, q: &[f64]) -> Result<Vector3<f64>, PluginError> {
+        let positions = self.member_positions(q)?;
+        Ok(positions.iter().sum::<Vector3<f64>>() / positions.len() as f64)
+    }
+
+    /// The task rows of the Jacobian at q: the link's position rows (3 × n),
+    /// and angular velocity below them with an orientation task (6 × n);
+    /// for a formation, each member's position rows over its joints, over
+    /// the member count.
     fn jacobian(&mut self, q: &[f64]) -> Result<DMatrix<f64>, PluginError> {
-        self.host
-            .frame_jacobian(self.robot, self.frame, q, &mut self.jacobian)?;
         let rows = if self.orientation.is_some() { 6 } else { 3 };
-        Ok(DMatrix::from_fn(rows, q.len(), |r, c| {
-            self.jacobian[(r, c)]
-        }))
+        let share = 1.0 / self.members.len() as f64;
+        let mut j = DMatrix::zeros(rows, q.len());
+        let Search {
+            host,
+            members,
+            jacobians,
+            ..
+        } = self;
+        for (m, scratch) in members.iter().zip(jacobians.iter_mut()) {
+            host.frame_jacobian(m.robot, m.frame, &q[m.joints.clone()], scratch)?;
+            for r in 0..rows {
+                for (c, column) in m.joints.clone().enumerate() {
+                    j[(r, column)] = scratch[(r, c)] * share;
+                }
+            }
+        }
+        Ok(j)
     }
 
     /// The orientation error at q, rad (the rotation vector taking the
     /// link's orientation to the one to keep; zero without an orientation
-    /// task).
+    /// task, which only one robot has).
     fn orientation_error(&mut self, q: &[f64]) -> Result<Vector3<f64>, PluginError> {
         let Some(wanted) = self.orientation else {
             return Ok(Vector3::zeros());
         };
-        let now = self.host.frame_pose(self.robot, self.frame, q)?.rotation;
+        let m = &self.members[0];
+        let now = self.host.frame_pose(m.robot, m.frame, q)?.rotation;
         Ok((wanted * now.inverse()).scaled_axis())
+    }
+
+    /// A random configuration whose task position is `y`: the host's IK
+    /// from a random seed for one robot; for a formation, damped Newton
+    /// steps on the centroid from the random seed.
+    fn random_solution(
+        &mut self,
+        y: Vector3<f64>,
+        rng: &mut SplitMix64,
+    ) -> Result<Vec<f64>, PluginError> {
+        let seed: Vec<f64> = self
+            .limits
+            .iter()
+            .map(|l| {
+                rng.range(
+                    l.lower.max(-std::f64::consts::PI),
+                    l.upper.min(std::f64::consts::PI),
+                )
+            })
+            .collect();
+        if self.members.len() == 1 {
+            let (target, kind) = match self.orientation {
+                Some(r) => (
+                    Isometry3::from_parts(Translation3::from(y), r),
+                    IkGoalKind::Pose,
+                ),
+                None => (Isometry3::translation(y.x, y.y, y.z), IkGoalKind::Position),
+            };
+            let m = &self.members[0];
+            let ik = self.host.inverse_kinematics(
+                m.robot,
+                m.frame,
+                &target,
+                kind,
+                &seed,
+                (0, rng.next_u64()),
+            )?;
+            return Ok(ik.q.to_vec());
+        }
+        let mut q = DVector::from_vec(seed);
+        let zero = DVector::zeros(q.len());
+        for _ in 0..FORMATION_IK_STEPS {
+            let error = y - self.position(q.as_slice())?;
+            if error.norm() < 1e-9 {
+                break;
+            }
+            let j = self.jacobian(q.as_slice())?;
+            let rhs = DVector::from_column_slice(error.as_slice());
+            let Some(dq) = task_step(&j, &rhs, &zero, 1e-4) else {
+                break;
+            };
+            q += dq;
+            for (x, l) in q.iter_mut().zip(&self.limits) {
+                *x = x.clamp(l.lower, l.upper);
+            }
+        }
+        Ok(q.as_slice().to_vec())
+    }
+
+    /// The formation's centroidal variance at q: the mean squared distance
+    /// of the members' links from their centroid, m².
+    fn centroidal_variance(&mut self, q: &[f64]) -> Result<f64, PluginError> {
+        let positions = self.member_positions(q)?;
+        let centroid = positions.iter().sum::<Vector3<f64>>() / positions.len() as f64;
+        Ok(positions
+            .iter()
+            .map(|p| (p - centroid).norm_squared())
+            .sum::<f64>()
+            / positions.len() as f64)
     }
 
     /// The unit direction of −∇H(q) at time `t` (zero where H is flat).
@@ -177,11 +292,16 @@ impl Search<'_, '_, '_> {
         let gradient = match cost {
             Cost::Centring => self.centring_gradient(q),
             Cost::Clearance => self.numeric_gradient(q, |search, q| {
-                Ok(search
-                    .host
-                    .min_distance(search.robot, q, t)?
-                    .map_or(0.0, |p| -p.distance))
+                let clearance = search.clearance(q, t)?;
+                Ok(if clearance.is_finite() {
+                    -clearance
+                } else {
+                    0.0
+                })
             })?,
+            Cost::CentroidalVariance => {
+                self.numeric_gradient(q, |search, q| search.centroidal_variance(q))?
+            }
             Cost::Manipulability => self.numeric_gradient(q, |search, q| {
                 let j = search.jacobian(q)?;
                 Ok(-(&j * j.transpose()).determinant().max(0.0).sqrt())
@@ -231,29 +351,25 @@ impl Search<'_, '_, '_> {
         )
     }
 
-    /// Whether `q` at `time` is free of collision and at least `margin`
-    /// from every obstacle and other robot.
-    fn clear(&mut self, q: &[f64], time: f64, margin: f64) -> Result<bool, PluginError> {
-        if self.host.in_collision(self.robot, q, time)? {
-            return Ok(false);
-        }
-        if margin <= 0.0 {
-            return Ok(true);
-        }
-        Ok(self
-            .host
-            .min_distance(self.robot, q, time)?
-            .is_none_or(|p| p.distance > margin))
+    /// The system's clearance at `q` and `time`: the smallest distance of
+    /// any member to an obstacle or another robot (members included), 0 on
+    /// contact with anything or itself, infinite with nothing to measure to.
+    fn clearance(&mut self, q: &[f64], time: f64) -> Result<f64, PluginError> {
+        Ok(self.host.group_clearance(&self.robots, q, time)?)
     }
 
-    /// The smallest obstacle (and other robot) distance over `samples`, m
-    /// (infinite with nothing to measure to).
+    /// Whether `q` at `time` is free of collision and more than `margin`
+    /// from every obstacle and other robot.
+    fn clear(&mut self, q: &[f64], time: f64, margin: f64) -> Result<bool, PluginError> {
+        Ok(self.clearance(q, time)? > margin)
+    }
+
+    /// The smallest clearance over `samples`, m (infinite with nothing to
+    /// measure to).
     fn min_clearance(&mut self, samples: &TimedPath) -> Result<f64, PluginError> {
         let mut least = f64::INFINITY;
         for (t, _, q) in samples {
-            if let Some(p) = self.host.min_distance(self.robot, q, *t)? {
-                least = least.min(p.distance);
-            }
+            least = least.min(self.clearance(q, *t)?);
         }
         Ok(least)
     }
@@ -311,9 +427,10 @@ impl Search<'_, '_, '_> {
                 self.task.second_derivative(s) * speed * speed + slope * accel;
             let error = self.task.position(s) - self.position(q.as_slice())?;
             let j = self.jacobian(q.as_slice())?;
+            let m = &self.members[0];
             self.host.frame_jacobian_derivative(
-                self.robot,
-                self.frame,
+                m.robot,
+                m.frame,
                 q.as_slice(),
                 qd.as_slice(),
                 &mut self.jacobian_rate,
@@ -332,7 +449,7 @@ impl Search<'_, '_, '_> {
                 return Ok(None);
             };
             self.host.inverse_dynamics(
-                self.robot,
+                self.members[0].robot,
                 q.as_slice(),
                 qd.as_slice(),
                 qdd.as_slice(),
@@ -450,7 +567,7 @@ impl Plugin for TcmpMo {
     fn manifest() -> Manifest {
         Manifest::new("tcmp-mo")
             .description("Task-constrained motion planning with moving obstacles, kinematic and dynamic cases (PLANNERS.md §1).")
-            .robots(1, 1)
+            .robots(1, 64)
             .text("link", "the link that follows the task path", "tool")
             .text("path", "follow this scene path (else the circle below)", "")
             .numbers("center", "circle centre, m", &[0.5, 0.0, 0.5], -100.0, 100.0)
@@ -475,7 +592,7 @@ impl Plugin for TcmpMo {
             .number("acceleration", "dynamic case: largest path acceleration |s̈|, 1/s²", 0.5, 1e-6, 1e3)
             .numbers("task_gains", "dynamic case: task error gains [k_p, k_d], 1/s² and 1/s", &[400.0, 40.0], 0.0, 1e6)
             .number("null_damping", "dynamic case: joint velocity damping d in the null-space term z̃ = w̃ − d q̇, 1/s", 4.0, 0.0, 1e3)
-            .text("cost", "H for the exploitation motions: centring (joint-range centres), clearance (from obstacles and robots) or manipulability", "centring")
+            .text("cost", "H for the exploitation motions: centring (joint-range centres), clearance (from obstacles and robots), manipulability, or centroidal_variance (a formation's spread)", "centring")
             .flag("baseline", "no search: follow the task by pseudoinverse integration at the middle path speed, ignoring the obstacles (the naive baseline; it reports its collisions)", false)
     }
 
@@ -546,9 +663,10 @@ impl Plugin for TcmpMo {
                     "centring" => Cost::Centring,
                     "clearance" => Cost::Clearance,
                     "manipulability" => Cost::Manipulability,
+                    "centroidal_variance" => Cost::CentroidalVariance,
                     other => {
                         return Err(PluginError::new(format!(
-                            "`cost` is centring, clearance or manipulability, not `{other}`"
+                            "`cost` is centring, clearance, manipulability or centroidal_variance, not `{other}`"
                         )));
                     }
                 },
@@ -560,15 +678,37 @@ impl Plugin for TcmpMo {
 
     fn start(&mut self, host: &mut Host<'_, '_>) -> Result<Outcome, PluginError> {
         let started = std::time::Instant::now();
-        let robot = host.robots()[0];
         let settings = self.settings.clone();
-        let frame = host.find_frame(robot, &settings.link)?;
-        let limits = host.joint_limits(robot)?;
+        let robots = host.robots();
+        if robots.len() > 1 && (settings.dynamic || settings.orientation) {
+            return Err(PluginError::new(
+                "a formation (several robots) follows a position task in the kinematic case only; set `dynamic` and `orientation` to false",
+            ));
+        }
+        // The system's joint vector: the robots' one after another.
+        let (mut members, mut limits, mut q0, mut jacobians) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for &robot in &robots {
+            let frame = host.find_frame(robot, &settings.link)?;
+            let own = host.joint_limits(robot)?;
+            let mut q = vec![0.0; own.len()];
+            host.joint_positions(robot, &mut q)?;
+            members.push(Member {
+                robot,
+                frame,
+                joints: limits.len()..limits.len() + own.len(),
+            });
+            jacobians.push(Matrix6xX::zeros(own.len()));
+            limits.extend(own);
+            q0.extend(q);
+        }
         let n = limits.len();
-        let mut q0 = vec![0.0; n];
-        host.joint_positions(robot, &mut q0)?;
+        let (robot, frame) = (members[0].robot, members[0].frame);
         let task = if settings.path.is_empty() {
-            let here = host.frame_pose(robot, frame, &q0)?.translation.vector;
+            let here = host
+                .frame_pose(robot, frame, &q0[members[0].joints.clone()])?
+                .translation
+                .vector;
             TaskPath::circle(
                 settings.center,
                 settings.radius,
@@ -599,12 +739,12 @@ impl Plugin for TcmpMo {
         };
         let mut search = Search {
             host,
-            robot,
-            frame,
+            members,
+            robots,
             limits,
             task,
             orientation,
-            jacobian: Matrix6xX::zeros(n),
+            jacobians,
             jacobian_rate: Matrix6xX::zeros(n),
             torques: vec![0.0; n],
         };
@@ -618,7 +758,7 @@ impl Plugin for TcmpMo {
                 ),
             ));
         }
-        if search.host.in_collision(robot, &q0, 0.0)? {
+        if !search.clear(&q0, 0.0, 0.0)? {
             return Ok(Outcome::new(
                 PlanStatus::InvalidStart,
                 "the start is in collision",
@@ -647,32 +787,7 @@ impl Plugin for TcmpMo {
             // random time.
             let j = 1 + rng.index(settings.samples);
             let y = search.task.position(j as f64 / settings.samples as f64);
-            let seed: Vec<f64> = search
-                .limits
-                .iter()
-                .map(|l| {
-                    rng.range(
-                        l.lower.max(-std::f64::consts::PI),
-                        l.upper.min(std::f64::consts::PI),
-                    )
-                })
-                .collect();
-            let (target, kind) = match search.orientation {
-                Some(r) => (
-                    Isometry3::from_parts(Translation3::from(y), r),
-                    IkGoalKind::Pose,
-                ),
-                None => (Isometry3::translation(y.x, y.y, y.z), IkGoalKind::Position),
-            };
-            let ik = search.host.inverse_kinematics(
-                robot,
-                frame,
-                &target,
-                kind,
-                &seed,
-                (0, rng.next_u64()),
-            )?;
-            let q_rand: Vec<f64> = ik.q.to_vec();
+            let q_rand = search.random_solution(y, rng)?;
             let t_rand = rng.range(0.0, horizon);
             // 4: the nearest vertex that can reach it in time (or, with
             // probability `frontier_bias`, the vertex furthest along the
@@ -803,9 +918,10 @@ impl Plugin for TcmpMo {
         let duration = samples.last().map_or(0.0, |s| s.0);
         let min_clearance = search.min_clearance(&samples)?;
         if settings.share {
-            search
-                .host
-                .share_plan(robot, samples.iter().map(|(t, _, q)| (*t, q.as_slice())))?;
+            for m in &search.members {
+                let rows = samples.iter().map(|(t, _, q)| (*t, &q[m.joints.clone()]));
+                search.host.share_plan(m.robot, rows)?;
+            }
         }
         let message = format!(
             "plan of {duration:.2} s, {} vertices, {} iterations",
@@ -813,7 +929,7 @@ impl Plugin for TcmpMo {
             stop.iterations()
         );
         self.plan = Some(Plan {
-            robot,
+            members: search.members.clone(),
             samples,
             tree_size: tree.vertices.len(),
             iterations: stop.iterations(),
@@ -844,7 +960,9 @@ impl Plugin for TcmpMo {
             let u = (t - t0) / (t1 - t0);
             a.iter().zip(b).map(|(x, y)| x + (y - x) * u).collect()
         };
-        host.set_joint_targets(plan.robot, &q)?;
+        for m in &plan.members {
+            host.set_joint_targets(m.robot, &q[m.joints.clone()])?;
+        }
         Ok(())
     }
 
@@ -902,7 +1020,7 @@ fn naive_baseline(
             ));
         };
         for (ti, _, qi) in &sub {
-            collisions += usize::from(search.host.in_collision(search.robot, qi, *ti)?);
+            collisions += usize::from(!search.clear(qi, *ti, 0.0)?);
         }
         let (t_end, _, q_end) = sub.last().cloned().expect("at least one substep");
         (t, q) = (t_end, q_end);
@@ -910,7 +1028,7 @@ fn naive_baseline(
     }
     let min_clearance = search.min_clearance(&samples)?;
     *plan = Some(Plan {
-        robot: search.robot,
+        members: search.members.clone(),
         samples,
         tree_size: 0,
         iterations: 0,
