@@ -123,6 +123,16 @@ fn inconsistent_scenes_name_the_culprit() {
             ),
             vec!["driven-twice.toml:10:11", "follows its scene `trajectory`"],
         ),
+        (
+            "task-check-link.toml",
+            format!("{ROBOT}\n[[task_check]]\nrobots = [\"arm\"]\nlink = \"tip\"\npath = \"p\"\n"),
+            vec!["task-check-link.toml:7:8", "robot `arm` has no link `tip`"],
+        ),
+        (
+            "task-check-curve.toml",
+            format!("{ROBOT}\n[[task_check]]\nrobots = [\"arm\"]\nlink = \"tool_tip\"\n"),
+            vec!["task-check-curve.toml:5:1", "either a `circle` or a `path`"],
+        ),
         ("dt.toml", "[simulation]\ndt = 0.0\n".to_owned(), vec!["dt.toml:2:6", "`dt` must be a positive number"]),
     ];
     for (name, body, expected) in cases {

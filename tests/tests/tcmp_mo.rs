@@ -473,6 +473,28 @@ fn a_formation_keeps_its_centroid_on_the_lane_through_the_gate() {
 }
 
 #[test]
+fn the_hosts_task_check_fails_a_welder_that_never_moves() {
+    // Scene (a) without its planner: the host's check of the executed run
+    // sees the tool stay at the circle's bottom, 0 % of the way round.
+    let text = std::fs::read_to_string(repo_root().join("scenes/tcmp-mo-weld.toml")).unwrap();
+    let (before, rest) = text.split_once("[[controller]]").unwrap();
+    let (_, after) = rest.split_once("[[task_check]]").unwrap();
+    let robots = repo_root().join("scenes/robots");
+    let text = format!("{before}[[task_check]]{after}")
+        .replace("\"robots/", &format!("\"{}/", robots.display()));
+    let dir = scratch_dir("tcmp-mo-task-check");
+    let scene = dir.join("still.toml");
+    std::fs::write(&scene, text).unwrap();
+    let run = gantry(&["-q", "run", scene.to_str().unwrap(), "--duration", "2"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(
+        run.stdout.contains("task check welder/tool:") && run.stdout.contains("0.0 % done: FAILED"),
+        "{}",
+        run.stdout
+    );
+}
+
+#[test]
 fn the_same_seed_gives_the_same_run_bit_for_bit() {
     let dir = scratch_dir("tcmp-mo-repeat");
     let (_, _, first) = run("tcmp-mo-weld.toml", 7, &dir);

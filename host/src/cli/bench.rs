@@ -222,13 +222,21 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
         format!(" with {}", args.overrides.join(", "))
     };
     println!(
-        "{}{with}: offline planning over seeds 1-{}; every plan is then executed, and the host checks each robot at every step and {CHECKS_BETWEEN_STEPS} instants between (collision with obstacles, other robots and itself; joint limits)",
+        "{}{with}: offline planning over seeds 1-{}; every plan is then executed, and the host checks each robot at every step and {CHECKS_BETWEEN_STEPS} instants between (collision with obstacles, other robots and itself; joint limits; the scene's task checks)",
         scene_path.display(),
         args.seeds
     );
     println!(
-        "  {:<30} {:<12} {:>7} {:>9} {:>9} {:>9} {:>6} {:>10}",
-        "variant", "controller", "solved", "verified", "median s", "p90 s", "tree", "clearance"
+        "  {:<30} {:<12} {:>7} {:>9} {:>9} {:>9} {:>6} {:>10} {:>10}",
+        "variant",
+        "controller",
+        "solved",
+        "verified",
+        "median s",
+        "p90 s",
+        "tree",
+        "clearance",
+        "task err"
     );
     let progress = indicatif::ProgressBar::new(args.seeds * variants.len() as u64);
     for (label, scene) in &variants {
@@ -245,9 +253,10 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
                 } else {
                     "-".to_owned()
                 };
+                let task = f.task_error.map_or("-".to_owned(), |e| format!("{e:.1e} m"));
                 let seeds = args.seeds;
                 println!(
-                    "  {label:<30} {:<12} {:>4}/{seeds:<2} {:>6}/{seeds:<2} {:>9.3} {:>9.3} {tree:>6} {clearance:>10}{}",
+                    "  {label:<30} {:<12} {:>4}/{seeds:<2} {:>6}/{seeds:<2} {:>9.3} {:>9.3} {tree:>6} {clearance:>10} {task:>10}{}",
                     f.name,
                     f.solved,
                     f.verified,
@@ -299,7 +308,15 @@ fn planner_figures(
             let solved =
                 matches!(c.status, Some("exact_solution") | Some("ready")) && c.failure.is_none();
             let verdicts: Vec<_> = spec.robots.iter().map(|&r| &verifier.verdicts[r]).collect();
-            let passed = verdicts.iter().all(|v| v.passed());
+            let tasks: Vec<_> = verifier
+                .tasks
+                .iter()
+                .filter(|t| t.robots.iter().any(|r| spec.robots.contains(r)))
+                .collect();
+            let passed = verdicts.iter().all(|v| v.passed()) && tasks.iter().all(|t| t.passed());
+            for task in &tasks {
+                figure.task_error = Some(figure.task_error.unwrap_or(0.0).max(task.max_error));
+            }
             figure.solved += u64::from(solved);
             figure.verified += u64::from(solved && passed);
             figure.times.push(t.start_s);
@@ -321,6 +338,17 @@ fn planner_figures(
                                 Some(format!("seed {seed}: {n} steps outside the joint limits"))
                             }
                             _ => None,
+                        })
+                        .or_else(|| {
+                            tasks.iter().find(|t| !t.passed()).map(|t| {
+                                format!(
+                                    "seed {seed}: task `{}` {:.2e} m off (tolerance {:.0e}), {:.1} % done",
+                                    t.label,
+                                    t.max_error,
+                                    t.tolerance,
+                                    100.0 * t.progress
+                                )
+                            })
                         })
                 };
             }
@@ -347,4 +375,7 @@ struct PlannerFigures {
     clearance: f64,
     /// Why the first failing seed failed.
     failure: Option<String>,
+    /// The largest distance from its `[[task_check]]` curves over every
+    /// executed plan, m (none without task checks).
+    task_error: Option<f64>,
 }

@@ -12,7 +12,7 @@ use crate::plugins::{PluginRegistry, plugin_dirs};
 use crate::record::plots::write_plots;
 use crate::record::{Record, Recorder, RunReport, TimingReport, viewer};
 use crate::scene::load_scene_with;
-use crate::sim::{Session, SessionOptions};
+use crate::sim::{Session, SessionOptions, Verifier};
 
 /// Arguments of `gantry run`.
 #[derive(Debug, Args)]
@@ -97,7 +97,19 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {elapsed} elapsed, ETA {eta}")
             .expect("the progress template is valid"),
     );
+    // The scene's task checks, on the run as executed.
+    let mut checker = if session.world.scene.task_checks.is_empty() {
+        None
+    } else {
+        let world = &session.world;
+        let mut checker = Verifier::new(&world.scene, 0).map_err(anyhow::Error::msg)?;
+        checker.observe(&world.scene, world.time(), &world.robots);
+        Some(checker)
+    };
     let interrupted = session.run(|world| {
+        if let Some(checker) = &mut checker {
+            checker.observe(&world.scene, world.time(), &world.robots);
+        }
         let step = world.step_index();
         if step % 64 == 0 {
             bar.set_position(step);
@@ -118,6 +130,16 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
     let (mut report, mut timing) = session.finish(interrupted);
     timing.wall_s = wall.elapsed().as_secs_f64();
     print_summary(&report, &timing);
+    for task in checker.iter().flat_map(|c| &c.tasks) {
+        println!(
+            "task check {}: at most {:.2e} m off (tolerance {:.0e}), {:.1} % done: {}",
+            task.label,
+            task.max_error,
+            task.tolerance,
+            100.0 * task.progress,
+            if task.passed() { "passed" } else { "FAILED" }
+        );
+    }
     if args.timing {
         report.timing = Some(timing);
     }

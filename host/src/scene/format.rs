@@ -34,6 +34,46 @@ pub struct SceneFile {
     /// `[[sensor]]` entries.
     #[serde(default)]
     pub sensor: Vec<Spanned<SensorSpec>>,
+    /// `[[task_check]]` entries: tasks the host checks on executed runs.
+    #[serde(default)]
+    pub task_check: Vec<Spanned<TaskCheckSpec>>,
+}
+
+/// `[[task_check]]`: a path-following task the host checks on an executed
+/// run (`gantry run`, `gantry bench --planners`), apart from any planner:
+/// the link of the robots (their centroid, for several) must stay within
+/// `tolerance` of a circle or a scene path and reach its end.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct TaskCheckSpec {
+    /// The robots whose link is checked (their centroid, for several).
+    pub robots: Vec<Spanned<String>>,
+    /// The link, by name, on every one of them.
+    pub link: Spanned<String>,
+    /// A circle: `{ center = [x, y, z], radius = r, normal = [x, y, z] }`,
+    /// gone round once.
+    pub circle: Option<CircleSpec>,
+    /// Or a `[[path]]` by name, followed from its start to its end.
+    pub path: Option<Spanned<String>>,
+    /// Largest distance from the circle or path, m.
+    #[serde(default = "default_task_tolerance")]
+    pub tolerance: f64,
+}
+
+/// A circle in space.
+#[derive(Debug, Deserialize, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+pub struct CircleSpec {
+    /// Centre, m.
+    pub center: [f64; 3],
+    /// Radius, m.
+    pub radius: f64,
+    /// The normal of its plane.
+    pub normal: [f64; 3],
+}
+
+fn default_task_tolerance() -> f64 {
+    1e-3
 }
 
 /// `[simulation]`: time step, duration, gravity, physics, seed.

@@ -5,7 +5,7 @@ use std::fmt;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use toml::Spanned;
 
 use super::format::{
@@ -214,6 +214,43 @@ pub struct Scene {
     pub paths: Vec<ScenePath>,
     /// Sensors, in file order.
     pub sensors: Vec<crate::sensors::SceneSensor>,
+    /// Tasks the host checks on executed runs, in file order.
+    pub task_checks: Vec<TaskCheck>,
+}
+
+/// A path-following task the host checks on an executed run
+/// (`[[task_check]]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaskCheck {
+    /// (robot index, body index of the link) of each robot checked.
+    pub links: Vec<(usize, usize)>,
+    /// The curve the link (or the links' centroid) must stay on.
+    pub curve: TaskCurve,
+    /// Largest distance from the curve, m.
+    pub tolerance: f64,
+    /// "robot/link" (or "a+b+c/link"), for messages.
+    pub label: String,
+}
+
+/// The curve of a [`TaskCheck`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum TaskCurve {
+    /// A circle (unit `normal`), gone round once.
+    Circle {
+        /// Centre, m.
+        center: Vector3<f64>,
+        /// Radius, m.
+        radius: f64,
+        /// Unit normal of its plane.
+        normal: Vector3<f64>,
+    },
+    /// Scene path `index`, start to end, as a polyline of its samples.
+    Path {
+        /// Index into `Scene::paths`.
+        index: usize,
+        /// Its positions at 512 equal steps of s.
+        points: Vec<Vector3<f64>>,
+    },
 }
 
 /// Reads and validates a scene file, parsing the URDFs it refers to
@@ -291,6 +328,11 @@ pub fn parse_scene_with(
         sensors.push(ctx.sensor(spec, &robots)?);
     }
     let controllers = ctx.controllers(&raw, &robots, &settings)?;
+    let task_checks = raw
+        .task_check
+        .iter()
+        .map(|spec| ctx.task_check(spec, &robots, &paths))
+        .collect::<Result<_, _>>()?;
     Ok(Scene {
         file: file.to_path_buf(),
         settings,
@@ -299,6 +341,7 @@ pub fn parse_scene_with(
         obstacles,
         paths,
         sensors,
+        task_checks,
     })
 }
 
@@ -491,6 +534,95 @@ impl Ctx<'_> {
         }
         JointPath::new(times, positions, model.joints.len())
             .map_err(|e| self.error(spec.span(), format!("robot `{robot}` trajectory: {e}")))
+    }
+
+    /// A `[[task_check]]`: its robots, their link and its curve.
+    fn task_check(
+        &self,
+        spec: &Spanned<crate::scene::format::TaskCheckSpec>,
+        robots: &[SceneRobot],
+        paths: &[ScenePath],
+    ) -> Result<TaskCheck, SceneError> {
+        let c = spec.get_ref();
+        let link = c.link.get_ref();
+        let mut links = Vec::new();
+        for name in &c.robots {
+            let Some(r) = robots.iter().position(|r| &r.name == name.get_ref()) else {
+                return Err(self.error(
+                    name.span(),
+                    format!(
+                        "`task_check` lists robot `{}`, which the scene does not define",
+                        name.get_ref()
+                    ),
+                ));
+            };
+            let Some(body) = robots[r].model.body_index(link) else {
+                return Err(self.error(
+                    c.link.span(),
+                    format!("robot `{}` has no link `{link}`", name.get_ref()),
+                ));
+            };
+            links.push((r, body));
+        }
+        if links.is_empty() {
+            return Err(self.error(
+                spec.span(),
+                "`task_check` needs at least one robot in `robots`".to_owned(),
+            ));
+        }
+        if !(c.tolerance.is_finite() && c.tolerance > 0.0) {
+            return Err(self.error(
+                spec.span(),
+                format!("`tolerance` must be positive, not {}", c.tolerance),
+            ));
+        }
+        let curve = match (&c.circle, &c.path) {
+            (Some(circle), None) => {
+                let normal = Vector3::from(circle.normal);
+                if !(circle.radius > 0.0 && normal.norm() > 1e-9) {
+                    return Err(self.error(
+                        spec.span(),
+                        "a `circle` needs a positive radius and a non-zero normal".to_owned(),
+                    ));
+                }
+                TaskCurve::Circle {
+                    center: Vector3::from(circle.center),
+                    radius: circle.radius,
+                    normal: normal.normalize(),
+                }
+            }
+            (None, Some(name)) => {
+                let Some(index) = paths.iter().position(|p| &p.name == name.get_ref()) else {
+                    return Err(self.error(
+                        name.span(),
+                        format!("no `[[path]]` named `{}`", name.get_ref()),
+                    ));
+                };
+                let points = (0..=512)
+                    .map(|i| {
+                        paths[index]
+                            .points
+                            .sample(i as f64 / 512.0)
+                            .translation
+                            .vector
+                    })
+                    .collect();
+                TaskCurve::Path { index, points }
+            }
+            _ => {
+                return Err(self.error(
+                    spec.span(),
+                    "a `task_check` has either a `circle` or a `path`".to_owned(),
+                ));
+            }
+        };
+        let names: Vec<&str> = c.robots.iter().map(|n| n.get_ref().as_str()).collect();
+        Ok(TaskCheck {
+            links,
+            curve,
+            tolerance: c.tolerance,
+            label: format!("{}/{link}", names.join("+")),
+        })
     }
 
     fn robot(
