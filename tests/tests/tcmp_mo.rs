@@ -216,6 +216,91 @@ fn welding_plans_follow_the_circle_and_never_touch_the_sweeping_arm() {
 }
 
 #[test]
+fn a_seam_path_is_followed_in_position_and_orientation() {
+    // Scene (a)'s welder on a straight 22 cm seam, a scene path from the
+    // tool's start pose, whose orientation turns by 0.5 rad about world z
+    // along it: R_d(s) = Rz(0.5 s) R₀.
+    let dir = scratch_dir("tcmp-mo-seam");
+    let robots = repo_root().join("scenes/robots");
+    let text = std::fs::read_to_string(repo_root().join("scenes/tcmp-mo-weld.toml")).unwrap();
+    let (scene_text, _) = text.split_once("[[task_check]]").unwrap();
+    let pitch: f64 = 1.4369573554602506;
+    let text = scene_text
+        .replace("\"robots/", &format!("\"{}/", robots.display()))
+        .replace(
+            "samples = 40",
+            "samples = 40\npath = \"seam\"\norientation = true",
+        )
+        + &format!(
+            "[[path]]\nname = \"seam\"\ninterpolation = \"linear\"\npoints = [\n\
+             {{ position = [0.6, 0.0, 0.5], rpy = [0.0, {pitch}, 0.0] }},\n\
+             {{ position = [0.6, 0.2, 0.6], rpy = [0.0, {pitch}, 0.5] }},\n]\n"
+        );
+    let scene = dir.join("seam.toml");
+    std::fs::write(&scene, text).unwrap();
+    let record = dir.join("run.rec");
+    let run = gantry(&[
+        "-q",
+        "run",
+        scene.to_str().unwrap(),
+        "--record",
+        record.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert!(run.stdout.contains("weld: plan of"), "{}", run.stdout);
+    let lines: Vec<Value> = std::fs::read_to_string(&record)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let v = verify(scene.to_str().unwrap(), &lines, 0, "tool");
+    assert!(v.clearance > 0.0, "clearance {}", v.clearance);
+    let joints: Vec<String> =
+        serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
+    let requests: Vec<String> = lines[1..]
+        .iter()
+        .map(|sample| {
+            let q: Map<String, Value> = joints
+                .iter()
+                .cloned()
+                .zip(sample["robots"][0]["q"].as_array().unwrap().iter().cloned())
+                .collect();
+            json!({"op": "fk", "robot": "welder", "frame": "tool", "q": q}).to_string()
+        })
+        .collect();
+    let answers = query(&[scene.to_str().unwrap()], &requests);
+    let (start, end) = ([0.6, 0.0, 0.5], [0.6, 0.2, 0.6]);
+    let axis: Vec<f64> = (0..3).map(|i| end[i] - start[i]).collect();
+    let length2: f64 = axis.iter().map(|a| a * a).sum();
+    let (mut off_seam, mut off_turn, mut furthest): (f64, f64, f64) = (0.0, 0.0, 0.0);
+    for answer in &answers {
+        let p: Vec<f64> = serde_json::from_value(answer["position"].clone()).unwrap();
+        let s =
+            ((0..3).map(|i| (p[i] - start[i]) * axis[i]).sum::<f64>() / length2).clamp(0.0, 1.0);
+        furthest = furthest.max(s);
+        off_seam = off_seam.max(
+            (0..3)
+                .map(|i| (p[i] - start[i] - s * axis[i]).powi(2))
+                .sum::<f64>()
+                .sqrt(),
+        );
+        // R_d(s) = Rz(0.5 s) Ry(pitch), against the tool's R by the trace
+        // of R_dᵀ R.
+        let (c, sn) = ((0.5 * s).cos(), (0.5 * s).sin());
+        let (cp, sp) = (pitch.cos(), pitch.sin());
+        let wanted = [[c * cp, -sn, c * sp], [sn * cp, c, sn * sp], [-sp, 0.0, cp]];
+        let r: Vec<Vec<f64>> = serde_json::from_value(answer["rotation"].clone()).unwrap();
+        let trace: f64 = (0..3)
+            .map(|i| (0..3).map(|k| wanted[k][i] * r[k][i]).sum::<f64>())
+            .sum();
+        off_turn = off_turn.max(((trace - 1.0) / 2.0).clamp(-1.0, 1.0).acos());
+    }
+    assert!(off_seam < 1e-3, "the tool leaves the seam by {off_seam} m");
+    assert!(off_turn < 2e-3, "the tool is {off_turn} rad from R_d(s)");
+    assert!(furthest > 0.999, "the tool reached only s = {furthest}");
+}
+
+#[test]
 fn dynamic_plans_follow_the_circle_within_the_torque_limits() {
     // Scene (b): scene (a) planned in the dynamic case.
     let dir = scratch_dir("tcmp-mo-dynamic");
@@ -298,7 +383,7 @@ fn an_orientation_task_keeps_the_tools_initial_orientation() {
     let text = std::fs::read_to_string(repo_root().join("scenes/tcmp-mo-weld.toml"))
         .unwrap()
         .replace("\"robots/", &format!("\"{}/", robots.display()))
-        .replace("horizon = 16.0", "horizon = 16.0\norientation = true");
+        .replace("samples = 40", "samples = 40\norientation = true");
     let scene = dir.join("weld-orientation.toml");
     std::fs::write(&scene, text).unwrap();
     let record = dir.join("run.rec");

@@ -1,7 +1,7 @@
 //! Task paths y_d(s), s ∈ [0, 1], for the end-effector position, with
 //! their first and second derivatives in s, and tolerances Δy(s).
 
-use nalgebra::{Unit, Vector3};
+use nalgebra::{Unit, UnitQuaternion, Vector3};
 
 /// A desired task path in 3D.
 #[derive(Debug, Clone, PartialEq)]
@@ -188,8 +188,64 @@ impl Tolerance {
     }
 }
 
+/// An orientation task R_d(s), s ∈ [0, 1]: rotations at equal steps of
+/// s, slerped in between (one rotation: constant).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OrientationPath {
+    rotations: Vec<UnitQuaternion<f64>>,
+}
+
+impl OrientationPath {
+    /// Keeps `rotation` all along.
+    pub fn constant(rotation: UnitQuaternion<f64>) -> Self {
+        OrientationPath {
+            rotations: vec![rotation],
+        }
+    }
+
+    /// Through `rotations` at s = i / (len − 1) (at least one).
+    pub fn through(rotations: Vec<UnitQuaternion<f64>>) -> Self {
+        assert!(
+            !rotations.is_empty(),
+            "an orientation path needs a rotation"
+        );
+        OrientationPath { rotations }
+    }
+
+    /// R_d(s), s clamped into [0, 1].
+    pub fn at(&self, s: f64) -> UnitQuaternion<f64> {
+        let last = self.rotations.len() - 1;
+        if last == 0 {
+            return self.rotations[0];
+        }
+        let x = s.clamp(0.0, 1.0) * last as f64;
+        let i = (x.floor() as usize).min(last - 1);
+        self.rotations[i].slerp(&self.rotations[i + 1], x - i as f64)
+    }
+
+    /// The rotation vector from R_d(a) to R_d(b) (world frame), rad.
+    pub fn turn(&self, a: f64, b: f64) -> Vector3<f64> {
+        (self.at(b) * self.at(a).inverse()).scaled_axis()
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    use super::OrientationPath;
+
+    #[test]
+    fn an_orientation_path_slerps_between_its_rotations() {
+        use nalgebra::{UnitQuaternion, Vector3};
+        let start = UnitQuaternion::identity();
+        let end = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 1.0);
+        let path = OrientationPath::through(vec![start, end]);
+        assert!((path.at(0.25).angle() - 0.25).abs() < 1e-12);
+        assert!((path.turn(0.0, 0.5) - Vector3::new(0.0, 0.0, 0.5)).norm() < 1e-12);
+        assert!(path.at(7.0).angle_to(&end) < 1e-12);
+        let still = OrientationPath::constant(end);
+        assert_eq!(still.turn(0.1, 0.9), Vector3::zeros());
+    }
+
     use super::*;
 
     fn paths() -> Vec<TaskPath> {

@@ -26,10 +26,10 @@
 use gantry_planning_kit::SplitMix64;
 use gantry_planning_kit::step::task_step;
 use gantry_planning_kit::stop::Termination;
-use gantry_planning_kit::task::TaskPath;
+use gantry_planning_kit::task::{OrientationPath, TaskPath};
 use gantry_planning_kit::tree::Tree;
 use gantry_plugin_api::prelude::nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix6xX, Translation3, UnitQuaternion, Vector3,
+    DMatrix, DVector, Isometry3, Matrix6xX, Translation3, Vector3,
 };
 use gantry_plugin_api::prelude::*;
 
@@ -75,6 +75,7 @@ struct Settings {
     acceleration: f64,
     task_gains: (f64, f64),
     null_damping: f64,
+    velocity_weight: f64,
 }
 
 /// The state a dynamic-case vertex adds to (q, t): joint velocities and
@@ -85,6 +86,10 @@ struct Motion {
     sdot: f64,
     torque_ratio: f64,
 }
+
+/// The dynamic case's random velocities are within this share of the
+/// velocity limits.
+const RANDOM_VELOCITY_SHARE: f64 = 0.2;
 
 /// The chance that a dynamic motion ends at rest on its sample (from
 /// where the next may go either way, or wait).
@@ -104,6 +109,10 @@ enum Cost {
     /// members from their centroid).
     CentroidalVariance,
 }
+
+/// A scene path task is sampled this many times finer than the task
+/// samples.
+const PATH_PIECES_PER_SAMPLE: usize = 16;
 
 /// Newton steps of a formation's random IK solution.
 const FORMATION_IK_STEPS: usize = 20;
@@ -150,9 +159,11 @@ struct Search<'a, 'h, 'w> {
     /// The members' robots, for the group queries.
     robots: Vec<RobotId>,
     limits: Vec<JointLimits>,
+    /// The end of the simulation: a plan must be done by then, s.
+    deadline: f64,
     task: TaskPath,
-    /// With an orientation task: the link's orientation to keep.
-    orientation: Option<UnitQuaternion<f64>>,
+    /// With an orientation task: R_d(s).
+    orientation: Option<OrientationPath>,
     /// One 6 × n_i Jacobian per member.
     jacobians: Vec<Matrix6xX<f64>>,
     /// Scratch for J̇ and torques (dynamic case, one robot).
@@ -206,11 +217,11 @@ impl Search<'_, '_, '_> {
         Ok(j)
     }
 
-    /// The orientation error at q, rad (the rotation vector taking the
-    /// link's orientation to the one to keep; zero without an orientation
-    /// task, which only one robot has).
-    fn orientation_error(&mut self, q: &[f64]) -> Result<Vector3<f64>, PluginError> {
-        let Some(wanted) = self.orientation else {
+    /// The orientation error at q and path parameter s, rad (the rotation
+    /// vector taking the link's orientation to R_d(s); zero without an
+    /// orientation task, which only one robot has).
+    fn orientation_error(&mut self, q: &[f64], s: f64) -> Result<Vector3<f64>, PluginError> {
+        let Some(wanted) = self.orientation.as_ref().map(|o| o.at(s)) else {
             return Ok(Vector3::zeros());
         };
         let m = &self.members[0];
@@ -218,14 +229,12 @@ impl Search<'_, '_, '_> {
         Ok((wanted * now.inverse()).scaled_axis())
     }
 
-    /// A random configuration whose task position is `y`: the host's IK
-    /// from a random seed for one robot; for a formation, damped Newton
-    /// steps on the centroid from the random seed.
-    fn random_solution(
-        &mut self,
-        y: Vector3<f64>,
-        rng: &mut SplitMix64,
-    ) -> Result<Vec<f64>, PluginError> {
+    /// A random configuration on the task at path parameter `s`: the
+    /// host's IK from a random seed for one robot (position, or pose with
+    /// an orientation task); for a formation, damped Newton steps on the
+    /// centroid from the random seed.
+    fn random_solution(&mut self, s: f64, rng: &mut SplitMix64) -> Result<Vec<f64>, PluginError> {
+        let y = self.task.position(s);
         let seed: Vec<f64> = self
             .limits
             .iter()
@@ -237,9 +246,9 @@ impl Search<'_, '_, '_> {
             })
             .collect();
         if self.members.len() == 1 {
-            let (target, kind) = match self.orientation {
+            let (target, kind) = match &self.orientation {
                 Some(r) => (
-                    Isometry3::from_parts(Translation3::from(y), r),
+                    Isometry3::from_parts(Translation3::from(y), r.at(s)),
                     IkGoalKind::Pose,
                 ),
                 None => (Isometry3::translation(y.x, y.y, y.z), IkGoalKind::Position),
@@ -409,6 +418,9 @@ impl Search<'_, '_, '_> {
             return Ok(None);
         }
         let duration = 2.0 * distance / (u0 + end_speed);
+        if t + duration > self.deadline {
+            return Ok(None);
+        }
         let m = ((duration / settings.check_dt).ceil() as usize).max(1);
         let h = duration / m as f64;
         let (kp, kd) = settings.task_gains;
@@ -514,6 +526,9 @@ impl Search<'_, '_, '_> {
             .max(((s1 - s0).abs() / speed / settings.check_dt).ceil() as usize);
         let ds = (s1 - s0) / m as f64;
         let dt = ds.abs() / speed;
+        if checked && t + dt * m as f64 > self.deadline {
+            return Ok(None);
+        }
         let mut q = DVector::from_column_slice(q);
         let mut out = Vec::with_capacity(m);
         // The fraction of the task error corrected per substep: k_p |ds|.
@@ -528,9 +543,10 @@ impl Search<'_, '_, '_> {
             let wanted = self.task.position(s + ds) - self.task.position(s) + error * correction;
             let j = self.jacobian(q.as_slice())?;
             let mut rhs = DVector::from_column_slice(wanted.as_slice());
-            if self.orientation.is_some() {
-                // The orientation to keep is constant: y_d' = 0 for it.
-                let turn = self.orientation_error(q.as_slice())? * correction;
+            if let Some(chord) = self.orientation.as_ref().map(|o| o.turn(s, s + ds)) {
+                // The same for orientation: R_d's own turn over the
+                // substep, plus the correction of the error.
+                let turn = chord + self.orientation_error(q.as_slice(), s)? * correction;
                 rhs = rhs.push(turn.x).push(turn.y).push(turn.z);
             }
             let Some(dq) = task_step(&j, &rhs, &residual, 1e-4) else {
@@ -555,7 +571,7 @@ impl Search<'_, '_, '_> {
         // It must end on the task.
         let end = self.position(q.as_slice())?;
         if (self.task.position(s1) - end).norm() > TASK_TOLERANCE
-            || self.orientation_error(q.as_slice())?.norm() > ORIENTATION_TOLERANCE
+            || self.orientation_error(q.as_slice(), s1)?.norm() > ORIENTATION_TOLERANCE
         {
             return Ok(None);
         }
@@ -592,6 +608,7 @@ impl Plugin for TcmpMo {
             .number("acceleration", "dynamic case: largest path acceleration |s̈|, 1/s²", 0.5, 1e-6, 1e3)
             .numbers("task_gains", "dynamic case: task error gains [k_p, k_d], 1/s² and 1/s", &[400.0, 40.0], 0.0, 1e6)
             .number("null_damping", "dynamic case: joint velocity damping d in the null-space term z̃ = w̃ − d q̇, 1/s", 4.0, 0.0, 1e3)
+            .number("velocity_weight", "dynamic case: weight of joint velocity (s) against joint position in the nearest-vertex metric", 0.5, 0.0, 100.0)
             .text("cost", "H for the exploitation motions: centring (joint-range centres), clearance (from obstacles and robots), manipulability, or centroidal_variance (a formation's spread)", "centring")
             .flag("baseline", "no search: follow the task by pseudoinverse integration at the middle path speed, ignoring the obstacles (the naive baseline; it reports its collisions)", false)
     }
@@ -659,6 +676,7 @@ impl Plugin for TcmpMo {
                 acceleration: p.number("acceleration")?,
                 task_gains,
                 null_damping: p.number("null_damping")?,
+                velocity_weight: p.number("velocity_weight")?,
                 cost: match p.text("cost")? {
                     "centring" => Cost::Centring,
                     "clearance" => Cost::Clearance,
@@ -704,6 +722,7 @@ impl Plugin for TcmpMo {
         }
         let n = limits.len();
         let (robot, frame) = (members[0].robot, members[0].frame);
+        let mut path_rotations = None;
         let task = if settings.path.is_empty() {
             let here = host
                 .frame_pose(robot, frame, &q0[members[0].joints.clone()])?
@@ -719,29 +738,38 @@ impl Plugin for TcmpMo {
             let path = host.find_object(&settings.path).ok_or_else(|| {
                 PluginError::new(format!("no path `{}` in the scene", settings.path))
             })?;
-            let points = (0..=settings.samples)
-                .map(|i| {
-                    host.path_pose(path, i as f64 / settings.samples as f64)
-                        .map(|p| p.translation.vector)
-                })
+            // Finer than the task samples, so that a smooth path stays
+            // smooth between them.
+            let pieces = settings.samples * PATH_PIECES_PER_SAMPLE;
+            let poses = (0..=pieces)
+                .map(|i| host.path_pose(path, i as f64 / pieces as f64))
                 .collect::<Result<Vec<_>, _>>()?;
-            TaskPath::Polyline { points }
+            path_rotations = Some(poses.iter().map(|p| p.rotation).collect());
+            TaskPath::Polyline {
+                points: poses.iter().map(|p| p.translation.vector).collect(),
+            }
         };
         let horizon = if settings.horizon > 0.0 {
             settings.horizon
         } else {
             host.duration()
         };
-        let orientation = if settings.orientation {
-            Some(host.frame_pose(robot, frame, &q0)?.rotation)
-        } else {
-            None
+        // The orientation task: the path's rotations, or (for a circle)
+        // the link's orientation at the start, kept.
+        let orientation = match (settings.orientation, path_rotations) {
+            (false, _) => None,
+            (true, Some(rotations)) => Some(OrientationPath::through(rotations)),
+            (true, None) => Some(OrientationPath::constant(
+                host.frame_pose(robot, frame, &q0)?.rotation,
+            )),
         };
+        let deadline = host.duration();
         let mut search = Search {
             host,
             members,
             robots,
             limits,
+            deadline,
             task,
             orientation,
             jacobians,
@@ -758,6 +786,16 @@ impl Plugin for TcmpMo {
                 ),
             ));
         }
+        let start_turn = search.orientation_error(&q0, 0.0)?.norm();
+        if start_turn > ORIENTATION_TOLERANCE {
+            return Ok(Outcome::new(
+                PlanStatus::InvalidStart,
+                format!(
+                    "`{}` starts {start_turn:.4} rad from the task's first orientation",
+                    settings.link
+                ),
+            ));
+        }
         if !search.clear(&q0, 0.0, 0.0)? {
             return Ok(Outcome::new(
                 PlanStatus::InvalidStart,
@@ -767,7 +805,20 @@ impl Plugin for TcmpMo {
         if settings.baseline {
             return naive_baseline(&mut search, &settings, q0, started, &mut self.plan);
         }
-        let mut tree = Tree::new(q0.clone(), 0.0, 0);
+        // Tree vertices: q, and in the dynamic case also `velocity_weight`·q̇
+        // (so that the nearest vertex is nearest in velocity too).
+        let weight = settings.velocity_weight;
+        let vertex_state = |q: &[f64], qd: &[f64]| -> Vec<f64> {
+            if settings.dynamic {
+                q.iter()
+                    .copied()
+                    .chain(qd.iter().map(|v| v * weight))
+                    .collect()
+            } else {
+                q.to_vec()
+            }
+        };
+        let mut tree = Tree::new(vertex_state(&q0, &vec![0.0; n]), 0.0, 0);
         // The subpath leading to each vertex (the root has none).
         let mut subpaths: Vec<TimedPath> = vec![Vec::new()];
         // Each vertex's velocities and path speed (dynamic case): at rest
@@ -786,23 +837,34 @@ impl Plugin for TcmpMo {
             // 1–3: a random task sample, a random IK solution of it, a
             // random time.
             let j = 1 + rng.index(settings.samples);
-            let y = search.task.position(j as f64 / settings.samples as f64);
-            let q_rand = search.random_solution(y, rng)?;
+            let q_rand = search.random_solution(j as f64 / settings.samples as f64, rng)?;
             let t_rand = rng.range(0.0, horizon);
+            // The dynamic case: a random velocity too, within a fraction of
+            // the limits.
+            let qd_rand: Vec<f64> = if settings.dynamic {
+                search
+                    .limits
+                    .iter()
+                    .map(|l| rng.range(-1.0, 1.0) * RANDOM_VELOCITY_SHARE * l.velocity)
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let state_rand = vertex_state(&q_rand, &qd_rand);
             // 4: the nearest vertex that can reach it in time (or, with
             // probability `frontier_bias`, the vertex furthest along the
             // task: our addition, to make progress along long tasks).
             let near = if rng.unit() < settings.frontier_bias {
                 frontier
             } else {
-                match tree.nearest(&q_rand, t_rand, settings.time_weight, true) {
+                match tree.nearest(&state_rand, t_rand, settings.time_weight, true) {
                     Some(near) => near,
                     None => continue,
                 }
             };
             let (q_near, t_near, k) = {
                 let v = &tree.vertices[near];
-                (v.q.clone(), v.t, v.sample)
+                (v.q[..n].to_vec(), v.t, v.sample)
             };
             // 5–6: a forward and a backward motion.
             let mut directions = vec![(k + 1).min(settings.samples)];
@@ -846,10 +908,13 @@ impl Plugin for TcmpMo {
                 };
                 if let Some((sub, state)) = found {
                     let (t_new, _, q_new) = sub.last().cloned().expect("at least one substep");
-                    let id = tree.add(q_new, t_new, to, near);
+                    let id = tree.add(vertex_state(&q_new, &state.qd), t_new, to, near);
                     subpaths.push(sub);
                     states.push(state);
-                    if to > tree.vertices[frontier].sample {
+                    // The frontier: furthest along the task, and earliest
+                    // there (leaving the most time for the rest).
+                    let front = &tree.vertices[frontier];
+                    if to > front.sample || (to == front.sample && t_new < front.t) {
                         frontier = id;
                     }
                     if to == settings.samples {
@@ -863,11 +928,13 @@ impl Plugin for TcmpMo {
             return Ok(Outcome::new(
                 PlanStatus::Timeout,
                 format!(
-                    "no plan after {} iterations ({} vertices, up to sample {} of {})",
+                    "no plan after {} iterations ({} vertices, up to sample {} of {}, first reached at t = {:.2} s of {:.2})",
                     stop.iterations(),
                     tree.vertices.len(),
                     tree.vertices[frontier].sample,
-                    settings.samples
+                    settings.samples,
+                    tree.vertices[frontier].t,
+                    search.deadline
                 ),
             ));
         };
@@ -889,7 +956,8 @@ impl Plugin for TcmpMo {
         for (_, s, q) in &samples {
             let error = (search.task.position(*s) - search.position(q)?).norm();
             max_task_error = max_task_error.max(error);
-            max_orientation_error = max_orientation_error.max(search.orientation_error(q)?.norm());
+            max_orientation_error =
+                max_orientation_error.max(search.orientation_error(q, *s)?.norm());
         }
         // For the replay viewer: the task path and the tree (the link's
         // positions at each vertex joined to its parent's).
@@ -906,7 +974,7 @@ impl Plugin for TcmpMo {
             .draw_lines("task", &task_lines, [0.3, 0.8, 1.0])?;
         let mut at = Vec::with_capacity(tree.vertices.len());
         for v in &tree.vertices {
-            at.push(search.position(&v.q)?);
+            at.push(search.position(&v.q[..n])?);
         }
         let edges: Vec<_> = tree
             .vertices
