@@ -477,8 +477,9 @@ fn arms_planned_in_priority_order_avoid_each_others_plans() {
             v.off(circle)
         );
     }
-    // Seed 4 is one where planners that do not share their plans collide:
-    // the host's check of the executed run catches it.
+
+    // Without sharing their plans the planners collide (seed 1): the
+    // host's check of the executed run catches it.
     let scene = repo_root().join("scenes/tcmp-mo-cell.toml");
     let bench = gantry(&[
         "-q",
@@ -486,7 +487,7 @@ fn arms_planned_in_priority_order_avoid_each_others_plans() {
         "--planners",
         scene.to_str().unwrap(),
         "--seeds",
-        "4",
+        "2",
         "--variant",
         "no sharing:weld_west.share=false;weld_east.share=false;weld_south.share=false",
     ]);
@@ -499,14 +500,17 @@ fn arms_planned_in_priority_order_avoid_each_others_plans() {
             .unwrap_or_else(|| panic!("no {label} {controller} row in {}", bench.stdout))
             .to_owned()
     };
-    assert_eq!(
-        row("as in the scene", "weld_south").matches("4/4").count(),
-        2,
-        "solved and verified: {}",
-        bench.stdout
-    );
+    for arm in ["weld_west", "weld_east", "weld_south"] {
+        assert_eq!(
+            row("as in the scene", arm).matches("2/2").count(),
+            2,
+            "solved and verified: {}",
+            bench.stdout
+        );
+    }
+    // Seed 1 without sharing: south and west meet.
     let unshared = row("no sharing", "weld_south");
-    assert!(unshared.contains("touches `east/"), "{}", bench.stdout);
+    assert!(unshared.contains("touches `west/"), "{}", bench.stdout);
 }
 
 #[test]

@@ -28,10 +28,13 @@ pub enum TaskPath {
         start: Unit<Vector3<f64>>,
     },
     /// Straight segments through the points, s proportional to arc length
-    /// (also the form of a sampled scene path).
+    /// (also the form of a sampled scene path); build it with
+    /// [`TaskPath::polyline`].
     Polyline {
         /// At least two points.
         points: Vec<Vector3<f64>>,
+        /// The arc length from the first point to each point, m.
+        cumulative: Vec<f64>,
     },
 }
 
@@ -61,6 +64,18 @@ impl TaskPath {
         }
     }
 
+    /// Straight segments through `points` (at least two).
+    pub fn polyline(points: Vec<Vector3<f64>>) -> Self {
+        let mut cumulative = Vec::with_capacity(points.len());
+        let mut walked = 0.0;
+        cumulative.push(0.0);
+        for w in points.windows(2) {
+            walked += (w[1] - w[0]).norm();
+            cumulative.push(walked);
+        }
+        TaskPath::Polyline { points, cumulative }
+    }
+
     /// y_d(s), s clamped to [0, 1].
     pub fn position(&self, s: f64) -> Vector3<f64> {
         let s = s.clamp(0.0, 1.0);
@@ -76,8 +91,8 @@ impl TaskPath {
                 let a = std::f64::consts::TAU * s;
                 center + (u * a.cos() + v * a.sin()) * *radius
             }
-            TaskPath::Polyline { points } => {
-                let (i, u, _) = self.segment(points, s);
+            TaskPath::Polyline { points, cumulative } => {
+                let (i, u) = segment(cumulative, s);
                 points[i] + (points[i + 1] - points[i]) * u
             }
         }
@@ -98,10 +113,10 @@ impl TaskPath {
                 let a = std::f64::consts::TAU * s;
                 (v * a.cos() - u * a.sin()) * (std::f64::consts::TAU * radius)
             }
-            TaskPath::Polyline { points } => {
-                let (i, _, total) = self.segment(points, s);
+            TaskPath::Polyline { points, cumulative } => {
+                let (i, _) = segment(cumulative, s);
                 let d = points[i + 1] - points[i];
-                d / d.norm().max(1e-12) * total
+                d / d.norm().max(1e-12) * cumulative[cumulative.len() - 1]
             }
         }
     }
@@ -122,32 +137,28 @@ impl TaskPath {
         match self {
             TaskPath::Line { from, to } => (to - from).norm(),
             TaskPath::Circle { radius, .. } => std::f64::consts::TAU * radius,
-            TaskPath::Polyline { points } => points.windows(2).map(|w| (w[1] - w[0]).norm()).sum(),
+            TaskPath::Polyline { cumulative, .. } => cumulative[cumulative.len() - 1],
         }
     }
+}
 
-    /// The segment holding arc-length fraction s: (index, fraction along
-    /// it, total length).
-    fn segment(&self, points: &[Vector3<f64>], s: f64) -> (usize, f64, f64) {
-        let lengths: Vec<f64> = points.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
-        let total: f64 = lengths.iter().sum();
-        let mut along = s * total;
-        for (i, l) in lengths.iter().enumerate() {
-            if along <= *l || i + 1 == lengths.len() {
-                return (
-                    i,
-                    if *l > 0.0 {
-                        (along / l).clamp(0.0, 1.0)
-                    } else {
-                        0.0
-                    },
-                    total,
-                );
-            }
-            along -= l;
-        }
-        (0, 0.0, total)
-    }
+/// The segment of a polyline (by its cumulative lengths) holding
+/// arc-length fraction s: (index, fraction along it), by bisection.
+fn segment(cumulative: &[f64], s: f64) -> (usize, f64) {
+    let total = cumulative[cumulative.len() - 1];
+    let along = s * total;
+    let last = cumulative.len() - 2;
+    let i = cumulative
+        .partition_point(|&c| c <= along)
+        .saturating_sub(1)
+        .min(last);
+    let length = cumulative[i + 1] - cumulative[i];
+    let u = if length > 0.0 {
+        ((along - cumulative[i]) / length).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (i, u)
 }
 
 /// The samples s_0 = 0 < s_1 < … < s_N = 1, evenly spaced.
@@ -260,13 +271,11 @@ mod tests {
                 Vector3::new(0.0, 0.3, 1.0),
                 Vector3::x(),
             ),
-            TaskPath::Polyline {
-                points: vec![
-                    Vector3::zeros(),
-                    Vector3::new(0.3, 0.0, 0.0),
-                    Vector3::new(0.3, 0.4, 0.0),
-                ],
-            },
+            TaskPath::polyline(vec![
+                Vector3::zeros(),
+                Vector3::new(0.3, 0.0, 0.0),
+                Vector3::new(0.3, 0.4, 0.0),
+            ]),
         ]
     }
 

@@ -745,9 +745,7 @@ impl Plugin for TcmpMo {
                 .map(|i| host.path_pose(path, i as f64 / pieces as f64))
                 .collect::<Result<Vec<_>, _>>()?;
             path_rotations = Some(poses.iter().map(|p| p.rotation).collect());
-            TaskPath::Polyline {
-                points: poses.iter().map(|p| p.translation.vector).collect(),
-            }
+            TaskPath::polyline(poses.iter().map(|p| p.translation.vector).collect())
         };
         let horizon = if settings.horizon > 0.0 {
             settings.horizon
