@@ -36,6 +36,55 @@ fn run(scene: &str, seed: u64, dir: &std::path::Path) -> (Vec<Value>, Value, Str
     (lines, report, text)
 }
 
+/// Scene (a) changed by `edit`, written to a scratch folder `name` with
+/// its robot paths made absolute; returns the new scene file.
+fn weld_variant(name: &str, edit: impl FnOnce(&str) -> String) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(repo_root().join("scenes/tcmp-mo-weld.toml")).unwrap();
+    let robots = repo_root().join("scenes/robots");
+    let text = edit(&text).replace("\"robots/", &format!("\"{}/", robots.display()));
+    let scene = scratch_dir(name).join("scene.toml");
+    std::fs::write(&scene, text).unwrap();
+    scene
+}
+
+/// Runs `scene` with a record; returns the record's lines and stdout.
+fn run_recorded(scene: &std::path::Path) -> (Vec<Value>, String) {
+    let record = scene.with_extension("rec");
+    let run = gantry(&[
+        "-q",
+        "run",
+        scene.to_str().unwrap(),
+        "--record",
+        record.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    let lines = std::fs::read_to_string(&record)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    (lines, run.stdout)
+}
+
+/// The host's FK answers (`position`, `rotation`) for the welder's tool at
+/// every recorded sample.
+fn tool_poses(scene: &std::path::Path, lines: &[Value]) -> Vec<Value> {
+    let joints: Vec<String> =
+        serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
+    let requests: Vec<String> = lines[1..]
+        .iter()
+        .map(|sample| {
+            let q: Map<String, Value> = joints
+                .iter()
+                .cloned()
+                .zip(sample["robots"][0]["q"].as_array().unwrap().iter().cloned())
+                .collect();
+            json!({"op": "fk", "robot": "welder", "frame": "tool", "q": q}).to_string()
+        })
+        .collect();
+    query(&[scene.to_str().unwrap()], &requests)
+}
+
 /// A circle task: centre, unit normal, radius.
 struct Circle {
     center: [f64; 3],
@@ -220,55 +269,23 @@ fn a_seam_path_is_followed_in_position_and_orientation() {
     // Scene (a)'s welder on a straight 22 cm seam, a scene path from the
     // tool's start pose, whose orientation turns by 0.5 rad about world z
     // along it: R_d(s) = Rz(0.5 s) R₀.
-    let dir = scratch_dir("tcmp-mo-seam");
-    let robots = repo_root().join("scenes/robots");
-    let text = std::fs::read_to_string(repo_root().join("scenes/tcmp-mo-weld.toml")).unwrap();
-    let (scene_text, _) = text.split_once("[[task_check]]").unwrap();
     let pitch: f64 = 1.4369573554602506;
-    let text = scene_text
-        .replace("\"robots/", &format!("\"{}/", robots.display()))
-        .replace(
+    let scene = weld_variant("tcmp-mo-seam", |text| {
+        let (scene, _) = text.split_once("[[task_check]]").unwrap();
+        scene.replace(
             "samples = 40",
             "samples = 40\npath = \"seam\"\norientation = true",
-        )
-        + &format!(
+        ) + &format!(
             "[[path]]\nname = \"seam\"\ninterpolation = \"linear\"\npoints = [\n\
              {{ position = [0.6, 0.0, 0.5], rpy = [0.0, {pitch}, 0.0] }},\n\
              {{ position = [0.6, 0.2, 0.6], rpy = [0.0, {pitch}, 0.5] }},\n]\n"
-        );
-    let scene = dir.join("seam.toml");
-    std::fs::write(&scene, text).unwrap();
-    let record = dir.join("run.rec");
-    let run = gantry(&[
-        "-q",
-        "run",
-        scene.to_str().unwrap(),
-        "--record",
-        record.to_str().unwrap(),
-    ]);
-    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
-    assert!(run.stdout.contains("weld: plan of"), "{}", run.stdout);
-    let lines: Vec<Value> = std::fs::read_to_string(&record)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+        )
+    });
+    let (lines, stdout) = run_recorded(&scene);
+    assert!(stdout.contains("weld: plan of"), "{stdout}");
     let v = verify(scene.to_str().unwrap(), &lines, 0, "tool");
     assert!(v.clearance > 0.0, "clearance {}", v.clearance);
-    let joints: Vec<String> =
-        serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
-    let requests: Vec<String> = lines[1..]
-        .iter()
-        .map(|sample| {
-            let q: Map<String, Value> = joints
-                .iter()
-                .cloned()
-                .zip(sample["robots"][0]["q"].as_array().unwrap().iter().cloned())
-                .collect();
-            json!({"op": "fk", "robot": "welder", "frame": "tool", "q": q}).to_string()
-        })
-        .collect();
-    let answers = query(&[scene.to_str().unwrap()], &requests);
+    let answers = tool_poses(&scene, &lines);
     let (start, end) = ([0.6, 0.0, 0.5], [0.6, 0.2, 0.6]);
     let axis: Vec<f64> = (0..3).map(|i| end[i] - start[i]).collect();
     let length2: f64 = axis.iter().map(|a| a * a).sum();
@@ -377,48 +394,13 @@ fn dynamic_plans_follow_the_circle_within_the_torque_limits() {
 
 #[test]
 fn an_orientation_task_keeps_the_tools_initial_orientation() {
-    // Scene (a) with `orientation = true`, written beside a scratch copy.
-    let dir = scratch_dir("tcmp-mo-orientation");
-    let robots = repo_root().join("scenes/robots");
-    let text = std::fs::read_to_string(repo_root().join("scenes/tcmp-mo-weld.toml"))
-        .unwrap()
-        .replace("\"robots/", &format!("\"{}/", robots.display()))
-        .replace("samples = 40", "samples = 40\norientation = true");
-    let scene = dir.join("weld-orientation.toml");
-    std::fs::write(&scene, text).unwrap();
-    let record = dir.join("run.rec");
-    let run = gantry(&[
-        "-q",
-        "run",
-        scene.to_str().unwrap(),
-        "--record",
-        record.to_str().unwrap(),
-    ]);
-    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
-    assert!(
-        run.stdout.contains("max_orientation_error_rad"),
-        "{}",
-        run.stdout
-    );
-    let lines: Vec<Value> = std::fs::read_to_string(&record)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    let joints: Vec<String> =
-        serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
-    let requests: Vec<String> = lines[1..]
-        .iter()
-        .map(|sample| {
-            let q: Map<String, Value> = joints
-                .iter()
-                .cloned()
-                .zip(sample["robots"][0]["q"].as_array().unwrap().iter().cloned())
-                .collect();
-            json!({"op": "fk", "robot": "welder", "frame": "tool", "q": q}).to_string()
-        })
-        .collect();
-    let answers = query(&[scene.to_str().unwrap()], &requests);
+    // Scene (a) with `orientation = true`.
+    let scene = weld_variant("tcmp-mo-orientation", |text| {
+        text.replace("samples = 40", "samples = 40\norientation = true")
+    });
+    let (lines, stdout) = run_recorded(&scene);
+    assert!(stdout.contains("max_orientation_error_rad"), "{stdout}");
+    let answers = tool_poses(&scene, &lines);
     let rotation =
         |a: &Value| -> Vec<Vec<f64>> { serde_json::from_value(a["rotation"].clone()).unwrap() };
     let first = rotation(&answers[0]);
@@ -565,15 +547,11 @@ fn a_formation_keeps_its_centroid_on_the_lane_through_the_gate() {
 fn the_hosts_task_check_fails_a_welder_that_never_moves() {
     // Scene (a) without its planner: the host's check of the executed run
     // sees the tool stay at the circle's bottom, 0 % of the way round.
-    let text = std::fs::read_to_string(repo_root().join("scenes/tcmp-mo-weld.toml")).unwrap();
-    let (before, rest) = text.split_once("[[controller]]").unwrap();
-    let (_, after) = rest.split_once("[[task_check]]").unwrap();
-    let robots = repo_root().join("scenes/robots");
-    let text = format!("{before}[[task_check]]{after}")
-        .replace("\"robots/", &format!("\"{}/", robots.display()));
-    let dir = scratch_dir("tcmp-mo-task-check");
-    let scene = dir.join("still.toml");
-    std::fs::write(&scene, text).unwrap();
+    let scene = weld_variant("tcmp-mo-task-check", |text| {
+        let (before, rest) = text.split_once("[[controller]]").unwrap();
+        let (_, after) = rest.split_once("[[task_check]]").unwrap();
+        format!("{before}[[task_check]]{after}")
+    });
     let run = gantry(&["-q", "run", scene.to_str().unwrap(), "--duration", "2"]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(
