@@ -262,7 +262,15 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
                     f.verified,
                     percentile(&mut f.times, 0.5),
                     percentile(&mut f.times, 0.9),
-                    f.failure.map(|why| format!("   first failure: {why}")).unwrap_or_default(),
+                    f.failure
+                        .map(|why| format!("   first failure: {why}"))
+                        .or_else(|| {
+                            // A clearance under a millimetre: say where.
+                            (f.clearance < 1e-3)
+                                .then(|| f.nearest.map(|at| format!("   closest: {at}")))
+                                .flatten()
+                        })
+                        .unwrap_or_default(),
                 );
             }
         });
@@ -322,7 +330,13 @@ fn planner_figures(
             figure.times.push(t.start_s);
             figure.sizes.extend(entry("tree_size"));
             for v in &verdicts {
-                figure.clearance = figure.clearance.min(v.min_distance);
+                if v.min_distance < figure.clearance {
+                    figure.clearance = v.min_distance;
+                    figure.nearest = v
+                        .nearest
+                        .as_ref()
+                        .map(|(t, a, b)| format!("seed {seed}: `{a}` to `{b}` at t = {t:.3} s"));
+                }
             }
             if figure.failure.is_none() {
                 figure.failure = if !solved {
@@ -373,6 +387,8 @@ struct PlannerFigures {
     /// The smallest distance of its robots to an obstacle or another robot
     /// over every executed plan, m.
     clearance: f64,
+    /// Where the smallest clearance was.
+    nearest: Option<String>,
     /// Why the first failing seed failed.
     failure: Option<String>,
     /// The largest distance from its `[[task_check]]` curves over every

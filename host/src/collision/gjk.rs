@@ -407,8 +407,14 @@ fn tetrahedron(
         let normal = (j - i).cross(&(k - i));
         let origin_side = -i.dot(&normal);
         let opposite_side = (points[opposite] - i).dot(&normal);
+        // A flat tetrahedron (its height over this face a rounding error of
+        // its size) holds no volume, so nothing is inside it: every face is
+        // tried. Deciding by the sign of that rounding error once called
+        // shapes millimetres apart intersecting.
+        let size = (points[opposite] - i).norm() * normal.norm();
+        let flat = opposite_side.abs() <= 1e-9 * size;
         // The origin beyond this face (or a flat tetrahedron): try the face.
-        let outside = origin_side * opposite_side < 0.0 || opposite_side.abs() <= 1e-30;
+        let outside = flat || origin_side * opposite_side < 0.0;
         if !outside {
             continue;
         }

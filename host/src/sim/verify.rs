@@ -18,6 +18,8 @@ pub struct RobotVerdict {
     /// The smallest distance to an obstacle or another robot, m
     /// (infinite when there is nothing to measure to).
     pub min_distance: f64,
+    /// Where that was: (time, its link, the nearest other thing).
+    pub nearest: Option<(f64, String, String)>,
     /// Instants checked.
     pub instants: u64,
     /// Instants at which it touched an obstacle, another robot or itself.
@@ -194,6 +196,7 @@ impl Verifier {
             verdicts: vec![
                 RobotVerdict {
                     min_distance: f64::INFINITY,
+                    nearest: None,
                     instants: 0,
                     collisions: 0,
                     first_collision: None,
@@ -228,8 +231,11 @@ impl Verifier {
             let verdict = &mut self.verdicts[r];
             verdict.instants += 1;
             let found = model.min_distance(ws, &self.obstacles, t);
-            if let Some(p) = &found {
-                verdict.min_distance = verdict.min_distance.min(p.distance);
+            if let Some(p) = &found
+                && p.distance < verdict.min_distance
+            {
+                verdict.min_distance = p.distance;
+                verdict.nearest = Some((t, p.pair.0.clone(), p.pair.1.clone()));
             }
             // Contact (self-contact too) is decided by the exact test, not
             // a zero distance.
