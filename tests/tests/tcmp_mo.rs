@@ -584,7 +584,7 @@ fn gantry_bench_prints_the_ablations_side_by_side_and_the_baseline_collides() {
         "--seeds",
         "2",
         "--variant",
-        "no exploitation:weld.exploit_every=0",
+        "manipulability:weld.cost=\"manipulability\"",
         "--variant",
         "naive baseline:weld.baseline=true",
     ]);
@@ -596,7 +596,7 @@ fn gantry_bench_prints_the_ablations_side_by_side_and_the_baseline_collides() {
             .unwrap_or_else(|| panic!("no `{label}` row in {}", run.stdout))
             .to_owned()
     };
-    for label in ["as in the scene", "no exploitation"] {
+    for label in ["as in the scene", "manipulability"] {
         assert_eq!(row(label).matches("2/2").count(), 2, "{}", run.stdout);
     }
     let baseline = row("naive baseline");
