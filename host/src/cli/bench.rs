@@ -227,7 +227,7 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
         args.seeds
     );
     println!(
-        "  {:<30} {:<12} {:>7} {:>9} {:>9} {:>9} {:>6} {:>10} {:>10}",
+        "  {:<30} {:<12} {:>7} {:>9} {:>9} {:>9} {:>6} {:>10} {:>10} {:>7}",
         "variant",
         "controller",
         "solved",
@@ -236,7 +236,8 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
         "p90 s",
         "tree",
         "clearance",
-        "task err"
+        "task err",
+        "on hard"
     );
     let progress = indicatif::ProgressBar::new(args.seeds * variants.len() as u64);
     for (label, scene) in &variants {
@@ -254,9 +255,14 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
                     "-".to_owned()
                 };
                 let task = f.task_error.map_or("-".to_owned(), |e| format!("{e:.1e} m"));
+                let hard = if f.hard.is_empty() {
+                    "-".to_owned()
+                } else {
+                    format!("{:.0} %", 100.0 * percentile(&mut f.hard, 0.5))
+                };
                 let seeds = args.seeds;
                 println!(
-                    "  {label:<30} {:<12} {:>4}/{seeds:<2} {:>6}/{seeds:<2} {:>9.3} {:>9.3} {tree:>6} {clearance:>10} {task:>10}{}",
+                    "  {label:<30} {:<12} {:>4}/{seeds:<2} {:>6}/{seeds:<2} {:>9.3} {:>9.3} {tree:>6} {clearance:>10} {task:>10} {hard:>7}{}",
                     f.name,
                     f.solved,
                     f.verified,
@@ -329,6 +335,7 @@ fn planner_figures(
             figure.verified += u64::from(solved && passed);
             figure.times.push(t.start_s);
             figure.sizes.extend(entry("tree_size"));
+            figure.hard.extend(entry("hard_fraction"));
             for v in &verdicts {
                 if v.min_distance < figure.clearance {
                     figure.clearance = v.min_distance;
@@ -384,6 +391,9 @@ struct PlannerFigures {
     times: Vec<f64>,
     /// Tree sizes (from the planner's `tree_size` report entry).
     sizes: Vec<f64>,
+    /// Fractions of the path on the hard task (a soft-task planner's
+    /// `hard_fraction` report entry).
+    hard: Vec<f64>,
     /// The smallest distance of its robots to an obstacle or another robot
     /// over every executed plan, m.
     clearance: f64,

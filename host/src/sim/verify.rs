@@ -55,12 +55,17 @@ pub struct TaskVerdict {
     last_angle: Option<f64>,
     /// Circles: the net angle gone round, rad.
     turned: f64,
+    /// Paths: the distance from the path's end at the last instant, m
+    /// (infinite for circles).
+    end_distance: f64,
 }
 
 impl TaskVerdict {
-    /// Whether the task was met: within the tolerance all along, and done.
+    /// Whether the task was met: within the tolerance all along, and done
+    /// (all the way round, or at the path's end within the tolerance).
     pub fn passed(&self) -> bool {
-        self.max_error <= self.tolerance && self.progress >= 1.0 - 1e-3
+        self.max_error <= self.tolerance
+            && (self.progress >= 1.0 - 1e-3 || self.end_distance <= self.tolerance)
     }
 
     fn new(check: &TaskCheck) -> Self {
@@ -72,6 +77,7 @@ impl TaskVerdict {
             progress: 0.0,
             last_angle: None,
             turned: 0.0,
+            end_distance: f64::INFINITY,
         }
     }
 
@@ -110,6 +116,7 @@ impl TaskVerdict {
                 let (error, fraction) = nearest_on_polyline(points, &p);
                 self.max_error = self.max_error.max(error);
                 self.progress = fraction;
+                self.end_distance = (points[points.len() - 1] - p).norm();
             }
         }
     }

@@ -1,0 +1,166 @@
+//! The opportunistic STCMP plugin on its scenes: plans re-verified
+//! independently through `gantry query` (the host's FK and collision) on
+//! the recorded runs, the hard-task share of each scene, the comparison
+//! with the hard and soft planners alone, and the same run for the same
+//! seed.
+
+use gantry_tests::{gantry, query, repo_root, scratch_dir};
+use serde_json::{Map, Value, json};
+
+/// Runs `scene` with `seed`, recording; returns the record lines, the
+/// controller's report and the record's text.
+fn run(scene: &str, seed: u64) -> (Vec<Value>, Value, String) {
+    let dir = scratch_dir(&format!("stcmp-{scene}-{seed}"));
+    let scene = repo_root().join("scenes").join(scene);
+    let (record, report) = (dir.join("run.rec"), dir.join("report.json"));
+    let run = gantry(&[
+        "-q",
+        "run",
+        scene.to_str().unwrap(),
+        "--seed",
+        &seed.to_string(),
+        "--record",
+        record.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    let text = std::fs::read_to_string(&record).unwrap();
+    let lines = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    (lines, report["controllers"][0].clone(), text)
+}
+
+/// The link's position and its distance to the obstacles at every
+/// recorded sample, from the host's own FK and collision.
+fn positions_and_clearances(scene: &str, lines: &[Value], link: &str) -> Vec<([f64; 3], f64)> {
+    let robot = lines[0]["robots"][0]["name"].as_str().unwrap().to_owned();
+    let joints: Vec<String> =
+        serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
+    let mut requests = Vec::new();
+    for sample in &lines[1..] {
+        let q: Map<String, Value> = joints
+            .iter()
+            .cloned()
+            .zip(sample["robots"][0]["q"].as_array().unwrap().iter().cloned())
+            .collect();
+        requests.push(json!({"op": "fk", "robot": robot, "frame": link, "q": q}).to_string());
+        requests.push(json!({"op": "distance", "robot": robot, "q": q}).to_string());
+    }
+    let scene = repo_root().join("scenes").join(scene);
+    query(&[scene.to_str().unwrap()], &requests)
+        .chunks(2)
+        .map(|pair| {
+            (
+                serde_json::from_value(pair[0]["position"].clone()).unwrap(),
+                // No obstacle at all: nothing to touch.
+                pair[1]["distance"].as_f64().unwrap_or(f64::INFINITY),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn the_tool_passes_the_block_inside_the_tolerance_and_keeps_mostly_to_the_seam() {
+    // Scene (a): the seam runs along y at x = 0.6, z = 0.5, from y = −0.3
+    // to 0.3; the tolerance is 3 cm per axis.
+    let (lines, controller, _) = run("stcmp-slot.toml", 1);
+    assert_eq!(controller["status"], "exact_solution", "{controller}");
+    let checked = positions_and_clearances("stcmp-slot.toml", &lines, "tool");
+    let (mut worst, mut on_seam) = (0.0_f64, 0);
+    for (p, clearance) in &checked {
+        assert!(*clearance > 0.0, "touches the block at {p:?}");
+        assert!(
+            (-0.3 - 1e-6..=0.3 + 1e-6).contains(&p[1]),
+            "past the seam's ends: {p:?}"
+        );
+        let off = (p[0] - 0.6).abs().max((p[2] - 0.5).abs());
+        worst = worst.max(off);
+        on_seam += usize::from(off < 1e-3);
+    }
+    assert!(worst <= 0.03 + 1e-6, "leaves the tolerance by {worst} m");
+    assert!(
+        worst > 0.005,
+        "never left the seam ({worst} m): the block was not in the way"
+    );
+    let end = checked[checked.len() - 1].0;
+    assert!((end[1] - 0.3).abs() <= 0.03, "ends at {end:?}");
+    let report = &controller["report"];
+    assert!(report["obstructions"].as_u64().unwrap() >= 1, "{report}");
+    assert!(report["hard_fraction"].as_f64().unwrap() >= 0.8, "{report}");
+    assert!(
+        report["max_error_ratio"].as_f64().unwrap() <= 1.0,
+        "{report}"
+    );
+    // Most recorded steps are on the exact seam.
+    assert!(
+        on_seam * 10 > checked.len() * 6,
+        "{on_seam} of {} on the seam",
+        checked.len()
+    );
+}
+
+#[test]
+fn where_the_hard_task_is_feasible_the_planner_never_leaves_it() {
+    // Scene (c): the same seam with nothing in the way.
+    let (lines, controller, _) = run("stcmp-free.toml", 1);
+    assert_eq!(controller["status"], "exact_solution", "{controller}");
+    let report = &controller["report"];
+    assert_eq!(report["obstructions"], 0, "{report}");
+    assert!(
+        report["hard_fraction"].as_f64().unwrap() > 1.0 - 1e-9,
+        "{report}"
+    );
+    for (p, _) in positions_and_clearances("stcmp-free.toml", &lines, "tool") {
+        let off = (p[0] - 0.6).abs().max((p[2] - 0.5).abs());
+        assert!(off < 1e-3, "off the seam by {off} m at {p:?}");
+    }
+}
+
+#[test]
+fn the_planners_alone_fail_or_leave_the_task_where_the_opportunistic_one_does_not() {
+    // Scene (b), the planar arm and the post, side by side.
+    let scene = repo_root().join("scenes/stcmp-post.toml");
+    let bench = gantry(&[
+        "-q",
+        "bench",
+        "--planners",
+        scene.to_str().unwrap(),
+        "--seeds",
+        "2",
+        "--variant",
+        "hard only:trace.mode=\"hard\";trace.max_iterations=2000",
+        "--variant",
+        "soft only:trace.mode=\"soft\"",
+    ]);
+    assert_eq!(bench.code, 0, "{}", bench.stderr);
+    let row = |label: &str| {
+        bench
+            .stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("  {label}")))
+            .unwrap_or_else(|| panic!("no `{label}` row in {}", bench.stdout))
+            .to_owned()
+    };
+    let hard_share = |line: &str| -> f64 {
+        let (before, _) = line.rsplit_once(" %").unwrap();
+        before.rsplit(' ').next().unwrap().parse().unwrap()
+    };
+    let both = row("as in the scene");
+    assert_eq!(both.matches("2/2").count(), 2, "{}", bench.stdout);
+    assert!(hard_share(&both) >= 70.0, "{both}");
+    assert!(row("hard only").contains("0/2"), "{}", bench.stdout);
+    let soft = row("soft only");
+    assert_eq!(soft.matches("2/2").count(), 2, "{}", bench.stdout);
+    assert!(hard_share(&soft) < 10.0, "{soft}");
+}
+
+#[test]
+fn the_same_seed_gives_the_same_run_bit_for_bit() {
+    let (_, _, first) = run("stcmp-post.toml", 5);
+    let (_, _, second) = run("stcmp-post.toml", 5);
+    assert!(first == second, "two runs with seed 5 differ");
+}
