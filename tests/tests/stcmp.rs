@@ -104,6 +104,54 @@ fn the_tool_passes_the_block_inside_the_tolerance_and_keeps_mostly_to_the_seam()
 }
 
 #[test]
+fn a_tolerance_that_varies_along_the_seam_is_kept_where_it_is_tight() {
+    // Scene (a) with Δy = 5 mm except around the block (3 cm for s in
+    // [0.35, 0.65], ramping over 0.1 on each side).
+    let robots = repo_root().join("scenes/robots");
+    let text = std::fs::read_to_string(repo_root().join("scenes/stcmp-slot.toml"))
+        .unwrap()
+        .replace("\"robots/", &format!("\"{}/", robots.display()))
+        .replace(
+            "tolerance = [0.03, 0.03, 0.03]",
+            "tolerance_profile = [0.0, 0.005, 0.005, 0.005, 0.25, 0.005, 0.005, 0.005, 0.35, 0.03, 0.03, 0.03, \
+             0.65, 0.03, 0.03, 0.03, 0.75, 0.005, 0.005, 0.005]",
+        );
+    let dir = scratch_dir("stcmp-profile");
+    let scene = dir.join("profile.toml");
+    std::fs::write(&scene, text).unwrap();
+    let record = dir.join("run.rec");
+    let run = gantry(&[
+        "-q",
+        "run",
+        scene.to_str().unwrap(),
+        "--record",
+        record.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert!(run.stdout.contains("trace: plan of"), "{}", run.stdout);
+    let lines: Vec<Value> = std::fs::read_to_string(&record)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let tolerance = |s: f64| -> f64 {
+        let ramp = |a: f64, b: f64| ((s - a) / (b - a)).clamp(0.0, 1.0);
+        0.005 + 0.025 * (ramp(0.25, 0.35) - ramp(0.65, 0.75))
+    };
+    for (p, clearance) in positions_and_clearances(scene.to_str().unwrap(), &lines, "tool") {
+        assert!(clearance > 0.0, "touches at {p:?}");
+        // On the straight seam the point's own s is where its y is.
+        let s = (p[1] + 0.3) / 0.6;
+        let off = (p[0] - 0.6).abs().max((p[2] - 0.5).abs());
+        assert!(
+            off <= tolerance(s) + 1e-6,
+            "{off} m off at s = {s} (Δy {})",
+            tolerance(s)
+        );
+    }
+}
+
+#[test]
 fn where_the_hard_task_is_feasible_the_planner_never_leaves_it() {
     // Scene (c): the same seam with nothing in the way.
     let (lines, controller, _) = run("stcmp-free.toml", 1);

@@ -199,6 +199,58 @@ impl Tolerance {
     }
 }
 
+/// A task tolerance Δy(s) that varies along the path: per-component
+/// tolerances at increasing s, linear in between and held beyond the ends
+/// (one key: constant).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ToleranceProfile {
+    keys: Vec<(f64, Vector3<f64>)>,
+}
+
+impl ToleranceProfile {
+    /// The same tolerance all along.
+    pub fn constant(per_component: Vector3<f64>) -> Self {
+        ToleranceProfile {
+            keys: vec![(0.0, per_component)],
+        }
+    }
+
+    /// Through `keys` (s, Δy) at strictly increasing s, or an error saying
+    /// what is wrong.
+    pub fn through(keys: Vec<(f64, Vector3<f64>)>) -> Result<Self, String> {
+        if keys.is_empty() {
+            return Err("a tolerance profile needs at least one (s, Δy)".into());
+        }
+        if let Some(w) = keys.windows(2).find(|w| w[0].0 >= w[1].0) {
+            return Err(format!(
+                "its s must increase: {} is followed by {}",
+                w[0].0, w[1].0
+            ));
+        }
+        if keys
+            .iter()
+            .any(|(_, d)| d.iter().any(|x| !(x.is_finite() && *x >= 0.0)))
+        {
+            return Err("tolerances must be finite and not negative".into());
+        }
+        Ok(ToleranceProfile { keys })
+    }
+
+    /// Δy(s).
+    pub fn at(&self, s: f64) -> Tolerance {
+        let i = self.keys.partition_point(|(k, _)| *k <= s);
+        let per_component = if i == 0 {
+            self.keys[0].1
+        } else if i == self.keys.len() {
+            self.keys[i - 1].1
+        } else {
+            let ((s0, a), (s1, b)) = (self.keys[i - 1], self.keys[i]);
+            a + (b - a) * ((s - s0) / (s1 - s0))
+        };
+        Tolerance { per_component }
+    }
+}
+
 /// An orientation task R_d(s), s ∈ [0, 1]: rotations at equal steps of
 /// s, slerped in between (one rotation: constant).
 #[derive(Debug, Clone, PartialEq)]
@@ -242,7 +294,32 @@ impl OrientationPath {
 
 #[cfg(test)]
 mod tests {
-    use super::OrientationPath;
+    use super::{OrientationPath, ToleranceProfile};
+
+    #[test]
+    fn a_tolerance_profile_is_linear_between_its_keys_and_held_beyond() {
+        use nalgebra::Vector3;
+        let profile = ToleranceProfile::through(vec![
+            (0.2, Vector3::repeat(0.01)),
+            (0.6, Vector3::new(0.05, 0.01, 0.03)),
+        ])
+        .unwrap();
+        let mid = profile.at(0.4).per_component;
+        assert!(
+            (mid - Vector3::new(0.03, 0.01, 0.02)).norm() < 1e-12,
+            "{mid}"
+        );
+        assert_eq!(profile.at(0.0).per_component, Vector3::repeat(0.01));
+        assert_eq!(
+            profile.at(1.0).per_component,
+            Vector3::new(0.05, 0.01, 0.03)
+        );
+        assert!(
+            ToleranceProfile::through(vec![(0.5, Vector3::zeros()), (0.5, Vector3::zeros())])
+                .is_err()
+        );
+        assert!(ToleranceProfile::through(vec![(0.5, Vector3::repeat(-1.0))]).is_err());
+    }
 
     #[test]
     fn an_orientation_path_slerps_between_its_rotations() {

@@ -25,7 +25,7 @@
 use gantry_planning_kit::SplitMix64;
 use gantry_planning_kit::step::task_step;
 use gantry_planning_kit::stop::Termination;
-use gantry_planning_kit::task::{TaskPath, Tolerance};
+use gantry_planning_kit::task::{TaskPath, ToleranceProfile};
 use gantry_planning_kit::tree::Tree;
 use gantry_plugin_api::prelude::nalgebra::{DMatrix, DVector, Isometry3, Matrix6xX, Vector3};
 use gantry_plugin_api::prelude::*;
@@ -63,7 +63,7 @@ enum Mode {
 struct Settings {
     link: String,
     path: String,
-    tolerance: Tolerance,
+    tolerance: ToleranceProfile,
     samples: usize,
     substeps: usize,
     kp: f64,
@@ -122,7 +122,7 @@ struct Search<'a, 'h, 'w> {
     frame: FrameId,
     limits: Vec<JointLimits>,
     task: TaskPath,
-    tolerance: Tolerance,
+    tolerance: ToleranceProfile,
     manipulability_min: f64,
     resolution: f64,
     margin: f64,
@@ -158,7 +158,7 @@ impl Search<'_, '_, '_> {
             return Ok(false);
         }
         let error = self.error(q, s)?;
-        if !self.tolerance.admits(&error) {
+        if !self.tolerance.at(s).admits(&error) {
             return Ok(false);
         }
         if manipulability(&self.jacobian(q)?) < self.manipulability_min {
@@ -314,7 +314,7 @@ impl Search<'_, '_, '_> {
             let mut compliant = false;
             for _ in 0..PROJECTION_STEPS {
                 let e = self.error(&q, s)?;
-                if self.tolerance.admits(&e) {
+                if self.tolerance.at(s).admits(&e) {
                     compliant = true;
                     break;
                 }
@@ -381,7 +381,8 @@ impl Plugin for Stcmp {
             .robots(1, 1)
             .text("link", "the link that follows the task path", "tool")
             .text("path", "the scene path y_d(s) the link follows", "")
-            .numbers("tolerance", "Δy per component (x, y, z), m", &[0.03, 0.03, 0.03], 0.0, 10.0)
+            .numbers("tolerance", "Δy per component (x, y, z), m, all along the path (unless `tolerance_profile`)", &[0.03, 0.03, 0.03], 0.0, 10.0)
+            .numbers("tolerance_profile", "Δy varying along the path: s, Δx, Δy, Δz, then the next s…, at increasing s, linear in between (empty: `tolerance`)", &[], 0.0, 10.0)
             .integer("samples", "task samples N", 40, 2, 10_000)
             .integer("substeps", "hard planner: integration substeps per sample interval", 8, 1, 1000)
             .number("kp", "hard planner: task error gain K per unit of s (K |ds| ≥ 1 corrects the whole error at each substep)", 1000.0, 0.0, 1e6)
@@ -404,9 +405,23 @@ impl Plugin for Stcmp {
 
     fn create(context: &CreateContext) -> Result<Self, PluginError> {
         let p = &context.parameters;
-        let tolerance = match p.numbers("tolerance")? {
-            [x, y, z] => Vector3::new(*x, *y, *z),
-            other => {
+        let tolerance = match (p.numbers("tolerance")?, p.numbers("tolerance_profile")?) {
+            (_, profile) if !profile.is_empty() => {
+                if profile.len() % 4 != 0 {
+                    return Err(PluginError::new(format!(
+                        "`tolerance_profile` holds s, Δx, Δy, Δz groups: {} numbers is not a multiple of 4",
+                        profile.len()
+                    )));
+                }
+                let keys = profile
+                    .chunks(4)
+                    .map(|k| (k[0], Vector3::new(k[1], k[2], k[3])))
+                    .collect();
+                ToleranceProfile::through(keys)
+                    .map_err(|e| PluginError::new(format!("`tolerance_profile`: {e}")))?
+            }
+            ([x, y, z], _) => ToleranceProfile::constant(Vector3::new(*x, *y, *z)),
+            (other, _) => {
                 return Err(PluginError::new(format!(
                     "`tolerance` needs 3 numbers, not {}",
                     other.len()
@@ -433,9 +448,7 @@ impl Plugin for Stcmp {
             settings: Settings {
                 link: p.text("link")?.to_owned(),
                 path: p.text("path")?.to_owned(),
-                tolerance: Tolerance {
-                    per_component: tolerance,
-                },
+                tolerance,
                 samples: count("samples")?,
                 substeps: count("substeps")?,
                 kp: p.number("kp")?,
@@ -485,7 +498,7 @@ impl Plugin for Stcmp {
             frame,
             limits,
             task: TaskPath::polyline(points),
-            tolerance: settings.tolerance,
+            tolerance: settings.tolerance.clone(),
             manipulability_min: settings.manipulability_min,
             resolution: settings.resolution,
             margin: settings.margin,
@@ -653,8 +666,8 @@ impl Plugin for Stcmp {
                 hard += (w[1].s - w[0].s).abs();
             }
         }
-        for e in &errors {
-            let r = settings.tolerance.ratio(e);
+        for (e, st) in errors.iter().zip(&states) {
+            let r = settings.tolerance.at(st.s).ratio(e);
             ratio_sum += r;
             max_ratio = max_ratio.max(r);
         }
@@ -753,10 +766,11 @@ fn draw(
         .collect();
     let lines: Vec<_> = path.windows(2).map(|w| (w[0], w[1])).collect();
     search.host.draw_lines("task", &lines, [0.3, 0.8, 1.0])?;
-    let d = settings.tolerance.per_component;
     let mut tube = Vec::new();
     for k in 0..=n {
-        let c = search.task.position(k as f64 / n as f64);
+        let s = k as f64 / n as f64;
+        let c = search.task.position(s);
+        let d = settings.tolerance.at(s).per_component;
         let corner = |x: f64, y: f64, z: f64| c + Vector3::new(x * d.x, y * d.y, z * d.z);
         for (a, b) in [
             ((-1., -1., -1.), (1., -1., -1.)),
