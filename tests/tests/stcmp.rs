@@ -207,6 +207,26 @@ fn the_planners_alone_fail_or_leave_the_task_where_the_opportunistic_one_does_no
 }
 
 #[test]
+fn the_planar_tip_goes_round_the_post_inside_the_tolerance() {
+    // Scene (b): the line x = 0.75 in the plane z = 0.1, Δy = 5 cm.
+    let (lines, controller, _) = run("stcmp-post.toml", 2);
+    assert_eq!(controller["status"], "exact_solution", "{controller}");
+    let checked = positions_and_clearances("stcmp-post.toml", &lines, "tool_tip");
+    let mut worst: f64 = 0.0;
+    for (p, clearance) in &checked {
+        assert!(*clearance > 0.0, "touches the post at {p:?}");
+        assert!((p[2] - 0.1).abs() < 1e-9, "left its plane: {p:?}");
+        worst = worst.max((p[0] - 0.75).abs());
+    }
+    assert!(
+        worst <= 0.05 + 1e-6 && worst > 0.01,
+        "{worst} m off the line at most"
+    );
+    let end = checked[checked.len() - 1].0;
+    assert!((end[1] - 0.3).abs() <= 0.05, "ends at {end:?}");
+}
+
+#[test]
 fn the_same_seed_gives_the_same_run_bit_for_bit() {
     let (_, _, first) = run("stcmp-post.toml", 5);
     let (_, _, second) = run("stcmp-post.toml", 5);
