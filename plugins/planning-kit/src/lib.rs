@@ -8,13 +8,15 @@
 //! - [`tree`]: search trees over (q, t) states with nearest-vertex queries
 //!   that respect the direction of time;
 //! - [`SplitMix64`]: the seeded, reproducible generator of the plugin API;
-//! - [`stop`]: termination conditions (deadline, iterations, cancel).
+//! - [`stop`]: termination conditions (deadline, iterations, cancel);
+//! - [`playback`]: a timed joint path's positions at any time.
 //!
 //! Plain Rust and nalgebra (and the plugin API's generator), no host
 //! calls, so that every piece is tested on its own.
 
 #![warn(missing_docs)]
 
+pub mod playback;
 pub mod step;
 pub mod stop;
 pub mod task;

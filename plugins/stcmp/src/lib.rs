@@ -23,6 +23,7 @@
 //! plan is played back at `joint_speed` of the velocity limits.
 
 use gantry_planning_kit::SplitMix64;
+use gantry_planning_kit::playback::position_at;
 use gantry_planning_kit::step::task_step;
 use gantry_planning_kit::stop::Termination;
 use gantry_planning_kit::task::{TaskPath, ToleranceProfile};
@@ -711,16 +712,7 @@ impl Plugin for Stcmp {
             return Ok(());
         };
         let t = host.time() + host.dt();
-        let i = plan.samples.partition_point(|(ti, _)| *ti <= t);
-        let q = if i == 0 {
-            plan.samples[0].1.clone()
-        } else if i >= plan.samples.len() {
-            plan.samples[plan.samples.len() - 1].1.clone()
-        } else {
-            let ((t0, a), (t1, b)) = (&plan.samples[i - 1], &plan.samples[i]);
-            let u = (t - t0) / (t1 - t0);
-            a.iter().zip(b).map(|(x, y)| x + (y - x) * u).collect()
-        };
+        let q = position_at(&plan.samples, t, |(t, q)| (*t, q.as_slice()));
         host.set_joint_targets(plan.robot, &q)?;
         Ok(())
     }

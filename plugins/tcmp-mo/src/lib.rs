@@ -24,6 +24,7 @@
 //! robot must start on the task (its link at y_d(0)).
 
 use gantry_planning_kit::SplitMix64;
+use gantry_planning_kit::playback::position_at;
 use gantry_planning_kit::step::task_step;
 use gantry_planning_kit::stop::Termination;
 use gantry_planning_kit::task::{OrientationPath, TaskPath};
@@ -1016,16 +1017,7 @@ impl Plugin for TcmpMo {
         };
         // Where the plan is at the end of this step.
         let t = host.time() + host.dt();
-        let i = plan.samples.partition_point(|(ti, _, _)| *ti <= t);
-        let q = if i == 0 {
-            plan.samples[0].2.clone()
-        } else if i >= plan.samples.len() {
-            plan.samples[plan.samples.len() - 1].2.clone()
-        } else {
-            let ((t0, _, a), (t1, _, b)) = (&plan.samples[i - 1], &plan.samples[i]);
-            let u = (t - t0) / (t1 - t0);
-            a.iter().zip(b).map(|(x, y)| x + (y - x) * u).collect()
-        };
+        let q = position_at(&plan.samples, t, |(t, _, q)| (*t, q.as_slice()));
         for m in &plan.members {
             host.set_joint_targets(m.robot, &q[m.joints.clone()])?;
         }
