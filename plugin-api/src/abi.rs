@@ -418,7 +418,10 @@ pub trait HostApi {
     /// read or change the simulated state. Below, n is the number of
     /// velocity variables: the joints, plus six first for a floating-base
     /// robot (the world linear velocity of the base origin, then the world
-    /// angular velocity); `q` always holds the joints only.
+    /// angular velocity). `q` holds the joints; for a floating-base robot
+    /// it may lead with a base pose (x, y, z, qx, qy, qz, qw; 7 + joints
+    /// values) and the kinematics, dynamics, `in_collision` and
+    /// `min_distance` calls then answer for the robot standing there.
     fn frame_pose(
         &mut self,
         robot: RobotId,

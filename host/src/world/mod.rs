@@ -519,7 +519,10 @@ impl World {
     }
 
     /// A robot's model, base pose and kinematics buffers, with forward
-    /// kinematics done at `q` (checked: the right length, finite).
+    /// kinematics done at `q` (checked: the right length, finite). For a
+    /// floating-base robot `q` may lead with a base pose (x, y, z, qx, qy,
+    /// qz, qw; 7 + n values): the answer is then for the robot standing
+    /// there, its simulated base untouched.
     pub fn kinematics_at(
         &mut self,
         robot: RobotId,
@@ -531,17 +534,21 @@ impl World {
             .robots
             .get(index)
             .ok_or_else(|| unknown_robot(robot))?;
-        let (model, base) = (&scene_robot.model, &self.robots[index].base);
+        let model = &scene_robot.model;
         if let Some(bad) = q.iter().find(|v| !v.is_finite()) {
             return Err(HostError {
                 kind: HostErrorKind::InvalidValue,
                 message: format!("q for robot `{}` holds {bad}", scene_robot.name),
             });
         }
+        let (base, q) = match split_base(model, q) {
+            Some((base, joints)) => (base, joints),
+            None => (self.robots[index].base, q),
+        };
         let buffers = &mut self.kinematics[index];
         buffers
             .workspace
-            .forward(model, base, q)
+            .forward(model, &base, q)
             .map_err(|e| size_error(&scene_robot.name, &e))?;
         Ok((model, buffers))
     }
@@ -852,6 +859,24 @@ fn unknown(object: ObjectRef) -> HostError {
             object.kind, object.index
         ),
     }
+}
+
+/// A floating-base robot's `q` that leads with its base pose (x, y, z, qx,
+/// qy, qz, qw, then the joints), split into the pose (its quaternion
+/// normalised) and the joints; `None` for any other `q`.
+pub fn split_base<'q>(model: &RobotModel, q: &'q [f64]) -> Option<(Isometry3<f64>, &'q [f64])> {
+    if !model.floating_base || q.len() != model.dof() + 7 {
+        return None;
+    }
+    let rotation = nalgebra::Quaternion::new(q[6], q[3], q[4], q[5]);
+    if rotation.norm() < 1e-9 {
+        return None;
+    }
+    let pose = Isometry3::from_parts(
+        nalgebra::Translation3::new(q[0], q[1], q[2]),
+        nalgebra::UnitQuaternion::from_quaternion(rotation),
+    );
+    Some((pose, &q[7..]))
 }
 
 fn unknown_robot(robot: RobotId) -> HostError {

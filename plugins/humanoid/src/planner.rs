@@ -1,0 +1,603 @@
+//! One local plan of the anytime planner (PLANNERS.md §3): a tree grown
+//! from q̄_i inside the planning zone, in two stages.
+//!
+//! - Lazy stage: vertices are partial configurations — stance, CoM state,
+//!   time and task progress, no joints. Each iteration takes a random task
+//!   sample y*_rand, draws q_near with probability proportional to the task
+//!   compatibility γ(q, y*_rand) = exp(−(d(q, y*_rand) + w_h e_h(q, y*_rand))/λ)
+//!   (d: the guide's walking distance from the CoM to a point being
+//!   approached, else the straight horizontal distance; e_h: the heading's
+//!   angle from the way to go; λ = `gamma_scale`), applies a random
+//!   primitive and keeps the new vertex when the primitive exists from
+//!   there, ends in the zone, and the occupancy volume (the robot in its
+//!   nominal posture on the new stance, inflated by `lazy_margin`) is free.
+//! - Validation stage: the best vertex (least cost to go) gets its joint
+//!   motion, edge after edge from the root, with the real body checked at
+//!   every integration step; a failing edge drops its vertex (and subtree)
+//!   and the next best is tried.
+//!
+//! The work is counted in units (a lazy iteration is one, generating an
+//! edge `generation_units`), so a plan comes out the same on any machine;
+//! the wall-clock budget ΔT_P is a cap on top, and its use is reported.
+
+use gantry_planning_kit::SplitMix64;
+use gantry_plugin_api::prelude::nalgebra::{
+    Isometry3, Translation3, UnitQuaternion, Vector2, Vector3,
+};
+use gantry_plugin_api::prelude::*;
+
+use crate::body::{Body, BodyState, Motion};
+use crate::guide::Guide;
+use crate::primitives::{ComState, Foot, Gait, Primitive, Realised, Stance, wrap};
+use crate::task::{Progress, Task};
+
+/// What the planner needs besides the tree.
+pub struct Context {
+    /// The primitives' parameters.
+    pub gait: Gait,
+    /// The catalogue U.
+    pub catalogue: Vec<Primitive>,
+    /// The whole-body generator.
+    pub body: Body,
+    /// The task.
+    pub task: Task,
+    /// The walking guide toward the point being approached.
+    pub guide: Option<Guide>,
+    /// The nominal posture's base relative to the stance middle (x, y, z
+    /// in the stance frame), for the occupancy volume.
+    pub base_offset: Vector3<f64>,
+    /// Settings.
+    pub settings: PlannerSettings,
+    /// The generator of everything random.
+    pub rng: SplitMix64,
+}
+
+/// The planner's numbers.
+#[derive(Debug, Clone)]
+pub struct PlannerSettings {
+    /// Planning zone radius around q̄_i's CoM, m.
+    pub zone: f64,
+    /// Lazy iterations per local plan.
+    pub iterations: u64,
+    /// Edge generations per local plan at most.
+    pub validations: u64,
+    /// Work units of one edge generation.
+    pub generation_units: u64,
+    /// The wall-clock budget ΔT_P, s.
+    pub budget: f64,
+    /// λ of γ, m.
+    pub gamma_scale: f64,
+    /// w_h of γ, m/rad.
+    pub heading_weight: f64,
+    /// Clearance of the occupancy volume, m.
+    pub lazy_margin: f64,
+    /// Largest path advance of one primitive.
+    pub ds_max: f64,
+    /// Where the target should be in the stance frame to be reached, m.
+    pub reach_offset: Vector2<f64>,
+    /// Weight of a vertex's time in its cost to go, m/s.
+    pub time_weight: f64,
+    /// Clearance of the walking guide's cells, m.
+    pub guide_margin: f64,
+    /// Walking guide cell size, m.
+    pub guide_resolution: f64,
+}
+
+/// A planner vertex.
+#[derive(Debug, Clone)]
+struct Vertex {
+    parent: Option<usize>,
+    edge: Option<(Realised, f64)>,
+    stance: Stance,
+    com: ComState,
+    t: f64,
+    progress: Progress,
+    /// The validated whole-body state, and the edge's motion.
+    body: Option<(BodyState, Motion)>,
+    dead: bool,
+}
+
+/// A validated local plan, ready to run.
+#[derive(Debug, Clone)]
+pub struct LocalPlan {
+    /// (time, q) every integration step.
+    pub samples: Vec<(f64, Vec<f64>)>,
+    /// (time, CoM, ZMP).
+    pub traces: Vec<(f64, Vector3<f64>, Vector2<f64>)>,
+    /// The primitives, in order.
+    pub primitives: Vec<Primitive>,
+    /// Footholds taken (foot, side).
+    pub footholds: Vec<(Foot, usize)>,
+    /// The state at its end.
+    pub end: Frontier,
+    /// The hand's largest error while on the task, m.
+    pub hand_error: f64,
+    /// Smallest clearance, m.
+    pub clearance: f64,
+    /// Smallest ZMP margin inside the support polygon, m.
+    pub zmp_margin: f64,
+}
+
+/// Where a local plan ends (and the next one starts).
+#[derive(Debug, Clone)]
+pub struct Frontier {
+    /// The stance.
+    pub stance: Stance,
+    /// The CoM state.
+    pub com: ComState,
+    /// The whole body.
+    pub body: BodyState,
+    /// The time, s.
+    pub t: f64,
+    /// The task progress.
+    pub progress: Progress,
+}
+
+/// How planning one local plan went.
+#[derive(Debug, Clone, Default)]
+pub struct Effort {
+    /// Wall-clock time spent, s.
+    pub seconds: f64,
+    /// Lazy iterations done.
+    pub iterations: u64,
+    /// Edge generations done.
+    pub generations: u64,
+    /// Refusals by reason: limits, collision, balance, task, singular.
+    pub refusals: [u64; 5],
+    /// Whether the wall-clock budget cut it short.
+    pub capped: bool,
+    /// The longest edge generation, s.
+    pub longest_generation: f64,
+}
+
+/// The planner of one local plan, resumable step by step.
+pub struct LocalPlanner {
+    vertices: Vec<Vertex>,
+    zone_centre: Vector2<f64>,
+    /// Obstacles as seen at this time.
+    seen: f64,
+    /// What it has cost so far.
+    pub effort: Effort,
+    /// The result, once done: `None` inside means no valid plan.
+    pub result: Option<Option<LocalPlan>>,
+}
+
+impl LocalPlanner {
+    /// A planner of the local plan that starts at `from`, seeing the
+    /// obstacles as they are at `seen`.
+    pub fn new(from: &Frontier, seen: f64) -> Self {
+        LocalPlanner {
+            vertices: vec![Vertex {
+                parent: None,
+                edge: None,
+                stance: from.stance,
+                com: from.com,
+                t: from.t,
+                progress: from.progress,
+                body: Some((from.body.clone(), empty_motion(&from.body))),
+                dead: false,
+            }],
+            zone_centre: from.com.p,
+            seen,
+            effort: Effort::default(),
+            result: None,
+        }
+    }
+
+    /// The CoM where the plan starts.
+    pub fn start_com(&self) -> Vector2<f64> {
+        self.vertices[0].com.p
+    }
+
+    /// The task progress where the plan starts.
+    pub fn start_progress(&self) -> Progress {
+        self.vertices[0].progress
+    }
+
+    /// Vertices in the tree.
+    pub fn tree_size(&self) -> usize {
+        self.vertices.len()
+    }
+
+    /// Does up to `units` of work; `finish` forces the validation of the
+    /// best candidate so far and ends planning.
+    pub fn work(
+        &mut self,
+        ctx: &mut Context,
+        host: &mut Host<'_, '_>,
+        units: u64,
+        finish: bool,
+    ) -> Result<(), PluginError> {
+        if self.result.is_some() {
+            return Ok(());
+        }
+        let started = std::time::Instant::now();
+        let mut left = units;
+        // Stop when one more edge generation (the longest so far) could
+        // overrun the budget.
+        let budget = ctx.settings.budget;
+        let over_budget = |effort: &Effort, started: &std::time::Instant| {
+            effort.seconds + started.elapsed().as_secs_f64() + effort.longest_generation >= budget
+        };
+        while left > 0 && self.effort.iterations < ctx.settings.iterations && !finish {
+            if over_budget(&self.effort, &started) {
+                self.effort.capped = true;
+                break;
+            }
+            self.grow(ctx, host)?;
+            self.effort.iterations += 1;
+            left -= 1;
+        }
+        let lazy_done =
+            self.effort.iterations >= ctx.settings.iterations || self.effort.capped || finish;
+        // Validation, edge by edge, within the units left (all of them when
+        // finishing).
+        if !lazy_done {
+            self.effort.seconds += started.elapsed().as_secs_f64();
+            return Ok(());
+        }
+        loop {
+            let capped = over_budget(&self.effort, &started);
+            if capped || self.effort.generations >= ctx.settings.validations {
+                self.effort.capped |= capped;
+                self.result = Some(self.best_validated(ctx));
+                break;
+            }
+            if !finish && left < ctx.settings.generation_units {
+                break;
+            }
+            let Some(best) = self.best(ctx) else {
+                self.result = Some(self.best_validated(ctx));
+                break;
+            };
+            let generation = std::time::Instant::now();
+            let validated = self.validate_next_edge(ctx, host, best)?;
+            let took = generation.elapsed().as_secs_f64();
+            self.effort.longest_generation = self.effort.longest_generation.max(took);
+            if validated == Some(true) {
+                self.result = Some(Some(self.plan_to(best)));
+                break;
+            }
+            left = left.saturating_sub(ctx.settings.generation_units);
+        }
+        self.effort.seconds += started.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// One lazy iteration.
+    fn grow(&mut self, ctx: &mut Context, host: &mut Host<'_, '_>) -> Result<(), PluginError> {
+        // A random task sample y*_rand.
+        let sample_s = ctx.rng.unit();
+        // q_near with probability ∝ γ(q, y*_rand).
+        let weights: Vec<f64> = self
+            .vertices
+            .iter()
+            .map(|v| {
+                if v.dead || v.progress.reached {
+                    0.0
+                } else {
+                    let s = v.progress.s.unwrap_or(0.0);
+                    let target = match (&ctx.task.path, v.progress.s) {
+                        (Some(path), Some(_)) => {
+                            path.position(s.max(sample_s.min(s + ctx.settings.ds_max)))
+                        }
+                        _ => ctx.task.goal(&v.progress),
+                    };
+                    (-cost_toward(ctx, v, &target) / ctx.settings.gamma_scale).exp()
+                }
+            })
+            .collect();
+        let total: f64 = weights.iter().sum();
+        if total <= 0.0 || !total.is_finite() {
+            return Ok(());
+        }
+        let mut pick = ctx.rng.unit() * total;
+        let mut near = 0;
+        for (i, w) in weights.iter().enumerate() {
+            if *w > 0.0 {
+                near = i;
+                if pick < *w {
+                    break;
+                }
+                pick -= w;
+            }
+        }
+        // A random primitive.
+        let primitive = ctx.catalogue[ctx.rng.index(ctx.catalogue.len())];
+        let ds = if matches!(ctx.task.kind, crate::task::TaskKind::Path) {
+            ctx.rng.unit() * ctx.settings.ds_max
+        } else {
+            0.0
+        };
+        let v = &self.vertices[near];
+        let Some(realised) = ctx.gait.realise(&primitive, &v.stance, &v.com) else {
+            return Ok(());
+        };
+        let end = realised.end_state(ctx.gait.omega());
+        if (end.p - self.zone_centre).norm() > ctx.settings.zone {
+            return Ok(());
+        }
+        let after = realised.after;
+        if !self.occupancy_free(ctx, host, &after)? {
+            return Ok(());
+        }
+        // The task estimate: the hand keeps up when the CoM stays near the
+        // hand's goal.
+        let t = v.t + realised.duration();
+        let mut progress = v.progress;
+        let goal_after = {
+            let mut p = progress;
+            if let Some(s) = p.s.as_mut() {
+                *s = (*s + ds).min(1.0);
+            }
+            ctx.task.goal(&p)
+        };
+        let near_goal = (end.p - goal_after.xy()).norm() <= ctx.task.engage;
+        if progress.s.is_some() && !near_goal {
+            return Ok(());
+        }
+        if near_goal {
+            progress = ctx.task.after(&progress, t, ds, Some(0.0));
+        }
+        self.vertices.push(Vertex {
+            parent: Some(near),
+            edge: Some((realised, ds)),
+            stance: after,
+            com: end,
+            t,
+            progress,
+            body: None,
+            dead: false,
+        });
+        Ok(())
+    }
+
+    /// Whether the occupancy volume on `stance` is free.
+    fn occupancy_free(
+        &self,
+        ctx: &mut Context,
+        host: &mut Host<'_, '_>,
+        stance: &Stance,
+    ) -> Result<bool, PluginError> {
+        let q = nominal_at(ctx, stance.middle(&ctx.gait.sole), stance.heading());
+        Ok(match host.min_distance(ctx.body.robot, &q, self.seen)? {
+            Some(p) => p.distance >= ctx.settings.lazy_margin,
+            None => true,
+        })
+    }
+
+    /// The live vertex with the least cost to go (the root excluded).
+    fn best(&self, ctx: &Context) -> Option<usize> {
+        (1..self.vertices.len())
+            .filter(|&i| self.alive(i))
+            .min_by(|&a, &b| {
+                let (ca, cb) = (
+                    cost_to_go(ctx, &self.vertices[a]),
+                    cost_to_go(ctx, &self.vertices[b]),
+                );
+                ca.total_cmp(&cb).then(a.cmp(&b))
+            })
+    }
+
+    fn alive(&self, mut i: usize) -> bool {
+        loop {
+            if self.vertices[i].dead {
+                return false;
+            }
+            match self.vertices[i].parent {
+                Some(p) => i = p,
+                None => return true,
+            }
+        }
+    }
+
+    /// The validated vertex (not the root) with the least cost to go.
+    fn best_validated(&self, ctx: &Context) -> Option<LocalPlan> {
+        (1..self.vertices.len())
+            .filter(|&i| self.vertices[i].body.is_some() && self.alive(i))
+            .min_by(|&a, &b| {
+                cost_to_go(ctx, &self.vertices[a]).total_cmp(&cost_to_go(ctx, &self.vertices[b]))
+            })
+            .map(|i| self.plan_to(i))
+    }
+
+    /// Generates the first edge toward `best` not yet validated: `Some(true)`
+    /// when the whole branch is valid, `Some(false)` when that edge failed
+    /// (its vertex dropped), `None` when it was valid but more remain.
+    fn validate_next_edge(
+        &mut self,
+        ctx: &mut Context,
+        host: &mut Host<'_, '_>,
+        best: usize,
+    ) -> Result<Option<bool>, PluginError> {
+        let mut branch = vec![best];
+        while let Some(p) = self.vertices[*branch.last().expect("not empty")].parent {
+            branch.push(p);
+        }
+        branch.reverse();
+        let Some(&next) = branch.iter().find(|&&i| self.vertices[i].body.is_none()) else {
+            return Ok(Some(true));
+        };
+        let parent = self.vertices[next].parent.expect("the root is validated");
+        let (start, progress, t0) = {
+            let p = &self.vertices[parent];
+            (
+                p.body.as_ref().expect("validated").0.clone(),
+                p.progress,
+                p.t,
+            )
+        };
+        let (realised, ds) = self.vertices[next].edge.clone().expect("not the root");
+        let hand0 = host
+            .frame_pose(ctx.body.robot, ctx.body.hand, &start.q)?
+            .translation
+            .vector;
+        let com0 = self.vertices[parent].com.p;
+        let duration = realised.duration();
+        self.effort.generations += 1;
+        let outcome = {
+            let (reference, tolerance) =
+                ctx.task.reference(&progress, t0, duration, ds, hand0, com0);
+            ctx.body.generate(
+                host,
+                &ctx.gait,
+                &realised,
+                &start,
+                t0,
+                &*reference,
+                tolerance,
+                self.seen,
+            )?
+        };
+        match outcome {
+            Ok(motion) => {
+                // On the path: the error from the reference; approaching a
+                // point: the distance still to go to it.
+                let (reference, _) = ctx.task.reference(&progress, t0, duration, ds, hand0, com0);
+                let engaged = reference(duration).is_some();
+                let hand_end = host
+                    .frame_pose(ctx.body.robot, ctx.body.hand, &motion.end.q)?
+                    .translation
+                    .vector;
+                let final_error = engaged.then(|| match progress.s {
+                    Some(_) => motion.final_hand_error,
+                    None => (hand_end - ctx.task.goal(&progress)).norm(),
+                });
+                let progress = ctx.task.after(&progress, t0 + duration, ds, final_error);
+                let v = &mut self.vertices[next];
+                v.progress = progress;
+                v.body = Some((motion.end.clone(), motion));
+                Ok((next == best).then_some(true))
+            }
+            Err(refusal) => {
+                self.effort.refusals[refusal as usize] += 1;
+                self.vertices[next].dead = true;
+                Ok(Some(false))
+            }
+        }
+    }
+
+    /// The local plan along the validated branch to `end`.
+    fn plan_to(&self, end: usize) -> LocalPlan {
+        let mut branch = vec![end];
+        while let Some(p) = self.vertices[*branch.last().expect("not empty")].parent {
+            branch.push(p);
+        }
+        branch.reverse();
+        let last = &self.vertices[end];
+        let body = last.body.as_ref().expect("validated").0.clone();
+        let mut plan = LocalPlan {
+            samples: Vec::new(),
+            traces: Vec::new(),
+            primitives: Vec::new(),
+            footholds: Vec::new(),
+            end: Frontier {
+                stance: last.stance,
+                com: last.com,
+                body,
+                t: last.t,
+                progress: last.progress,
+            },
+            hand_error: 0.0,
+            clearance: f64::INFINITY,
+            zmp_margin: f64::INFINITY,
+        };
+        for &i in &branch[1..] {
+            let v = &self.vertices[i];
+            let (realised, _) = v.edge.as_ref().expect("not the root");
+            let (_, motion) = v.body.as_ref().expect("validated");
+            plan.samples.extend(motion.samples.iter().cloned());
+            plan.traces.extend(motion.traces.iter().cloned());
+            plan.primitives.push(realised.primitive);
+            if let Some(s) = &realised.swing {
+                plan.footholds.push((s.to, s.side));
+            }
+            if v.progress.s.is_some() || v.progress.reached {
+                plan.hand_error = plan.hand_error.max(motion.hand_error);
+            }
+            plan.clearance = plan.clearance.min(motion.clearance);
+            plan.zmp_margin = plan.zmp_margin.min(motion.zmp_margin);
+        }
+        plan
+    }
+}
+
+/// A motion of no length at `state`.
+fn empty_motion(state: &BodyState) -> Motion {
+    Motion {
+        samples: Vec::new(),
+        traces: Vec::new(),
+        end: state.clone(),
+        hand_error: 0.0,
+        final_hand_error: 0.0,
+        clearance: f64::INFINITY,
+        zmp_margin: f64::INFINITY,
+    }
+}
+
+/// The robot in its nominal posture with its stance middle at `middle`,
+/// facing `heading`: base pose then joints.
+pub fn nominal_at(ctx: &Context, middle: Vector2<f64>, heading: f64) -> Vec<f64> {
+    let rotation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), heading);
+    let base = Isometry3::from_parts(
+        Translation3::from(Vector3::new(middle.x, middle.y, 0.0) + rotation * ctx.base_offset),
+        rotation,
+    );
+    let mut q = Vec::with_capacity(7 + ctx.body.nominal.len());
+    q.extend_from_slice(base.translation.vector.as_slice());
+    q.extend_from_slice(base.rotation.coords.as_slice());
+    q.extend_from_slice(&ctx.body.nominal);
+    q
+}
+
+/// d + w_h e_h of a vertex toward the point `target`.
+fn cost_toward(ctx: &Context, v: &Vertex, target: &Vector3<f64>) -> f64 {
+    let c = v.com.p;
+    let straight = (target.xy() - c).norm();
+    let approaching = v.progress.s.is_none();
+    let offset = ctx.settings.reach_offset;
+    let heading = v.stance.heading();
+    let (distance, way) = match (&ctx.guide, approaching) {
+        (Some(_), true) if straight <= ctx.task.engage => {
+            // Near: to the stand point, where the target is at
+            // `reach_offset` in the stance frame, and facing so.
+            let (s, co) = heading.sin_cos();
+            let stand = target.xy()
+                - Vector2::new(co * offset.x - s * offset.y, s * offset.x + co * offset.y);
+            let bearing = (target.xy() - c).y.atan2((target.xy() - c).x) - offset.y.atan2(offset.x);
+            (
+                (c - stand).norm(),
+                Some(Vector2::new(bearing.cos(), bearing.sin())),
+            )
+        }
+        (Some(guide), true) => (guide.distance(c) + ctx.task.engage, guide.direction(c)),
+        _ => (
+            (straight - ctx.task.engage / 2.0).max(0.0),
+            match &ctx.task.path {
+                Some(path) if !approaching => {
+                    Some(path.derivative(v.progress.s.unwrap_or(0.0)).xy())
+                }
+                _ => Some(target.xy() - c),
+            },
+        ),
+    };
+    let heading_error = way
+        .filter(|w| w.norm() > 1e-9)
+        .map_or(0.0, |w| wrap(w.y.atan2(w.x) - heading).abs());
+    distance + ctx.settings.heading_weight * heading_error
+}
+
+/// The cost to go of a vertex: what is left of the task, in metres.
+fn cost_to_go(ctx: &Context, v: &Vertex) -> f64 {
+    if v.progress.reached {
+        return -1.0;
+    }
+    let rest = match v.progress.s {
+        Some(s) => (1.0 - s) * ctx.task.length(),
+        None => ctx.task.length(),
+    };
+    rest + cost_toward(ctx, v, &ctx.task.goal(&v.progress)) + ctx.settings.time_weight * v.t
+}
+
+/// The refusal counters' names, in [`Effort::refusals`] order.
+pub const REFUSALS: [&str; 5] = ["limits", "collision", "balance", "task", "singular"];

@@ -1,0 +1,626 @@
+//! The CoM movement primitives U = U^S ∪ U^D ∪ {free} (PLANNERS.md §3):
+//! each, realised from a stance and a CoM state, gives a duration, a CoM
+//! reference c*(t) at constant height, a swing-foot reference z*_swg(t)
+//! and the support polygon at every instant, and no joint motion.
+//!
+//! - Static step: the CoM moves (quintic, to rest) over the support sole,
+//!   stays there while the swing foot moves, then moves to the middle of
+//!   the new double support. Its ZMP stays close to the CoM.
+//! - Dynamic step: a linear inverted pendulum (ω² = g / z_c) whose
+//!   divergent component ξ = c + ċ/ω is steered with the ZMP: in single
+//!   support the ZMP is held at p₁ = (ξ₀ e^{ωT} − ξ_T)/(e^{ωT} − 1), which
+//!   brings ξ to ξ_T (a point of the new double support, toward the new
+//!   foot) at touch-down; in double support the ZMP stays at ξ_T. The step
+//!   exists only when p₁ lies inside the support sole (with a margin), so
+//!   its ZMP is inside the support polygon by construction.
+//! - Free CoM: both feet stay; the CoM first settles on its own ξ (when it
+//!   moves) and then moves to rest over a target (the middle, or over a
+//!   sole). It is also the safe stop.
+
+use gantry_plugin_api::prelude::nalgebra::{
+    Isometry3, Translation3, UnitQuaternion, Vector2, Vector3,
+};
+
+/// Left or right, indexing [`Stance::feet`].
+pub const LEFT: usize = 0;
+/// See [`LEFT`].
+pub const RIGHT: usize = 1;
+
+/// A sole on the ground: its frame's position and heading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Foot {
+    /// Position of the sole frame on the ground, m.
+    pub at: Vector2<f64>,
+    /// Heading, rad.
+    pub yaw: f64,
+}
+
+impl Foot {
+    /// A point given in the sole frame, in world coordinates.
+    pub fn point(&self, local: Vector2<f64>) -> Vector2<f64> {
+        let (s, c) = self.yaw.sin_cos();
+        self.at + Vector2::new(c * local.x - s * local.y, s * local.x + c * local.y)
+    }
+
+    /// The sole frame in the world, `height` above the ground, level.
+    pub fn pose(&self, height: f64) -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::new(self.at.x, self.at.y, height),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.yaw),
+        )
+    }
+}
+
+/// The sole's support rectangle, in the sole frame of the left foot (the
+/// right foot's is its mirror image in y).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sole {
+    /// Length (x) and width (y), m.
+    pub size: Vector2<f64>,
+    /// The rectangle's centre in the left sole frame, m.
+    pub center: Vector2<f64>,
+}
+
+impl Sole {
+    /// The centre of foot `side`'s rectangle in its sole frame.
+    pub fn center(&self, side: usize) -> Vector2<f64> {
+        if side == LEFT {
+            self.center
+        } else {
+            Vector2::new(self.center.x, -self.center.y)
+        }
+    }
+
+    /// The rectangle's corners in the world, counter-clockwise, shrunk by
+    /// `margin` on every side.
+    pub fn corners(&self, foot: &Foot, side: usize, margin: f64) -> [Vector2<f64>; 4] {
+        let c = self.center(side);
+        let (hx, hy) = (self.size.x / 2.0 - margin, self.size.y / 2.0 - margin);
+        [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
+            .map(|(x, y)| foot.point(c + Vector2::new(x, y)))
+    }
+}
+
+/// Where both feet are.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stance {
+    /// By [`LEFT`] and [`RIGHT`].
+    pub feet: [Foot; 2],
+}
+
+impl Stance {
+    /// The heading half-way between the feet.
+    pub fn heading(&self) -> f64 {
+        let d = wrap(self.feet[LEFT].yaw - self.feet[RIGHT].yaw);
+        wrap(self.feet[RIGHT].yaw + d / 2.0)
+    }
+
+    /// The middle of the two soles' rectangles.
+    pub fn middle(&self, sole: &Sole) -> Vector2<f64> {
+        (self.feet[LEFT].point(sole.center(LEFT)) + self.feet[RIGHT].point(sole.center(RIGHT)))
+            / 2.0
+    }
+}
+
+/// The angle in (−π, π].
+pub fn wrap(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let r = a.rem_euclid(tau);
+    if r > std::f64::consts::PI { r - tau } else { r }
+}
+
+/// The horizontal state of the CoM (its height is constant).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ComState {
+    /// Position, m.
+    pub p: Vector2<f64>,
+    /// Velocity, m/s.
+    pub v: Vector2<f64>,
+}
+
+/// The three kinds of primitive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Kind {
+    /// A quasi-static step (U^S).
+    Static,
+    /// A dynamic, inverted-pendulum step (U^D).
+    Dynamic,
+    /// The free-CoM primitive: both feet stay, the CoM moves to rest over
+    /// a point `toward` of the way from the middle to the sole of foot
+    /// `swing` (0 = the middle).
+    Free {
+        /// 0 (the middle) to 1 (over the sole's centre).
+        toward: f64,
+    },
+}
+
+/// One primitive of the catalogue.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Primitive {
+    /// Its kind.
+    pub kind: Kind,
+    /// The foot that swings (free: the side the CoM moves to).
+    pub swing: usize,
+    /// Where the swing foot lands, in the support sole frame: forward
+    /// length, m, and turn, rad (its lateral place is the feet's nominal
+    /// separation).
+    pub length: f64,
+    /// See `length`.
+    pub turn: f64,
+}
+
+/// What the primitives are made from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gait {
+    /// CoM height z_c above the ground, m.
+    pub com_height: f64,
+    /// Gravity, m/s².
+    pub gravity: f64,
+    /// The sole rectangle.
+    pub sole: Sole,
+    /// Lateral distance between the sole frames in double support, m.
+    pub separation: f64,
+    /// Swing-foot apex height, m.
+    pub step_height: f64,
+    /// Forward step lengths, m.
+    pub lengths: Vec<f64>,
+    /// Turns (heading changes) of a step, rad; a foot turns outward only.
+    pub turns: Vec<f64>,
+    /// Static step: where the CoM waits while the foot swings, from the
+    /// middle of the double support (0) to over the support sole's centre
+    /// (1); free CoM: the same for its side targets.
+    pub static_hold: f64,
+    /// Static step: CoM shift time (each of two), s.
+    pub static_shift: f64,
+    /// Static step: swing time, s.
+    pub static_swing: f64,
+    /// Dynamic step: single-support (swing) time, s.
+    pub dynamic_swing: f64,
+    /// Dynamic step: double-support time, s.
+    pub dynamic_double: f64,
+    /// Dynamic step: where ξ_T lies, from the new double support's middle
+    /// (0) to the new sole's centre (1).
+    pub capture: f64,
+    /// Free CoM: duration, s.
+    pub free_time: f64,
+    /// ZMP margin inside the sole rectangles, m.
+    pub zmp_margin: f64,
+}
+
+impl Gait {
+    /// ω of the pendulum, 1/s.
+    pub fn omega(&self) -> f64 {
+        (self.gravity / self.com_height).sqrt()
+    }
+
+    /// The catalogue: static and dynamic steps of every length and turn,
+    /// left and right, and the free-CoM primitive (to the middle and over
+    /// either sole).
+    pub fn catalogue(&self) -> Vec<Primitive> {
+        let mut all = Vec::new();
+        for kind in [Kind::Static, Kind::Dynamic] {
+            for swing in [LEFT, RIGHT] {
+                for &length in &self.lengths {
+                    for &turn in &self.turns {
+                        // A foot turns outward only: the left to the left.
+                        let turn = if swing == LEFT {
+                            turn.abs()
+                        } else {
+                            -turn.abs()
+                        };
+                        let p = Primitive {
+                            kind,
+                            swing,
+                            length,
+                            turn,
+                        };
+                        if !all.contains(&p) {
+                            all.push(p);
+                        }
+                    }
+                }
+            }
+        }
+        for (swing, toward) in [
+            (LEFT, 0.0),
+            (LEFT, self.static_hold),
+            (RIGHT, self.static_hold),
+        ] {
+            all.push(Primitive {
+                kind: Kind::Free { toward },
+                swing,
+                length: 0.0,
+                turn: 0.0,
+            });
+        }
+        all
+    }
+
+    /// The primitive realised from `stance` and `com`, or `None` when it
+    /// does not exist from there (a dynamic step whose ZMP would leave the
+    /// support sole, a reference ZMP outside the support polygon).
+    pub fn realise(&self, p: &Primitive, stance: &Stance, com: &ComState) -> Option<Realised> {
+        let omega = self.omega();
+        let support = 1 - p.swing;
+        let over = |side: usize| stance.feet[side].point(self.sole.center(side));
+        let landing = {
+            let s = &stance.feet[support];
+            let lateral = if p.swing == LEFT {
+                self.separation
+            } else {
+                -self.separation
+            };
+            Foot {
+                at: s.point(Vector2::new(p.length, lateral)),
+                yaw: wrap(s.yaw + p.turn),
+            }
+        };
+        let mut after = *stance;
+        after.feet[p.swing] = landing;
+        let mut segments = Vec::new();
+        let swing;
+        match p.kind {
+            Kind::Static => {
+                let middle = stance.middle(&self.sole);
+                let hold = middle + (over(support) - middle) * self.static_hold;
+                segments.push(Segment::quintic(self.static_shift, com.p, com.v, hold));
+                segments.push(Segment::quintic(
+                    self.static_swing,
+                    hold,
+                    Vector2::zeros(),
+                    hold,
+                ));
+                segments.push(Segment::quintic(
+                    self.static_shift,
+                    hold,
+                    Vector2::zeros(),
+                    after.middle(&self.sole),
+                ));
+                swing = Some(Swing {
+                    side: p.swing,
+                    from: stance.feet[p.swing],
+                    to: landing,
+                    lift: self.static_shift,
+                    land: self.static_shift + self.static_swing,
+                });
+            }
+            Kind::Dynamic => {
+                let xi0 = com.p + com.v / omega;
+                let middle = after.middle(&self.sole);
+                let xi_t =
+                    middle + (landing.point(self.sole.center(p.swing)) - middle) * self.capture;
+                let grow = (omega * self.dynamic_swing).exp();
+                let zmp = (xi0 * grow - xi_t) / (grow - 1.0);
+                if !inside(
+                    &self
+                        .sole
+                        .corners(&stance.feet[support], support, self.zmp_margin),
+                    &zmp,
+                ) {
+                    return None;
+                }
+                let single = Segment::pendulum(self.dynamic_swing, zmp, com.p, com.v, omega);
+                let (c1, v1) = single.at(self.dynamic_swing, omega);
+                segments.push(single);
+                segments.push(Segment::pendulum(self.dynamic_double, xi_t, c1, v1, omega));
+                swing = Some(Swing {
+                    side: p.swing,
+                    from: stance.feet[p.swing],
+                    to: landing,
+                    lift: 0.0,
+                    land: self.dynamic_swing,
+                });
+            }
+            Kind::Free { toward } => {
+                after = *stance;
+                let middle = stance.middle(&self.sole);
+                let target = middle + (over(p.swing) - middle) * toward;
+                let mut c = com.p;
+                let mut v = com.v;
+                if v.norm() > 1e-3 {
+                    // Settle first: the ZMP held at ξ, where the CoM goes.
+                    let xi = com.p + com.v / omega;
+                    let settle = Segment::pendulum(self.free_time / 2.0, xi, c, v, omega);
+                    (c, v) = settle.at(self.free_time / 2.0, omega);
+                    segments.push(settle);
+                }
+                segments.push(Segment::quintic(self.free_time / 2.0, c, v, target));
+                swing = None;
+            }
+        }
+        let realised = Realised {
+            primitive: *p,
+            before: *stance,
+            after,
+            segments,
+            swing,
+        };
+        // The reference ZMP must stay in the support polygon (every 10 ms).
+        let end = realised.duration();
+        let steps = (end / 0.01).ceil() as usize;
+        (0..=steps)
+            .map(|k| end * k as f64 / steps as f64)
+            .all(|t| {
+                inside(
+                    &support_polygon(self, &realised, t),
+                    &realised.reference_zmp(t, omega),
+                )
+            })
+            .then_some(realised)
+    }
+}
+
+/// Whether `point` lies in the convex polygon `corners` (counter-clockwise).
+pub fn inside(corners: &[Vector2<f64>], point: &Vector2<f64>) -> bool {
+    margin_inside(corners, point) >= 0.0
+}
+
+/// The signed distance from `point` to the edges of the convex polygon
+/// `corners` (counter-clockwise): positive inside.
+pub fn margin_inside(corners: &[Vector2<f64>], point: &Vector2<f64>) -> f64 {
+    let n = corners.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (corners[i], corners[(i + 1) % n]);
+            let edge = (b - a).normalize();
+            let d = point - a;
+            edge.x * d.y - edge.y * d.x
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The convex hull of `points`, counter-clockwise (Andrew's monotone chain).
+pub fn convex_hull(mut points: Vec<Vector2<f64>>) -> Vec<Vector2<f64>> {
+    points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    let cross = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| {
+        (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
+    };
+    let mut hull: Vec<Vector2<f64>> = Vec::with_capacity(points.len() + 1);
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &Vector2<f64>>> = if pass == 0 {
+            Box::new(points.iter())
+        } else {
+            Box::new(points.iter().rev())
+        };
+        for p in iter {
+            while hull.len() >= start + 2
+                && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(*p);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// The support polygon of a realised primitive at time `t`, shrunk by the
+/// gait's margin: one sole in single support, both soles' hull otherwise.
+pub fn support_polygon(gait: &Gait, r: &Realised, t: f64) -> Vec<Vector2<f64>> {
+    let m = gait.zmp_margin;
+    match &r.swing {
+        Some(s) if t > s.lift && t < s.land => gait
+            .sole
+            .corners(&r.before.feet[1 - s.side], 1 - s.side, m)
+            .to_vec(),
+        Some(s) if t >= s.land => double_support(gait, &r.after, m),
+        _ => double_support(gait, &r.before, m),
+    }
+}
+
+/// Both soles' hull, shrunk by `margin`.
+pub fn double_support(gait: &Gait, stance: &Stance, margin: f64) -> Vec<Vector2<f64>> {
+    let mut points = gait.sole.corners(&stance.feet[LEFT], LEFT, margin).to_vec();
+    points.extend(gait.sole.corners(&stance.feet[RIGHT], RIGHT, margin));
+    convex_hull(points)
+}
+
+/// The swing foot's motion in a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Swing {
+    /// Which foot.
+    pub side: usize,
+    /// Where it lifts off.
+    pub from: Foot,
+    /// Where it lands.
+    pub to: Foot,
+    /// Lift-off time in the primitive, s.
+    pub lift: f64,
+    /// Touch-down time, s.
+    pub land: f64,
+}
+
+/// One piece of a CoM reference.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Segment {
+    /// Quintic from (c₀, v₀, 0) to (c₁, 0, 0) in `duration`.
+    Quintic {
+        /// Duration, s.
+        duration: f64,
+        /// Start position.
+        c0: Vector2<f64>,
+        /// Start velocity.
+        v0: Vector2<f64>,
+        /// End position (at rest).
+        c1: Vector2<f64>,
+    },
+    /// The pendulum with its ZMP held at `zmp`: c = p + A e^{ωt} + B e^{−ωt}.
+    Pendulum {
+        /// Duration, s.
+        duration: f64,
+        /// The ZMP.
+        zmp: Vector2<f64>,
+        /// A.
+        a: Vector2<f64>,
+        /// B.
+        b: Vector2<f64>,
+    },
+}
+
+impl Segment {
+    fn quintic(duration: f64, c0: Vector2<f64>, v0: Vector2<f64>, c1: Vector2<f64>) -> Self {
+        Segment::Quintic {
+            duration,
+            c0,
+            v0,
+            c1,
+        }
+    }
+
+    fn pendulum(
+        duration: f64,
+        zmp: Vector2<f64>,
+        c0: Vector2<f64>,
+        v0: Vector2<f64>,
+        omega: f64,
+    ) -> Self {
+        let d = c0 - zmp;
+        Segment::Pendulum {
+            duration,
+            zmp,
+            a: (d + v0 / omega) / 2.0,
+            b: (d - v0 / omega) / 2.0,
+        }
+    }
+
+    fn duration(&self) -> f64 {
+        match self {
+            Segment::Quintic { duration, .. } | Segment::Pendulum { duration, .. } => *duration,
+        }
+    }
+
+    /// Position and velocity at `t` in the segment.
+    fn at(&self, t: f64, omega: f64) -> (Vector2<f64>, Vector2<f64>) {
+        let (c, v, _) = self.with_acceleration(t, omega);
+        (c, v)
+    }
+
+    fn with_acceleration(&self, t: f64, omega: f64) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
+        match *self {
+            Segment::Quintic {
+                duration,
+                c0,
+                v0,
+                c1,
+            } => {
+                // c(t) = c0 + v0 t + k3 t³ + k4 t⁴ + k5 t⁵ with c(T) = c1,
+                // ċ(T) = 0, c̈(T) = 0 and c̈(0) = 0.
+                let tt = duration;
+                let d = c1 - c0 - v0 * tt;
+                let (t2, t3, t4, t5) = (tt * tt, tt.powi(3), tt.powi(4), tt.powi(5));
+                let k3 = d * (10.0 / t3) - v0 * (6.0 / t2);
+                let k4 = d * (-15.0 / t4) + v0 * (8.0 / t3);
+                let k5 = d * (6.0 / t5) - v0 * (3.0 / t4);
+                let t = t.clamp(0.0, tt);
+                (
+                    c0 + v0 * t + k3 * t.powi(3) + k4 * t.powi(4) + k5 * t.powi(5),
+                    v0 + k3 * (3.0 * t * t) + k4 * (4.0 * t.powi(3)) + k5 * (5.0 * t.powi(4)),
+                    k3 * (6.0 * t) + k4 * (12.0 * t * t) + k5 * (20.0 * t.powi(3)),
+                )
+            }
+            Segment::Pendulum {
+                duration,
+                zmp,
+                a,
+                b,
+            } => {
+                let t = t.clamp(0.0, duration);
+                let (e, f) = ((omega * t).exp(), (-omega * t).exp());
+                let c = zmp + a * e + b * f;
+                (c, (a * e - b * f) * omega, (c - zmp) * (omega * omega))
+            }
+        }
+    }
+}
+
+/// A primitive realised from one state: its references in time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Realised {
+    /// Which primitive.
+    pub primitive: Primitive,
+    /// The stance it starts from.
+    pub before: Stance,
+    /// The stance it ends in.
+    pub after: Stance,
+    /// The CoM reference, piece after piece.
+    pub segments: Vec<Segment>,
+    /// The swing foot, for steps.
+    pub swing: Option<Swing>,
+}
+
+impl Realised {
+    /// Its duration T, s.
+    pub fn duration(&self) -> f64 {
+        self.segments.iter().map(Segment::duration).sum()
+    }
+
+    fn segment_at(&self, t: f64) -> (&Segment, f64) {
+        let mut start = 0.0;
+        for (i, s) in self.segments.iter().enumerate() {
+            if t < start + s.duration() || i + 1 == self.segments.len() {
+                return (s, t - start);
+            }
+            start += s.duration();
+        }
+        unreachable!("a realised primitive has segments")
+    }
+
+    /// c*(t) and ċ*(t), horizontal.
+    pub fn com(&self, t: f64, omega: f64) -> (Vector2<f64>, Vector2<f64>) {
+        let (s, local) = self.segment_at(t);
+        s.at(local, omega)
+    }
+
+    /// The reference ZMP c* − c̈*/ω² at `t`.
+    pub fn reference_zmp(&self, t: f64, omega: f64) -> Vector2<f64> {
+        let (s, local) = self.segment_at(t);
+        let (c, _, a) = s.with_acceleration(local, omega);
+        c - a / (omega * omega)
+    }
+
+    /// The CoM state at the end.
+    pub fn end_state(&self, omega: f64) -> ComState {
+        let (p, v) = self.com(self.duration(), omega);
+        ComState { p, v }
+    }
+
+    /// The swing foot's pose and twist (linear, angular) at `t`, when it
+    /// is in the air or moving: `None` while both feet are down.
+    pub fn swing_foot(
+        &self,
+        t: f64,
+        height: f64,
+    ) -> Option<(Isometry3<f64>, Vector3<f64>, Vector3<f64>)> {
+        let s = self.swing.as_ref()?;
+        if t <= s.lift || t >= s.land {
+            return None;
+        }
+        let span = s.land - s.lift;
+        let u = (t - s.lift) / span;
+        // Blend σ(u) with zero velocity and acceleration at both ends, and
+        // the apex bump 64 u³ (1 − u)³.
+        let sigma = u.powi(3) * (10.0 - 15.0 * u + 6.0 * u * u);
+        let dsigma = 30.0 * u * u * (1.0 - u).powi(2) / span;
+        let bump = 64.0 * u.powi(3) * (1.0 - u).powi(3);
+        let dbump = 64.0 * 3.0 * u * u * (1.0 - u).powi(2) * (1.0 - 2.0 * u) / span;
+        let dyaw = wrap(s.to.yaw - s.from.yaw);
+        let foot = Foot {
+            at: s.from.at + (s.to.at - s.from.at) * sigma,
+            yaw: s.from.yaw + dyaw * sigma,
+        };
+        let v = (s.to.at - s.from.at) * dsigma;
+        Some((
+            foot.pose(height * bump),
+            Vector3::new(v.x, v.y, height * dbump),
+            Vector3::new(0.0, 0.0, dyaw * dsigma),
+        ))
+    }
+
+    /// The foot in support (both feet: `None`) at `t`.
+    pub fn support(&self, t: f64) -> Option<usize> {
+        let s = self.swing.as_ref()?;
+        (t > s.lift && t < s.land).then_some(1 - s.side)
+    }
+}

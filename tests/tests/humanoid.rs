@@ -1,0 +1,179 @@
+//! The anytime whole-body humanoid planner on its reach scene, re-verified
+//! independently from the recorded motion through `gantry query` (the
+//! host's FK and collision, at the recorded floating base): the robot
+//! walks, its soles do not slide while on the ground, it touches nothing,
+//! and the ZMP of the cart-table model (from the recorded CoM, by finite
+//! differences here) stays in the support polygon; and the same seed
+//! gives the same run.
+
+use gantry_tests::{gantry, query, repo_root, scratch_dir};
+use serde_json::{Map, Value, json};
+
+/// Runs the reach scene for `duration` s with `seed`: the record lines,
+/// the controller's report and the record's text.
+fn run(duration: f64, seed: u64) -> (Vec<Value>, Value, String) {
+    let dir = scratch_dir(&format!("humanoid-{duration}-{seed}"));
+    let robots = repo_root().join("scenes").join("robots");
+    let text = std::fs::read_to_string(repo_root().join("scenes/humanoid-reach.toml")).unwrap();
+    let text = text
+        .replace("duration = 120.0", &format!("duration = {duration}"))
+        .replace("\"robots/", &format!("\"{}/", robots.display()));
+    let scene = dir.join("reach.toml");
+    std::fs::write(&scene, text).unwrap();
+    let (record, report) = (dir.join("run.rec"), dir.join("report.json"));
+    let run = gantry(&[
+        "-q",
+        "run",
+        scene.to_str().unwrap(),
+        "--seed",
+        &seed.to_string(),
+        "--record",
+        record.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    let text = std::fs::read_to_string(&record).unwrap();
+    let lines = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    (lines, report["controllers"][0].clone(), text)
+}
+
+/// Per recorded sample: both soles' positions, the CoM, and whether the
+/// body touches anything — from the host's query at the recorded base.
+fn observe(lines: &[Value]) -> Vec<([[f64; 3]; 2], [f64; 3], bool)> {
+    let joints: Vec<String> =
+        serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
+    let mut requests = Vec::new();
+    for sample in &lines[1..] {
+        let robot = &sample["robots"][0];
+        let q: Map<String, Value> = joints
+            .iter()
+            .cloned()
+            .zip(robot["q"].as_array().unwrap().iter().cloned())
+            .collect();
+        let base = robot["base"].clone();
+        for frame in ["l_sole", "r_sole"] {
+            requests.push(
+                json!({"op": "fk", "robot": "nao", "frame": frame, "q": q, "base": base})
+                    .to_string(),
+            );
+        }
+        requests.push(json!({"op": "com", "robot": "nao", "q": q, "base": base}).to_string());
+        requests.push(
+            json!({"op": "collide", "robot": "nao", "q": q, "base": base, "t": sample["t"]})
+                .to_string(),
+        );
+    }
+    let scene = repo_root().join("scenes/humanoid-reach.toml");
+    query(&[scene.to_str().unwrap()], &requests)
+        .chunks(4)
+        .map(|a| {
+            let p = |v: &Value| serde_json::from_value::<[f64; 3]>(v.clone()).unwrap();
+            (
+                [p(&a[0]["position"]), p(&a[1]["position"])],
+                p(&a[2]["com"]),
+                a[3]["collision"].as_bool().unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn the_humanoid_walks_without_sliding_touching_or_losing_balance() {
+    let (lines, report, _) = run(20.0, 1);
+    let seen = observe(&lines);
+    let dt = lines[0]["dt"].as_f64().unwrap();
+    // It walks: the CoM goes forward, soles leave the ground.
+    let (first, last) = (seen[0].1, seen[seen.len() - 1].1);
+    assert!(
+        last[0] - first[0] > 0.15,
+        "the CoM went from {first:?} to {last:?}"
+    );
+    let lifted = seen
+        .iter()
+        .filter(|s| s.0.iter().any(|sole| sole[2] > 0.005))
+        .count();
+    assert!(
+        lifted > 100,
+        "soles were off the ground at only {lifted} samples"
+    );
+    // Soles on the ground do not slide.
+    let on = |sole: &[f64; 3]| sole[2].abs() < 5e-4;
+    for w in seen.windows(2) {
+        for side in 0..2 {
+            let (a, b) = (w[0].0[side], w[1].0[side]);
+            if on(&a) && on(&b) {
+                let slide = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+                assert!(slide < 5e-4, "sole {side} slid {slide} m in one step");
+            }
+        }
+    }
+    assert!(seen.iter().all(|s| !s.2), "the body touched something");
+    // The cart-table ZMP p = c − z c̈ / g from the recorded CoM stays in
+    // the support polygon: here a box around the soles on the ground
+    // (their 16 × 8.8 cm rectangles, 1 cm allowed for the angular momentum
+    // the cart-table model leaves out).
+    let mut worst: f64 = f64::INFINITY;
+    for w in seen.windows(3) {
+        let (c0, c1, c2) = (w[0].1, w[1].1, w[2].1);
+        let zmp: Vec<f64> = (0..2)
+            .map(|i| c1[i] - c1[2] * (c2[i] - 2.0 * c1[i] + c0[i]) / (dt * dt) / 9.81)
+            .collect();
+        let soles: Vec<[f64; 3]> = w[1].0.iter().copied().filter(on).collect();
+        assert!(!soles.is_empty(), "no sole on the ground");
+        // Distance outside the union of the soles' bounding discs (half
+        // the rectangle's diagonal) around their rectangles' centres —
+        // conservative for the hull of both.
+        let inside = soles
+            .iter()
+            .map(|s| {
+                let centre = [s[0] + 0.02, s[1]];
+                let d = ((zmp[0] - centre[0]).powi(2) + (zmp[1] - centre[1]).powi(2)).sqrt();
+                0.0913 - d
+            })
+            .fold(f64::NEG_INFINITY, f64::max);
+        let between = if soles.len() == 2 {
+            // In double support the segment between the soles' centres.
+            let (a, b) = (
+                [soles[0][0] + 0.02, soles[0][1]],
+                [soles[1][0] + 0.02, soles[1][1]],
+            );
+            let ab = [b[0] - a[0], b[1] - a[1]];
+            let u = (((zmp[0] - a[0]) * ab[0] + (zmp[1] - a[1]) * ab[1])
+                / (ab[0] * ab[0] + ab[1] * ab[1]))
+                .clamp(0.0, 1.0);
+            let d =
+                ((zmp[0] - a[0] - u * ab[0]).powi(2) + (zmp[1] - a[1] - u * ab[1]).powi(2)).sqrt();
+            0.044 - d
+        } else {
+            f64::NEG_INFINITY
+        };
+        worst = worst.min(inside.max(between));
+    }
+    assert!(
+        worst > -0.01,
+        "the cart-table ZMP left the support area by {} m",
+        -worst
+    );
+    // The plugin's own account.
+    assert_eq!(report["report"]["max_zmp_violation_m"], json!(0.0));
+    let budget = report["report"]["budget_s"].as_f64().unwrap();
+    for s in report["report"]["planning_s"].as_array().unwrap() {
+        assert!(
+            s.as_f64().unwrap() <= budget,
+            "a local plan took {s} s of {budget}"
+        );
+    }
+    assert!(report["report"]["local_plans"].as_u64().unwrap() >= 3);
+}
+
+#[test]
+fn the_same_seed_gives_the_same_run_bit_for_bit() {
+    let (_, _, a) = run(6.0, 4);
+    let (_, _, b) = run(6.0, 4);
+    assert!(a == b, "two runs of seed 4 differ");
+}
