@@ -135,8 +135,11 @@ fn a_scene_naming_a_missing_plugin_is_bad_input() {
         "{}",
         run.stderr
     );
+    // The loaded plugins are listed.
+    let listed = run.stderr.split("loaded plugins (").nth(1).unwrap_or("");
+    let listed: Vec<&str> = listed.split(')').next().unwrap_or("").split(", ").collect();
     assert!(
-        run.stderr.contains("probe, sine") || run.stderr.contains("sine, probe"),
+        listed.contains(&"probe") && listed.contains(&"sine"),
         "{}",
         run.stderr
     );
