@@ -22,7 +22,7 @@ use gantry_plugin_api::prelude::nalgebra::{
 };
 use gantry_plugin_api::prelude::*;
 
-use crate::primitives::{Gait, LEFT, RIGHT, Realised, margin_inside, support_polygon};
+use crate::primitives::{Gait, LEFT, Polygons, RIGHT, Realised, margin_inside};
 
 /// The robot's frames and the generator's settings.
 pub struct Body {
@@ -204,6 +204,7 @@ impl Body {
         let start_clearance = host
             .min_distance(self.robot, &start.q, seen)?
             .map_or(f64::INFINITY, |p| p.distance);
+        let polygons = Polygons::new(gait, r);
         let rows_max = 21;
         let mut j = DMatrix::zeros(rows_max, nv);
         let mut rhs = DVector::zeros(rows_max);
@@ -299,10 +300,9 @@ impl Body {
                 let Some(zmp) = zmp_of(&tau, &state.base()) else {
                     return Ok(Err(Refusal::Balance));
                 };
-                let polygon = support_polygon(gait, r, k as f64 * dt);
-                // support_polygon shrinks by the gait's (planning) margin;
+                // The polygons are shrunk by the gait's (planning) margin;
                 // the body keeps its own, smaller one.
-                let inside = margin_inside(&polygon, &zmp) + gait.zmp_margin;
+                let inside = margin_inside(polygons.at(r, k as f64 * dt), &zmp) + gait.zmp_margin;
                 if inside < self.zmp_margin {
                     return Ok(Err(Refusal::Balance));
                 }

@@ -148,10 +148,11 @@ impl Plugin for Humanoid {
             .integer("validations", "edge generations per local plan at most", 20, 1, 1 << 30)
             .integer("generation_units", "work units of an edge generation (a lazy iteration is one)", 20, 1, 1 << 20)
             .number("budget", "ΔT_P: wall-clock planning budget of a local plan, s", 0.5, 1e-3, 1e3)
-            .number("gamma_scale", "λ of the task compatibility γ, m", 0.3, 1e-3, 100.0)
-            .number("heading_weight", "w_h of γ, m per rad", 0.1, 0.0, 100.0)
+            .number("gamma_scale", "λ of the task compatibility γ, s", 2.0, 1e-3, 1e3)
+            .number("walk_speed", "walking speed of the time-to-go estimate, m/s", 0.1, 1e-3, 10.0)
+            .number("turn_speed", "turning speed of the time-to-go estimate, rad/s", 0.25, 1e-3, 10.0)
             .numbers("reach_offset", "where the target should be in the stance frame (x forward, y left) for the hand to reach it, m", &[0.12, -0.1], -10.0, 10.0)
-            .number("time_weight", "weight of a vertex's time in its cost to go, m/s (favours faster plans)", 0.05, 0.0, 100.0)
+            .number("time_weight", "weight of a vertex's own time in its cost to go (below 1: of two vertices as far along, the earlier wins)", 0.25, 0.0, 1.0)
             .number("ds_max", "path task: the largest advance in s of one primitive", 0.1, 1e-4, 1.0)
     }
 
@@ -235,7 +236,8 @@ impl Plugin for Humanoid {
                 generation_units: p.integer("generation_units")? as u64,
                 budget: p.number("budget")?,
                 gamma_scale: p.number("gamma_scale")?,
-                heading_weight: p.number("heading_weight")?,
+                walk_speed: p.number("walk_speed")?,
+                turn_speed: p.number("turn_speed")?,
                 lazy_margin: p.number("lazy_margin")?,
                 ds_max: p.number("ds_max")?,
                 time_weight: p.number("time_weight")?,
@@ -548,6 +550,24 @@ impl Humanoid {
     /// Starts running `plan` and planning the next one from its end.
     fn begin(&mut self, host: &mut Host<'_, '_>, plan: LocalPlan) -> Result<(), PluginError> {
         let h = &mut self.history;
+        if std::env::var("HUMANOID_DEBUG").is_ok() {
+            let ctx = self.context.as_ref().expect("started");
+            let g = ctx
+                .guide
+                .as_ref()
+                .map(|g| (g.distance(plan.end.com.p), g.direction(plan.end.com.p)));
+            eprintln!(
+                "DEBUG t {:.2} end com {:.3?} heading {:.2} guide {:?} prims {:?}",
+                plan.end.t,
+                plan.end.com.p,
+                plan.end.stance.heading(),
+                g,
+                plan.primitives
+                    .iter()
+                    .map(|p| format!("{:?}{}:{:.2}/{:.2}", p.kind, p.swing, p.length, p.turn))
+                    .collect::<Vec<_>>()
+            );
+        }
         h.plans += 1;
         h.steps += plan
             .primitives

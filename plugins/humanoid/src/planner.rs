@@ -4,10 +4,11 @@
 //! - Lazy stage: vertices are partial configurations — stance, CoM state,
 //!   time and task progress, no joints. Each iteration takes a random task
 //!   sample y*_rand, draws q_near with probability proportional to the task
-//!   compatibility γ(q, y*_rand) = exp(−(d(q, y*_rand) + w_h e_h(q, y*_rand))/λ)
-//!   (d: the guide's walking distance from the CoM to a point being
-//!   approached, else the straight horizontal distance; e_h: the heading's
-//!   angle from the way to go; λ = `gamma_scale`), applies a random
+//!   compatibility γ(q, y*_rand) = exp(−(d/v_walk + e_h/ω_turn)/λ), the
+//!   estimated time to bring the hand there (d: the guide's walking
+//!   distance from the CoM to a point being approached, else the straight
+//!   horizontal distance; e_h: the heading's angle from the way to go;
+//!   λ = `gamma_scale`), applies a random
 //!   primitive and keeps the new vertex when the primitive exists from
 //!   there, ends in the zone, and the occupancy volume (the robot in its
 //!   nominal posture on the new stance, inflated by `lazy_margin`) is free.
@@ -65,17 +66,19 @@ pub struct PlannerSettings {
     pub generation_units: u64,
     /// The wall-clock budget ΔT_P, s.
     pub budget: f64,
-    /// λ of γ, m.
+    /// λ of γ, s.
     pub gamma_scale: f64,
-    /// w_h of γ, m/rad.
-    pub heading_weight: f64,
+    /// Walking speed of the time-to-go estimate, m/s.
+    pub walk_speed: f64,
+    /// Turning speed of the time-to-go estimate, rad/s.
+    pub turn_speed: f64,
     /// Clearance of the occupancy volume, m.
     pub lazy_margin: f64,
     /// Largest path advance of one primitive.
     pub ds_max: f64,
     /// Where the target should be in the stance frame to be reached, m.
     pub reach_offset: Vector2<f64>,
-    /// Weight of a vertex's time in its cost to go, m/s.
+    /// Weight of a vertex's own time in its cost to go (below 1).
     pub time_weight: f64,
     /// Clearance of the walking guide's cells, m.
     pub guide_margin: f64,
@@ -302,16 +305,22 @@ impl LocalPlanner {
                 pick -= w;
             }
         }
-        // A random primitive.
-        let primitive = ctx.catalogue[ctx.rng.index(ctx.catalogue.len())];
+        // A random primitive, among those that exist from q_near (a
+        // dynamic step exists only from a CoM state it can capture).
+        let v = &self.vertices[near];
+        let mut feasible: Vec<Realised> = ctx
+            .catalogue
+            .iter()
+            .filter_map(|p| ctx.gait.realise(p, &v.stance, &v.com))
+            .collect();
+        if feasible.is_empty() {
+            return Ok(());
+        }
+        let realised = feasible.swap_remove(ctx.rng.index(feasible.len()));
         let ds = if matches!(ctx.task.kind, crate::task::TaskKind::Path) {
             ctx.rng.unit() * ctx.settings.ds_max
         } else {
             0.0
-        };
-        let v = &self.vertices[near];
-        let Some(realised) = ctx.gait.realise(&primitive, &v.stance, &v.com) else {
-            return Ok(());
         };
         let end = realised.end_state(ctx.gait.omega());
         if (end.p - self.zone_centre).norm() > ctx.settings.zone {
@@ -336,7 +345,9 @@ impl LocalPlanner {
         if progress.s.is_some() && !near_goal {
             return Ok(());
         }
-        if near_goal {
+        // A point is only reached once validated (the hand's real error);
+        // a path is taken to be joined and followed when the CoM is near.
+        if near_goal && ctx.task.path.is_some() {
             progress = ctx.task.after(&progress, t, ds, Some(0.0));
         }
         self.vertices.push(Vertex {
@@ -550,7 +561,8 @@ pub fn nominal_at(ctx: &Context, middle: Vector2<f64>, heading: f64) -> Vec<f64>
     q
 }
 
-/// d + w_h e_h of a vertex toward the point `target`.
+/// The time to go of a vertex toward the point `target`: d / v_walk +
+/// e_h / ω_turn, s.
 fn cost_toward(ctx: &Context, v: &Vertex, target: &Vector3<f64>) -> f64 {
     let c = v.com.p;
     let straight = (target.xy() - c).norm();
@@ -559,16 +571,11 @@ fn cost_toward(ctx: &Context, v: &Vertex, target: &Vector3<f64>) -> f64 {
     let heading = v.stance.heading();
     let (distance, way) = match (&ctx.guide, approaching) {
         (Some(_), true) if straight <= ctx.task.engage => {
-            // Near: to the stand point, where the target is at
-            // `reach_offset` in the stance frame, and facing so.
+            // Near: how far the hand, where it is in the nominal posture
+            // (`reach_offset` in the stance frame), is from the target.
             let (s, co) = heading.sin_cos();
-            let stand = target.xy()
-                - Vector2::new(co * offset.x - s * offset.y, s * offset.x + co * offset.y);
-            let bearing = (target.xy() - c).y.atan2((target.xy() - c).x) - offset.y.atan2(offset.x);
-            (
-                (c - stand).norm(),
-                Some(Vector2::new(bearing.cos(), bearing.sin())),
-            )
+            let hand = c + Vector2::new(co * offset.x - s * offset.y, s * offset.x + co * offset.y);
+            ((target.xy() - hand).norm(), None)
         }
         (Some(guide), true) => (guide.distance(c) + ctx.task.engage, guide.direction(c)),
         _ => (
@@ -584,10 +591,13 @@ fn cost_toward(ctx: &Context, v: &Vertex, target: &Vector3<f64>) -> f64 {
     let heading_error = way
         .filter(|w| w.norm() > 1e-9)
         .map_or(0.0, |w| wrap(w.y.atan2(w.x) - heading).abs());
-    distance + ctx.settings.heading_weight * heading_error
+    distance / ctx.settings.walk_speed + heading_error / ctx.settings.turn_speed
 }
 
-/// The cost to go of a vertex: what is left of the task, in metres.
+/// The cost to go of a vertex: the time it would still take (the rest of
+/// the path at `walk_speed`, then [`cost_toward`]), plus `time_weight`
+/// times its own time (so that, of two vertices as far along, the earlier
+/// wins), s.
 fn cost_to_go(ctx: &Context, v: &Vertex) -> f64 {
     if v.progress.reached {
         return -1.0;
@@ -596,7 +606,9 @@ fn cost_to_go(ctx: &Context, v: &Vertex) -> f64 {
         Some(s) => (1.0 - s) * ctx.task.length(),
         None => ctx.task.length(),
     };
-    rest + cost_toward(ctx, v, &ctx.task.goal(&v.progress)) + ctx.settings.time_weight * v.t
+    rest / ctx.settings.walk_speed
+        + cost_toward(ctx, v, &ctx.task.goal(&v.progress))
+        + ctx.settings.time_weight * v.t
 }
 
 /// The refusal counters' names, in [`Effort::refusals`] order.

@@ -338,14 +338,10 @@ impl Gait {
         // The reference ZMP must stay in the support polygon (every 10 ms).
         let end = realised.duration();
         let steps = (end / 0.01).ceil() as usize;
+        let polygons = Polygons::new(self, &realised);
         (0..=steps)
             .map(|k| end * k as f64 / steps as f64)
-            .all(|t| {
-                inside(
-                    &support_polygon(self, &realised, t),
-                    &realised.reference_zmp(t, omega),
-                )
-            })
+            .all(|t| inside(polygons.at(&realised, t), &realised.reference_zmp(t, omega)))
             .then_some(realised)
     }
 }
@@ -396,17 +392,40 @@ pub fn convex_hull(mut points: Vec<Vector2<f64>>) -> Vec<Vector2<f64>> {
     hull
 }
 
-/// The support polygon of a realised primitive at time `t`, shrunk by the
-/// gait's margin: one sole in single support, both soles' hull otherwise.
-pub fn support_polygon(gait: &Gait, r: &Realised, t: f64) -> Vec<Vector2<f64>> {
-    let m = gait.zmp_margin;
-    match &r.swing {
-        Some(s) if t > s.lift && t < s.land => gait
-            .sole
-            .corners(&r.before.feet[1 - s.side], 1 - s.side, m)
-            .to_vec(),
-        Some(s) if t >= s.land => double_support(gait, &r.after, m),
-        _ => double_support(gait, &r.before, m),
+/// The support polygons of a realised primitive, shrunk by the gait's
+/// margin: before lift-off, in single support, after touch-down.
+pub struct Polygons {
+    before: Vec<Vector2<f64>>,
+    single: Vec<Vector2<f64>>,
+    after: Vec<Vector2<f64>>,
+}
+
+impl Polygons {
+    /// The polygons of `r`.
+    pub fn new(gait: &Gait, r: &Realised) -> Self {
+        let m = gait.zmp_margin;
+        let single = match &r.swing {
+            Some(s) => gait
+                .sole
+                .corners(&r.before.feet[1 - s.side], 1 - s.side, m)
+                .to_vec(),
+            None => Vec::new(),
+        };
+        Polygons {
+            before: double_support(gait, &r.before, m),
+            single,
+            after: double_support(gait, &r.after, m),
+        }
+    }
+
+    /// The one at time `t`: one sole in single support, both soles' hull
+    /// otherwise.
+    pub fn at(&self, r: &Realised, t: f64) -> &[Vector2<f64>] {
+        match &r.swing {
+            Some(s) if t > s.lift && t < s.land => &self.single,
+            Some(s) if t >= s.land => &self.after,
+            _ => &self.before,
+        }
     }
 }
 
