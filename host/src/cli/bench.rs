@@ -222,7 +222,7 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
         format!(" with {}", args.overrides.join(", "))
     };
     println!(
-        "{}{with}: offline planning over seeds 1-{}; every plan is then executed, and the host checks each robot at every step and {CHECKS_BETWEEN_STEPS} instants between (collision with obstacles, other robots and itself; joint limits; the scene's task checks)",
+        "{}{with}: offline planning over seeds 1-{}; every plan is then executed, and the host checks each robot at every step and {CHECKS_BETWEEN_STEPS} instants between (collision with obstacles, other robots and itself; joint limits; the scene's task and balance checks)",
         scene_path.display(),
         args.seeds
     );
@@ -278,6 +278,28 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
                         })
                         .unwrap_or_default(),
                 );
+                if f.local_plans > 0 {
+                    let complete = if f.complete.is_empty() {
+                        "-".to_owned()
+                    } else {
+                        format!(
+                            "median {:.1} s, p90 {:.1} s",
+                            percentile(&mut f.complete, 0.5),
+                            percentile(&mut f.complete, 0.9)
+                        )
+                    };
+                    println!(
+                        "  {:<30} {:<12} anytime: the times above are the {} local plans' (max {:.3} s); {}/{} within ΔT_P = {} s ({:.0} %); time to complete {complete}",
+                        "",
+                        "",
+                        f.local_plans,
+                        f.times.iter().copied().fold(0.0, f64::max),
+                        f.within_budget,
+                        f.local_plans,
+                        f.budget,
+                        100.0 * f.within_budget as f64 / f.local_plans as f64,
+                    );
+                }
             }
         });
     }
@@ -319,21 +341,50 @@ fn planner_figures(
             .zip(&scene.controllers)
         {
             let entry = |key: &str| c.report.get(key).and_then(serde_json::Value::as_f64);
-            let solved =
-                matches!(c.status, Some("exact_solution") | Some("ready")) && c.failure.is_none();
+            // An anytime planner says whether it reached its task.
+            let reached = c.report.get("reached").and_then(serde_json::Value::as_bool);
+            let solved = reached
+                .unwrap_or(matches!(c.status, Some("exact_solution") | Some("ready")))
+                && c.failure.is_none();
+            let balances: Vec<_> = verifier
+                .balance
+                .iter()
+                .filter(|b| spec.robots.contains(&b.robot))
+                .collect();
             let verdicts: Vec<_> = spec.robots.iter().map(|&r| &verifier.verdicts[r]).collect();
             let tasks: Vec<_> = verifier
                 .tasks
                 .iter()
                 .filter(|t| t.robots.iter().any(|r| spec.robots.contains(r)))
                 .collect();
-            let passed = verdicts.iter().all(|v| v.passed()) && tasks.iter().all(|t| t.passed());
+            let passed = verdicts.iter().all(|v| v.passed())
+                && tasks.iter().all(|t| t.passed())
+                && balances.iter().all(|b| b.passed());
             for task in &tasks {
                 figure.task_error = Some(figure.task_error.unwrap_or(0.0).max(task.max_error));
             }
             figure.solved += u64::from(solved);
             figure.verified += u64::from(solved && passed);
-            figure.times.push(t.start_s);
+            // An anytime planner's local plans, each against its budget.
+            match c
+                .report
+                .get("planning_s")
+                .and_then(serde_json::Value::as_array)
+            {
+                Some(plans) => {
+                    let budget = entry("budget_s").unwrap_or(f64::INFINITY);
+                    for s in plans.iter().filter_map(serde_json::Value::as_f64) {
+                        figure.times.push(s);
+                        figure.local_plans += 1;
+                        figure.within_budget += u64::from(s <= budget);
+                        figure.budget = budget;
+                    }
+                }
+                None => figure.times.push(t.start_s),
+            }
+            if solved {
+                figure.complete.extend(entry("time_to_complete_s"));
+            }
             figure.sizes.extend(entry("tree_size"));
             figure.hard.extend(entry("hard_fraction"));
             for v in &verdicts {
@@ -359,6 +410,18 @@ fn planner_figures(
                                 Some(format!("seed {seed}: {n} steps outside the joint limits"))
                             }
                             _ => None,
+                        })
+                        .or_else(|| {
+                            balances.iter().find(|b| !b.passed()).map(|b| {
+                                format!(
+                                    "seed {seed}: `{}` ZMP {:.1} mm inside the support polygon at worst (t = {:.2} s), {} steps airborne, soles slid up to {:.3} mm",
+                                    b.label,
+                                    b.min_margin * 1e3,
+                                    b.worst_at,
+                                    b.airborne,
+                                    b.max_slide * 1e3
+                                )
+                            })
                         })
                         .or_else(|| {
                             tasks.iter().find(|t| !t.passed()).map(|t| {
@@ -404,4 +467,12 @@ struct PlannerFigures {
     /// The largest distance from its `[[task_check]]` curves over every
     /// executed plan, m (none without task checks).
     task_error: Option<f64>,
+    /// Anytime planners: local plans made, and how many kept the budget.
+    local_plans: u64,
+    /// See `local_plans`.
+    within_budget: u64,
+    /// The local plans' budget ΔT_P, s.
+    budget: f64,
+    /// Anytime planners: the time to complete of each solved seed, s.
+    complete: Vec<f64>,
 }

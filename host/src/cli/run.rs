@@ -98,7 +98,9 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
             .expect("the progress template is valid"),
     );
     // The scene's task checks, on the run as executed.
-    let mut checker = if session.world.scene.task_checks.is_empty() {
+    let mut checker = if session.world.scene.task_checks.is_empty()
+        && session.world.scene.balance_checks.is_empty()
+    {
         None
     } else {
         let world = &session.world;
@@ -138,6 +140,20 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
             task.tolerance,
             100.0 * task.progress,
             if task.passed() { "passed" } else { "FAILED" }
+        );
+    }
+    for b in checker.iter().flat_map(|c| &c.balance) {
+        println!(
+            "balance check {}: ZMP inside the support polygon at {}/{} steps (least margin {:.1} mm at t = {:.2} s), \
+             {} steps airborne, soles on the ground slid at most {:.3} mm per step: {}",
+            b.label,
+            b.steps - b.outside - b.airborne,
+            b.steps,
+            b.min_margin * 1e3,
+            b.worst_at,
+            b.airborne,
+            b.max_slide * 1e3,
+            if b.passed() { "passed" } else { "FAILED" }
         );
     }
     if args.timing {

@@ -37,6 +37,37 @@ pub struct SceneFile {
     /// `[[task_check]]` entries: tasks the host checks on executed runs.
     #[serde(default)]
     pub task_check: Vec<Spanned<TaskCheckSpec>>,
+    /// `[[balance_check]]` entries: legged robots' equilibrium, checked on
+    /// executed runs.
+    #[serde(default)]
+    pub balance_check: Vec<Spanned<BalanceCheckSpec>>,
+}
+
+/// `[[balance_check]]`: a legged robot's equilibrium, checked on an
+/// executed run apart from any planner: the ZMP of the recorded motion
+/// inside the support polygon of the feet on the ground, and the feet on
+/// the ground not sliding.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct BalanceCheckSpec {
+    /// The robot.
+    pub robot: Spanned<String>,
+    /// Its feet: links whose collision box's bottom face is the sole.
+    pub feet: Vec<Spanned<String>>,
+    /// A sole is on the ground when its corners are this close to it, m.
+    #[serde(default = "default_contact_height")]
+    pub contact_height: f64,
+    /// Largest movement of a sole on the ground between two steps, m.
+    #[serde(default = "default_slide_tolerance")]
+    pub slide_tolerance: f64,
+}
+
+fn default_contact_height() -> f64 {
+    1e-3
+}
+
+fn default_slide_tolerance() -> f64 {
+    1e-4
 }
 
 /// `[[task_check]]`: a path-following task the host checks on an executed

@@ -216,6 +216,23 @@ pub struct Scene {
     pub sensors: Vec<crate::sensors::SceneSensor>,
     /// Tasks the host checks on executed runs, in file order.
     pub task_checks: Vec<TaskCheck>,
+    /// Legged robots' equilibrium, checked on executed runs.
+    pub balance_checks: Vec<BalanceCheck>,
+}
+
+/// A legged robot's equilibrium, checked on an executed run
+/// (`[[balance_check]]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BalanceCheck {
+    /// The robot, by scene index.
+    pub robot: usize,
+    /// Each foot: its body and its sole's corners in the body frame (the
+    /// bottom face of its collision box), counter-clockwise seen from above.
+    pub feet: Vec<(usize, [Vector3<f64>; 4])>,
+    /// A sole is on the ground when its corners are this close to it, m.
+    pub contact_height: f64,
+    /// Largest movement of a sole on the ground between two steps, m.
+    pub slide_tolerance: f64,
 }
 
 /// A path-following task the host checks on an executed run
@@ -333,6 +350,11 @@ pub fn parse_scene_with(
         .iter()
         .map(|spec| ctx.task_check(spec, &robots, &paths))
         .collect::<Result<_, _>>()?;
+    let balance_checks = raw
+        .balance_check
+        .iter()
+        .map(|spec| ctx.balance_check(spec, &robots))
+        .collect::<Result<_, _>>()?;
     Ok(Scene {
         file: file.to_path_buf(),
         settings,
@@ -342,6 +364,7 @@ pub fn parse_scene_with(
         paths,
         sensors,
         task_checks,
+        balance_checks,
     })
 }
 
@@ -534,6 +557,72 @@ impl Ctx<'_> {
         }
         JointPath::new(times, positions, model.joints.len())
             .map_err(|e| self.error(spec.span(), format!("robot `{robot}` trajectory: {e}")))
+    }
+
+    /// A `[[balance_check]]`: its robot and the soles of its feet.
+    fn balance_check(
+        &self,
+        spec: &Spanned<crate::scene::format::BalanceCheckSpec>,
+        robots: &[SceneRobot],
+    ) -> Result<BalanceCheck, SceneError> {
+        let c = spec.get_ref();
+        let name = c.robot.get_ref();
+        let Some(robot) = robots.iter().position(|r| &r.name == name) else {
+            return Err(self.error(
+                c.robot.span(),
+                format!("`balance_check` names robot `{name}`, which the scene does not define"),
+            ));
+        };
+        let model = &robots[robot].model;
+        if !model.floating_base {
+            return Err(self.error(
+                c.robot.span(),
+                format!("`balance_check` needs a floating-base robot; `{name}` has a fixed base"),
+            ));
+        }
+        if c.feet.is_empty() {
+            return Err(self.error(spec.span(), "`balance_check` needs `feet`".to_owned()));
+        }
+        let mut feet = Vec::new();
+        for foot in &c.feet {
+            let link = foot.get_ref();
+            let Some(body) = model.body_index(link) else {
+                return Err(self.error(foot.span(), format!("robot `{name}` has no link `{link}`")));
+            };
+            let sole = model.bodies[body]
+                .collisions
+                .iter()
+                .find_map(|g| match g.shape {
+                    crate::scene::geometry::Shape::Box { half_extents: h } => Some(
+                        [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                            .map(|(x, y)| g.origin * nalgebra::Point3::new(x * h.x, y * h.y, -h.z))
+                            .map(|p| p.coords),
+                    ),
+                    _ => None,
+                });
+            let Some(sole) = sole else {
+                return Err(self.error(
+                    foot.span(),
+                    format!(
+                        "link `{link}` of robot `{name}` has no collision box to take its sole from"
+                    ),
+                ));
+            };
+            feet.push((body, sole));
+        }
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !(positive(c.contact_height) && positive(c.slide_tolerance)) {
+            return Err(self.error(
+                spec.span(),
+                "`contact_height` and `slide_tolerance` must be positive".to_owned(),
+            ));
+        }
+        Ok(BalanceCheck {
+            robot,
+            feet,
+            contact_height: c.contact_height,
+            slide_tolerance: c.slide_tolerance,
+        })
     }
 
     /// A `[[task_check]]`: its robots, their link and its curve.

@@ -7,8 +7,8 @@ pub mod urdf;
 
 pub use geometry::{LinkGeometry, PackagePath, Shape};
 pub use load::{
-    CollisionOptions, Drive, FreeBody, Location, Scene, SceneController, SceneError, SceneObstacle,
-    ScenePath, SceneRobot, Settings, TaskCheck, TaskCurve, load_scene, load_scene_with,
-    parse_scene, parse_scene_with,
+    BalanceCheck, CollisionOptions, Drive, FreeBody, Location, Scene, SceneController, SceneError,
+    SceneObstacle, ScenePath, SceneRobot, Settings, TaskCheck, TaskCurve, load_scene,
+    load_scene_with, parse_scene, parse_scene_with,
 };
 pub use urdf::{JointModel, RobotModel, UrdfError};

@@ -24,6 +24,9 @@ use gantry_plugin_api::prelude::*;
 
 use crate::primitives::{Gait, LEFT, Polygons, RIGHT, Realised, margin_inside};
 
+/// Joints closer than this to a limit move less, rad (or m).
+const LIMIT_ZONE: f64 = 0.2;
+
 /// The robot's frames and the generator's settings.
 pub struct Body {
     /// The robot.
@@ -205,6 +208,7 @@ impl Body {
             .min_distance(self.robot, &start.q, seen)?
             .map_or(f64::INFINITY, |p| p.distance);
         let polygons = Polygons::new(gait, r);
+        let mut scale = self.scale.clone();
         let rows_max = 21;
         let mut j = DMatrix::zeros(rows_max, nv);
         let mut rhs = DVector::zeros(rows_max);
@@ -274,20 +278,38 @@ impl Body {
             }
             // Weighted least norm: columns scaled by W^(-1/2), the residual
             // by W^(1/2), the solution back by W^(-1/2).
+            // A joint near a limit weighs more (moves less), down to 5 %
+            // of its weight at the limit.
+            for (i, l) in self.limits.iter().enumerate() {
+                let room = (state.q[7 + i] - l.lower).min(l.upper - state.q[7 + i]);
+                scale[6 + i] = self.scale[6 + i] * (room / LIMIT_ZONE).clamp(0.05, 1.0);
+            }
             let mut ja = j.rows(0, rows).into_owned();
-            for (c, scale) in self.scale.iter().enumerate() {
-                ja.column_mut(c).scale_mut(*scale);
+            for (c, factor) in scale.iter().enumerate() {
+                ja.column_mut(c).scale_mut(*factor);
             }
             let b = rhs.rows(0, rows).into_owned();
-            let residual = posture.component_div(&self.scale);
+            let residual = posture.component_div(&scale);
             let Some(mut v) = task_step(&ja, &b, &residual, self.damping) else {
                 return Ok(Err(Refusal::Singular));
             };
-            v.component_mul_assign(&self.scale);
+            v.component_mul_assign(&scale);
             // Limits.
             for (i, l) in self.limits.iter().enumerate() {
                 let next = state.q[7 + i] + v[6 + i] * dt;
                 if v[6 + i].abs() > l.velocity || next < l.lower || next > l.upper {
+                    if std::env::var("HUMANOID_DEBUG").is_ok() {
+                        eprintln!(
+                            "LIMIT joint {i} v {:.2} next {:.3} [{:.3}, {:.3}] {:?} tau {:.2}/{:.2}",
+                            v[6 + i],
+                            next,
+                            l.lower,
+                            l.upper,
+                            r.primitive.kind,
+                            tau_next,
+                            r.duration()
+                        );
+                    }
                     return Ok(Err(Refusal::Limits));
                 }
             }

@@ -25,8 +25,10 @@ use gantry_plugin_api::prelude::*;
 
 use body::{Body, BodyState};
 use guide::Guide;
-use planner::{Context, Frontier, LocalPlan, LocalPlanner, PlannerSettings, REFUSALS, nominal_at};
-use primitives::{ComState, Foot, Gait, Kind, LEFT, Primitive, RIGHT, Sole, Stance};
+use planner::{
+    Context, Frontier, LocalPlan, LocalPlanner, PlannerSettings, REFUSALS, nominal_at, stop_motion,
+};
+use primitives::{ComState, Foot, Gait, Kind, LEFT, RIGHT, Sole, Stance};
 use task::{Progress, Task, TaskKind};
 
 /// The plugin: its context, what runs now, what is being planned.
@@ -138,10 +140,10 @@ impl Plugin for Humanoid {
             .number("dt", "integration step of the whole-body motion, s", 0.01, 1e-4, 0.1)
             .number("posture_gain", "null-space gain toward the starting posture, 1/s", 2.0, 0.0, 1e3)
             .number("upper_scale", "W^(-1/2) of the joints that move neither sole (arms, head) in the weighted least-norm solution", 0.2, 1e-3, 1.0)
-            .number("damping", "damping of the pseudoinverse", 1e-3, 0.0, 1.0)
+            .number("damping", "damping of the pseudoinverse", 5e-3, 0.0, 1.0)
             .number("margin", "clearance the body keeps from obstacles, m", 0.01, 0.0, 1.0)
             .number("lazy_margin", "clearance of the occupancy volume at lazy vertices, m", 0.06, 0.0, 1.0)
-            .number("guide_margin", "clearance of the walking guide's cells, m", 0.1, 0.0, 1.0)
+            .number("guide_margin", "clearance of the walking guide's cells, m", 0.15, 0.0, 1.0)
             .number("guide_resolution", "walking guide cell size, m", 0.1, 0.01, 1.0)
             .number("zone", "planning zone radius around the local plan's start, m", 0.4, 0.01, 100.0)
             .integer("iterations", "lazy iterations per local plan", 300, 1, 1 << 30)
@@ -151,8 +153,9 @@ impl Plugin for Humanoid {
             .number("gamma_scale", "λ of the task compatibility γ, s", 2.0, 1e-3, 1e3)
             .number("walk_speed", "walking speed of the time-to-go estimate, m/s", 0.1, 1e-3, 10.0)
             .number("turn_speed", "turning speed of the time-to-go estimate, rad/s", 0.25, 1e-3, 10.0)
-            .numbers("reach_offset", "where the target should be in the stance frame (x forward, y left) for the hand to reach it, m", &[0.12, -0.1], -10.0, 10.0)
+            .numbers("reach_offset", "where the target should be in the stance frame (x forward, y left) for the hand to reach it, m", &[0.17, -0.1], -10.0, 10.0)
             .number("time_weight", "weight of a vertex's own time in its cost to go (below 1: of two vertices as far along, the earlier wins)", 0.25, 0.0, 1.0)
+            .number("greedy", "probability of taking the primitive with the least cost to go instead of a random one", 0.3, 0.0, 1.0)
             .number("ds_max", "path task: the largest advance in s of one primitive", 0.1, 1e-4, 1.0)
     }
 
@@ -240,6 +243,7 @@ impl Plugin for Humanoid {
                 turn_speed: p.number("turn_speed")?,
                 lazy_margin: p.number("lazy_margin")?,
                 ds_max: p.number("ds_max")?,
+                greedy: p.number("greedy")?,
                 time_weight: p.number("time_weight")?,
                 reach_offset: pair("reach_offset")?,
                 guide_margin: p.number("guide_margin")?,
@@ -299,9 +303,14 @@ impl Plugin for Humanoid {
         let Some(current) = &self.current else {
             return Ok(());
         };
+        // Done: the stop that ends at rest, then holding still.
         let done = current.end.progress.reached;
-        if t_next > current.end.t + 1e-9 && !done {
-            self.switch(host, t)?;
+        if t_next > current.end.t + 1e-9 {
+            if !done {
+                self.switch(host, t)?;
+            } else if let Some(stop) = self.current.as_mut().and_then(|c| c.stop.take()) {
+                self.begin(host, *stop)?;
+            }
         }
         let Some(current) = &self.current else {
             return Ok(());
@@ -611,7 +620,11 @@ impl Humanoid {
             None => None,
         };
         let plan = match result {
-            Some(plan) if self.still_free(host, &plan, now)? => plan,
+            Some(plan)
+                if still_free(self.context.as_ref().expect("started"), host, &plan, now)? =>
+            {
+                plan
+            }
             Some(_) => {
                 self.history.invalidated += 1;
                 self.history.stops += 1;
@@ -625,29 +638,6 @@ impl Humanoid {
         self.begin(host, plan)
     }
 
-    /// Whether `plan` is still collision-free with the obstacles as they
-    /// are at `now`.
-    fn still_free(
-        &mut self,
-        host: &mut Host<'_, '_>,
-        plan: &LocalPlan,
-        now: f64,
-    ) -> Result<bool, PluginError> {
-        let ctx = self.context.as_ref().expect("started");
-        for (_, q) in &plan.samples {
-            if host.in_collision(ctx.body.robot, q, now)? {
-                return Ok(false);
-            }
-            if host
-                .min_distance(ctx.body.robot, q, now)?
-                .is_some_and(|p| p.distance < ctx.body.margin)
-            {
-                return Ok(false);
-            }
-        }
-        Ok(true)
-    }
-
     /// A stop in double support from `from`: the free-CoM primitive to the
     /// middle, the hand held; if even that fails, the robot holds still.
     fn stop_plan(
@@ -656,51 +646,21 @@ impl Humanoid {
         from: &Frontier,
     ) -> Result<LocalPlan, PluginError> {
         let ctx = self.context.as_mut().expect("started");
-        let primitive = Primitive {
-            kind: Kind::Free { toward: 0.0 },
-            swing: LEFT,
-            length: 0.0,
-            turn: 0.0,
-        };
-        let seen = host.time();
-        if let Some(realised) = ctx.gait.realise(&primitive, &from.stance, &from.com) {
-            let hand0 = host
-                .frame_pose(ctx.body.robot, ctx.body.hand, &from.body.q)?
-                .translation
-                .vector;
-            let duration = realised.duration();
-            // The hand stays on a path it follows; else the arms are free.
-            let (reference, tolerance) =
-                ctx.task
-                    .reference(&from.progress, from.t, duration, 0.0, hand0, from.com.p);
-            let free = |_: f64| None;
-            let reference: &dyn Fn(f64) -> body::HandTarget = if from.progress.s.is_some() {
-                &*reference
-            } else {
-                &free
-            };
-            let generated = ctx.body.generate(
-                host, &ctx.gait, &realised, &from.body, from.t, reference, tolerance, seen,
-            )?;
-            if let Ok(motion) = generated {
-                let end_com = realised.end_state(ctx.gait.omega());
-                return Ok(LocalPlan {
-                    end: Frontier {
-                        stance: realised.after,
-                        com: end_com,
-                        body: motion.end.clone(),
-                        t: from.t + duration,
-                        progress: from.progress,
-                    },
-                    samples: motion.samples,
-                    traces: motion.traces,
-                    primitives: vec![primitive],
-                    footholds: Vec::new(),
-                    hand_error: 0.0,
-                    clearance: motion.clearance,
-                    zmp_margin: motion.zmp_margin,
-                });
+        let now = host.time();
+        // The stop validated with the plan that just ended, if still free;
+        // else one made now.
+        let stored = self.current.as_mut().and_then(|c| c.stop.take());
+        if std::env::var("HUMANOID_DEBUG").is_ok() {
+            eprintln!("STOP at {now}: stored {}", stored.is_some());
+        }
+        if let Some(stop) = stored {
+            let stop = *stop;
+            if still_free(ctx, host, &stop, now)? {
+                return Ok(stop);
             }
+        }
+        if let Some(stop) = stop_motion(ctx, host, from, now)? {
+            return Ok(stop);
         }
         self.history.frozen += 1;
         let hold = 0.5;
@@ -716,12 +676,29 @@ impl Humanoid {
             traces: Vec::new(),
             primitives: Vec::new(),
             footholds: Vec::new(),
+            stop: None,
             end: still,
             hand_error: 0.0,
             clearance: f64::INFINITY,
             zmp_margin: f64::INFINITY,
         })
     }
+}
+
+/// Whether `plan` is still collision-free with the obstacles as they are
+/// at `now` (its margins were checked when it was validated).
+fn still_free(
+    ctx: &Context,
+    host: &mut Host<'_, '_>,
+    plan: &LocalPlan,
+    now: f64,
+) -> Result<bool, PluginError> {
+    for (_, q) in &plan.samples {
+        if host.in_collision(ctx.body.robot, q, now)? {
+            return Ok(false);
+        }
+    }
+    Ok(true)
 }
 
 /// Recomputes the walking guide toward the point being approached, with

@@ -27,9 +27,9 @@ use gantry_plugin_api::prelude::nalgebra::{
 };
 use gantry_plugin_api::prelude::*;
 
-use crate::body::{Body, BodyState, Motion};
+use crate::body::{Body, BodyState, HandTarget, Motion, Refusal};
 use crate::guide::Guide;
-use crate::primitives::{ComState, Foot, Gait, Primitive, Realised, Stance, wrap};
+use crate::primitives::{ComState, Foot, Gait, Kind, LEFT, Primitive, Realised, Stance, wrap};
 use crate::task::{Progress, Task};
 
 /// What the planner needs besides the tree.
@@ -74,6 +74,9 @@ pub struct PlannerSettings {
     pub turn_speed: f64,
     /// Clearance of the occupancy volume, m.
     pub lazy_margin: f64,
+    /// Probability of taking the primitive with the least cost to go
+    /// rather than a random one.
+    pub greedy: f64,
     /// Largest path advance of one primitive.
     pub ds_max: f64,
     /// Where the target should be in the stance frame to be reached, m.
@@ -97,6 +100,8 @@ struct Vertex {
     progress: Progress,
     /// The validated whole-body state, and the edge's motion.
     body: Option<(BodyState, Motion)>,
+    /// The validated stop from here (the end of a plan).
+    stop: Option<Box<LocalPlan>>,
     dead: bool,
 }
 
@@ -119,6 +124,9 @@ pub struct LocalPlan {
     pub clearance: f64,
     /// Smallest ZMP margin inside the support polygon, m.
     pub zmp_margin: f64,
+    /// A validated stop in double support from its end, for when no next
+    /// plan is ready.
+    pub stop: Option<Box<LocalPlan>>,
 }
 
 /// Where a local plan ends (and the next one starts).
@@ -178,6 +186,7 @@ impl LocalPlanner {
                 t: from.t,
                 progress: from.progress,
                 body: Some((from.body.clone(), empty_motion(&from.body))),
+                stop: None,
                 dead: false,
             }],
             zone_centre: from.com.p,
@@ -316,7 +325,30 @@ impl LocalPlanner {
         if feasible.is_empty() {
             return Ok(());
         }
-        let realised = feasible.swap_remove(ctx.rng.index(feasible.len()));
+        // With probability `greedy`, the one whose end has the least cost
+        // to go instead (exploitation, as in TCMP-MO).
+        let pick = if ctx.rng.unit() < ctx.settings.greedy {
+            let score = |r: &Realised| {
+                let probe = Vertex {
+                    parent: None,
+                    edge: None,
+                    stance: r.after,
+                    com: r.end_state(ctx.gait.omega()),
+                    t: v.t + r.duration(),
+                    progress: v.progress,
+                    body: None,
+                    stop: None,
+                    dead: false,
+                };
+                cost_to_go(ctx, &probe)
+            };
+            (0..feasible.len())
+                .min_by(|&a, &b| score(&feasible[a]).total_cmp(&score(&feasible[b])))
+                .expect("not empty")
+        } else {
+            ctx.rng.index(feasible.len())
+        };
+        let realised = feasible.swap_remove(pick);
         let ds = if matches!(ctx.task.kind, crate::task::TaskKind::Path) {
             ctx.rng.unit() * ctx.settings.ds_max
         } else {
@@ -358,6 +390,7 @@ impl LocalPlanner {
             t,
             progress,
             body: None,
+            stop: None,
             dead: false,
         });
         Ok(())
@@ -405,7 +438,7 @@ impl LocalPlanner {
     /// The validated vertex (not the root) with the least cost to go.
     fn best_validated(&self, ctx: &Context) -> Option<LocalPlan> {
         (1..self.vertices.len())
-            .filter(|&i| self.vertices[i].body.is_some() && self.alive(i))
+            .filter(|&i| self.vertices[i].stop.is_some() && self.alive(i))
             .min_by(|&a, &b| {
                 cost_to_go(ctx, &self.vertices[a]).total_cmp(&cost_to_go(ctx, &self.vertices[b]))
             })
@@ -427,7 +460,9 @@ impl LocalPlanner {
         }
         branch.reverse();
         let Some(&next) = branch.iter().find(|&&i| self.vertices[i].body.is_none()) else {
-            return Ok(Some(true));
+            // Validated on the way to another vertex: its stop is still to
+            // be found.
+            return self.ensure_stop(ctx, host, best);
         };
         let parent = self.vertices[next].parent.expect("the root is validated");
         let (start, progress, t0) = {
@@ -466,6 +501,7 @@ impl LocalPlanner {
                 // point: the distance still to go to it.
                 let (reference, _) = ctx.task.reference(&progress, t0, duration, ds, hand0, com0);
                 let engaged = reference(duration).is_some();
+                drop(reference);
                 let hand_end = host
                     .frame_pose(ctx.body.robot, ctx.body.hand, &motion.end.q)?
                     .translation
@@ -478,13 +514,53 @@ impl LocalPlanner {
                 let v = &mut self.vertices[next];
                 v.progress = progress;
                 v.body = Some((motion.end.clone(), motion));
-                Ok((next == best).then_some(true))
+                if next != best {
+                    return Ok(None);
+                }
+                self.ensure_stop(ctx, host, best)
             }
             Err(refusal) => {
                 self.effort.refusals[refusal as usize] += 1;
                 self.vertices[next].dead = true;
                 Ok(Some(false))
             }
+        }
+    }
+
+    /// A plan's end must leave a way to stop: finds (once) the stop from
+    /// validated vertex `best`, or drops it.
+    fn ensure_stop(
+        &mut self,
+        ctx: &mut Context,
+        host: &mut Host<'_, '_>,
+        best: usize,
+    ) -> Result<Option<bool>, PluginError> {
+        if self.vertices[best].stop.is_some() {
+            return Ok(Some(true));
+        }
+        let end = self.frontier(best);
+        match stop_motion(ctx, host, &end, self.seen)? {
+            Some(stop) => {
+                self.vertices[best].stop = Some(Box::new(stop));
+                Ok(Some(true))
+            }
+            None => {
+                self.effort.refusals[Refusal::Balance as usize] += 1;
+                self.vertices[best].dead = true;
+                Ok(Some(false))
+            }
+        }
+    }
+
+    /// Where vertex `i` (validated) stands.
+    fn frontier(&self, i: usize) -> Frontier {
+        let v = &self.vertices[i];
+        Frontier {
+            stance: v.stance,
+            com: v.com,
+            body: v.body.as_ref().expect("validated").0.clone(),
+            t: v.t,
+            progress: v.progress,
         }
     }
 
@@ -495,23 +571,16 @@ impl LocalPlanner {
             branch.push(p);
         }
         branch.reverse();
-        let last = &self.vertices[end];
-        let body = last.body.as_ref().expect("validated").0.clone();
         let mut plan = LocalPlan {
             samples: Vec::new(),
             traces: Vec::new(),
             primitives: Vec::new(),
             footholds: Vec::new(),
-            end: Frontier {
-                stance: last.stance,
-                com: last.com,
-                body,
-                t: last.t,
-                progress: last.progress,
-            },
+            end: self.frontier(end),
             hand_error: 0.0,
             clearance: f64::INFINITY,
             zmp_margin: f64::INFINITY,
+            stop: self.vertices[end].stop.clone(),
         };
         for &i in &branch[1..] {
             let v = &self.vertices[i];
@@ -613,3 +682,62 @@ fn cost_to_go(ctx: &Context, v: &Vertex) -> f64 {
 
 /// The refusal counters' names, in [`Effort::refusals`] order.
 pub const REFUSALS: [&str; 5] = ["limits", "collision", "balance", "task", "singular"];
+
+/// A stop in double support from `from`: the free-CoM primitive to the
+/// middle, the hand held on a path it follows or a point it reached (else
+/// the arms free); `None`
+/// when it does not exist or its motion is refused.
+pub fn stop_motion(
+    ctx: &mut Context,
+    host: &mut Host<'_, '_>,
+    from: &Frontier,
+    seen: f64,
+) -> Result<Option<LocalPlan>, PluginError> {
+    let primitive = Primitive {
+        kind: Kind::Free { toward: 0.0 },
+        swing: LEFT,
+        length: 0.0,
+        turn: 0.0,
+    };
+    let Some(realised) = ctx.gait.realise(&primitive, &from.stance, &from.com) else {
+        return Ok(None);
+    };
+    let hand0 = host
+        .frame_pose(ctx.body.robot, ctx.body.hand, &from.body.q)?
+        .translation
+        .vector;
+    let duration = realised.duration();
+    let (reference, tolerance) =
+        ctx.task
+            .reference(&from.progress, from.t, duration, 0.0, hand0, from.com.p);
+    let free = |_: f64| None;
+    let reference: &dyn Fn(f64) -> HandTarget =
+        if from.progress.s.is_some() || from.progress.reached {
+            &*reference
+        } else {
+            &free
+        };
+    let generated = ctx.body.generate(
+        host, &ctx.gait, &realised, &from.body, from.t, reference, tolerance, seen,
+    )?;
+    let Ok(motion) = generated else {
+        return Ok(None);
+    };
+    Ok(Some(LocalPlan {
+        end: Frontier {
+            stance: realised.after,
+            com: realised.end_state(ctx.gait.omega()),
+            body: motion.end.clone(),
+            t: from.t + duration,
+            progress: from.progress,
+        },
+        samples: motion.samples,
+        traces: motion.traces,
+        primitives: vec![primitive],
+        footholds: Vec::new(),
+        hand_error: 0.0,
+        clearance: motion.clearance,
+        zmp_margin: motion.zmp_margin,
+        stop: None,
+    }))
+}

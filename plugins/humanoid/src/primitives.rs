@@ -436,6 +436,10 @@ pub fn double_support(gait: &Gait, stance: &Stance, margin: f64) -> Vec<Vector2<
     convex_hull(points)
 }
 
+/// The share of the swing, at each end, in which the sole only moves
+/// vertically.
+const VERTICAL: f64 = 0.1;
+
 /// The swing foot's motion in a step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Swing {
@@ -618,12 +622,16 @@ impl Realised {
         }
         let span = s.land - s.lift;
         let u = (t - s.lift) / span;
-        // Blend σ(u) with zero velocity and acceleration at both ends, and
-        // the apex bump 64 u³ (1 − u)³.
-        let sigma = u.powi(3) * (10.0 - 15.0 * u + 6.0 * u * u);
-        let dsigma = 30.0 * u * u * (1.0 - u).powi(2) / span;
+        // The apex bump 64 u³ (1 − u)³, and the horizontal blend σ with
+        // zero velocity and acceleration at both ends, over the middle of
+        // the swing only: the sole lifts and lands vertically (it would
+        // scuff the ground otherwise).
         let bump = 64.0 * u.powi(3) * (1.0 - u).powi(3);
         let dbump = 64.0 * 3.0 * u * u * (1.0 - u).powi(2) * (1.0 - 2.0 * u) / span;
+        let inner = 1.0 - 2.0 * VERTICAL;
+        let w = ((u - VERTICAL) / inner).clamp(0.0, 1.0);
+        let sigma = w.powi(3) * (10.0 - 15.0 * w + 6.0 * w * w);
+        let dsigma = 30.0 * w * w * (1.0 - w).powi(2) / (span * inner);
         let dyaw = wrap(s.to.yaw - s.from.yaw);
         let foot = Foot {
             at: s.from.at + (s.to.at - s.from.at) * sigma,
