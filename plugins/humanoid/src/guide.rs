@@ -87,56 +87,48 @@ impl Guide {
         }
     }
 
-    fn cell(&self, p: Vector2<f64>) -> Option<usize> {
-        let f = (p - self.origin) / self.resolution;
-        let (i, j) = (f.x.round(), f.y.round());
-        (i >= 0.0 && j >= 0.0 && (i as usize) < self.width && (j as usize) < self.height)
-            .then(|| j as usize * self.width + i as usize)
-    }
-
     /// The walking distance from `p` to the goal region (crossing cells
     /// where the robot does not fit costs 50 times more; outside the grid,
     /// the straight distance to it plus the border cell's).
     pub fn distance(&self, p: Vector2<f64>) -> f64 {
-        if let Some(c) = self.cell(p) {
-            return self.distance[c];
-        }
-        let clamped = Vector2::new(
-            p.x.clamp(
-                self.origin.x,
-                self.origin.x + (self.width - 1) as f64 * self.resolution,
-            ),
-            p.y.clamp(
-                self.origin.y,
-                self.origin.y + (self.height - 1) as f64 * self.resolution,
-            ),
+        let top = Vector2::new(
+            self.origin.x + (self.width - 1) as f64 * self.resolution,
+            self.origin.y + (self.height - 1) as f64 * self.resolution,
         );
-        (p - clamped).norm() + self.cell(clamped).map_or(0.0, |c| self.distance[c])
+        let clamped = Vector2::new(
+            p.x.clamp(self.origin.x, top.x),
+            p.y.clamp(self.origin.y, top.y),
+        );
+        // Bilinear between the four cells around the point (a distance
+        // constant over each cell would reward moving across a border).
+        let f = (clamped - self.origin) / self.resolution;
+        let (i, j) = (
+            (f.x.floor() as usize).min(self.width.saturating_sub(2)),
+            (f.y.floor() as usize).min(self.height.saturating_sub(2)),
+        );
+        let (u, v) = (
+            (f.x - i as f64).clamp(0.0, 1.0),
+            (f.y - j as f64).clamp(0.0, 1.0),
+        );
+        let at = |i: usize, j: usize| {
+            self.distance[j.min(self.height - 1) * self.width + i.min(self.width - 1)]
+        };
+        let inside = at(i, j) * (1.0 - u) * (1.0 - v)
+            + at(i + 1, j) * u * (1.0 - v)
+            + at(i, j + 1) * (1.0 - u) * v
+            + at(i + 1, j + 1) * u * v;
+        (p - clamped).norm() + inside
     }
 
     /// The direction of steepest descent of the distance at `p` (toward
-    /// the goal around obstacles); `None` at the goal or when blocked.
+    /// the goal around obstacles), by central differences of the
+    /// interpolated distance; `None` where it is flat.
     pub fn direction(&self, p: Vector2<f64>) -> Option<Vector2<f64>> {
-        let here = self.distance(p);
-        let mut best: Option<(f64, Vector2<f64>)> = None;
-        for (di, dj) in [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ] {
-            let step = Vector2::new(di as f64, dj as f64) * self.resolution;
-            let d = self.distance(p + step);
-            let gain = (here - d) / step.norm();
-            if d.is_finite() && gain > 0.0 && best.is_none_or(|(g, _)| gain > g) {
-                best = Some((gain, step.normalize()));
-            }
-        }
-        best.map(|(_, d)| d)
+        let h = self.resolution / 2.0;
+        let dx = self.distance(p + Vector2::new(h, 0.0)) - self.distance(p - Vector2::new(h, 0.0));
+        let dy = self.distance(p + Vector2::new(0.0, h)) - self.distance(p - Vector2::new(0.0, h));
+        let gradient = Vector2::new(dx, dy) / (2.0 * h);
+        (gradient.norm() > 1e-9).then(|| -gradient.normalize())
     }
 }
 

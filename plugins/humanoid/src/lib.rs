@@ -123,7 +123,7 @@ impl Plugin for Humanoid {
             .number("engage", "the hand reaches for a point once the CoM is this close to it horizontally, m", 0.25, 0.01, 10.0)
             .number("reach", "... and once the hand is this close to it, m", 0.15, 0.001, 10.0)
             .number("com_height", "CoM height z_c of the primitives, m (0: as the robot stands)", 0.0, 0.0, 10.0)
-            .numbers("step_lengths", "forward step lengths of the catalogue, m (negative: backward)", &[-0.02, 0.02, 0.04, 0.06], -1.0, 1.0)
+            .numbers("step_lengths", "forward step lengths of the catalogue, m (negative: backward)", &[-0.02, 0.0, 0.02, 0.04, 0.06], -1.0, 1.0)
             .numbers("turns", "heading changes of a step, rad (each foot turns outward)", &[0.0, 0.25], 0.0, 1.5)
             .number("step_height", "swing-foot apex height, m", 0.02, 0.0, 1.0)
             .numbers("sole", "sole rectangle length and width, m", &[0.16, 0.088], 0.0, 10.0)
@@ -547,6 +547,18 @@ impl Humanoid {
     /// Takes a finished planner's result into the history.
     fn finish_planning(&mut self, planner: LocalPlanner) -> Option<LocalPlan> {
         let h = &mut self.history;
+        if std::env::var("HUMANOID_DEBUG").is_ok() {
+            let e = &planner.effort;
+            eprintln!(
+                "EFFORT it {} gen {} tree {} refusals {:?} capped {} found {}",
+                e.iterations,
+                e.generations,
+                planner.tree_size(),
+                e.refusals,
+                e.capped,
+                planner.result.as_ref().is_some_and(|r| r.is_some())
+            );
+        }
         h.planning_s.push(planner.effort.seconds);
         h.capped += u64::from(planner.effort.capped);
         h.tree_sizes.push(planner.tree_size());
@@ -619,12 +631,20 @@ impl Humanoid {
             }
             None => None,
         };
-        let plan = match result {
-            Some(plan)
-                if still_free(self.context.as_ref().expect("started"), host, &plan, now)? =>
-            {
-                plan
+        // The plan is re-checked, and the stop it ends with.
+        let ctx = self.context.as_ref().expect("started");
+        let free = match &result {
+            Some(plan) => {
+                still_free(ctx, host, plan, now)?
+                    && match &plan.stop {
+                        Some(stop) => still_free(ctx, host, stop, now)?,
+                        None => true,
+                    }
             }
+            None => false,
+        };
+        let plan = match result {
+            Some(plan) if free => plan,
             Some(_) => {
                 self.history.invalidated += 1;
                 self.history.stops += 1;
@@ -693,8 +713,15 @@ fn still_free(
     plan: &LocalPlan,
     now: f64,
 ) -> Result<bool, PluginError> {
-    for (_, q) in &plan.samples {
+    for (t, q) in &plan.samples {
         if host.in_collision(ctx.body.robot, q, now)? {
+            if std::env::var("HUMANOID_DEBUG").is_ok() {
+                let d = host.min_distance(ctx.body.robot, q, now)?;
+                eprintln!(
+                    "NOT FREE at {t} (now {now}): {:?}",
+                    d.map(|p| (p.distance, p.link, p.obstacle))
+                );
+            }
             return Ok(false);
         }
     }
