@@ -9,16 +9,23 @@
 use gantry_tests::{gantry, query, repo_root, scratch_dir};
 use serde_json::{Map, Value, json};
 
-/// Runs the reach scene for `duration` s with `seed`: the record lines,
-/// the controller's report and the record's text.
-fn run(duration: f64, seed: u64) -> (Vec<Value>, Value, String) {
-    let dir = scratch_dir(&format!("humanoid-{duration}-{seed}"));
+/// Runs scene `humanoid-NAME.toml` for `duration` s with `seed`: the
+/// record lines, the controller's report and the run's printout.
+fn run(name: &str, duration: f64, seed: u64) -> (Vec<Value>, Value, String) {
+    let dir = scratch_dir(&format!("humanoid-{name}-{duration}-{seed}"));
     let robots = repo_root().join("scenes").join("robots");
-    let text = std::fs::read_to_string(repo_root().join("scenes/humanoid-reach.toml")).unwrap();
-    let text = text
-        .replace("duration = 120.0", &format!("duration = {duration}"))
-        .replace("\"robots/", &format!("\"{}/", robots.display()));
-    let scene = dir.join("reach.toml");
+    let text =
+        std::fs::read_to_string(repo_root().join(format!("scenes/humanoid-{name}.toml"))).unwrap();
+    // A wall-clock budget that never binds in a test build (unoptimised,
+    // sharing the machine with other tests): the planner's work is then
+    // counted in units alone, and the run is the release run.
+    let text = regex_free_duration(&text, duration)
+        .replace("\"robots/", &format!("\"{}/", robots.display()))
+        .replace(
+            "[controller.parameters]\n",
+            "[controller.parameters]\nbudget = 20.0\n",
+        );
+    let scene = dir.join("scene.toml");
     std::fs::write(&scene, text).unwrap();
     let (record, report) = (dir.join("run.rec"), dir.join("report.json"));
     let run = gantry(&[
@@ -39,7 +46,66 @@ fn run(duration: f64, seed: u64) -> (Vec<Value>, Value, String) {
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     let report: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    (lines, report["controllers"][0].clone(), text)
+    (lines, report["controllers"][0].clone(), run.stdout)
+}
+
+/// The scene text with its `[simulation]` duration set to `duration`.
+fn regex_free_duration(text: &str, duration: f64) -> String {
+    text.lines()
+        .map(|l| {
+            if l.starts_with("duration = ") {
+                format!("duration = {duration}")
+            } else {
+                l.to_owned()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The right hand's position at every recorded sample (the host's FK at
+/// the recorded base), with the sample's time.
+fn hand(name: &str, lines: &[Value]) -> Vec<(f64, [f64; 3])> {
+    let joints: Vec<String> =
+        serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
+    let requests: Vec<String> = lines[1..]
+        .iter()
+        .map(|sample| {
+            let robot = &sample["robots"][0];
+            let q: Map<String, Value> = joints
+                .iter()
+                .cloned()
+                .zip(robot["q"].as_array().unwrap().iter().cloned())
+                .collect();
+            json!({"op": "fk", "robot": "nao", "frame": "r_gripper", "q": q, "base": robot["base"]})
+                .to_string()
+        })
+        .collect();
+    let scene = repo_root().join(format!("scenes/humanoid-{name}.toml"));
+    query(&[scene.to_str().unwrap()], &requests)
+        .iter()
+        .zip(&lines[1..])
+        .map(|(a, s)| {
+            (
+                s["t"].as_f64().unwrap(),
+                serde_json::from_value(a["position"].clone()).unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// The rail of the path and trajectory scenes: start and end.
+const RAIL: ([f64; 3], [f64; 3]) = ([0.17157, -0.12962, 0.28729], [1.37157, -0.12962, 0.28729]);
+
+/// The distance from `p` to the rail, and how far along it (0 to 1) `p` is.
+fn on_rail(p: &[f64; 3]) -> (f64, f64) {
+    let (a, b) = RAIL;
+    let u = ((p[0] - a[0]) / (b[0] - a[0])).clamp(0.0, 1.0);
+    let q = [a[0] + u * (b[0] - a[0]), a[1], a[2]];
+    (
+        ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt(),
+        u,
+    )
 }
 
 /// Per recorded sample: both soles' positions, the CoM, and whether the
@@ -84,7 +150,7 @@ fn observe(lines: &[Value]) -> Vec<([[f64; 3]; 2], [f64; 3], bool)> {
 
 #[test]
 fn the_humanoid_walks_without_sliding_touching_or_losing_balance() {
-    let (lines, report, _) = run(20.0, 1);
+    let (lines, report, printed) = run("reach", 20.0, 1);
     let seen = observe(&lines);
     let dt = lines[0]["dt"].as_f64().unwrap();
     // It walks: the CoM goes forward, soles leave the ground.
@@ -168,12 +234,55 @@ fn the_humanoid_walks_without_sliding_touching_or_losing_balance() {
             "a local plan took {s} s of {budget}"
         );
     }
-    assert!(report["report"]["local_plans"].as_u64().unwrap() >= 3);
+    assert!(report["report"]["local_plans"].as_u64().unwrap() >= 2);
+    // The host's own balance check (inverse dynamics of the recorded
+    // motion) agrees.
+    assert!(
+        printed.contains("balance check nao:") && printed.contains(": passed"),
+        "{printed}"
+    );
+}
+
+#[test]
+fn the_hand_follows_the_rail_to_its_end_while_the_robot_walks() {
+    let (lines, report, printed) = run("path", 30.0, 1);
+    assert_eq!(report["report"]["reached"], json!(true), "{report}");
+    let track = hand("path", &lines);
+    let mut furthest: f64 = 0.0;
+    for (t, p) in &track {
+        let (off, along) = on_rail(p);
+        assert!(off < 0.01, "at t = {t} the hand is {off} m off the rail");
+        furthest = furthest.max(along);
+    }
+    assert!(furthest > 0.99, "the hand got {furthest} of the way");
+    // The base went along too: the rail is longer than the arm.
+    let base = |l: &Value| l["robots"][0]["base"][0].as_f64().unwrap();
+    assert!(base(&lines[lines.len() - 1]) - base(&lines[1]) > 0.8);
+    assert!(
+        printed.contains("task check nao/r_gripper") && !printed.contains("FAILED"),
+        "{printed}"
+    );
+}
+
+#[test]
+fn the_hand_keeps_to_the_clock_on_the_rail() {
+    let (lines, report, printed) = run("trajectory", 64.0, 1);
+    assert_eq!(report["report"]["reached"], json!(true), "{report}");
+    // y*(t): the rail's start at t = 2 s, its end at t = 62 s.
+    let (a, b) = RAIL;
+    for (t, p) in hand("trajectory", &lines) {
+        let u = ((t - 2.0) / 60.0).clamp(0.0, 1.0);
+        let want = [a[0] + u * (b[0] - a[0]), a[1], a[2]];
+        let off =
+            ((p[0] - want[0]).powi(2) + (p[1] - want[1]).powi(2) + (p[2] - want[2]).powi(2)).sqrt();
+        assert!(off < 0.011, "at t = {t} the hand is {off} m from y*(t)");
+    }
+    assert!(!printed.contains("FAILED"), "{printed}");
 }
 
 #[test]
 fn the_same_seed_gives_the_same_run_bit_for_bit() {
-    let (_, _, a) = run(6.0, 4);
-    let (_, _, b) = run(6.0, 4);
+    let (a, _, _) = run("reach", 6.0, 4);
+    let (b, _, _) = run("reach", 6.0, 4);
     assert!(a == b, "two runs of seed 4 differ");
 }

@@ -133,6 +133,21 @@ fn inconsistent_scenes_name_the_culprit() {
             format!("{ROBOT}\n[[task_check]]\nrobots = [\"arm\"]\nlink = \"tool_tip\"\n"),
             vec!["task-check-curve.toml:5:1", "either a `circle` or a `path`"],
         ),
+        (
+            "balance-fixed.toml",
+            format!("{ROBOT}\n[[balance_check]]\nrobot = \"arm\"\nfeet = [\"tool_tip\"]\n"),
+            vec!["balance-fixed.toml:6:9", "needs a floating-base robot"],
+        ),
+        (
+            "balance-sole.toml",
+            "[[robot]]\nname = \"nao\"\nurdf = \"@ROBOTS@/nao_like.urdf\"\nfloating_base = true\n\n[[balance_check]]\nrobot = \"nao\"\nfeet = [\"l_sole\"]\n".to_owned(),
+            vec!["balance-sole.toml:8:9", "link `l_sole` of robot `nao` has no collision box"],
+        ),
+        (
+            "balance-robot.toml",
+            format!("{ROBOT}\n[[balance_check]]\nrobot = \"nao\"\nfeet = [\"l_foot\"]\n"),
+            vec!["balance-robot.toml:6:9", "robot `nao`, which the scene does not define"],
+        ),
         ("dt.toml", "[simulation]\ndt = 0.0\n".to_owned(), vec!["dt.toml:2:6", "`dt` must be a positive number"]),
     ];
     for (name, body, expected) in cases {

@@ -298,18 +298,6 @@ impl Body {
             for (i, l) in self.limits.iter().enumerate() {
                 let next = state.q[7 + i] + v[6 + i] * dt;
                 if v[6 + i].abs() > l.velocity || next < l.lower || next > l.upper {
-                    if std::env::var("HUMANOID_DEBUG").is_ok() {
-                        eprintln!(
-                            "LIMIT joint {i} v {:.2} next {:.3} [{:.3}, {:.3}] {:?} tau {:.2}/{:.2}",
-                            v[6 + i],
-                            next,
-                            l.lower,
-                            l.upper,
-                            r.primitive.kind,
-                            tau_next,
-                            r.duration()
-                        );
-                    }
                     return Ok(Err(Refusal::Limits));
                 }
             }

@@ -119,17 +119,6 @@ impl Guide {
             + at(i + 1, j + 1) * u * v;
         (p - clamped).norm() + inside
     }
-
-    /// The direction of steepest descent of the distance at `p` (toward
-    /// the goal around obstacles), by central differences of the
-    /// interpolated distance; `None` where it is flat.
-    pub fn direction(&self, p: Vector2<f64>) -> Option<Vector2<f64>> {
-        let h = self.resolution / 2.0;
-        let dx = self.distance(p + Vector2::new(h, 0.0)) - self.distance(p - Vector2::new(h, 0.0));
-        let dy = self.distance(p + Vector2::new(0.0, h)) - self.distance(p - Vector2::new(0.0, h));
-        let gradient = Vector2::new(dx, dy) / (2.0 * h);
-        (gradient.norm() > 1e-9).then(|| -gradient.normalize())
-    }
 }
 
 /// The cost factor of crossing a cell where the robot does not fit.

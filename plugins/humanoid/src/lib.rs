@@ -31,6 +31,10 @@ use planner::{
 use primitives::{ComState, Foot, Gait, Kind, LEFT, RIGHT, Sole, Stance};
 use task::{Progress, Task, TaskKind};
 
+/// A local plan must bring the task this much closer (in the cost to go,
+/// s) not to count as stagnating.
+const STAGNATION: f64 = 0.05;
+
 /// The plugin: its context, what runs now, what is being planned.
 pub struct Humanoid {
     context: Option<Context>,
@@ -94,6 +98,7 @@ struct History {
     invalidated: u64,
     frozen: u64,
     tree_sizes: Vec<usize>,
+    stagnant: u32,
     refusals: [u64; 5],
     clearance: f64,
     zmp_margin: f64,
@@ -269,7 +274,7 @@ impl Plugin for Humanoid {
     fn start(&mut self, host: &mut Host<'_, '_>) -> Result<Outcome, PluginError> {
         let (mut ctx, from) = self.build(host)?;
         draw_task(host, &ctx)?;
-        let mut planner = LocalPlanner::new(&from, 0.0);
+        let mut planner = LocalPlanner::new(&ctx, &from, 0.0, 1.0);
         refresh_guide(&mut ctx, host, &mut planner, 0.0)?;
         planner.work(&mut ctx, host, u64::MAX, false)?;
         planner.work(&mut ctx, host, 0, true)?;
@@ -547,18 +552,6 @@ impl Humanoid {
     /// Takes a finished planner's result into the history.
     fn finish_planning(&mut self, planner: LocalPlanner) -> Option<LocalPlan> {
         let h = &mut self.history;
-        if std::env::var("HUMANOID_DEBUG").is_ok() {
-            let e = &planner.effort;
-            eprintln!(
-                "EFFORT it {} gen {} tree {} refusals {:?} capped {} found {}",
-                e.iterations,
-                e.generations,
-                planner.tree_size(),
-                e.refusals,
-                e.capped,
-                planner.result.as_ref().is_some_and(|r| r.is_some())
-            );
-        }
         h.planning_s.push(planner.effort.seconds);
         h.capped += u64::from(planner.effort.capped);
         h.tree_sizes.push(planner.tree_size());
@@ -571,24 +564,6 @@ impl Humanoid {
     /// Starts running `plan` and planning the next one from its end.
     fn begin(&mut self, host: &mut Host<'_, '_>, plan: LocalPlan) -> Result<(), PluginError> {
         let h = &mut self.history;
-        if std::env::var("HUMANOID_DEBUG").is_ok() {
-            let ctx = self.context.as_ref().expect("started");
-            let g = ctx
-                .guide
-                .as_ref()
-                .map(|g| (g.distance(plan.end.com.p), g.direction(plan.end.com.p)));
-            eprintln!(
-                "DEBUG t {:.2} end com {:.3?} heading {:.2} guide {:?} prims {:?}",
-                plan.end.t,
-                plan.end.com.p,
-                plan.end.stance.heading(),
-                g,
-                plan.primitives
-                    .iter()
-                    .map(|p| format!("{:?}{}:{:.2}/{:.2}", p.kind, p.swing, p.length, p.turn))
-                    .collect::<Vec<_>>()
-            );
-        }
         h.plans += 1;
         h.steps += plan
             .primitives
@@ -611,7 +586,20 @@ impl Humanoid {
             .vector;
         h.final_error = (hand - ctx.task.goal(&plan.end.progress)).norm();
         draw_history(host, ctx, h)?;
-        self.next = (!plan.end.progress.reached).then(|| LocalPlanner::new(&plan.end, host.time()));
+        // A plan that brought the task no closer widens the next one's
+        // zone and work (up to three times).
+        let before = self
+            .current
+            .as_ref()
+            .map(|c| planner::remaining(ctx, &c.end));
+        let after = planner::remaining(ctx, &plan.end);
+        h.stagnant = match before {
+            Some(before) if after >= before - STAGNATION => (h.stagnant + 1).min(2),
+            _ => 0,
+        };
+        let widen = 1.0 + h.stagnant as f64;
+        self.next = (!plan.end.progress.reached)
+            .then(|| LocalPlanner::new(ctx, &plan.end, host.time(), widen));
         if let Some(planner) = self.next.as_mut() {
             refresh_guide(ctx, host, planner, host.time())?;
         }
@@ -670,9 +658,6 @@ impl Humanoid {
         // The stop validated with the plan that just ended, if still free;
         // else one made now.
         let stored = self.current.as_mut().and_then(|c| c.stop.take());
-        if std::env::var("HUMANOID_DEBUG").is_ok() {
-            eprintln!("STOP at {now}: stored {}", stored.is_some());
-        }
         if let Some(stop) = stored {
             let stop = *stop;
             if still_free(ctx, host, &stop, now)? {
@@ -713,15 +698,8 @@ fn still_free(
     plan: &LocalPlan,
     now: f64,
 ) -> Result<bool, PluginError> {
-    for (t, q) in &plan.samples {
+    for (_, q) in &plan.samples {
         if host.in_collision(ctx.body.robot, q, now)? {
-            if std::env::var("HUMANOID_DEBUG").is_ok() {
-                let d = host.min_distance(ctx.body.robot, q, now)?;
-                eprintln!(
-                    "NOT FREE at {t} (now {now}): {:?}",
-                    d.map(|p| (p.distance, p.link, p.obstacle))
-                );
-            }
             return Ok(false);
         }
     }

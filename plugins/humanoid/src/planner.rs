@@ -103,6 +103,19 @@ struct Vertex {
     /// The validated stop from here (the end of a plan).
     stop: Option<Box<LocalPlan>>,
     dead: bool,
+    /// Cached: [`cost_toward`] its goal, and [`cost_to_go`].
+    toward: f64,
+    /// See `toward`.
+    cost: f64,
+}
+
+impl Vertex {
+    /// Fills the cached costs in.
+    fn costed(mut self, ctx: &Context) -> Self {
+        self.toward = cost_toward(ctx, &self, &ctx.task.goal(&self.progress));
+        self.cost = cost_to_go(ctx, &self);
+        self
+    }
 }
 
 /// A validated local plan, ready to run.
@@ -159,11 +172,14 @@ pub struct Effort {
     pub capped: bool,
     /// The longest edge generation, s.
     pub longest_generation: f64,
+    /// The longest lazy iteration, s.
+    pub longest_iteration: f64,
 }
 
 /// The planner of one local plan, resumable step by step.
 pub struct LocalPlanner {
     vertices: Vec<Vertex>,
+    widen: f64,
     zone_centre: Vector2<f64>,
     /// Obstacles as seen at this time.
     seen: f64,
@@ -175,20 +191,27 @@ pub struct LocalPlanner {
 
 impl LocalPlanner {
     /// A planner of the local plan that starts at `from`, seeing the
-    /// obstacles as they are at `seen`.
-    pub fn new(from: &Frontier, seen: f64) -> Self {
+    /// obstacles as they are at `seen`, its zone and lazy iterations
+    /// `widen` times the settings' (after plans that made no progress).
+    pub fn new(ctx: &Context, from: &Frontier, seen: f64, widen: f64) -> Self {
         LocalPlanner {
-            vertices: vec![Vertex {
-                parent: None,
-                edge: None,
-                stance: from.stance,
-                com: from.com,
-                t: from.t,
-                progress: from.progress,
-                body: Some((from.body.clone(), empty_motion(&from.body))),
-                stop: None,
-                dead: false,
-            }],
+            widen,
+            vertices: vec![
+                Vertex {
+                    parent: None,
+                    edge: None,
+                    stance: from.stance,
+                    com: from.com,
+                    t: from.t,
+                    progress: from.progress,
+                    body: Some((from.body.clone(), empty_motion(&from.body))),
+                    stop: None,
+                    dead: false,
+                    toward: 0.0,
+                    cost: 0.0,
+                }
+                .costed(ctx),
+            ],
             zone_centre: from.com.p,
             seen,
             effort: Effort::default(),
@@ -229,19 +252,23 @@ impl LocalPlanner {
         // overrun the budget.
         let budget = ctx.settings.budget;
         let over_budget = |effort: &Effort, started: &std::time::Instant| {
-            effort.seconds + started.elapsed().as_secs_f64() + effort.longest_generation >= budget
+            let longest = effort.longest_generation.max(effort.longest_iteration);
+            effort.seconds + started.elapsed().as_secs_f64() + longest >= budget * BUDGET_USE
         };
-        while left > 0 && self.effort.iterations < ctx.settings.iterations && !finish {
+        let iterations = (ctx.settings.iterations as f64 * self.widen) as u64;
+        while left > 0 && self.effort.iterations < iterations && !finish {
             if over_budget(&self.effort, &started) {
                 self.effort.capped = true;
                 break;
             }
+            let iteration = std::time::Instant::now();
             self.grow(ctx, host)?;
+            let took = iteration.elapsed().as_secs_f64();
+            self.effort.longest_iteration = self.effort.longest_iteration.max(took);
             self.effort.iterations += 1;
             left -= 1;
         }
-        let lazy_done =
-            self.effort.iterations >= ctx.settings.iterations || self.effort.capped || finish;
+        let lazy_done = self.effort.iterations >= iterations || self.effort.capped || finish;
         // Validation, edge by edge, within the units left (all of them when
         // finishing).
         if !lazy_done {
@@ -252,14 +279,14 @@ impl LocalPlanner {
             let capped = over_budget(&self.effort, &started);
             if capped || self.effort.generations >= ctx.settings.validations {
                 self.effort.capped |= capped;
-                self.result = Some(self.best_validated(ctx));
+                self.result = Some(self.best_validated());
                 break;
             }
             if !finish && left < ctx.settings.generation_units {
                 break;
             }
-            let Some(best) = self.best(ctx) else {
-                self.result = Some(self.best_validated(ctx));
+            let Some(best) = self.best() else {
+                self.result = Some(self.best_validated());
                 break;
             };
             let generation = std::time::Instant::now();
@@ -288,14 +315,18 @@ impl LocalPlanner {
                 if v.dead || v.progress.reached {
                     0.0
                 } else {
-                    let s = v.progress.s.unwrap_or(0.0);
-                    let target = match (&ctx.task.path, v.progress.s) {
-                        (Some(path), Some(_)) => {
-                            path.position(s.max(sample_s.min(s + ctx.settings.ds_max)))
+                    // On a path, toward the sample (within reach of one
+                    // primitive); approaching a point, toward it (the
+                    // vertex's own cached cost: the guide is costlier).
+                    let toward = match (&ctx.task.path, v.progress.s) {
+                        (Some(path), Some(s)) => {
+                            let target =
+                                path.position(s.max(sample_s.min(s + ctx.settings.ds_max)));
+                            cost_toward(ctx, v, &target)
                         }
-                        _ => ctx.task.goal(&v.progress),
+                        _ => v.toward,
                     };
-                    (-cost_toward(ctx, v, &target) / ctx.settings.gamma_scale).exp()
+                    (-toward / ctx.settings.gamma_scale).exp()
                 }
             })
             .collect();
@@ -339,6 +370,8 @@ impl LocalPlanner {
                     body: None,
                     stop: None,
                     dead: false,
+                    toward: 0.0,
+                    cost: 0.0,
                 };
                 cost_to_go(ctx, &probe)
             };
@@ -355,7 +388,7 @@ impl LocalPlanner {
             0.0
         };
         let end = realised.end_state(ctx.gait.omega());
-        if (end.p - self.zone_centre).norm() > ctx.settings.zone {
+        if (end.p - self.zone_centre).norm() > ctx.settings.zone * self.widen {
             return Ok(());
         }
         let after = realised.after;
@@ -382,17 +415,22 @@ impl LocalPlanner {
         if near_goal && ctx.task.path.is_some() {
             progress = ctx.task.after(&progress, t, ds, Some(0.0));
         }
-        self.vertices.push(Vertex {
-            parent: Some(near),
-            edge: Some((realised, ds)),
-            stance: after,
-            com: end,
-            t,
-            progress,
-            body: None,
-            stop: None,
-            dead: false,
-        });
+        self.vertices.push(
+            Vertex {
+                parent: Some(near),
+                edge: Some((realised, ds)),
+                stance: after,
+                com: end,
+                t,
+                progress,
+                body: None,
+                stop: None,
+                dead: false,
+                toward: 0.0,
+                cost: 0.0,
+            }
+            .costed(ctx),
+        );
         Ok(())
     }
 
@@ -411,14 +449,11 @@ impl LocalPlanner {
     }
 
     /// The live vertex with the least cost to go (the root excluded).
-    fn best(&self, ctx: &Context) -> Option<usize> {
+    fn best(&self) -> Option<usize> {
         (1..self.vertices.len())
             .filter(|&i| self.alive(i))
             .min_by(|&a, &b| {
-                let (ca, cb) = (
-                    cost_to_go(ctx, &self.vertices[a]),
-                    cost_to_go(ctx, &self.vertices[b]),
-                );
+                let (ca, cb) = (self.vertices[a].cost, self.vertices[b].cost);
                 ca.total_cmp(&cb).then(a.cmp(&b))
             })
     }
@@ -436,12 +471,10 @@ impl LocalPlanner {
     }
 
     /// The validated vertex (not the root) with the least cost to go.
-    fn best_validated(&self, ctx: &Context) -> Option<LocalPlan> {
+    fn best_validated(&self) -> Option<LocalPlan> {
         (1..self.vertices.len())
             .filter(|&i| self.vertices[i].stop.is_some() && self.alive(i))
-            .min_by(|&a, &b| {
-                cost_to_go(ctx, &self.vertices[a]).total_cmp(&cost_to_go(ctx, &self.vertices[b]))
-            })
+            .min_by(|&a, &b| self.vertices[a].cost.total_cmp(&self.vertices[b].cost))
             .map(|i| self.plan_to(i))
     }
 
@@ -513,6 +546,10 @@ impl LocalPlanner {
                 let progress = ctx.task.after(&progress, t0 + duration, ds, final_error);
                 let v = &mut self.vertices[next];
                 v.progress = progress;
+                v.toward = 0.0;
+                let updated = v.clone().costed(ctx);
+                let v = &mut self.vertices[next];
+                (v.toward, v.cost) = (updated.toward, updated.cost);
                 v.body = Some((motion.end.clone(), motion));
                 if next != best {
                     return Ok(None);
@@ -638,29 +675,71 @@ fn cost_toward(ctx: &Context, v: &Vertex, target: &Vector3<f64>) -> f64 {
     let approaching = v.progress.s.is_none();
     let offset = ctx.settings.reach_offset;
     let heading = v.stance.heading();
+    // The hand's place in the nominal posture: `reach_offset` in the
+    // stance frame.
+    let (sin, cos) = heading.sin_cos();
+    let nominal_hand = c + Vector2::new(
+        cos * offset.x - sin * offset.y,
+        sin * offset.x + cos * offset.y,
+    );
     let (distance, way) = match (&ctx.guide, approaching) {
         (Some(_), true) if straight <= ctx.task.engage => {
-            // Near: how far the hand, where it is in the nominal posture
-            // (`reach_offset` in the stance frame), is from the target.
-            let (s, co) = heading.sin_cos();
-            let hand = c + Vector2::new(co * offset.x - s * offset.y, s * offset.x + co * offset.y);
-            ((target.xy() - hand).norm(), None)
+            // Near: how far the hand, where it is in the nominal posture,
+            // is from the target.
+            ((target.xy() - nominal_hand).norm(), None)
         }
-        (Some(guide), true) => (guide.distance(c) + ctx.task.engage, guide.direction(c)),
-        _ => (
+
+        // Far: the walking distance from a point `CARROT` ahead of the
+        // robot, so that facing the way to go (around obstacles) and going
+        // there both count, smoothly.
+        (Some(guide), true) => {
+            let carrot = c + Vector2::new(heading.cos(), heading.sin()) * CARROT;
+            (guide.distance(carrot) + CARROT + ctx.task.engage, None)
+        }
+        // On a path: the CoM within half the engage radius of the hand's
+        // target costs nothing, facing along the path.
+        (_, false) => (
             (straight - ctx.task.engage / 2.0).max(0.0),
-            match &ctx.task.path {
-                Some(path) if !approaching => {
-                    Some(path.derivative(v.progress.s.unwrap_or(0.0)).xy())
-                }
-                _ => Some(target.xy() - c),
-            },
+            ctx.task
+                .path
+                .as_ref()
+                .map(|path| path.derivative(v.progress.s.unwrap_or(0.0)).xy()),
+        ),
+        (None, true) => (
+            (straight - ctx.task.engage / 2.0).max(0.0),
+            Some(target.xy() - c),
         ),
     };
     let heading_error = way
         .filter(|w| w.norm() > 1e-9)
         .map_or(0.0, |w| wrap(w.y.atan2(w.x) - heading).abs());
     distance / ctx.settings.walk_speed + heading_error / ctx.settings.turn_speed
+}
+
+/// The share of the budget ΔT_P the planner plans to use (the rest is
+/// slack for the unit of work under way when it looks at the clock).
+const BUDGET_USE: f64 = 0.9;
+
+/// How far ahead of the robot [`cost_toward`] measures the walking
+/// distance, m.
+const CARROT: f64 = 0.2;
+
+/// The cost to go from `f` (see [`cost_to_go`]), without the time term.
+pub fn remaining(ctx: &Context, f: &Frontier) -> f64 {
+    let v = Vertex {
+        parent: None,
+        edge: None,
+        stance: f.stance,
+        com: f.com,
+        t: 0.0,
+        progress: f.progress,
+        body: None,
+        stop: None,
+        dead: false,
+        toward: 0.0,
+        cost: 0.0,
+    };
+    cost_to_go(ctx, &v)
 }
 
 /// The cost to go of a vertex: the time it would still take (the rest of
