@@ -171,3 +171,46 @@ pub fn controller<'a>(report: &'a serde_json::Value, name: &str) -> &'a serde_js
         .and_then(|cs| cs.iter().find(|c| c["name"] == name))
         .unwrap_or_else(|| panic!("no controller `{name}` in {report:#}"))
 }
+
+/// A recorded run: every record line, the whole report, the record's text
+/// and what the run printed.
+pub struct RecordedRun {
+    /// The record, line by line (the header first).
+    pub lines: Vec<serde_json::Value>,
+    /// The run report.
+    pub report: serde_json::Value,
+    /// The record as written.
+    pub record: String,
+    /// The run's standard output.
+    pub printed: String,
+}
+
+/// Runs `scene` with `seed`, recording into `dir`, and asserts it exits 0.
+pub fn record_run(scene: &Path, seed: u64, dir: &Path) -> RecordedRun {
+    let record = dir.join(format!("seed{seed}.rec"));
+    let report = dir.join(format!("seed{seed}.json"));
+    let run = gantry(&[
+        "-q",
+        "run",
+        scene.to_str().expect("scene paths are UTF-8"),
+        "--seed",
+        &seed.to_string(),
+        "--record",
+        record.to_str().expect("scratch paths are UTF-8"),
+        "--report",
+        report.to_str().expect("scratch paths are UTF-8"),
+    ]);
+    assert_eq!(run.code, 0, "seed {seed}: {}\n{}", run.stdout, run.stderr);
+    let text = std::fs::read_to_string(&record).expect("the run wrote its record");
+    let lines = text
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("record lines are JSON"))
+        .collect();
+    let report = std::fs::read_to_string(&report).expect("the run wrote its report");
+    RecordedRun {
+        lines,
+        report: serde_json::from_str(&report).expect("the report is JSON"),
+        record: text,
+        printed: run.stdout,
+    }
+}

@@ -6,7 +6,7 @@
 //! differences here) stays in the support polygon; and the same seed
 //! gives the same run.
 
-use gantry_tests::{gantry, query, repo_root, scratch_dir};
+use gantry_tests::{query, record_run, repo_root, scratch_dir};
 use serde_json::{Map, Value, json};
 
 /// Runs scene `humanoid-NAME.toml` for `duration` s with `seed`: the
@@ -27,26 +27,8 @@ fn run(name: &str, duration: f64, seed: u64) -> (Vec<Value>, Value, String) {
         );
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, text).unwrap();
-    let (record, report) = (dir.join("run.rec"), dir.join("report.json"));
-    let run = gantry(&[
-        "-q",
-        "run",
-        scene.to_str().unwrap(),
-        "--seed",
-        &seed.to_string(),
-        "--record",
-        record.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-    ]);
-    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
-    let text = std::fs::read_to_string(&record).unwrap();
-    let lines = text
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    let report: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    (lines, report["controllers"][0].clone(), run.stdout)
+    let run = record_run(&scene, seed, &dir);
+    (run.lines, run.report["controllers"][0].clone(), run.printed)
 }
 
 /// The scene text with its `[simulation]` duration set to `duration`.

@@ -4,34 +4,15 @@
 //! with the hard and soft planners alone, and the same run for the same
 //! seed.
 
-use gantry_tests::{gantry, query, repo_root, scratch_dir};
+use gantry_tests::{gantry, query, record_run, repo_root, scratch_dir};
 use serde_json::{Map, Value, json};
 
 /// Runs `scene` with `seed`, recording; returns the record lines, the
 /// controller's report and the record's text.
 fn run(scene: &str, seed: u64) -> (Vec<Value>, Value, String) {
     let dir = scratch_dir(&format!("stcmp-{scene}-{seed}"));
-    let scene = repo_root().join("scenes").join(scene);
-    let (record, report) = (dir.join("run.rec"), dir.join("report.json"));
-    let run = gantry(&[
-        "-q",
-        "run",
-        scene.to_str().unwrap(),
-        "--seed",
-        &seed.to_string(),
-        "--record",
-        record.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-    ]);
-    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
-    let text = std::fs::read_to_string(&record).unwrap();
-    let lines = text
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    let report: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    (lines, report["controllers"][0].clone(), text)
+    let run = record_run(&repo_root().join("scenes").join(scene), seed, &dir);
+    (run.lines, run.report["controllers"][0].clone(), run.record)
 }
 
 /// The link's position and its distance to the obstacles at every

@@ -6,34 +6,14 @@
 //! same seed gives the same run, bit for bit; `gantry bench` prints the
 //! ablations side by side.
 
-use gantry_tests::{gantry, query, repo_root, scratch_dir};
+use gantry_tests::{gantry, query, record_run, repo_root, scratch_dir};
 use serde_json::{Map, Value, json};
 
 /// Runs `scene` with `seed`, recording; returns the record lines, the
 /// report and the record's text.
 fn run(scene: &str, seed: u64, dir: &std::path::Path) -> (Vec<Value>, Value, String) {
-    let scene = repo_root().join("scenes").join(scene);
-    let record = dir.join(format!("seed{seed}.rec"));
-    let report = dir.join(format!("seed{seed}.json"));
-    let run = gantry(&[
-        "-q",
-        "run",
-        scene.to_str().unwrap(),
-        "--seed",
-        &seed.to_string(),
-        "--record",
-        record.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-    ]);
-    assert_eq!(run.code, 0, "seed {seed}: {}\n{}", run.stdout, run.stderr);
-    let text = std::fs::read_to_string(&record).unwrap();
-    let lines = text
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    let report = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    (lines, report, text)
+    let run = record_run(&repo_root().join("scenes").join(scene), seed, dir);
+    (run.lines, run.report, run.record)
 }
 
 /// Scene (a) changed by `edit`, written to a scratch folder `name` with
