@@ -14,7 +14,7 @@
 //! host's inverse dynamics needs at the free base for the finite-difference
 //! velocities and accelerations — and must lie in the support polygon.
 
-use gantry_planning_kit::step::task_step;
+use gantry_planning_kit::step::{damped_pseudoinverse, task_step};
 use gantry_plugin_api::prelude::nalgebra;
 use gantry_plugin_api::prelude::nalgebra::{
     DMatrix, DVector, Isometry3, Matrix3xX, Matrix6xX, Translation3, UnitQuaternion, Vector2,
@@ -23,6 +23,9 @@ use gantry_plugin_api::prelude::nalgebra::{
 use gantry_plugin_api::prelude::*;
 
 use crate::primitives::{Gait, LEFT, Polygons, RIGHT, Realised, margin_inside};
+
+/// Damping of the soles' (first-priority) pseudoinverse: as good as none.
+const FEET_DAMPING: f64 = 1e-6;
 
 /// Joints closer than this to a limit move less, rad (or m).
 const LIMIT_ZONE: f64 = 0.2;
@@ -290,9 +293,24 @@ impl Body {
             }
             let b = rhs.rows(0, rows).into_owned();
             let residual = posture.component_div(&scale);
-            let Some(mut v) = task_step(&ja, &b, &residual, self.damping) else {
+            // Two priorities: the soles exactly (their 12 rows, the legs
+            // are well conditioned), then the CoM, torso and hand (damped)
+            // in the soles' null space N_f, with ω in what is left:
+            // v = J_f# ẏ_f + N_f [(J_r N_f)#(ẏ_r − J_r J_f# ẏ_f) + (I − (J_r N_f)#(J_r N_f)) ω].
+            let (jf, jr) = (
+                ja.rows(0, 12).into_owned(),
+                ja.rows(12, rows - 12).into_owned(),
+            );
+            let Some(jf_pinv) = damped_pseudoinverse(&jf, FEET_DAMPING) else {
                 return Ok(Err(Refusal::Singular));
             };
+            let feet = &jf_pinv * b.rows(0, 12);
+            let null = DMatrix::identity(nv, nv) - &jf_pinv * &jf;
+            let rest = b.rows(12, rows - 12) - &jr * &feet;
+            let Some(w) = task_step(&(&jr * &null), &rest, &residual, self.damping) else {
+                return Ok(Err(Refusal::Singular));
+            };
+            let mut v = feet + &null * w;
             v.component_mul_assign(&scale);
             // Limits.
             for (i, l) in self.limits.iter().enumerate() {
