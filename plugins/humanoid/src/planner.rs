@@ -3,19 +3,24 @@
 //!
 //! - Lazy stage: vertices are partial configurations — stance, CoM state,
 //!   time and task progress, no joints. Each iteration takes a random task
-//!   sample y*_rand, draws q_near with probability proportional to the task
-//!   compatibility γ(q, y*_rand) = exp(−(d/v_walk + e_h/ω_turn)/λ), the
-//!   estimated time to bring the hand there (d: the guide's walking
-//!   distance from the CoM to a point being approached, else the straight
-//!   horizontal distance; e_h: the heading's angle from the way to go;
-//!   λ = `gamma_scale`), applies a random
-//!   primitive and keeps the new vertex when the primitive exists from
-//!   there, ends in the zone, and the occupancy volume (the robot in its
-//!   nominal posture on the new stance, inflated by `lazy_margin`) is free.
+//!   sample y*_rand and draws q_near with probability proportional to the
+//!   task compatibility γ(q, y*_rand) = exp(−T_go/λ) (λ = `gamma_scale`).
+//!   T_go is the estimated time to bring the hand there (`cost_toward`):
+//!   - far from a point being approached, the guide's walking distance
+//!     from a point just ahead of the robot, over `walk_speed`;
+//!   - near it, how far the hand in its nominal posture is from it;
+//!   - on a path, the CoM's distance to the sample, plus the heading's
+//!     angle from the path over `turn_speed`.
+//!
+//!   It then applies a primitive (a random one of those that exist from
+//!   q_near, or with probability `greedy` the one with the least cost to
+//!   go) and keeps the new vertex when it ends in the zone and the
+//!   occupancy volume (the robot in its nominal posture on the new stance,
+//!   inflated by `lazy_margin`) is free.
 //! - Validation stage: the best vertex (least cost to go) gets its joint
 //!   motion, edge after edge from the root, with the real body checked at
-//!   every integration step; a failing edge drops its vertex (and subtree)
-//!   and the next best is tried.
+//!   every integration step; a failing edge drops its vertex (and
+//!   subtree) and the next best is tried. The end must also admit a stop.
 //!
 //! The work is counted in units (a lazy iteration is one, generating an
 //! edge `generation_units`), so a plan comes out the same on any machine;
@@ -724,7 +729,7 @@ const BUDGET_USE: f64 = 0.9;
 /// distance, m.
 const CARROT: f64 = 0.2;
 
-/// The cost to go from `f` (see [`cost_to_go`]), without the time term.
+/// The cost to go from `f` (see `cost_to_go`), without the time term.
 pub fn remaining(ctx: &Context, f: &Frontier) -> f64 {
     let v = Vertex {
         parent: None,
