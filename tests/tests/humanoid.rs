@@ -12,6 +12,18 @@ use serde_json::{Map, Value, json};
 /// Runs scene `humanoid-NAME.toml` for `duration` s with `seed`: the
 /// record lines, the controller's report and the run's printout.
 fn run(name: &str, duration: f64, seed: u64) -> (Vec<Value>, Value, String) {
+    let (lines, controller, printed, _) = run_edited(name, duration, seed, &|t| t.to_owned());
+    (lines, controller, printed)
+}
+
+/// [`run`] with the scene text changed by `edit`; also returns the scene
+/// file run.
+fn run_edited(
+    name: &str,
+    duration: f64,
+    seed: u64,
+    edit: &dyn Fn(&str) -> String,
+) -> (Vec<Value>, Value, String, std::path::PathBuf) {
     let dir = scratch_dir(&format!("humanoid-{name}-{duration}-{seed}"));
     let robots = repo_root().join("scenes").join("robots");
     let text =
@@ -19,7 +31,7 @@ fn run(name: &str, duration: f64, seed: u64) -> (Vec<Value>, Value, String) {
     // A wall-clock budget that never binds in a test build (unoptimised,
     // sharing the machine with other tests): the planner's work is then
     // counted in units alone, and the run is the release run.
-    let text = regex_free_duration(&text, duration)
+    let text = regex_free_duration(&edit(&text), duration)
         .replace("\"robots/", &format!("\"{}/", robots.display()))
         .replace(
             "[controller.parameters]\n",
@@ -28,7 +40,12 @@ fn run(name: &str, duration: f64, seed: u64) -> (Vec<Value>, Value, String) {
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, text).unwrap();
     let run = record_run(&scene, seed, &dir);
-    (run.lines, run.report["controllers"][0].clone(), run.printed)
+    (
+        run.lines,
+        run.report["controllers"][0].clone(),
+        run.printed,
+        scene,
+    )
 }
 
 /// The scene text with its `[simulation]` duration set to `duration`.
@@ -92,7 +109,7 @@ fn on_rail(p: &[f64; 3]) -> (f64, f64) {
 
 /// Per recorded sample: both soles' positions, the CoM, and whether the
 /// body touches anything — from the host's query at the recorded base.
-fn observe(lines: &[Value]) -> Vec<([[f64; 3]; 2], [f64; 3], bool)> {
+fn observe(scene: &std::path::Path, lines: &[Value]) -> Vec<([[f64; 3]; 2], [f64; 3], bool)> {
     let joints: Vec<String> =
         serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
     let mut requests = Vec::new();
@@ -116,7 +133,6 @@ fn observe(lines: &[Value]) -> Vec<([[f64; 3]; 2], [f64; 3], bool)> {
                 .to_string(),
         );
     }
-    let scene = repo_root().join("scenes/humanoid-reach.toml");
     query(&[scene.to_str().unwrap()], &requests)
         .chunks(4)
         .map(|a| {
@@ -133,7 +149,7 @@ fn observe(lines: &[Value]) -> Vec<([[f64; 3]; 2], [f64; 3], bool)> {
 #[test]
 fn the_humanoid_walks_without_sliding_touching_or_losing_balance() {
     let (lines, report, printed) = run("reach", 20.0, 1);
-    let seen = observe(&lines);
+    let seen = observe(&repo_root().join("scenes/humanoid-reach.toml"), &lines);
     let dt = lines[0]["dt"].as_f64().unwrap();
     // It walks: the CoM goes forward, soles leave the ground.
     let (first, last) = (seen[0].1, seen[seen.len() - 1].1);
@@ -267,4 +283,33 @@ fn the_same_seed_gives_the_same_run_bit_for_bit() {
     let (a, _, _) = run("reach", 6.0, 4);
     let (b, _, _) = run("reach", 6.0, 4);
     assert!(a == b, "two runs of seed 4 differ");
+}
+
+#[test]
+fn a_box_that_appears_on_the_route_drops_the_plan_made_before_and_the_robot_replans() {
+    // The replanning scene with, instead of its slider, a box that appears
+    // at t = 9 s 1.35 m ahead: where the local plan made before it (seed 1)
+    // leads, but not yet where the robot is.
+    let popup = |text: &str| {
+        let start = text.find("[[obstacle]]").unwrap();
+        let end = text.find("# The host checks").unwrap();
+        format!(
+            "{}[[obstacle]]\nname = \"popup\"\nshape = {{ type = \"box\", size = [0.3, 0.6, 0.5] }}\n\
+             [obstacle.trajectory]\nwaypoints = [\n  {{ t = 0.0, position = [1.35, 3.0, 0.25] }},\n  \
+             {{ t = 9.0, position = [1.35, 3.0, 0.25] }},\n  {{ t = 9.01, position = [1.35, 0.0, 0.25] }},\n]\n\n{}",
+            &text[..start],
+            &text[end..]
+        )
+    };
+    let (lines, report, printed, scene) = run_edited("replan", 90.0, 1, &popup);
+    let r = &report["report"];
+    assert!(r["invalidated_plans"].as_u64().unwrap() >= 1, "{r}");
+    assert!(r["stops"].as_u64().unwrap() >= 1, "{r}");
+    assert_eq!(r["reached"], json!(true), "{r}");
+    // Nothing touched, the box where it was at each instant.
+    assert!(
+        observe(&scene, &lines).iter().all(|s| !s.2),
+        "the body touched something"
+    );
+    assert!(!printed.contains("FAILED"), "{printed}");
 }
