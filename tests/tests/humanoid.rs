@@ -62,6 +62,15 @@ fn regex_free_duration(text: &str, duration: f64) -> String {
         .join("\n")
 }
 
+/// A recorded robot's joint values by name, for `gantry query`.
+fn named_q(joints: &[String], robot: &Value) -> Map<String, Value> {
+    joints
+        .iter()
+        .cloned()
+        .zip(robot["q"].as_array().unwrap().iter().cloned())
+        .collect()
+}
+
 /// The right hand's position at every recorded sample (the host's FK at
 /// the recorded base), with the sample's time.
 fn hand(name: &str, lines: &[Value]) -> Vec<(f64, [f64; 3])> {
@@ -71,12 +80,7 @@ fn hand(name: &str, lines: &[Value]) -> Vec<(f64, [f64; 3])> {
         .iter()
         .map(|sample| {
             let robot = &sample["robots"][0];
-            let q: Map<String, Value> = joints
-                .iter()
-                .cloned()
-                .zip(robot["q"].as_array().unwrap().iter().cloned())
-                .collect();
-            json!({"op": "fk", "robot": "nao", "frame": "r_gripper", "q": q, "base": robot["base"]})
+            json!({"op": "fk", "robot": "nao", "frame": "r_gripper", "q": named_q(&joints, robot), "base": robot["base"]})
                 .to_string()
         })
         .collect();
@@ -115,11 +119,7 @@ fn observe(scene: &std::path::Path, lines: &[Value]) -> Vec<([[f64; 3]; 2], [f64
     let mut requests = Vec::new();
     for sample in &lines[1..] {
         let robot = &sample["robots"][0];
-        let q: Map<String, Value> = joints
-            .iter()
-            .cloned()
-            .zip(robot["q"].as_array().unwrap().iter().cloned())
-            .collect();
+        let q = named_q(&joints, robot);
         let base = robot["base"].clone();
         for frame in ["l_sole", "r_sole"] {
             requests.push(

@@ -52,8 +52,6 @@ pub struct Body {
     pub margin: f64,
     /// ZMP margin kept inside the support polygon by the whole body, m.
     pub zmp_margin: f64,
-    /// Gravity, m/s² (positive).
-    pub gravity: f64,
     /// W^(-1/2) of the weighted least-norm solution, per velocity
     /// variable: 1 for the base and the legs, `upper_scale` for the rest
     /// (arms and head), so the CoM moves with the legs, not by swinging
@@ -84,8 +82,8 @@ impl BodyState {
     }
 }
 
-/// The hand's reference at one instant: position and velocity.
-pub type HandTarget = Option<(Vector3<f64>, Vector3<f64>)>;
+/// The hand's reference position at one instant (none: the hand is free).
+pub type HandTarget = Option<Vector3<f64>>;
 
 /// A generated motion.
 #[derive(Debug, Clone, PartialEq)]
@@ -135,7 +133,6 @@ impl Body {
         damping: f64,
         margin: f64,
         zmp_margin: f64,
-        gravity: f64,
     ) -> Self {
         let nv = limits.len() + 6;
         Body {
@@ -149,7 +146,6 @@ impl Body {
             damping,
             margin,
             zmp_margin,
-            gravity,
             scale: DVector::from_element(nv, 1.0),
             six: Matrix6xX::zeros(nv),
             three: Matrix3xX::zeros(nv),
@@ -217,13 +213,20 @@ impl Body {
         let mut rhs = DVector::zeros(rows_max);
         let mut tau = vec![0.0; nv];
         let mut posture = DVector::zeros(nv);
+        // The CoM and the hand where the state is, carried from each step
+        // to the next.
+        let (_, mut com) = host.center_of_mass(self.robot, &state.q)?;
+        let mut hand_now = host
+            .frame_pose(self.robot, self.hand, &state.q)?
+            .translation
+            .vector;
         for k in 0..steps {
             let tau_next = (k + 1) as f64 * dt;
             let mut rows = 0;
             // The soles: swinging on z*_swg, else where the stance has them.
             for side in [LEFT, RIGHT] {
                 let reference = match r.swing_foot(tau_next, gait.step_height) {
-                    Some((pose, _, _)) if r.swing.is_some_and(|s| s.side == side) => pose,
+                    Some(pose) if r.swing.is_some_and(|s| s.side == side) => pose,
                     _ => {
                         let landed = r.swing.is_some_and(|s| tau_next >= s.land);
                         let stance = if landed { &r.after } else { &r.before };
@@ -242,7 +245,6 @@ impl Body {
             }
             // The CoM at constant height.
             let (c_ref, _) = r.com(tau_next, omega);
-            let (_, com) = host.center_of_mass(self.robot, &state.q)?;
             host.com_jacobian(self.robot, &state.q, &mut self.three)?;
             let target = Vector3::new(c_ref.x, c_ref.y, gait.com_height);
             for i in 0..3 {
@@ -264,11 +266,7 @@ impl Body {
             rows += 3;
             // The hand.
             let wanted = hand(tau_next);
-            let hand_now = host
-                .frame_pose(self.robot, self.hand, &state.q)?
-                .translation
-                .vector;
-            if let Some((p, _)) = wanted {
+            if let Some(p) = wanted {
                 host.frame_jacobian(self.robot, self.hand, &state.q, &mut self.six)?;
                 for i in 0..3 {
                     j.row_mut(rows + i).copy_from(&self.six.row(i));
@@ -363,19 +361,19 @@ impl Body {
                 }
                 motion.clearance = motion.clearance.min(p.distance);
             }
-            let hand_at = host
+            hand_now = host
                 .frame_pose(self.robot, self.hand, &state.q)?
                 .translation
                 .vector;
-            if let Some((p, _)) = hand(tau_next) {
-                let error = (hand_at - p).norm();
+            if let Some(p) = wanted {
+                let error = (hand_now - p).norm();
                 if tolerance.is_some_and(|tol| error > tol) {
                     return Ok(Err(Refusal::Task));
                 }
                 motion.hand_error = motion.hand_error.max(error);
                 motion.final_hand_error = error;
             }
-            let (_, com) = host.center_of_mass(self.robot, &state.q)?;
+            com = host.center_of_mass(self.robot, &state.q)?.1;
             motion
                 .traces
                 .push((t0 + tau_next, com, Vector2::new(com.x, com.y)));

@@ -31,6 +31,9 @@ use planner::{
 use primitives::{ComState, Foot, Gait, Kind, LEFT, RIGHT, Sole, Stance};
 use task::{Progress, Task, TaskKind};
 
+/// Gravity of the pendulum, m/s².
+const GRAVITY: f64 = 9.81;
+
 /// A local plan must bring the task this much closer (in the cost to go,
 /// s) not to count as stagnating.
 const STAGNATION: f64 = 0.05;
@@ -65,19 +68,9 @@ struct Params {
     hand_speed: f64,
     engage: f64,
     reach: f64,
-    com_height: f64,
-    lengths: Vec<f64>,
-    turns: Vec<f64>,
-    step_height: f64,
-    sole: Sole,
-    static_hold: f64,
-    static_shift: f64,
-    static_swing: f64,
-    dynamic_swing: f64,
-    dynamic_double: f64,
-    capture: f64,
-    free_time: f64,
-    zmp_margin: f64,
+    /// The primitives' parameters; a CoM height of 0 and the feet's
+    /// separation are filled in from the standing robot at `start`.
+    gait: Gait,
     body_zmp_margin: f64,
     dt: f64,
     posture_gain: f64,
@@ -215,22 +208,26 @@ impl Plugin for Humanoid {
             hand_speed: p.number("hand_speed")?,
             engage: p.number("engage")?,
             reach: p.number("reach")?,
-            com_height: p.number("com_height")?,
-            lengths: p.numbers("step_lengths")?.to_vec(),
-            turns: p.numbers("turns")?.to_vec(),
-            step_height: p.number("step_height")?,
-            sole: Sole {
-                size: pair("sole")?,
-                center: pair("sole_center")?,
+            gait: Gait {
+                com_height: p.number("com_height")?,
+                gravity: GRAVITY,
+                sole: Sole {
+                    size: pair("sole")?,
+                    center: pair("sole_center")?,
+                },
+                separation: 0.0,
+                step_height: p.number("step_height")?,
+                lengths: p.numbers("step_lengths")?.to_vec(),
+                turns: p.numbers("turns")?.to_vec(),
+                static_hold: p.number("static_hold")?,
+                static_shift: p.number("static_shift")?,
+                static_swing: p.number("static_swing")?,
+                dynamic_swing: p.number("dynamic_swing")?,
+                dynamic_double: p.number("dynamic_double")?,
+                capture: p.number("capture")?,
+                free_time: p.number("free_time")?,
+                zmp_margin: p.number("zmp_margin")?,
             },
-            static_hold: p.number("static_hold")?,
-            static_shift: p.number("static_shift")?,
-            static_swing: p.number("static_swing")?,
-            dynamic_swing: p.number("dynamic_swing")?,
-            dynamic_double: p.number("dynamic_double")?,
-            capture: p.number("capture")?,
-            free_time: p.number("free_time")?,
-            zmp_margin: p.number("zmp_margin")?,
             body_zmp_margin: p.number("body_zmp_margin")?,
             dt: p.number("dt")?,
             posture_gain: p.number("posture_gain")?,
@@ -442,14 +439,14 @@ impl Humanoid {
         }
         let stance = Stance { feet };
         let (_, com) = host.center_of_mass(robot, &q)?;
-        let com_height = if p.com_height > 0.0 {
-            p.com_height
+        let com_height = if p.gait.com_height > 0.0 {
+            p.gait.com_height
         } else {
             com.z
         };
         let heading = stance.heading();
         let rotation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), heading);
-        let middle = stance.middle(&p.sole);
+        let middle = stance.middle(&p.gait.sole);
         let base_offset =
             rotation.inverse() * (base.translation.vector - Vector3::new(middle.x, middle.y, 0.0));
         let separation = {
@@ -459,20 +456,8 @@ impl Humanoid {
         };
         let gait = Gait {
             com_height,
-            gravity: 9.81,
-            sole: p.sole,
             separation,
-            step_height: p.step_height,
-            lengths: p.lengths.clone(),
-            turns: p.turns.clone(),
-            static_hold: p.static_hold,
-            static_shift: p.static_shift,
-            static_swing: p.static_swing,
-            dynamic_swing: p.dynamic_swing,
-            dynamic_double: p.dynamic_double,
-            capture: p.capture,
-            free_time: p.free_time,
-            zmp_margin: p.zmp_margin,
+            ..p.gait.clone()
         };
         let path = if p.task == "point" {
             None
@@ -516,7 +501,6 @@ impl Humanoid {
             p.damping,
             p.margin,
             p.body_zmp_margin,
-            9.81,
         );
         let mut body = body;
         body.weigh(host, &q, p.upper_scale)?;

@@ -115,11 +115,33 @@ struct Vertex {
 }
 
 impl Vertex {
+    /// A vertex with no parent, no motion and no costs yet.
+    fn at(stance: Stance, com: ComState, t: f64, progress: Progress) -> Self {
+        Vertex {
+            parent: None,
+            edge: None,
+            stance,
+            com,
+            t,
+            progress,
+            body: None,
+            stop: None,
+            dead: false,
+            toward: 0.0,
+            cost: 0.0,
+        }
+    }
+
     /// Fills the cached costs in.
     fn costed(mut self, ctx: &Context) -> Self {
-        self.toward = cost_toward(ctx, &self, &ctx.task.goal(&self.progress));
-        self.cost = cost_to_go(ctx, &self);
+        self.recost(ctx);
         self
+    }
+
+    /// Recomputes the cached costs (after its progress changed).
+    fn recost(&mut self, ctx: &Context) {
+        self.toward = cost_toward(ctx, self, &ctx.task.goal(&self.progress));
+        self.cost = cost_to_go(ctx, self);
     }
 }
 
@@ -203,17 +225,8 @@ impl LocalPlanner {
             widen,
             vertices: vec![
                 Vertex {
-                    parent: None,
-                    edge: None,
-                    stance: from.stance,
-                    com: from.com,
-                    t: from.t,
-                    progress: from.progress,
                     body: Some((from.body.clone(), empty_motion(&from.body))),
-                    stop: None,
-                    dead: false,
-                    toward: 0.0,
-                    cost: 0.0,
+                    ..Vertex::at(from.stance, from.com, from.t, from.progress)
                 }
                 .costed(ctx),
             ],
@@ -365,19 +378,12 @@ impl LocalPlanner {
         // to go instead (exploitation, as in TCMP-MO).
         let pick = if ctx.rng.unit() < ctx.settings.greedy {
             let score = |r: &Realised| {
-                let probe = Vertex {
-                    parent: None,
-                    edge: None,
-                    stance: r.after,
-                    com: r.end_state(ctx.gait.omega()),
-                    t: v.t + r.duration(),
-                    progress: v.progress,
-                    body: None,
-                    stop: None,
-                    dead: false,
-                    toward: 0.0,
-                    cost: 0.0,
-                };
+                let probe = Vertex::at(
+                    r.after,
+                    r.end_state(ctx.gait.omega()),
+                    v.t + r.duration(),
+                    v.progress,
+                );
                 cost_to_go(ctx, &probe)
             };
             (0..feasible.len())
@@ -424,15 +430,7 @@ impl LocalPlanner {
             Vertex {
                 parent: Some(near),
                 edge: Some((realised, ds)),
-                stance: after,
-                com: end,
-                t,
-                progress,
-                body: None,
-                stop: None,
-                dead: false,
-                toward: 0.0,
-                cost: 0.0,
+                ..Vertex::at(after, end, t, progress)
             }
             .costed(ctx),
         );
@@ -519,10 +517,10 @@ impl LocalPlanner {
         let com0 = self.vertices[parent].com.p;
         let duration = realised.duration();
         self.effort.generations += 1;
-        let outcome = {
+        let (outcome, engaged) = {
             let (reference, tolerance) =
                 ctx.task.reference(&progress, t0, duration, ds, hand0, com0);
-            ctx.body.generate(
+            let outcome = ctx.body.generate(
                 host,
                 &ctx.gait,
                 &realised,
@@ -531,15 +529,13 @@ impl LocalPlanner {
                 &*reference,
                 tolerance,
                 self.seen,
-            )?
+            )?;
+            (outcome, reference(duration).is_some())
         };
         match outcome {
             Ok(motion) => {
                 // On the path: the error from the reference; approaching a
                 // point: the distance still to go to it.
-                let (reference, _) = ctx.task.reference(&progress, t0, duration, ds, hand0, com0);
-                let engaged = reference(duration).is_some();
-                drop(reference);
                 let hand_end = host
                     .frame_pose(ctx.body.robot, ctx.body.hand, &motion.end.q)?
                     .translation
@@ -551,10 +547,7 @@ impl LocalPlanner {
                 let progress = ctx.task.after(&progress, t0 + duration, ds, final_error);
                 let v = &mut self.vertices[next];
                 v.progress = progress;
-                v.toward = 0.0;
-                let updated = v.clone().costed(ctx);
-                let v = &mut self.vertices[next];
-                (v.toward, v.cost) = (updated.toward, updated.cost);
+                v.recost(ctx);
                 v.body = Some((motion.end.clone(), motion));
                 if next != best {
                     return Ok(None);
@@ -731,20 +724,7 @@ const CARROT: f64 = 0.2;
 
 /// The cost to go from `f` (see `cost_to_go`), without the time term.
 pub fn remaining(ctx: &Context, f: &Frontier) -> f64 {
-    let v = Vertex {
-        parent: None,
-        edge: None,
-        stance: f.stance,
-        com: f.com,
-        t: 0.0,
-        progress: f.progress,
-        body: None,
-        stop: None,
-        dead: false,
-        toward: 0.0,
-        cost: 0.0,
-    };
-    cost_to_go(ctx, &v)
+    cost_to_go(ctx, &Vertex::at(f.stance, f.com, 0.0, f.progress))
 }
 
 /// The cost to go of a vertex: the time it would still take (the rest of

@@ -609,45 +609,25 @@ impl Realised {
         ComState { p, v }
     }
 
-    /// The swing foot's pose and twist (linear, angular) at `t`, when it
-    /// is in the air or moving: `None` while both feet are down.
-    pub fn swing_foot(
-        &self,
-        t: f64,
-        height: f64,
-    ) -> Option<(Isometry3<f64>, Vector3<f64>, Vector3<f64>)> {
+    /// The swing sole's pose at `t` while it is in the air: `None` while
+    /// both feet are down.
+    pub fn swing_foot(&self, t: f64, height: f64) -> Option<Isometry3<f64>> {
         let s = self.swing.as_ref()?;
         if t <= s.lift || t >= s.land {
             return None;
         }
-        let span = s.land - s.lift;
-        let u = (t - s.lift) / span;
+        let u = (t - s.lift) / (s.land - s.lift);
         // The apex bump 64 u³ (1 − u)³, and the horizontal blend σ with
         // zero velocity and acceleration at both ends, over the middle of
         // the swing only: the sole lifts and lands vertically (it would
         // scuff the ground otherwise).
         let bump = 64.0 * u.powi(3) * (1.0 - u).powi(3);
-        let dbump = 64.0 * 3.0 * u * u * (1.0 - u).powi(2) * (1.0 - 2.0 * u) / span;
-        let inner = 1.0 - 2.0 * VERTICAL;
-        let w = ((u - VERTICAL) / inner).clamp(0.0, 1.0);
+        let w = ((u - VERTICAL) / (1.0 - 2.0 * VERTICAL)).clamp(0.0, 1.0);
         let sigma = w.powi(3) * (10.0 - 15.0 * w + 6.0 * w * w);
-        let dsigma = 30.0 * w * w * (1.0 - w).powi(2) / (span * inner);
-        let dyaw = wrap(s.to.yaw - s.from.yaw);
         let foot = Foot {
             at: s.from.at + (s.to.at - s.from.at) * sigma,
-            yaw: s.from.yaw + dyaw * sigma,
+            yaw: s.from.yaw + wrap(s.to.yaw - s.from.yaw) * sigma,
         };
-        let v = (s.to.at - s.from.at) * dsigma;
-        Some((
-            foot.pose(height * bump),
-            Vector3::new(v.x, v.y, height * dbump),
-            Vector3::new(0.0, 0.0, dyaw * dsigma),
-        ))
-    }
-
-    /// The foot in support (both feet: `None`) at `t`.
-    pub fn support(&self, t: f64) -> Option<usize> {
-        let s = self.swing.as_ref()?;
-        (t > s.lift && t < s.land).then_some(1 - s.side)
+        Some(foot.pose(height * bump))
     }
 }

@@ -96,18 +96,13 @@ impl Task {
         match (progress.s, &self.kind) {
             (Some(s0), TaskKind::Path) => {
                 let path = path.expect("path tasks have a path");
-                let f = move |tau: f64| {
-                    let s = (s0 + ds * tau / duration).min(1.0);
-                    Some((path.position(s), path.derivative(s) * ds / duration))
-                };
+                let f = move |tau: f64| Some(path.position((s0 + ds * tau / duration).min(1.0)));
                 (Box::new(f), Some(self.tolerance))
             }
             (Some(_), TaskKind::Trajectory { .. }) => {
                 let path = path.expect("trajectory tasks have a path");
-                let f = move |tau: f64| {
-                    let s = self.scheduled(t0 + tau).unwrap_or(1.0);
-                    Some((path.position(s), Vector3::zeros()))
-                };
+                let f =
+                    move |tau: f64| Some(path.position(self.scheduled(t0 + tau).unwrap_or(1.0)));
                 (Box::new(f), Some(self.tolerance))
             }
             _ => {
@@ -123,7 +118,7 @@ impl Task {
                         } else {
                             1.0
                         };
-                        (hand0 + offset * u, Vector3::zeros())
+                        hand0 + offset * u
                     })
                 };
                 (Box::new(f), None)
