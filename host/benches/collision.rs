@@ -10,7 +10,7 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use gantry_host::collision::{MeshCache, Obstacles, RobotCollision};
+use gantry_host::collision::{CollisionWorld, MeshCache, RobotCollision};
 use gantry_host::kinematics::Workspace;
 use gantry_host::rng::SplitMix64;
 use gantry_host::scene::{RobotModel, load_scene};
@@ -20,7 +20,9 @@ fn collision(c: &mut Criterion) {
     let scene = load_scene(&root.join("planning/lwr_window.toml")).expect("the window scene loads");
     let robot = &scene.robots[0];
     let mut meshes = MeshCache::default();
-    let obstacles = Obstacles::from_scene(&scene, &mut meshes).expect("obstacles");
+    let obstacles = CollisionWorld::from_scene(&scene, &mut meshes)
+        .expect("obstacles")
+        .obstacles;
     let mesh_arm = RobotModel::from_file(&root.join("robots/lwr4_mesh.urdf")).expect("mesh arm");
     let mut rng = SplitMix64::new(7);
     let qs: Vec<Vec<f64>> = (0..64)

@@ -32,8 +32,11 @@ fn scene(arms: usize, with_box: bool) -> World {
                  position = [0.5, 0.5, 2.0]\nmass = 2.0\n";
     }
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/bench/physics.toml");
-    World::with_physics(parse_scene(&file, &text).expect("the bench scene parses"))
-        .expect("the dynamics build")
+    World::with_physics(
+        parse_scene(&file, &text).expect("the bench scene parses"),
+        Default::default(),
+    )
+    .expect("the dynamics build")
 }
 
 /// Simulated seconds per wall-clock second over `seconds` of simulation.

@@ -9,10 +9,9 @@
 use std::path::Path;
 use std::time::Duration;
 
-use gantry_host::collision::{MeshCache, Obstacles, RobotCollision};
-use gantry_host::planning::{Checker, Planner, PlannerSettings};
+use gantry_host::collision::{CollisionWorld, MeshCache};
+use gantry_host::planning::{Checker, PlanStatus, Planner, PlannerSettings};
 use gantry_host::scene::load_scene;
-use gantry_plugin_api::abi::PlanStatus;
 
 /// Through the window: the tool at (0.75, 0, 0.6) pointing along +x.
 const GOAL: [f64; 7] = [
@@ -39,10 +38,8 @@ fn main() {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/planning/lwr_window.toml");
     let scene = load_scene(&file).expect("the window scene loads");
     let robot = &scene.robots[0];
-    let mut meshes = MeshCache::default();
-    let collision =
-        RobotCollision::new(&robot.model, &robot.collision, &mut meshes).expect("shapes");
-    let obstacles = Obstacles::from_scene(&scene, &mut meshes).expect("obstacles");
+    let world = CollisionWorld::from_scene(&scene, &mut MeshCache::default()).expect("shapes");
+    let (collision, obstacles) = (&world.robots[0], &world.obstacles);
     println!("LWR4 through the 30 cm window, seeds 1-10:");
     for planner in Planner::ALL {
         let budget = match planner {
@@ -51,7 +48,7 @@ fn main() {
         };
         let (mut seconds, mut checks, mut solved) = (Vec::new(), Vec::new(), 0);
         for seed in 1..=10 {
-            let mut checker = Checker::new(&robot.model, robot.base, &collision, &obstacles, 0.0);
+            let mut checker = Checker::new(&robot.model, robot.base, collision, obstacles, 0.0);
             let settings = PlannerSettings {
                 seed,
                 time_limit: Duration::from_secs_f64(budget),

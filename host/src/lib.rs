@@ -17,4 +17,5 @@ pub mod rng;
 pub mod scene;
 pub mod sensors;
 pub mod sim;
+pub mod verify;
 pub mod world;

@@ -1,5 +1,9 @@
 //! The stable ABI between the Gantry host and its plugins.
 //!
+//! What each host call does is documented once, on the SDK's
+//! [`Host`](crate::sdk::Host) (the README's table is made from those
+//! docs); the docs here say what crosses the boundary.
+//!
 //! Everything in this module crosses the dynamic-library boundary, so every
 //! type is `#[repr(C)]` (or `#[repr(u8)]`), derives [`StableAbi`] and uses
 //! abi_stable's `R*` containers instead of `std` ones. Plugin authors do not
@@ -134,15 +138,6 @@ pub struct HostError {
     pub kind: HostErrorKind,
     /// A human-readable explanation naming the object and the value.
     pub message: RString,
-}
-
-impl From<crate::sdk::HostError> for HostError {
-    fn from(error: crate::sdk::HostError) -> Self {
-        HostError {
-            kind: error.kind,
-            message: error.message.into(),
-        }
-    }
 }
 
 /// The value of a plugin parameter.
@@ -414,7 +409,7 @@ pub trait HostApi {
     fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, HostError>;
 
     /// World pose of a link frame at joint positions `q` (the robot's base
-    /// at its scene pose). The kinematics calls work at any `q`: they do not
+    /// where it is now). The kinematics calls work at any `q`: they do not
     /// read or change the simulated state. Below, n is the number of
     /// velocity variables: the joints, plus six first for a floating-base
     /// robot (the world linear velocity of the base origin, then the world
@@ -629,6 +624,18 @@ pub trait HostApi {
         q: RSlice<'_, f64>,
         time: f64,
     ) -> RResult<f64, HostError>;
+
+    /// [`HostApi::plan_motion`] that also stops after `max_iterations`
+    /// samples (0: no iteration limit) and says what ended the search
+    /// (added in 0.1.1).
+    fn plan_motion_limited(
+        &mut self,
+        robot: RobotId,
+        start: RSlice<'_, f64>,
+        goal: RSlice<'_, f64>,
+        settings: MotionPlanSettings,
+        max_iterations: u64,
+    ) -> RResult<LimitedPlan, HostError>;
 }
 
 /// A colour, each channel from 0 to 1.
@@ -736,6 +743,33 @@ pub struct PlannedPath {
     pub collision_checks: u64,
     /// Wall time, s.
     pub seconds: f64,
+}
+
+/// What ended a built-in planner's search.
+#[repr(u8)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PlanStop {
+    /// It stopped by itself: found a path, or refused the start or goal.
+    Finished,
+    /// Its time limit (or the message's budget) ran out.
+    TimeLimit,
+    /// Its iteration limit was reached.
+    IterationLimit,
+    /// The user stopped the run.
+    Cancelled,
+}
+
+/// A planned path, its iterations and what ended the search, from
+/// [`HostApi::plan_motion_limited`].
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct LimitedPlan {
+    /// The path and how it was found.
+    pub path: PlannedPath,
+    /// Samples drawn.
+    pub iterations: u64,
+    /// What ended the search.
+    pub stopped_by: PlanStop,
 }
 
 /// What an IK target asks of the frame.

@@ -43,6 +43,7 @@ pub mod export;
 pub mod host;
 pub mod rng;
 pub mod sdk;
+pub mod settings;
 
 /// The version of this API crate a plugin is built against; plugins built
 /// against an incompatible version (another 0.x minor) are refused at load.
@@ -51,14 +52,17 @@ pub const API_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// Everything a plugin author needs, in one import.
 pub mod prelude {
     pub use crate::abi::{
-        BuiltinPlanner, FrameId, IkGoalKind, IkOutcome, JointKind, JointLimits, MotionPlanSettings,
-        ObjectKind, ObjectRef, PlanStatus, RobotId,
+        BuiltinPlanner, FrameId, IkGoalKind, IkOutcome, JointKind, JointLimits, ObjectKind,
+        ObjectRef, PlanStatus, PlanStop, RobotId,
     };
-    pub use crate::export_plugin;
+    pub use crate::rng::SplitMix64;
     pub use crate::sdk::{
-        CreateContext, Host, HostError, Manifest, MotionPlan, Outcome, Parameters, Plugin,
-        PluginError, Report,
+        CenterOfMass, CreateContext, Host, HostError, IkOptions, IkSolution, Manifest, MotionPlan,
+        MotionPlanOptions, Outcome, Parameters, Plugin, PluginError, Proximity, Report,
+        isometry_to_pose, pose_to_isometry, report, robot_object,
     };
+    pub use crate::settings::{SettingValue, Settings, Value};
+    pub use crate::{export_plugin, settings};
     pub use log::{debug, error, info, trace, warn};
     pub use nalgebra;
     pub use serde_json::{self, json};

@@ -13,11 +13,9 @@ use nalgebra::{
 use crate::abi::{
     self, FrameId, HostErrorKind, HostRef, ObjectRef, ParamValue, PlanStatus, RobotId,
 };
+use crate::settings::{Settings, Value};
 
-pub use crate::abi::{
-    BuiltinPlanner, IkGoalKind, IkOutcome, IkReply, JointKind, JointLimits, MotionPlanSettings,
-    Proximity,
-};
+pub use crate::abi::{BuiltinPlanner, IkGoalKind, IkOutcome, JointKind, JointLimits, PlanStop};
 
 /// An error a plugin returns from a message; the host disables the instance
 /// and reports the message with the plugin's name.
@@ -64,6 +62,15 @@ pub struct HostError {
     pub kind: HostErrorKind,
     /// What was wrong, naming the object and the value.
     pub message: String,
+}
+
+impl From<HostError> for abi::HostError {
+    fn from(error: HostError) -> Self {
+        abi::HostError {
+            kind: error.kind,
+            message: error.message.into(),
+        }
+    }
 }
 
 impl fmt::Display for HostError {
@@ -157,7 +164,30 @@ impl Manifest {
         self.param(name, doc, ParamValue::Numbers(default.into()), min, max)
     }
 
-    fn param(mut self, name: &str, doc: &str, default: ParamValue, min: f64, max: f64) -> Self {
+    fn param(self, name: &str, doc: &str, default: ParamValue, min: f64, max: f64) -> Self {
+        self.param_spec(name, doc, default, (min, max))
+    }
+
+    /// Declares a parameter of any type with its allowed range (what
+    /// [`settings!`](crate::settings) writes for each field).
+    pub fn parameter(self, name: &str, doc: &str, default: Value, range: (f64, f64)) -> Self {
+        let default = match default {
+            Value::Number(x) => ParamValue::Number(x),
+            Value::Integer(i) => ParamValue::Integer(i),
+            Value::Flag(b) => ParamValue::Bool(b),
+            Value::Text(s) => ParamValue::Text(s.into()),
+            Value::Numbers(v) => ParamValue::Numbers(v.into()),
+        };
+        self.param_spec(name, doc, default, range)
+    }
+
+    fn param_spec(
+        mut self,
+        name: &str,
+        doc: &str,
+        default: ParamValue,
+        (min, max): (f64, f64),
+    ) -> Self {
         self.parameters.push(abi::ParamSpec {
             name: name.into(),
             doc: doc.into(),
@@ -166,6 +196,17 @@ impl Manifest {
             max,
         });
         self
+    }
+
+    /// Declares every parameter of the settings struct `S` (see
+    /// [`settings!`](crate::settings)).
+    pub fn settings<S: Settings>(self) -> Self {
+        S::declare(self)
+    }
+
+    /// The declared parameters' names, in order.
+    pub fn parameter_names(&self) -> Vec<&str> {
+        self.parameters.iter().map(|p| p.name.as_str()).collect()
     }
 }
 
@@ -255,6 +296,14 @@ pub struct CreateContext {
     pub parameters: Parameters,
 }
 
+impl CreateContext {
+    /// The instance's settings, read from its parameters (`S` is the
+    /// struct the plugin's manifest declared with [`Manifest::settings`]).
+    pub fn settings<S: Settings>(&self) -> Result<S, PluginError> {
+        S::read(&self.parameters)
+    }
+}
+
 /// The outcome of [`Plugin::start`]: an OMPL-like status and a message.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
@@ -280,8 +329,21 @@ impl Outcome {
 }
 
 /// A plugin's end-of-run report: a JSON object the host embeds in the run
-/// report under the instance's name.
+/// report under the instance's name. Build it from a struct that derives
+/// `serde::Serialize` with [`report`].
 pub type Report = serde_json::Map<String, serde_json::Value>;
+
+/// The report of a serializable struct (its fields, by name); a value that
+/// is not a struct or map is refused.
+pub fn report<T: serde::Serialize>(value: &T) -> Result<Report, PluginError> {
+    match serde_json::to_value(value) {
+        Ok(serde_json::Value::Object(map)) => Ok(map),
+        Ok(other) => Err(PluginError(format!(
+            "a report must be a struct or a map, not {other}"
+        ))),
+        Err(e) => Err(PluginError(format!("the report cannot be serialized: {e}"))),
+    }
+}
 
 /// The host, as a plugin sees it during one message.
 pub struct Host<'a, 'h> {
@@ -329,9 +391,16 @@ impl<'a, 'h> Host<'a, 'h> {
         self.api.robots().into_vec()
     }
 
-    /// Looks up a robot, obstacle or path by name.
-    pub fn find_object(&self, name: &str) -> Option<ObjectRef> {
-        self.api.find_object(RStr::from_str(name)).into_option()
+    /// Looks up a robot, obstacle or path by name (an error naming it
+    /// when the scene has no such object).
+    pub fn find_object(&self, name: &str) -> Result<ObjectRef, HostError> {
+        self.api
+            .find_object(RStr::from_str(name))
+            .into_option()
+            .ok_or_else(|| HostError {
+                kind: HostErrorKind::UnknownObject,
+                message: format!("the scene has no object `{name}`"),
+            })
     }
 
     /// The scene name of an object.
@@ -399,8 +468,12 @@ impl<'a, 'h> Host<'a, 'h> {
             .into_result()?)
     }
 
-    /// World pose of a link frame at joint positions `q`. Like every
-    /// kinematics call, it works at any `q` and leaves the simulation alone.
+    /// World pose of a link frame at joint positions `q`, the base where
+    /// it is now; for a floating-base robot `q` may lead with a base pose
+    /// (x, y, z, qx, qy, qz, qw, then the joints) and this call, the other
+    /// kinematics and dynamics calls, `in_collision` and `min_distance` then
+    /// answer for the robot standing there. Like every kinematics call, it
+    /// works at any `q` and leaves the simulation alone.
     pub fn frame_pose(
         &mut self,
         robot: RobotId,
@@ -415,7 +488,9 @@ impl<'a, 'h> Host<'a, 'h> {
     }
 
     /// The frame's Jacobian at `q` (world-aligned at the frame origin, linear
-    /// rows first) into `out`, which must have one column per joint.
+    /// rows first) into `out`, which must have one column per velocity
+    /// variable: a floating base's six first (world linear velocity of the
+    /// base origin, then world angular velocity), then one per joint.
     pub fn frame_jacobian(
         &mut self,
         robot: RobotId,
@@ -448,11 +523,7 @@ impl<'a, 'h> Host<'a, 'h> {
     }
 
     /// The robot's total mass and world centre of mass at `q`.
-    pub fn center_of_mass(
-        &mut self,
-        robot: RobotId,
-        q: &[f64],
-    ) -> Result<(f64, Vector3<f64>), HostError> {
+    pub fn center_of_mass(&mut self, robot: RobotId, q: &[f64]) -> Result<CenterOfMass, HostError> {
         let com = self
             .api
             .center_of_mass(
@@ -461,7 +532,10 @@ impl<'a, 'h> Host<'a, 'h> {
                 RSliceMut::from_mut_slice(&mut []),
             )
             .into_result()?;
-        Ok((com.mass, Vector3::from(com.position)))
+        Ok(CenterOfMass {
+            mass: com.mass,
+            position: Vector3::from(com.position),
+        })
     }
 
     /// The 3×n Jacobian of the centre of mass at `q` into `out`.
@@ -526,18 +600,27 @@ impl<'a, 'h> Host<'a, 'h> {
             .into_result()?)
     }
 
-    /// The robot's closest link–obstacle pair at `q` and `time`.
+    /// The robot's closest link–obstacle pair at `q` and `time` (the
+    /// other robots included, where the collision world puts them); `None`
+    /// with nothing to measure to.
     pub fn min_distance(
         &mut self,
         robot: RobotId,
         q: &[f64],
         time: f64,
     ) -> Result<Option<Proximity>, HostError> {
-        Ok(self
+        let found = self
             .api
             .min_distance(robot, RSlice::from_slice(q), time)
             .into_result()?
-            .into_option())
+            .into_option();
+        Ok(found.map(|p| Proximity {
+            distance: p.distance,
+            link: p.link.into_string(),
+            obstacle: p.obstacle.into_string(),
+            link_point: Vector3::from(p.link_point),
+            obstacle_point: Vector3::from(p.obstacle_point),
+        }))
     }
 
     /// Whether the straight motion `from` → `to` is collision-free at
@@ -557,33 +640,55 @@ impl<'a, 'h> Host<'a, 'h> {
             .into_result()?)
     }
 
-    /// Plans a collision-free joint-space path with one of the host's
-    /// planners (within the settings' time limit and this message's
-    /// budget). The waypoints run from `start` to `goal`.
+    /// Plans a collision-free joint-space path from `start` to `goal` with
+    /// one of the host's planners, stopping at the first of the options'
+    /// time limit, their iteration limit, this message's budget and the
+    /// user's stop (needs a host of plugin-api 0.1.1 or later).
     pub fn plan_motion(
         &mut self,
         robot: RobotId,
         start: &[f64],
         goal: &[f64],
-        settings: MotionPlanSettings,
+        options: &MotionPlanOptions,
     ) -> Result<MotionPlan, HostError> {
         let (from, to) = (RSlice::from_slice(start), RSlice::from_slice(goal));
+        let settings = abi::MotionPlanSettings {
+            planner: options.planner,
+            time_limit: options.time_limit,
+            range: options.range,
+            resolution: options.resolution,
+            seed: options.seed,
+            time: options.time,
+        };
         let reply = self
             .api
-            .plan_motion(robot, from, to, settings)
+            .plan_motion_limited(
+                robot,
+                from,
+                to,
+                settings,
+                options.max_iterations.unwrap_or(0),
+            )
             .into_result()?;
         let n = start.len().max(1);
         Ok(MotionPlan {
-            status: reply.status,
-            waypoints: reply.waypoints.chunks(n).map(<[f64]>::to_vec).collect(),
-            collision_checks: reply.collision_checks,
-            seconds: reply.seconds,
+            status: reply.path.status,
+            waypoints: reply
+                .path
+                .waypoints
+                .chunks(n)
+                .map(<[f64]>::to_vec)
+                .collect(),
+            collision_checks: reply.path.collision_checks,
+            seconds: reply.path.seconds,
+            iterations: reply.iterations,
+            stopped_by: reply.stopped_by,
         })
     }
 
     /// Inverse kinematics of `frame` from the seed `q0`: its position,
-    /// orientation or both (`goal`) reach `target`, with `restarts` random
-    /// restarts drawn from `seed`.
+    /// orientation or both (`goal`) reach `target`, with the options'
+    /// random restarts.
     pub fn inverse_kinematics(
         &mut self,
         robot: RobotId,
@@ -591,18 +696,24 @@ impl<'a, 'h> Host<'a, 'h> {
         target: &Isometry3<f64>,
         goal: IkGoalKind,
         q0: &[f64],
-        (restarts, seed): (u32, u64),
-    ) -> Result<IkReply, HostError> {
+        options: &IkOptions,
+    ) -> Result<IkSolution, HostError> {
         let request = abi::IkRequest {
             target: isometry_to_pose(target),
             goal,
-            restarts,
-            seed,
+            restarts: options.restarts,
+            seed: options.seed,
         };
-        Ok(self
+        let reply = self
             .api
             .inverse_kinematics(robot, frame, request, RSlice::from_slice(q0))
-            .into_result()?)
+            .into_result()?;
+        Ok(IkSolution {
+            q: reply.q.into_vec(),
+            outcome: reply.outcome,
+            error: reply.error,
+            iterations: reply.iterations,
+        })
     }
 
     /// Sets the joint position targets of one of this instance's robots.
@@ -789,12 +900,99 @@ impl<'a, 'h> Host<'a, 'h> {
 pub struct MotionPlan {
     /// OMPL-style status.
     pub status: PlanStatus,
-    /// Waypoints, start to goal (empty without a solution).
+    /// Waypoints from start to goal (empty without a solution).
     pub waypoints: Vec<Vec<f64>>,
     /// Configurations checked for collision.
     pub collision_checks: u64,
     /// Wall time, s.
     pub seconds: f64,
+    /// Samples drawn.
+    pub iterations: u64,
+    /// What ended the search.
+    pub stopped_by: PlanStop,
+}
+
+/// How [`Host::plan_motion`] plans.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionPlanOptions {
+    /// The planner.
+    pub planner: BuiltinPlanner,
+    /// Wall-clock limit, s.
+    pub time_limit: f64,
+    /// Iteration limit (samples drawn); `None`: the time limit alone. A
+    /// plan limited by iterations is the same on any machine.
+    pub max_iterations: Option<u64>,
+    /// Longest extension (max joint change), rad or m.
+    pub range: f64,
+    /// Edge-check resolution (max joint change), rad or m.
+    pub resolution: f64,
+    /// Sampler seed.
+    pub seed: u64,
+    /// Simulation time at which moving obstacles (and other robots on
+    /// their paths) are taken, s.
+    pub time: f64,
+}
+
+impl Default for MotionPlanOptions {
+    /// RRT-Connect, 5 s, no iteration limit, range 0.5, resolution 0.02,
+    /// seed 0, at time 0.
+    fn default() -> Self {
+        MotionPlanOptions {
+            planner: BuiltinPlanner::RrtConnect,
+            time_limit: 5.0,
+            max_iterations: None,
+            range: 0.5,
+            resolution: 0.02,
+            seed: 0,
+            time: 0.0,
+        }
+    }
+}
+
+/// How [`Host::inverse_kinematics`] searches.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct IkOptions {
+    /// Random restarts after the first attempt from the seed.
+    pub restarts: u32,
+    /// Seed of the restarts' random configurations.
+    pub seed: u64,
+}
+
+/// An answer of [`Host::inverse_kinematics`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct IkSolution {
+    /// The joint positions reached (inside the limits).
+    pub q: Vec<f64>,
+    /// How it ended.
+    pub outcome: IkOutcome,
+    /// The remaining error, m or rad.
+    pub error: f64,
+    /// Iterations used.
+    pub iterations: u32,
+}
+
+/// The total mass and centre of mass from [`Host::center_of_mass`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CenterOfMass {
+    /// Total mass, kg.
+    pub mass: f64,
+    /// World position, m.
+    pub position: Vector3<f64>,
+}
+
+/// The closest link–obstacle pair from [`Host::min_distance`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Proximity {
+    /// Distance, m (0 when touching).
+    pub distance: f64,
+    /// The robot link.
+    pub link: String,
+    /// The obstacle (`robot/link` for another robot's link).
+    pub obstacle: String,
+    /// The closest point on the link, world frame.
+    pub link_point: Vector3<f64>,
+    /// The closest point on the obstacle, world frame.
+    pub obstacle_point: Vector3<f64>,
 }
 
 /// The scene-object handle of a robot.

@@ -11,7 +11,7 @@ use abi_stable::sabi_types::RMut;
 use abi_stable::std_types::{RErr, RNone, ROption, RResult, RSlice, RSliceMut, RStr, RString, RVec};
 use gantry_plugin_api::abi::{
     Budget, CenterOfMass, FrameId, HostApi, HostApi_TO, HostError, HostErrorKind, InstanceConfig, JointLimits, ObjectRef,
-    IkReply, IkRequest, ImageSize, MotionPlanSettings, Param, PlannedPath, Pose, Proximity, Rgb, RobotId, SensorDetection, Wrench,
+    IkReply, IkRequest, ImageSize, LimitedPlan, MotionPlanSettings, Param, PlannedPath, Pose, Proximity, Rgb, RobotId, SensorDetection, Wrench,
 };
 
 /// A host with no robots and no objects.
@@ -157,6 +157,9 @@ impl HostApi for EmptyHost {
         none()
     }
     fn group_clearance(&mut self, _: RSlice<'_, RobotId>, _: RSlice<'_, f64>, _: f64) -> RResult<f64, HostError> {
+        none()
+    }
+    fn plan_motion_limited(&mut self, _: RobotId, _: RSlice<'_, f64>, _: RSlice<'_, f64>, _: MotionPlanSettings, _: u64) -> RResult<LimitedPlan, HostError> {
         none()
     }
     fn added_later(&self) -> u32 {

@@ -156,7 +156,7 @@ fn a_plugin_built_against_another_minor_version_is_refused() {
     let api = changed_api(
         "0.2",
         "Cargo.toml",
-        "version = \"0.1.0\"",
+        "version = \"0.1.1\"",
         "version = \"0.2.0\"",
     );
     let (_, dir) = scaffold_and_build("stale-version", Some(&api), Profile::Debug);
@@ -165,7 +165,7 @@ fn a_plugin_built_against_another_minor_version_is_refused() {
     assert_eq!(e["api_version"], "0.2.0");
     let error = e["error"].as_str().unwrap();
     assert!(
-        error.contains("built against gantry-plugin-api 0.2.0") && error.contains("0.1.0"),
+        error.contains("built against gantry-plugin-api 0.2.0") && error.contains("0.1.1"),
         "{error}"
     );
     assert!(error.len() < 400, "short: {error}");
@@ -194,7 +194,7 @@ fn a_plugin_built_against_a_changed_layout_is_refused_briefly() {
     );
 }
 
-/// A copy of plugin-api 0.1.1 that grew in every way the ABI allows: a
+/// A copy of plugin-api 0.1.2 that grew in every way the ABI allows: a
 /// host call, a lifecycle message (with a default body) and a root-module
 /// function, each appended after its `last_prefix_field`.
 fn extended_api() -> PathBuf {
@@ -237,7 +237,7 @@ fn write_extended_api() -> PathBuf {
         Some(text + "\nextern \"C\" fn added_function() -> u32 {\n    1\n}\n")
     });
     edit_file(&api, "Cargo.toml", |text| {
-        Some(text.replacen("version = \"0.1.0\"", "version = \"0.1.1\"", 1))
+        Some(text.replacen("version = \"0.1.1\"", "version = \"0.1.2\"", 1))
     });
     api
 }
@@ -277,7 +277,7 @@ fn a_plugin_built_before_the_api_grew_still_loads_and_runs() {
     let host = fixture_target()
         .join("debug")
         .join(format!("newer-host{}", std::env::consts::EXE_SUFFIX));
-    // The old plugin: the workspace's probe, built against plugin-api 0.1.0.
+    // The old plugin: the workspace's probe, built against plugin-api 0.1.1.
     let old = gantry_tests::workspace_plugin("gantry-fixture-probe");
     let output = Command::new(host)
         .arg(&old)
@@ -290,7 +290,7 @@ fn a_plugin_built_before_the_api_grew_still_loads_and_runs() {
         String::from_utf8_lossy(&output.stderr)
     );
     assert!(
-        stdout.contains("loaded probe built against 0.1.0; start ready"),
+        stdout.contains("loaded probe built against 0.1.1; start ready"),
         "{stdout}"
     );
     assert!(
@@ -309,7 +309,7 @@ fn a_plugin_built_against_an_extended_api_still_loads() {
     let (_, dir) = scaffold_and_build("newer-patch", Some(&extended_api()), Profile::Debug);
     let e = entry_for(&dir, "newer-patch");
     assert_eq!(e["status"], "loaded", "{e}");
-    assert_eq!(e["api_version"], "0.1.1");
+    assert_eq!(e["api_version"], "0.1.2");
     let report = drive(&dir, "newer-patch");
     assert_eq!(controller(&report, "mine")["report"]["steps"], 30);
 }
@@ -317,22 +317,26 @@ fn a_plugin_built_against_an_extended_api_still_loads() {
 #[test]
 fn an_older_plugin_loaded_first_does_not_keep_newer_ones_out() {
     // A plugin built against plugin-api as it was before its last host
-    // call (`group_clearance`) was appended, named to be found first, beside
-    // the workspace's current `sine`: abi_stable records the first layout
-    // it checks process-wide, so the host must initialise the older one
-    // last, or `sine` is refused ("too many fields").
-    let api = edited_api("before-group-clearance", "src/abi.rs", |text| {
-        let start = text.find("    /// The clearance of a group of robots at once (a formation")?;
-        let end = text[start..].find("RResult<f64, HostError>;")?
+    // call (`plan_motion_limited`, 0.1.1) was appended, named to be found
+    // first, beside the workspace's current `sine`: abi_stable records the
+    // first layout it checks process-wide, so the host must initialise the
+    // older one last, or `sine` is refused ("too many fields"). The
+    // scaffold calls no planner, so the SDK's `plan_motion` goes with it.
+    let api = edited_api("before-plan-motion-limited", "src/abi.rs", |text| {
+        let start = text.find("    /// [`HostApi::plan_motion`] that also stops after")?;
+        let end = text[start..].find("RResult<LimitedPlan, HostError>;")?
             + start
-            + "RResult<f64, HostError>;".len();
+            + "RResult<LimitedPlan, HostError>;".len();
         Some(format!("{}{}", &text[..start], &text[end..]))
     });
     edit_file(&api, "src/sdk.rs", |text| {
         let start =
-            text.find("    /// The clearance of a group of robots at once, each at its slice")?;
-        let end = text[start..].find("    /// Writes the motor efforts")? + start;
+            text.find("    /// Plans a collision-free joint-space path from `start` to `goal`")?;
+        let end = text[start..].find("    /// Inverse kinematics of `frame`")? + start;
         Some(format!("{}{}", &text[..start], &text[end..]))
+    });
+    edit_file(&api, "Cargo.toml", |text| {
+        Some(text.replacen("version = \"0.1.1\"", "version = \"0.1.0\"", 1))
     });
     let (_, dir) = scaffold_and_build("aaa-older", Some(&api), Profile::Debug);
     let sine = gantry_tests::workspace_plugin("gantry-plugin-sine");

@@ -177,3 +177,65 @@ fn rrt_solves_an_open_goal_and_times_out_cleanly_on_the_window() {
     assert_eq!(result["status"], "timeout");
     assert!(result["seconds"].as_f64().unwrap() < 1.0);
 }
+
+#[test]
+fn a_planner_limited_by_iterations_gives_the_same_path_whatever_the_load() {
+    // RRT* spends its whole budget: limited to 300 iterations (with a
+    // time limit it never reaches), it stops on them, and two runs side
+    // by side — the machine busier than for one — give the same path.
+    let goal = "1.5,-0.5,0.5,1.0,0,0.5,0";
+    let args = [
+        "--planner",
+        "rrt-star",
+        "--goal",
+        goal,
+        "--iterations",
+        "300",
+        "--time",
+        "600",
+        "--seed",
+        "3",
+        "--json",
+    ];
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(|| plan_window(&args));
+        let b = s.spawn(|| plan_window(&args));
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    let alone = plan_window(&args);
+    let results: Vec<serde_json::Value> = [&a, &b, &alone]
+        .iter()
+        .map(|run| {
+            assert_eq!(run.code, 0, "{}", run.stderr);
+            serde_json::from_str(&run.stdout).unwrap()
+        })
+        .collect();
+    for result in &results {
+        assert_eq!(result["status"], "exact_solution", "{result}");
+        assert_eq!(result["stopped_by"], "iteration_limit", "{result}");
+        assert_eq!(result["iterations"], 300, "{result}");
+        assert_eq!(result["path"], results[0]["path"]);
+        assert_eq!(result["collision_checks"], results[0]["collision_checks"]);
+    }
+    // The time limit, when it comes first, is named too.
+    let run = plan_window(&[
+        "--planner",
+        "rrt-star",
+        "--goal",
+        goal,
+        "--time",
+        "0.2",
+        "--json",
+    ]);
+    let result: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
+    assert_eq!(result["stopped_by"], "time_limit", "{result}");
+    // A time limit a Duration cannot hold is refused, not a panic.
+    let run = plan_window(&["--goal", goal, "--time", "1e20"]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(
+        run.stderr
+            .contains("--time must be a positive number of seconds"),
+        "{}",
+        run.stderr
+    );
+}

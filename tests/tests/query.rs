@@ -349,7 +349,7 @@ fn plugins_get_collision_planning_and_ik_through_the_host_api() {
         c["bad_plan"]
             .as_str()
             .unwrap()
-            .contains("the goal has 1 values, robot `arm` has 7 joints"),
+            .contains("the goal 1, robot `arm` has 7 joints"),
         "{c}"
     );
 }

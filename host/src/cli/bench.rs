@@ -22,10 +22,12 @@ use anyhow::{Context, bail};
 use clap::Args;
 
 use super::PluginDirs;
+use crate::collision::MeshCache;
 use crate::plugins::instance::CallContext;
 use crate::plugins::{PluginRegistry, plugin_dirs};
 use crate::scene::{Scene, load_scene};
-use crate::sim::{Session, SessionOptions, Verifier};
+use crate::sim::{Session, SessionOptions};
+use crate::verify::Verifier;
 
 /// Arguments of `gantry bench`.
 #[derive(Debug, Args)]
@@ -323,15 +325,17 @@ fn planner_figures(
             ..PlannerFigures::default()
         })
         .collect();
+    let meshes = MeshCache::default();
     for seed in 1..=seeds {
         let options = SessionOptions {
             seed: Some(seed),
             duration: None,
+            meshes: meshes.clone(),
         };
         let mut session = Session::new(scene.clone(), registry, &options)?;
         session.prepare();
-        let mut verifier =
-            Verifier::new(scene, CHECKS_BETWEEN_STEPS).map_err(anyhow::Error::msg)?;
+        let mut verifier = Verifier::new(scene, CHECKS_BETWEEN_STEPS, &mut meshes.clone())
+            .map_err(anyhow::Error::msg)?;
         verifier.observe(scene, session.world.time(), &session.world.robots);
         session.run(|world| verifier.observe(scene, world.time(), &world.robots));
         let (report, timing) = session.finish(false);

@@ -123,16 +123,11 @@ pub fn main() -> i32 {
 
 /// `gantry check SCENE`.
 fn check(scene: &std::path::Path, packages: &PackageDirs) -> anyhow::Result<i32> {
-    use crate::collision::{MeshCache, Obstacles, RobotCollision};
+    use crate::collision::{CollisionWorld, MeshCache};
     let scene = crate::scene::load_scene_with(scene, &packages.search_path())?;
     // Read every collision mesh too, so that a broken one is reported now,
     // naming its file and link, not at the first collision query of a run.
-    let mut meshes = MeshCache::default();
-    for robot in &scene.robots {
-        RobotCollision::new(&robot.model, &robot.collision, &mut meshes)
-            .map_err(|e| anyhow::anyhow!("robot `{}`: {e}", robot.name))?;
-    }
-    Obstacles::from_scene(&scene, &mut meshes).map_err(anyhow::Error::msg)?;
+    CollisionWorld::from_scene(&scene, &mut MeshCache::default()).map_err(anyhow::Error::msg)?;
     let joints: usize = scene.robots.iter().map(|r| r.model.joints.len()).sum();
     println!(
         "{}: ok — {} robots ({} joints, collision geometry read), {} controllers, {} obstacles ({} moving), {} paths, {} steps of {} s",

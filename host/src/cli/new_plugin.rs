@@ -45,7 +45,8 @@ fn plugin_source(name: &str) -> anyhow::Result<String> {
     }
     Ok(TEMPLATE
         .replace(marker, &format!("const PLUGIN_NAME: &str = \"{name}\";"))
-        .replace("SinePlugin", &format!("{}Plugin", camel_case(name))))
+        // SinePlugin, SineSettings, SineReport.
+        .replace("Sine", &camel_case(name)))
 }
 
 /// The dependency line for gantry-plugin-api.
@@ -106,7 +107,7 @@ pub fn scaffold(args: &NewPluginArgs) -> anyhow::Result<()> {
         .with_context(|| format!("cannot create {}", root.display()))?;
     let manifest = format!(
         "[package]\nname = \"{name}\"\nversion = \"0.1.0\"\nedition = \"2024\"\npublish = false\n\n\
-         [lib]\ncrate-type = [\"cdylib\"]\n\n[dependencies]\n{}\n\n\
+         [lib]\ncrate-type = [\"cdylib\"]\n\n[dependencies]\n{}\nserde = {{ version = \"1\", features = [\"derive\"] }}\n\n\
          # A crate of its own, not a member of any enclosing workspace.\n[workspace]\n",
         api_dependency(args.api_path.as_deref())?
     );

@@ -7,12 +7,11 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::Args;
-use gantry_plugin_api::abi::PlanStatus;
 use serde_json::json;
 
 use super::PackageDirs;
-use crate::collision::{MeshCache, Obstacles, RobotCollision};
-use crate::planning::{Checker, Planner, PlannerSettings};
+use crate::collision::{CollisionWorld, MeshCache};
+use crate::planning::{Checker, PlanStatus, Planner, PlannerSettings};
 use crate::scene::load_scene_with;
 
 /// Arguments of `gantry plan`.
@@ -38,9 +37,14 @@ pub struct PlanArgs {
     /// Start joint positions (default: the robot's initial ones).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     start: Option<Vec<f64>>,
-    /// Time budget, s.
+    /// Time limit, s.
     #[arg(long, default_value_t = 5.0)]
     time: f64,
+    /// Iteration limit (samples drawn): the planner stops at whichever of
+    /// --time and --iterations comes first; with a generous --time the
+    /// path is the same on any machine.
+    #[arg(long)]
+    iterations: Option<u64>,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -63,11 +67,12 @@ pub struct PlanArgs {
 /// Plans and prints; exit 0 with a solution, 1 without.
 pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
     let scene = load_scene_with(&args.scene, &args.packages.search_path())?;
-    let robot = scene
+    let index = scene
         .robots
         .iter()
-        .find(|r| r.name == args.robot)
+        .position(|r| r.name == args.robot)
         .ok_or_else(|| anyhow::anyhow!("{}: no robot `{}`", scene.file.display(), args.robot))?;
+    let robot = &scene.robots[index];
     let n = robot.model.dof();
     let start = args.start.clone().unwrap_or_else(|| robot.initial.clone());
     for (what, q) in [("--start", &start), ("--goal", &args.goal)] {
@@ -79,18 +84,30 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
         );
     }
     anyhow::ensure!(
-        args.time > 0.0 && args.range > 0.0 && args.resolution > 0.0,
-        "--time, --range and --resolution must be positive"
+        args.range > 0.0 && args.resolution > 0.0 && args.range.is_finite(),
+        "--range and --resolution must be positive and finite"
     );
-    let mut meshes = MeshCache::default();
-    let collision = RobotCollision::new(&robot.model, &robot.collision, &mut meshes)
+    let time_limit = Duration::try_from_secs_f64(args.time)
+        .ok()
+        .filter(|t| !t.is_zero())
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "--time must be a positive number of seconds, not {}",
+                args.time
+            )
+        })?;
+    // The other robots are obstacles too, on their scene trajectories or
+    // at their initial configurations (as `plan_motion` and `query` see
+    // them).
+    let world = CollisionWorld::from_scene(&scene, &mut MeshCache::default())
         .map_err(anyhow::Error::msg)?;
-    let obstacles = Obstacles::from_scene(&scene, &mut meshes).map_err(anyhow::Error::msg)?;
-    let mut checker = Checker::new(&robot.model, robot.base, &collision, &obstacles, args.at);
+    let (collision, obstacles) = (&world.robots[index], &world.obstacles);
+    let mut checker = Checker::new(&robot.model, robot.base, collision, obstacles, args.at);
     let settings = PlannerSettings {
         range: args.range,
         resolution: args.resolution,
-        time_limit: Duration::from_secs_f64(args.time),
+        time_limit,
+        max_iterations: args.iterations,
         seed: args.seed,
         ..PlannerSettings::default()
     };
@@ -129,7 +146,7 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
                     .workspace
                     .forward(&robot.model, &robot.base, q)
                     .map_err(anyhow::Error::msg)?;
-                let pairs = collision.collisions(&checker.workspace, &obstacles, args.at, false);
+                let pairs = collision.collisions(&checker.workspace, obstacles, args.at, false);
                 let pairs: Vec<String> = pairs.iter().map(|(a, b)| format!("{a}–{b}")).collect();
                 format!("it is in collision: {}", pairs.join(", "))
             }
@@ -144,6 +161,8 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
                 "seconds": result.seconds,
                 "collision_checks": checks,
                 "tree_size": result.tree_size,
+                "iterations": result.iterations,
+                "stopped_by": result.stopped_by.as_str(),
                 "validated": validated,
                 "resolution": args.resolution,
                 "joints": robot.model.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>(),
@@ -152,10 +171,12 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
         );
     } else {
         println!(
-            "{}: {} in {:.4} s, {checks} collision checks, {} tree vertices, {} waypoints{}",
+            "{}: {} in {:.4} s ({} iterations, stopped by {}), {checks} collision checks, {} tree vertices, {} waypoints{}",
             robot.name,
             result.status.as_str(),
             result.seconds,
+            result.iterations,
+            result.stopped_by.as_str().replace('_', " "),
             result.tree_size,
             result.path.len(),
             if validated {

@@ -6,6 +6,7 @@ use anyhow::Context;
 use clap::Args;
 
 use super::PackageDirs;
+use crate::collision::MeshCache;
 use crate::record::Record;
 use crate::record::plots::write_plots;
 use crate::scene::load_scene_with;
@@ -31,7 +32,8 @@ pub fn plot(args: &PlotArgs) -> anyhow::Result<i32> {
     let scene_file = args.scene.as_ref().unwrap_or(&record.header.scene);
     let scene = load_scene_with(scene_file, &args.packages.search_path())
         .with_context(|| format!("the record's scene {}", scene_file.display()))?;
-    let files = write_plots(&record, &scene, &args.out).map_err(anyhow::Error::msg)?;
+    let files = write_plots(&record, &scene, &args.out, &mut MeshCache::default())
+        .map_err(anyhow::Error::msg)?;
     for file in &files {
         println!("{}", file.display());
     }

@@ -27,11 +27,11 @@ use nalgebra::{
 };
 use serde_json::{Map, Value, json};
 
-use crate::collision::{MeshCache, Obstacles, RobotCollision};
+use crate::collision::{CollisionWorld, MeshCache};
 use crate::kinematics::Workspace;
 use crate::kinematics::ik::{IkGoal, IkOptions, IkTask};
 use crate::scene::urdf::ModelOptions;
-use crate::scene::{CollisionOptions, RobotModel, Scene, load_scene_with};
+use crate::scene::{RobotModel, Scene, load_scene_with};
 
 /// Arguments of `gantry query`.
 #[derive(Debug, Args)]
@@ -49,75 +49,40 @@ pub struct QueryArgs {
     packages: super::PackageDirs,
 }
 
-/// A robot that can be queried.
-struct Queryable {
-    name: String,
-    model: RobotModel,
-    base: Isometry3<f64>,
-    workspace: Workspace,
-    /// The scene's collision settings for it.
-    collision_options: CollisionOptions,
-    /// Built on the first collision request (meshes are read then).
-    collision: Option<RobotCollision>,
-}
-
-/// Everything requests are answered from.
+/// Everything requests are answered from: the scene (one robot at the
+/// origin with `--urdf`), a kinematics workspace per robot, and the
+/// collision world, built on the first collision request.
 struct Robots {
-    robots: Vec<Queryable>,
-    gravity: Vector3<f64>,
-    /// The scene, for its obstacles (none with `--urdf`).
-    scene: Option<Scene>,
-    /// Built on the first collision request.
-    obstacles: Option<Obstacles>,
-    meshes: MeshCache,
+    scene: Scene,
+    workspaces: Vec<Workspace>,
+    collision: Option<CollisionWorld>,
 }
 
 /// Runs the query loop on stdin/stdout.
 pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
-    let mut robots = match (&args.scene, &args.urdf) {
+    let scene = match (&args.scene, &args.urdf) {
         (_, Some(urdf)) => {
             let options = ModelOptions {
                 floating_base: args.floating_base,
                 ..ModelOptions::default()
             };
-            let model = RobotModel::load(urdf, &args.packages.search_path(), &options)?;
-            Robots {
-                robots: vec![Queryable {
-                    name: model.name.clone(),
-                    workspace: Workspace::new(&model),
-                    model,
-                    base: Isometry3::identity(),
-                    collision_options: CollisionOptions::default(),
-                    collision: None,
-                }],
-                gravity: Vector3::new(0.0, 0.0, -9.81),
-                scene: None,
-                obstacles: None,
-                meshes: MeshCache::default(),
-            }
+            Scene::of_robot(RobotModel::load(
+                urdf,
+                &args.packages.search_path(),
+                &options,
+            )?)
         }
-        (Some(scene), None) => {
-            let scene = load_scene_with(scene, &args.packages.search_path())?;
-            Robots {
-                gravity: Vector3::from(scene.settings.gravity),
-                robots: scene
-                    .robots
-                    .iter()
-                    .map(|r| Queryable {
-                        name: r.name.clone(),
-                        workspace: Workspace::new(&r.model),
-                        model: r.model.clone(),
-                        base: r.base,
-                        collision_options: r.collision.clone(),
-                        collision: None,
-                    })
-                    .collect(),
-                scene: Some(scene),
-                obstacles: None,
-                meshes: MeshCache::default(),
-            }
-        }
+        (Some(scene), None) => load_scene_with(scene, &args.packages.search_path())?,
         (None, None) => anyhow::bail!("give a scene file or --urdf FILE"),
+    };
+    let mut robots = Robots {
+        workspaces: scene
+            .robots
+            .iter()
+            .map(|r| Workspace::new(&r.model))
+            .collect(),
+        scene,
+        collision: None,
     };
     let stdin = std::io::stdin();
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
@@ -147,7 +112,7 @@ impl Robots {
             .get("op")
             .and_then(Value::as_str)
             .ok_or("the request needs an \"op\"")?;
-        let gravity = self.gravity;
+        let gravity = Vector3::from(self.scene.settings.gravity);
         let time = match request.get("t") {
             Some(t) => t
                 .as_f64()
@@ -158,9 +123,9 @@ impl Robots {
         if matches!(op, "collide" | "distance") {
             self.place_robots(request.get("others"))?;
         }
-        let obstacles = self.obstacles.as_ref();
-        let robot = Self::robot(&mut self.robots, request)?;
-        let (model, ws) = (&robot.model, &mut robot.workspace);
+        let r = self.robot(request)?;
+        let robot = &self.scene.robots[r];
+        let (model, ws) = (&robot.model, &mut self.workspaces[r]);
         let base = match request.get("base") {
             Some(value) => pose(value)?,
             None => robot.base,
@@ -217,8 +182,8 @@ impl Robots {
                 Ok(json!({ "joints": names, "B": rows(n, n, |i, j| b[(i, j)]) }))
             }
             "collide" | "distance" => {
-                let collision = robot.collision.as_ref().ok_or("no collision model")?;
-                let obstacles = obstacles.ok_or("no obstacles")?;
+                let world = self.collision.as_ref().ok_or("no collision model")?;
+                let (collision, obstacles) = (&world.robots[r], &world.obstacles);
                 if op == "collide" {
                     let pairs = collision.collisions(ws, obstacles, time, false);
                     let pairs: Vec<[&String; 2]> = pairs.iter().map(|(a, b)| [a, b]).collect();
@@ -297,44 +262,24 @@ impl Robots {
                 }))
             }
             other => Err(format!(
-                "unknown op `{other}`; known: fk, com, rnea, mass_matrix, collide, distance"
+                "unknown op `{other}`; known: fk, com, rnea, mass_matrix, collide, distance, ik"
             )),
         }
     }
 
-    /// Builds the collision models and obstacles on first use (every
-    /// robot's links are obstacles to the others), then puts each robot
-    /// where `others` says (a map robot name → joint map), or else where
-    /// the scene has it.
+    /// Builds the collision world on first use, then puts each other
+    /// robot where `others` says (a map robot name → joint map), or else
+    /// where the scene has it: on its trajectory at the query's time, or
+    /// at its initial configuration.
     fn place_robots(&mut self, others: Option<&Value>) -> Result<(), String> {
-        if self.obstacles.is_none() {
-            let mut models = Vec::new();
-            for robot in &self.robots {
-                models.push(RobotCollision::new(
-                    &robot.model,
-                    &robot.collision_options,
-                    &mut self.meshes,
-                )?);
-            }
-            let obstacles = match &self.scene {
-                Some(scene) => {
-                    let obstacles = Obstacles::from_scene(scene, &mut self.meshes)?;
-                    if models.len() > 1 {
-                        obstacles.with_robots(scene, &mut models)
-                    } else {
-                        obstacles
-                    }
-                }
-                None => Obstacles::none(),
-            };
-            for (robot, model) in self.robots.iter_mut().zip(models) {
-                robot.collision = Some(model);
-            }
-            self.obstacles = Some(obstacles);
+        let scene = &self.scene;
+        if self.collision.is_none() {
+            self.collision = Some(CollisionWorld::from_scene(
+                scene,
+                &mut MeshCache::default(),
+            )?);
         }
-        let (Some(scene), Some(obstacles)) = (&self.scene, &mut self.obstacles) else {
-            return Ok(());
-        };
+        let world = self.collision.as_mut().expect("built above");
         let others = match others {
             Some(Value::Object(map)) => map.clone(),
             Some(_) => return Err("\"others\" must map robot names to joint maps".to_owned()),
@@ -342,42 +287,39 @@ impl Robots {
         };
         if let Some(unknown) = others
             .keys()
-            .find(|k| !self.robots.iter().any(|r| &r.name == *k))
+            .find(|k| !scene.robots.iter().any(|r| &r.name == *k))
         {
             return Err(format!(
                 "\"others\" names no robot of the scene: `{unknown}`"
             ));
         }
-        for (r, (robot, spec)) in self.robots.iter().zip(&scene.robots).enumerate() {
-            match (others.get(&robot.name), &spec.trajectory) {
+        for (r, robot) in scene.robots.iter().enumerate() {
+            match (others.get(&robot.name), &robot.trajectory) {
                 (Some(q), _) => {
                     let names: Vec<&str> =
                         robot.model.joints.iter().map(|j| j.name.as_str()).collect();
                     let q = named_vector(&robot.model, &names, Some(q), &robot.name)?;
-                    obstacles.hold_robot(r, robot.base, &q);
+                    world.hold_robot(r, robot.base, &q);
                 }
-                (None, Some(path)) => obstacles.set_robot_path(r, robot.base, path.clone()),
-                (None, None) => obstacles.hold_robot(r, robot.base, &spec.initial),
+                (None, Some(path)) => world.set_robot_path(r, robot.base, path.clone()),
+                (None, None) => world.hold_robot(r, robot.base, &robot.initial),
             }
         }
         Ok(())
     }
 
-    /// The robot a request names (or the only one).
-    fn robot<'r>(
-        robots: &'r mut [Queryable],
-        request: &Map<String, Value>,
-    ) -> Result<&'r mut Queryable, String> {
+    /// The index of the robot a request names (or of the only one).
+    fn robot(&self, request: &Map<String, Value>) -> Result<usize, String> {
+        let robots = &self.scene.robots;
         match request.get("robot") {
             Some(Value::String(name)) => {
-                let known: Vec<String> = robots.iter().map(|r| r.name.clone()).collect();
-                robots
-                    .iter_mut()
-                    .find(|r| &r.name == name)
-                    .ok_or_else(|| format!("no robot `{name}`; robots: {}", known.join(", ")))
+                robots.iter().position(|r| &r.name == name).ok_or_else(|| {
+                    let known: Vec<&str> = robots.iter().map(|r| r.name.as_str()).collect();
+                    format!("no robot `{name}`; robots: {}", known.join(", "))
+                })
             }
             Some(_) => Err("\"robot\" must be a robot name".to_owned()),
-            None if robots.len() == 1 => Ok(&mut robots[0]),
+            None if robots.len() == 1 => Ok(0),
             None => Err(format!(
                 "the scene has {} robots: name one with \"robot\"",
                 robots.len()

@@ -59,7 +59,8 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<i32> {
         let scene_file = args.scene.as_ref().unwrap_or(&record.header.scene);
         let scene = load_scene_with(scene_file, &args.packages.search_path())
             .with_context(|| format!("the record's scene {}", scene_file.display()))?;
-        crate::record::viewer::write_html(&record, &scene, file).map_err(anyhow::Error::msg)?;
+        crate::record::viewer::write_html(&record, &scene, file, &Default::default())
+            .map_err(anyhow::Error::msg)?;
         println!(
             "viewer written to {} (open it in a browser)",
             file.display()

@@ -8,11 +8,13 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::{PackageDirs, PluginDirs};
+use crate::collision::MeshCache;
 use crate::plugins::{PluginRegistry, plugin_dirs};
 use crate::record::plots::write_plots;
-use crate::record::{Record, Recorder, RunReport, TimingReport, viewer};
+use crate::record::{Record, Recorder, viewer};
 use crate::scene::load_scene_with;
-use crate::sim::{Session, SessionOptions, Verifier};
+use crate::sim::{RunReport, Session, SessionOptions, TimingReport};
+use crate::verify::Verifier;
 
 /// Arguments of `gantry run`.
 #[derive(Debug, Args)]
@@ -63,6 +65,7 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
     let options = SessionOptions {
         seed: args.seed,
         duration: args.duration,
+        meshes: MeshCache::default(),
     };
     let mut session = Session::new(scene, &registry, &options)?;
     let cancel = session.cancel_flag();
@@ -104,7 +107,8 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
         None
     } else {
         let world = &session.world;
-        let mut checker = Verifier::new(&world.scene, 0).map_err(anyhow::Error::msg)?;
+        let mut checker =
+            Verifier::new(&world.scene, 0, &mut world.meshes()).map_err(anyhow::Error::msg)?;
         checker.observe(&world.scene, world.time(), &world.robots);
         Some(checker)
     };
@@ -168,11 +172,13 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
             let _ = std::fs::remove_file(file);
         }
         if let Some(html) = &args.html {
-            viewer::write_html(&record, &scene, html).map_err(anyhow::Error::msg)?;
+            viewer::write_html(&record, &scene, html, &options.meshes)
+                .map_err(anyhow::Error::msg)?;
             println!("viewer written to {}", html.display());
         }
         if let Some(dir) = &args.plots {
-            let files = write_plots(&record, &scene, dir).map_err(anyhow::Error::msg)?;
+            let files = write_plots(&record, &scene, dir, &mut options.meshes.clone())
+                .map_err(anyhow::Error::msg)?;
             println!(
                 "{} figures written to {} (open {})",
                 files.len().saturating_sub(1),

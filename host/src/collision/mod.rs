@@ -16,10 +16,12 @@ pub mod gjk;
 pub mod mesh;
 #[cfg(test)]
 mod tests;
+mod world;
 
 use std::cell::{Cell, RefCell, RefMut};
 use std::collections::HashMap;
 use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
 
 use nalgebra::{Isometry3, Vector3};
 use parry3d::bounding_volume::{Aabb, BoundingVolume};
@@ -28,8 +30,10 @@ use parry3d::shape::{Segment, SharedShape};
 
 use crate::kinematics::{Frame, Workspace};
 use crate::scene::format::ShapeSpec;
+use crate::scene::keyframes::{Interpolation, JointPath, Keyframes};
 use crate::scene::{CollisionOptions, RobotModel, Scene, Shape};
-use crate::world::keyframes::{Interpolation, JointPath, Keyframes};
+
+pub use world::{CollisionWorld, Contents};
 
 /// A shape ready for parry, with its fixed offset in its owner's frame.
 #[derive(Clone)]
@@ -134,19 +138,29 @@ fn aabb_of(mins: Vector3<f64>, maxs: Vector3<f64>) -> Aabb {
 /// World placements of shapes.
 type Snapshot = Vec<Posed>;
 
-/// Loads each mesh file once, scaled (and as a convex hull, if asked).
-#[derive(Default)]
+/// Loads each mesh file once, scaled (and as a convex hull, if asked). A
+/// clone shares the same cache: a process reads each mesh once, whichever
+/// of the world, the verifier, the sensors or the viewer asks first.
+#[derive(Default, Clone)]
 pub struct MeshCache {
-    meshes: HashMap<(PathBuf, [u64; 3], bool), SharedShape>,
+    meshes: Arc<Mutex<HashMap<MeshKey, SharedShape>>>,
 }
+
+/// A mesh file, its scale (as bits) and whether it is taken as its hull.
+type MeshKey = (PathBuf, [u64; 3], bool);
 
 impl std::fmt::Debug for MeshCache {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "MeshCache({} meshes)", self.meshes.len())
+        write!(f, "MeshCache({} meshes)", self.lock().len())
     }
 }
 
 impl MeshCache {
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<MeshKey, SharedShape>> {
+        // A panic while holding the lock leaves whole entries only.
+        self.meshes.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
     /// The triangle mesh of `file` scaled by `scale` (all sub-meshes
     /// merged), or its convex hull.
     pub fn mesh(
@@ -160,7 +174,7 @@ impl MeshCache {
             [scale.x.to_bits(), scale.y.to_bits(), scale.z.to_bits()],
             convex_hull,
         );
-        if let Some(shape) = self.meshes.get(&key) {
+        if let Some(shape) = self.lock().get(&key) {
             return Ok(shape.clone());
         }
         let bytes =
@@ -175,7 +189,7 @@ impl MeshCache {
                 )
             })?;
         }
-        self.meshes.insert(key, shape.clone());
+        self.lock().insert(key, shape.clone());
         Ok(shape)
     }
 }
@@ -482,13 +496,13 @@ pub struct Proximity {
 
 impl Obstacles {
     /// The collidable obstacles of a scene.
-    pub fn from_scene(scene: &Scene, meshes: &mut MeshCache) -> Result<Self, String> {
+    pub(super) fn from_scene(scene: &Scene, meshes: &mut MeshCache) -> Result<Self, String> {
         Self::matching(scene, meshes, |_| true)
     }
 
     /// The collidable obstacles of a scene that are not free bodies (those
     /// move under the dynamics, not on their keyframes).
-    pub fn not_free(scene: &Scene, meshes: &mut MeshCache) -> Result<Self, String> {
+    pub(super) fn not_free(scene: &Scene, meshes: &mut MeshCache) -> Result<Self, String> {
         Self::matching(scene, meshes, |o| o.free.is_none())
     }
 
@@ -527,7 +541,7 @@ impl Obstacles {
     /// `robots`, by scene index) as obstacles, each robot standing at its
     /// initial configuration until [`Obstacles::set_robot_path`] moves it.
     /// Each `RobotCollision` then skips its own links.
-    pub fn with_robots(mut self, scene: &Scene, robots: &mut [RobotCollision]) -> Self {
+    pub(super) fn with_robots(mut self, scene: &Scene, robots: &mut [RobotCollision]) -> Self {
         for (r, (spec, collision)) in scene.robots.iter().zip(robots.iter_mut()).enumerate() {
             collision.owner = Some(r);
             for (body, link, placed) in &collision.links {

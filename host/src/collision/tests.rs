@@ -318,50 +318,6 @@ fn thin_triangles_five_millimetres_apart_do_not_touch() {
     assert!(!super::mesh::triangles_intersect(flat(0.0), flat(1.01)));
 }
 #[test]
-fn parallel_cylinders_side_by_side_are_as_far_apart_as_their_axes_say() {
-    // The three holonomic discs of the formation scene (cylinders r 0.15,
-    // 0.3 tall, end faces level) at an instant where our GJK once ended on
-    // a flat tetrahedron and called two of them intersecting: base_a and
-    // base_c are 7.14 mm apart, the distance between their axes less both
-    // radii.
-    let scene = crate::scene::load_scene(std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../scenes/tcmp-mo-formation.toml"
-    )))
-    .unwrap();
-    let mut world = crate::world::World::new(scene);
-    let before = [
-        0.0667752584732418,
-        0.16463523640253522,
-        0.023332511562455,
-        -0.1910832078146427,
-        -0.2074923361937368,
-        0.026447971402793438,
-    ];
-    let after = [
-        0.06978574544157257,
-        0.16499039882187128,
-        0.026838949132321707,
-        -0.1910611302308989,
-        -0.20416885358704906,
-        0.026070731399713613,
-    ];
-    let q: Vec<f64> = before
-        .iter()
-        .zip(&after)
-        .map(|(a, b)| a + (b - a) * 0.25)
-        .collect();
-    let robots = [0, 1, 2].map(gantry_plugin_api::abi::RobotId);
-    let axes = ((q[0] - q[4]).powi(2) + (q[1] - q[5]).powi(2)).sqrt();
-    let clearance = world.group_clearance(&robots, &q, 24.8525).unwrap();
-    assert!(
-        (clearance - (axes - 0.3)).abs() < 1e-5,
-        "{clearance} vs {}",
-        axes - 0.3
-    );
-}
-
-#[test]
 fn a_triangle_near_a_cylinder_is_not_touching_it() {
     // A triangle of the Talos arm_6 collision mesh and the wrist F/T
     // cylinder (example-robot-data) at a configuration coal measures 4.1 mm

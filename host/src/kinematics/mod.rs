@@ -18,6 +18,7 @@
 mod dynamics;
 pub mod ik;
 mod jacobian;
+mod state;
 #[cfg(test)]
 mod tests;
 mod trig;
@@ -28,6 +29,8 @@ use nalgebra::{
 
 use crate::scene::RobotModel;
 use crate::scene::urdf::Motion;
+
+pub use state::RobotState;
 
 /// A wrong-length input or output, naming what was given and what was needed.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -25,7 +25,7 @@
 use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
 
 use crate::kinematics::{SizeMismatch, Workspace};
-use crate::scene::RobotModel;
+use crate::scene::{MotorSettings, RobotModel};
 
 /// How a robot's joint motors follow their targets.
 #[derive(Debug, Clone, PartialEq)]
@@ -61,6 +61,25 @@ impl Gains {
             kd: inertia.iter().map(|m| 2.0 * m * omega).collect(),
             gravity_compensation: true,
         })
+    }
+
+    /// The gains a scene's motor settings give `model` standing at
+    /// `initial`: critically damped at their frequency, with the gains the
+    /// scene sets per joint in place of those.
+    pub fn from_settings(
+        model: &RobotModel,
+        initial: &[f64],
+        settings: &MotorSettings,
+    ) -> Result<Self, SizeMismatch> {
+        let mut gains = Gains::critically_damped(model, initial, settings.frequency)?;
+        gains.gravity_compensation = settings.gravity_compensation;
+        for (set, gain) in settings.kp.iter().zip(&mut gains.kp) {
+            *gain = set.unwrap_or(*gain);
+        }
+        for (set, gain) in settings.kd.iter().zip(&mut gains.kd) {
+            *gain = set.unwrap_or(*gain);
+        }
+        Ok(gains)
     }
 }
 

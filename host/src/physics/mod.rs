@@ -14,13 +14,13 @@ use nalgebra::{Isometry3, Matrix6xX, Vector3};
 pub use articulated::{Articulated, Contact, Gains, JointState, Targets};
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 use rigid::RigidWorld;
 
-use crate::collision::{MeshCache, Obstacles, RobotCollision};
+use crate::collision::{CollisionWorld, Contents, MeshCache, Obstacles, RobotCollision};
+use crate::kinematics::RobotState;
 use crate::kinematics::Workspace;
 use crate::scene::{Drive, Scene};
-use crate::world::RobotState;
 
 /// Stiffness of the ground and obstacles under robot links, N/m.
 pub const GROUND_STIFFNESS: f64 = 5.0e4;
@@ -70,24 +70,25 @@ impl std::fmt::Debug for Physics {
 impl Physics {
     /// The dynamics of `scene` (meshes read through `meshes`).
     pub fn new(scene: &Scene, meshes: &mut MeshCache) -> Result<Self, String> {
+        let CollisionWorld {
+            robots: models,
+            obstacles,
+        } = CollisionWorld::build(scene, meshes, Contents::FixedObstacles)?;
         let mut robots = Vec::new();
         let mut kinematic = Vec::new();
-        for robot in &scene.robots {
+        for (robot, model) in scene.robots.iter().zip(models) {
             match &robot.drive {
                 Drive::Kinematic => {
                     robots.push(None);
                     kinematic.push(Some(Workspace::new(&robot.model)));
                 }
-                Drive::Dynamic(gains) => {
-                    let collision = if !robot.collision.disabled {
-                        Some(RobotCollision::new(&robot.model, &robot.collision, meshes)?)
-                    } else {
-                        None
-                    };
+                Drive::Dynamic(motors) => {
+                    let gains = Gains::from_settings(&robot.model, &robot.initial, motors)
+                        .map_err(|e| format!("robot `{}`: {e}", robot.name))?;
                     robots.push(Some(DynamicRobot {
                         engine: Articulated::new(&robot.model),
-                        gains: gains.clone(),
-                        collision,
+                        gains,
+                        collision: (!robot.collision.disabled).then_some(model),
                         contacts: Vec::new(),
                         active: 0,
                         touching: Vec::new(),
@@ -97,7 +98,6 @@ impl Physics {
                 }
             }
         }
-        let obstacles = Obstacles::not_free(scene, meshes)?;
         Ok(Physics {
             ground: scene.settings.ground,
             obstacles,

@@ -2,18 +2,17 @@
 //! free fall, conservation of kinetic energy, PD tracking, torque limits,
 //! resting on the ground.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use nalgebra::{DMatrix, Isometry3, Vector3};
 
 use super::{Articulated, Gains, JointState, Targets};
 use crate::kinematics::Workspace;
 use crate::scene::urdf::ModelOptions;
-use crate::scene::{PackagePath, RobotModel, parse_scene};
-use crate::world::World;
+use crate::scene::{PackagePath, RobotModel};
 
 /// A point-like bob of `mass` kg at `length` m below a y-axis hinge.
-fn pendulum_urdf(length: f64, mass: f64, collision: &str) -> String {
+pub(crate) fn pendulum_urdf(length: f64, mass: f64, collision: &str) -> String {
     format!(
         r#"<robot name="pendulum">
   <link name="base"/>
@@ -29,7 +28,7 @@ fn pendulum_urdf(length: f64, mass: f64, collision: &str) -> String {
 }
 
 /// A 1 kg pendulum 0.8 m long whose bob is a 0.1 m collision ball.
-fn ball_pendulum() -> String {
+pub(crate) fn ball_pendulum() -> String {
     pendulum_urdf(
         0.8,
         1.0,
@@ -353,80 +352,6 @@ fn motor_torques_stay_within_their_limits() {
     assert!(swings.windows(2).all(|w| w[1] < w[0]), "{swings:?}");
 }
 
-/// A scene file in a fresh temporary folder, with `urdf` beside it.
-fn scene_with(name: &str, urdf: &str, scene: &str) -> World {
-    let folder: PathBuf =
-        std::env::temp_dir().join(format!("gantry-physics-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&folder).unwrap();
-    std::fs::write(folder.join("robot.urdf"), urdf).unwrap();
-    let file = folder.join("scene.toml");
-    let scene = parse_scene(&file, scene).unwrap();
-    World::with_physics(scene).unwrap()
-}
-
-#[test]
-fn a_dropped_box_falls_in_the_free_fall_time_and_rests_on_the_ground() {
-    let (height, half) = (1.0, 0.05);
-    let text = format!(
-        "[simulation]\ndt = {dt}\nphysics = true\nground = true\n\
-         [[obstacle]]\nname = \"box\"\nshape = {{ type = \"box\", size = [0.1, 0.1, 0.1] }}\n\
-         position = [0, 0, {z}]\nmass = 1.0\n",
-        dt = 1.0 / 240.0,
-        z = height + half
-    );
-    let mut world = scene_with("box", &pendulum_urdf(1.0, 1.0, ""), &text);
-    let box_ref = world.find_object("box").unwrap();
-    let mut previous = (0.0, height + half);
-    let mut landed = None;
-    for _ in 0..480 {
-        world.advance();
-        let z = world
-            .object_pose(box_ref, world.time())
-            .unwrap()
-            .translation
-            .z;
-        let t = world.time();
-        if landed.is_none() && z - half <= 0.0 && previous.1 - half > 0.0 {
-            let (t0, z0) = previous;
-            landed = Some(t0 + (t - t0) * (z0 - half) / (z0 - z));
-        }
-        previous = (t, z);
-    }
-    let exact = (2.0 * height / 9.81_f64).sqrt();
-    let landed = landed.expect("the box reached the ground");
-    assert!(
-        (landed / exact - 1.0).abs() < 0.01,
-        "landed at {landed} s, closed form {exact} s"
-    );
-    let rest = world
-        .object_pose(box_ref, world.time())
-        .unwrap()
-        .translation
-        .z;
-    assert!((rest - half).abs() < 0.005, "rests at z = {rest}");
-}
-
-#[test]
-fn a_pendulum_bob_rests_on_the_ground_instead_of_passing_through() {
-    // Hinge 0.5 m up, bob (a 0.1 m ball) 0.8 m below it: it hangs into the
-    // ground, which must hold it up at its surface.
-    let urdf = ball_pendulum();
-    let text = "[simulation]\ndt = 0.004166666666666667\nphysics = true\nground = true\n\
-                [[robot]]\nname = \"p\"\nurdf = \"robot.urdf\"\nposition = [0, 0, 0.5]\n\
-                initial = { swing = 1.2 }\ncontrol = { gravity_compensation = false, kp = { swing = 0.0 }, kd = { swing = 0.5 } }\n";
-    let mut world = scene_with("bob", &urdf, text);
-    for _ in 0..(3.0 * 240.0) as usize {
-        world.advance();
-    }
-    // Resting where the ball touches the ground: 0.5 − 0.8 cos q = 0.1.
-    let q = world.robots[0].positions[0].abs();
-    let resting = ((0.5_f64 - 0.1) / 0.8).acos();
-    assert!(
-        (q - resting).abs() < 0.02,
-        "rests at {q} rad, the ground contact at {resting} rad"
-    );
-}
-
 #[test]
 fn velocity_control_brings_a_joint_to_its_target_speed() {
     // Zero gravity, a 1.28 kg·m² pendulum, τ = Kd (v* − v): the speed
@@ -460,73 +385,6 @@ fn velocity_control_brings_a_joint_to_its_target_speed() {
     let exact = 0.7 * (1.0 - (-t * gains.kd[0] / inertia).exp());
     assert!((v[0] - exact).abs() < 0.01 * 0.7, "{} vs {exact}", v[0]);
     assert!(v[0] > 0.6, "{}", v[0]);
-}
-
-#[test]
-fn a_robot_link_stops_at_an_obstacle_instead_of_passing_through() {
-    // A pendulum released at 1 rad swings to −1 rad; a wall whose face is
-    // at x = 0.5 stops its bob (a 0.1 m ball 0.8 m below the hinge) where
-    // 0.8 sin|q| + 0.1 = 0.5, at q = −asin(0.5) = −0.524 rad.
-    let urdf = ball_pendulum();
-    let scene = |wall: &str| {
-        format!(
-            "[simulation]\ndt = 0.001\nphysics = true\n\
-             [[robot]]\nname = \"p\"\nurdf = \"robot.urdf\"\n\
-             initial = {{ swing = 1.0 }}\ncontrol = {{ gravity_compensation = false, kp = {{ swing = 0.0 }}, kd = {{ swing = 0.0 }} }}\n{wall}"
-        )
-    };
-    let lowest = |name: &str, text: &str| {
-        let mut world = scene_with(name, &urdf, text);
-        let mut lowest = f64::INFINITY;
-        for _ in 0..2500 {
-            world.advance();
-            lowest = lowest.min(world.robots[0].positions[0]);
-        }
-        lowest
-    };
-    let free = lowest("swing-free", &scene(""));
-    assert!(
-        (free + 1.0).abs() < 0.01,
-        "without the wall it swings to {free}"
-    );
-    let wall = "[[obstacle]]\nname = \"wall\"\nshape = { type = \"box\", size = [0.2, 1, 2] }\nposition = [0.6, 0, 0]\n";
-    let stopped = lowest("swing-wall", &scene(wall));
-    let contact = -(0.5_f64).asin();
-    assert!(
-        stopped > contact - 0.03 && stopped < contact + 0.01,
-        "stopped at {stopped}, the wall at {contact}"
-    );
-}
-
-#[test]
-fn collision_queries_see_a_free_body_where_it_fell() {
-    // A box dropped from 1.5 m lands on the ground, away from the robot
-    // (swung aside at q = 1.5); queried at q = 0, the robot's ball (z from
-    // 0.05 to 0.25 at x = 1) is inside the box where it fell, and was clear
-    // of it where it started.
-    use gantry_plugin_api::abi::RobotId;
-    let urdf = ball_pendulum();
-    // The hinge 0.95 m up: the ball spans z 0.05..0.25 at x = 1 (q = 0).
-    let text = "[simulation]\ndt = 0.004166666666666667\nphysics = true\nground = true\n\
-                [[robot]]\nname = \"p\"\nurdf = \"robot.urdf\"\nposition = [1, 0, 0.95]\nmode = \"kinematic\"\ninitial = { swing = 1.5 }\n\
-                [[obstacle]]\nname = \"box\"\nshape = { type = \"box\", size = [0.3, 0.3, 0.3] }\n\
-                position = [1, 0, 1.5]\nmass = 1.0\n";
-    let mut world = scene_with("free-collision", &urdf, text);
-    let q = [0.0];
-    let before = world.collision_at(RobotId(0), &q).unwrap();
-    assert!(
-        !before
-            .robot
-            .in_collision(&before.buffers.workspace, before.obstacles, 0.0)
-    );
-    for _ in 0..480 {
-        world.advance();
-    }
-    let view = world.collision_at(RobotId(0), &q).unwrap();
-    assert!(
-        view.robot
-            .in_collision(&view.buffers.workspace, view.obstacles, 0.0)
-    );
 }
 
 #[test]

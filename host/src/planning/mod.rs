@@ -1,14 +1,13 @@
 //! Built-in sampling planners in joint space (V-REP's path-planning
 //! module, OMPL-like): RRT, RRT-Connect, PRM and RRT* for any robot of a
-//! scene, against its
-//! obstacles at a fixed time and itself, with a time budget, a seed, a range
-//! (longest extension) and a resolution (edge-check step), path
-//! shortcutting, and an OMPL-style status. The baseline the research
+//! scene, against its obstacles at a fixed time and itself, with a
+//! termination condition (time limit, iteration limit, the caller's stop),
+//! a seed, a range (longest extension) and a resolution (edge-check step),
+//! path shortcutting, and an OMPL-style status. The baseline the research
 //! planners are compared with.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use gantry_plugin_api::abi::PlanStatus;
 use nalgebra::Isometry3;
 
 use crate::collision::{Obstacles, RobotCollision};
@@ -19,9 +18,11 @@ use crate::scene::RobotModel;
 mod nearest;
 mod prm;
 mod rrt_star;
+mod termination;
 
 pub use prm::prm;
 pub use rrt_star::rrt_star;
+pub use termination::{PlanStatus, Stop, Termination};
 
 use nearest::{Neighbours, max_norm as distance};
 
@@ -35,6 +36,9 @@ pub struct PlannerSettings {
     pub resolution: f64,
     /// Wall-clock budget.
     pub time_limit: Duration,
+    /// Iteration limit (`None`: the time limit alone). An iteration draws
+    /// one sample; a run limited by iterations is the same on any machine.
+    pub max_iterations: Option<u64>,
     /// Seed of the sampler.
     pub seed: u64,
     /// Shortcutting attempts on the found path (0: none).
@@ -47,6 +51,7 @@ impl Default for PlannerSettings {
             range: 0.5,
             resolution: 0.02,
             time_limit: Duration::from_secs(5),
+            max_iterations: None,
             seed: 0,
             shortcut_attempts: 100,
         }
@@ -64,6 +69,10 @@ pub struct PlanResult {
     pub collision_checks: u64,
     /// Vertices in both trees.
     pub tree_size: usize,
+    /// Iterations (samples drawn).
+    pub iterations: u64,
+    /// What ended the search.
+    pub stopped_by: Stop,
     /// Wall time, s.
     pub seconds: f64,
 }
@@ -105,7 +114,8 @@ impl Planner {
         Planner::ALL.into_iter().find(|p| p.name() == name)
     }
 
-    /// Plans from `start` to `goal`.
+    /// Plans from `start` to `goal` within the settings' time and
+    /// iteration limits.
     pub fn solve(
         self,
         checker: &mut Checker<'_>,
@@ -113,24 +123,27 @@ impl Planner {
         goal: &[f64],
         settings: &PlannerSettings,
     ) -> PlanResult {
-        match self {
-            Planner::Rrt => rrt(checker, start, goal, settings),
-            Planner::RrtConnect => rrt_connect(checker, start, goal, settings),
-            Planner::Prm => prm(checker, start, goal, settings),
-            Planner::RrtStar => rrt_star(checker, start, goal, settings),
-        }
+        self.solve_until(checker, start, goal, settings, &|| false)
     }
-}
 
-impl From<gantry_plugin_api::abi::BuiltinPlanner> for Planner {
-    fn from(planner: gantry_plugin_api::abi::BuiltinPlanner) -> Self {
-        use gantry_plugin_api::abi::BuiltinPlanner as B;
-        match planner {
-            B::Rrt => Planner::Rrt,
-            B::RrtConnect => Planner::RrtConnect,
-            B::Prm => Planner::Prm,
-            B::RrtStar => Planner::RrtStar,
-        }
+    /// Like [`Planner::solve`], also stopping as soon as `cancelled` says
+    /// so (polled once per iteration).
+    pub fn solve_until(
+        self,
+        checker: &mut Checker<'_>,
+        start: &[f64],
+        goal: &[f64],
+        settings: &PlannerSettings,
+        cancelled: &dyn Fn() -> bool,
+    ) -> PlanResult {
+        let mut stop = Termination::new(settings.time_limit, settings.max_iterations, cancelled);
+        let plan = match self {
+            Planner::Rrt => rrt,
+            Planner::RrtConnect => rrt_connect,
+            Planner::Prm => prm,
+            Planner::RrtStar => rrt_star,
+        };
+        plan(checker, start, goal, settings, &mut stop)
     }
 }
 
@@ -326,10 +339,10 @@ fn extend(
     }
 }
 
-/// The result of a planning call that started at `started`.
+/// The result of a planning call that `stop` ended.
 fn outcome(
     checker: &Checker<'_>,
-    started: Instant,
+    stop: &Termination<'_>,
     status: PlanStatus,
     path: Vec<Vec<f64>>,
     tree_size: usize,
@@ -339,7 +352,9 @@ fn outcome(
         path,
         collision_checks: checker.checks,
         tree_size,
-        seconds: started.elapsed().as_secs_f64(),
+        iterations: stop.iterations(),
+        stopped_by: stop.stopped_by(),
+        seconds: stop.seconds(),
     }
 }
 
@@ -402,14 +417,14 @@ pub fn rrt(
     start: &[f64],
     goal: &[f64],
     settings: &PlannerSettings,
+    stop: &mut Termination<'_>,
 ) -> PlanResult {
-    let started = Instant::now();
     let mut sampler = match prepare(checker, start, goal, settings) {
         Ok(sampler) => sampler,
-        Err(status) => return outcome(checker, started, status, Vec::new(), 0),
+        Err(status) => return outcome(checker, stop, status, Vec::new(), 0),
     };
     let mut tree = Tree::new(start.to_vec());
-    while started.elapsed() < settings.time_limit {
+    while !stop.should_stop() {
         let sample = sampler.toward(goal);
         if let Extension::Reached(new) | Extension::Advanced(new) =
             extend(&mut tree, &sample, checker, settings)
@@ -420,23 +435,11 @@ pub fn rrt(
             {
                 let end = tree.add(goal, new);
                 let path = shortcut(tree.path_to(end), checker, settings, &mut sampler.rng);
-                return outcome(
-                    checker,
-                    started,
-                    PlanStatus::ExactSolution,
-                    path,
-                    tree.len(),
-                );
+                return outcome(checker, stop, PlanStatus::ExactSolution, path, tree.len());
             }
         }
     }
-    outcome(
-        checker,
-        started,
-        PlanStatus::Timeout,
-        Vec::new(),
-        tree.len(),
-    )
+    outcome(checker, stop, PlanStatus::Timeout, Vec::new(), tree.len())
 }
 
 /// RRT-Connect (Kuffner & LaValle 2000): two trees, one extended towards a
@@ -446,15 +449,15 @@ pub fn rrt_connect(
     start: &[f64],
     goal: &[f64],
     settings: &PlannerSettings,
+    stop: &mut Termination<'_>,
 ) -> PlanResult {
-    let started = Instant::now();
     let mut sampler = match prepare(checker, start, goal, settings) {
         Ok(sampler) => sampler,
-        Err(status) => return outcome(checker, started, status, Vec::new(), 0),
+        Err(status) => return outcome(checker, stop, status, Vec::new(), 0),
     };
     let (mut a, mut b) = (Tree::new(start.to_vec()), Tree::new(goal.to_vec()));
     let mut a_is_start = true;
-    while started.elapsed() < settings.time_limit {
+    while !stop.should_stop() {
         let sample = sampler.uniform();
         if let Extension::Reached(new) | Extension::Advanced(new) =
             extend(&mut a, &sample, checker, settings)
@@ -471,7 +474,7 @@ pub fn rrt_connect(
                         }
                         let size = a.len() + b.len();
                         let path = shortcut(from_a, checker, settings, &mut sampler.rng);
-                        return outcome(checker, started, PlanStatus::ExactSolution, path, size);
+                        return outcome(checker, stop, PlanStatus::ExactSolution, path, size);
                     }
                     Extension::Trapped => break,
                 }
@@ -481,7 +484,7 @@ pub fn rrt_connect(
         a_is_start = !a_is_start;
     }
     let size = a.len() + b.len();
-    outcome(checker, started, PlanStatus::Timeout, Vec::new(), size)
+    outcome(checker, stop, PlanStatus::Timeout, Vec::new(), size)
 }
 
 /// Random shortcutting: replaces the part between two random waypoints by a

@@ -6,12 +6,12 @@
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
-use std::time::Instant;
-
-use gantry_plugin_api::abi::PlanStatus;
 
 use super::nearest::{Neighbours, max_norm};
-use super::{Checker, PlanResult, PlannerSettings, outcome, path_back, prepare, shortcut};
+use super::{
+    Checker, PlanResult, PlanStatus, PlannerSettings, Termination, outcome, path_back, prepare,
+    shortcut,
+};
 
 /// Milestones tried per new sample.
 const NEIGHBOURS: usize = 10;
@@ -105,18 +105,18 @@ pub fn prm(
     start: &[f64],
     goal: &[f64],
     settings: &PlannerSettings,
+    stop: &mut Termination<'_>,
 ) -> PlanResult {
-    let started = Instant::now();
     let mut sampler = match prepare(checker, start, goal, settings) {
         Ok(sampler) => sampler,
-        Err(status) => return outcome(checker, started, status, Vec::new(), 0),
+        Err(status) => return outcome(checker, stop, status, Vec::new(), 0),
     };
     let mut map = Roadmap::new(start.len());
     let (s, g) = (map.add(start.to_vec()), map.add(goal.to_vec()));
     if checker.edge_valid(start, goal, settings.resolution) {
         map.join(s, g);
     }
-    while map.root(s) != map.root(g) && started.elapsed() < settings.time_limit {
+    while map.root(s) != map.root(g) && !stop.should_stop() {
         let sample = sampler.uniform();
         if !checker.valid(&sample) {
             continue;
@@ -137,8 +137,8 @@ pub fn prm(
     }
     let size = map.milestones.len();
     if map.root(s) != map.root(g) {
-        return outcome(checker, started, PlanStatus::Timeout, Vec::new(), size);
+        return outcome(checker, stop, PlanStatus::Timeout, Vec::new(), size);
     }
     let path = shortcut(map.shortest(s, g), checker, settings, &mut sampler.rng);
-    outcome(checker, started, PlanStatus::ExactSolution, path, size)
+    outcome(checker, stop, PlanStatus::ExactSolution, path, size)
 }

@@ -4,12 +4,11 @@
 //! length, max-norm) keeps falling. Anytime: it uses the whole time budget
 //! and returns the cheapest path to the goal found by then.
 
-use std::time::Instant;
-
-use gantry_plugin_api::abi::PlanStatus;
-
 use super::nearest::{Neighbours, max_norm};
-use super::{Checker, PlanResult, PlannerSettings, outcome, path_back, prepare, shortcut};
+use super::{
+    Checker, PlanResult, PlanStatus, PlannerSettings, Termination, outcome, path_back, prepare,
+    shortcut,
+};
 
 /// A tree with costs-to-come and children, for rewiring.
 struct CostTree {
@@ -71,17 +70,17 @@ pub fn rrt_star(
     start: &[f64],
     goal: &[f64],
     settings: &PlannerSettings,
+    stop: &mut Termination<'_>,
 ) -> PlanResult {
-    let started = Instant::now();
     let mut sampler = match prepare(checker, start, goal, settings) {
         Ok(sampler) => sampler,
-        Err(status) => return outcome(checker, started, status, Vec::new(), 0),
+        Err(status) => return outcome(checker, stop, status, Vec::new(), 0),
     };
     let dof = start.len() as f64;
     let mut tree = CostTree::new(start);
     // (cost, vertex joined to the goal) of the best solution so far.
     let mut best: Option<(f64, usize)> = None;
-    while started.elapsed() < settings.time_limit {
+    while !stop.should_stop() {
         let sample = sampler.toward(goal);
         let Some(nearest) = tree.index.nearest(&sample) else {
             break;
@@ -147,8 +146,8 @@ pub fn rrt_star(
             let mut path = tree.path_to(joined);
             path.push(goal.to_vec());
             let path = shortcut(path, checker, settings, &mut sampler.rng);
-            outcome(checker, started, PlanStatus::ExactSolution, path, size)
+            outcome(checker, stop, PlanStatus::ExactSolution, path, size)
         }
-        None => outcome(checker, started, PlanStatus::Timeout, Vec::new(), size),
+        None => outcome(checker, stop, PlanStatus::Timeout, Vec::new(), size),
     }
 }

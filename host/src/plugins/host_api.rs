@@ -10,10 +10,11 @@ use gantry_plugin_api::abi::{
 };
 use gantry_plugin_api::sdk::{HostError, isometry_to_pose};
 
+use crate::kinematics::RobotState;
 use crate::kinematics::ik::{IkGoal, IkOptions, IkStatus, IkTask};
-use crate::planning::{Checker, Planner, PlannerSettings};
-use crate::world::keyframes::JointPath;
-use crate::world::{RobotState, World, size_error};
+use crate::planning::{Checker, PlanResult, PlanStatus, Planner, PlannerSettings, Stop};
+use crate::scene::keyframes::JointPath;
+use crate::world::{self, World};
 
 /// Targets a plugin tried to set and the host refused.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -40,10 +41,25 @@ pub struct HostContext<'a> {
     pub rejections: &'a mut Rejections,
 }
 
-fn to_abi<T>(result: Result<T, HostError>) -> RResult<T, abi::HostError> {
+/// A host call's result as the ABI carries it.
+fn to_abi<T, E: Into<HostError>>(result: Result<T, E>) -> RResult<T, abi::HostError> {
     match result {
         Ok(value) => ROk(value),
-        Err(error) => RErr(error.into()),
+        Err(error) => RErr(error.into().into()),
+    }
+}
+
+impl From<world::Error> for HostError {
+    fn from(error: world::Error) -> Self {
+        let kind = match &error {
+            world::Error::UnknownObject(_) => HostErrorKind::UnknownObject,
+            world::Error::SizeMismatch(_) => HostErrorKind::SizeMismatch,
+            world::Error::InvalidValue(_) => HostErrorKind::InvalidValue,
+        };
+        HostError {
+            kind,
+            message: error.to_string(),
+        }
     }
 }
 
@@ -69,7 +85,7 @@ impl HostContext<'_> {
         ),
         HostError,
     > {
-        self.world.kinematics_at(robot, q)
+        Ok(self.world.kinematics_at(robot, q)?)
     }
 
     /// Copies one of a robot's joint vectors into the caller's buffer,
@@ -81,22 +97,27 @@ impl HostContext<'_> {
         field: fn(&RobotState) -> &Vec<f64>,
         call: &str,
     ) -> RResult<(), abi::HostError> {
-        to_abi(self.world.robot(robot).and_then(|state| {
-            let source = field(state);
-            if out.len() != source.len() {
-                return Err(HostError {
-                    kind: HostErrorKind::SizeMismatch,
-                    message: format!(
-                        "{call}: the buffer holds {} values but robot `{}` has {} joints",
-                        out.len(),
-                        self.world.scene.robots[robot.0 as usize].name,
-                        source.len()
-                    ),
-                });
-            }
-            out.copy_from_slice(source);
-            Ok(())
-        }))
+        to_abi(
+            self.world
+                .robot(robot)
+                .map_err(HostError::from)
+                .and_then(|state| {
+                    let source = field(state);
+                    if out.len() != source.len() {
+                        return Err(HostError {
+                            kind: HostErrorKind::SizeMismatch,
+                            message: format!(
+                                "{call}: the buffer holds {} values but robot `{}` has {} joints",
+                                out.len(),
+                                self.world.scene.robots[robot.0 as usize].name,
+                                source.len()
+                            ),
+                        });
+                    }
+                    out.copy_from_slice(source);
+                    Ok(())
+                }),
+        )
     }
 
     /// Sets `what` of an assigned robot through `set`; refusals (another
@@ -105,10 +126,10 @@ impl HostContext<'_> {
         &mut self,
         robot: RobotId,
         what: &str,
-        set: impl FnOnce(&mut crate::world::World) -> Result<(), HostError>,
+        set: impl FnOnce(&mut World) -> Result<(), world::Error>,
     ) -> RResult<(), abi::HostError> {
         let result = if self.assigned.contains(&robot) {
-            set(self.world)
+            set(self.world).map_err(HostError::from)
         } else {
             let name = self
                 .world
@@ -121,7 +142,7 @@ impl HostContext<'_> {
                         "robot `{name}` is not assigned to this controller; it cannot set its {what}"
                     ),
                 },
-                Err(unknown) => unknown,
+                Err(unknown) => unknown.into(),
             })
         };
         if let Err(error) = &result {
@@ -136,6 +157,66 @@ impl HostContext<'_> {
     fn model(&self, robot: RobotId) -> Result<&crate::scene::RobotModel, HostError> {
         self.world.robot(robot)?;
         Ok(&self.world.scene.robots[robot.0 as usize].model)
+    }
+}
+
+impl HostContext<'_> {
+    /// Runs a built-in planner for `robot` from `start` to `goal` against
+    /// the collision world at `settings.time`, within the settings' time
+    /// limit, this message's budget, `max_iterations` and the user's stop.
+    fn plan(
+        &mut self,
+        robot: RobotId,
+        start: &[f64],
+        goal: &[f64],
+        settings: &abi::MotionPlanSettings,
+        max_iterations: Option<u64>,
+    ) -> Result<PlanResult, HostError> {
+        let remaining = self.deadline.saturating_duration_since(Instant::now());
+        let name = self.robot_name(robot);
+        finite_time(settings.time)?;
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !(positive(settings.time_limit)
+            && positive(settings.range)
+            && positive(settings.resolution))
+        {
+            return Err(invalid(format!(
+                "plan_motion: time_limit {}, range {} and resolution {} must be positive and finite",
+                settings.time_limit, settings.range, settings.resolution
+            )));
+        }
+        let view = self.world.collision_at(robot, start)?;
+        let n = view.model.dof();
+        if start.len() != n || goal.len() != n || goal.iter().any(|v| !v.is_finite()) {
+            return Err(invalid(format!(
+                "plan_motion: the start has {} values and the goal {}, robot `{name}` has {n} joints",
+                start.len(),
+                goal.len(),
+            )));
+        }
+        let planner_settings = PlannerSettings {
+            range: settings.range,
+            resolution: settings.resolution,
+            time_limit: Duration::from_secs_f64(settings.time_limit.min(remaining.as_secs_f64())),
+            max_iterations,
+            seed: settings.seed,
+            ..PlannerSettings::default()
+        };
+        let mut checker = Checker::new(
+            view.model,
+            view.base,
+            view.robot,
+            view.obstacles,
+            settings.time,
+        );
+        let cancel = self.cancel;
+        Ok(builtin_planner(settings.planner).solve_until(
+            &mut checker,
+            start,
+            goal,
+            &planner_settings,
+            &|| cancel.load(Ordering::Relaxed),
+        ))
     }
 }
 
@@ -202,7 +283,7 @@ impl HostApi for HostContext<'_> {
     fn joint_limits(&self, robot: RobotId) -> RResult<RVec<JointLimits>, abi::HostError> {
         to_abi(
             self.model(robot)
-                .map(|m| m.joints.iter().map(|j| j.limits).collect()),
+                .map(|m| m.joints.iter().map(|j| joint_limits(&j.limits)).collect()),
         )
     }
 
@@ -376,8 +457,9 @@ impl HostApi for HostContext<'_> {
         };
         let name = self.robot_name(robot);
         self.drive(robot, "plan", |world| {
-            let path = JointPath::new(times.to_vec(), positions.to_vec(), joints)
-                .map_err(|e| invalid(format!("share_plan for robot `{name}`: {e}")))?;
+            let path = JointPath::new(times.to_vec(), positions.to_vec(), joints).map_err(|e| {
+                world::Error::InvalidValue(format!("share_plan for robot `{name}`: {e}"))
+            })?;
             world.share_plan(robot, path)
         })
     }
@@ -388,7 +470,7 @@ impl HostApi for HostContext<'_> {
         q: RSlice<'_, f64>,
         time: f64,
     ) -> RResult<f64, abi::HostError> {
-        to_abi(finite_time(time).and_then(|()| self.world.group_clearance(&robots, &q, time)))
+        to_abi(finite_time(time).and_then(|()| Ok(self.world.group_clearance(&robots, &q, time)?)))
     }
 
     fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, abi::HostError> {
@@ -425,7 +507,7 @@ impl HostApi for HostContext<'_> {
             let body = frame_body(model, frame)?;
             k.workspace
                 .frame_jacobian(model, body, &mut k.jacobian)
-                .map_err(|e| size_error(&model.name, &e))?;
+                .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
             copy_out(&mut out, k.jacobian.as_slice(), &model.name, "jacobian")
         }))
     }
@@ -442,10 +524,10 @@ impl HostApi for HostContext<'_> {
             let body = frame_body(model, frame)?;
             let ws = &mut k.workspace;
             ws.forward_velocity(model, &qd)
-                .map_err(|e| size_error(&model.name, &e))?;
+                .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
             let origin = ws.frames[body].translation.vector;
             ws.point_jacobian_derivative(model, body, &origin, &mut k.jacobian)
-                .map_err(|e| size_error(&model.name, &e))?;
+                .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
             copy_out(
                 &mut out,
                 k.jacobian.as_slice(),
@@ -466,7 +548,7 @@ impl HostApi for HostContext<'_> {
             if !jacobian.is_empty() {
                 k.workspace
                     .com_jacobian(model, &mut k.com_jacobian)
-                    .map_err(|e| size_error(&model.name, &e))?;
+                    .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
                 copy_out(
                     &mut jacobian,
                     k.com_jacobian.as_slice(),
@@ -493,7 +575,7 @@ impl HostApi for HostContext<'_> {
         to_abi(self.at(robot, &q).and_then(|(model, k)| {
             k.workspace
                 .inverse_dynamics(model, &qd, &qdd, &gravity, &mut tau)
-                .map_err(|e| size_error(&model.name, &e))
+                .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))
         }))
     }
 
@@ -506,7 +588,7 @@ impl HostApi for HostContext<'_> {
         to_abi(self.at(robot, &q).and_then(|(model, k)| {
             k.workspace
                 .mass_matrix(model, &mut k.mass_matrix)
-                .map_err(|e| size_error(&model.name, &e))?;
+                .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
             copy_out(
                 &mut out,
                 k.mass_matrix.as_slice(),
@@ -587,51 +669,34 @@ impl HostApi for HostContext<'_> {
         goal: RSlice<'_, f64>,
         settings: abi::MotionPlanSettings,
     ) -> RResult<abi::PlannedPath, abi::HostError> {
-        let remaining = self.deadline.saturating_duration_since(Instant::now());
-        let name = self.robot_name(robot);
-        to_abi(finite_time(settings.time).and_then(|()| {
-            let positive = |x: f64| x.is_finite() && x > 0.0;
-            if !(positive(settings.time_limit)
-                && positive(settings.range)
-                && positive(settings.resolution))
-            {
-                return Err(invalid(format!(
-                    "plan_motion: time_limit {}, range {} and resolution {} must be positive",
-                    settings.time_limit, settings.range, settings.resolution
-                )));
-            }
-            let view = self.world.collision_at(robot, &start)?;
-            let n = view.model.dof();
-            if goal.len() != n || goal.iter().any(|v| !v.is_finite()) {
-                return Err(invalid(format!(
-                    "plan_motion: the goal has {} values, robot `{name}` has {n} joints",
-                    goal.len(),
-                )));
-            }
-            let planner = Planner::from(settings.planner);
-            let limit = Duration::from_secs_f64(settings.time_limit).min(remaining);
-            let planner_settings = PlannerSettings {
-                range: settings.range,
-                resolution: settings.resolution,
-                time_limit: limit,
-                seed: settings.seed,
-                ..PlannerSettings::default()
-            };
-            let mut checker = Checker::new(
-                view.model,
-                view.base,
-                view.robot,
-                view.obstacles,
-                settings.time,
-            );
-            let result = planner.solve(&mut checker, &start, &goal, &planner_settings);
-            Ok(abi::PlannedPath {
-                status: result.status,
-                waypoints: result.path.concat().into(),
-                collision_checks: result.collision_checks,
-                seconds: result.seconds,
-            })
-        }))
+        to_abi(
+            self.plan(robot, &start, &goal, &settings, None)
+                .map(|result| planned_path(&result)),
+        )
+    }
+
+    fn plan_motion_limited(
+        &mut self,
+        robot: RobotId,
+        start: RSlice<'_, f64>,
+        goal: RSlice<'_, f64>,
+        settings: abi::MotionPlanSettings,
+        max_iterations: u64,
+    ) -> RResult<abi::LimitedPlan, abi::HostError> {
+        let limit = (max_iterations > 0).then_some(max_iterations);
+        to_abi(
+            self.plan(robot, &start, &goal, &settings, limit)
+                .map(|result| abi::LimitedPlan {
+                    path: planned_path(&result),
+                    iterations: result.iterations,
+                    stopped_by: match result.stopped_by {
+                        Stop::Finished => abi::PlanStop::Finished,
+                        Stop::TimeLimit => abi::PlanStop::TimeLimit,
+                        Stop::IterationLimit => abi::PlanStop::IterationLimit,
+                        Stop::Cancelled => abi::PlanStop::Cancelled,
+                    },
+                }),
+        )
     }
 
     fn inverse_kinematics(
@@ -664,7 +729,7 @@ impl HostApi for HostContext<'_> {
             let solution = k
                 .workspace
                 .inverse_kinematics(model, &base, &[task], &q0, &options)
-                .map_err(|e| crate::world::size_error(&model.name, &e))?;
+                .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
             Ok(abi::IkReply {
                 q: solution.q.into(),
                 outcome: match solution.status {
@@ -724,4 +789,45 @@ fn copy_out(out: &mut [f64], values: &[f64], robot: &str, what: &str) -> Result<
     }
     out.copy_from_slice(values);
     Ok(())
+}
+
+/// A joint's limits as the ABI carries them.
+fn joint_limits(limits: &crate::scene::urdf::JointLimits) -> JointLimits {
+    use crate::scene::urdf::JointKind as Kind;
+    JointLimits {
+        kind: match limits.kind {
+            Kind::Revolute => abi::JointKind::Revolute,
+            Kind::Continuous => abi::JointKind::Continuous,
+            Kind::Prismatic => abi::JointKind::Prismatic,
+        },
+        lower: limits.lower,
+        upper: limits.upper,
+        velocity: limits.velocity,
+        effort: limits.effort,
+    }
+}
+
+/// The built-in planner an ABI value names.
+fn builtin_planner(planner: abi::BuiltinPlanner) -> Planner {
+    match planner {
+        abi::BuiltinPlanner::Rrt => Planner::Rrt,
+        abi::BuiltinPlanner::RrtConnect => Planner::RrtConnect,
+        abi::BuiltinPlanner::Prm => Planner::Prm,
+        abi::BuiltinPlanner::RrtStar => Planner::RrtStar,
+    }
+}
+
+/// A planning result as the ABI carries it.
+fn planned_path(result: &PlanResult) -> abi::PlannedPath {
+    abi::PlannedPath {
+        status: match result.status {
+            PlanStatus::ExactSolution => abi::PlanStatus::ExactSolution,
+            PlanStatus::InvalidStart => abi::PlanStatus::InvalidStart,
+            PlanStatus::InvalidGoal => abi::PlanStatus::InvalidGoal,
+            PlanStatus::Timeout => abi::PlanStatus::Timeout,
+        },
+        waypoints: result.path.concat().into(),
+        collision_checks: result.collision_checks,
+        seconds: result.seconds,
+    }
 }

@@ -1,9 +1,8 @@
-//! What a run leaves behind: the run report and the record of every step.
+//! What a run leaves on disk besides its report: the record of every
+//! step, the replay viewer and the plots.
 
 pub mod plots;
 pub mod recording;
-pub mod report;
 pub mod viewer;
 
 pub use recording::{Record, RecordError, Recorder};
-pub use report::{RunOutcome, RunReport, TimingReport};

@@ -10,8 +10,9 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 
 use super::recording::Record;
+use crate::collision::MeshCache;
 use crate::scene::Scene;
-use crate::sim::Verifier;
+use crate::verify::Verifier;
 
 /// Colours of successive series.
 const PALETTE: [RGBColor; 8] = [
@@ -135,8 +136,12 @@ fn figure(file: &Path, title: &str, y_label: &str, series: &[Series]) -> Result<
 /// Each robot's distance to the nearest obstacle or other robot at every
 /// recorded sample (the other robots where the record has them), recomputed
 /// from the scene; empty for a robot with nothing to measure to.
-fn clearances(record: &Record, scene: &Scene) -> Result<Vec<Vec<(f64, f64)>>, String> {
-    let mut verifier = Verifier::new(scene, 0)?;
+fn clearances(
+    record: &Record,
+    scene: &Scene,
+    meshes: &mut MeshCache,
+) -> Result<Vec<Vec<(f64, f64)>>, String> {
+    let mut verifier = Verifier::new(scene, 0, meshes)?;
     let mut out = vec![Vec::new(); scene.robots.len()];
     for sample in &record.samples {
         let states: Vec<_> = sample
@@ -163,7 +168,12 @@ fn clearances(record: &Record, scene: &Scene) -> Result<Vec<Vec<(f64, f64)>>, St
 
 /// Writes every figure of `record` (made from `scene`) into `dir`; returns
 /// the files written, `index.html` last.
-pub fn write_plots(record: &Record, scene: &Scene, dir: &Path) -> Result<Vec<PathBuf>, String> {
+pub fn write_plots(
+    record: &Record,
+    scene: &Scene,
+    dir: &Path,
+    meshes: &mut MeshCache,
+) -> Result<Vec<PathBuf>, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let header = &record.header;
     if header.robots.len() != scene.robots.len() {
@@ -175,7 +185,7 @@ pub fn write_plots(record: &Record, scene: &Scene, dir: &Path) -> Result<Vec<Pat
         ));
     }
     let mut written = Vec::new();
-    let mut clearances = clearances(record, scene)?.into_iter();
+    let mut clearances = clearances(record, scene, meshes)?.into_iter();
     for (r, robot) in scene.robots.iter().enumerate() {
         let model = &robot.model;
         let joint_series = |pick: fn(&super::recording::RobotSample) -> &Vec<f64>,

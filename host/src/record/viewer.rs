@@ -211,7 +211,12 @@ fn frame_indices(samples: usize) -> Vec<usize> {
 }
 
 /// Writes the viewer page for `record` (of a run of `scene`) to `out`.
-pub fn write_html(record: &Record, scene: &Scene, out: &Path) -> Result<(), String> {
+pub fn write_html(
+    record: &Record,
+    scene: &Scene,
+    out: &Path,
+    meshes: &MeshCache,
+) -> Result<(), String> {
     let header = &record.header;
     if header.robots.len() != scene.robots.len() || header.objects.len() != scene.obstacles.len() {
         return Err(format!(
@@ -226,7 +231,7 @@ pub fn write_html(record: &Record, scene: &Scene, out: &Path) -> Result<(), Stri
     let frames = frame_indices(record.samples.len());
     let mut mesh_list = Vec::new();
     let mut meshes = Meshes {
-        cache: MeshCache::default(),
+        cache: meshes.clone(),
         index: HashMap::new(),
         meshes: &mut mesh_list,
     };

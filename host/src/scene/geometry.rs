@@ -13,7 +13,7 @@ use std::path::{Component, Path, PathBuf};
 
 use nalgebra::{Isometry3, Translation3, Vector3};
 
-use crate::world::keyframes::rpy_to_rotation;
+use crate::scene::keyframes::rpy_to_rotation;
 
 /// The environment variable listing ROS package folders (like `PATH`).
 pub const ROS_PACKAGE_PATH: &str = "ROS_PACKAGE_PATH";

@@ -10,11 +10,11 @@ use toml::Spanned;
 
 use super::format::{
     DriveMode, InterpolationSpec, MeshCollision, ObstacleSpec, PathSpec, PlacementSpec, RobotSpec,
-    SceneFile, SensorSpec, SensorType, ShapeSpec, TrajectorySpec, VolumeSpec,
+    SceneFile, SensorSpec, SensorType, ShapeSpec, SimulationSpec, TrajectorySpec, VolumeSpec,
 };
 use super::geometry::PackagePath;
 use super::urdf::{ModelOptions, RobotModel};
-use crate::world::keyframes::{Interpolation, JointPath, Keyframes, rpy_to_rotation};
+use crate::scene::keyframes::{Interpolation, JointPath, Keyframes, rpy_to_rotation};
 
 /// A place in a scene file, printed as `file:line:column`.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -119,8 +119,24 @@ pub enum Drive {
     /// Joints follow their targets at most at their velocity limits, no
     /// dynamics (always so without physics).
     Kinematic,
-    /// Joint motors with these gains under the robot's dynamics.
-    Dynamic(crate::physics::Gains),
+    /// Joint motors under the robot's dynamics, tuned by these settings.
+    Dynamic(MotorSettings),
+}
+
+/// How a dynamic robot's joint motors are tuned (the `control` table).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotorSettings {
+    /// Natural frequency of each joint about its target, Hz: the gains
+    /// make it a critically damped oscillator for the inertia it sees at
+    /// the initial configuration.
+    pub frequency: f64,
+    /// Whether the motors add the gravity torque of the current
+    /// configuration.
+    pub gravity_compensation: bool,
+    /// Position gains the scene sets, per joint (`None`: from `frequency`).
+    pub kp: Vec<Option<f64>>,
+    /// Velocity gains the scene sets, per joint (`None`: from `frequency`).
+    pub kd: Vec<Option<f64>>,
 }
 
 /// A free rigid body (an obstacle with a mass, under physics).
@@ -213,11 +229,53 @@ pub struct Scene {
     /// Paths, in file order.
     pub paths: Vec<ScenePath>,
     /// Sensors, in file order.
-    pub sensors: Vec<crate::sensors::SceneSensor>,
+    pub sensors: Vec<super::sensors::SceneSensor>,
     /// Tasks the host checks on executed runs, in file order.
     pub task_checks: Vec<TaskCheck>,
     /// Legged robots' equilibrium, checked on executed runs.
     pub balance_checks: Vec<BalanceCheck>,
+}
+
+impl Scene {
+    /// A scene of one robot, `model`, at the origin at its zero
+    /// configuration (clamped into its limits), with the default settings
+    /// and nothing else: what `gantry query --urdf` answers about.
+    pub fn of_robot(model: RobotModel) -> Scene {
+        let defaults = SimulationSpec::default();
+        let initial = model
+            .joints
+            .iter()
+            .map(|j| 0.0f64.clamp(j.limits.lower, j.limits.upper))
+            .collect();
+        Scene {
+            file: model.file.clone(),
+            settings: Settings {
+                dt: *defaults.dt.get_ref(),
+                duration: *defaults.duration.get_ref(),
+                gravity: *defaults.gravity.get_ref(),
+                physics: false,
+                ground: false,
+                seed: 0,
+                planning_budget: *defaults.planning_budget.get_ref(),
+                step_budget: *defaults.step_budget.get_ref(),
+            },
+            robots: vec![SceneRobot {
+                name: model.name.clone(),
+                base: Isometry3::identity(),
+                initial,
+                collision: CollisionOptions::default(),
+                drive: Drive::Kinematic,
+                trajectory: None,
+                model,
+            }],
+            controllers: Vec::new(),
+            obstacles: Vec::new(),
+            paths: Vec::new(),
+            sensors: Vec::new(),
+            task_checks: Vec::new(),
+            balance_checks: Vec::new(),
+        }
+    }
 }
 
 /// A legged robot's equilibrium, checked on an executed run
@@ -759,7 +817,7 @@ impl Ctx<'_> {
                 ),
             ));
         }
-        let drive = self.drive(r, &model, &initial, settings)?;
+        let drive = self.drive(r, &model, settings)?;
         Ok(SceneRobot {
             name: r.name.get_ref().clone(),
             drive,
@@ -822,7 +880,6 @@ impl Ctx<'_> {
         &self,
         r: &RobotSpec,
         model: &RobotModel,
-        initial: &[f64],
         settings: &Settings,
     ) -> Result<Drive, SceneError> {
         let name = r.name.get_ref();
@@ -858,10 +915,14 @@ impl Ctx<'_> {
                 format!("robot `{name}`: `control.frequency` must be positive"),
             ));
         }
-        let mut gains = crate::physics::Gains::critically_damped(model, initial, control.frequency)
-            .map_err(|e| self.error(r.name.span(), format!("robot `{name}`: {e}")))?;
-        gains.gravity_compensation = control.gravity_compensation;
-        for (table, values) in [(&control.kp, &mut gains.kp), (&control.kd, &mut gains.kd)] {
+        let n = model.joints.len();
+        let mut motors = MotorSettings {
+            frequency: control.frequency,
+            gravity_compensation: control.gravity_compensation,
+            kp: vec![None; n],
+            kd: vec![None; n],
+        };
+        for (table, values) in [(&control.kp, &mut motors.kp), (&control.kd, &mut motors.kd)] {
             for (joint, gain) in table {
                 let Some(i) = model.joints.iter().position(|j| &j.name == joint) else {
                     return Err(self.error(
@@ -875,10 +936,10 @@ impl Ctx<'_> {
                         format!("robot `{name}`: gain {gain} of `{joint}` must be ≥ 0"),
                     ));
                 }
-                values[i] = *gain;
+                values[i] = Some(*gain);
             }
         }
-        Ok(Drive::Dynamic(gains))
+        Ok(Drive::Dynamic(motors))
     }
 
     fn obstacle(
@@ -1005,8 +1066,8 @@ impl Ctx<'_> {
         &self,
         spec: &Spanned<SensorSpec>,
         robots: &[SceneRobot],
-    ) -> Result<crate::sensors::SceneSensor, SceneError> {
-        use crate::sensors::{DepthCamera, Mount, Projection, ProximitySensor, SensorKind, Volume};
+    ) -> Result<super::sensors::SceneSensor, SceneError> {
+        use super::sensors::{DepthCamera, Mount, Projection, ProximitySensor, SensorKind, Volume};
         let s = spec.get_ref();
         let name = s.name.get_ref();
         let fail =
@@ -1110,7 +1171,7 @@ impl Ctx<'_> {
                 SensorKind::ForceTorque
             }
         };
-        Ok(crate::sensors::SceneSensor {
+        Ok(super::sensors::SceneSensor {
             name: name.clone(),
             kind,
             mount: Mount { link, offset },

@@ -2,13 +2,15 @@
 
 pub mod format;
 pub mod geometry;
+pub mod keyframes;
 pub mod load;
+pub mod sensors;
 pub mod urdf;
 
 pub use geometry::{LinkGeometry, PackagePath, Shape};
 pub use load::{
-    BalanceCheck, CollisionOptions, Drive, FreeBody, Location, Scene, SceneController, SceneError,
-    SceneObstacle, ScenePath, SceneRobot, Settings, TaskCheck, TaskCurve, load_scene,
-    load_scene_with, parse_scene, parse_scene_with,
+    BalanceCheck, CollisionOptions, Drive, FreeBody, Location, MotorSettings, Scene,
+    SceneController, SceneError, SceneObstacle, ScenePath, SceneRobot, Settings, TaskCheck,
+    TaskCurve, load_scene, load_scene_with, parse_scene, parse_scene_with,
 };
 pub use urdf::{JointModel, RobotModel, UrdfError};

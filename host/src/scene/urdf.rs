@@ -16,11 +16,10 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
-use gantry_plugin_api::abi::{JointKind, JointLimits};
 use nalgebra::{Isometry3, Matrix3, Translation3, Vector3};
 
 use super::geometry::{LinkGeometry, PackagePath, link_geometry};
-use crate::world::keyframes::rpy_to_rotation;
+use crate::scene::keyframes::rpy_to_rotation;
 
 /// How a body moves relative to its parent.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -101,6 +100,32 @@ pub struct Body {
     pub collisions: Vec<LinkGeometry>,
     /// True for the intermediate bodies of a multi-DOF joint (no URDF link).
     pub intermediate: bool,
+}
+
+/// The type of an actuated joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum JointKind {
+    /// Rotation about an axis, within limits.
+    Revolute,
+    /// Rotation about an axis, unbounded.
+    Continuous,
+    /// Translation along an axis.
+    Prismatic,
+}
+
+/// Limits of one actuated joint, in SI units (rad or m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits {
+    /// The joint's type.
+    pub kind: JointKind,
+    /// Lowest position (`-inf` for continuous joints).
+    pub lower: f64,
+    /// Highest position (`+inf` for continuous joints).
+    pub upper: f64,
+    /// Largest speed magnitude (`+inf` when the model gives none).
+    pub velocity: f64,
+    /// Largest effort magnitude, N·m or N (`+inf` when the model gives none).
+    pub effort: f64,
 }
 
 /// An actuated joint of a robot model.

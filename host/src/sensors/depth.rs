@@ -15,36 +15,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::raycast::{RayScene, Target, bounding_radius, f32s, intersect};
-
-/// How rays leave the camera.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Projection {
-    /// A pinhole camera with this vertical field of view, rad.
-    Perspective {
-        /// Vertical field of view, rad.
-        fov_y: f64,
-    },
-    /// Parallel rays over an image this many metres high.
-    Orthographic {
-        /// Height of the imaged area, m.
-        height: f64,
-    },
-}
-
-/// A depth camera's intrinsics.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DepthCamera {
-    /// Image width, pixels.
-    pub width: usize,
-    /// Image height, pixels.
-    pub height: usize,
-    /// Perspective or orthographic.
-    pub projection: Projection,
-    /// Nearest depth seen, m.
-    pub near: f64,
-    /// Farthest depth seen, m.
-    pub far: f64,
-}
+use crate::scene::sensors::{DepthCamera, Projection};
 
 /// A depth image, row-major from the top-left pixel.
 #[derive(Debug, Clone, PartialEq)]

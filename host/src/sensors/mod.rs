@@ -10,44 +10,14 @@ pub mod raycast;
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-pub use depth::{DepthCamera, DepthImage, Projection};
-pub use proximity::{Detection, ProximitySensor, Volume};
+pub use crate::scene::sensors::{
+    DepthCamera, Mount, Projection, ProximitySensor, SceneSensor, SensorKind, Volume,
+};
+pub use depth::DepthImage;
+pub use proximity::Detection;
 
 #[cfg(test)]
 mod tests;
-
-/// What a sensor measures.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum SensorKind {
-    /// A depth image (and the point cloud from it).
-    DepthCamera(DepthCamera),
-    /// The nearest surface in a detection volume.
-    Proximity(ProximitySensor),
-    /// The force and torque a robot link's joint transmits (from the
-    /// robot's inverse dynamics at its current motion; external contacts
-    /// aside).
-    ForceTorque,
-}
-
-/// Where a sensor sits.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Mount {
-    /// On a robot's link (robot index, body index), or in the world.
-    pub link: Option<(usize, usize)>,
-    /// The sensor frame in the link's frame (or the world).
-    pub offset: Isometry3<f64>,
-}
-
-/// A sensor of the scene.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SceneSensor {
-    /// Unique name.
-    pub name: String,
-    /// What it measures.
-    pub kind: SensorKind,
-    /// Where it is.
-    pub mount: Mount,
-}
 
 /// The pose of a sensor at `eye` looking at `target` with the world's +z
 /// up in its image (its +z toward the target, x to the right, y down).

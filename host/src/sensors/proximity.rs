@@ -6,38 +6,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::raycast::{RayScene, bounding_radius, f32s, intersect};
-
-/// The shape of the detection volume.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Volume {
-    /// One ray along +z.
-    Ray,
-    /// A cone about +z with this half-angle, rad.
-    Cone {
-        /// Half-angle, rad.
-        half_angle: f64,
-    },
-    /// A pyramid about +z with these half-angles about y (x direction)
-    /// and about x (y direction), rad.
-    Pyramid {
-        /// Half-angle in the x direction, rad.
-        half_x: f64,
-        /// Half-angle in the y direction, rad.
-        half_y: f64,
-    },
-}
-
-/// A proximity sensor.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ProximitySensor {
-    /// The detection volume.
-    pub volume: Volume,
-    /// Range, m.
-    pub range: f64,
-    /// Rays across the volume (per side for a pyramid, per ring and ring
-    /// count for a cone); at least 2 for a volume.
-    pub rays: usize,
-}
+use crate::scene::sensors::{ProximitySensor, Volume};
 
 /// What a proximity sensor sees.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,8 +1,8 @@
 //! The simulation lifecycle: creating instances, the offline phase, the
 //! step loop, and collecting reports.
 
+pub mod report;
 mod session;
-pub mod verify;
 
+pub use report::{RunOutcome, RunReport, TimingReport};
 pub use session::{Session, SessionError, SessionOptions, instance_seed};
-pub use verify::{RobotVerdict, Verifier};

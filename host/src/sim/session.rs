@@ -7,10 +7,11 @@ use std::time::Instant;
 
 use gantry_plugin_api::abi::{InstanceConfig, RobotId};
 
+use super::report::{RunOutcome, RunReport, TimingReport};
+use crate::collision::MeshCache;
 use crate::plugins::instance::{Assignment, CallContext};
 use crate::plugins::params::resolve_parameters;
 use crate::plugins::{Instance, PluginRegistry};
-use crate::record::report::{RunOutcome, RunReport, TimingReport};
 use crate::rng::SplitMix64;
 use crate::scene::{Location, Scene, SceneController};
 use crate::world::World;
@@ -22,6 +23,9 @@ pub struct SessionOptions {
     pub seed: Option<u64>,
     /// Replaces `[simulation] duration`, s.
     pub duration: Option<f64>,
+    /// The mesh cache the world reads through (one per process: pass a
+    /// clone of the same cache to every session and verifier).
+    pub meshes: MeshCache,
 }
 
 /// A scene that cannot run with the plugins at hand (bad input, exit 2).
@@ -151,7 +155,8 @@ impl Session {
             line: 0,
             column: 0,
         };
-        let world = World::with_physics(scene).map_err(|message| SessionError { at, message })?;
+        let world = World::with_physics(scene, options.meshes.clone())
+            .map_err(|message| SessionError { at, message })?;
         let scene = &world.scene;
         let mut instances: Vec<Instance> = Vec::new();
         for controller in &scene.controllers {

@@ -215,7 +215,7 @@ impl Body {
         let mut posture = DVector::zeros(nv);
         // The CoM and the hand where the state is, carried from each step
         // to the next.
-        let (_, mut com) = host.center_of_mass(self.robot, &state.q)?;
+        let mut com = host.center_of_mass(self.robot, &state.q)?.position;
         let mut hand_now = host
             .frame_pose(self.robot, self.hand, &state.q)?
             .translation
@@ -373,7 +373,7 @@ impl Body {
                 motion.hand_error = motion.hand_error.max(error);
                 motion.final_hand_error = error;
             }
-            com = host.center_of_mass(self.robot, &state.q)?.1;
+            com = host.center_of_mass(self.robot, &state.q)?.position;
             motion
                 .traces
                 .push((t0 + tau_next, com, Vector2::new(com.x, com.y)));

@@ -47,6 +47,115 @@ pub struct Humanoid {
     history: History,
 }
 
+settings! {
+    /// What a `humanoid` controller is tuned by (PLANNERS.md §3).
+    pub struct HumanoidSettings {
+        /// The link whose origin does the task.
+        hand: String = "r_gripper".into();
+        /// The left sole frame (its origin on the ground, z up).
+        left_sole: String = "l_sole".into();
+        /// The right sole frame.
+        right_sole: String = "r_sole".into();
+        /// Point (reach `target`), path (follow scene path `path`) or
+        /// trajectory (follow it from `start_time` for `path_duration` s).
+        task: String = "point".into();
+        /// The point task's target, m.
+        target: Vector3<f64> = Vector3::new(0.0, 0.0, 0.0), range(-1e3, 1e3);
+        /// The scene path of a path or trajectory task.
+        path: String = String::new();
+        /// Trajectory: when the hand must be at the path's start, s.
+        start_time: f64 = 5.0, range(0.0, 1e6);
+        /// Trajectory: how long the path takes, s.
+        path_duration: f64 = 10.0, range(1e-3, 1e6);
+        /// The hand is on the task within this distance, m.
+        tolerance: f64 = 0.01, range(1e-5, 1.0);
+        /// The hand's speed toward a point, m/s.
+        hand_speed: f64 = 0.15, range(1e-3, 10.0);
+        /// The hand reaches for a point once the CoM is this close to it
+        /// horizontally, m.
+        engage: f64 = 0.25, range(0.01, 10.0);
+        /// The hand reaches for a point once it is this close to it too, m.
+        reach: f64 = 0.15, range(0.001, 10.0);
+        /// CoM height z_c of the primitives, m (0: as the robot stands).
+        com_height: f64 = 0.0, range(0.0, 10.0);
+        /// Forward step lengths of the catalogue, m (negative: backward).
+        step_lengths: Vec<f64> = vec![-0.02, 0.0, 0.02, 0.04, 0.06], range(-1.0, 1.0);
+        /// Heading changes of a step, rad (each foot turns outward).
+        turns: Vec<f64> = vec![0.0, 0.25], range(0.0, 1.5);
+        /// Swing-foot apex height, m.
+        step_height: f64 = 0.02, range(0.0, 1.0);
+        /// Sole rectangle length and width, m.
+        sole: (f64, f64) = (0.16, 0.088), range(0.0, 10.0);
+        /// The rectangle's centre in the left sole frame (mirrored for the
+        /// right), m.
+        sole_center: (f64, f64) = (0.02, 0.005), range(-10.0, 10.0);
+        /// Static step: where the CoM waits, from the double support's middle
+        /// (0) to over the support sole (1); also the free CoM's side targets.
+        static_hold: f64 = 0.7, range(0.0, 1.0);
+        /// Static step: each CoM shift, s.
+        static_shift: f64 = 0.6, range(0.01, 100.0);
+        /// Static step: swing time, s.
+        static_swing: f64 = 0.6, range(0.01, 100.0);
+        /// Dynamic step: single support, s.
+        dynamic_swing: f64 = 0.4, range(0.01, 100.0);
+        /// Dynamic step: double support, s.
+        dynamic_double: f64 = 0.1, range(0.01, 100.0);
+        /// Dynamic step: ξ_T from the new double support's middle (0) to the
+        /// new sole (1).
+        capture: f64 = 0.9, range(0.0, 1.0);
+        /// Free-CoM primitive duration, s.
+        free_time: f64 = 1.0, range(0.02, 100.0);
+        /// ZMP margin of the primitives' references inside the soles, m.
+        zmp_margin: f64 = 0.015, range(0.0, 0.1);
+        /// ZMP margin the whole-body motion keeps, m.
+        body_zmp_margin: f64 = 0.002, range(0.0, 0.1);
+        /// Integration step of the whole-body motion, s.
+        dt: f64 = 0.01, range(1e-4, 0.1);
+        /// Null-space gain toward the starting posture, 1/s.
+        posture_gain: f64 = 2.0, range(0.0, 1e3);
+        /// W^(-1/2) of the joints that move neither sole (arms, head) in the
+        /// weighted least-norm solution.
+        upper_scale: f64 = 0.2, range(1e-3, 1.0);
+        /// Damping of the pseudoinverse.
+        damping: f64 = 5e-3, range(0.0, 1.0);
+        /// Clearance the body keeps from obstacles, m.
+        margin: f64 = 0.01, range(0.0, 1.0);
+        /// Clearance of the occupancy volume at lazy vertices, m.
+        lazy_margin: f64 = 0.06, range(0.0, 1.0);
+        /// Clearance of the walking guide's cells, m.
+        guide_margin: f64 = 0.15, range(0.0, 1.0);
+        /// Walking guide cell size, m.
+        guide_resolution: f64 = 0.1, range(0.01, 1.0);
+        /// Planning zone radius around the local plan's start, m.
+        zone: f64 = 0.4, range(0.01, 100.0);
+        /// Lazy iterations per local plan.
+        iterations: u64 = 300, range(1, 1u64 << 30);
+        /// Edge generations per local plan at most.
+        validations: u64 = 20, range(1, 1u64 << 30);
+        /// Work units of an edge generation (a lazy iteration is one).
+        generation_units: u64 = 20, range(1, 1u64 << 20);
+        /// ΔT_P: wall-clock planning budget of a local plan, s.
+        budget: f64 = 0.5, range(1e-3, 1e3);
+        /// Λ of the task compatibility γ, s.
+        gamma_scale: f64 = 2.0, range(1e-3, 1e3);
+        /// Walking speed of the time-to-go estimate, m/s.
+        walk_speed: f64 = 0.1, range(1e-3, 10.0);
+        /// Turning speed of the time-to-go estimate, rad/s.
+        turn_speed: f64 = 0.25, range(1e-3, 10.0);
+        /// Where the target should be in the stance frame (x forward, y left)
+        /// for the hand to reach it, m.
+        reach_offset: (f64, f64) = (0.17, -0.1), range(-10.0, 10.0);
+        /// Weight of a vertex's own time in its cost to go (below 1: of two
+        /// vertices as far along, the earlier wins).
+        time_weight: f64 = 0.25, range(0.0, 1.0);
+        /// Probability of taking the primitive with the least cost to go
+        /// instead of a random one.
+        greedy: f64 = 0.3, range(0.0, 1.0);
+        /// Path task: the largest advance in s of one primitive.
+        ds_max: f64 = 0.1, range(1e-4, 1.0);
+    }
+}
+
 /// What `create` reads that `start` needs.
 #[derive(Debug, Clone)]
 struct Setup {
@@ -108,149 +217,84 @@ impl Plugin for Humanoid {
         Manifest::new("humanoid")
             .description("Anytime whole-body planning for humanoids with CoM movement primitives (PLANNERS.md §3).")
             .robots(1, 1)
-            .text("hand", "the link whose origin does the task", "r_gripper")
-            .text("left_sole", "the left sole frame (its origin on the ground, z up)", "l_sole")
-            .text("right_sole", "the right sole frame", "r_sole")
-            .text("task", "point (reach `target`), path (follow scene path `path`) or trajectory (follow it from `start_time` for `path_duration` s)", "point")
-            .numbers("target", "the point task's target, m", &[0.0, 0.0, 0.0], -1e3, 1e3)
-            .text("path", "the scene path of a path or trajectory task", "")
-            .number("start_time", "trajectory: when the hand must be at the path's start, s", 5.0, 0.0, 1e6)
-            .number("path_duration", "trajectory: how long the path takes, s", 10.0, 1e-3, 1e6)
-            .number("tolerance", "the hand is on the task within this distance, m", 0.01, 1e-5, 1.0)
-            .number("hand_speed", "the hand's speed toward a point, m/s", 0.15, 1e-3, 10.0)
-            .number("engage", "the hand reaches for a point once the CoM is this close to it horizontally, m", 0.25, 0.01, 10.0)
-            .number("reach", "... and once the hand is this close to it, m", 0.15, 0.001, 10.0)
-            .number("com_height", "CoM height z_c of the primitives, m (0: as the robot stands)", 0.0, 0.0, 10.0)
-            .numbers("step_lengths", "forward step lengths of the catalogue, m (negative: backward)", &[-0.02, 0.0, 0.02, 0.04, 0.06], -1.0, 1.0)
-            .numbers("turns", "heading changes of a step, rad (each foot turns outward)", &[0.0, 0.25], 0.0, 1.5)
-            .number("step_height", "swing-foot apex height, m", 0.02, 0.0, 1.0)
-            .numbers("sole", "sole rectangle length and width, m", &[0.16, 0.088], 0.0, 10.0)
-            .numbers("sole_center", "the rectangle's centre in the left sole frame (mirrored for the right), m", &[0.02, 0.005], -10.0, 10.0)
-            .number("static_hold", "static step: where the CoM waits, from the double support's middle (0) to over the support sole (1); also the free CoM's side targets", 0.7, 0.0, 1.0)
-            .number("static_shift", "static step: each CoM shift, s", 0.6, 0.01, 100.0)
-            .number("static_swing", "static step: swing time, s", 0.6, 0.01, 100.0)
-            .number("dynamic_swing", "dynamic step: single support, s", 0.4, 0.01, 100.0)
-            .number("dynamic_double", "dynamic step: double support, s", 0.1, 0.01, 100.0)
-            .number("capture", "dynamic step: ξ_T from the new double support's middle (0) to the new sole (1)", 0.9, 0.0, 1.0)
-            .number("free_time", "free-CoM primitive duration, s", 1.0, 0.02, 100.0)
-            .number("zmp_margin", "ZMP margin of the primitives' references inside the soles, m", 0.015, 0.0, 0.1)
-            .number("body_zmp_margin", "ZMP margin the whole-body motion keeps, m", 0.002, 0.0, 0.1)
-            .number("dt", "integration step of the whole-body motion, s", 0.01, 1e-4, 0.1)
-            .number("posture_gain", "null-space gain toward the starting posture, 1/s", 2.0, 0.0, 1e3)
-            .number("upper_scale", "W^(-1/2) of the joints that move neither sole (arms, head) in the weighted least-norm solution", 0.2, 1e-3, 1.0)
-            .number("damping", "damping of the pseudoinverse", 5e-3, 0.0, 1.0)
-            .number("margin", "clearance the body keeps from obstacles, m", 0.01, 0.0, 1.0)
-            .number("lazy_margin", "clearance of the occupancy volume at lazy vertices, m", 0.06, 0.0, 1.0)
-            .number("guide_margin", "clearance of the walking guide's cells, m", 0.15, 0.0, 1.0)
-            .number("guide_resolution", "walking guide cell size, m", 0.1, 0.01, 1.0)
-            .number("zone", "planning zone radius around the local plan's start, m", 0.4, 0.01, 100.0)
-            .integer("iterations", "lazy iterations per local plan", 300, 1, 1 << 30)
-            .integer("validations", "edge generations per local plan at most", 20, 1, 1 << 30)
-            .integer("generation_units", "work units of an edge generation (a lazy iteration is one)", 20, 1, 1 << 20)
-            .number("budget", "ΔT_P: wall-clock planning budget of a local plan, s", 0.5, 1e-3, 1e3)
-            .number("gamma_scale", "λ of the task compatibility γ, s", 2.0, 1e-3, 1e3)
-            .number("walk_speed", "walking speed of the time-to-go estimate, m/s", 0.1, 1e-3, 10.0)
-            .number("turn_speed", "turning speed of the time-to-go estimate, rad/s", 0.25, 1e-3, 10.0)
-            .numbers("reach_offset", "where the target should be in the stance frame (x forward, y left) for the hand to reach it, m", &[0.17, -0.1], -10.0, 10.0)
-            .number("time_weight", "weight of a vertex's own time in its cost to go (below 1: of two vertices as far along, the earlier wins)", 0.25, 0.0, 1.0)
-            .number("greedy", "probability of taking the primitive with the least cost to go instead of a random one", 0.3, 0.0, 1.0)
-            .number("ds_max", "path task: the largest advance in s of one primitive", 0.1, 1e-4, 1.0)
+            .settings::<HumanoidSettings>()
     }
 
     fn create(context: &CreateContext) -> Result<Self, PluginError> {
-        let p = &context.parameters;
-        let pair = |name: &str| -> Result<Vector2<f64>, PluginError> {
-            match p.numbers(name)? {
-                [a, b] => Ok(Vector2::new(*a, *b)),
-                other => Err(PluginError::new(format!(
-                    "`{name}` needs 2 numbers, not {}",
-                    other.len()
-                ))),
-            }
-        };
-        let target = match p.numbers("target")? {
-            [x, y, z] => Vector3::new(*x, *y, *z),
-            other => {
-                return Err(PluginError::new(format!(
-                    "`target` needs 3 numbers, not {}",
-                    other.len()
-                )));
-            }
-        };
-        let task = p.text("task")?.to_owned();
-        if !["point", "path", "trajectory"].contains(&task.as_str()) {
+        let p: HumanoidSettings = context.settings()?;
+        let pair = |(a, b): (f64, f64)| Vector2::new(a, b);
+        if !["point", "path", "trajectory"].contains(&p.task.as_str()) {
             return Err(PluginError::new(format!(
-                "`task` is point, path or trajectory, not `{task}`"
+                "`task` is point, path or trajectory, not `{}`",
+                p.task
             )));
         }
-        if task != "point" && p.text("path")?.is_empty() {
+        if p.task != "point" && p.path.is_empty() {
             return Err(PluginError::new(format!(
-                "a {task} task needs `path`, a scene path"
+                "a {} task needs `path`, a scene path",
+                p.task
             )));
         }
-        if p.numbers("step_lengths")?.is_empty() || p.numbers("turns")?.is_empty() {
+        if p.step_lengths.is_empty() || p.turns.is_empty() {
             return Err(PluginError::new(
                 "`step_lengths` and `turns` need at least one value each",
             ));
         }
         let params = Params {
-            hand: p.text("hand")?.to_owned(),
-            soles: [
-                p.text("left_sole")?.to_owned(),
-                p.text("right_sole")?.to_owned(),
-            ],
-            task,
-            target,
-            path: p.text("path")?.to_owned(),
-            start_time: p.number("start_time")?,
-            path_duration: p.number("path_duration")?,
-            tolerance: p.number("tolerance")?,
-            hand_speed: p.number("hand_speed")?,
-            engage: p.number("engage")?,
-            reach: p.number("reach")?,
+            soles: [p.left_sole, p.right_sole],
+            target: p.target,
+            start_time: p.start_time,
+            path_duration: p.path_duration,
+            tolerance: p.tolerance,
+            hand_speed: p.hand_speed,
+            engage: p.engage,
+            reach: p.reach,
             gait: Gait {
-                com_height: p.number("com_height")?,
+                com_height: p.com_height,
                 gravity: GRAVITY,
                 sole: Sole {
-                    size: pair("sole")?,
-                    center: pair("sole_center")?,
+                    size: pair(p.sole),
+                    center: pair(p.sole_center),
                 },
                 separation: 0.0,
-                step_height: p.number("step_height")?,
-                lengths: p.numbers("step_lengths")?.to_vec(),
-                turns: p.numbers("turns")?.to_vec(),
-                static_hold: p.number("static_hold")?,
-                static_shift: p.number("static_shift")?,
-                static_swing: p.number("static_swing")?,
-                dynamic_swing: p.number("dynamic_swing")?,
-                dynamic_double: p.number("dynamic_double")?,
-                capture: p.number("capture")?,
-                free_time: p.number("free_time")?,
-                zmp_margin: p.number("zmp_margin")?,
+                step_height: p.step_height,
+                lengths: p.step_lengths,
+                turns: p.turns,
+                static_hold: p.static_hold,
+                static_shift: p.static_shift,
+                static_swing: p.static_swing,
+                dynamic_swing: p.dynamic_swing,
+                dynamic_double: p.dynamic_double,
+                capture: p.capture,
+                free_time: p.free_time,
+                zmp_margin: p.zmp_margin,
             },
-            body_zmp_margin: p.number("body_zmp_margin")?,
-            dt: p.number("dt")?,
-            posture_gain: p.number("posture_gain")?,
-            upper_scale: p.number("upper_scale")?,
-            damping: p.number("damping")?,
-            margin: p.number("margin")?,
+            body_zmp_margin: p.body_zmp_margin,
+            dt: p.dt,
+            posture_gain: p.posture_gain,
+            upper_scale: p.upper_scale,
+            damping: p.damping,
+            margin: p.margin,
             planner: PlannerSettings {
-                zone: p.number("zone")?,
-                iterations: p.integer("iterations")? as u64,
-                validations: p.integer("validations")? as u64,
-                generation_units: p.integer("generation_units")? as u64,
-                budget: p.number("budget")?,
-                gamma_scale: p.number("gamma_scale")?,
-                walk_speed: p.number("walk_speed")?,
-                turn_speed: p.number("turn_speed")?,
-                lazy_margin: p.number("lazy_margin")?,
-                ds_max: p.number("ds_max")?,
-                greedy: p.number("greedy")?,
-                time_weight: p.number("time_weight")?,
-                reach_offset: pair("reach_offset")?,
-                guide_margin: p.number("guide_margin")?,
-                guide_resolution: p.number("guide_resolution")?,
+                zone: p.zone,
+                iterations: p.iterations,
+                validations: p.validations,
+                generation_units: p.generation_units,
+                budget: p.budget,
+                gamma_scale: p.gamma_scale,
+                walk_speed: p.walk_speed,
+                turn_speed: p.turn_speed,
+                lazy_margin: p.lazy_margin,
+                ds_max: p.ds_max,
+                greedy: p.greedy,
+                time_weight: p.time_weight,
+                reach_offset: pair(p.reach_offset),
+                guide_margin: p.guide_margin,
+                guide_resolution: p.guide_resolution,
             },
+            hand: p.hand,
+            task: p.task,
+            path: p.path,
         };
         Ok(Humanoid {
             context: None,
@@ -352,49 +396,56 @@ impl Plugin for Humanoid {
     fn end(&mut self, _host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
         let h = &self.history;
         let budget = self.setup.params.planner.budget;
-        let mut report = Report::new();
-        let reached = h.reached_at.is_some();
-        report.insert("reached".into(), json!(reached));
-        report.insert("task_error_m".into(), json!(h.final_error));
-        report.insert("max_task_error_m".into(), json!(h.hand_error));
-        report.insert("time_to_complete_s".into(), json!(h.reached_at));
-        report.insert("local_plans".into(), json!(h.plans));
-        report.insert("planning_s".into(), json!(h.planning_s));
-        report.insert(
-            "max_planning_s".into(),
-            json!(h.planning_s.iter().copied().fold(0.0, f64::max)),
-        );
-        report.insert("budget_s".into(), json!(budget));
-        report.insert(
-            "plans_within_budget".into(),
-            json!(h.planning_s.iter().filter(|s| **s <= budget).count()),
-        );
-        report.insert("budget_cuts".into(), json!(h.capped));
-        report.insert("steps".into(), json!(h.steps));
-        report.insert("stops".into(), json!(h.stops));
-        report.insert("invalidated_plans".into(), json!(h.invalidated));
-        report.insert("frozen".into(), json!(h.frozen));
-        report.insert("min_clearance_m".into(), json!(finite_or_null(h.clearance)));
-        report.insert(
-            "min_zmp_margin_m".into(),
-            json!(finite_or_null(h.zmp_margin)),
-        );
-        report.insert(
-            "max_zmp_violation_m".into(),
-            json!((-h.zmp_margin).max(0.0)),
-        );
-        report.insert(
-            "max_tree_size".into(),
-            json!(h.tree_sizes.iter().copied().max().unwrap_or(0)),
-        );
-        let refusals: serde_json::Map<String, serde_json::Value> = REFUSALS
-            .iter()
-            .zip(h.refusals)
-            .map(|(name, n)| ((*name).to_owned(), json!(n)))
-            .collect();
-        report.insert("refusals".into(), serde_json::Value::Object(refusals));
-        Ok(report)
+        report(&RunReport {
+            reached: h.reached_at.is_some(),
+            task_error_m: h.final_error,
+            max_task_error_m: h.hand_error,
+            time_to_complete_s: h.reached_at,
+            local_plans: h.plans,
+            planning_s: h.planning_s.clone(),
+            max_planning_s: h.planning_s.iter().copied().fold(0.0, f64::max),
+            budget_s: budget,
+            plans_within_budget: h.planning_s.iter().filter(|s| **s <= budget).count(),
+            budget_cuts: h.capped,
+            steps: h.steps,
+            stops: h.stops,
+            invalidated_plans: h.invalidated,
+            frozen: h.frozen,
+            min_clearance_m: finite_or_null(h.clearance),
+            min_zmp_margin_m: finite_or_null(h.zmp_margin),
+            max_zmp_violation_m: (-h.zmp_margin).max(0.0),
+            max_tree_size: h.tree_sizes.iter().copied().max().unwrap_or(0),
+            refusals: REFUSALS.iter().copied().zip(h.refusals).collect(),
+        })
     }
+}
+
+/// What a `humanoid` controller reports about its run.
+#[derive(serde::Serialize)]
+struct RunReport {
+    /// Whether the task was done (the point reached, the path followed).
+    reached: bool,
+    task_error_m: f64,
+    max_task_error_m: f64,
+    time_to_complete_s: Option<f64>,
+    local_plans: u64,
+    /// The wall-clock time of each local plan, s.
+    planning_s: Vec<f64>,
+    max_planning_s: f64,
+    budget_s: f64,
+    plans_within_budget: usize,
+    /// Local plans the budget cut short.
+    budget_cuts: u64,
+    steps: u64,
+    stops: u64,
+    invalidated_plans: u64,
+    frozen: u64,
+    min_clearance_m: Option<f64>,
+    min_zmp_margin_m: Option<f64>,
+    max_zmp_violation_m: f64,
+    max_tree_size: usize,
+    /// Edge generations refused, by reason.
+    refusals: std::collections::BTreeMap<&'static str, u64>,
 }
 
 fn finite_or_null(x: f64) -> Option<f64> {
@@ -438,7 +489,7 @@ impl Humanoid {
             };
         }
         let stance = Stance { feet };
-        let (_, com) = host.center_of_mass(robot, &q)?;
+        let com = host.center_of_mass(robot, &q)?.position;
         let com_height = if p.gait.com_height > 0.0 {
             p.gait.com_height
         } else {
@@ -462,9 +513,7 @@ impl Humanoid {
         let path = if p.task == "point" {
             None
         } else {
-            let object = host
-                .find_object(&p.path)
-                .ok_or_else(|| PluginError::new(format!("no path `{}` in the scene", p.path)))?;
+            let object = host.find_object(&p.path)?;
             let points = (0..=400)
                 .map(|i| {
                     host.path_pose(object, i as f64 / 400.0)

@@ -2,12 +2,37 @@
 //! around the joint's initial position, kept inside the joint's limits.
 //!
 //! This file is the template `gantry new-plugin NAME` copies: it shows every
-//! lifecycle message, declared parameters, host calls and the report.
+//! lifecycle message, typed settings (one struct declares the parameters and
+//! holds their values), host calls and a typed report.
 
 use gantry_plugin_api::prelude::*;
 
 /// The name scenes use to pick this plugin (`plugin = "sine"`).
 const PLUGIN_NAME: &str = "sine";
+
+settings! {
+    /// What a `sine` controller is tuned by: each field is a parameter of
+    /// the scene's `[controller.parameters]`, with this doc, default and range.
+    pub struct SineSettings {
+        /// Amplitude of the sines in rad (or m for prismatic joints).
+        amplitude: f64 = 0.3, range(0.0, 10.0);
+        /// Frequency of the sines in Hz.
+        frequency: f64 = 0.5, range(0.0, 100.0);
+        /// Phase added per joint index, in rad.
+        phase_step: f64 = 0.5, range(-10.0, 10.0);
+    }
+}
+
+/// What a `sine` controller reports at the end of the run.
+#[derive(serde::Serialize)]
+struct SineReport {
+    /// Steps driven.
+    steps: u64,
+    /// Robots driven.
+    robots: usize,
+    /// Largest offset from a joint's centre, rad or m.
+    peak_excursion: f64,
+}
 
 /// One robot this instance drives, with buffers reused at every step.
 struct Driven {
@@ -20,11 +45,9 @@ struct Driven {
     targets: Vec<f64>,
 }
 
-/// The plugin's state: its parameters and the robots it drives.
+/// The plugin's state: its settings and the robots it drives.
 pub struct SinePlugin {
-    amplitude: f64,
-    frequency: f64,
-    phase_step: f64,
+    settings: SineSettings,
     driven: Vec<Driven>,
     steps: u64,
     peak_excursion: f64,
@@ -36,29 +59,12 @@ impl Plugin for SinePlugin {
             .description(
                 "Moves every joint of its robots along a sine around its initial position.",
             )
-            .number(
-                "amplitude",
-                "sine amplitude in rad (or m for prismatic joints)",
-                0.3,
-                0.0,
-                10.0,
-            )
-            .number("frequency", "sine frequency in Hz", 0.5, 0.0, 100.0)
-            .number(
-                "phase_step",
-                "phase added per joint index, in rad",
-                0.5,
-                -10.0,
-                10.0,
-            )
+            .settings::<SineSettings>()
     }
 
     fn create(context: &CreateContext) -> Result<Self, PluginError> {
-        let params = &context.parameters;
         Ok(SinePlugin {
-            amplitude: params.number("amplitude")?,
-            frequency: params.number("frequency")?,
-            phase_step: params.number("phase_step")?,
+            settings: context.settings()?,
             driven: Vec::new(),
             steps: 0,
             peak_excursion: 0.0,
@@ -93,11 +99,16 @@ impl Plugin for SinePlugin {
 
     fn step(&mut self, host: &mut Host<'_, '_>) -> Result<(), PluginError> {
         let t = host.time() + host.dt();
-        let omega = std::f64::consts::TAU * self.frequency;
+        let SineSettings {
+            amplitude,
+            frequency,
+            phase_step,
+        } = self.settings;
+        let omega = std::f64::consts::TAU * frequency;
         for d in &mut self.driven {
             for (i, target) in d.targets.iter_mut().enumerate() {
-                let a = self.amplitude.min(d.reach[i]);
-                let offset = a * (omega * t + self.phase_step * i as f64).sin();
+                let a = amplitude.min(d.reach[i]);
+                let offset = a * (omega * t + phase_step * i as f64).sin();
                 *target = d.centre[i] + offset;
                 self.peak_excursion = self.peak_excursion.max(offset.abs());
             }
@@ -108,11 +119,11 @@ impl Plugin for SinePlugin {
     }
 
     fn end(&mut self, _host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
-        let mut report = Report::new();
-        report.insert("steps".into(), json!(self.steps));
-        report.insert("robots".into(), json!(self.driven.len()));
-        report.insert("peak_excursion".into(), json!(self.peak_excursion));
-        Ok(report)
+        report(&SineReport {
+            steps: self.steps,
+            robots: self.driven.len(),
+            peak_excursion: self.peak_excursion,
+        })
     }
 }
 

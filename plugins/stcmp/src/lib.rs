@@ -43,7 +43,9 @@ const PROJECTION_STEPS: usize = 50;
 
 /// The plugin's settings and, after `start`, its plan.
 pub struct Stcmp {
-    settings: Settings,
+    settings: StcmpSettings,
+    /// Δy along the path, from `tolerance` or `tolerance_profile`.
+    tolerance: ToleranceProfile,
     rng: SplitMix64,
     plan: Option<Plan>,
 }
@@ -59,30 +61,96 @@ enum Mode {
     Soft,
 }
 
-/// What the scene sets.
-#[derive(Debug, Clone)]
-struct Settings {
-    link: String,
-    path: String,
-    tolerance: ToleranceProfile,
-    samples: usize,
-    substeps: usize,
-    kp: f64,
-    residual: f64,
-    m_fail_max: u32,
-    m_fron_max: u32,
-    m_free_min: usize,
-    free_trials: usize,
-    eta: f64,
-    delta_s: f64,
-    soft_iterations: usize,
-    manipulability_min: f64,
-    resolution: f64,
-    margin: f64,
-    frontier_bias: f64,
-    joint_speed: f64,
-    max_iterations: u64,
-    mode: Mode,
+settings! {
+    /// What an `stcmp` controller is tuned by (PLANNERS.md §2).
+    pub struct StcmpSettings {
+        /// The link that follows the task path.
+        link: String = "tool".into();
+        /// The scene path y_d(s) the link follows.
+        path: String = String::new();
+        /// Δy per component (x, y, z), m, all along the path (unless
+        /// `tolerance_profile`).
+        tolerance: Vector3<f64> = Vector3::new(0.03, 0.03, 0.03), range(0.0, 10.0);
+        /// Δy varying along the path: s, Δx, Δy, Δz, then the next s…, at
+        /// increasing s, linear in between (empty: `tolerance`).
+        tolerance_profile: Vec<f64> = Vec::new(), range(0.0, 10.0);
+        /// Task samples N.
+        samples: usize = 40, range(2, 10_000);
+        /// Hard planner: integration substeps per sample interval.
+        substeps: usize = 8, range(1, 1000);
+        /// Hard planner: task error gain K per unit of s (K |ds| ≥ 1 corrects
+        /// the whole error at each substep).
+        kp: f64 = 1000.0, range(0.0, 1e6);
+        /// Hard planner: scale of the random null-space residual w̃, rad.
+        residual: f64 = 0.5, range(0.0, 100.0);
+        /// Obstruction: failures m_fail^max of every vertex on L_h.
+        m_fail_max: u32 = 5, range(1, 1_000_000);
+        /// Obstruction: hard-planner iterations m_fron^max without frontier
+        /// progress.
+        m_fron_max: u32 = 60, range(1, 1_000_000);
+        /// Soft planner: collision-free IK solutions m_free^min that end an
+        /// obstruction at a sample.
+        m_free_min: usize = 3, range(1, 1000);
+        /// Soft planner: IK tries per sample when looking for the
+        /// obstruction's end.
+        free_trials: usize = 12, range(1, 10_000);
+        /// Soft planner: step η, rad.
+        eta: f64 = 0.05, range(1e-4, 1.0);
+        /// Soft planner: path-parameter step δs of each extension.
+        delta_s: f64 = 0.01, range(1e-6, 0.5);
+        /// Soft planner: iterations before it gives up on an obstruction.
+        soft_iterations: usize = 3000, range(1, 10_000_000);
+        /// Validity: smallest √det(J Jᵀ) of a state (singularity avoidance).
+        manipulability_min: f64 = 1e-3, range(0.0, 10.0);
+        /// Validity: largest joint step between checked states of an edge,
+        /// rad.
+        resolution: f64 = 0.01, range(1e-5, 1.0);
+        /// Validity: clearance every state keeps from the obstacles and other
+        /// robots, m.
+        margin: f64 = 0.005, range(0.0, 1.0);
+        /// Hard planner: probability of extending a vertex on L_h instead of
+        /// the nearest.
+        frontier_bias: f64 = 0.2, range(0.0, 1.0);
+        /// Playback speed, a fraction of each joint's velocity limit.
+        joint_speed: f64 = 0.3, range(1e-3, 1.0);
+        /// Iteration limit (0: only the time budget).
+        max_iterations: u64 = 0, range(0, 1u64 << 40);
+        /// Opportunistic (both planners), hard (the hard planner alone) or
+        /// soft (the soft planner alone).
+        mode: Mode = Mode::Opportunistic;
+    }
+}
+
+impl Mode {
+    /// Every mode, with its parameter spelling.
+    const ALL: [(Mode, &'static str); 3] = [
+        (Mode::Opportunistic, "opportunistic"),
+        (Mode::Hard, "hard"),
+        (Mode::Soft, "soft"),
+    ];
+}
+
+/// `mode = "opportunistic"`, `"hard"` or `"soft"`.
+impl SettingValue for Mode {
+    fn value(default: &Self) -> Value {
+        let name = Mode::ALL
+            .iter()
+            .find(|(m, _)| m == default)
+            .map_or("", |(_, n)| n);
+        Value::Text(name.to_owned())
+    }
+    fn read(parameters: &Parameters, name: &str) -> Result<Self, PluginError> {
+        let text = parameters.text(name)?;
+        Mode::ALL
+            .iter()
+            .find(|(_, n)| *n == text)
+            .map(|(m, _)| *m)
+            .ok_or_else(|| {
+                PluginError::new(format!(
+                    "`{name}` is opportunistic, hard or soft, not `{text}`"
+                ))
+            })
+    }
 }
 
 /// A geometric joint path, timed for playback, and what the search cost.
@@ -225,9 +293,12 @@ impl Search<'_, '_, '_> {
             &Isometry3::translation(y.x, y.y, y.z),
             IkGoalKind::Position,
             &seed,
-            (0, rng.next_u64()),
+            &IkOptions {
+                restarts: 0,
+                seed: rng.next_u64(),
+            },
         )?;
-        Ok((ik.outcome == IkOutcome::Converged).then(|| ik.q.to_vec()))
+        Ok((ik.outcome == IkOutcome::Converged).then_some(ik.q))
     }
 
     /// The hard planner's motion: from `from` to s_to by substeps of
@@ -236,7 +307,7 @@ impl Search<'_, '_, '_> {
     /// `from`, or `None`.
     fn hard_motion(
         &mut self,
-        settings: &Settings,
+        settings: &StcmpSettings,
         from: &State,
         s_to: f64,
         residual: &DVector<f64>,
@@ -277,7 +348,7 @@ impl Search<'_, '_, '_> {
     /// `soft_iterations`. Adds the vertices it grew to `grown`.
     fn soft_phase(
         &mut self,
-        settings: &Settings,
+        settings: &StcmpSettings,
         root: &State,
         s_k: f64,
         rng: &mut SplitMix64,
@@ -353,7 +424,7 @@ impl Search<'_, '_, '_> {
     /// collision-free IK solutions (out of `free_trials` tries), if any.
     fn obstruction_end(
         &mut self,
-        settings: &Settings,
+        settings: &StcmpSettings,
         h: usize,
         rng: &mut SplitMix64,
     ) -> Result<Option<usize>, PluginError> {
@@ -378,97 +449,40 @@ impl Search<'_, '_, '_> {
 impl Plugin for Stcmp {
     fn manifest() -> Manifest {
         Manifest::new("stcmp")
-            .description("Opportunistic STCMP: motion planning with soft task constraints (PLANNERS.md §2).")
+            .description(
+                "Opportunistic STCMP: motion planning with soft task constraints (PLANNERS.md §2).",
+            )
             .robots(1, 1)
-            .text("link", "the link that follows the task path", "tool")
-            .text("path", "the scene path y_d(s) the link follows", "")
-            .numbers("tolerance", "Δy per component (x, y, z), m, all along the path (unless `tolerance_profile`)", &[0.03, 0.03, 0.03], 0.0, 10.0)
-            .numbers("tolerance_profile", "Δy varying along the path: s, Δx, Δy, Δz, then the next s…, at increasing s, linear in between (empty: `tolerance`)", &[], 0.0, 10.0)
-            .integer("samples", "task samples N", 40, 2, 10_000)
-            .integer("substeps", "hard planner: integration substeps per sample interval", 8, 1, 1000)
-            .number("kp", "hard planner: task error gain K per unit of s (K |ds| ≥ 1 corrects the whole error at each substep)", 1000.0, 0.0, 1e6)
-            .number("residual", "hard planner: scale of the random null-space residual w̃, rad", 0.5, 0.0, 100.0)
-            .integer("m_fail_max", "obstruction: failures m_fail^max of every vertex on L_h", 5, 1, 1_000_000)
-            .integer("m_fron_max", "obstruction: hard-planner iterations m_fron^max without frontier progress", 60, 1, 1_000_000)
-            .integer("m_free_min", "soft planner: collision-free IK solutions m_free^min that end an obstruction at a sample", 3, 1, 1000)
-            .integer("free_trials", "soft planner: IK tries per sample when looking for the obstruction's end", 12, 1, 10_000)
-            .number("eta", "soft planner: step η, rad", 0.05, 1e-4, 1.0)
-            .number("delta_s", "soft planner: path-parameter step δs of each extension", 0.01, 1e-6, 0.5)
-            .integer("soft_iterations", "soft planner: iterations before it gives up on an obstruction", 3000, 1, 10_000_000)
-            .number("manipulability_min", "validity: smallest √det(J Jᵀ) of a state (singularity avoidance)", 1e-3, 0.0, 10.0)
-            .number("resolution", "validity: largest joint step between checked states of an edge, rad", 0.01, 1e-5, 1.0)
-            .number("margin", "validity: clearance every state keeps from the obstacles and other robots, m", 0.005, 0.0, 1.0)
-            .number("frontier_bias", "hard planner: probability of extending a vertex on L_h instead of the nearest", 0.2, 0.0, 1.0)
-            .number("joint_speed", "playback speed, a fraction of each joint's velocity limit", 0.3, 1e-3, 1.0)
-            .integer("max_iterations", "iteration limit (0: only the time budget)", 0, 0, 1 << 40)
-            .text("mode", "opportunistic (both planners), hard (the hard planner alone) or soft (the soft planner alone)", "opportunistic")
+            .settings::<StcmpSettings>()
     }
 
     fn create(context: &CreateContext) -> Result<Self, PluginError> {
-        let p = &context.parameters;
-        let tolerance = match (p.numbers("tolerance")?, p.numbers("tolerance_profile")?) {
-            (_, profile) if !profile.is_empty() => {
-                if profile.len() % 4 != 0 {
-                    return Err(PluginError::new(format!(
-                        "`tolerance_profile` holds s, Δx, Δy, Δz groups: {} numbers is not a multiple of 4",
-                        profile.len()
-                    )));
-                }
-                let keys = profile
-                    .chunks(4)
-                    .map(|k| (k[0], Vector3::new(k[1], k[2], k[3])))
-                    .collect();
-                ToleranceProfile::through(keys)
-                    .map_err(|e| PluginError::new(format!("`tolerance_profile`: {e}")))?
-            }
-            ([x, y, z], _) => ToleranceProfile::constant(Vector3::new(*x, *y, *z)),
-            (other, _) => {
+        let settings: StcmpSettings = context.settings()?;
+        let profile = &settings.tolerance_profile;
+        let tolerance = if profile.is_empty() {
+            ToleranceProfile::constant(settings.tolerance)
+        } else {
+            if !profile.len().is_multiple_of(4) {
                 return Err(PluginError::new(format!(
-                    "`tolerance` needs 3 numbers, not {}",
-                    other.len()
+                    "`tolerance_profile` holds s, Δx, Δy, Δz groups: {} numbers is not a multiple of 4",
+                    profile.len()
                 )));
             }
+            let keys = profile
+                .chunks(4)
+                .map(|k| (k[0], Vector3::new(k[1], k[2], k[3])))
+                .collect();
+            ToleranceProfile::through(keys)
+                .map_err(|e| PluginError::new(format!("`tolerance_profile`: {e}")))?
         };
-        let mode = match p.text("mode")? {
-            "opportunistic" => Mode::Opportunistic,
-            "hard" => Mode::Hard,
-            "soft" => Mode::Soft,
-            other => {
-                return Err(PluginError::new(format!(
-                    "`mode` is opportunistic, hard or soft, not `{other}`"
-                )));
-            }
-        };
-        if p.text("path")?.is_empty() {
+        if settings.path.is_empty() {
             return Err(PluginError::new(
                 "`path` must name the scene path to follow",
             ));
         }
-        let count = |name: &str| p.integer(name).map(|v| v as usize);
         Ok(Stcmp {
-            settings: Settings {
-                link: p.text("link")?.to_owned(),
-                path: p.text("path")?.to_owned(),
-                tolerance,
-                samples: count("samples")?,
-                substeps: count("substeps")?,
-                kp: p.number("kp")?,
-                residual: p.number("residual")?,
-                m_fail_max: p.integer("m_fail_max")? as u32,
-                m_fron_max: p.integer("m_fron_max")? as u32,
-                m_free_min: count("m_free_min")?,
-                free_trials: count("free_trials")?,
-                eta: p.number("eta")?,
-                delta_s: p.number("delta_s")?,
-                soft_iterations: count("soft_iterations")?,
-                manipulability_min: p.number("manipulability_min")?,
-                resolution: p.number("resolution")?,
-                margin: p.number("margin")?,
-                frontier_bias: p.number("frontier_bias")?,
-                joint_speed: p.number("joint_speed")?,
-                max_iterations: p.integer("max_iterations")? as u64,
-                mode,
-            },
+            settings,
+            tolerance,
             rng: SplitMix64::new(context.seed),
             plan: None,
         })
@@ -483,9 +497,7 @@ impl Plugin for Stcmp {
         let n = limits.len();
         let mut q0 = vec![0.0; n];
         host.joint_positions(robot, &mut q0)?;
-        let path = host
-            .find_object(&settings.path)
-            .ok_or_else(|| PluginError::new(format!("no path `{}` in the scene", settings.path)))?;
+        let path = host.find_object(&settings.path)?;
         let pieces = settings.samples * 16;
         let points = (0..=pieces)
             .map(|i| {
@@ -499,7 +511,7 @@ impl Plugin for Stcmp {
             frame,
             limits,
             task: TaskPath::polyline(points),
-            tolerance: settings.tolerance.clone(),
+            tolerance: self.tolerance.clone(),
             manipulability_min: settings.manipulability_min,
             resolution: settings.resolution,
             margin: settings.margin,
@@ -668,7 +680,7 @@ impl Plugin for Stcmp {
             }
         }
         for (e, st) in errors.iter().zip(&states) {
-            let r = settings.tolerance.at(st.s).ratio(e);
+            let r = search.tolerance.at(st.s).ratio(e);
             ratio_sum += r;
             max_ratio = max_ratio.max(r);
         }
@@ -718,23 +730,37 @@ impl Plugin for Stcmp {
     }
 
     fn end(&mut self, _host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
-        let mut report = Report::new();
-        if let Some(plan) = &self.plan {
-            report.insert("planning_s".into(), json!(plan.planning_s));
-            report.insert("tree_size".into(), json!(plan.tree_size));
-            report.insert("soft_tree_size".into(), json!(plan.soft_tree_size));
-            report.insert("obstructions".into(), json!(plan.obstructions));
-            report.insert("iterations".into(), json!(plan.iterations));
-            report.insert("hard_fraction".into(), json!(plan.hard_fraction));
-            report.insert("max_error_ratio".into(), json!(plan.max_ratio));
-            report.insert("mean_error_ratio".into(), json!(plan.mean_ratio));
-            report.insert(
-                "path_duration_s".into(),
-                json!(plan.samples.last().map_or(0.0, |s| s.0)),
-            );
+        match &self.plan {
+            Some(plan) => report(&PlanReport {
+                planning_s: plan.planning_s,
+                tree_size: plan.tree_size,
+                soft_tree_size: plan.soft_tree_size,
+                obstructions: plan.obstructions,
+                iterations: plan.iterations,
+                hard_fraction: plan.hard_fraction,
+                max_error_ratio: plan.max_ratio,
+                mean_error_ratio: plan.mean_ratio,
+                path_duration_s: plan.samples.last().map_or(0.0, |s| s.0),
+            }),
+            None => Ok(Report::new()),
         }
-        Ok(report)
     }
+}
+
+/// What an `stcmp` controller reports about its plan.
+#[derive(serde::Serialize)]
+struct PlanReport {
+    planning_s: f64,
+    tree_size: usize,
+    soft_tree_size: usize,
+    obstructions: usize,
+    iterations: u64,
+    /// The share of the path parameter planned on the hard task.
+    hard_fraction: f64,
+    /// The largest and mean |e_i| / Δy_i over the plan.
+    max_error_ratio: f64,
+    mean_error_ratio: f64,
+    path_duration_s: f64,
 }
 
 /// √det(J Jᵀ) over the rows of J that are not zero (a planar arm cannot
@@ -749,7 +775,7 @@ fn manipulability(j: &DMatrix<f64>) -> f64 {
 /// each sample (grey) and the planned link path (pink).
 fn draw(
     search: &mut Search<'_, '_, '_>,
-    settings: &Settings,
+    settings: &StcmpSettings,
     states: &[State],
 ) -> Result<(), PluginError> {
     let n = settings.samples;
@@ -762,7 +788,7 @@ fn draw(
     for k in 0..=n {
         let s = k as f64 / n as f64;
         let c = search.task.position(s);
-        let d = settings.tolerance.at(s).per_component;
+        let d = search.tolerance.at(s).per_component;
         let corner = |x: f64, y: f64, z: f64| c + Vector3::new(x * d.x, y * d.y, z * d.z);
         for (a, b) in [
             ((-1., -1., -1.), (1., -1., -1.)),

@@ -42,41 +42,83 @@ const ORIENTATION_TOLERANCE: f64 = 1e-3;
 
 /// The plugin's settings and, after `start`, its plan.
 pub struct TcmpMo {
-    settings: Settings,
+    settings: TcmpMoSettings,
     rng: SplitMix64,
     plan: Option<Plan>,
 }
 
-/// What the scene sets.
-#[derive(Debug, Clone)]
-struct Settings {
-    link: String,
-    path: String,
-    center: Vector3<f64>,
-    radius: f64,
-    normal: Vector3<f64>,
-    samples: usize,
-    substeps: usize,
-    kp: f64,
-    speed: (f64, f64),
-    residual: f64,
-    horizon: f64,
-    backward: bool,
-    exploit_every: u64,
-    max_iterations: u64,
-    time_weight: f64,
-    frontier_bias: f64,
-    baseline: bool,
-    check_dt: f64,
-    margin: f64,
-    share: bool,
-    cost: Cost,
-    orientation: bool,
-    dynamic: bool,
-    acceleration: f64,
-    task_gains: (f64, f64),
-    null_damping: f64,
-    velocity_weight: f64,
+settings! {
+    /// What a `tcmp-mo` controller is tuned by (PLANNERS.md §1).
+    pub struct TcmpMoSettings {
+        /// The link that follows the task path.
+        link: String = "tool".into();
+        /// Follow this scene path (else the circle below).
+        path: String = String::new();
+        /// Circle centre, m.
+        center: Vector3<f64> = Vector3::new(0.5, 0.0, 0.5), range(-100.0, 100.0);
+        /// Circle radius, m.
+        radius: f64 = 0.1, range(1e-3, 10.0);
+        /// Circle plane normal.
+        normal: Vector3<f64> = Vector3::new(1.0, 0.0, 0.0), range(-1.0, 1.0);
+        /// Task samples N.
+        samples: usize = 40, range(2, 10_000);
+        /// Integration substeps per sample interval.
+        substeps: usize = 8, range(1, 1000);
+        /// Task error gain, per unit of s (k_p |ds| ≥ 1 corrects the whole error
+        /// at each substep).
+        kp: f64 = 1000.0, range(0.0, 1e6);
+        /// Range of path speeds |ds/dt|, 1/s.
+        speed: (f64, f64) = (0.02, 0.3), range(1e-4, 100.0);
+        /// Scale of the random null-space residual, rad.
+        residual: f64 = 0.5, range(0.0, 100.0);
+        /// Latest random time t_rand, s (0: the scene's duration).
+        horizon: f64 = 0.0, range(0.0, 1e6);
+        /// Also grow backward motions along the task.
+        backward: bool = true;
+        /// Every k-th motion follows −∇H of `cost` in the null space instead of a
+        /// random residual (0: never).
+        exploit_every: u64 = 4, range(0, 1_000_000);
+        /// Iteration limit (0: only the time budget).
+        max_iterations: u64 = 0, range(0, 1u64 << 40);
+        /// Weight of time against joint distance (rad per s) in the
+        /// nearest-vertex metric.
+        time_weight: f64 = 0.2, range(0.0, 100.0);
+        /// Probability of extending the vertex furthest along the task instead of
+        /// the nearest.
+        frontier_bias: f64 = 0.2, range(0.0, 1.0);
+        /// Longest time between two collision checks of a motion, s.
+        check_dt: f64 = 0.01, range(1e-4, 10.0);
+        /// Clearance every checked state keeps from the obstacles and other
+        /// robots, m.
+        margin: f64 = 0.005, range(0.0, 1.0);
+        /// Share the plan with the host, so that robots planned later see this
+        /// one as a moving obstacle.
+        share: bool = true;
+        /// Also keep the link's initial orientation all along the task (a 6-D
+        /// task).
+        orientation: bool = false;
+        /// The dynamic case: states (q, q̇, t), path accelerations, torque limits
+        /// checked on the host's inverse dynamics.
+        dynamic: bool = false;
+        /// Dynamic case: largest path acceleration |s̈|, 1/s².
+        acceleration: f64 = 0.5, range(1e-6, 1e3);
+        /// Dynamic case: task error gains [k_p, k_d], 1/s² and 1/s.
+        task_gains: (f64, f64) = (400.0, 40.0), range(0.0, 1e6);
+        /// Dynamic case: joint velocity damping d in the null-space term z̃ = w̃
+        /// − d q̇, 1/s.
+        null_damping: f64 = 4.0, range(0.0, 1e3);
+        /// Dynamic case: weight of joint velocity (s) against joint position in
+        /// the nearest-vertex metric.
+        velocity_weight: f64 = 0.5, range(0.0, 100.0);
+        /// H for the exploitation motions: centring (joint-range centres),
+        /// clearance (from obstacles and robots), manipulability, or
+        /// centroidal_variance (a formation's spread).
+        cost: Cost = Cost::Centring;
+        /// No search: follow the task by pseudoinverse integration at the middle
+        /// path speed, ignoring the obstacles (the naive baseline; it reports its
+        /// collisions).
+        baseline: bool = false;
+    }
 }
 
 /// The state a dynamic-case vertex adds to (q, t): joint velocities and
@@ -111,6 +153,39 @@ enum Cost {
     CentroidalVariance,
 }
 
+impl Cost {
+    /// Every cost, with its parameter spelling.
+    const ALL: [(Cost, &'static str); 4] = [
+        (Cost::Centring, "centring"),
+        (Cost::Clearance, "clearance"),
+        (Cost::Manipulability, "manipulability"),
+        (Cost::CentroidalVariance, "centroidal_variance"),
+    ];
+}
+
+/// `cost = "centring"` and the others, by name.
+impl SettingValue for Cost {
+    fn value(default: &Self) -> Value {
+        let name = Cost::ALL
+            .iter()
+            .find(|(c, _)| c == default)
+            .map_or("", |(_, n)| n);
+        Value::Text(name.to_owned())
+    }
+    fn read(parameters: &Parameters, name: &str) -> Result<Self, PluginError> {
+        let text = parameters.text(name)?;
+        Cost::ALL
+            .iter()
+            .find(|(_, n)| *n == text)
+            .map(|(c, _)| *c)
+            .ok_or_else(|| {
+                PluginError::new(format!(
+                    "`{name}` is centring, clearance, manipulability or centroidal_variance, not `{text}`"
+                ))
+            })
+    }
+}
+
 /// A scene path task is sampled this many times finer than the task
 /// samples.
 const PATH_PIECES_PER_SAMPLE: usize = 16;
@@ -137,6 +212,28 @@ struct Plan {
     max_torque_ratio: Option<f64>,
     /// The smallest obstacle (and other robot) distance over its samples, m.
     min_clearance: f64,
+}
+
+/// What a `tcmp-mo` controller reports about its plan.
+#[derive(serde::Serialize)]
+struct PlanReport {
+    planning_s: f64,
+    tree_size: usize,
+    iterations: u64,
+    path_duration_s: f64,
+    max_task_error_m: f64,
+    /// With an orientation task.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    max_orientation_error_rad: Option<f64>,
+    max_velocity_ratio: f64,
+    /// In the dynamic case.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    max_torque_ratio: Option<f64>,
+    /// With anything to measure to.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    min_clearance_m: Option<f64>,
+    samples: usize,
+    collisions: usize,
 }
 
 /// (time, path parameter s, joint positions), in time order.
@@ -261,9 +358,12 @@ impl Search<'_, '_, '_> {
                 &target,
                 kind,
                 &seed,
-                (0, rng.next_u64()),
+                &IkOptions {
+                    restarts: 0,
+                    seed: rng.next_u64(),
+                },
             )?;
-            return Ok(ik.q.to_vec());
+            return Ok(ik.q);
         }
         let mut q = DVector::from_vec(seed);
         let zero = DVector::zeros(q.len());
@@ -399,7 +499,7 @@ impl Search<'_, '_, '_> {
     /// check fails.
     fn dynamic_motion(
         &mut self,
-        settings: &Settings,
+        settings: &TcmpMoSettings,
         (q, t): (&[f64], f64),
         start: &Motion,
         (from, to): (usize, usize),
@@ -511,7 +611,7 @@ impl Search<'_, '_, '_> {
     /// those checks).
     fn motion(
         &mut self,
-        settings: &Settings,
+        settings: &TcmpMoSettings,
         (q, t): (&[f64], f64),
         (from, to): (usize, usize),
         speed: f64,
@@ -585,111 +685,27 @@ impl Plugin for TcmpMo {
         Manifest::new("tcmp-mo")
             .description("Task-constrained motion planning with moving obstacles, kinematic and dynamic cases (PLANNERS.md §1).")
             .robots(1, 64)
-            .text("link", "the link that follows the task path", "tool")
-            .text("path", "follow this scene path (else the circle below)", "")
-            .numbers("center", "circle centre, m", &[0.5, 0.0, 0.5], -100.0, 100.0)
-            .number("radius", "circle radius, m", 0.1, 1e-3, 10.0)
-            .numbers("normal", "circle plane normal", &[1.0, 0.0, 0.0], -1.0, 1.0)
-            .integer("samples", "task samples N", 40, 2, 10_000)
-            .integer("substeps", "integration substeps per sample interval", 8, 1, 1000)
-            .number("kp", "task error gain, per unit of s (k_p |ds| ≥ 1 corrects the whole error at each substep)", 1000.0, 0.0, 1e6)
-            .numbers("speed", "range of path speeds |ds/dt|, 1/s", &[0.02, 0.3], 1e-4, 100.0)
-            .number("residual", "scale of the random null-space residual, rad", 0.5, 0.0, 100.0)
-            .number("horizon", "latest random time t_rand, s (0: the scene's duration)", 0.0, 0.0, 1e6)
-            .flag("backward", "also grow backward motions along the task", true)
-            .integer("exploit_every", "every k-th motion follows −∇H of `cost` in the null space instead of a random residual (0: never)", 4, 0, 1_000_000)
-            .integer("max_iterations", "iteration limit (0: only the time budget)", 0, 0, 1 << 40)
-            .number("time_weight", "weight of time against joint distance (rad per s) in the nearest-vertex metric", 0.2, 0.0, 100.0)
-            .number("frontier_bias", "probability of extending the vertex furthest along the task instead of the nearest", 0.2, 0.0, 1.0)
-            .number("check_dt", "longest time between two collision checks of a motion, s", 0.01, 1e-4, 10.0)
-            .number("margin", "clearance every checked state keeps from the obstacles and other robots, m", 0.005, 0.0, 1.0)
-            .flag("share", "share the plan with the host, so that robots planned later see this one as a moving obstacle", true)
-            .flag("orientation", "also keep the link's initial orientation all along the task (a 6-D task)", false)
-            .flag("dynamic", "the dynamic case: states (q, q̇, t), path accelerations, torque limits checked on the host's inverse dynamics", false)
-            .number("acceleration", "dynamic case: largest path acceleration |s̈|, 1/s²", 0.5, 1e-6, 1e3)
-            .numbers("task_gains", "dynamic case: task error gains [k_p, k_d], 1/s² and 1/s", &[400.0, 40.0], 0.0, 1e6)
-            .number("null_damping", "dynamic case: joint velocity damping d in the null-space term z̃ = w̃ − d q̇, 1/s", 4.0, 0.0, 1e3)
-            .number("velocity_weight", "dynamic case: weight of joint velocity (s) against joint position in the nearest-vertex metric", 0.5, 0.0, 100.0)
-            .text("cost", "H for the exploitation motions: centring (joint-range centres), clearance (from obstacles and robots), manipulability, or centroidal_variance (a formation's spread)", "centring")
-            .flag("baseline", "no search: follow the task by pseudoinverse integration at the middle path speed, ignoring the obstacles (the naive baseline; it reports its collisions)", false)
+            .settings::<TcmpMoSettings>()
     }
 
     fn create(context: &CreateContext) -> Result<Self, PluginError> {
-        let p = &context.parameters;
-        let vector = |name: &str| -> Result<Vector3<f64>, PluginError> {
-            match p.numbers(name)? {
-                [x, y, z] => Ok(Vector3::new(*x, *y, *z)),
-                other => Err(PluginError::new(format!(
-                    "`{name}` needs 3 numbers, not {}",
-                    other.len()
-                ))),
-            }
-        };
-        let speed = match p.numbers("speed")? {
-            [lo, hi] if lo <= hi => (*lo, *hi),
-            other => {
-                return Err(PluginError::new(format!(
-                    "`speed` needs [min, max], not {other:?}"
-                )));
-            }
-        };
-        let task_gains = match p.numbers("task_gains")? {
-            [kp, kd] => (*kp, *kd),
-            other => {
-                return Err(PluginError::new(format!(
-                    "`task_gains` needs [k_p, k_d], not {other:?}"
-                )));
-            }
-        };
-        if p.flag("dynamic")? && p.flag("orientation")? {
+        let settings: TcmpMoSettings = context.settings()?;
+        if settings.speed.0 > settings.speed.1 {
+            return Err(PluginError::new(format!(
+                "`speed` needs [min, max], not {:?}",
+                settings.speed
+            )));
+        }
+        if settings.dynamic && settings.orientation {
             return Err(PluginError::new(
                 "the dynamic case follows position tasks only; `orientation` needs `dynamic = false`",
             ));
         }
-        let normal = vector("normal")?;
-        if normal.norm() < 1e-9 {
+        if settings.normal.norm() < 1e-9 {
             return Err(PluginError::new("`normal` must not be zero"));
         }
         Ok(TcmpMo {
-            settings: Settings {
-                link: p.text("link")?.to_owned(),
-                path: p.text("path")?.to_owned(),
-                center: vector("center")?,
-                radius: p.number("radius")?,
-                normal,
-                samples: p.integer("samples")? as usize,
-                substeps: p.integer("substeps")? as usize,
-                kp: p.number("kp")?,
-                speed,
-                residual: p.number("residual")?,
-                horizon: p.number("horizon")?,
-                backward: p.flag("backward")?,
-                exploit_every: p.integer("exploit_every")? as u64,
-                max_iterations: p.integer("max_iterations")? as u64,
-                time_weight: p.number("time_weight")?,
-                frontier_bias: p.number("frontier_bias")?,
-                baseline: p.flag("baseline")?,
-                check_dt: p.number("check_dt")?,
-                margin: p.number("margin")?,
-                share: p.flag("share")?,
-                orientation: p.flag("orientation")?,
-                dynamic: p.flag("dynamic")?,
-                acceleration: p.number("acceleration")?,
-                task_gains,
-                null_damping: p.number("null_damping")?,
-                velocity_weight: p.number("velocity_weight")?,
-                cost: match p.text("cost")? {
-                    "centring" => Cost::Centring,
-                    "clearance" => Cost::Clearance,
-                    "manipulability" => Cost::Manipulability,
-                    "centroidal_variance" => Cost::CentroidalVariance,
-                    other => {
-                        return Err(PluginError::new(format!(
-                            "`cost` is centring, clearance, manipulability or centroidal_variance, not `{other}`"
-                        )));
-                    }
-                },
-            },
+            settings,
             rng: SplitMix64::new(context.seed),
             plan: None,
         })
@@ -736,9 +752,7 @@ impl Plugin for TcmpMo {
                 here - settings.center,
             )
         } else {
-            let path = host.find_object(&settings.path).ok_or_else(|| {
-                PluginError::new(format!("no path `{}` in the scene", settings.path))
-            })?;
+            let path = host.find_object(&settings.path)?;
             // Finer than the task samples, so that a smooth path stays
             // smooth between them.
             let pieces = settings.samples * PATH_PIECES_PER_SAMPLE;
@@ -1025,33 +1039,25 @@ impl Plugin for TcmpMo {
     }
 
     fn end(&mut self, _host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
-        let mut report = Report::new();
-        if let Some(plan) = &self.plan {
-            report.insert("planning_s".into(), json!(plan.planning_s));
-            report.insert("tree_size".into(), json!(plan.tree_size));
-            report.insert("iterations".into(), json!(plan.iterations));
-            report.insert(
-                "path_duration_s".into(),
-                json!(plan.samples.last().map_or(0.0, |s| s.0)),
-            );
-            report.insert("max_task_error_m".into(), json!(plan.max_task_error));
-            if self.settings.orientation {
-                report.insert(
-                    "max_orientation_error_rad".into(),
-                    json!(plan.max_orientation_error),
-                );
-            }
-            report.insert("max_velocity_ratio".into(), json!(plan.max_velocity_ratio));
-            if let Some(ratio) = plan.max_torque_ratio {
-                report.insert("max_torque_ratio".into(), json!(ratio));
-            }
-            if plan.min_clearance.is_finite() {
-                report.insert("min_clearance_m".into(), json!(plan.min_clearance));
-            }
-            report.insert("samples".into(), json!(plan.samples.len()));
-            report.insert("collisions".into(), json!(plan.collisions));
+        match &self.plan {
+            Some(plan) => report(&PlanReport {
+                planning_s: plan.planning_s,
+                tree_size: plan.tree_size,
+                iterations: plan.iterations,
+                path_duration_s: plan.samples.last().map_or(0.0, |s| s.0),
+                max_task_error_m: plan.max_task_error,
+                max_orientation_error_rad: self
+                    .settings
+                    .orientation
+                    .then_some(plan.max_orientation_error),
+                max_velocity_ratio: plan.max_velocity_ratio,
+                max_torque_ratio: plan.max_torque_ratio,
+                min_clearance_m: plan.min_clearance.is_finite().then_some(plan.min_clearance),
+                samples: plan.samples.len(),
+                collisions: plan.collisions,
+            }),
+            None => Ok(Report::new()),
         }
-        Ok(report)
     }
 }
 
@@ -1060,7 +1066,7 @@ impl Plugin for TcmpMo {
 /// obstacles, then count the plan's samples in collision (at their times).
 fn naive_baseline(
     search: &mut Search<'_, '_, '_>,
-    settings: &Settings,
+    settings: &TcmpMoSettings,
     q0: Vec<f64>,
     started: std::time::Instant,
     plan: &mut Option<Plan>,

@@ -10,6 +10,30 @@
 
 use gantry_plugin_api::prelude::*;
 
+settings! {
+    /// What a `waypoints` controller is tuned by.
+    pub struct WaypointsSettings {
+        /// Joint positions, one waypoint after another (a multiple of the
+        /// joint count), rad or m.
+        waypoints: Vec<f64> = Vec::new(), range(-1e3, 1e3);
+        /// Fraction of each joint's velocity limit to move at.
+        speed_scale: f64 = 0.5, range(1e-3, 1.0);
+        /// A link whose path to draw in the replay viewer (none by default).
+        trace_link: String = String::new();
+    }
+}
+
+/// What a `waypoints` controller reports.
+#[derive(serde::Serialize)]
+struct WaypointsReport {
+    /// Waypoints after the start.
+    waypoints: usize,
+    /// The longest robot's path, s.
+    path_duration_s: f64,
+    /// Whether the run lasted the whole path.
+    finished: bool,
+}
+
 /// The timed path of one robot: configurations and the times to reach them.
 struct Timed {
     robot: RobotId,
@@ -49,9 +73,7 @@ impl Timed {
 
 /// The plugin's state.
 pub struct WaypointsPlugin {
-    flat: Vec<f64>,
-    speed_scale: f64,
-    trace_link: String,
+    settings: WaypointsSettings,
     paths: Vec<Timed>,
 }
 
@@ -59,26 +81,12 @@ impl Plugin for WaypointsPlugin {
     fn manifest() -> Manifest {
         Manifest::new("waypoints")
             .description("Times a joint-space path through waypoints offline and plays it back.")
-            .numbers(
-                "waypoints",
-                "joint positions, one waypoint after another (a multiple of the joint count), rad or m",
-                &[],
-                -1e3,
-                1e3,
-            )
-            .number("speed_scale", "fraction of each joint's velocity limit to move at", 0.5, 1e-3, 1.0)
-            .text(
-                "trace_link",
-                "a link whose path to draw in the replay viewer (none by default)",
-                "",
-            )
+            .settings::<WaypointsSettings>()
     }
 
     fn create(context: &CreateContext) -> Result<Self, PluginError> {
         Ok(WaypointsPlugin {
-            flat: context.parameters.numbers("waypoints")?.to_vec(),
-            speed_scale: context.parameters.number("speed_scale")?,
-            trace_link: context.parameters.text("trace_link")?.to_owned(),
+            settings: context.settings()?,
             paths: Vec::new(),
         })
     }
@@ -88,19 +96,19 @@ impl Plugin for WaypointsPlugin {
             let limits = host.joint_limits(robot)?;
             let n = limits.len();
             let name = host.robot_name(robot)?;
-            if n == 0 || !self.flat.len().is_multiple_of(n) {
+            if n == 0 || !self.settings.waypoints.len().is_multiple_of(n) {
                 return Ok(Outcome::new(
                     PlanStatus::InvalidGoal,
                     format!(
                         "{} waypoint values are not a multiple of `{name}`'s {n} joints",
-                        self.flat.len()
+                        self.settings.waypoints.len()
                     ),
                 ));
             }
             let mut start = vec![0.0; n];
             host.joint_positions(robot, &mut start)?;
             let mut points = vec![start];
-            for (k, point) in self.flat.chunks(n).enumerate() {
+            for (k, point) in self.settings.waypoints.chunks(n).enumerate() {
                 if let Some((j, l)) = point
                     .iter()
                     .zip(&limits)
@@ -126,7 +134,7 @@ impl Plugin for WaypointsPlugin {
                     .iter()
                     .zip(&pair[1])
                     .zip(&limits)
-                    .map(|((a, b), l)| (b - a).abs() / (self.speed_scale * l.velocity))
+                    .map(|((a, b), l)| (b - a).abs() / (self.settings.speed_scale * l.velocity))
                     .fold(0.0, f64::max);
                 times.push(times.last().copied().unwrap_or(0.0) + slowest);
             }
@@ -138,8 +146,8 @@ impl Plugin for WaypointsPlugin {
                 times,
                 stream: format!("{name}/tracking_error"),
             };
-            if !self.trace_link.is_empty() {
-                draw_link_path(host, &mut path, &self.trace_link, &name)?;
+            if !self.settings.trace_link.is_empty() {
+                draw_link_path(host, &mut path, &self.settings.trace_link, &name)?;
             }
             self.paths.push(path);
         }
@@ -176,19 +184,16 @@ impl Plugin for WaypointsPlugin {
     }
 
     fn end(&mut self, host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
-        let mut report = Report::new();
         let duration = self
             .paths
             .iter()
             .map(|p| p.times.last().copied().unwrap_or(0.0))
             .fold(0.0, f64::max);
-        report.insert(
-            "waypoints".into(),
-            json!(self.paths.first().map_or(0, |p| p.points.len() - 1)),
-        );
-        report.insert("path_duration_s".into(), json!(duration));
-        report.insert("finished".into(), json!(host.time() >= duration));
-        Ok(report)
+        report(&WaypointsReport {
+            waypoints: self.paths.first().map_or(0, |p| p.points.len() - 1),
+            path_duration_s: duration,
+            finished: host.time() >= duration,
+        })
     }
 }
 

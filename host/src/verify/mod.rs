@@ -12,10 +12,10 @@
 
 use nalgebra::{Isometry3, Vector2, Vector3};
 
-use crate::collision::{MeshCache, Obstacles, RobotCollision};
+use crate::collision::{CollisionWorld, MeshCache, Obstacles, RobotCollision};
+use crate::kinematics::RobotState;
 use crate::kinematics::Workspace;
 use crate::scene::{BalanceCheck, Scene, TaskCheck, TaskCurve};
-use crate::world::RobotState;
 
 /// What the checks found for one robot.
 #[derive(Debug, Clone, PartialEq)]
@@ -372,17 +372,11 @@ impl Verifier {
     /// between consecutive observations (linear in joint space, as the
     /// robots move between steps); a mesh that cannot be read is an error
     /// naming it.
-    pub fn new(scene: &Scene, between: usize) -> Result<Self, String> {
-        let mut meshes = MeshCache::default();
-        let mut models = scene
-            .robots
-            .iter()
-            .map(|r| RobotCollision::new(&r.model, &r.collision, &mut meshes))
-            .collect::<Result<Vec<_>, _>>()?;
-        let mut obstacles = Obstacles::from_scene(scene, &mut meshes)?;
-        if models.len() > 1 {
-            obstacles = obstacles.with_robots(scene, &mut models);
-        }
+    pub fn new(scene: &Scene, between: usize, meshes: &mut MeshCache) -> Result<Self, String> {
+        let CollisionWorld {
+            robots: models,
+            obstacles,
+        } = CollisionWorld::from_scene(scene, meshes)?;
         let n = scene.robots.len();
         Ok(Verifier {
             models,
