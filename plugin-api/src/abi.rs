@@ -759,6 +759,18 @@ pub enum PlanStop {
     Cancelled,
 }
 
+impl PlanStop {
+    /// The reason as reports spell it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlanStop::Finished => "finished",
+            PlanStop::TimeLimit => "time_limit",
+            PlanStop::IterationLimit => "iteration_limit",
+            PlanStop::Cancelled => "cancelled",
+        }
+    }
+}
+
 /// A planned path, its iterations and what ended the search, from
 /// [`HostApi::plan_motion_limited`].
 #[repr(C)]

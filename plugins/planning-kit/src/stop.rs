@@ -3,12 +3,15 @@
 
 use std::time::{Duration, Instant};
 
+use gantry_plugin_api::prelude::PlanStop;
+
 /// When a planner stops.
 #[derive(Debug, Clone, Copy)]
 pub struct Termination {
     deadline: Option<Instant>,
     max_iterations: Option<u64>,
     iterations: u64,
+    stopped_by: PlanStop,
 }
 
 impl Termination {
@@ -18,6 +21,7 @@ impl Termination {
             deadline: time.map(|t| Instant::now() + t),
             max_iterations,
             iterations: 0,
+            stopped_by: PlanStop::Finished,
         }
     }
 
@@ -26,9 +30,26 @@ impl Termination {
     /// repeatable bit for bit, whatever the machine's speed.
     pub fn next(&mut self, host_stop: bool) -> bool {
         self.iterations += 1;
-        host_stop
-            || self.max_iterations.is_some_and(|m| self.iterations > m)
-            || self.deadline.is_some_and(|d| Instant::now() >= d)
+        let reason = if host_stop {
+            Some(PlanStop::Cancelled)
+        } else if self.max_iterations.is_some_and(|m| self.iterations > m) {
+            Some(PlanStop::IterationLimit)
+        } else if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            Some(PlanStop::TimeLimit)
+        } else {
+            None
+        };
+        if let Some(reason) = reason {
+            self.stopped_by = reason;
+        }
+        reason.is_some()
+    }
+
+    /// What stopped the search ([`PlanStop::Finished`] while nothing has:
+    /// the planner ended by itself). `host_stop` covers both the host's
+    /// budget and the user's stop, reported as `Cancelled`.
+    pub fn stopped_by(&self) -> PlanStop {
+        self.stopped_by
     }
 
     /// Iterations counted so far.
@@ -46,10 +67,13 @@ mod tests {
         let mut by_count = Termination::new(None, Some(3));
         let stops: Vec<bool> = (0..5).map(|_| by_count.next(false)).collect();
         assert_eq!(stops, [false, false, false, true, true]);
+        assert_eq!(by_count.stopped_by(), PlanStop::IterationLimit);
         let mut by_host = Termination::new(Some(Duration::from_secs(60)), None);
         assert!(!by_host.next(false) && by_host.next(true));
+        assert_eq!(by_host.stopped_by(), PlanStop::Cancelled);
         let mut by_time = Termination::new(Some(Duration::ZERO), Some(1000));
         assert!(by_time.next(false));
         assert_eq!(by_time.iterations(), 1);
+        assert_eq!(by_time.stopped_by(), PlanStop::TimeLimit);
     }
 }

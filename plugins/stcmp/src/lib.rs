@@ -547,8 +547,8 @@ impl Plugin for Stcmp {
         let n_samples = settings.samples;
         let sample_s = |k: usize| k as f64 / n_samples as f64;
         while goal.is_none() && !stop.next(search.host.should_stop()) {
-            let on_frontier: Vec<usize> = (0..tree.vertices.len())
-                .filter(|&i| tree.vertices[i].sample == h)
+            let on_frontier: Vec<usize> = (0..tree.vertices().len())
+                .filter(|&i| tree.vertices()[i].sample == h)
                 .collect();
             // (Or a long stagnation, our addition: new vertices keep
             // arriving on L_h with no failures yet, which would put the
@@ -582,7 +582,7 @@ impl Plugin for Stcmp {
                 let from = on_frontier[rng.index(on_frontier.len())];
                 let root = State {
                     s: info[from].s,
-                    q: tree.vertices[from].q.clone(),
+                    q: tree.vertices()[from].q.clone(),
                 };
                 let mut halt = |s: &mut Search<'_, '_, '_>| s.host.should_stop();
                 if let Some(states) = search.soft_phase(
@@ -624,13 +624,13 @@ impl Plugin for Stcmp {
             } else {
                 tree.nearest(&q_rand, 0.0, 0.0, false).unwrap_or(0)
             };
-            let k = tree.vertices[near].sample;
+            let k = tree.vertices()[near].sample;
             if k >= n_samples {
                 continue;
             }
             let from = State {
                 s: info[near].s,
-                q: tree.vertices[near].q.clone(),
+                q: tree.vertices()[near].q.clone(),
             };
             let residual = DVector::from_fn(n, |_, _| rng.normal() * settings.residual);
             m_fron += 1;
@@ -658,9 +658,10 @@ impl Plugin for Stcmp {
             return Ok(Outcome::new(
                 PlanStatus::Timeout,
                 format!(
-                    "no plan after {} iterations ({} vertices, up to sample {h} of {n_samples}, {obstructions} obstructions)",
+                    "no plan after {} iterations, stopped by {} ({} vertices, up to sample {h} of {n_samples}, {obstructions} obstructions)",
                     stop.iterations(),
-                    tree.vertices.len()
+                    stop.stopped_by().as_str(),
+                    tree.vertices().len()
                 ),
             ));
         };
@@ -701,13 +702,13 @@ impl Plugin for Stcmp {
         draw(&mut search, &settings, &states)?;
         let message = format!(
             "plan of {t:.2} s, {} vertices (+{soft_size} in soft trees), {obstructions} obstructions, {:.0} % on the hard task",
-            tree.vertices.len(),
+            tree.vertices().len(),
             100.0 * hard
         );
         self.plan = Some(Plan {
             robot,
             samples: timed,
-            tree_size: tree.vertices.len(),
+            tree_size: tree.vertices().len(),
             soft_tree_size: soft_size,
             obstructions,
             iterations: stop.iterations(),

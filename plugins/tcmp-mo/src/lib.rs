@@ -876,7 +876,7 @@ impl Plugin for TcmpMo {
                 }
             };
             let (q_near, t_near, k) = {
-                let v = &tree.vertices[near];
+                let v = &tree.vertices()[near];
                 (v.q[..n].to_vec(), v.t, v.sample)
             };
             // 5–6: a forward and a backward motion.
@@ -926,7 +926,7 @@ impl Plugin for TcmpMo {
                     states.push(state);
                     // The frontier: furthest along the task, and earliest
                     // there (leaving the most time for the rest).
-                    let front = &tree.vertices[frontier];
+                    let front = &tree.vertices()[frontier];
                     if to > front.sample || (to == front.sample && t_new < front.t) {
                         frontier = id;
                     }
@@ -941,12 +941,13 @@ impl Plugin for TcmpMo {
             return Ok(Outcome::new(
                 PlanStatus::Timeout,
                 format!(
-                    "no plan after {} iterations ({} vertices, up to sample {} of {}, first reached at t = {:.2} s of {:.2})",
+                    "no plan after {} iterations, stopped by {} ({} vertices, up to sample {} of {}, first reached at t = {:.2} s of {:.2})",
                     stop.iterations(),
-                    tree.vertices.len(),
-                    tree.vertices[frontier].sample,
+                    stop.stopped_by().as_str(),
+                    tree.vertices().len(),
+                    tree.vertices()[frontier].sample,
                     settings.samples,
-                    tree.vertices[frontier].t,
+                    tree.vertices()[frontier].t,
                     search.deadline
                 ),
             ));
@@ -985,12 +986,12 @@ impl Plugin for TcmpMo {
         search
             .host
             .draw_lines("task", &task_lines, [0.3, 0.8, 1.0])?;
-        let mut at = Vec::with_capacity(tree.vertices.len());
-        for v in &tree.vertices {
+        let mut at = Vec::with_capacity(tree.vertices().len());
+        for v in tree.vertices() {
             at.push(search.position(&v.q[..n])?);
         }
         let edges: Vec<_> = tree
-            .vertices
+            .vertices()
             .iter()
             .enumerate()
             .filter_map(|(i, v)| v.parent.map(|p| (at[p], at[i])))
@@ -1006,13 +1007,13 @@ impl Plugin for TcmpMo {
         }
         let message = format!(
             "plan of {duration:.2} s, {} vertices, {} iterations",
-            tree.vertices.len(),
+            tree.vertices().len(),
             stop.iterations()
         );
         self.plan = Some(Plan {
             members: search.members.clone(),
             samples,
-            tree_size: tree.vertices.len(),
+            tree_size: tree.vertices().len(),
             iterations: stop.iterations(),
             collisions: 0,
             planning_s: started.elapsed().as_secs_f64(),
