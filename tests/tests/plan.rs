@@ -239,3 +239,59 @@ fn a_planner_limited_by_iterations_gives_the_same_path_whatever_the_load() {
         run.stderr
     );
 }
+
+/// Two planar arms facing each other: `a` at the origin, `b` at x = 1.2
+/// turned to face it, stretched over a's reach at t = 0 and turning its
+/// shoulder away to 1.5 rad by t = 2 on a scene trajectory.
+fn facing_arms() -> std::path::PathBuf {
+    let dir = gantry_tests::scratch_dir("plan-facing-arms");
+    gantry_tests::write_scene(
+        &dir,
+        "facing.toml",
+        "[[robot]]\nname = \"a\"\nurdf = \"@ROBOTS@/planar3.urdf\"\n\
+         [[robot]]\nname = \"b\"\nurdf = \"@ROBOTS@/planar3.urdf\"\nposition = [1.2, 0, 0]\n\
+         rpy = [0, 0, 3.141592653589793]\n\
+         [robot.trajectory]\nwaypoints = [{ t = 0.0, q = { shoulder = 0.0 } }, { t = 2.0, q = { shoulder = 1.5 } }]\n",
+    )
+}
+
+#[test]
+fn gantry_plan_and_gantry_query_see_the_other_robots_where_their_trajectories_put_them() {
+    let scene = facing_arms();
+    let scene = scene.to_str().unwrap();
+    let plan = |at: &str| {
+        gantry(&[
+            "plan", scene, "--robot", "a", "--start", "1.5,0,0", "--goal", "0,0,0", "--at", at,
+            "--json",
+        ])
+    };
+    // At t = 0 b lies over a's stretched goal: the goal is refused, naming b.
+    let blocked = plan("0");
+    assert_eq!(blocked.code, 1, "{}", blocked.stdout);
+    assert!(
+        blocked
+            .stderr
+            .contains("the goal is refused: it is in collision"),
+        "{}",
+        blocked.stderr
+    );
+    assert!(blocked.stderr.contains("b/"), "{}", blocked.stderr);
+    // At t = 2 b has turned away: the same goal is reached.
+    let clear = plan("2");
+    assert_eq!(clear.code, 0, "{}\n{}", clear.stdout, clear.stderr);
+    // gantry query answers the same at both times.
+    let requests: Vec<String> = ["0", "2"]
+        .iter()
+        .map(|t| format!(r#"{{"op":"collide","robot":"a","q":{{}},"t":{t}}}"#))
+        .collect();
+    let answers = gantry_tests::query(&[scene], &requests);
+    assert_eq!(answers[0]["collision"], true, "{}", answers[0]);
+    let pairs = answers[0]["pairs"].as_array().unwrap();
+    assert!(
+        pairs
+            .iter()
+            .all(|p| p[1].as_str().unwrap().starts_with("b/")),
+        "{pairs:?}"
+    );
+    assert_eq!(answers[1]["collision"], false, "{}", answers[1]);
+}
