@@ -533,189 +533,36 @@ impl Plugin for Stcmp {
                 "the start is in collision, out of its limits or singular",
             ));
         }
-        let rng = &mut self.rng;
-        let mut tree = Tree::new(root.q.clone(), 0.0, 0);
-        let mut info = vec![Info {
-            s: 0.0,
-            fails: 0,
-            subpath: Vec::new(),
-        }];
-        let limit = (settings.max_iterations > 0).then_some(settings.max_iterations);
-        let mut stop = Termination::new(None, limit);
-        let (mut h, mut m_fron, mut obstructions, mut soft_size) = (0, 0, 0, 0);
-        let mut goal = None;
-        let n_samples = settings.samples;
-        let sample_s = |k: usize| k as f64 / n_samples as f64;
-        while goal.is_none() && !stop.next(search.host.should_stop()) {
-            let on_frontier: Vec<usize> = (0..tree.vertices().len())
-                .filter(|&i| tree.vertices()[i].sample == h)
-                .collect();
-            // (Or a long stagnation, our addition: new vertices keep
-            // arriving on L_h with no failures yet, which would put the
-            // obstruction off for ever.)
-            let exhausted = on_frontier
-                .iter()
-                .all(|&i| info[i].fails >= settings.m_fail_max);
-            let obstructed = settings.mode == Mode::Soft
-                || (settings.mode == Mode::Opportunistic
-                    && m_fron >= settings.m_fron_max
-                    && (exhausted || m_fron >= STAGNATION * settings.m_fron_max));
-            if obstructed {
-                // The soft planner, from a random vertex on L_h to S_k (to
-                // the task's end when it plans alone).
-                obstructions += 1;
-                m_fron = 0;
-                let k = if settings.mode == Mode::Soft {
-                    Some(n_samples)
-                } else {
-                    search.obstruction_end(&settings, h, rng)?
-                };
-                let Some(k) = k else {
-                    return Ok(Outcome::new(
-                        PlanStatus::Infeasible,
-                        format!(
-                            "no sample past {h} has {} collision-free IK solutions",
-                            settings.m_free_min
-                        ),
-                    ));
-                };
-                let from = on_frontier[rng.index(on_frontier.len())];
-                let root = State {
-                    s: info[from].s,
-                    q: tree.vertices()[from].q.clone(),
-                };
-                let mut halt = |s: &mut Search<'_, '_, '_>| s.host.should_stop();
-                if let Some(states) = search.soft_phase(
-                    &settings,
-                    &root,
-                    sample_s(k),
-                    rng,
-                    &mut soft_size,
-                    &mut halt,
-                )? {
-                    let end = states.last().cloned().expect("at least one state");
-                    let id = tree.add(end.q.clone(), 0.0, k, from);
-                    info.push(Info {
-                        s: end.s,
-                        fails: 0,
-                        subpath: states,
-                    });
-                    h = k;
-                    if k == n_samples {
-                        goal = Some(id);
-                    }
-                } else {
-                    // Try again from elsewhere on L_h.
-                    for &i in &on_frontier {
-                        info[i].fails = 0;
-                    }
-                }
-                continue;
-            }
-            // The hard planner: a random IK solution of a random sample,
-            // the nearest vertex (or one on L_h), one motion to the next
-            // sample.
-            let j = 1 + rng.index(n_samples);
-            let Some(q_rand) = search.random_solution(sample_s(j), rng)? else {
-                continue;
-            };
-            let near = if rng.unit() < settings.frontier_bias {
-                on_frontier[rng.index(on_frontier.len())]
-            } else {
-                tree.nearest(&q_rand, 0.0, 0.0, false).unwrap_or(0)
-            };
-            let k = tree.vertices()[near].sample;
-            if k >= n_samples {
-                continue;
-            }
-            let from = State {
-                s: info[near].s,
-                q: tree.vertices()[near].q.clone(),
-            };
-            let residual = DVector::from_fn(n, |_, _| rng.normal() * settings.residual);
-            m_fron += 1;
-            match search.hard_motion(&settings, &from, sample_s(k + 1), &residual)? {
-                Some(states) => {
-                    let end = states.last().cloned().expect("at least one substep");
-                    let id = tree.add(end.q.clone(), 0.0, k + 1, near);
-                    info.push(Info {
-                        s: end.s,
-                        fails: 0,
-                        subpath: states,
-                    });
-                    if k + 1 > h {
-                        h = k + 1;
-                        m_fron = 0;
-                    }
-                    if k + 1 == n_samples {
-                        goal = Some(id);
-                    }
-                }
-                None => info[near].fails += 1,
-            }
-        }
-        let Some(goal) = goal else {
-            return Ok(Outcome::new(
-                PlanStatus::Timeout,
-                format!(
-                    "no plan after {} iterations, stopped by {} ({} vertices, up to sample {h} of {n_samples}, {obstructions} obstructions)",
-                    stop.iterations(),
-                    stop.stopped_by().as_str(),
-                    tree.vertices().len()
-                ),
-            ));
+        let grown = match search.grow(&settings, &root, &mut self.rng)? {
+            Ok(grown) => grown,
+            Err(refused) => return Ok(refused),
         };
         let mut states = vec![root];
-        for v in tree.path_to(goal).into_iter().skip(1) {
-            states.extend(info[v].subpath.iter().cloned());
+        for v in grown.tree.path_to(grown.goal).into_iter().skip(1) {
+            states.extend(grown.info[v].subpath.iter().cloned());
         }
-        // Figures of the plan: the share of s on the hard task, |e|/Δy.
-        let (mut hard, mut ratio_sum, mut max_ratio) = (0.0, 0.0, 0.0_f64);
-        let mut errors = Vec::with_capacity(states.len());
-        for st in &states {
-            errors.push(search.error(&st.q, st.s)?);
-        }
-        for (w, e) in states.windows(2).zip(errors.windows(2)) {
-            if e[0].norm() <= ON_TASK && e[1].norm() <= ON_TASK {
-                hard += (w[1].s - w[0].s).abs();
-            }
-        }
-        for (e, st) in errors.iter().zip(&states) {
-            let r = search.tolerance.at(st.s).ratio(e);
-            ratio_sum += r;
-            max_ratio = max_ratio.max(r);
-        }
-        // Timed at `joint_speed` of the velocity limits.
-        let mut t = 0.0;
-        let mut timed = vec![(0.0, states[0].q.clone())];
-        for w in states.windows(2) {
-            let dt = w[0]
-                .q
-                .iter()
-                .zip(&w[1].q)
-                .zip(&search.limits)
-                .map(|((a, b), l)| (b - a).abs() / (settings.joint_speed * l.velocity))
-                .fold(0.0, f64::max);
-            t += dt.max(1e-6);
-            timed.push((t, w[1].q.clone()));
-        }
+        let figures = search.figures(&states)?;
+        let timed = timed(&states, &search.limits, settings.joint_speed);
+        let t = timed.last().map_or(0.0, |(t, _)| *t);
         draw(&mut search, &settings, &states)?;
+        let tree_size = grown.tree.vertices().len();
         let message = format!(
-            "plan of {t:.2} s, {} vertices (+{soft_size} in soft trees), {obstructions} obstructions, {:.0} % on the hard task",
-            tree.vertices().len(),
-            100.0 * hard
+            "plan of {t:.2} s, {tree_size} vertices (+{} in soft trees), {} obstructions, {:.0} % on the hard task",
+            grown.soft_size,
+            grown.obstructions,
+            100.0 * figures.hard
         );
         self.plan = Some(Plan {
             robot,
             samples: timed,
-            tree_size: tree.vertices().len(),
-            soft_tree_size: soft_size,
-            obstructions,
-            iterations: stop.iterations(),
+            tree_size,
+            soft_tree_size: grown.soft_size,
+            obstructions: grown.obstructions,
+            iterations: grown.iterations,
             planning_s: started.elapsed().as_secs_f64(),
-            hard_fraction: hard,
-            max_ratio,
-            mean_ratio: ratio_sum / errors.len() as f64,
+            hard_fraction: figures.hard,
+            max_ratio: figures.max_ratio,
+            mean_ratio: figures.mean_ratio,
         });
         Ok(Outcome::new(PlanStatus::ExactSolution, message))
     }
@@ -762,6 +609,219 @@ struct PlanReport {
     max_error_ratio: f64,
     mean_error_ratio: f64,
     path_duration_s: f64,
+}
+
+/// A search tree that reached the end of the task.
+struct Grown {
+    tree: Tree,
+    /// Each vertex's path parameter, failures and the states leading to it.
+    info: Vec<Info>,
+    /// The vertex at the end of the task.
+    goal: usize,
+    /// Vertices of the soft planner's trees.
+    soft_size: usize,
+    obstructions: usize,
+    iterations: u64,
+}
+
+/// Figures of a plan: the share of s on the hard task, |e|/Δy.
+struct Figures {
+    hard: f64,
+    max_ratio: f64,
+    mean_ratio: f64,
+}
+
+/// The states timed at `joint_speed` of the velocity limits: (t, q).
+fn timed(states: &[State], limits: &[JointLimits], joint_speed: f64) -> Vec<(f64, Vec<f64>)> {
+    let mut t = 0.0;
+    let mut timed = vec![(0.0, states[0].q.clone())];
+    for w in states.windows(2) {
+        let dt = w[0]
+            .q
+            .iter()
+            .zip(&w[1].q)
+            .zip(limits)
+            .map(|((a, b), l)| (b - a).abs() / (joint_speed * l.velocity))
+            .fold(0.0, f64::max);
+        t += dt.max(1e-6);
+        timed.push((t, w[1].q.clone()));
+    }
+    timed
+}
+
+impl Search<'_, '_, '_> {
+    /// Grows the tree from `root` with the hard planner, handing each
+    /// obstruction to the soft planner (PLANNERS.md §2), until a vertex
+    /// reaches the task's end; else the outcome that ended the search (a
+    /// termination condition: timeout; an obstruction with no end:
+    /// infeasible).
+    fn grow(
+        &mut self,
+        settings: &StcmpSettings,
+        root: &State,
+        rng: &mut SplitMix64,
+    ) -> Result<Result<Grown, Outcome>, PluginError> {
+        let n = self.limits.len();
+        let mut tree = Tree::new(root.q.clone(), 0.0, 0);
+        let mut info = vec![Info {
+            s: 0.0,
+            fails: 0,
+            subpath: Vec::new(),
+        }];
+        let limit = (settings.max_iterations > 0).then_some(settings.max_iterations);
+        let mut stop = Termination::new(None, limit);
+        let (mut h, mut m_fron, mut obstructions, mut soft_size) = (0, 0, 0, 0);
+        let mut goal = None;
+        let n_samples = settings.samples;
+        let sample_s = |k: usize| k as f64 / n_samples as f64;
+        while goal.is_none() && !stop.next(self.host.should_stop()) {
+            let on_frontier: Vec<usize> = (0..tree.vertices().len())
+                .filter(|&i| tree.vertices()[i].sample == h)
+                .collect();
+            // (Or a long stagnation, our addition: new vertices keep
+            // arriving on L_h with no failures yet, which would put the
+            // obstruction off for ever.)
+            let exhausted = on_frontier
+                .iter()
+                .all(|&i| info[i].fails >= settings.m_fail_max);
+            let obstructed = settings.mode == Mode::Soft
+                || (settings.mode == Mode::Opportunistic
+                    && m_fron >= settings.m_fron_max
+                    && (exhausted || m_fron >= STAGNATION * settings.m_fron_max));
+            if obstructed {
+                // The soft planner, from a random vertex on L_h to S_k (to
+                // the task's end when it plans alone).
+                obstructions += 1;
+                m_fron = 0;
+                let k = if settings.mode == Mode::Soft {
+                    Some(n_samples)
+                } else {
+                    self.obstruction_end(settings, h, rng)?
+                };
+                let Some(k) = k else {
+                    return Ok(Err(Outcome::new(
+                        PlanStatus::Infeasible,
+                        format!(
+                            "no sample past {h} has {} collision-free IK solutions",
+                            settings.m_free_min
+                        ),
+                    )));
+                };
+                let from = on_frontier[rng.index(on_frontier.len())];
+                let root = State {
+                    s: info[from].s,
+                    q: tree.vertices()[from].q.clone(),
+                };
+                let mut halt = |s: &mut Search<'_, '_, '_>| s.host.should_stop();
+                if let Some(states) =
+                    self.soft_phase(settings, &root, sample_s(k), rng, &mut soft_size, &mut halt)?
+                {
+                    let end = states.last().cloned().expect("at least one state");
+                    let id = tree.add(end.q.clone(), 0.0, k, from);
+                    info.push(Info {
+                        s: end.s,
+                        fails: 0,
+                        subpath: states,
+                    });
+                    h = k;
+                    if k == n_samples {
+                        goal = Some(id);
+                    }
+                } else {
+                    // Try again from elsewhere on L_h.
+                    for &i in &on_frontier {
+                        info[i].fails = 0;
+                    }
+                }
+                continue;
+            }
+            // The hard planner: a random IK solution of a random sample,
+            // the nearest vertex (or one on L_h), one motion to the next
+            // sample.
+            let j = 1 + rng.index(n_samples);
+            let Some(q_rand) = self.random_solution(sample_s(j), rng)? else {
+                continue;
+            };
+            let near = if rng.unit() < settings.frontier_bias {
+                on_frontier[rng.index(on_frontier.len())]
+            } else {
+                tree.nearest(&q_rand, 0.0, 0.0, false).unwrap_or(0)
+            };
+            let k = tree.vertices()[near].sample;
+            if k >= n_samples {
+                continue;
+            }
+            let from = State {
+                s: info[near].s,
+                q: tree.vertices()[near].q.clone(),
+            };
+            let residual = DVector::from_fn(n, |_, _| rng.normal() * settings.residual);
+            m_fron += 1;
+            match self.hard_motion(settings, &from, sample_s(k + 1), &residual)? {
+                Some(states) => {
+                    let end = states.last().cloned().expect("at least one substep");
+                    let id = tree.add(end.q.clone(), 0.0, k + 1, near);
+                    info.push(Info {
+                        s: end.s,
+                        fails: 0,
+                        subpath: states,
+                    });
+                    if k + 1 > h {
+                        h = k + 1;
+                        m_fron = 0;
+                    }
+                    if k + 1 == n_samples {
+                        goal = Some(id);
+                    }
+                }
+                None => info[near].fails += 1,
+            }
+        }
+        let Some(goal) = goal else {
+            return Ok(Err(Outcome::new(
+                PlanStatus::Timeout,
+                format!(
+                    "no plan after {} iterations, stopped by {} ({} vertices, up to sample {h} of {n_samples}, {obstructions} obstructions)",
+                    stop.iterations(),
+                    stop.stopped_by().as_str(),
+                    tree.vertices().len()
+                ),
+            )));
+        };
+        Ok(Ok(Grown {
+            tree,
+            info,
+            goal,
+            soft_size,
+            obstructions,
+            iterations: stop.iterations(),
+        }))
+    }
+
+    /// The plan's share of the path parameter on the hard task and its
+    /// largest and mean |e_i| / Δy_i.
+    fn figures(&mut self, states: &[State]) -> Result<Figures, PluginError> {
+        let (mut hard, mut ratio_sum, mut max_ratio) = (0.0, 0.0, 0.0_f64);
+        let mut errors = Vec::with_capacity(states.len());
+        for st in states {
+            errors.push(self.error(&st.q, st.s)?);
+        }
+        for (w, e) in states.windows(2).zip(errors.windows(2)) {
+            if e[0].norm() <= ON_TASK && e[1].norm() <= ON_TASK {
+                hard += (w[1].s - w[0].s).abs();
+            }
+        }
+        for (e, st) in errors.iter().zip(states) {
+            let r = self.tolerance.at(st.s).ratio(e);
+            ratio_sum += r;
+            max_ratio = max_ratio.max(r);
+        }
+        Ok(Figures {
+            hard,
+            max_ratio,
+            mean_ratio: ratio_sum / errors.len() as f64,
+        })
+    }
 }
 
 /// √det(J Jᵀ) over the rows of J that are not zero (a planar arm cannot

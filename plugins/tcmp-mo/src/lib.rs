@@ -720,62 +720,20 @@ impl Plugin for TcmpMo {
                 "a formation (several robots) follows a position task in the kinematic case only; set `dynamic` and `orientation` to false",
             ));
         }
-        // The system's joint vector: the robots' one after another.
-        let (mut members, mut limits, mut q0, mut jacobians) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for &robot in &robots {
-            let frame = host.find_frame(robot, &settings.link)?;
-            let own = host.joint_limits(robot)?;
-            let mut q = vec![0.0; own.len()];
-            host.joint_positions(robot, &mut q)?;
-            members.push(Member {
-                robot,
-                frame,
-                joints: limits.len()..limits.len() + own.len(),
-            });
-            jacobians.push(Matrix6xX::zeros(own.len()));
-            limits.extend(own);
-            q0.extend(q);
-        }
-        let n = limits.len();
-        let (robot, frame) = (members[0].robot, members[0].frame);
-        let mut path_rotations = None;
-        let task = if settings.path.is_empty() {
-            let here = host
-                .frame_pose(robot, frame, &q0[members[0].joints.clone()])?
-                .translation
-                .vector;
-            TaskPath::circle(
-                settings.center,
-                settings.radius,
-                settings.normal,
-                here - settings.center,
-            )
-        } else {
-            let path = host.find_object(&settings.path)?;
-            // Finer than the task samples, so that a smooth path stays
-            // smooth between them.
-            let pieces = settings.samples * PATH_PIECES_PER_SAMPLE;
-            let poses = (0..=pieces)
-                .map(|i| host.path_pose(path, i as f64 / pieces as f64))
-                .collect::<Result<Vec<_>, _>>()?;
-            path_rotations = Some(poses.iter().map(|p| p.rotation).collect());
-            TaskPath::polyline(poses.iter().map(|p| p.translation.vector).collect())
-        };
+        let system = System::of(host, &settings, &robots)?;
+        let (task, orientation) = task_of(host, &settings, &system)?;
         let horizon = if settings.horizon > 0.0 {
             settings.horizon
         } else {
             host.duration()
         };
-        // The orientation task: the path's rotations, or (for a circle)
-        // the link's orientation at the start, kept.
-        let orientation = match (settings.orientation, path_rotations) {
-            (false, _) => None,
-            (true, Some(rotations)) => Some(OrientationPath::through(rotations)),
-            (true, None) => Some(OrientationPath::constant(
-                host.frame_pose(robot, frame, &q0)?.rotation,
-            )),
-        };
+        let System {
+            members,
+            limits,
+            q0,
+            jacobians,
+        } = system;
+        let n = limits.len();
         let deadline = host.duration();
         let mut search = Search {
             host,
@@ -789,214 +747,22 @@ impl Plugin for TcmpMo {
             jacobian_rate: Matrix6xX::zeros(n),
             torques: vec![0.0; n],
         };
-        let start_error = (search.task.position(0.0) - search.position(&q0)?).norm();
-        if start_error > TASK_TOLERANCE {
-            return Ok(Outcome::new(
-                PlanStatus::InvalidStart,
-                format!(
-                    "`{}` starts {start_error:.4} m from the task's first point",
-                    settings.link
-                ),
-            ));
-        }
-        let start_turn = search.orientation_error(&q0, 0.0)?.norm();
-        if start_turn > ORIENTATION_TOLERANCE {
-            return Ok(Outcome::new(
-                PlanStatus::InvalidStart,
-                format!(
-                    "`{}` starts {start_turn:.4} rad from the task's first orientation",
-                    settings.link
-                ),
-            ));
-        }
-        if !search.clear(&q0, 0.0, 0.0)? {
-            return Ok(Outcome::new(
-                PlanStatus::InvalidStart,
-                "the start is in collision",
-            ));
+        if let Some(refused) = search.refuse_start(&settings, &q0)? {
+            return Ok(refused);
         }
         if settings.baseline {
             return naive_baseline(&mut search, &settings, q0, started, &mut self.plan);
         }
-        // Tree vertices: q, and in the dynamic case also `velocity_weight`·q̇
-        // (so that the nearest vertex is nearest in velocity too).
-        let weight = settings.velocity_weight;
-        let vertex_state = |q: &[f64], qd: &[f64]| -> Vec<f64> {
-            if settings.dynamic {
-                q.iter()
-                    .copied()
-                    .chain(qd.iter().map(|v| v * weight))
-                    .collect()
-            } else {
-                q.to_vec()
-            }
-        };
-        let mut tree = Tree::new(vertex_state(&q0, &vec![0.0; n]), 0.0, 0);
-        // The subpath leading to each vertex (the root has none).
-        let mut subpaths: Vec<TimedPath> = vec![Vec::new()];
-        // Each vertex's velocities and path speed (dynamic case): at rest
-        // at the root.
-        let mut states = vec![Motion {
-            qd: vec![0.0; n],
-            ..Motion::default()
-        }];
-        let limit = (settings.max_iterations > 0).then_some(settings.max_iterations);
-        let mut stop = Termination::new(None, limit);
-        let mut motions = 0u64;
-        let mut goal = None;
-        let mut frontier = 0;
-        let rng = &mut self.rng;
-        while goal.is_none() && !stop.next(search.host.should_stop()) {
-            // 1–3: a random task sample, a random IK solution of it, a
-            // random time.
-            let j = 1 + rng.index(settings.samples);
-            let q_rand = search.random_solution(j as f64 / settings.samples as f64, rng)?;
-            let t_rand = rng.range(0.0, horizon);
-            // The dynamic case: a random velocity too, within a fraction of
-            // the limits.
-            let qd_rand: Vec<f64> = if settings.dynamic {
-                search
-                    .limits
-                    .iter()
-                    .map(|l| rng.range(-1.0, 1.0) * RANDOM_VELOCITY_SHARE * l.velocity)
-                    .collect()
-            } else {
-                Vec::new()
-            };
-            let state_rand = vertex_state(&q_rand, &qd_rand);
-            // 4: the nearest vertex that can reach it in time (or, with
-            // probability `frontier_bias`, the vertex furthest along the
-            // task: our addition, to make progress along long tasks).
-            let near = if rng.unit() < settings.frontier_bias {
-                frontier
-            } else {
-                match tree.nearest(&state_rand, t_rand, settings.time_weight, true) {
-                    Some(near) => near,
-                    None => continue,
-                }
-            };
-            let (q_near, t_near, k) = {
-                let v = &tree.vertices()[near];
-                (v.q[..n].to_vec(), v.t, v.sample)
-            };
-            // 5–6: a forward and a backward motion.
-            let mut directions = vec![(k + 1).min(settings.samples)];
-            if settings.backward && k > 0 {
-                directions.push(k - 1);
-            }
-            for to in directions {
-                if to == k {
-                    continue;
-                }
-                motions += 1;
-                let exploit =
-                    settings.exploit_every > 0 && motions.is_multiple_of(settings.exploit_every);
-                let residual = if exploit {
-                    search.descent(settings.cost, &q_near, t_near)? * settings.residual
-                } else {
-                    DVector::from_fn(n, |_, _| rng.normal() * settings.residual)
-                };
-                let speed = rng.range(settings.speed.0, settings.speed.1);
-                let found = if settings.dynamic {
-                    let end_speed = if rng.unit() < REST_CHANCE { 0.0 } else { speed };
-                    search.dynamic_motion(
-                        &settings,
-                        (&q_near, t_near),
-                        &states[near],
-                        (k, to),
-                        end_speed,
-                        &residual,
-                    )?
-                } else {
-                    search
-                        .motion(
-                            &settings,
-                            (&q_near, t_near),
-                            (k, to),
-                            speed,
-                            &residual,
-                            true,
-                        )?
-                        .map(|sub| (sub, Motion::default()))
-                };
-                if let Some((sub, state)) = found {
-                    let (t_new, _, q_new) = sub.last().cloned().expect("at least one substep");
-                    let id = tree.add(vertex_state(&q_new, &state.qd), t_new, to, near);
-                    subpaths.push(sub);
-                    states.push(state);
-                    // The frontier: furthest along the task, and earliest
-                    // there (leaving the most time for the rest).
-                    let front = &tree.vertices()[frontier];
-                    if to > front.sample || (to == front.sample && t_new < front.t) {
-                        frontier = id;
-                    }
-                    if to == settings.samples {
-                        goal = Some(id);
-                        break;
-                    }
-                }
-            }
-        }
-        let Some(goal) = goal else {
-            return Ok(Outcome::new(
-                PlanStatus::Timeout,
-                format!(
-                    "no plan after {} iterations, stopped by {} ({} vertices, up to sample {} of {}, first reached at t = {:.2} s of {:.2})",
-                    stop.iterations(),
-                    stop.stopped_by().as_str(),
-                    tree.vertices().len(),
-                    tree.vertices()[frontier].sample,
-                    settings.samples,
-                    tree.vertices()[frontier].t,
-                    search.deadline
-                ),
-            ));
+        let grown = match search.grow(&settings, &q0, horizon, &mut self.rng)? {
+            Ok(grown) => grown,
+            Err(timeout) => return Ok(timeout),
         };
         let mut samples = vec![(0.0, 0.0, q0)];
-        for v in tree.path_to(goal).into_iter().skip(1) {
-            samples.extend(subpaths[v].iter().cloned());
+        for v in grown.tree.path_to(grown.goal).into_iter().skip(1) {
+            samples.extend(grown.subpaths[v].iter().cloned());
         }
-        // Figures of the plan, checked on its own samples.
-        let mut max_task_error: f64 = 0.0;
-        let mut max_velocity_ratio: f64 = 0.0;
-        for w in samples.windows(2) {
-            let ((t0, _, a), (t1, _, b)) = (&w[0], &w[1]);
-            for (i, l) in search.limits.iter().enumerate() {
-                max_velocity_ratio =
-                    max_velocity_ratio.max((b[i] - a[i]).abs() / (t1 - t0) / l.velocity);
-            }
-        }
-        let mut max_orientation_error: f64 = 0.0;
-        for (_, s, q) in &samples {
-            let error = (search.task.position(*s) - search.position(q)?).norm();
-            max_task_error = max_task_error.max(error);
-            max_orientation_error =
-                max_orientation_error.max(search.orientation_error(q, *s)?.norm());
-        }
-        // For the replay viewer: the task path and the tree (the link's
-        // positions at each vertex joined to its parent's).
-        let task_points: Vec<Vector3<f64>> = (0..=settings.samples * 4)
-            .map(|i| {
-                search
-                    .task
-                    .position(i as f64 / (settings.samples * 4) as f64)
-            })
-            .collect();
-        let task_lines: Vec<_> = task_points.windows(2).map(|w| (w[0], w[1])).collect();
-        search
-            .host
-            .draw_lines("task", &task_lines, [0.3, 0.8, 1.0])?;
-        let mut at = Vec::with_capacity(tree.vertices().len());
-        for v in tree.vertices() {
-            at.push(search.position(&v.q[..n])?);
-        }
-        let edges: Vec<_> = tree
-            .vertices()
-            .iter()
-            .enumerate()
-            .filter_map(|(i, v)| v.parent.map(|p| (at[p], at[i])))
-            .collect();
-        search.host.draw_lines("tree", &edges, [0.9, 0.5, 0.9])?;
+        let figures = search.figures(&samples)?;
+        search.draw(&settings, &grown.tree)?;
         let duration = samples.last().map_or(0.0, |s| s.0);
         let min_clearance = search.min_clearance(&samples)?;
         if settings.share {
@@ -1005,22 +771,24 @@ impl Plugin for TcmpMo {
                 search.host.share_plan(m.robot, rows)?;
             }
         }
+        let tree_size = grown.tree.vertices().len();
         let message = format!(
-            "plan of {duration:.2} s, {} vertices, {} iterations",
-            tree.vertices().len(),
-            stop.iterations()
+            "plan of {duration:.2} s, {tree_size} vertices, {} iterations",
+            grown.iterations
         );
         self.plan = Some(Plan {
             members: search.members.clone(),
             samples,
-            tree_size: tree.vertices().len(),
-            iterations: stop.iterations(),
+            tree_size,
+            iterations: grown.iterations,
             collisions: 0,
             planning_s: started.elapsed().as_secs_f64(),
-            max_task_error,
-            max_orientation_error,
-            max_velocity_ratio,
-            max_torque_ratio: settings.dynamic.then(|| states[goal].torque_ratio),
+            max_task_error: figures.max_task_error,
+            max_orientation_error: figures.max_orientation_error,
+            max_velocity_ratio: figures.max_velocity_ratio,
+            max_torque_ratio: settings
+                .dynamic
+                .then(|| grown.states[grown.goal].torque_ratio),
             min_clearance,
         });
         Ok(Outcome::new(PlanStatus::ExactSolution, message))
@@ -1059,6 +827,341 @@ impl Plugin for TcmpMo {
             }),
             None => Ok(Report::new()),
         }
+    }
+}
+
+/// The planned system: its robots' joint vectors one after another.
+struct System {
+    members: Vec<Member>,
+    limits: Vec<JointLimits>,
+    /// Where the system starts.
+    q0: Vec<f64>,
+    /// One 6 × n_i Jacobian buffer per member.
+    jacobians: Vec<Matrix6xX<f64>>,
+}
+
+impl System {
+    /// The system of `robots`, each following `settings.link`, where they
+    /// stand now.
+    fn of(
+        host: &mut Host<'_, '_>,
+        settings: &TcmpMoSettings,
+        robots: &[RobotId],
+    ) -> Result<Self, PluginError> {
+        let (mut members, mut limits, mut q0, mut jacobians) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for &robot in robots {
+            let frame = host.find_frame(robot, &settings.link)?;
+            let own = host.joint_limits(robot)?;
+            let mut q = vec![0.0; own.len()];
+            host.joint_positions(robot, &mut q)?;
+            members.push(Member {
+                robot,
+                frame,
+                joints: limits.len()..limits.len() + own.len(),
+            });
+            jacobians.push(Matrix6xX::zeros(own.len()));
+            limits.extend(own);
+            q0.extend(q);
+        }
+        Ok(System {
+            members,
+            limits,
+            q0,
+            jacobians,
+        })
+    }
+}
+
+/// The task path (the scene path, or the circle from where the first
+/// member's link starts) and, with `orientation`, the orientation task:
+/// the path's rotations, or (for a circle) the link's starting
+/// orientation, kept.
+fn task_of(
+    host: &mut Host<'_, '_>,
+    settings: &TcmpMoSettings,
+    system: &System,
+) -> Result<(TaskPath, Option<OrientationPath>), PluginError> {
+    let first = &system.members[0];
+    let (robot, frame) = (first.robot, first.frame);
+    let mut path_rotations = None;
+    let task = if settings.path.is_empty() {
+        let here = host
+            .frame_pose(robot, frame, &system.q0[first.joints.clone()])?
+            .translation
+            .vector;
+        TaskPath::circle(
+            settings.center,
+            settings.radius,
+            settings.normal,
+            here - settings.center,
+        )
+    } else {
+        let path = host.find_object(&settings.path)?;
+        // Finer than the task samples, so that a smooth path stays smooth
+        // between them.
+        let pieces = settings.samples * PATH_PIECES_PER_SAMPLE;
+        let poses = (0..=pieces)
+            .map(|i| host.path_pose(path, i as f64 / pieces as f64))
+            .collect::<Result<Vec<_>, _>>()?;
+        path_rotations = Some(poses.iter().map(|p| p.rotation).collect());
+        TaskPath::polyline(poses.iter().map(|p| p.translation.vector).collect())
+    };
+    let orientation = match (settings.orientation, path_rotations) {
+        (false, _) => None,
+        (true, Some(rotations)) => Some(OrientationPath::through(rotations)),
+        (true, None) => Some(OrientationPath::constant(
+            host.frame_pose(robot, frame, &system.q0)?.rotation,
+        )),
+    };
+    Ok((task, orientation))
+}
+
+/// A search tree that reached the end of the task.
+struct Grown {
+    tree: Tree,
+    /// The subpath leading to each vertex (the root has none).
+    subpaths: Vec<TimedPath>,
+    /// Each vertex's velocities and path speed (dynamic case).
+    states: Vec<Motion>,
+    /// The vertex at the end of the task.
+    goal: usize,
+    iterations: u64,
+}
+
+/// Figures of a plan, checked on its own samples.
+struct Figures {
+    max_task_error: f64,
+    max_orientation_error: f64,
+    max_velocity_ratio: f64,
+}
+
+impl Search<'_, '_, '_> {
+    /// Why the system cannot start at `q0` (off the task, turned from it,
+    /// or in collision), if it cannot.
+    fn refuse_start(
+        &mut self,
+        settings: &TcmpMoSettings,
+        q0: &[f64],
+    ) -> Result<Option<Outcome>, PluginError> {
+        let start_error = (self.task.position(0.0) - self.position(q0)?).norm();
+        if start_error > TASK_TOLERANCE {
+            return Ok(Some(Outcome::new(
+                PlanStatus::InvalidStart,
+                format!(
+                    "`{}` starts {start_error:.4} m from the task's first point",
+                    settings.link
+                ),
+            )));
+        }
+        let start_turn = self.orientation_error(q0, 0.0)?.norm();
+        if start_turn > ORIENTATION_TOLERANCE {
+            return Ok(Some(Outcome::new(
+                PlanStatus::InvalidStart,
+                format!(
+                    "`{}` starts {start_turn:.4} rad from the task's first orientation",
+                    settings.link
+                ),
+            )));
+        }
+        if !self.clear(q0, 0.0, 0.0)? {
+            return Ok(Some(Outcome::new(
+                PlanStatus::InvalidStart,
+                "the start is in collision",
+            )));
+        }
+        Ok(None)
+    }
+
+    /// Grows the state-time tree from `q0` (PLANNERS.md §1, steps 1–6)
+    /// until a vertex reaches the task's end, or a termination condition
+    /// ends the search (then the timeout outcome).
+    fn grow(
+        &mut self,
+        settings: &TcmpMoSettings,
+        q0: &[f64],
+        horizon: f64,
+        rng: &mut SplitMix64,
+    ) -> Result<Result<Grown, Outcome>, PluginError> {
+        let n = q0.len();
+        // Tree vertices: q, and in the dynamic case also `velocity_weight`·q̇
+        // (so that the nearest vertex is nearest in velocity too).
+        let weight = settings.velocity_weight;
+        let vertex_state = |q: &[f64], qd: &[f64]| -> Vec<f64> {
+            if settings.dynamic {
+                q.iter()
+                    .copied()
+                    .chain(qd.iter().map(|v| v * weight))
+                    .collect()
+            } else {
+                q.to_vec()
+            }
+        };
+        let mut tree = Tree::new(vertex_state(q0, &vec![0.0; n]), 0.0, 0);
+        let mut subpaths: Vec<TimedPath> = vec![Vec::new()];
+        // At rest at the root.
+        let mut states = vec![Motion {
+            qd: vec![0.0; n],
+            ..Motion::default()
+        }];
+        let limit = (settings.max_iterations > 0).then_some(settings.max_iterations);
+        let mut stop = Termination::new(None, limit);
+        let mut motions = 0u64;
+        let mut goal = None;
+        let mut frontier = 0;
+        while goal.is_none() && !stop.next(self.host.should_stop()) {
+            // 1–3: a random task sample, a random IK solution of it, a
+            // random time.
+            let j = 1 + rng.index(settings.samples);
+            let q_rand = self.random_solution(j as f64 / settings.samples as f64, rng)?;
+            let t_rand = rng.range(0.0, horizon);
+            // The dynamic case: a random velocity too, within a fraction of
+            // the limits.
+            let qd_rand: Vec<f64> = if settings.dynamic {
+                self.limits
+                    .iter()
+                    .map(|l| rng.range(-1.0, 1.0) * RANDOM_VELOCITY_SHARE * l.velocity)
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let state_rand = vertex_state(&q_rand, &qd_rand);
+            // 4: the nearest vertex that can reach it in time (or, with
+            // probability `frontier_bias`, the vertex furthest along the
+            // task: our addition, to make progress along long tasks).
+            let near = if rng.unit() < settings.frontier_bias {
+                frontier
+            } else {
+                match tree.nearest(&state_rand, t_rand, settings.time_weight, true) {
+                    Some(near) => near,
+                    None => continue,
+                }
+            };
+            let (q_near, t_near, k) = {
+                let v = &tree.vertices()[near];
+                (v.q[..n].to_vec(), v.t, v.sample)
+            };
+            // 5–6: a forward and a backward motion.
+            let mut directions = vec![(k + 1).min(settings.samples)];
+            if settings.backward && k > 0 {
+                directions.push(k - 1);
+            }
+            for to in directions {
+                if to == k {
+                    continue;
+                }
+                motions += 1;
+                let exploit =
+                    settings.exploit_every > 0 && motions.is_multiple_of(settings.exploit_every);
+                let residual = if exploit {
+                    self.descent(settings.cost, &q_near, t_near)? * settings.residual
+                } else {
+                    DVector::from_fn(n, |_, _| rng.normal() * settings.residual)
+                };
+                let speed = rng.range(settings.speed.0, settings.speed.1);
+                let found = if settings.dynamic {
+                    let end_speed = if rng.unit() < REST_CHANCE { 0.0 } else { speed };
+                    self.dynamic_motion(
+                        settings,
+                        (&q_near, t_near),
+                        &states[near],
+                        (k, to),
+                        end_speed,
+                        &residual,
+                    )?
+                } else {
+                    self.motion(settings, (&q_near, t_near), (k, to), speed, &residual, true)?
+                        .map(|sub| (sub, Motion::default()))
+                };
+                if let Some((sub, state)) = found {
+                    let (t_new, _, q_new) = sub.last().cloned().expect("at least one substep");
+                    let id = tree.add(vertex_state(&q_new, &state.qd), t_new, to, near);
+                    subpaths.push(sub);
+                    states.push(state);
+                    // The frontier: furthest along the task, and earliest
+                    // there (leaving the most time for the rest).
+                    let front = &tree.vertices()[frontier];
+                    if to > front.sample || (to == front.sample && t_new < front.t) {
+                        frontier = id;
+                    }
+                    if to == settings.samples {
+                        goal = Some(id);
+                        break;
+                    }
+                }
+            }
+        }
+        let Some(goal) = goal else {
+            return Ok(Err(Outcome::new(
+                PlanStatus::Timeout,
+                format!(
+                    "no plan after {} iterations, stopped by {} ({} vertices, up to sample {} of {}, first reached at t = {:.2} s of {:.2})",
+                    stop.iterations(),
+                    stop.stopped_by().as_str(),
+                    tree.vertices().len(),
+                    tree.vertices()[frontier].sample,
+                    settings.samples,
+                    tree.vertices()[frontier].t,
+                    self.deadline
+                ),
+            )));
+        };
+        Ok(Ok(Grown {
+            tree,
+            subpaths,
+            states,
+            goal,
+            iterations: stop.iterations(),
+        }))
+    }
+
+    /// The plan's largest task, orientation and velocity-ratio errors.
+    fn figures(&mut self, samples: &TimedPath) -> Result<Figures, PluginError> {
+        let mut max_velocity_ratio: f64 = 0.0;
+        for w in samples.windows(2) {
+            let ((t0, _, a), (t1, _, b)) = (&w[0], &w[1]);
+            for (i, l) in self.limits.iter().enumerate() {
+                max_velocity_ratio =
+                    max_velocity_ratio.max((b[i] - a[i]).abs() / (t1 - t0) / l.velocity);
+            }
+        }
+        let (mut max_task_error, mut max_orientation_error): (f64, f64) = (0.0, 0.0);
+        for (_, s, q) in samples {
+            let error = (self.task.position(*s) - self.position(q)?).norm();
+            max_task_error = max_task_error.max(error);
+            max_orientation_error =
+                max_orientation_error.max(self.orientation_error(q, *s)?.norm());
+        }
+        Ok(Figures {
+            max_task_error,
+            max_orientation_error,
+            max_velocity_ratio,
+        })
+    }
+
+    /// For the replay viewer: the task path and the tree (the link's
+    /// positions at each vertex joined to its parent's).
+    fn draw(&mut self, settings: &TcmpMoSettings, tree: &Tree) -> Result<(), PluginError> {
+        let pieces = settings.samples * 4;
+        let task_points: Vec<Vector3<f64>> = (0..=pieces)
+            .map(|i| self.task.position(i as f64 / pieces as f64))
+            .collect();
+        let task_lines: Vec<_> = task_points.windows(2).map(|w| (w[0], w[1])).collect();
+        self.host.draw_lines("task", &task_lines, [0.3, 0.8, 1.0])?;
+        let n = self.limits.len();
+        let mut at = Vec::with_capacity(tree.vertices().len());
+        for v in tree.vertices() {
+            at.push(self.position(&v.q[..n])?);
+        }
+        let edges: Vec<_> = tree
+            .vertices()
+            .iter()
+            .enumerate()
+            .filter_map(|(i, v)| v.parent.map(|p| (at[p], at[i])))
+            .collect();
+        self.host
+            .draw_lines("tree", &edges, [0.9, 0.5, 0.9])
+            .map_err(PluginError::from)
     }
 }
 
