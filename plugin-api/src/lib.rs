@@ -57,12 +57,12 @@ pub mod prelude {
     };
     pub use crate::rng::SplitMix64;
     pub use crate::sdk::{
-        CenterOfMass, CreateContext, Host, HostError, IkOptions, IkSolution, Manifest, MotionPlan,
-        MotionPlanOptions, Outcome, Parameters, Plugin, PluginError, Proximity, Report,
-        isometry_to_pose, pose_to_isometry, report, robot_object,
+        CenterOfMass, CreateContext, Detection, Host, HostError, IkOptions, IkSolution, ImageSize,
+        Manifest, MotionPlan, MotionPlanOptions, Outcome, Parameters, Plugin, PluginError,
+        Proximity, Report, Wrench, isometry_to_pose, pose_to_isometry, report, robot_object,
     };
     pub use crate::settings::{SettingValue, Settings, Value};
-    pub use crate::{export_plugin, settings};
+    pub use crate::{choice_setting, export_plugin, settings};
     pub use log::{debug, error, info, trace, warn};
     pub use nalgebra;
     pub use serde_json::{self, json};

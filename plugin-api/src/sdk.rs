@@ -753,12 +753,12 @@ impl<'a, 'h> Host<'a, 'h> {
 
     /// Renders depth camera `sensor` into `out` (resized; row-major from the
     /// top-left pixel; depth along the camera's +z in m, `inf` for nothing
-    /// in range) and returns (width, height).
+    /// in range) and returns its size.
     pub fn depth_image(
         &mut self,
         sensor: &str,
         out: &mut Vec<f32>,
-    ) -> Result<(usize, usize), HostError> {
+    ) -> Result<ImageSize, HostError> {
         let mut buffer = RVec::from(std::mem::take(out));
         let size = self
             .api
@@ -766,7 +766,10 @@ impl<'a, 'h> Host<'a, 'h> {
             .into_result();
         *out = buffer.into_vec();
         let size = size?;
-        Ok((size.width as usize, size.height as usize))
+        Ok(ImageSize {
+            width: size.width as usize,
+            height: size.height as usize,
+        })
     }
 
     /// The world points depth camera `sensor` sees now.
@@ -781,33 +784,27 @@ impl<'a, 'h> Host<'a, 'h> {
             .collect())
     }
 
-    /// The nearest surface proximity sensor `sensor` detects now: (distance,
-    /// world point, object name).
-    pub fn proximity(
-        &mut self,
-        sensor: &str,
-    ) -> Result<Option<(f64, nalgebra::Vector3<f64>, String)>, HostError> {
+    /// The nearest surface proximity sensor `sensor` detects now, if any.
+    pub fn proximity(&mut self, sensor: &str) -> Result<Option<Detection>, HostError> {
         let found = self.api.proximity(RStr::from_str(sensor)).into_result()?;
-        Ok(found.into_option().map(|d| {
-            (
-                d.distance,
-                nalgebra::Vector3::from(d.point),
-                d.object.into_string(),
-            )
+        Ok(found.into_option().map(|d| Detection {
+            distance: d.distance,
+            point: Vector3::from(d.point),
+            object: d.object.into_string(),
         }))
     }
 
-    /// What force/torque sensor `sensor` measures now: (force N, torque
-    /// N·m about its origin), in its own frame.
-    pub fn force_torque(
-        &mut self,
-        sensor: &str,
-    ) -> Result<(Vector3<f64>, Vector3<f64>), HostError> {
+    /// What force/torque sensor `sensor` measures now, in its own frame
+    /// (the torque about its origin).
+    pub fn force_torque(&mut self, sensor: &str) -> Result<Wrench, HostError> {
         let w = self
             .api
             .force_torque(RStr::from_str(sensor))
             .into_result()?;
-        Ok((Vector3::from(w.force), Vector3::from(w.torque)))
+        Ok(Wrench {
+            force: Vector3::from(w.force),
+            torque: Vector3::from(w.torque),
+        })
     }
 
     /// Draws (or redraws) the replay viewer's overlay `name` from this step
@@ -978,6 +975,35 @@ pub struct CenterOfMass {
     pub mass: f64,
     /// World position, m.
     pub position: Vector3<f64>,
+}
+
+/// The size of an image from [`Host::depth_image`], pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ImageSize {
+    /// Width, pixels.
+    pub width: usize,
+    /// Height, pixels.
+    pub height: usize,
+}
+
+/// What a proximity sensor detects, from [`Host::proximity`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection {
+    /// Distance from the sensor's origin, m.
+    pub distance: f64,
+    /// The detected point, world frame.
+    pub point: Vector3<f64>,
+    /// The detected object: `robot/link` or the obstacle's name.
+    pub object: String,
+}
+
+/// A force and a torque, from [`Host::force_torque`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wrench {
+    /// Force, N.
+    pub force: Vector3<f64>,
+    /// Torque, N·m.
+    pub torque: Vector3<f64>,
 }
 
 /// The closest link–obstacle pair from [`Host::min_distance`].

@@ -244,3 +244,50 @@ macro_rules! settings {
         (f64::NEG_INFINITY, f64::INFINITY)
     };
 }
+
+/// Implements [`SettingValue`] for an enum of unit variants, each read from
+/// its name in a string parameter (a misspelt name is an error listing
+/// the names):
+///
+/// ```
+/// use gantry_plugin_api::prelude::*;
+///
+/// #[derive(Debug, Clone, Copy, PartialEq)]
+/// enum Mode {
+///     Fast,
+///     Careful,
+/// }
+///
+/// choice_setting!(Mode {
+///     Mode::Fast => "fast",
+///     Mode::Careful => "careful",
+/// });
+///
+/// assert_eq!(<Mode as SettingValue>::value(&Mode::Careful), Value::Text("careful".into()));
+/// ```
+#[macro_export]
+macro_rules! choice_setting {
+    ($ty:ty { $($variant:path => $name:literal),+ $(,)? }) => {
+        impl $crate::settings::SettingValue for $ty {
+            fn value(default: &Self) -> $crate::settings::Value {
+                let name = match default {
+                    $($variant => $name,)+
+                };
+                $crate::settings::Value::Text(name.to_owned())
+            }
+
+            fn read(
+                parameters: &$crate::sdk::Parameters,
+                name: &str,
+            ) -> ::std::result::Result<Self, $crate::sdk::PluginError> {
+                match parameters.text(name)? {
+                    $($name => Ok($variant),)+
+                    other => Err($crate::sdk::PluginError::new(format!(
+                        "`{name}` is one of {}, not `{other}`",
+                        [$($name),+].join(", ")
+                    ))),
+                }
+            }
+        }
+    };
+}

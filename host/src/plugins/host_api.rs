@@ -97,26 +97,15 @@ impl HostContext<'_> {
         field: fn(&RobotState) -> &Vec<f64>,
         call: &str,
     ) -> RResult<(), abi::HostError> {
+        let copy = |state: &RobotState| {
+            let name = &self.world.scene.robots[robot.0 as usize].name;
+            copy_out(&mut out, field(state), name, call)
+        };
         to_abi(
             self.world
                 .robot(robot)
                 .map_err(HostError::from)
-                .and_then(|state| {
-                    let source = field(state);
-                    if out.len() != source.len() {
-                        return Err(HostError {
-                            kind: HostErrorKind::SizeMismatch,
-                            message: format!(
-                                "{call}: the buffer holds {} values but robot `{}` has {} joints",
-                                out.len(),
-                                self.world.scene.robots[robot.0 as usize].name,
-                                source.len()
-                            ),
-                        });
-                    }
-                    out.copy_from_slice(source);
-                    Ok(())
-                }),
+                .and_then(copy),
         )
     }
 

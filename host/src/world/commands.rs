@@ -13,11 +13,7 @@ impl World {
     /// Robot `robot`'s scene entry, checked to have `given` joints
     /// (`what` says what was given, for the message).
     fn joints_of(&self, robot: RobotId, given: usize, what: &str) -> Result<&SceneRobot, Error> {
-        let spec = self
-            .scene
-            .robots
-            .get(robot.0 as usize)
-            .ok_or_else(|| Error::unknown_robot(robot))?;
+        let spec = self.scene_robot(robot)?;
         let n = spec.model.joints.len();
         if given != n {
             return Err(Error::SizeMismatch(format!(
@@ -84,12 +80,7 @@ impl World {
     /// Moves a floating-base robot's base to `pose` (kinematic execution of
     /// a plan: it is there from now on).
     pub fn set_base_pose(&mut self, robot: RobotId, pose: Isometry3<f64>) -> Result<(), Error> {
-        let index = robot.0 as usize;
-        let spec = self
-            .scene
-            .robots
-            .get(index)
-            .ok_or_else(|| Error::unknown_robot(robot))?;
+        let spec = self.scene_robot(robot)?;
         if !spec.model.floating_base {
             return Err(Error::InvalidValue(format!(
                 "robot `{}` has a fixed base; its base cannot be moved",
@@ -104,7 +95,7 @@ impl World {
                 spec.name
             )));
         }
-        self.robots[index].base = pose;
+        self.robots[robot.0 as usize].base = pose;
         Ok(())
     }
 

@@ -17,14 +17,14 @@ mod tests;
 
 use std::collections::{BTreeMap, HashMap};
 
-use gantry_plugin_api::abi::{ObjectKind, ObjectRef};
+use gantry_plugin_api::abi::{ObjectKind, ObjectRef, RobotId};
 use nalgebra::{DMatrix, Matrix3xX, Matrix6xX};
 
 use crate::collision::{CollisionWorld, MeshCache};
 use crate::kinematics::{RobotState, Workspace};
 use crate::physics::Physics;
 use crate::scene::keyframes::JointPath;
-use crate::scene::{RobotModel, Scene};
+use crate::scene::{RobotModel, Scene, SceneRobot};
 use crate::sensors::raycast::RayScene;
 
 pub use error::Error;
@@ -169,6 +169,14 @@ impl World {
     /// whatever else reads the scene's meshes in this process.
     pub fn meshes(&self) -> MeshCache {
         self.meshes.clone()
+    }
+
+    /// Robot `robot`'s scene entry, or an error naming the bad handle.
+    pub fn scene_robot(&self, robot: RobotId) -> Result<&SceneRobot, Error> {
+        self.scene
+            .robots
+            .get(robot.0 as usize)
+            .ok_or_else(|| Error::unknown_robot(robot))
     }
 
     /// Index of the current step.

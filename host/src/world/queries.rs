@@ -98,12 +98,10 @@ impl World {
         robot: RobotId,
         q: &[f64],
     ) -> Result<(&RobotModel, &mut KinematicsBuffers), Error> {
+        self.scene_robot(robot)?;
         let index = robot.0 as usize;
-        let scene_robot = self
-            .scene
-            .robots
-            .get(index)
-            .ok_or_else(|| Error::unknown_robot(robot))?;
+        // Borrowed apart from the kinematics buffers below.
+        let scene_robot = &self.scene.robots[index];
         let model = &scene_robot.model;
         if let Some(bad) = q.iter().find(|v| !v.is_finite()) {
             return Err(Error::InvalidValue(format!(
@@ -154,14 +152,7 @@ impl World {
         let mut slices = Vec::with_capacity(robots.len());
         let mut at = 0;
         for &robot in robots {
-            let n = self
-                .scene
-                .robots
-                .get(robot.0 as usize)
-                .ok_or_else(|| Error::unknown_robot(robot))?
-                .model
-                .joints
-                .len();
+            let n = self.scene_robot(robot)?.model.joints.len();
             q.get(at..at + n).ok_or_else(|| {
                 Error::SizeMismatch(format!(
                     "the group's joint vectors need more than the {} values given",

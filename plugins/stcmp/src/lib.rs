@@ -121,37 +121,11 @@ settings! {
     }
 }
 
-impl Mode {
-    /// Every mode, with its parameter spelling.
-    const ALL: [(Mode, &'static str); 3] = [
-        (Mode::Opportunistic, "opportunistic"),
-        (Mode::Hard, "hard"),
-        (Mode::Soft, "soft"),
-    ];
-}
-
-/// `mode = "opportunistic"`, `"hard"` or `"soft"`.
-impl SettingValue for Mode {
-    fn value(default: &Self) -> Value {
-        let name = Mode::ALL
-            .iter()
-            .find(|(m, _)| m == default)
-            .map_or("", |(_, n)| n);
-        Value::Text(name.to_owned())
-    }
-    fn read(parameters: &Parameters, name: &str) -> Result<Self, PluginError> {
-        let text = parameters.text(name)?;
-        Mode::ALL
-            .iter()
-            .find(|(_, n)| *n == text)
-            .map(|(m, _)| *m)
-            .ok_or_else(|| {
-                PluginError::new(format!(
-                    "`{name}` is opportunistic, hard or soft, not `{text}`"
-                ))
-            })
-    }
-}
+choice_setting!(Mode {
+    Mode::Opportunistic => "opportunistic",
+    Mode::Hard => "hard",
+    Mode::Soft => "soft",
+});
 
 /// A geometric joint path, timed for playback, and what the search cost.
 struct Plan {

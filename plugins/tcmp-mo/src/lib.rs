@@ -153,38 +153,12 @@ enum Cost {
     CentroidalVariance,
 }
 
-impl Cost {
-    /// Every cost, with its parameter spelling.
-    const ALL: [(Cost, &'static str); 4] = [
-        (Cost::Centring, "centring"),
-        (Cost::Clearance, "clearance"),
-        (Cost::Manipulability, "manipulability"),
-        (Cost::CentroidalVariance, "centroidal_variance"),
-    ];
-}
-
-/// `cost = "centring"` and the others, by name.
-impl SettingValue for Cost {
-    fn value(default: &Self) -> Value {
-        let name = Cost::ALL
-            .iter()
-            .find(|(c, _)| c == default)
-            .map_or("", |(_, n)| n);
-        Value::Text(name.to_owned())
-    }
-    fn read(parameters: &Parameters, name: &str) -> Result<Self, PluginError> {
-        let text = parameters.text(name)?;
-        Cost::ALL
-            .iter()
-            .find(|(_, n)| *n == text)
-            .map(|(c, _)| *c)
-            .ok_or_else(|| {
-                PluginError::new(format!(
-                    "`{name}` is centring, clearance, manipulability or centroidal_variance, not `{text}`"
-                ))
-            })
-    }
-}
+choice_setting!(Cost {
+    Cost::Centring => "centring",
+    Cost::Clearance => "clearance",
+    Cost::Manipulability => "manipulability",
+    Cost::CentroidalVariance => "centroidal_variance",
+});
 
 /// A scene path task is sampled this many times finer than the task
 /// samples.
