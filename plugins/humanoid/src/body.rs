@@ -80,6 +80,24 @@ impl BodyState {
             UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[6], q[3], q[4], q[5])),
         )
     }
+
+    /// The state `dt` later at velocity `v`: the base by its twist (its
+    /// rotation by the angular velocity's exponential), then the joints.
+    pub fn integrate(&self, v: &DVector<f64>, dt: f64) -> BodyState {
+        let n = self.q.len() - 7;
+        let mut base = self.base();
+        base.translation.vector += Vector3::new(v[0], v[1], v[2]) * dt;
+        base.rotation =
+            UnitQuaternion::from_scaled_axis(Vector3::new(v[3], v[4], v[5]) * dt) * base.rotation;
+        let mut next = Vec::with_capacity(7 + n);
+        next.extend_from_slice(base.translation.vector.as_slice());
+        next.extend_from_slice(base.rotation.coords.as_slice());
+        next.extend((0..n).map(|i| self.q[7 + i] + v[6 + i] * dt));
+        BodyState {
+            q: next,
+            v: v.as_slice().to_vec(),
+        }
+    }
 }
 
 /// The hand's reference position at one instant (none: the hand is free).
@@ -222,58 +240,15 @@ impl Body {
             .vector;
         for k in 0..steps {
             let tau_next = (k + 1) as f64 * dt;
-            let mut rows = 0;
-            // The soles: swinging on z*_swg, else where the stance has them.
-            for side in [LEFT, RIGHT] {
-                let reference = match r.swing_foot(tau_next, gait.step_height) {
-                    Some(pose) if r.swing.is_some_and(|s| s.side == side) => pose,
-                    _ => {
-                        let landed = r.swing.is_some_and(|s| tau_next >= s.land);
-                        let stance = if landed { &r.after } else { &r.before };
-                        stance.feet[side].pose(0.0)
-                    }
-                };
-                let now = host.frame_pose(self.robot, self.soles[side], &state.q)?;
-                host.frame_jacobian(self.robot, self.soles[side], &state.q, &mut self.six)?;
-                let dp = (reference.translation.vector - now.translation.vector) / dt;
-                let dr = (reference.rotation * now.rotation.inverse()).scaled_axis() / dt;
-                for i in 0..6 {
-                    j.row_mut(rows + i).copy_from(&self.six.row(i));
-                    rhs[rows + i] = if i < 3 { dp[i] } else { dr[i - 3] };
-                }
-                rows += 6;
-            }
-            // The CoM at constant height.
-            let (c_ref, _) = r.com(tau_next, omega);
-            host.com_jacobian(self.robot, &state.q, &mut self.three)?;
-            let target = Vector3::new(c_ref.x, c_ref.y, gait.com_height);
-            for i in 0..3 {
-                j.row_mut(rows + i).copy_from(&self.three.row(i));
-                rhs[rows + i] = (target[i] - com[i]) / dt;
-            }
-            rows += 3;
-            // The torso upright, on the heading blended from stance to stance.
-            let u = (tau_next / r.duration()).clamp(0.0, 1.0);
-            let h0 = r.before.heading();
-            let heading = h0 + crate::primitives::wrap(r.after.heading() - h0) * u;
-            let upright = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), heading);
-            let dr = (upright * state.base().rotation.inverse()).scaled_axis() / dt;
-            for i in 0..3 {
-                j.row_mut(rows + i).fill(0.0);
-                j[(rows + i, 3 + i)] = 1.0;
-                rhs[rows + i] = dr[i];
-            }
-            rows += 3;
-            // The hand.
             let wanted = hand(tau_next);
-            if let Some(p) = wanted {
-                host.frame_jacobian(self.robot, self.hand, &state.q, &mut self.six)?;
-                for i in 0..3 {
-                    j.row_mut(rows + i).copy_from(&self.six.row(i));
-                    rhs[rows + i] = (p[i] - hand_now[i]) / dt;
-                }
-                rows += 3;
-            }
+            let rows = self.task_rows(
+                host,
+                (gait, r, omega),
+                (&state, com, hand_now),
+                (tau_next, dt),
+                wanted,
+                (&mut j, &mut rhs),
+            )?;
             for i in 0..n {
                 posture[6 + i] = -self.posture_gain * (state.q[7 + i] - self.nominal[i]);
             }
@@ -285,31 +260,9 @@ impl Body {
                 let room = (state.q[7 + i] - l.lower).min(l.upper - state.q[7 + i]);
                 scale[6 + i] = self.scale[6 + i] * (room / LIMIT_ZONE).clamp(0.05, 1.0);
             }
-            let mut ja = j.rows(0, rows).into_owned();
-            for (c, factor) in scale.iter().enumerate() {
-                ja.column_mut(c).scale_mut(*factor);
-            }
-            let b = rhs.rows(0, rows).into_owned();
-            let residual = posture.component_div(&scale);
-            // Two priorities: the soles exactly (their 12 rows, the legs
-            // are well conditioned), then the CoM, torso and hand (damped)
-            // in the soles' null space N_f, with ω in what is left:
-            // v = J_f# ẏ_f + N_f [(J_r N_f)#(ẏ_r − J_r J_f# ẏ_f) + (I − (J_r N_f)#(J_r N_f)) ω].
-            let (jf, jr) = (
-                ja.rows(0, 12).into_owned(),
-                ja.rows(12, rows - 12).into_owned(),
-            );
-            let Some(jf_pinv) = damped_pseudoinverse(&jf, FEET_DAMPING) else {
+            let Some(v) = self.velocity(&j, &rhs, rows, &scale, &posture) else {
                 return Ok(Err(Refusal::Singular));
             };
-            let feet = &jf_pinv * b.rows(0, 12);
-            let null = DMatrix::identity(nv, nv) - &jf_pinv * &jf;
-            let rest = b.rows(12, rows - 12) - &jr * &feet;
-            let Some(w) = task_step(&(&jr * &null), &rest, &residual, self.damping) else {
-                return Ok(Err(Refusal::Singular));
-            };
-            let mut v = feet + &null * w;
-            v.component_mul_assign(&scale);
             // Limits.
             for (i, l) in self.limits.iter().enumerate() {
                 let next = state.q[7 + i] + v[6 + i] * dt;
@@ -337,19 +290,7 @@ impl Body {
                     last.2 = zmp;
                 }
             }
-            // Integrate: base twist, then the joints.
-            let mut base = state.base();
-            base.translation.vector += Vector3::new(v[0], v[1], v[2]) * dt;
-            base.rotation = UnitQuaternion::from_scaled_axis(Vector3::new(v[3], v[4], v[5]) * dt)
-                * base.rotation;
-            let mut next = Vec::with_capacity(7 + n);
-            next.extend_from_slice(base.translation.vector.as_slice());
-            next.extend_from_slice(base.rotation.coords.as_slice());
-            next.extend((0..n).map(|i| state.q[7 + i] + v[6 + i] * dt));
-            state = BodyState {
-                q: next,
-                v: v.as_slice().to_vec(),
-            };
+            state = state.integrate(&v, dt);
             if host.in_collision(self.robot, &state.q, seen)? {
                 return Ok(Err(Refusal::Collision));
             }
@@ -381,6 +322,108 @@ impl Body {
         }
         motion.end = state;
         Ok(Ok(motion))
+    }
+
+    /// The rows of the whole-body task at step end `tau_next` into `j` and
+    /// `rhs` (returns how many): each sole on its reference (6 rows each,
+    /// first), the CoM at constant height, the torso upright on the heading
+    /// blended from stance to stance, and the hand on `wanted` if any.
+    fn task_rows(
+        &mut self,
+        host: &mut Host<'_, '_>,
+        (gait, r, omega): (&Gait, &Realised, f64),
+        (state, com, hand_now): (&BodyState, Vector3<f64>, Vector3<f64>),
+        (tau_next, dt): (f64, f64),
+        wanted: HandTarget,
+        (j, rhs): (&mut DMatrix<f64>, &mut DVector<f64>),
+    ) -> Result<usize, PluginError> {
+        let mut rows = 0;
+        // The soles: swinging on z*_swg, else where the stance has them.
+        for side in [LEFT, RIGHT] {
+            let reference = match r.swing_foot(tau_next, gait.step_height) {
+                Some(pose) if r.swing.is_some_and(|s| s.side == side) => pose,
+                _ => {
+                    let landed = r.swing.is_some_and(|s| tau_next >= s.land);
+                    let stance = if landed { &r.after } else { &r.before };
+                    stance.feet[side].pose(0.0)
+                }
+            };
+            let now = host.frame_pose(self.robot, self.soles[side], &state.q)?;
+            host.frame_jacobian(self.robot, self.soles[side], &state.q, &mut self.six)?;
+            let dp = (reference.translation.vector - now.translation.vector) / dt;
+            let dr = (reference.rotation * now.rotation.inverse()).scaled_axis() / dt;
+            for i in 0..6 {
+                j.row_mut(rows + i).copy_from(&self.six.row(i));
+                rhs[rows + i] = if i < 3 { dp[i] } else { dr[i - 3] };
+            }
+            rows += 6;
+        }
+        // The CoM at constant height.
+        let (c_ref, _) = r.com(tau_next, omega);
+        host.com_jacobian(self.robot, &state.q, &mut self.three)?;
+        let target = Vector3::new(c_ref.x, c_ref.y, gait.com_height);
+        for i in 0..3 {
+            j.row_mut(rows + i).copy_from(&self.three.row(i));
+            rhs[rows + i] = (target[i] - com[i]) / dt;
+        }
+        rows += 3;
+        // The torso upright, on the heading blended from stance to stance.
+        let u = (tau_next / r.duration()).clamp(0.0, 1.0);
+        let h0 = r.before.heading();
+        let heading = h0 + crate::primitives::wrap(r.after.heading() - h0) * u;
+        let upright = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), heading);
+        let dr = (upright * state.base().rotation.inverse()).scaled_axis() / dt;
+        for i in 0..3 {
+            j.row_mut(rows + i).fill(0.0);
+            j[(rows + i, 3 + i)] = 1.0;
+            rhs[rows + i] = dr[i];
+        }
+        rows += 3;
+        // The hand.
+        if let Some(p) = wanted {
+            host.frame_jacobian(self.robot, self.hand, &state.q, &mut self.six)?;
+            for i in 0..3 {
+                j.row_mut(rows + i).copy_from(&self.six.row(i));
+                rhs[rows + i] = (p[i] - hand_now[i]) / dt;
+            }
+            rows += 3;
+        }
+        Ok(rows)
+    }
+
+    /// The velocity of the weighted least-norm, two-priority solution of
+    /// the task rows: columns scaled by W^(-1/2) (`scale`), the soles
+    /// exactly, then the CoM, torso and hand (damped) in the soles' null
+    /// space N_f, with ω (`posture`) in what is left:
+    /// v = J_f# ẏ_f + N_f [(J_r N_f)#(ẏ_r − J_r J_f# ẏ_f) + (I − (J_r N_f)#(J_r N_f)) ω];
+    /// `None` when a pseudoinverse is singular.
+    fn velocity(
+        &self,
+        j: &DMatrix<f64>,
+        rhs: &DVector<f64>,
+        rows: usize,
+        scale: &DVector<f64>,
+        posture: &DVector<f64>,
+    ) -> Option<DVector<f64>> {
+        let nv = j.ncols();
+        let mut ja = j.rows(0, rows).into_owned();
+        for (c, factor) in scale.iter().enumerate() {
+            ja.column_mut(c).scale_mut(*factor);
+        }
+        let b = rhs.rows(0, rows).into_owned();
+        let residual = posture.component_div(scale);
+        let (jf, jr) = (
+            ja.rows(0, 12).into_owned(),
+            ja.rows(12, rows - 12).into_owned(),
+        );
+        let jf_pinv = damped_pseudoinverse(&jf, FEET_DAMPING)?;
+        let feet = &jf_pinv * b.rows(0, 12);
+        let null = DMatrix::identity(nv, nv) - &jf_pinv * &jf;
+        let rest = b.rows(12, rows - 12) - &jr * &feet;
+        let w = task_step(&(&jr * &null), &rest, &residual, self.damping)?;
+        let mut v = feet + &null * w;
+        v.component_mul_assign(scale);
+        Some(v)
     }
 }
 
