@@ -11,7 +11,8 @@ use serde_json::json;
 
 use super::PackageDirs;
 use crate::collision::{CollisionWorld, MeshCache};
-use crate::planning::{Checker, PlanStatus, Planner, PlannerSettings};
+use crate::planning::{Checker, PlanResult, PlanStatus, Planner, PlannerSettings};
+use crate::scene::SceneRobot;
 use crate::scene::load_scene_with;
 
 /// Arguments of `gantry plan`.
@@ -122,37 +123,26 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
             .windows(2)
             .all(|w| checker.edge_valid(&w[0], &w[1], args.resolution / 2.0));
     let solved = result.status == PlanStatus::ExactSolution && validated;
-    // Say why a start or goal is refused: a joint outside its limits, or
-    // the colliding pairs.
     let refused = match result.status {
         PlanStatus::InvalidStart => Some(("start", &start)),
         PlanStatus::InvalidGoal => Some(("goal", &args.goal)),
         _ => None,
     };
     if let Some((what, q)) = refused {
-        let outside = robot
-            .model
-            .joints
-            .iter()
-            .zip(q.iter())
-            .find(|(j, v)| !(j.limits.lower <= **v && **v <= j.limits.upper));
-        let why = match outside {
-            Some((j, v)) => format!(
-                "joint `{}` = {v} is outside its limits [{}, {}]",
-                j.name, j.limits.lower, j.limits.upper
-            ),
-            None => {
-                checker
-                    .workspace
-                    .forward(&robot.model, &robot.base, q)
-                    .map_err(anyhow::Error::msg)?;
-                let pairs = collision.collisions(&checker.workspace, obstacles, args.at, false);
-                let pairs: Vec<String> = pairs.iter().map(|(a, b)| format!("{a}–{b}")).collect();
-                format!("it is in collision: {}", pairs.join(", "))
-            }
-        };
-        eprintln!("the {what} is refused: {why}");
+        eprintln!("the {what} is refused: {}", why_refused(&mut checker, q)?);
     }
+    print_result(args, robot, &result, checks, validated);
+    Ok(if solved { 0 } else { 1 })
+}
+
+/// Prints the result (as JSON with `--json`) and the path.
+fn print_result(
+    args: &PlanArgs,
+    robot: &SceneRobot,
+    result: &PlanResult,
+    checks: u64,
+    validated: bool,
+) {
     if args.json {
         println!(
             "{}",
@@ -195,7 +185,37 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
             );
         }
     }
-    Ok(if solved { 0 } else { 1 })
+}
+
+/// Why the planner refused `q`: a joint outside its limits, or the
+/// colliding pairs.
+fn why_refused(checker: &mut Checker<'_>, q: &[f64]) -> anyhow::Result<String> {
+    let model = checker.model;
+    let outside = model
+        .joints
+        .iter()
+        .zip(q)
+        .find(|(j, v)| !(j.limits.lower <= **v && **v <= j.limits.upper));
+    Ok(match outside {
+        Some((j, v)) => format!(
+            "joint `{}` = {v} is outside its limits [{}, {}]",
+            j.name, j.limits.lower, j.limits.upper
+        ),
+        None => {
+            checker
+                .workspace
+                .forward(model, &checker.base, q)
+                .map_err(anyhow::Error::msg)?;
+            let pairs = checker.collision.collisions(
+                &checker.workspace,
+                checker.obstacles,
+                checker.time,
+                false,
+            );
+            let pairs: Vec<String> = pairs.iter().map(|(a, b)| format!("{a}–{b}")).collect();
+            format!("it is in collision: {}", pairs.join(", "))
+        }
+    })
 }
 
 /// A planner by its CLI name.

@@ -201,39 +201,16 @@ impl Robots {
             }
             "ik" => {
                 let body = frame_body(request, op, model, &robot.name)?;
-                let position = request
-                    .get("position")
-                    .map(|v| numbers::<3>(v, "position"))
-                    .transpose()?;
-                let rotation = request
-                    .get("quaternion")
-                    .map(|v| numbers::<4>(v, "quaternion"))
-                    .transpose()?
-                    .map(|[x, y, z, w]| {
-                        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
-                    });
-                let goal = match (position, rotation) {
-                    (Some(p), Some(r)) => {
-                        IkGoal::Pose(Isometry3::from_parts(Translation3::from(p), r))
-                    }
-                    (Some(p), None) => IkGoal::Position(Vector3::from(p)),
-                    (None, Some(r)) => IkGoal::Orientation(r),
-                    (None, None) => {
-                        return Err(
-                            "\"ik\" needs a \"position\" and/or a \"quaternion\"".to_owned()
-                        );
-                    }
+                let task = IkTask {
+                    body,
+                    point: Vector3::zeros(),
+                    goal: ik_goal(request)?,
                 };
                 let count = |key: &str| request.get(key).and_then(Value::as_u64).unwrap_or(0);
                 let options = IkOptions {
                     restarts: count("restarts") as usize,
                     seed: count("seed"),
                     ..IkOptions::default()
-                };
-                let task = IkTask {
-                    body,
-                    point: Vector3::zeros(),
-                    goal,
                 };
                 let s = ws
                     .inverse_kinematics(model, &base, &[task], &q, &options)
@@ -243,19 +220,10 @@ impl Robots {
                     .zip(&s.q)
                     .map(|(k, v)| ((*k).to_owned(), json!(v)))
                     .collect();
-                let b = &s.base;
-                let base = [
-                    b.translation.x,
-                    b.translation.y,
-                    b.translation.z,
-                    b.rotation.i,
-                    b.rotation.j,
-                    b.rotation.k,
-                    b.rotation.w,
-                ];
+                let (t, r) = (&s.base.translation, &s.base.rotation);
                 Ok(json!({
                     "q": solution,
-                    "base": base,
+                    "base": [t.x, t.y, t.z, r.i, r.j, r.k, r.w],
                     "status": s.status.as_str(),
                     "iterations": s.iterations,
                     "error": s.error,
@@ -325,6 +293,28 @@ impl Robots {
                 robots.len()
             )),
         }
+    }
+}
+
+/// The goal of an `ik` request: its `position`, its `quaternion`, or both.
+fn ik_goal(request: &Map<String, Value>) -> Result<IkGoal, String> {
+    let position = request
+        .get("position")
+        .map(|v| numbers::<3>(v, "position"))
+        .transpose()?;
+    let rotation = request
+        .get("quaternion")
+        .map(|v| numbers::<4>(v, "quaternion"))
+        .transpose()?
+        .map(|[x, y, z, w]| UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)));
+    match (position, rotation) {
+        (Some(p), Some(r)) => Ok(IkGoal::Pose(Isometry3::from_parts(
+            Translation3::from(p),
+            r,
+        ))),
+        (Some(p), None) => Ok(IkGoal::Position(Vector3::from(p))),
+        (None, Some(r)) => Ok(IkGoal::Orientation(r)),
+        (None, None) => Err("\"ik\" needs a \"position\" and/or a \"quaternion\"".to_owned()),
     }
 }
 
