@@ -629,16 +629,6 @@ impl Obstacles {
         self.items.is_empty()
     }
 
-    /// No obstacles.
-    pub fn none() -> Self {
-        Obstacles {
-            items: Vec::new(),
-            scene_indices: Vec::new(),
-            robots: Vec::new(),
-            cache: RefCell::new(None),
-        }
-    }
-
     /// World pose and AABB of every obstacle at time `t`.
     fn at(&self, t: f64) -> std::cell::Ref<'_, Snapshot> {
         let fresh =
