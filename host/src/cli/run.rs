@@ -136,7 +136,27 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
     let (mut report, mut timing) = session.finish(interrupted);
     timing.wall_s = wall.elapsed().as_secs_f64();
     print_summary(&report, &timing);
-    for task in checker.iter().flat_map(|c| &c.tasks) {
+    if let Some(checker) = &checker {
+        print_checks(checker);
+    }
+    if args.timing {
+        report.timing = Some(timing);
+    }
+    drop(recorder);
+    if let Some(file) = &record_file {
+        write_views(args, file, &scene, &options.meshes)?;
+    }
+    if let Some(path) = &args.report {
+        let text = serde_json::to_string_pretty(&report)?;
+        std::fs::write(path, text + "\n")
+            .with_context(|| format!("cannot write the report to {}", path.display()))?;
+    }
+    Ok(report.outcome.exit_code())
+}
+
+/// The scene's task and balance checks of the run as executed.
+fn print_checks(checker: &Verifier) {
+    for task in &checker.tasks {
         println!(
             "task check {}: at most {:.2e} m off (tolerance {:.0e}), {:.1} % done: {}",
             task.label,
@@ -146,7 +166,7 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
             if task.passed() { "passed" } else { "FAILED" }
         );
     }
-    for b in checker.iter().flat_map(|c| &c.balance) {
+    for b in &checker.balance {
         println!(
             "balance check {}: ZMP inside the support polygon at {}/{} steps (least margin {:.1} mm at t = {:.2} s), \
              {} steps airborne, soles on the ground slid at most {:.3} mm per step: {}",
@@ -160,39 +180,38 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
             if b.passed() { "passed" } else { "FAILED" }
         );
     }
-    if args.timing {
-        report.timing = Some(timing);
+}
+
+/// The viewer (`--html`) and the figures (`--plots`) of the run recorded
+/// in `file` (removed afterwards unless the user asked for `--record`).
+fn write_views(
+    args: &RunArgs,
+    file: &std::path::Path,
+    scene: &crate::scene::Scene,
+    meshes: &MeshCache,
+) -> anyhow::Result<()> {
+    if args.html.is_none() && args.plots.is_none() {
+        return Ok(());
     }
-    drop(recorder);
-    if let Some(file) = &record_file
-        && (args.html.is_some() || args.plots.is_some())
-    {
-        let record = Record::read(file)?;
-        if args.record.is_none() {
-            let _ = std::fs::remove_file(file);
-        }
-        if let Some(html) = &args.html {
-            viewer::write_html(&record, &scene, html, &options.meshes)
-                .map_err(anyhow::Error::msg)?;
-            println!("viewer written to {}", html.display());
-        }
-        if let Some(dir) = &args.plots {
-            let files = write_plots(&record, &scene, dir, &mut options.meshes.clone())
-                .map_err(anyhow::Error::msg)?;
-            println!(
-                "{} figures written to {} (open {})",
-                files.len().saturating_sub(1),
-                dir.display(),
-                dir.join("index.html").display()
-            );
-        }
+    let record = Record::read(file)?;
+    if args.record.is_none() {
+        let _ = std::fs::remove_file(file);
     }
-    if let Some(path) = &args.report {
-        let text = serde_json::to_string_pretty(&report)?;
-        std::fs::write(path, text + "\n")
-            .with_context(|| format!("cannot write the report to {}", path.display()))?;
+    if let Some(html) = &args.html {
+        viewer::write_html(&record, scene, html, meshes).map_err(anyhow::Error::msg)?;
+        println!("viewer written to {}", html.display());
     }
-    Ok(report.outcome.exit_code())
+    if let Some(dir) = &args.plots {
+        let files =
+            write_plots(&record, scene, dir, &mut meshes.clone()).map_err(anyhow::Error::msg)?;
+        println!(
+            "{} figures written to {} (open {})",
+            files.len().saturating_sub(1),
+            dir.display(),
+            dir.join("index.html").display()
+        );
+    }
+    Ok(())
 }
 
 /// Prints one line per controller and the outcome.
