@@ -342,81 +342,65 @@ pub struct LogSink {
 /// calling instance) or [`HostApi::find_object`].
 #[sabi_trait]
 pub trait HostApi {
-    /// Simulation time in seconds at the start of the current step.
+    /// [`Host::time`](crate::sdk::Host::time), across the boundary.
     fn time(&self) -> f64;
 
-    /// The simulation step length in seconds.
+    /// [`Host::dt`](crate::sdk::Host::dt), across the boundary.
     fn dt(&self) -> f64;
 
-    /// Index of the current step (0 for the first).
+    /// [`Host::step_index`](crate::sdk::Host::step_index), across the boundary.
     fn step_index(&self) -> u64;
 
-    /// Planned simulation duration in seconds.
+    /// [`Host::duration`](crate::sdk::Host::duration), across the boundary.
     fn duration(&self) -> f64;
 
-    /// True when the current call's budget is spent or the user asked the run
-    /// to stop; planners poll it as their termination condition.
+    /// [`Host::should_stop`](crate::sdk::Host::should_stop), across the boundary.
     fn should_stop(&self) -> bool;
 
-    /// Wall-clock seconds left in the current call's budget (0 when spent).
+    /// [`Host::remaining_budget`](crate::sdk::Host::remaining_budget), across the boundary.
     fn remaining_budget(&self) -> f64;
 
-    /// The robots assigned to the calling instance, in scene order.
+    /// [`Host::robots`](crate::sdk::Host::robots), across the boundary.
     fn robots(&self) -> RVec<RobotId>;
 
-    /// Looks up a robot, obstacle or path by its scene name.
+    /// [`Host::find_object`](crate::sdk::Host::find_object), across the boundary.
     fn find_object(&self, name: RStr<'_>) -> ROption<ObjectRef>;
 
-    /// The scene name of an object.
+    /// [`Host::object_name`](crate::sdk::Host::object_name), across the boundary.
     fn object_name(&self, object: ObjectRef) -> RResult<RString, HostError>;
 
-    /// The pose of an object in the world at simulation time `time` (moving
-    /// obstacles follow their trajectories; robots return their base pose;
-    /// paths return their first control point).
+    /// [`Host::object_pose`](crate::sdk::Host::object_pose), across the boundary.
     fn object_pose(&self, object: ObjectRef, time: f64) -> RResult<Pose, HostError>;
 
-    /// The pose on a path object at path parameter `s` in [0, 1] (arc length
-    /// fraction along the control points).
+    /// [`Host::path_pose`](crate::sdk::Host::path_pose), across the boundary.
     fn path_pose(&self, path: ObjectRef, s: f64) -> RResult<Pose, HostError>;
 
-    /// Names of the robot's actuated joints, in the order every joint vector
-    /// of this API uses.
+    /// [`Host::joint_names`](crate::sdk::Host::joint_names), across the boundary.
     fn joint_names(&self, robot: RobotId) -> RResult<RVec<RString>, HostError>;
 
-    /// Limits of the robot's actuated joints.
+    /// [`Host::joint_limits`](crate::sdk::Host::joint_limits), across the boundary.
     fn joint_limits(&self, robot: RobotId) -> RResult<RVec<JointLimits>, HostError>;
 
-    /// Writes the current joint positions into `out` (length = joint count).
+    /// [`Host::joint_positions`](crate::sdk::Host::joint_positions), across the boundary.
     fn joint_positions(&self, robot: RobotId, out: RSliceMut<'_, f64>) -> RResult<(), HostError>;
 
-    /// Writes the current joint velocities into `out` (length = joint count).
+    /// [`Host::joint_velocities`](crate::sdk::Host::joint_velocities), across the boundary.
     fn joint_velocities(&self, robot: RobotId, out: RSliceMut<'_, f64>) -> RResult<(), HostError>;
 
-    /// Writes the current joint position targets into `out`.
+    /// [`Host::joint_targets`](crate::sdk::Host::joint_targets), across the boundary.
     fn joint_targets(&self, robot: RobotId, out: RSliceMut<'_, f64>) -> RResult<(), HostError>;
 
-    /// Sets the joint position targets the robot moves to from this step on.
-    /// Only robots assigned to the caller may be driven; NaN, infinite or
-    /// out-of-limit values are refused and the previous targets are kept.
+    /// [`Host::set_joint_targets`](crate::sdk::Host::set_joint_targets), across the boundary.
     fn set_joint_targets(
         &mut self,
         robot: RobotId,
         targets: RSlice<'_, f64>,
     ) -> RResult<(), HostError>;
 
-    /// The frame of one of the robot's links, by link name, for the
-    /// kinematics calls below.
+    /// [`Host::find_frame`](crate::sdk::Host::find_frame), across the boundary.
     fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, HostError>;
 
-    /// World pose of a link frame at joint positions `q` (the robot's base
-    /// where it is now). The kinematics calls work at any `q`: they do not
-    /// read or change the simulated state. Below, n is the number of
-    /// velocity variables: the joints, plus six first for a floating-base
-    /// robot (the world linear velocity of the base origin, then the world
-    /// angular velocity). `q` holds the joints; for a floating-base robot
-    /// it may lead with a base pose (x, y, z, qx, qy, qz, qw; 7 + joints
-    /// values) and the kinematics, dynamics, `in_collision` and
-    /// `min_distance` calls then answer for the robot standing there.
+    /// [`Host::frame_pose`](crate::sdk::Host::frame_pose), across the boundary.
     fn frame_pose(
         &mut self,
         robot: RobotId,
@@ -424,9 +408,7 @@ pub trait HostApi {
         q: RSlice<'_, f64>,
     ) -> RResult<Pose, HostError>;
 
-    /// The frame's 6×n Jacobian at `q`: world-aligned at the frame origin,
-    /// linear rows first, one column per velocity variable, column-major into
-    /// `out` (length 6n).
+    /// [`Host::frame_jacobian`](crate::sdk::Host::frame_jacobian), across the boundary.
     fn frame_jacobian(
         &mut self,
         robot: RobotId,
@@ -435,8 +417,7 @@ pub trait HostApi {
         out: RSliceMut<'_, f64>,
     ) -> RResult<(), HostError>;
 
-    /// The time derivative J̇ of the frame's Jacobian at positions `q` and
-    /// velocities `qd`, column-major into `out` (length 6n).
+    /// [`Host::frame_jacobian_derivative`](crate::sdk::Host::frame_jacobian_derivative), across the boundary.
     fn frame_jacobian_derivative(
         &mut self,
         robot: RobotId,
@@ -446,8 +427,7 @@ pub trait HostApi {
         out: RSliceMut<'_, f64>,
     ) -> RResult<(), HostError>;
 
-    /// The robot's centre of mass and total mass at `q`; when `jacobian` is
-    /// not empty, also the 3×n centre-of-mass Jacobian, column-major.
+    /// [`Host::center_of_mass`](crate::sdk::Host::center_of_mass), across the boundary.
     fn center_of_mass(
         &mut self,
         robot: RobotId,
@@ -455,8 +435,7 @@ pub trait HostApi {
         jacobian: RSliceMut<'_, f64>,
     ) -> RResult<CenterOfMass, HostError>;
 
-    /// Inverse dynamics τ = B(q) q̈ + n(q, q̇) under the scene's gravity,
-    /// written into `tau` (one value per joint).
+    /// [`Host::inverse_dynamics`](crate::sdk::Host::inverse_dynamics), across the boundary.
     fn inverse_dynamics(
         &mut self,
         robot: RobotId,
@@ -466,7 +445,7 @@ pub trait HostApi {
         tau: RSliceMut<'_, f64>,
     ) -> RResult<(), HostError>;
 
-    /// The joint-space mass matrix B(q), n×n column-major into `out`.
+    /// [`Host::mass_matrix`](crate::sdk::Host::mass_matrix), across the boundary.
     #[sabi(last_prefix_field)]
     fn mass_matrix(
         &mut self,
@@ -479,8 +458,7 @@ pub trait HostApi {
     // prefix layout: a host without them answers with a panic the plugin's
     // guard turns into an error).
 
-    /// Whether the robot at `q` touches an obstacle (where its trajectory
-    /// puts it at simulation time `time`) or itself.
+    /// [`Host::in_collision`](crate::sdk::Host::in_collision), across the boundary.
     fn in_collision(
         &mut self,
         robot: RobotId,
@@ -488,8 +466,7 @@ pub trait HostApi {
         time: f64,
     ) -> RResult<bool, HostError>;
 
-    /// The robot's closest link–obstacle pair at `q` and `time` (none
-    /// without obstacles or collision shapes).
+    /// [`Host::min_distance`](crate::sdk::Host::min_distance), across the boundary.
     fn min_distance(
         &mut self,
         robot: RobotId,
@@ -497,9 +474,7 @@ pub trait HostApi {
         time: f64,
     ) -> RResult<ROption<Proximity>, HostError>;
 
-    /// Whether the straight joint-space motion `from` → `to` is
-    /// collision-free at `time`, checked at least every `resolution` (the
-    /// largest joint change between two checked configurations).
+    /// [`Host::motion_valid`](crate::sdk::Host::motion_valid), across the boundary.
     fn motion_valid(
         &mut self,
         robot: RobotId,
@@ -509,9 +484,7 @@ pub trait HostApi {
         time: f64,
     ) -> RResult<bool, HostError>;
 
-    /// Plans a collision-free joint-space path `start` → `goal` with one of
-    /// the host's planners, within `settings.time_limit` and the calling
-    /// message's remaining budget.
+    /// [`Host::plan_motion`](crate::sdk::Host::plan_motion), across the boundary.
     fn plan_motion(
         &mut self,
         robot: RobotId,
@@ -520,8 +493,7 @@ pub trait HostApi {
         settings: MotionPlanSettings,
     ) -> RResult<PlannedPath, HostError>;
 
-    /// Inverse kinematics of one frame from the seed `q0` (damped least
-    /// squares within the joint limits, with random restarts).
+    /// [`Host::inverse_kinematics`](crate::sdk::Host::inverse_kinematics), across the boundary.
     fn inverse_kinematics(
         &mut self,
         robot: RobotId,
@@ -533,56 +505,38 @@ pub trait HostApi {
     // Dynamics, added after the calculation modules (optional in the prefix
     // layout, as above).
 
-    /// Switches the robot's joint motors to velocity control toward these
-    /// joint velocities (rad/s or m/s) from this step on: a dynamic robot's
-    /// motors drive τ = Kd (v* − v) (within their effort limits), a
-    /// kinematic robot's joints move at v* (within their limits).
-    /// `set_joint_targets` switches back to position control. Only robots
-    /// assigned to the caller; NaN or values over a joint's velocity limit
-    /// are refused and the previous targets kept.
+    /// [`Host::set_joint_velocity_targets`](crate::sdk::Host::set_joint_velocity_targets), across the boundary.
     fn set_joint_velocity_targets(
         &mut self,
         robot: RobotId,
         targets: RSlice<'_, f64>,
     ) -> RResult<(), HostError>;
 
-    /// Writes the joint motor efforts of the last step (N·m or N) into
-    /// `out`: what the motors of a dynamic robot applied, 0 for a kinematic
-    /// robot.
+    /// [`Host::joint_efforts`](crate::sdk::Host::joint_efforts), across the boundary.
     fn joint_efforts(&self, robot: RobotId, out: RSliceMut<'_, f64>) -> RResult<(), HostError>;
 
-    /// Appends `value` to the graph stream `<instance name>/<name>` at the
-    /// current step (recorded with `gantry run --record`, plotted by
-    /// `gantry plot`); a second value in the same step replaces the first.
-    /// Refuses an empty name or a non-finite value.
+    /// [`Host::record_value`](crate::sdk::Host::record_value), across the boundary.
     fn record_value(&mut self, name: RStr<'_>, value: f64) -> RResult<(), HostError>;
 
     // Sensors (scene `[[sensor]]` objects), added after the dynamics.
 
-    /// Renders depth camera `sensor` now into `out` (resized to width ×
-    /// height, row-major from the top-left pixel): depth along the camera's
-    /// +z, m, `inf` where nothing lies within its range.
+    /// [`Host::depth_image`](crate::sdk::Host::depth_image), across the boundary.
     fn depth_image(
         &mut self,
         sensor: RStr<'_>,
         out: &mut RVec<f32>,
     ) -> RResult<ImageSize, HostError>;
 
-    /// The world points depth camera `sensor` sees now, as x, y, z triples
-    /// in `out`; returns how many points.
+    /// [`Host::point_cloud`](crate::sdk::Host::point_cloud), across the boundary.
     fn point_cloud(&mut self, sensor: RStr<'_>, out: &mut RVec<f64>) -> RResult<u32, HostError>;
 
-    /// The nearest surface proximity sensor `sensor` detects now, if any.
+    /// [`Host::proximity`](crate::sdk::Host::proximity), across the boundary.
     fn proximity(&mut self, sensor: RStr<'_>) -> RResult<ROption<SensorDetection>, HostError>;
 
-    /// What force/torque sensor `sensor` measures now, in its own frame.
+    /// [`Host::force_torque`](crate::sdk::Host::force_torque), across the boundary.
     fn force_torque(&mut self, sensor: RStr<'_>) -> RResult<Wrench, HostError>;
 
-    /// Draws (or redraws, by name) the overlay `<instance name>/<name>` in
-    /// the replay viewer from this step on: line segments, six numbers
-    /// each (x, y, z of both ends, world frame, m), in colour `rgb` (0 to
-    /// 1). An empty `segments` clears it. For planned trees, paths,
-    /// targets.
+    /// [`Host::draw_lines`](crate::sdk::Host::draw_lines), across the boundary.
     fn draw_lines(
         &mut self,
         name: RStr<'_>,
@@ -590,21 +544,10 @@ pub trait HostApi {
         rgb: Rgb,
     ) -> RResult<(), HostError>;
 
-    /// Moves the floating base of one of the caller's robots to `pose` (a
-    /// plan executed kinematically: it is there from this step on; read it
-    /// back with `object_pose`). Fixed-base robots and non-finite poses are
-    /// refused.
+    /// [`Host::set_base_pose`](crate::sdk::Host::set_base_pose), across the boundary.
     fn set_base_pose(&mut self, robot: RobotId, pose: Pose) -> RResult<(), HostError>;
 
-    /// Shares a plan of one of the caller's robots: joint positions
-    /// `positions` (one row of joint-count values per time, flattened) at
-    /// strictly increasing `times`, s, linear in between and held after
-    /// the last. From then on every other robot's collision queries
-    /// (`in_collision`, `min_distance`, `motion_valid`, `plan_motion`) see
-    /// this robot where the plan puts it at the queried time: planners
-    /// that start later plan around it (prioritised planning). Without a
-    /// shared plan a robot is seen where it is. Rows outside the joint
-    /// limits are refused.
+    /// [`Host::share_plan`](crate::sdk::Host::share_plan), across the boundary.
     fn share_plan(
         &mut self,
         robot: RobotId,
@@ -612,12 +555,7 @@ pub trait HostApi {
         positions: RSlice<'_, f64>,
     ) -> RResult<(), HostError>;
 
-    /// The clearance of a group of robots at once (a formation planned as
-    /// one system): each robot at its slice of `q` (their joint vectors one
-    /// after another, in `robots` order) at `time`. Returns the smallest
-    /// distance of any of them to an obstacle or another robot, the
-    /// group's members included where `q` puts them; 0 when one touches
-    /// anything or itself; +inf with nothing to measure to.
+    /// [`Host::group_clearance`](crate::sdk::Host::group_clearance), across the boundary.
     fn group_clearance(
         &mut self,
         robots: RSlice<'_, RobotId>,

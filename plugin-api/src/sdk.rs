@@ -169,7 +169,7 @@ impl Manifest {
     }
 
     /// Declares a parameter of any type with its allowed range (what
-    /// [`settings!`](crate::settings) writes for each field).
+    /// [`settings!`](macro@crate::settings) writes for each field).
     pub fn parameter(self, name: &str, doc: &str, default: Value, range: (f64, f64)) -> Self {
         let default = match default {
             Value::Number(x) => ParamValue::Number(x),
@@ -199,7 +199,7 @@ impl Manifest {
     }
 
     /// Declares every parameter of the settings struct `S` (see
-    /// [`settings!`](crate::settings)).
+    /// [`settings!`](macro@crate::settings)).
     pub fn settings<S: Settings>(self) -> Self {
         S::declare(self)
     }

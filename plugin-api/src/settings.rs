@@ -28,7 +28,7 @@ use nalgebra::Vector3;
 use crate::sdk::{Manifest, Parameters, PluginError};
 
 /// A plugin's settings: the parameters it declares and the values an
-/// instance was given. Written by [`settings!`](crate::settings), not by
+/// instance was given. Written by [`settings!`](macro@crate::settings), not by
 /// hand.
 pub trait Settings: Sized {
     /// Declares every parameter on `manifest`.

@@ -470,8 +470,8 @@ struct MovingRobot {
     pinned: bool,
 }
 
-/// The scene's collidable obstacles (and, with [`Obstacles::with_robots`],
-/// the robots' links).
+/// The scene's collidable obstacles and, in a [`CollisionWorld`] of several
+/// robots, the robots' links.
 pub struct Obstacles {
     items: Vec<Obstacle>,
     /// The scene index of each scene obstacle (the first items).
@@ -568,7 +568,8 @@ impl Obstacles {
 
     /// Pins robot `r` (scene index) at `q` for every time, over its path,
     /// until [`Obstacles::unpin_robots`] (a query about a group of robots
-    /// at once); no effect without [`Obstacles::with_robots`] or with a `q`
+    /// at once); no effect unless the robots' links are among the obstacles (a
+    /// [`CollisionWorld`] of several robots) or with a `q`
     /// of the wrong length.
     pub fn pin_robot(&mut self, r: usize, q: &[f64]) {
         if let Some(robot) = self.robots.get_mut(r) {
@@ -590,7 +591,8 @@ impl Obstacles {
     }
 
     /// Makes robot `r` (scene index) stand at `q` (reusing its path's
-    /// buffers); no effect without [`Obstacles::with_robots`].
+    /// buffers); no effect unless the robots' links are among the obstacles (a
+    /// [`CollisionWorld`] of several robots).
     pub fn hold_robot(&mut self, r: usize, base: Isometry3<f64>, q: &[f64]) {
         if let Some(robot) = self.robots.get_mut(r) {
             robot.base = base;
@@ -600,7 +602,8 @@ impl Obstacles {
     }
 
     /// Moves robot `r` (scene index) along `path` (with base pose `base`)
-    /// as other robots see it; no effect without [`Obstacles::with_robots`].
+    /// as other robots see it; no effect unless the robots' links are among the obstacles (a
+    /// [`CollisionWorld`] of several robots).
     pub fn set_robot_path(&mut self, r: usize, base: Isometry3<f64>, path: JointPath) {
         if let Some(robot) = self.robots.get_mut(r) {
             robot.base = base;

@@ -393,11 +393,11 @@ pub struct RobotColumns {
     pub name: String,
     /// Joint names.
     pub joints: Vec<String>,
-    /// positions[j][k]: joint j at sample k.
+    /// `positions[j][k]`: joint j at sample k.
     pub positions: Vec<Vec<f64>>,
-    /// velocities[j][k].
+    /// `velocities[j][k]`.
     pub velocities: Vec<Vec<f64>>,
-    /// efforts[j][k].
+    /// `efforts[j][k]`.
     pub efforts: Vec<Vec<f64>>,
 }
 
