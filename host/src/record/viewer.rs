@@ -19,7 +19,7 @@ use super::recording::{PoseArray, Record, pose_array};
 use crate::collision::MeshCache;
 use crate::kinematics::Workspace;
 use crate::scene::format::ShapeSpec;
-use crate::scene::{Scene, Shape};
+use crate::scene::{Scene, SceneObstacle, SceneRobot, Shape};
 
 /// The viewer page, with `/*GANTRY_DATA*/null` where the data goes.
 const TEMPLATE: &str = include_str!("viewer.html");
@@ -210,6 +210,155 @@ fn frame_indices(samples: usize) -> Vec<usize> {
         .collect()
 }
 
+/// What the page shows, gathered body by body.
+struct Scenery<'m> {
+    bodies: Vec<String>,
+    tracks: Vec<Vec<f32>>,
+    parts: Vec<Part>,
+    traces: Vec<Vec<f32>>,
+    meshes: Meshes<'m>,
+}
+
+impl Scenery<'_> {
+    /// Robot `r`'s links, their poses at the embedded `frames` and its
+    /// last link's trace.
+    fn add_robot(
+        &mut self,
+        record: &Record,
+        frames: &[usize],
+        r: usize,
+        robot: &SceneRobot,
+    ) -> Result<(), String> {
+        let model = &robot.model;
+        if record.header.robots[r].joints.len() != model.dof() {
+            return Err(format!(
+                "robot `{}`: the record's joints differ from the scene's",
+                robot.name
+            ));
+        }
+        let color = ROBOT_COLORS[r % ROBOT_COLORS.len()];
+        let mut ws = Workspace::new(model);
+        let first = self.bodies.len();
+        let mut link_tracks: Vec<Vec<f32>> =
+            vec![Vec::with_capacity(frames.len() * 7); model.bodies.len()];
+        let mut trace = Vec::with_capacity(frames.len() * 3);
+        for &k in frames {
+            let sample = &record.samples[k].robots[r];
+            let base = sample.base.map_or(robot.base, |b| {
+                Isometry3::from_parts(
+                    nalgebra::Translation3::new(b[0], b[1], b[2]),
+                    nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                        b[6], b[3], b[4], b[5],
+                    )),
+                )
+            });
+            ws.forward(model, &base, &sample.q).map_err(|e| {
+                format!("robot `{}` at t = {}: {e}", robot.name, record.samples[k].t)
+            })?;
+            for (b, track) in link_tracks.iter_mut().enumerate() {
+                track.extend(pose_f32(&pose_array(&ws.pose(b))));
+            }
+            let tip = ws.frames[model.bodies.len() - 1].translation.vector;
+            trace.extend([tip.x, tip.y, tip.z].map(|x| x as f32));
+        }
+        for (b, body) in model.bodies.iter().enumerate() {
+            self.bodies.push(format!("{}/{}", robot.name, body.name));
+            let geometry = if body.visuals.is_empty() {
+                &body.collisions
+            } else {
+                &body.visuals
+            };
+            for g in geometry {
+                // A visual mesh that cannot be read is left out (as the
+                // loader warned); the rest of the robot is still shown.
+                let shape = match link_shape(&g.shape, &mut self.meshes) {
+                    Ok(shape) => shape,
+                    Err(error) => {
+                        log::warn!(
+                            "viewer: robot `{}` link `{}`: {error}",
+                            robot.name,
+                            body.name
+                        );
+                        continue;
+                    }
+                };
+                self.parts.push(Part {
+                    body: first + b,
+                    local: pose_f32(&pose_array(&g.origin)),
+                    shape,
+                    color,
+                });
+            }
+        }
+        self.tracks.extend(link_tracks);
+        self.traces.push(trace);
+        Ok(())
+    }
+
+    /// Obstacle `k`: its shape and, if it moves, its poses at the frames.
+    fn add_obstacle(
+        &mut self,
+        record: &Record,
+        frames: &[usize],
+        k: usize,
+        o: &SceneObstacle,
+    ) -> Result<(), String> {
+        let name = &o.name;
+        let index = self.bodies.len();
+        self.bodies.push(name.clone());
+        let initial = record.header.objects[k].pose;
+        let track: Vec<f32> = if o.moving || o.free.is_some() {
+            frames
+                .iter()
+                .flat_map(|&f| {
+                    let pose = record.samples[f]
+                        .objects
+                        .get(name)
+                        .copied()
+                        .unwrap_or(initial);
+                    pose_f32(&pose)
+                })
+                .collect()
+        } else {
+            pose_f32(&initial).to_vec()
+        };
+        self.tracks.push(track);
+        let color = if o.free.is_some() {
+            FREE_COLOR
+        } else {
+            OBSTACLE_COLOR
+        };
+        self.parts.push(Part {
+            body: index,
+            local: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+            shape: obstacle_shape(&o.shape, &mut self.meshes)
+                .map_err(|e| format!("obstacle `{name}`: {e}"))?,
+            color,
+        });
+        Ok(())
+    }
+}
+
+/// Every overlay drawn in the record, shown from the first embedded frame
+/// at or after its sample.
+fn overlays(record: &Record, frames: &[usize]) -> Vec<ViewOverlay> {
+    let mut overlays = Vec::new();
+    for (k, sample) in record.samples.iter().enumerate() {
+        let from_frame = frames
+            .partition_point(|&f| f < k)
+            .min(frames.len().saturating_sub(1));
+        for (name, overlay) in &sample.overlays {
+            overlays.push(ViewOverlay {
+                name: name.clone(),
+                from_frame,
+                color: overlay.color,
+                segments: overlay.segments.iter().map(|&x| x as f32).collect(),
+            });
+        }
+    }
+    overlays
+}
+
 /// Writes the viewer page for `record` (of a run of `scene`) to `out`.
 pub fn write_html(
     record: &Record,
@@ -230,110 +379,22 @@ pub fn write_html(
     }
     let frames = frame_indices(record.samples.len());
     let mut mesh_list = Vec::new();
-    let mut meshes = Meshes {
-        cache: meshes.clone(),
-        index: HashMap::new(),
-        meshes: &mut mesh_list,
+    let mut scenery = Scenery {
+        bodies: Vec::new(),
+        tracks: Vec::new(),
+        parts: Vec::new(),
+        traces: Vec::new(),
+        meshes: Meshes {
+            cache: meshes.clone(),
+            index: HashMap::new(),
+            meshes: &mut mesh_list,
+        },
     };
-    let (mut bodies, mut tracks, mut parts) = (Vec::new(), Vec::new(), Vec::new());
-    let mut traces = Vec::new();
     for (r, robot) in scene.robots.iter().enumerate() {
-        let model = &robot.model;
-        if header.robots[r].joints.len() != model.dof() {
-            return Err(format!(
-                "robot `{}`: the record's joints differ from the scene's",
-                robot.name
-            ));
-        }
-        let color = ROBOT_COLORS[r % ROBOT_COLORS.len()];
-        let mut ws = Workspace::new(model);
-        let first = bodies.len();
-        let mut link_tracks: Vec<Vec<f32>> =
-            vec![Vec::with_capacity(frames.len() * 7); model.bodies.len()];
-        let mut trace = Vec::with_capacity(frames.len() * 3);
-        for &k in &frames {
-            let sample = &record.samples[k].robots[r];
-            let base = sample.base.map_or(robot.base, |b| {
-                Isometry3::from_parts(
-                    nalgebra::Translation3::new(b[0], b[1], b[2]),
-                    nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                        b[6], b[3], b[4], b[5],
-                    )),
-                )
-            });
-            ws.forward(model, &base, &sample.q).map_err(|e| {
-                format!("robot `{}` at t = {}: {e}", robot.name, record.samples[k].t)
-            })?;
-            for (b, track) in link_tracks.iter_mut().enumerate() {
-                track.extend(pose_f32(&pose_array(&ws.pose(b))));
-            }
-            let tip = ws.frames[model.bodies.len() - 1].translation.vector;
-            trace.extend([tip.x, tip.y, tip.z].map(|x| x as f32));
-        }
-        for (b, body) in model.bodies.iter().enumerate() {
-            bodies.push(format!("{}/{}", robot.name, body.name));
-            let geometry = if body.visuals.is_empty() {
-                &body.collisions
-            } else {
-                &body.visuals
-            };
-            for g in geometry {
-                // A visual mesh that cannot be read is left out (as the
-                // loader warned); the rest of the robot is still shown.
-                let shape = match link_shape(&g.shape, &mut meshes) {
-                    Ok(shape) => shape,
-                    Err(error) => {
-                        log::warn!(
-                            "viewer: robot `{}` link `{}`: {error}",
-                            robot.name,
-                            body.name
-                        );
-                        continue;
-                    }
-                };
-                parts.push(Part {
-                    body: first + b,
-                    local: pose_f32(&pose_array(&g.origin)),
-                    shape,
-                    color,
-                });
-            }
-        }
-        tracks.extend(link_tracks);
-        traces.push(trace);
+        scenery.add_robot(record, &frames, r, robot)?;
     }
     for (k, o) in scene.obstacles.iter().enumerate() {
-        let name = &o.name;
-        let index = bodies.len();
-        bodies.push(name.clone());
-        let track: Vec<f32> = if o.moving || o.free.is_some() {
-            frames
-                .iter()
-                .flat_map(|&f| {
-                    let pose = record.samples[f]
-                        .objects
-                        .get(name)
-                        .copied()
-                        .unwrap_or(header.objects[k].pose);
-                    pose_f32(&pose)
-                })
-                .collect()
-        } else {
-            pose_f32(&header.objects[k].pose).to_vec()
-        };
-        tracks.push(track);
-        let color = if o.free.is_some() {
-            FREE_COLOR
-        } else {
-            OBSTACLE_COLOR
-        };
-        parts.push(Part {
-            body: index,
-            local: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
-            shape: obstacle_shape(&o.shape, &mut meshes)
-                .map_err(|e| format!("obstacle `{name}`: {e}"))?,
-            color,
-        });
+        scenery.add_obstacle(record, &frames, k, o)?;
     }
     let paths = scene
         .paths
@@ -347,21 +408,13 @@ pub fn write_html(
                 .collect()
         })
         .collect();
-    let mut overlays = Vec::new();
-    for (k, sample) in record.samples.iter().enumerate() {
-        // Shown from the first embedded frame at or after its sample.
-        let from_frame = frames
-            .partition_point(|&f| f < k)
-            .min(frames.len().saturating_sub(1));
-        for (name, overlay) in &sample.overlays {
-            overlays.push(ViewOverlay {
-                name: name.clone(),
-                from_frame,
-                color: overlay.color,
-                segments: overlay.segments.iter().map(|&x| x as f32).collect(),
-            });
-        }
-    }
+    let Scenery {
+        bodies,
+        tracks,
+        parts,
+        traces,
+        ..
+    } = scenery;
     let data = ViewData {
         title: format!("{} — Gantry replay", scene.file.display()),
         times: frames.iter().map(|&k| record.samples[k].t).collect(),
@@ -371,7 +424,7 @@ pub fn write_html(
         meshes: mesh_list,
         traces,
         paths,
-        overlays,
+        overlays: overlays(record, &frames),
     };
     let json = serde_json::to_string(&data).map_err(|e| e.to_string())?;
     // `</` cannot close the script element from inside the data.
