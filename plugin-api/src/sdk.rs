@@ -660,15 +660,20 @@ impl<'a, 'h> Host<'a, 'h> {
             seed: options.seed,
             time: options.time,
         };
+        let max_iterations = match options.max_iterations {
+            None => 0,
+            Some(0) => {
+                return Err(HostError {
+                    kind: HostErrorKind::InvalidValue,
+                    message: "plan_motion: max_iterations must be at least 1 (None: no limit)"
+                        .to_owned(),
+                });
+            }
+            Some(n) => n,
+        };
         let reply = self
             .api
-            .plan_motion_limited(
-                robot,
-                from,
-                to,
-                settings,
-                options.max_iterations.unwrap_or(0),
-            )
+            .plan_motion_limited(robot, from, to, settings, max_iterations)
             .into_result()?;
         let n = start.len().max(1);
         Ok(MotionPlan {
@@ -916,8 +921,8 @@ pub struct MotionPlanOptions {
     pub planner: BuiltinPlanner,
     /// Wall-clock limit, s.
     pub time_limit: f64,
-    /// Iteration limit (samples drawn); `None`: the time limit alone. A
-    /// plan limited by iterations is the same on any machine.
+    /// Iteration limit (samples drawn, at least 1); `None`: the time limit
+    /// alone. A plan limited by iterations is the same on any machine.
     pub max_iterations: Option<u64>,
     /// Longest extension (max joint change), rad or m.
     pub range: f64,

@@ -83,7 +83,8 @@ impl SettingValue for i64 {
 }
 
 /// Generates the impls of the unsigned integer types: declared as integers
-/// (the manifest's range keeps them at 0 or more), read back checked.
+/// (give them a `range` from 0 so the host refuses negative values at
+/// load), read back checked.
 macro_rules! unsigned {
     ($($t:ty),*) => {$(
         impl SettingValue for $t {

@@ -44,7 +44,7 @@ pub struct PlanArgs {
     /// Iteration limit (samples drawn): the planner stops at whichever of
     /// --time and --iterations comes first; with a generous --time the
     /// path is the same on any machine.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     iterations: Option<u64>,
     /// Seed.
     #[arg(long, default_value_t = 0)]
@@ -85,7 +85,10 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
         );
     }
     anyhow::ensure!(
-        args.range > 0.0 && args.resolution > 0.0 && args.range.is_finite(),
+        args.range > 0.0
+            && args.resolution > 0.0
+            && args.range.is_finite()
+            && args.resolution.is_finite(),
         "--range and --resolution must be positive and finite"
     );
     let time_limit = Duration::try_from_secs_f64(args.time)

@@ -1,7 +1,8 @@
 //! RRT* (Karaman & Frazzoli 2011): RRT whose new vertices take the cheapest
 //! parent among their neighbours and rewire those neighbours through
 //! themselves when that is cheaper, so that the path cost (joint-space
-//! length, max-norm) keeps falling. Anytime: it uses the whole time budget
+//! length, max-norm) keeps falling. Anytime: it searches until its
+//! termination condition (time limit, iteration limit or the caller's stop)
 //! and returns the cheapest path to the goal found by then.
 
 use super::nearest::{Neighbours, max_norm};

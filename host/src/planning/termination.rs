@@ -1,7 +1,8 @@
 //! When a built-in planner stops, as OMPL's termination conditions say:
 //! a time limit, an iteration limit or the caller's stop, whichever comes
-//! first. A planner limited by iterations alone does the same work on any
-//! machine, so it returns the same path.
+//! first. A planner that stops on its iteration limit (a time limit it
+//! does not reach) does the same work on any machine, so it returns the
+//! same path.
 
 use std::time::{Duration, Instant};
 

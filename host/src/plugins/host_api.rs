@@ -176,11 +176,19 @@ impl HostContext<'_> {
         }
         let view = self.world.collision_at(robot, start)?;
         let n = view.model.dof();
-        if start.len() != n || goal.len() != n || goal.iter().any(|v| !v.is_finite()) {
+        if start.len() != n || goal.len() != n {
+            return Err(HostError {
+                kind: HostErrorKind::SizeMismatch,
+                message: format!(
+                    "plan_motion: the start has {} values and the goal {}, robot `{name}` has {n} joints",
+                    start.len(),
+                    goal.len(),
+                ),
+            });
+        }
+        if let Some(bad) = goal.iter().find(|v| !v.is_finite()) {
             return Err(invalid(format!(
-                "plan_motion: the start has {} values and the goal {}, robot `{name}` has {n} joints",
-                start.len(),
-                goal.len(),
+                "plan_motion: the goal of robot `{name}` holds {bad}"
             )));
         }
         let planner_settings = PlannerSettings {

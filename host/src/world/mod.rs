@@ -28,7 +28,7 @@ use crate::scene::{RobotModel, Scene, SceneRobot};
 use crate::sensors::raycast::RayScene;
 
 pub use error::Error;
-pub use queries::{CollisionView, split_base};
+pub use queries::CollisionView;
 
 /// Line segments a plugin drew for the replay viewer.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -203,7 +203,7 @@ impl World {
 /// A floating-base robot's `q` that leads with its base pose (x, y, z, qx,
 /// qy, qz, qw, then the joints), split into the pose (its quaternion
 /// normalised) and the joints; `None` for any other `q`.
-pub fn split_base<'q>(model: &RobotModel, q: &'q [f64]) -> Option<(Isometry3<f64>, &'q [f64])> {
+fn split_base<'q>(model: &RobotModel, q: &'q [f64]) -> Option<(Isometry3<f64>, &'q [f64])> {
     if !model.floating_base || q.len() != model.dof() + 7 {
         return None;
     }

@@ -2,12 +2,13 @@
 //! sample each lies on, and nearest-vertex queries that respect the
 //! direction of time (a vertex can only reach states after its own time).
 //!
-//! Nearest-vertex queries go through a kd-tree over the vertices' states
-//! ([`StateIndex`]): each node keeps the bounding box of its states and the
-//! range of their times, so a query skips every subtree that is too far
-//! away or, forward in time, too late. It answers exactly what a scan of
-//! every vertex would: the same distance, summed in the same order, and the
-//! lowest index among equally near vertices.
+//! Nearest-vertex queries go through a kd-tree over the vertices' states:
+//! each node keeps the bounding box of its states and the range of their
+//! times, so a query skips every subtree that is too far away or, forward
+//! in time, too late. It answers exactly what a scan of every vertex would:
+//! the same distance, summed in the same order, and the lowest index among
+//! equally near vertices. A tree grown lopsided (vertices drifting along
+//! one axis keep splitting the same leaf) is rebuilt balanced.
 
 /// One vertex.
 #[derive(Debug, Clone, PartialEq)]
@@ -100,14 +101,14 @@ impl Tree {
 const LEAF_SIZE: usize = 12;
 
 /// Trees up to this size are scanned: with 7 joints and time, the
-/// kd-tree's pruning pays only beyond (`benches/nearest.rs`: at 300
-/// vertices a scan takes 3.8 µs and the kd-tree 4.7 µs; at 3 000, 33 µs
-/// and 17 µs).
+/// kd-tree's pruning pays only beyond (measured before this threshold,
+/// `benches/nearest.rs`: at 300 vertices a scan took 3.8 µs and the
+/// kd-tree 4.7 µs; at 3 000, 33 µs and 17 µs).
 const SCAN_UP_TO: usize = 1000;
 
 /// A kd-tree over vertex states that grows as vertices are added.
 #[derive(Debug, Clone, PartialEq)]
-pub struct StateIndex {
+struct StateIndex {
     dof: usize,
     /// The root first.
     nodes: Vec<Node>,
@@ -200,7 +201,7 @@ impl Query<'_> {
 
 impl StateIndex {
     /// An empty index of `dof`-dimensional states.
-    pub fn new(dof: usize) -> Self {
+    fn new(dof: usize) -> Self {
         StateIndex {
             dof,
             nodes: Vec::new(),
@@ -230,7 +231,7 @@ impl StateIndex {
             self.nodes.push(root);
             return;
         }
-        let mut at = 0;
+        let (mut at, mut depth) = (0, 0);
         loop {
             let node = &mut self.nodes[at];
             node.include(vertex);
@@ -252,7 +253,30 @@ impl StateIndex {
                     if items.len() > LEAF_SIZE {
                         self.split(at, vertices);
                     }
-                    return;
+                    break;
+                }
+            }
+            depth += 1;
+        }
+        // A balanced tree of n states is about log2(n / LEAF_SIZE) deep;
+        // twice that and more means one side keeps growing: rebuild.
+        let balanced = (vertices.len() / LEAF_SIZE + 1).ilog2() as usize;
+        if depth > 2 * balanced + 8 {
+            self.rebuild(vertices);
+        }
+    }
+
+    /// Rebuilds the tree over every vertex, split at medians from the top.
+    fn rebuild(&mut self, vertices: &[Vertex]) {
+        self.nodes.clear();
+        let root = self.leaf((0..vertices.len()).collect(), vertices);
+        self.nodes.push(root);
+        let mut pending = vec![0];
+        while let Some(at) = pending.pop() {
+            if matches!(&self.nodes[at].kind, NodeKind::Leaf(items) if items.len() > LEAF_SIZE) {
+                self.split(at, vertices);
+                if let NodeKind::Split { left, right, .. } = self.nodes[at].kind {
+                    pending.extend([left, right]);
                 }
             }
         }
@@ -350,6 +374,22 @@ impl StateIndex {
     }
 }
 
+impl StateIndex {
+    /// The deepest leaf's depth (the root's is 0).
+    #[cfg(test)]
+    fn depth(&self) -> usize {
+        let mut deepest = 0;
+        let mut pending = vec![(0, 0)];
+        while let Some((at, depth)) = pending.pop() {
+            deepest = deepest.max(depth);
+            if let NodeKind::Split { left, right, .. } = self.nodes[at].kind {
+                pending.extend([(left, depth + 1), (right, depth + 1)]);
+            }
+        }
+        deepest
+    }
+}
+
 impl Node {
     /// Widens the bounds to hold `v`.
     fn include(&mut self, v: &Vertex) {
@@ -426,6 +466,28 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    #[test]
+    fn a_tree_drifting_along_one_axis_is_rebuilt_balanced_and_still_exact() {
+        // Each vertex a little further along x: without rebuilding, every
+        // one lands in the same edge leaf and the tree grows a level per
+        // few vertices.
+        let mut tree = Tree::new(vec![0.0, 0.0], 0.0, 0);
+        for k in 1..20_000 {
+            let x = k as f64 * 1e-3;
+            tree.add(vec![x, (x * 7.0).sin()], x, 0, k - 1);
+        }
+        let depth = tree.index.depth();
+        assert!(depth < 40, "depth {depth} for 20 000 vertices");
+        for k in 0..50 {
+            let q = [k as f64 * 0.4, 0.3];
+            let t = k as f64 * 0.4;
+            assert_eq!(
+                tree.nearest(&q, t, 0.5, true),
+                scan(&tree, &q, t, 0.5, true)
+            );
         }
     }
 
