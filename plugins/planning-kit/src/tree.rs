@@ -259,9 +259,11 @@ impl StateIndex {
             depth += 1;
         }
         // A balanced tree of n states is about log2(n / LEAF_SIZE) deep;
-        // twice that and more means one side keeps growing: rebuild.
+        // three times that and more means one side keeps growing: rebuild.
+        // (Not sooner: leaves grown in insertion order hold vertices of
+        // similar times, which the forward-in-time pruning likes.)
         let balanced = (vertices.len() / LEAF_SIZE + 1).ilog2() as usize;
-        if depth > 2 * balanced + 8 {
+        if depth > 3 * balanced + 16 {
             self.rebuild(vertices);
         }
     }
@@ -480,7 +482,7 @@ mod tests {
             tree.add(vec![x, (x * 7.0).sin()], x, 0, k - 1);
         }
         let depth = tree.index.depth();
-        assert!(depth < 40, "depth {depth} for 20 000 vertices");
+        assert!(depth < 70, "depth {depth} for 20 000 vertices");
         for k in 0..50 {
             let q = [k as f64 * 0.4, 0.3];
             let t = k as f64 * 0.4;
