@@ -27,7 +27,7 @@ use crate::plugins::instance::CallContext;
 use crate::plugins::{PluginRegistry, plugin_dirs};
 use crate::scene::{Scene, load_scene};
 use crate::sim::{Session, SessionOptions};
-use crate::verify::Verifier;
+use crate::verify::{CHECKS_BETWEEN_STEPS, Verifier};
 
 /// Arguments of `gantry bench`.
 #[derive(Debug, Args)]
@@ -193,9 +193,6 @@ fn apply_override(scene: &mut Scene, set: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Instants the host checks between two steps of an executed plan.
-const CHECKS_BETWEEN_STEPS: usize = 3;
-
 /// `gantry bench --planners SCENE`: each controller's offline planning
 /// over seeds 1..=N, each plan then executed and checked by the host, for
 /// the scene as it is and for every `--variant`, side by side.
@@ -336,8 +333,8 @@ fn planner_figures(
         session.prepare();
         let mut verifier = Verifier::new(scene, CHECKS_BETWEEN_STEPS, &mut meshes.clone())
             .map_err(anyhow::Error::msg)?;
-        verifier.observe(scene, session.world.time(), &session.world.robots);
-        session.run(|world| verifier.observe(scene, world.time(), &world.robots));
+        verifier.observe_world(&session.world);
+        session.run(|world| verifier.observe_world(world));
         let (report, timing) = session.finish(false);
         for ((figure, (c, t)), spec) in figures
             .iter_mut()
@@ -350,20 +347,14 @@ fn planner_figures(
             let solved = reached
                 .unwrap_or(matches!(c.status, Some("exact_solution") | Some("ready")))
                 && c.failure.is_none();
-            let balances: Vec<_> = verifier
-                .balance
-                .iter()
-                .filter(|b| spec.robots.contains(&b.robot))
-                .collect();
             let verdicts: Vec<_> = spec.robots.iter().map(|&r| &verifier.verdicts[r]).collect();
             let tasks: Vec<_> = verifier
                 .tasks
                 .iter()
                 .filter(|t| t.robots.iter().any(|r| spec.robots.contains(r)))
                 .collect();
-            let passed = verdicts.iter().all(|v| v.passed())
-                && tasks.iter().all(|t| t.passed())
-                && balances.iter().all(|b| b.passed());
+            let failed = verifier.first_failure(Some(&spec.robots));
+            let passed = failed.is_none();
             for task in &tasks {
                 figure.task_error = Some(figure.task_error.unwrap_or(0.0).max(task.max_error));
             }
@@ -404,40 +395,7 @@ fn planner_figures(
                 figure.failure = if !solved {
                     Some(format!("seed {seed}: {}", c.message))
                 } else {
-                    verdicts
-                        .iter()
-                        .find_map(|v| match (&v.first_collision, v.limit_violations) {
-                            (Some((t, link, other)), _) => Some(format!(
-                                "seed {seed}: `{link}` touches `{other}` at t = {t:.3} s"
-                            )),
-                            (None, n) if n > 0 => {
-                                Some(format!("seed {seed}: {n} steps outside the joint limits"))
-                            }
-                            _ => None,
-                        })
-                        .or_else(|| {
-                            balances.iter().find(|b| !b.passed()).map(|b| {
-                                format!(
-                                    "seed {seed}: `{}` ZMP {:.1} mm inside the support polygon at worst (t = {:.2} s), {} steps airborne, soles slid up to {:.3} mm",
-                                    b.label,
-                                    b.min_margin * 1e3,
-                                    b.worst_at,
-                                    b.airborne,
-                                    b.max_slide * 1e3
-                                )
-                            })
-                        })
-                        .or_else(|| {
-                            tasks.iter().find(|t| !t.passed()).map(|t| {
-                                format!(
-                                    "seed {seed}: task `{}` {:.2e} m off (tolerance {:.0e}), {:.1} % done",
-                                    t.label,
-                                    t.max_error,
-                                    t.tolerance,
-                                    100.0 * t.progress
-                                )
-                            })
-                        })
+                    failed.map(|f| format!("seed {seed}: {f}"))
                 };
             }
         }

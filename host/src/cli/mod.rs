@@ -1,7 +1,15 @@
 //! The `gantry` command line.
 //!
-//! Exit codes: 0 success; 1 a plugin failed or a planner found no solution;
-//! 2 bad input (scene, arguments, files).
+//! Exit codes:
+//!
+//! | code | meaning |
+//! |---|---|
+//! | 0 | success |
+//! | 1 | a plugin failed, or a planner found no solution |
+//! | 2 | bad input (scene, arguments, files, plugin libraries) |
+//! | 3 | the executed motion failed verification (collision, limit, task or balance check) |
+//! | 4 | the host crashed: a bug in Gantry, or a plugin that crashed the process in-process |
+//! | 130 | interrupted (Ctrl-C) |
 
 mod bench;
 mod new_plugin;

@@ -215,7 +215,10 @@ fn why_refused(checker: &mut Checker<'_>, q: &[f64]) -> anyhow::Result<String> {
                 checker.time,
                 false,
             );
-            let pairs: Vec<String> = pairs.iter().map(|(a, b)| format!("{a}–{b}")).collect();
+            let pairs: Vec<String> = pairs
+                .iter()
+                .map(|c| format!("{}–{}", c.link, c.other))
+                .collect();
             format!("it is in collision: {}", pairs.join(", "))
         }
     })

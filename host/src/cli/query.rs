@@ -186,7 +186,8 @@ impl Robots {
                 let (collision, obstacles) = (&world.robots[r], &world.obstacles);
                 if op == "collide" {
                     let pairs = collision.collisions(ws, obstacles, time, false);
-                    let pairs: Vec<[&String; 2]> = pairs.iter().map(|(a, b)| [a, b]).collect();
+                    let pairs: Vec<[&String; 2]> =
+                        pairs.iter().map(|c| [&c.link, &c.other]).collect();
                     Ok(json!({ "collision": !pairs.is_empty(), "pairs": pairs }))
                 } else {
                     let p = collision

@@ -14,7 +14,7 @@ use crate::record::plots::write_plots;
 use crate::record::{Record, Recorder, viewer};
 use crate::scene::load_scene_with;
 use crate::sim::{RunReport, Session, SessionOptions, TimingReport};
-use crate::verify::Verifier;
+use crate::verify::{CHECKS_BETWEEN_STEPS, VerificationReport, Verifier};
 
 /// Arguments of `gantry run`.
 #[derive(Debug, Args)]
@@ -50,6 +50,10 @@ pub struct RunArgs {
     /// `--record`).
     #[arg(long, value_name = "DIR")]
     plots: Option<PathBuf>,
+    /// Skip the checks of the executed motion (collisions, limits, the
+    /// scene's task and balance checks), which every run makes otherwise.
+    #[arg(long)]
+    no_verify: bool,
 }
 
 /// Runs the scene and returns the exit code.
@@ -100,21 +104,19 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {elapsed} elapsed, ETA {eta}")
             .expect("the progress template is valid"),
     );
-    // The scene's task checks, on the run as executed.
-    let mut checker = if session.world.scene.task_checks.is_empty()
-        && session.world.scene.balance_checks.is_empty()
-    {
+    // The executed motion, checked at every step and between steps.
+    let mut verifier = if args.no_verify {
         None
     } else {
         let world = &session.world;
-        let mut checker =
-            Verifier::new(&world.scene, 0, &mut world.meshes()).map_err(anyhow::Error::msg)?;
-        checker.observe(&world.scene, world.time(), &world.robots);
-        Some(checker)
+        let mut verifier = Verifier::new(&world.scene, CHECKS_BETWEEN_STEPS, &mut world.meshes())
+            .map_err(anyhow::Error::msg)?;
+        verifier.observe_world(world);
+        Some(verifier)
     };
     let interrupted = session.run(|world| {
-        if let Some(checker) = &mut checker {
-            checker.observe(&world.scene, world.time(), &world.robots);
+        if let Some(verifier) = &mut verifier {
+            verifier.observe_world(world);
         }
         let step = world.step_index();
         if step % 64 == 0 {
@@ -134,11 +136,21 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
     bar.finish_and_clear();
     let scene = session.world.scene.clone();
     let (mut report, mut timing) = session.finish(interrupted);
+    if let Some(verifier) = &verifier {
+        report.verified(verifier.report(&scene));
+    }
     timing.wall_s = wall.elapsed().as_secs_f64();
     print_summary(&report, &timing);
-    if let Some(checker) = &checker {
-        print_checks(checker);
+    if let Some(verification) = &report.verification {
+        print_verification(verification);
     }
+    println!(
+        "outcome: {}",
+        serde_json::to_value(report.outcome)
+            .unwrap_or_default()
+            .as_str()
+            .unwrap_or("")
+    );
     if args.timing {
         report.timing = Some(timing);
     }
@@ -154,31 +166,54 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
     Ok(report.outcome.exit_code())
 }
 
-/// The scene's task and balance checks of the run as executed.
-fn print_checks(checker: &Verifier) {
-    for task in &checker.tasks {
+/// What the checks of the executed motion found.
+fn print_verification(v: &VerificationReport) {
+    let instants: u64 = v.robots.iter().map(|r| r.instants).sum();
+    let collisions: u64 = v.robots.iter().map(|r| r.collisions).sum();
+    let limits: u64 = v.robots.iter().map(|r| r.limit_violations).sum();
+    println!(
+        "verification: {instants} robot instants checked ({} between steps), {collisions} in collision, \
+         {limits} steps outside the joint limits: {}",
+        v.checks_between_steps,
+        if v.passed { "passed" } else { "FAILED" }
+    );
+    for r in v.robots.iter().filter(|r| r.contacts > 0) {
+        if let Some((t, link, other)) = &r.first_contact {
+            println!(
+                "  `{}` touched what it may touch at {} instants, first `{link}` on `{other}` at t = {t:.3} s",
+                r.name, r.contacts
+            );
+        }
+    }
+    for task in &v.tasks {
         println!(
-            "task check {}: at most {:.2e} m off (tolerance {:.0e}), {:.1} % done: {}",
+            "  task check {}: at most {:.2e} m off (tolerance {:.0e}), {:.1} % done: {}",
             task.label,
-            task.max_error,
-            task.tolerance,
+            task.max_error_m,
+            task.tolerance_m,
             100.0 * task.progress,
-            if task.passed() { "passed" } else { "FAILED" }
+            if task.passed { "passed" } else { "FAILED" }
         );
     }
-    for b in &checker.balance {
+    for b in &v.balance {
         println!(
-            "balance check {}: ZMP inside the support polygon at {}/{} steps (least margin {:.1} mm at t = {:.2} s), \
+            "  balance check {}: ZMP inside the support polygon at {}/{} steps (least margin {}), \
              {} steps airborne, soles on the ground slid at most {:.3} mm per step: {}",
             b.label,
             b.steps - b.outside - b.airborne,
             b.steps,
-            b.min_margin * 1e3,
-            b.worst_at,
+            b.min_margin_m.map_or("-".to_owned(), |m| format!(
+                "{:.1} mm at t = {:.2} s",
+                m * 1e3,
+                b.worst_at
+            )),
             b.airborne,
-            b.max_slide * 1e3,
-            if b.passed() { "passed" } else { "FAILED" }
+            b.max_slide_m * 1e3,
+            if b.passed { "passed" } else { "FAILED" }
         );
+    }
+    if let Some(first) = &v.first_failure {
+        println!("  first failure: {first}");
     }
 }
 
@@ -254,11 +289,4 @@ fn print_summary(report: &RunReport, timing: &TimingReport) {
             println!("  {key:<24} {value}");
         }
     }
-    println!(
-        "outcome: {}",
-        serde_json::to_value(report.outcome)
-            .unwrap_or_default()
-            .as_str()
-            .unwrap_or("")
-    );
 }

@@ -348,6 +348,19 @@ pub struct RobotCollision {
     candidates: RefCell<Vec<(f64, usize, usize)>>,
 }
 
+/// One colliding pair, by name.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Collision {
+    /// The robot's link.
+    pub link: String,
+    /// What it touches: an obstacle, another robot's `robot/link`, or one
+    /// of its own links.
+    pub other: String,
+    /// How deep the shapes overlap, m (`None` where parry has no contact
+    /// query for the pair, as between two triangle meshes).
+    pub depth: Option<f64>,
+}
+
 /// One colliding pair, as indices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Contact {
@@ -817,14 +830,15 @@ impl RobotCollision {
 
     /// Calls `visit` on each colliding pair at the last `ws.forward` and
     /// time `t`, obstacles first (with `obstacles`), then self-collision
-    /// (with `itself`), until it returns false.
+    /// (with `itself`), with the two shapes as placed, until it returns
+    /// false.
     fn contacts(
         &self,
         ws: &Workspace,
         obstacles: &Obstacles,
         t: f64,
         itself: bool,
-        mut visit: impl FnMut(Contact) -> bool,
+        mut visit: impl FnMut(Contact, (&Posed, &Placed), (&Posed, &Placed)) -> bool,
     ) {
         let links = self.place(ws);
         let others = obstacles.at(t);
@@ -832,7 +846,11 @@ impl RobotCollision {
             for (k, item) in obstacles.items.iter().enumerate() {
                 if !obstacles.owned_by(k, self.owner)
                     && touching(&links[i], placed, &others[k], &item.placed)
-                    && !visit(Contact::Obstacle(i, k))
+                    && !visit(
+                        Contact::Obstacle(i, k),
+                        (&links[i], placed),
+                        (&others[k], &item.placed),
+                    )
                 {
                     return;
                 }
@@ -840,7 +858,9 @@ impl RobotCollision {
         }
         for &(i, j) in self.self_pairs.iter().filter(|_| itself) {
             let (a, b) = (&self.links[i].2, &self.links[j].2);
-            if touching(&links[i], a, &links[j], b) && !visit(Contact::SelfPair(i, j)) {
+            if touching(&links[i], a, &links[j], b)
+                && !visit(Contact::SelfPair(i, j), (&links[i], a), (&links[j], b))
+            {
                 return;
             }
         }
@@ -860,7 +880,7 @@ impl RobotCollision {
 
     fn any_contact(&self, ws: &Workspace, obstacles: &Obstacles, t: f64, itself: bool) -> bool {
         let mut hit = false;
-        self.contacts(ws, obstacles, t, itself, |_| {
+        self.contacts(ws, obstacles, t, itself, |_, _, _| {
             hit = true;
             false
         });
@@ -868,23 +888,34 @@ impl RobotCollision {
     }
 
     /// The colliding pairs at the configuration of the last `ws.forward`
-    /// and time `t`: (link, obstacle) and (link, link) names. With
-    /// `first_only`, stops at the first contact.
+    /// and time `t`, with their penetration depths. With `first_only`,
+    /// stops at the first contact.
     pub fn collisions(
         &self,
         ws: &Workspace,
         obstacles: &Obstacles,
         t: f64,
         first_only: bool,
-    ) -> Vec<(String, String)> {
+    ) -> Vec<Collision> {
         let mut pairs = Vec::new();
-        self.contacts(ws, obstacles, t, true, |contact| {
-            pairs.push(match contact {
+        self.contacts(ws, obstacles, t, true, |contact, (pa, a), (pb, b)| {
+            let (link, other) = match contact {
                 Contact::Obstacle(i, k) => {
                     (self.links[i].1.clone(), obstacles.items[k].name.clone())
                 }
                 Contact::SelfPair(i, j) => (self.links[i].1.clone(), self.links[j].1.clone()),
-            });
+            };
+            let depth = match query::contact(
+                &pa.pose(),
+                a.shape.as_ref(),
+                &pb.pose(),
+                b.shape.as_ref(),
+                0.0,
+            ) {
+                Ok(Some(c)) => Some(f64::from(-c.dist).max(0.0)),
+                _ => None,
+            };
+            pairs.push(Collision { link, other, depth });
             !first_only
         });
         pairs

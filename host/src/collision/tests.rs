@@ -78,7 +78,14 @@ fn contacts_are_found_and_named() {
     );
     // Hand reaches x = 1.0 + 0.55 > 1.5: contact.
     let pairs = robot.collisions(&at(&model, &[1.0, 0.0]), &obstacles, 0.0, false);
-    assert_eq!(pairs, [("hand".to_owned(), "wall".to_owned())]);
+    assert_eq!(pairs.len(), 1);
+    assert_eq!(
+        (pairs[0].link.as_str(), pairs[0].other.as_str()),
+        ("hand", "wall")
+    );
+    // The hand's face is 5 cm into the wall.
+    let depth = pairs[0].depth.expect("box against box has a contact query");
+    assert!((depth - 0.05).abs() < 1e-5, "{depth}");
     // Deeper: both the ball and the hand, or only the first with first_only.
     let pairs = robot.collisions(&at(&model, &[1.45, 0.0]), &obstacles, 0.0, false);
     assert_eq!(pairs.len(), 2);

@@ -1,6 +1,7 @@
 //! The host side of [`HostApi`]: what a plugin instance may read and do
 //! during one message.
 
+use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -10,6 +11,7 @@ use gantry_plugin_api::abi::{
 };
 use gantry_plugin_api::sdk::{HostError, isometry_to_pose};
 
+use super::panics;
 use crate::kinematics::RobotState;
 use crate::kinematics::ik::{IkGoal, IkOptions, IkStatus, IkTask};
 use crate::planning::{Checker, PlanResult, PlanStatus, Planner, PlannerSettings, Stop};
@@ -39,6 +41,9 @@ pub struct HostContext<'a> {
     pub cancel: &'a AtomicBool,
     /// Where refused targets are counted.
     pub rejections: &'a mut Rejections,
+    /// A host-side panic while serving this message: the call, where and
+    /// why (the instance is disabled after the message).
+    pub host_bug: RefCell<Option<String>>,
 }
 
 /// A host call's result as the ABI carries it.
@@ -64,6 +69,38 @@ impl From<world::Error> for HostError {
 }
 
 impl HostContext<'_> {
+    /// Runs host call `call`, a host-side panic becoming an error for the
+    /// call (logged as a host bug, kept in `host_bug`) instead of
+    /// unwinding into the plugin.
+    fn guard<T>(
+        &self,
+        call: &str,
+        serve: impl FnOnce(&Self) -> RResult<T, abi::HostError>,
+    ) -> RResult<T, abi::HostError> {
+        panics::catch(|| serve(self)).unwrap_or_else(|why| self.host_bug(call, why))
+    }
+
+    /// [`HostContext::guard`] for calls that change the world.
+    fn guard_mut<T>(
+        &mut self,
+        call: &str,
+        serve: impl FnOnce(&mut Self) -> RResult<T, abi::HostError>,
+    ) -> RResult<T, abi::HostError> {
+        let caught = panics::catch(|| serve(self));
+        caught.unwrap_or_else(|why| self.host_bug(call, why))
+    }
+
+    /// Logs a panic in host call `call` and returns its error.
+    fn host_bug<T>(&self, call: &str, why: String) -> RResult<T, abi::HostError> {
+        let message = format!("host bug in `{call}` (please report it): {why}");
+        log::error!("controller `{}`: {message}", self.instance);
+        self.host_bug.borrow_mut().get_or_insert(message.clone());
+        RErr(abi::HostError {
+            kind: HostErrorKind::InvalidValue,
+            message: message.into(),
+        })
+    }
+
     /// The robot's scene name (or its index, if it has none).
     fn robot_name(&self, robot: RobotId) -> String {
         self.world
@@ -253,35 +290,45 @@ impl HostApi for HostContext<'_> {
     }
 
     fn object_name(&self, object: ObjectRef) -> RResult<RString, abi::HostError> {
-        to_abi(self.world.object_name(object).map(RString::from))
+        self.guard("object_name", |this| {
+            to_abi(this.world.object_name(object).map(RString::from))
+        })
     }
 
     fn object_pose(&self, object: ObjectRef, time: f64) -> RResult<Pose, abi::HostError> {
-        to_abi(
-            self.world
-                .object_pose(object, time)
-                .map(|p| isometry_to_pose(&p)),
-        )
+        self.guard("object_pose", |this| {
+            to_abi(
+                this.world
+                    .object_pose(object, time)
+                    .map(|p| isometry_to_pose(&p)),
+            )
+        })
     }
 
     fn path_pose(&self, path: ObjectRef, s: f64) -> RResult<Pose, abi::HostError> {
-        to_abi(self.world.path_pose(path, s).map(|p| isometry_to_pose(&p)))
+        self.guard("path_pose", |this| {
+            to_abi(this.world.path_pose(path, s).map(|p| isometry_to_pose(&p)))
+        })
     }
 
     fn joint_names(&self, robot: RobotId) -> RResult<RVec<RString>, abi::HostError> {
-        to_abi(self.model(robot).map(|m| {
-            m.joints
-                .iter()
-                .map(|j| RString::from(j.name.as_str()))
-                .collect()
-        }))
+        self.guard("joint_names", |this| {
+            to_abi(this.model(robot).map(|m| {
+                m.joints
+                    .iter()
+                    .map(|j| RString::from(j.name.as_str()))
+                    .collect()
+            }))
+        })
     }
 
     fn joint_limits(&self, robot: RobotId) -> RResult<RVec<JointLimits>, abi::HostError> {
-        to_abi(
-            self.model(robot)
-                .map(|m| m.joints.iter().map(|j| joint_limits(&j.limits)).collect()),
-        )
+        self.guard("joint_limits", |this| {
+            to_abi(
+                this.model(robot)
+                    .map(|m| m.joints.iter().map(|j| joint_limits(&j.limits)).collect()),
+            )
+        })
     }
 
     fn joint_positions(
@@ -289,7 +336,9 @@ impl HostApi for HostContext<'_> {
         robot: RobotId,
         out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        self.read_joints(robot, out, |s| &s.positions, "joint_positions")
+        self.guard("joint_positions", |this| {
+            this.read_joints(robot, out, |s| &s.positions, "joint_positions")
+        })
     }
 
     fn joint_velocities(
@@ -297,7 +346,9 @@ impl HostApi for HostContext<'_> {
         robot: RobotId,
         out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        self.read_joints(robot, out, |s| &s.velocities, "joint_velocities")
+        self.guard("joint_velocities", |this| {
+            this.read_joints(robot, out, |s| &s.velocities, "joint_velocities")
+        })
     }
 
     fn joint_targets(
@@ -305,7 +356,9 @@ impl HostApi for HostContext<'_> {
         robot: RobotId,
         out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        self.read_joints(robot, out, |s| &s.targets, "joint_targets")
+        self.guard("joint_targets", |this| {
+            this.read_joints(robot, out, |s| &s.targets, "joint_targets")
+        })
     }
 
     fn set_joint_targets(
@@ -313,7 +366,9 @@ impl HostApi for HostContext<'_> {
         robot: RobotId,
         targets: RSlice<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        self.drive(robot, "targets", |world| world.set_targets(robot, &targets))
+        self.guard_mut("set_joint_targets", |this| {
+            this.drive(robot, "targets", |world| world.set_targets(robot, &targets))
+        })
     }
 
     fn set_joint_velocity_targets(
@@ -321,8 +376,10 @@ impl HostApi for HostContext<'_> {
         robot: RobotId,
         targets: RSlice<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        self.drive(robot, "velocity targets", |world| {
-            world.set_velocity_targets(robot, &targets)
+        self.guard_mut("set_joint_velocity_targets", |this| {
+            this.drive(robot, "velocity targets", |world| {
+                world.set_velocity_targets(robot, &targets)
+            })
         })
     }
 
@@ -331,21 +388,25 @@ impl HostApi for HostContext<'_> {
         robot: RobotId,
         out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        self.read_joints(robot, out, |s| &s.efforts, "joint_efforts")
+        self.guard("joint_efforts", |this| {
+            this.read_joints(robot, out, |s| &s.efforts, "joint_efforts")
+        })
     }
 
     fn record_value(&mut self, name: RStr<'_>, value: f64) -> RResult<(), abi::HostError> {
-        if name.trim().is_empty() || !value.is_finite() {
-            return to_abi(Err(HostError {
-                kind: HostErrorKind::InvalidValue,
-                message: format!(
-                    "record_value: a graph stream needs a name and a finite value (got `{name}` = {value})"
-                ),
-            }));
-        }
-        let stream = format!("{}/{}", self.instance, name.as_str());
-        self.world.record_value(&stream, value);
-        ROk(())
+        self.guard_mut("record_value", |this| {
+            if name.trim().is_empty() || !value.is_finite() {
+                return to_abi(Err(HostError {
+                    kind: HostErrorKind::InvalidValue,
+                    message: format!(
+                        "record_value: a graph stream needs a name and a finite value (got `{name}` = {value})"
+                    ),
+                }));
+            }
+            let stream = format!("{}/{}", this.instance, name.as_str());
+            this.world.record_value(&stream, value);
+            ROk(())
+        })
     }
 
     fn depth_image(
@@ -353,19 +414,21 @@ impl HostApi for HostContext<'_> {
         sensor: RStr<'_>,
         out: &mut RVec<f32>,
     ) -> RResult<abi::ImageSize, abi::HostError> {
-        let mut image = crate::sensors::DepthImage::new();
-        to_abi(
-            self.world
-                .depth_image(sensor.as_str(), &mut image)
-                .map(|_| {
-                    out.clear();
-                    out.extend_from_slice(&image.depth);
-                    abi::ImageSize {
-                        width: image.width as u32,
-                        height: image.height as u32,
-                    }
-                }),
-        )
+        self.guard_mut("depth_image", |this| {
+            let mut image = crate::sensors::DepthImage::new();
+            to_abi(
+                this.world
+                    .depth_image(sensor.as_str(), &mut image)
+                    .map(|_| {
+                        out.clear();
+                        out.extend_from_slice(&image.depth);
+                        abi::ImageSize {
+                            width: image.width as u32,
+                            height: image.height as u32,
+                        }
+                    }),
+            )
+        })
     }
 
     fn point_cloud(
@@ -373,43 +436,49 @@ impl HostApi for HostContext<'_> {
         sensor: RStr<'_>,
         out: &mut RVec<f64>,
     ) -> RResult<u32, abi::HostError> {
-        let mut image = crate::sensors::DepthImage::new();
-        to_abi(
-            self.world
-                .depth_image(sensor.as_str(), &mut image)
-                .map(|(camera, pose)| {
-                    let points = image.point_cloud(&camera, &pose);
-                    out.clear();
-                    for p in &points {
-                        out.extend_from_slice(&[p.x, p.y, p.z]);
-                    }
-                    points.len() as u32
-                }),
-        )
+        self.guard_mut("point_cloud", |this| {
+            let mut image = crate::sensors::DepthImage::new();
+            to_abi(
+                this.world
+                    .depth_image(sensor.as_str(), &mut image)
+                    .map(|(camera, pose)| {
+                        let points = image.point_cloud(&camera, &pose);
+                        out.clear();
+                        for p in &points {
+                            out.extend_from_slice(&[p.x, p.y, p.z]);
+                        }
+                        points.len() as u32
+                    }),
+            )
+        })
     }
 
     fn proximity(
         &mut self,
         sensor: RStr<'_>,
     ) -> RResult<ROption<abi::SensorDetection>, abi::HostError> {
-        to_abi(self.world.proximity(sensor.as_str()).map(|found| {
-            ROption::from(found.map(|d| abi::SensorDetection {
-                distance: d.distance,
-                point: [d.point.x, d.point.y, d.point.z],
-                object: d.object.into(),
+        self.guard_mut("proximity", |this| {
+            to_abi(this.world.proximity(sensor.as_str()).map(|found| {
+                ROption::from(found.map(|d| abi::SensorDetection {
+                    distance: d.distance,
+                    point: [d.point.x, d.point.y, d.point.z],
+                    object: d.object.into(),
+                }))
             }))
-        }))
+        })
     }
 
     fn force_torque(&mut self, sensor: RStr<'_>) -> RResult<abi::Wrench, abi::HostError> {
-        to_abi(
-            self.world
-                .force_torque(sensor.as_str())
-                .map(|(f, t)| abi::Wrench {
-                    force: [f.x, f.y, f.z],
-                    torque: [t.x, t.y, t.z],
-                }),
-        )
+        self.guard_mut("force_torque", |this| {
+            to_abi(
+                this.world
+                    .force_torque(sensor.as_str())
+                    .map(|(f, t)| abi::Wrench {
+                        force: [f.x, f.y, f.z],
+                        torque: [t.x, t.y, t.z],
+                    }),
+            )
+        })
     }
 
     fn draw_lines(
@@ -418,28 +487,32 @@ impl HostApi for HostContext<'_> {
         segments: RSlice<'_, f64>,
         color: abi::Rgb,
     ) -> RResult<(), abi::HostError> {
-        let rgb = [color.r, color.g, color.b];
-        let valid = !name.trim().is_empty()
-            && segments.len().is_multiple_of(6)
-            && segments.iter().all(|x| x.is_finite())
-            && rgb.iter().all(|c| (0.0..=1.0).contains(c));
-        if !valid {
-            return to_abi(Err(HostError {
-                kind: HostErrorKind::InvalidValue,
-                message: format!(
-                    "draw_lines `{name}`: needs a name, six finite numbers per segment ({} given) and a colour within 0..1",
-                    segments.len()
-                ),
-            }));
-        }
-        let overlay = format!("{}/{}", self.instance, name.as_str());
-        self.world.draw_lines(&overlay, &segments, rgb);
-        ROk(())
+        self.guard_mut("draw_lines", |this| {
+            let rgb = [color.r, color.g, color.b];
+            let valid = !name.trim().is_empty()
+                && segments.len().is_multiple_of(6)
+                && segments.iter().all(|x| x.is_finite())
+                && rgb.iter().all(|c| (0.0..=1.0).contains(c));
+            if !valid {
+                return to_abi(Err(HostError {
+                    kind: HostErrorKind::InvalidValue,
+                    message: format!(
+                        "draw_lines `{name}`: needs a name, six finite numbers per segment ({} given) and a colour within 0..1",
+                        segments.len()
+                    ),
+                }));
+            }
+            let overlay = format!("{}/{}", this.instance, name.as_str());
+            this.world.draw_lines(&overlay, &segments, rgb);
+            ROk(())
+        })
     }
 
     fn set_base_pose(&mut self, robot: RobotId, pose: Pose) -> RResult<(), abi::HostError> {
-        let pose = gantry_plugin_api::sdk::pose_to_isometry(pose);
-        self.drive(robot, "base pose", |world| world.set_base_pose(robot, pose))
+        self.guard_mut("set_base_pose", |this| {
+            let pose = gantry_plugin_api::sdk::pose_to_isometry(pose);
+            this.drive(robot, "base pose", |world| world.set_base_pose(robot, pose))
+        })
     }
 
     fn share_plan(
@@ -448,16 +521,19 @@ impl HostApi for HostContext<'_> {
         times: RSlice<'_, f64>,
         positions: RSlice<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        let joints = match self.model(robot) {
-            Ok(model) => model.joints.len(),
-            Err(error) => return RErr(error.into()),
-        };
-        let name = self.robot_name(robot);
-        self.drive(robot, "plan", |world| {
-            let path = JointPath::new(times.to_vec(), positions.to_vec(), joints).map_err(|e| {
-                world::Error::InvalidValue(format!("share_plan for robot `{name}`: {e}"))
-            })?;
-            world.share_plan(robot, path)
+        self.guard_mut("share_plan", |this| {
+            let joints = match this.model(robot) {
+                Ok(model) => model.joints.len(),
+                Err(error) => return RErr(error.into()),
+            };
+            let name = this.robot_name(robot);
+            this.drive(robot, "plan", |world| {
+                let path =
+                    JointPath::new(times.to_vec(), positions.to_vec(), joints).map_err(|e| {
+                        world::Error::InvalidValue(format!("share_plan for robot `{name}`: {e}"))
+                    })?;
+                world.share_plan(robot, path)
+            })
         })
     }
 
@@ -467,18 +543,25 @@ impl HostApi for HostContext<'_> {
         q: RSlice<'_, f64>,
         time: f64,
     ) -> RResult<f64, abi::HostError> {
-        to_abi(finite_time(time).and_then(|()| Ok(self.world.group_clearance(&robots, &q, time)?)))
+        self.guard_mut("group_clearance", |this| {
+            to_abi(
+                finite_time(time)
+                    .and_then(|()| Ok(this.world.group_clearance(&robots, &q, time)?)),
+            )
+        })
     }
 
     fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, abi::HostError> {
-        to_abi(self.model(robot).and_then(|m| {
-            m.body_index(link.as_str())
-                .map(|i| FrameId(i as u32))
-                .ok_or_else(|| HostError {
-                    kind: HostErrorKind::UnknownObject,
-                    message: format!("robot `{}` has no link `{link}`", self.robot_name(robot)),
-                })
-        }))
+        self.guard("find_frame", |this| {
+            to_abi(this.model(robot).and_then(|m| {
+                m.body_index(link.as_str())
+                    .map(|i| FrameId(i as u32))
+                    .ok_or_else(|| HostError {
+                        kind: HostErrorKind::UnknownObject,
+                        message: format!("robot `{}` has no link `{link}`", this.robot_name(robot)),
+                    })
+            }))
+        })
     }
 
     fn frame_pose(
@@ -487,10 +570,12 @@ impl HostApi for HostContext<'_> {
         frame: FrameId,
         q: RSlice<'_, f64>,
     ) -> RResult<Pose, abi::HostError> {
-        to_abi(self.at(robot, &q).and_then(|(model, k)| {
-            let body = frame_body(model, frame)?;
-            Ok(isometry_to_pose(&k.workspace.pose(body)))
-        }))
+        self.guard_mut("frame_pose", |this| {
+            to_abi(this.at(robot, &q).and_then(|(model, k)| {
+                let body = frame_body(model, frame)?;
+                Ok(isometry_to_pose(&k.workspace.pose(body)))
+            }))
+        })
     }
 
     fn frame_jacobian(
@@ -500,13 +585,15 @@ impl HostApi for HostContext<'_> {
         q: RSlice<'_, f64>,
         mut out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        to_abi(self.at(robot, &q).and_then(|(model, k)| {
-            let body = frame_body(model, frame)?;
-            k.workspace
-                .frame_jacobian(model, body, &mut k.jacobian)
-                .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
-            copy_out(&mut out, k.jacobian.as_slice(), &model.name, "jacobian")
-        }))
+        self.guard_mut("frame_jacobian", |this| {
+            to_abi(this.at(robot, &q).and_then(|(model, k)| {
+                let body = frame_body(model, frame)?;
+                k.workspace
+                    .frame_jacobian(model, body, &mut k.jacobian)
+                    .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
+                copy_out(&mut out, k.jacobian.as_slice(), &model.name, "jacobian")
+            }))
+        })
     }
 
     fn frame_jacobian_derivative(
@@ -517,21 +604,23 @@ impl HostApi for HostContext<'_> {
         qd: RSlice<'_, f64>,
         mut out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        to_abi(self.at(robot, &q).and_then(|(model, k)| {
-            let body = frame_body(model, frame)?;
-            let ws = &mut k.workspace;
-            ws.forward_velocity(model, &qd)
-                .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
-            let origin = ws.frames[body].translation.vector;
-            ws.point_jacobian_derivative(model, body, &origin, &mut k.jacobian)
-                .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
-            copy_out(
-                &mut out,
-                k.jacobian.as_slice(),
-                &model.name,
-                "jacobian derivative",
-            )
-        }))
+        self.guard_mut("frame_jacobian_derivative", |this| {
+            to_abi(this.at(robot, &q).and_then(|(model, k)| {
+                let body = frame_body(model, frame)?;
+                let ws = &mut k.workspace;
+                ws.forward_velocity(model, &qd)
+                    .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
+                let origin = ws.frames[body].translation.vector;
+                ws.point_jacobian_derivative(model, body, &origin, &mut k.jacobian)
+                    .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
+                copy_out(
+                    &mut out,
+                    k.jacobian.as_slice(),
+                    &model.name,
+                    "jacobian derivative",
+                )
+            }))
+        })
     }
 
     fn center_of_mass(
@@ -540,24 +629,26 @@ impl HostApi for HostContext<'_> {
         q: RSlice<'_, f64>,
         mut jacobian: RSliceMut<'_, f64>,
     ) -> RResult<CenterOfMass, abi::HostError> {
-        to_abi(self.at(robot, &q).and_then(|(model, k)| {
-            let (mass, com) = k.workspace.center_of_mass(model);
-            if !jacobian.is_empty() {
-                k.workspace
-                    .com_jacobian(model, &mut k.com_jacobian)
-                    .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
-                copy_out(
-                    &mut jacobian,
-                    k.com_jacobian.as_slice(),
-                    &model.name,
-                    "centre-of-mass jacobian",
-                )?;
-            }
-            Ok(CenterOfMass {
-                position: [com.x, com.y, com.z],
-                mass,
-            })
-        }))
+        self.guard_mut("center_of_mass", |this| {
+            to_abi(this.at(robot, &q).and_then(|(model, k)| {
+                let (mass, com) = k.workspace.center_of_mass(model);
+                if !jacobian.is_empty() {
+                    k.workspace
+                        .com_jacobian(model, &mut k.com_jacobian)
+                        .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
+                    copy_out(
+                        &mut jacobian,
+                        k.com_jacobian.as_slice(),
+                        &model.name,
+                        "centre-of-mass jacobian",
+                    )?;
+                }
+                Ok(CenterOfMass {
+                    position: [com.x, com.y, com.z],
+                    mass,
+                })
+            }))
+        })
     }
 
     fn inverse_dynamics(
@@ -568,12 +659,14 @@ impl HostApi for HostContext<'_> {
         qdd: RSlice<'_, f64>,
         mut tau: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        let gravity = nalgebra::Vector3::from(self.world.scene.settings.gravity);
-        to_abi(self.at(robot, &q).and_then(|(model, k)| {
-            k.workspace
-                .inverse_dynamics(model, &qd, &qdd, &gravity, &mut tau)
-                .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))
-        }))
+        self.guard_mut("inverse_dynamics", |this| {
+            let gravity = nalgebra::Vector3::from(this.world.scene.settings.gravity);
+            to_abi(this.at(robot, &q).and_then(|(model, k)| {
+                k.workspace
+                    .inverse_dynamics(model, &qd, &qdd, &gravity, &mut tau)
+                    .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))
+            }))
+        })
     }
 
     fn mass_matrix(
@@ -582,17 +675,19 @@ impl HostApi for HostContext<'_> {
         q: RSlice<'_, f64>,
         mut out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
-        to_abi(self.at(robot, &q).and_then(|(model, k)| {
-            k.workspace
-                .mass_matrix(model, &mut k.mass_matrix)
-                .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
-            copy_out(
-                &mut out,
-                k.mass_matrix.as_slice(),
-                &model.name,
-                "mass matrix",
-            )
-        }))
+        self.guard_mut("mass_matrix", |this| {
+            to_abi(this.at(robot, &q).and_then(|(model, k)| {
+                k.workspace
+                    .mass_matrix(model, &mut k.mass_matrix)
+                    .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
+                copy_out(
+                    &mut out,
+                    k.mass_matrix.as_slice(),
+                    &model.name,
+                    "mass matrix",
+                )
+            }))
+        })
     }
 
     fn in_collision(
@@ -601,12 +696,14 @@ impl HostApi for HostContext<'_> {
         q: RSlice<'_, f64>,
         time: f64,
     ) -> RResult<bool, abi::HostError> {
-        to_abi(finite_time(time).and_then(|()| {
-            let view = self.world.collision_at(robot, &q)?;
-            Ok(view
-                .robot
-                .in_collision(&view.buffers.workspace, view.obstacles, time))
-        }))
+        self.guard_mut("in_collision", |this| {
+            to_abi(finite_time(time).and_then(|()| {
+                let view = this.world.collision_at(robot, &q)?;
+                Ok(view
+                    .robot
+                    .in_collision(&view.buffers.workspace, view.obstacles, time))
+            }))
+        })
     }
 
     fn min_distance(
@@ -615,21 +712,23 @@ impl HostApi for HostContext<'_> {
         q: RSlice<'_, f64>,
         time: f64,
     ) -> RResult<ROption<abi::Proximity>, abi::HostError> {
-        to_abi(finite_time(time).and_then(|()| {
-            let view = self.world.collision_at(robot, &q)?;
-            let found = view
-                .robot
-                .min_distance(&view.buffers.workspace, view.obstacles, time);
-            Ok(found
-                .map(|p| abi::Proximity {
-                    distance: p.distance,
-                    link: p.pair.0.into(),
-                    obstacle: p.pair.1.into(),
-                    link_point: p.points.0.into(),
-                    obstacle_point: p.points.1.into(),
-                })
-                .into())
-        }))
+        self.guard_mut("min_distance", |this| {
+            to_abi(finite_time(time).and_then(|()| {
+                let view = this.world.collision_at(robot, &q)?;
+                let found = view
+                    .robot
+                    .min_distance(&view.buffers.workspace, view.obstacles, time);
+                Ok(found
+                    .map(|p| abi::Proximity {
+                        distance: p.distance,
+                        link: p.pair.0.into(),
+                        obstacle: p.pair.1.into(),
+                        link_point: p.points.0.into(),
+                        obstacle_point: p.points.1.into(),
+                    })
+                    .into())
+            }))
+        })
     }
 
     fn motion_valid(
@@ -640,23 +739,26 @@ impl HostApi for HostContext<'_> {
         resolution: f64,
         time: f64,
     ) -> RResult<bool, abi::HostError> {
-        to_abi(finite_time(time).and_then(|()| {
-            if !(resolution.is_finite() && resolution > 0.0) {
-                return Err(invalid(format!(
-                    "motion_valid: resolution {resolution} must be positive"
-                )));
-            }
-            let view = self.world.collision_at(robot, &to)?;
-            if from.len() != to.len() || to.iter().any(|v| !v.is_finite()) {
-                return Err(invalid(format!(
-                    "motion_valid: `from` has {} values, `to` {}",
-                    from.len(),
-                    to.len()
-                )));
-            }
-            let mut checker = Checker::new(view.model, view.base, view.robot, view.obstacles, time);
-            Ok(checker.valid(&from) && checker.edge_valid(&from, &to, resolution))
-        }))
+        self.guard_mut("motion_valid", |this| {
+            to_abi(finite_time(time).and_then(|()| {
+                if !(resolution.is_finite() && resolution > 0.0) {
+                    return Err(invalid(format!(
+                        "motion_valid: resolution {resolution} must be positive"
+                    )));
+                }
+                let view = this.world.collision_at(robot, &to)?;
+                if from.len() != to.len() || to.iter().any(|v| !v.is_finite()) {
+                    return Err(invalid(format!(
+                        "motion_valid: `from` has {} values, `to` {}",
+                        from.len(),
+                        to.len()
+                    )));
+                }
+                let mut checker =
+                    Checker::new(view.model, view.base, view.robot, view.obstacles, time);
+                Ok(checker.valid(&from) && checker.edge_valid(&from, &to, resolution))
+            }))
+        })
     }
 
     fn plan_motion(
@@ -666,10 +768,12 @@ impl HostApi for HostContext<'_> {
         goal: RSlice<'_, f64>,
         settings: abi::MotionPlanSettings,
     ) -> RResult<abi::PlannedPath, abi::HostError> {
-        to_abi(
-            self.plan(robot, &start, &goal, &settings, None)
-                .map(|result| planned_path(&result)),
-        )
+        self.guard_mut("plan_motion", |this| {
+            to_abi(
+                this.plan(robot, &start, &goal, &settings, None)
+                    .map(|result| planned_path(&result)),
+            )
+        })
     }
 
     fn plan_motion_limited(
@@ -680,20 +784,22 @@ impl HostApi for HostContext<'_> {
         settings: abi::MotionPlanSettings,
         max_iterations: u64,
     ) -> RResult<abi::LimitedPlan, abi::HostError> {
-        let limit = (max_iterations > 0).then_some(max_iterations);
-        to_abi(
-            self.plan(robot, &start, &goal, &settings, limit)
-                .map(|result| abi::LimitedPlan {
-                    path: planned_path(&result),
-                    iterations: result.iterations,
-                    stopped_by: match result.stopped_by {
-                        Stop::Finished => abi::PlanStop::Finished,
-                        Stop::TimeLimit => abi::PlanStop::TimeLimit,
-                        Stop::IterationLimit => abi::PlanStop::IterationLimit,
-                        Stop::Cancelled => abi::PlanStop::Cancelled,
-                    },
-                }),
-        )
+        self.guard_mut("plan_motion_limited", |this| {
+            let limit = (max_iterations > 0).then_some(max_iterations);
+            to_abi(
+                this.plan(robot, &start, &goal, &settings, limit)
+                    .map(|result| abi::LimitedPlan {
+                        path: planned_path(&result),
+                        iterations: result.iterations,
+                        stopped_by: match result.stopped_by {
+                            Stop::Finished => abi::PlanStop::Finished,
+                            Stop::TimeLimit => abi::PlanStop::TimeLimit,
+                            Stop::IterationLimit => abi::PlanStop::IterationLimit,
+                            Stop::Cancelled => abi::PlanStop::Cancelled,
+                        },
+                    }),
+            )
+        })
     }
 
     fn inverse_kinematics(
@@ -703,42 +809,44 @@ impl HostApi for HostContext<'_> {
         request: abi::IkRequest,
         q0: RSlice<'_, f64>,
     ) -> RResult<abi::IkReply, abi::HostError> {
-        let base = self.world.robots.get(robot.0 as usize).map(|r| r.base);
-        to_abi(self.at(robot, &q0).and_then(|(model, k)| {
-            let body = frame_body(model, frame)?;
-            let target = gantry_plugin_api::sdk::pose_to_isometry(request.target);
-            let goal = match request.goal {
-                abi::IkGoalKind::Position => IkGoal::Position(target.translation.vector),
-                abi::IkGoalKind::Orientation => IkGoal::Orientation(target.rotation),
-                abi::IkGoalKind::Pose => IkGoal::Pose(target),
-            };
-            let task = IkTask {
-                body,
-                point: nalgebra::Vector3::zeros(),
-                goal,
-            };
-            let options = IkOptions {
-                restarts: request.restarts as usize,
-                seed: request.seed,
-                ..IkOptions::default()
-            };
-            let base = base.unwrap_or_default();
-            let solution = k
-                .workspace
-                .inverse_kinematics(model, &base, &[task], &q0, &options)
-                .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
-            Ok(abi::IkReply {
-                q: solution.q.into(),
-                outcome: match solution.status {
-                    IkStatus::Converged => abi::IkOutcome::Converged,
-                    IkStatus::LimitBound => abi::IkOutcome::LimitBound,
-                    IkStatus::Stalled => abi::IkOutcome::Stalled,
-                    IkStatus::MaxIterations => abi::IkOutcome::MaxIterations,
-                },
-                error: solution.error,
-                iterations: solution.iterations as u32,
-            })
-        }))
+        self.guard_mut("inverse_kinematics", |this| {
+            let base = this.world.robots.get(robot.0 as usize).map(|r| r.base);
+            to_abi(this.at(robot, &q0).and_then(|(model, k)| {
+                let body = frame_body(model, frame)?;
+                let target = gantry_plugin_api::sdk::pose_to_isometry(request.target);
+                let goal = match request.goal {
+                    abi::IkGoalKind::Position => IkGoal::Position(target.translation.vector),
+                    abi::IkGoalKind::Orientation => IkGoal::Orientation(target.rotation),
+                    abi::IkGoalKind::Pose => IkGoal::Pose(target),
+                };
+                let task = IkTask {
+                    body,
+                    point: nalgebra::Vector3::zeros(),
+                    goal,
+                };
+                let options = IkOptions {
+                    restarts: request.restarts as usize,
+                    seed: request.seed,
+                    ..IkOptions::default()
+                };
+                let base = base.unwrap_or_default();
+                let solution = k
+                    .workspace
+                    .inverse_kinematics(model, &base, &[task], &q0, &options)
+                    .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
+                Ok(abi::IkReply {
+                    q: solution.q.into(),
+                    outcome: match solution.status {
+                        IkStatus::Converged => abi::IkOutcome::Converged,
+                        IkStatus::LimitBound => abi::IkOutcome::LimitBound,
+                        IkStatus::Stalled => abi::IkOutcome::Stalled,
+                        IkStatus::MaxIterations => abi::IkOutcome::MaxIterations,
+                    },
+                    error: solution.error,
+                    iterations: solution.iterations as u32,
+                })
+            }))
+        })
     }
 }
 

@@ -4,6 +4,7 @@
 //! the plugin by the SDK), disables the instance for the rest of the run and
 //! makes its robots hold still.
 
+use std::cell::RefCell;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
@@ -223,13 +224,18 @@ impl Instance {
             deadline,
             cancel: ctx.cancel,
             rejections: &mut self.rejections,
+            host_bug: RefCell::new(None),
         };
-        let message = match send(
+        let sent = send(
             object,
             HostApi_TO::from_ptr(RMut::new(&mut host), TD_Opaque),
-        ) {
-            ROk(value) => return Some(value),
-            RErr(message) => message.into_string(),
+        );
+        // A host-side panic served as an error disables the instance: the
+        // world it saw may be half-updated.
+        let message = match (sent, host.host_bug.into_inner()) {
+            (ROk(value), None) => return Some(value),
+            (_, Some(bug)) => bug,
+            (RErr(message), None) => message.into_string(),
         };
         log::error!("controller `{}` disabled: {message}", self.name);
         self.failure = Some(Failure {

@@ -4,6 +4,7 @@
 pub mod host_api;
 pub mod instance;
 pub mod loader;
+mod panics;
 pub mod params;
 
 pub use instance::{Failure, Instance, Phase};

@@ -203,6 +203,11 @@ pub struct RobotSpec {
     /// never are).
     #[serde(default)]
     pub ignore_pairs: Vec<[String; 2]>,
+    /// Obstacles and other robots this robot is meant to touch (a box it
+    /// pushes, a table it leans on): the run's checks count its contacts
+    /// with them as contacts, not collisions.
+    #[serde(default)]
+    pub may_touch: Vec<Spanned<String>>,
     /// With `physics`: `"dynamic"` (default: joint motors under dynamics)
     /// or `"kinematic"` (joints follow their targets exactly, at most at
     /// their velocity limits, as planners' plans are executed).

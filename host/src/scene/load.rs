@@ -161,6 +161,9 @@ pub struct CollisionOptions {
     pub ignored_links: Vec<String>,
     /// Link pairs never checked against each other.
     pub ignored_pairs: Vec<[String; 2]>,
+    /// Obstacles and robots, by name, it is meant to touch: the run's
+    /// checks report touching them as contacts, not failures.
+    pub may_touch: Vec<String>,
 }
 
 /// A plugin instance the scene asks for.
@@ -401,6 +404,9 @@ pub fn parse_scene_with(
     for spec in &raw.sensor {
         claim(&spec.get_ref().name, "sensor")?;
         sensors.push(ctx.sensor(spec, &robots)?);
+    }
+    for spec in &raw.robot {
+        ctx.check_may_touch(spec.get_ref(), &robots, &obstacles)?;
     }
     let controllers = ctx.controllers(&raw, &robots, &settings)?;
     let task_checks = raw
@@ -830,8 +836,35 @@ impl Ctx<'_> {
                 convex_hulls: r.mesh_collision == MeshCollision::ConvexHull,
                 ignored_links: r.ignore_links.clone(),
                 ignored_pairs: r.ignore_pairs.clone(),
+                may_touch: r.may_touch.iter().map(|n| n.get_ref().clone()).collect(),
             },
         })
+    }
+
+    /// Every name in a robot's `may_touch` is another robot or an obstacle.
+    fn check_may_touch(
+        &self,
+        spec: &RobotSpec,
+        robots: &[SceneRobot],
+        obstacles: &[SceneObstacle],
+    ) -> Result<(), SceneError> {
+        let own = spec.name.get_ref();
+        for name in &spec.may_touch {
+            let known = robots
+                .iter()
+                .any(|r| r.name == *name.get_ref() && r.name != *own)
+                || obstacles.iter().any(|o| o.name == *name.get_ref());
+            if !known {
+                return Err(self.error(
+                    name.span(),
+                    format!(
+                        "robot `{own}` may touch `{}`, which is neither an obstacle nor another robot",
+                        name.get_ref()
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn shape(&self, span: Range<usize>, shape: &ShapeSpec) -> Result<ShapeSpec, SceneError> {

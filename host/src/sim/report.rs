@@ -7,6 +7,7 @@
 use serde::Serialize;
 
 use crate::plugins::Instance;
+use crate::verify::VerificationReport;
 use crate::world::World;
 
 /// How the run ended, which also decides the exit code.
@@ -19,16 +20,23 @@ pub enum RunOutcome {
     PluginFailed,
     /// A planner returned no solution, so its robots held still.
     NoSolution,
+    /// The checks of the executed motion failed: a collision, a limit, a
+    /// task or balance check.
+    VerificationFailed,
     /// The user stopped the run.
     Interrupted,
 }
 
 impl RunOutcome {
-    /// The process exit code for this outcome: 0 on success, 1 otherwise.
+    /// The process exit code for this outcome (see [`crate::cli`]): 0 on
+    /// success, 1 a plugin failed or found no plan, 3 verification failed,
+    /// 130 interrupted.
     pub fn exit_code(self) -> i32 {
         match self {
             RunOutcome::Success => 0,
-            _ => 1,
+            RunOutcome::PluginFailed | RunOutcome::NoSolution => 1,
+            RunOutcome::VerificationFailed => 3,
+            RunOutcome::Interrupted => 130,
         }
     }
 }
@@ -132,6 +140,9 @@ pub struct RunReport {
     pub controllers: Vec<ControllerReport>,
     /// Every robot, in scene order.
     pub robots: Vec<RobotReport>,
+    /// The checks of the executed motion (absent with `--no-verify`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub verification: Option<VerificationReport>,
     /// Wall-clock figures, when asked for.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub timing: Option<TimingReport>,
@@ -186,8 +197,20 @@ impl RunReport {
                     final_positions: s.positions.clone(),
                 })
                 .collect(),
+            verification: None,
             timing: None,
         }
+    }
+
+    /// Adds the checks of the executed motion; a failed check turns a
+    /// success (or a planner's "no solution") into `verification_failed`.
+    pub fn verified(&mut self, verification: VerificationReport) {
+        if !verification.passed
+            && matches!(self.outcome, RunOutcome::Success | RunOutcome::NoSolution)
+        {
+            self.outcome = RunOutcome::VerificationFailed;
+        }
+        self.verification = Some(verification);
     }
 }
 

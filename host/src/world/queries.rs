@@ -61,6 +61,11 @@ impl World {
         pose.ok_or_else(|| Error::unknown(object))
     }
 
+    /// The pose of obstacle `k` when it is a free body under the dynamics.
+    pub fn free_body_pose(&self, k: usize) -> Option<Isometry3<f64>> {
+        self.physics.as_ref().and_then(|p| p.free_pose(k))
+    }
+
     /// Where obstacle `k` is now: a free body where the dynamics put it,
     /// any other where its trajectory says at the current time.
     pub fn obstacle_pose(&self, k: usize) -> Isometry3<f64> {

@@ -20,6 +20,10 @@ settings! {
         frequency: f64 = 0.5, range(0.0, 100.0);
         /// Phase added per joint index, in rad.
         phase_step: f64 = 0.5, range(-10.0, 10.0);
+        /// Seconds over which the amplitude grows smoothly from zero, so
+        /// the targets start where the joints are (no jump for the motors
+        /// to chase at t = 0).
+        ramp: f64 = 0.5, range(0.0, 60.0);
     }
 }
 
@@ -103,11 +107,14 @@ impl Plugin for SinePlugin {
             amplitude,
             frequency,
             phase_step,
+            ramp,
         } = self.settings;
         let omega = std::f64::consts::TAU * frequency;
+        let grown = if ramp > 0.0 { (t / ramp).min(1.0) } else { 1.0 };
+        let envelope = grown * grown * (3.0 - 2.0 * grown);
         for d in &mut self.driven {
             for (i, target) in d.targets.iter_mut().enumerate() {
-                let a = amplitude.min(d.reach[i]);
+                let a = amplitude.min(d.reach[i]) * envelope;
                 let offset = a * (omega * t + phase_step * i as f64).sin();
                 *target = d.centre[i] + offset;
                 self.peak_excursion = self.peak_excursion.max(offset.abs());

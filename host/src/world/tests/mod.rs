@@ -70,10 +70,7 @@ fn other_robots_are_obstacles_where_their_paths_put_them() {
     let pairs = view
         .robot
         .collisions(&view.buffers.workspace, view.obstacles, 2.0, false);
-    assert!(
-        pairs.iter().all(|(_, other)| other.starts_with("b/")),
-        "{pairs:?}"
-    );
+    assert!(pairs.iter().all(|c| c.other.starts_with("b/")), "{pairs:?}");
     // Halfway (shoulder 0.75 rad) b's arm points from (1.2, 0) toward
     // (0.54, −0.61): 0.2 m from the tip of a's links, which end at
     // (0.9, 0).

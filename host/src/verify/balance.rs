@@ -1,0 +1,221 @@
+//! The scene's `[[balance_check]]`s on an executed run: the ZMP of the
+//! recorded motion — the ground wrench the robot's inverse dynamics needs
+//! at its free base, for the central-difference velocities and
+//! accelerations of three consecutive steps — inside the support polygon
+//! of the soles on the ground, and the soles on the ground not sliding.
+
+use nalgebra::{Isometry3, Vector2, Vector3};
+
+use crate::kinematics::Workspace;
+use crate::scene::{BalanceCheck, Scene};
+
+/// What the checks found for one `[[balance_check]]`.
+#[derive(Debug, Clone)]
+pub struct BalanceVerdict {
+    /// The robot's name.
+    pub label: String,
+    /// The robot, by scene index.
+    pub robot: usize,
+    /// Steps whose ZMP was checked.
+    pub steps: u64,
+    /// Steps with the ZMP outside the support polygon.
+    pub outside: u64,
+    /// The ZMP's smallest distance inside the support polygon, m
+    /// (negative: outside).
+    pub min_margin: f64,
+    /// When that was, s.
+    pub worst_at: f64,
+    /// Steps with no sole on the ground (or the ground not pushing).
+    pub airborne: u64,
+    /// The largest movement of a sole on the ground between two steps, m.
+    pub max_slide: f64,
+    /// Steps on which a sole on the ground moved more than the tolerance.
+    pub slides: u64,
+    /// The first step that failed (ZMP outside, airborne or sliding), s.
+    pub first_failure: Option<f64>,
+    /// The tolerance, m.
+    slide_tolerance: f64,
+    /// The last three observations: time, base, q.
+    window: Vec<(f64, Isometry3<f64>, Vec<f64>)>,
+    /// Each foot's sole corners at the last evaluated step, if on the ground.
+    soles: Vec<Option<[Vector3<f64>; 4]>>,
+    workspace: Workspace,
+}
+
+impl BalanceVerdict {
+    /// Whether the robot kept its balance: the ZMP always inside, never
+    /// airborne, no sole sliding (and something was checked).
+    pub fn passed(&self) -> bool {
+        self.steps > 0 && self.outside == 0 && self.airborne == 0 && self.slides == 0
+    }
+
+    pub(super) fn new(scene: &Scene, check: &BalanceCheck) -> Self {
+        let robot = &scene.robots[check.robot];
+        BalanceVerdict {
+            label: robot.name.clone(),
+            robot: check.robot,
+            steps: 0,
+            outside: 0,
+            min_margin: f64::INFINITY,
+            worst_at: 0.0,
+            airborne: 0,
+            max_slide: 0.0,
+            slides: 0,
+            first_failure: None,
+            slide_tolerance: check.slide_tolerance,
+            window: Vec::with_capacity(3),
+            soles: vec![None; check.feet.len()],
+            workspace: Workspace::new(&robot.model),
+        }
+    }
+
+    /// Takes the robot's state at `t`; with three in hand, checks the
+    /// middle one.
+    pub(super) fn observe(
+        &mut self,
+        scene: &Scene,
+        check: &BalanceCheck,
+        t: f64,
+        base: Isometry3<f64>,
+        q: &[f64],
+    ) {
+        let failing = self.outside + self.airborne + self.slides;
+        self.evaluate(scene, check, t, base, q);
+        // The step just evaluated is the window's middle one.
+        if self.first_failure.is_none() && self.outside + self.airborne + self.slides > failing {
+            self.first_failure = self.window.get(1).map(|w| w.0);
+        }
+    }
+
+    fn evaluate(
+        &mut self,
+        scene: &Scene,
+        check: &BalanceCheck,
+        t: f64,
+        base: Isometry3<f64>,
+        q: &[f64],
+    ) {
+        if self.window.len() == 3 {
+            self.window.remove(0);
+        }
+        self.window.push((t, base, q.to_vec()));
+        if self.window.len() < 3 {
+            return;
+        }
+        let model = &scene.robots[check.robot].model;
+        let [(t0, b0, q0), (t1, b1, q1), (t2, b2, q2)] =
+            [&self.window[0], &self.window[1], &self.window[2]];
+        let (h0, h1) = (t1 - t0, t2 - t1);
+        if !(h0 > 0.0 && h1 > 0.0) {
+            return;
+        }
+        // Central differences: base origin, base rotation (world angular
+        // velocity from the relative rotations), joints.
+        let (p0, p1, p2) = (
+            b0.translation.vector,
+            b1.translation.vector,
+            b2.translation.vector,
+        );
+        let w01 = (b1.rotation * b0.rotation.inverse()).scaled_axis() / h0;
+        let w12 = (b2.rotation * b1.rotation.inverse()).scaled_axis() / h1;
+        let mut v = Vec::with_capacity(q1.len() + 6);
+        let mut a = Vec::with_capacity(q1.len() + 6);
+        v.extend(((p2 - p0) / (h0 + h1)).iter());
+        v.extend(((w01 + w12) / 2.0).iter());
+        a.extend((((p2 - p1) / h1 - (p1 - p0) / h0) * (2.0 / (h0 + h1))).iter());
+        a.extend(((w12 - w01) * (2.0 / (h0 + h1))).iter());
+        for i in 0..q1.len() {
+            v.push((q2[i] - q0[i]) / (h0 + h1));
+            a.push(((q2[i] - q1[i]) / h1 - (q1[i] - q0[i]) / h0) * 2.0 / (h0 + h1));
+        }
+        let ws = &mut self.workspace;
+        let mut tau = vec![0.0; v.len()];
+        let gravity = Vector3::from(scene.settings.gravity);
+        if ws.forward(model, b1, q1).is_err()
+            || ws
+                .inverse_dynamics(model, &v, &a, &gravity, &mut tau)
+                .is_err()
+        {
+            return;
+        }
+        self.steps += 1;
+        // The soles on the ground (z = 0) and their polygon.
+        let mut corners = Vec::new();
+        for (k, (body, sole)) in check.feet.iter().enumerate() {
+            let frame = ws.frames[*body];
+            let world = sole
+                .map(|c| frame * nalgebra::Point3::from(c))
+                .map(|p| p.coords);
+            let down = world.iter().all(|c| c.z.abs() <= check.contact_height);
+            if down {
+                if let Some(before) = &self.soles[k] {
+                    let slide = world
+                        .iter()
+                        .zip(before)
+                        .map(|(a, b)| (a.xy() - b.xy()).norm())
+                        .fold(0.0, f64::max);
+                    self.max_slide = self.max_slide.max(slide);
+                    self.slides += u64::from(slide > self.slide_tolerance);
+                }
+                corners.extend(world.iter().map(|c| c.xy()));
+            }
+            self.soles[k] = down.then_some(world);
+        }
+        let (force, moment) = (
+            Vector3::new(tau[0], tau[1], tau[2]),
+            Vector3::new(tau[3], tau[4], tau[5]),
+        );
+        if corners.len() < 3 || force.z <= 0.0 {
+            self.airborne += 1;
+            return;
+        }
+        // The point on the ground about which the wrench has no horizontal
+        // moment.
+        let o = p1;
+        let zmp = Vector2::new(
+            o.x - (moment.y + o.z * force.x) / force.z,
+            o.y + (moment.x - o.z * force.y) / force.z,
+        );
+        let margin = margin_in_hull(&corners, &zmp);
+        if margin < self.min_margin {
+            self.min_margin = margin;
+            self.worst_at = *t1;
+        }
+        self.outside += u64::from(margin < 0.0);
+    }
+}
+
+/// The signed distance of `p` inside the convex hull of `points`
+/// (negative outside), by Andrew's monotone chain.
+fn margin_in_hull(points: &[Vector2<f64>], p: &Vector2<f64>) -> f64 {
+    let mut sorted = points.to_vec();
+    sorted.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    let cross = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| (a - o).perp(&(b - o));
+    let mut hull: Vec<Vector2<f64>> = Vec::new();
+    for pass in [false, true] {
+        let start = hull.len();
+        let ordered: Vec<&Vector2<f64>> = if pass {
+            sorted.iter().rev().collect()
+        } else {
+            sorted.iter().collect()
+        };
+        for q in ordered {
+            while hull.len() >= start + 2
+                && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], q) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(*q);
+        }
+        hull.pop();
+    }
+    if hull.len() < 3 {
+        return f64::NEG_INFINITY;
+    }
+    (0..hull.len())
+        .map(|i| {
+            let (a, b) = (hull[i], hull[(i + 1) % hull.len()]);
+            (b - a).normalize().perp(&(p - a))
+        })
+        .fold(f64::INFINITY, f64::min)
+}
