@@ -292,7 +292,7 @@ fn ctrl_c_ends_the_run_cleanly_and_the_report_is_written() {
     let output = child.wait_with_output().unwrap();
     assert_eq!(
         output.status.code(),
-        Some(1),
+        Some(130),
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );

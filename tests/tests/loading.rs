@@ -41,6 +41,14 @@ fn bad_plugin_dir(label: &str) -> PathBuf {
         dir.join(library_file_name("not_a_plugin")),
     )
     .unwrap();
+    // A real plugin cut short (an interrupted copy): dlopen would map it
+    // and die of SIGBUS at the first page past its end.
+    let whole = std::fs::read(workspace_plugin("gantry-plugin-sine")).unwrap();
+    std::fs::write(
+        dir.join(library_file_name("truncated")),
+        &whole[..whole.len() / 3],
+    )
+    .unwrap();
     std::fs::write(dir.join("README.txt"), "not a library name: ignored").unwrap();
     dir
 }
@@ -70,8 +78,9 @@ fn plugins_lists_every_library_with_its_status() {
         assert!(Path::new(e["path"].as_str().unwrap()).is_absolute());
     }
     for (file, reason) in [
-        ("garbage", "cannot be opened as a dynamic library"),
+        ("garbage", "is corrupt"),
         ("empty", "cannot be opened as a dynamic library"),
+        ("truncated", "is truncated or corrupt"),
         ("not_a_plugin", "is not a Gantry plugin"),
     ] {
         let e = entry(&list, &library_file_name(file));
@@ -99,11 +108,13 @@ fn bad_libraries_do_not_stop_a_run() {
     ]);
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
     assert!(run.stdout.contains("outcome: success"));
-    assert!(
-        run.stderr.contains("is not a Gantry plugin"),
-        "load failures are reported: {}",
-        run.stderr
-    );
+    for reason in ["is not a Gantry plugin", "is truncated or corrupt"] {
+        assert!(
+            run.stderr.contains(reason),
+            "load failures are reported: {}",
+            run.stderr
+        );
+    }
 }
 
 #[test]

@@ -160,7 +160,7 @@ fn plugins_get_the_same_kinematics_through_the_host_api() {
 fn collide_and_distance_follow_the_geometry_and_the_time() {
     let away = r#""others":{"arm_east":{"shoulder":2.5},"arm_north":{"shoulder":2.5},"arm_south":{"shoulder":2.5}}"#;
     let answers = ask(
-        &["scenes/demo.toml"],
+        &["tests/scenes/arms-touching.toml"],
         &[
             &format!(r#"{{"op":"distance","robot":"arm_west","q":{{}},{away}}}"#),
             &format!(r#"{{"op":"collide","robot":"arm_west","q":{{}},"t":0.0,{away}}}"#),

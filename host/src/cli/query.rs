@@ -22,14 +22,12 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use nalgebra::{
-    DMatrix, Isometry3, Matrix3xX, Matrix6xX, Quaternion, Translation3, UnitQuaternion, Vector3,
-};
+use nalgebra::{DMatrix, Isometry3, Matrix3xX, Matrix6xX, Translation3, Vector3};
 use serde_json::{Map, Value, json};
 
 use crate::collision::{CollisionWorld, MeshCache};
 use crate::kinematics::Workspace;
-use crate::kinematics::ik::{IkGoal, IkOptions, IkTask};
+use crate::kinematics::ik::{IkGoal, IkOptions, IkTask, MAX_RESTARTS, unit_quaternion};
 use crate::scene::urdf::ModelOptions;
 use crate::scene::{RobotModel, Scene, load_scene_with};
 
@@ -208,8 +206,14 @@ impl Robots {
                     goal: ik_goal(request)?,
                 };
                 let count = |key: &str| request.get(key).and_then(Value::as_u64).unwrap_or(0);
+                let restarts = count("restarts");
+                if restarts > MAX_RESTARTS as u64 {
+                    return Err(format!(
+                        "\"restarts\" must be at most {MAX_RESTARTS}, not {restarts}"
+                    ));
+                }
                 let options = IkOptions {
-                    restarts: count("restarts") as usize,
+                    restarts: restarts as usize,
                     seed: count("seed"),
                     ..IkOptions::default()
                 };
@@ -307,7 +311,8 @@ fn ik_goal(request: &Map<String, Value>) -> Result<IkGoal, String> {
         .get("quaternion")
         .map(|v| numbers::<4>(v, "quaternion"))
         .transpose()?
-        .map(|[x, y, z, w]| UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)));
+        .map(unit_quaternion)
+        .transpose()?;
     match (position, rotation) {
         (Some(p), Some(r)) => Ok(IkGoal::Pose(Isometry3::from_parts(
             Translation3::from(p),
@@ -387,15 +392,12 @@ fn pose(value: &Value) -> Result<Isometry3<f64>, String> {
         .as_array()
         .map(|a| a.iter().filter_map(Value::as_f64).collect());
     match numbers.as_deref() {
-        Some(&[x, y, z, qx, qy, qz, qw]) if (qx * qx + qy * qy + qz * qz + qw * qw) > 1e-12 => {
-            Ok(Isometry3::from_parts(
-                Translation3::new(x, y, z),
-                UnitQuaternion::from_quaternion(Quaternion::new(qw, qx, qy, qz)),
-            ))
+        Some(&[x, y, z, qx, qy, qz, qw]) if [x, y, z].iter().all(|v| v.is_finite()) => {
+            let rotation =
+                unit_quaternion([qx, qy, qz, qw]).map_err(|e| format!("\"base\": {e}"))?;
+            Ok(Isometry3::from_parts(Translation3::new(x, y, z), rotation))
         }
-        _ => {
-            Err("\"base\" must be [x, y, z, qx, qy, qz, qw] with a non-zero quaternion".to_owned())
-        }
+        _ => Err("\"base\" must be [x, y, z, qx, qy, qz, qw]".to_owned()),
     }
 }
 

@@ -30,6 +30,7 @@ use parry3d::shape::{Segment, SharedShape};
 
 use crate::kinematics::{Frame, Workspace};
 use crate::scene::format::ShapeSpec;
+use crate::scene::geometry::{MAX_EXTENT, representable_coordinate};
 use crate::scene::keyframes::{Interpolation, JointPath, Keyframes};
 use crate::scene::{CollisionOptions, RobotModel, Scene, Shape};
 
@@ -226,6 +227,13 @@ pub fn triangle_mesh(
             .find(|v| !v.iter().all(|x| x.is_finite()))
         {
             return Err(fail(format!("sub-mesh {m} has a non-finite vertex {v:?}")));
+        }
+        let far =
+            |v: &[f32; 3]| (0..3).any(|k| !representable_coordinate(f64::from(v[k]) * scale[k]));
+        if let Some(v) = mesh.vertices.iter().find(|v| far(v)) {
+            return Err(fail(format!(
+                "sub-mesh {m} has a vertex {v:?} that, scaled by {scale:?}, is over {MAX_EXTENT} m from its origin"
+            )));
         }
         let count = mesh.vertices.len() as u32;
         if let Some(f) = mesh.faces.iter().find(|f| f.iter().any(|&i| i >= count)) {

@@ -26,6 +26,46 @@ pub enum IkGoal {
     CenterOfMass(Vector3<f64>),
 }
 
+impl IkGoal {
+    /// Refuses a goal that is not finite (a NaN target has no answer).
+    pub fn check(&self) -> Result<(), String> {
+        let finite = match self {
+            IkGoal::Position(p) | IkGoal::CenterOfMass(p) => p.iter().all(|x| x.is_finite()),
+            IkGoal::Orientation(r) => r.coords.iter().all(|x| x.is_finite()),
+            IkGoal::Pose(pose) => pose
+                .translation
+                .vector
+                .iter()
+                .chain(pose.rotation.coords.iter())
+                .all(|x| x.is_finite()),
+        };
+        if finite {
+            Ok(())
+        } else {
+            Err(format!("the IK target must be finite, not {self:?}"))
+        }
+    }
+}
+
+/// The most random restarts one IK request may ask for.
+pub const MAX_RESTARTS: usize = 1000;
+
+/// A rotation from a quaternion `[x, y, z, w]`, refused unless it is finite
+/// and of unit length within 1e-3 (a zero or huge quaternion is a mistake,
+/// not the identity); normalised exactly.
+pub fn unit_quaternion([x, y, z, w]: [f64; 4]) -> Result<UnitQuaternion<f64>, String> {
+    let norm = (x * x + y * y + z * z + w * w).sqrt();
+    if norm.is_finite() && (norm - 1.0).abs() <= 1e-3 {
+        Ok(UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            w, x, y, z,
+        )))
+    } else {
+        Err(format!(
+            "the quaternion [{x}, {y}, {z}, {w}] must be finite and of unit length (it has length {norm})"
+        ))
+    }
+}
+
 /// One task: a point on a body and its goal.
 #[derive(Debug, Clone, PartialEq)]
 pub struct IkTask {

@@ -6,7 +6,7 @@
 //! path shortcutting, and an OMPL-style status. The baseline the research
 //! planners are compared with.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use nalgebra::Isometry3;
 
@@ -137,6 +137,7 @@ impl Planner {
         cancelled: &dyn Fn() -> bool,
     ) -> PlanResult {
         let mut stop = Termination::new(settings.time_limit, settings.max_iterations, cancelled);
+        checker.deadline = Instant::now().checked_add(settings.time_limit);
         let plan = match self {
             Planner::Rrt => rrt,
             Planner::RrtConnect => rrt_connect,
@@ -163,6 +164,12 @@ pub struct Checker<'a> {
     pub workspace: Workspace,
     /// Configurations checked so far.
     pub checks: u64,
+    /// When edge checks give up (a planner's time limit, a message's
+    /// budget): an edge still being checked then counts as invalid and
+    /// [`Checker::expired`] is set.
+    pub deadline: Option<Instant>,
+    /// Set when an edge check gave up at the deadline.
+    pub expired: bool,
 }
 
 impl<'a> Checker<'a> {
@@ -183,6 +190,8 @@ impl<'a> Checker<'a> {
             time,
             workspace: Workspace::new(model),
             checks: 0,
+            deadline: None,
+            expired: false,
         }
     }
 
@@ -202,12 +211,20 @@ impl<'a> Checker<'a> {
 
     /// Whether the straight joint-space segment a → b is valid at
     /// `resolution` (b itself included, a assumed valid). The end is checked
-    /// first, then the samples in bisection order, so that a blocked segment
-    /// is usually rejected after a few checks.
+    /// first, then the samples level by level of a bisection (the midpoint,
+    /// then the quarter points, …), so that a blocked segment is usually
+    /// rejected after a few checks; no memory is needed for the order, and
+    /// past the [`Checker::deadline`] the segment counts as invalid, so a
+    /// fine resolution costs time, never memory or the time limit.
     pub fn edge_valid(&mut self, a: &[f64], b: &[f64], resolution: f64) -> bool {
-        let steps = (distance(a, b) / resolution).ceil().max(1.0) as usize;
+        /// Samples checked between two looks at the clock.
+        const CLOCK_EVERY: u64 = 256;
+        // At most 2^62 samples (a resolution of 1e-300 would overflow).
+        let steps = (distance(a, b) / resolution)
+            .ceil()
+            .clamp(1.0, 2f64.powi(62)) as u64;
         let mut q = vec![0.0; a.len()];
-        let mut at = |checker: &mut Self, i: usize| {
+        let mut at = |checker: &mut Self, i: u64| {
             let u = i as f64 / steps as f64;
             for (k, v) in q.iter_mut().enumerate() {
                 *v = a[k] + (b[k] - a[k]) * u;
@@ -217,18 +234,28 @@ impl<'a> Checker<'a> {
         if !at(self, steps) {
             return false;
         }
-        // Every index in 0..steps, breadth-first by halving intervals.
-        let mut intervals = std::collections::VecDeque::from([(0, steps)]);
-        while let Some((lo, hi)) = intervals.pop_front() {
-            if hi - lo < 2 {
-                continue;
+        // Every index in 1..steps exactly once: at each level the odd
+        // multiples of `half`, halving it from the largest power of two
+        // below `steps`.
+        let mut stride = steps.next_power_of_two();
+        let mut checked = 0u64;
+        while stride > 1 {
+            let half = stride / 2;
+            let mut i = half;
+            while i < steps {
+                if !at(self, i) {
+                    return false;
+                }
+                checked += 1;
+                if checked.is_multiple_of(CLOCK_EVERY)
+                    && self.deadline.is_some_and(|d| Instant::now() >= d)
+                {
+                    self.expired = true;
+                    return false;
+                }
+                i += stride;
             }
-            let mid = (lo + hi) / 2;
-            if !at(self, mid) {
-                return false;
-            }
-            intervals.push_back((lo, mid));
-            intervals.push_back((mid, hi));
+            stride = half;
         }
         true
     }

@@ -13,8 +13,9 @@ use gantry_plugin_api::sdk::{HostError, isometry_to_pose};
 
 use super::panics;
 use crate::kinematics::RobotState;
-use crate::kinematics::ik::{IkGoal, IkOptions, IkStatus, IkTask};
+use crate::kinematics::ik::{IkGoal, IkOptions, IkStatus, IkTask, MAX_RESTARTS, unit_quaternion};
 use crate::planning::{Checker, PlanResult, PlanStatus, Planner, PlannerSettings, Stop};
+use crate::scene::geometry::{MAX_EXTENT, representable_coordinate};
 use crate::scene::keyframes::JointPath;
 use crate::world::{self, World};
 
@@ -510,8 +511,12 @@ impl HostApi for HostContext<'_> {
 
     fn set_base_pose(&mut self, robot: RobotId, pose: Pose) -> RResult<(), abi::HostError> {
         self.guard_mut("set_base_pose", |this| {
-            let pose = gantry_plugin_api::sdk::pose_to_isometry(pose);
-            this.drive(robot, "base pose", |world| world.set_base_pose(robot, pose))
+            match checked_pose(pose, "set_base_pose") {
+                Ok(pose) => {
+                    this.drive(robot, "base pose", |world| world.set_base_pose(robot, pose))
+                }
+                Err(error) => RErr(error.into()),
+            }
         })
     }
 
@@ -740,6 +745,7 @@ impl HostApi for HostContext<'_> {
         time: f64,
     ) -> RResult<bool, abi::HostError> {
         self.guard_mut("motion_valid", |this| {
+            let deadline = this.deadline;
             to_abi(finite_time(time).and_then(|()| {
                 if !(resolution.is_finite() && resolution > 0.0) {
                     return Err(invalid(format!(
@@ -756,7 +762,15 @@ impl HostApi for HostContext<'_> {
                 }
                 let mut checker =
                     Checker::new(view.model, view.base, view.robot, view.obstacles, time);
-                Ok(checker.valid(&from) && checker.edge_valid(&from, &to, resolution))
+                checker.deadline = Some(deadline);
+                let valid = checker.valid(&from) && checker.edge_valid(&from, &to, resolution);
+                if checker.expired {
+                    return Err(invalid(format!(
+                        "motion_valid: {} checks at resolution {resolution} did not finish within the message's budget",
+                        checker.checks
+                    )));
+                }
+                Ok(valid)
             }))
         })
     }
@@ -813,12 +827,20 @@ impl HostApi for HostContext<'_> {
             let base = this.world.robots.get(robot.0 as usize).map(|r| r.base);
             to_abi(this.at(robot, &q0).and_then(|(model, k)| {
                 let body = frame_body(model, frame)?;
-                let target = gantry_plugin_api::sdk::pose_to_isometry(request.target);
+                let target = checked_pose(request.target, "inverse_kinematics")?;
+                if request.restarts as usize > MAX_RESTARTS {
+                    return Err(invalid(format!(
+                        "inverse_kinematics: at most {MAX_RESTARTS} restarts, not {}",
+                        request.restarts
+                    )));
+                }
                 let goal = match request.goal {
                     abi::IkGoalKind::Position => IkGoal::Position(target.translation.vector),
                     abi::IkGoalKind::Orientation => IkGoal::Orientation(target.rotation),
                     abi::IkGoalKind::Pose => IkGoal::Pose(target),
                 };
+                goal.check()
+                    .map_err(|e| invalid(format!("inverse_kinematics: {e}")))?;
                 let task = IkTask {
                     body,
                     point: nalgebra::Vector3::zeros(),
@@ -858,6 +880,23 @@ fn finite_time(time: f64) -> Result<(), HostError> {
     } else {
         Err(invalid(format!("time {time} must be finite")))
     }
+}
+
+/// A pose from the ABI, refused unless its position is finite and its
+/// quaternion finite and of unit length.
+fn checked_pose(pose: Pose, call: &str) -> Result<nalgebra::Isometry3<f64>, HostError> {
+    let [x, y, z] = pose.position;
+    if ![x, y, z].iter().all(|v| representable_coordinate(*v)) {
+        return Err(invalid(format!(
+            "{call}: the position [{x}, {y}, {z}] must be finite and within {MAX_EXTENT} m of the origin"
+        )));
+    }
+    let rotation =
+        unit_quaternion(pose.orientation).map_err(|e| invalid(format!("{call}: {e}")))?;
+    Ok(nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(x, y, z),
+        rotation,
+    ))
 }
 
 /// An error for a non-finite or non-positive setting.

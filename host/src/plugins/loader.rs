@@ -216,6 +216,7 @@ fn failure(path: &Path, reason: String) -> LoadFailure {
 
 /// Opens one library (every symbol bound) and finds its abi_stable header.
 fn open_library(path: &Path) -> Result<&'static LibHeader, LoadFailure> {
+    super::elf::check_extents(path).map_err(|reason| failure(path, reason))?;
     bind_now(path).map_err(|reason| failure(path, reason))?;
     lib_header_from_path(path).map_err(|e| failure(path, describe(&e)))
 }

@@ -140,6 +140,26 @@ fn relative(path: &str) -> Option<PathBuf> {
     (!clean.as_os_str().is_empty()).then_some(clean)
 }
 
+/// The largest coordinate or size, m, that the collision geometry (f32)
+/// takes: beyond it f32 rounds positions by more than a millimetre, and the
+/// contact queries lose their footing.
+pub const MAX_EXTENT: f64 = 1.0e4;
+
+/// The smallest shape size, m (a micrometre).
+pub const MIN_SIZE: f64 = 1.0e-6;
+
+/// Whether `v` is a shape size the collision geometry represents: finite,
+/// from [`MIN_SIZE`] to [`MAX_EXTENT`].
+pub fn representable_size(v: f64) -> bool {
+    (MIN_SIZE..=MAX_EXTENT).contains(&v)
+}
+
+/// Whether `v` is a coordinate the collision geometry represents: finite
+/// and at most [`MAX_EXTENT`] from the origin.
+pub fn representable_coordinate(v: f64) -> bool {
+    v.is_finite() && v.abs() <= MAX_EXTENT
+}
+
 /// Converts a URDF geometry, resolving mesh files; `element` names the
 /// URDF element for errors.
 pub fn link_geometry(
@@ -150,12 +170,12 @@ pub fn link_geometry(
     element: &str,
 ) -> Result<LinkGeometry, String> {
     let (xyz, rpy) = (origin.xyz.0, origin.rpy.0);
-    if xyz.iter().chain(&rpy).any(|v| !v.is_finite()) {
+    if !(xyz.iter().all(|v| representable_coordinate(*v)) && rpy.iter().all(|v| v.is_finite())) {
         return Err(format!(
-            "{element} <origin>: xyz {xyz:?} rpy {rpy:?} must be finite"
+            "{element} <origin>: xyz {xyz:?} rpy {rpy:?} must be finite, xyz within {MAX_EXTENT} m"
         ));
     }
-    let positive = |values: &[f64]| values.iter().all(|v| v.is_finite() && *v > 0.0);
+    let positive = |values: &[f64]| values.iter().all(|v| representable_size(*v));
     let shape = match geometry {
         urdf_rs::Geometry::Box { size } if positive(&size.0) => Shape::Box {
             half_extents: Vector3::from(size.0) / 2.0,
@@ -169,7 +189,9 @@ pub fn link_geometry(
                 half_length: length / 2.0,
             }
         }
-        urdf_rs::Geometry::Capsule { radius, length } if positive(&[*radius]) && *length >= 0.0 => {
+        urdf_rs::Geometry::Capsule { radius, length }
+            if positive(&[*radius]) && (*length == 0.0 || positive(&[*length])) =>
+        {
             Shape::Capsule {
                 radius: *radius,
                 half_length: length / 2.0,
@@ -178,7 +200,7 @@ pub fn link_geometry(
         urdf_rs::Geometry::Mesh { filename, scale } => {
             let scale = scale.as_ref().map_or([1.0; 3], |s| s.0);
             // Negative factors mirror the mesh, as published models do.
-            if scale.iter().any(|v| !v.is_finite() || *v == 0.0) {
+            if scale.iter().any(|v| !(representable_size(v.abs()))) {
                 return Err(format!(
                     "{element} <mesh filename=\"{filename}\">: scale {scale:?} must be finite and non-zero"
                 ));
@@ -194,7 +216,7 @@ pub fn link_geometry(
         }
         other => {
             return Err(format!(
-                "{element}: the sizes of {other:?} must be positive"
+                "{element}: the sizes of {other:?} must be from {MIN_SIZE} to {MAX_EXTENT} m"
             ));
         }
     };

@@ -12,7 +12,9 @@ use super::format::{
     DriveMode, InterpolationSpec, MeshCollision, ObstacleSpec, PathSpec, PlacementSpec, RobotSpec,
     SceneFile, SensorSpec, SensorType, ShapeSpec, SimulationSpec, TrajectorySpec, VolumeSpec,
 };
-use super::geometry::PackagePath;
+use super::geometry::{
+    MAX_EXTENT, MIN_SIZE, PackagePath, representable_coordinate, representable_size,
+};
 use super::urdf::{ModelOptions, RobotModel};
 use crate::scene::keyframes::{Interpolation, JointPath, Keyframes, rpy_to_rotation};
 
@@ -520,8 +522,13 @@ impl Ctx<'_> {
         quaternion: Option<[f64; 4]>,
     ) -> Result<Isometry3<f64>, SceneError> {
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        if !finite(&position) {
-            return Err(self.error(span, "`position` must be finite".to_owned()));
+        if !position.iter().all(|x| representable_coordinate(*x)) {
+            return Err(self.error(
+                span,
+                format!(
+                    "`position` {position:?} must be finite and within {MAX_EXTENT} m of the origin"
+                ),
+            ));
         }
         let rotation = match (rpy, quaternion) {
             (Some(_), Some(_)) => {
@@ -868,7 +875,7 @@ impl Ctx<'_> {
     }
 
     fn shape(&self, span: Range<usize>, shape: &ShapeSpec) -> Result<ShapeSpec, SceneError> {
-        let ok = |v: &[f64]| v.iter().all(|x| x.is_finite() && *x > 0.0);
+        let ok = |v: &[f64]| v.iter().all(|x| representable_size(*x));
         let valid = match shape {
             ShapeSpec::Box { size } => ok(size),
             ShapeSpec::Sphere { radius } => ok(&[*radius]),
@@ -888,7 +895,10 @@ impl Ctx<'_> {
                     ));
                 }
                 if !ok(scale) {
-                    return Err(self.error(span, "mesh `scale` must be positive".to_owned()));
+                    return Err(self.error(
+                        span,
+                        format!("mesh `scale` must be from {MIN_SIZE} to {MAX_EXTENT}"),
+                    ));
                 }
                 return Ok(ShapeSpec::Mesh {
                     file: resolved.to_string_lossy().into_owned(),
@@ -902,7 +912,7 @@ impl Ctx<'_> {
         } else {
             Err(self.error(
                 span,
-                format!("shape sizes must be positive and finite: {shape:?}"),
+                format!("shape sizes must be from {MIN_SIZE} to {MAX_EXTENT} m: {shape:?}"),
             ))
         }
     }
