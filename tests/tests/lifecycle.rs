@@ -307,3 +307,74 @@ fn ctrl_c_ends_the_run_cleanly_and_the_report_is_written() {
         Some(steps)
     );
 }
+
+/// A plugin that ends the process in-process (abort, a segfault, a stack
+/// overflow, `exit`) cannot be survived there, but the host names the
+/// instance, the message and the step, exits with its crash code, and the
+/// record holds every step finished before.
+#[cfg(unix)]
+#[test]
+fn a_plugin_ending_the_process_in_process_is_named_and_the_record_kept() {
+    let dir = scratch_dir("lifecycle-crash");
+    for fault in ["abort", "segfault", "stack_overflow", "exit"] {
+        let params = format!("fail_in = \"step\"\nfault = \"{fault}\"\nat_step = 10");
+        let path = write_scene(&dir, &format!("{fault}.toml"), &scene(&params));
+        let record = dir.join(format!("{fault}.rec"));
+        let run = gantry_tests::gantry(&[
+            "run",
+            path.to_str().unwrap(),
+            "--record",
+            record.to_str().unwrap(),
+        ]);
+        let context = format!("{fault}: stdout:\n{}\nstderr:\n{}", run.stdout, run.stderr);
+        assert_eq!(run.code, 4, "{context}");
+        assert!(
+            run.stderr
+                .contains("while controller `faulty` (plugin `probe`) in `step` ran, at step 10"),
+            "{context}"
+        );
+        let lines = std::fs::read_to_string(&record).unwrap().lines().count();
+        // The header, the initial state and the ten steps before.
+        assert!(lines >= 11, "{context}: {lines} record lines");
+    }
+}
+
+/// A plugin stuck in `start`: the watchdog says so once it is past its
+/// budget; Ctrl-C says whom it waits for; a second Ctrl-C exits.
+#[cfg(unix)]
+#[test]
+fn a_stuck_plugin_is_named_by_the_watchdog_and_a_second_ctrl_c_exits() {
+    use std::process::{Command, Stdio};
+    let dir = scratch_dir("lifecycle-stuck");
+    let text = scene("fail_in = \"start\"\nfault = \"hang\"")
+        .replace("planning_budget = 1.0", "planning_budget = 0.2");
+    let path = write_scene(&dir, "stuck.toml", &text);
+    let child = Command::new(gantry_tests::gantry_exe())
+        .args(["-q", "run", path.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let interrupt = || {
+        let killed = Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+    };
+    std::thread::sleep(std::time::Duration::from_millis(1200));
+    interrupt();
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    interrupt();
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(130), "{stderr}");
+    for said in [
+        "controller `faulty` (plugin `probe`) in `start` at step 0 has run for",
+        "past its budget of 0.200 s",
+        "waiting for controller `faulty` (plugin `probe`) in `start`",
+        "exiting while controller `faulty`",
+    ] {
+        assert!(stderr.contains(said), "`{said}` missing: {stderr}");
+    }
+}

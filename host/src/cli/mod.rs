@@ -109,6 +109,19 @@ pub fn main() -> i32 {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(default_level))
         .format_timestamp(None)
         .init();
+    // A panic in the host is a bug: it ends the command with its own code.
+    let caught = crate::plugins::panics::catch(|| run_command(cli));
+    match caught {
+        Ok(code) => code,
+        Err(why) => {
+            eprintln!("gantry: internal error, a bug in Gantry (please report it): {why}");
+            crate::plugins::watch::CRASH_EXIT_CODE
+        }
+    }
+}
+
+/// Runs the parsed command and returns its exit code.
+fn run_command(cli: Cli) -> i32 {
     let result = match cli.command {
         Command::Run(args) => run::run(&args, cli.quiet),
         Command::Plugins { dirs, json } => plugins_cmd::list(&dirs, json),

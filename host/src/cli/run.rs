@@ -9,11 +9,11 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::{PackageDirs, PluginDirs};
 use crate::collision::MeshCache;
-use crate::plugins::{PluginRegistry, plugin_dirs};
+use crate::plugins::{PluginRegistry, plugin_dirs, watch};
 use crate::record::plots::write_plots;
 use crate::record::{Record, Recorder, viewer};
 use crate::scene::load_scene_with;
-use crate::sim::{RunReport, Session, SessionOptions, TimingReport};
+use crate::sim::{RunOutcome, RunReport, Session, SessionOptions, TimingReport};
 use crate::verify::{CHECKS_BETWEEN_STEPS, VerificationReport, Verifier};
 
 /// Arguments of `gantry run`.
@@ -65,6 +65,17 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
     {
         anyhow::bail!("--duration must be a number of seconds ≥ 0, not {d}");
     }
+    // Where the results go is checked before the simulation, not after.
+    for file in [&args.report, &args.html, &args.record]
+        .into_iter()
+        .flatten()
+    {
+        check_writable(file)?;
+    }
+    if let Some(dir) = &args.plots {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the --plots folder {}", dir.display()))?;
+    }
     let registry = PluginRegistry::scan(&plugin_dirs(&args.dirs.dirs));
     let options = SessionOptions {
         seed: args.seed,
@@ -73,13 +84,26 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
     };
     let mut session = Session::new(scene, &registry, &options)?;
     let cancel = session.cancel_flag();
-    // A second Ctrl-C while the run winds down exits at once.
+    // The first Ctrl-C stops the run at the next message; a second, while
+    // a plugin does not return, exits at once. Both say who is running.
     let _ = ctrlc::set_handler(move || {
+        let running = watch::current();
         if cancel.swap(true, std::sync::atomic::Ordering::Relaxed) {
-            std::process::exit(130);
+            if let Some((label, step, elapsed)) = running {
+                eprintln!(
+                    "gantry: exiting while {label} at step {step} has run {elapsed:.1} s without returning"
+                );
+            }
+            watch::host_exiting();
+            std::process::exit(RunOutcome::Interrupted.exit_code());
+        }
+        match running {
+            Some((label, step, _)) => eprintln!(
+                "gantry: interrupted; waiting for {label} at step {step} to return (Ctrl-C again exits at once)"
+            ),
+            None => eprintln!("gantry: interrupted; ending the run"),
         }
     });
-    session.prepare();
     let record_file = match &args.record {
         Some(file) => Some(file.clone()),
         None if args.html.is_some() || args.plots.is_some() => {
@@ -87,6 +111,9 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
         }
         None => None,
     };
+    watch::install_crash_handlers(record_file.as_deref());
+    watch::start_watchdog(std::time::Duration::from_secs(5));
+    session.prepare();
     let mut recorder = match &record_file {
         Some(file) => Some(
             Recorder::create(file, &session.world)
@@ -164,6 +191,21 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
             .with_context(|| format!("cannot write the report to {}", path.display()))?;
     }
     Ok(report.outcome.exit_code())
+}
+
+/// Refuses a results file that cannot be written (its folder missing or
+/// read-only), leaving an existing file as it is.
+fn check_writable(file: &std::path::Path) -> anyhow::Result<()> {
+    let existed = file.exists();
+    std::fs::OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(file)
+        .with_context(|| format!("cannot write {}", file.display()))?;
+    if !existed {
+        let _ = std::fs::remove_file(file);
+    }
+    Ok(())
 }
 
 /// What the checks of the executed motion found.
@@ -277,6 +319,12 @@ fn print_summary(report: &RunReport, timing: &TimingReport) {
             t.step_mean_us,
             t.step_max_us,
             result
+        );
+    }
+    for t in timing.controllers.iter().filter(|t| t.step_overruns > 0) {
+        println!(
+            "{}: {} steps over the step budget of {:.0} µs (longest {:.0} µs; wall-clock, not in the report without --timing)",
+            t.name, t.step_overruns, t.step_budget_us, t.step_max_us
         );
     }
     for c in &report.controllers {

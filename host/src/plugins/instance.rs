@@ -15,6 +15,7 @@ use abi_stable::std_types::{RErr, ROk, RResult, RString};
 use gantry_plugin_api::abi::{Budget, HostApi_TO, HostRef, PlanStatus, PluginInstanceBox, RobotId};
 
 use super::host_api::{HostContext, Rejections};
+use super::watch;
 use crate::world::World;
 
 /// A lifecycle message.
@@ -226,10 +227,19 @@ impl Instance {
             rejections: &mut self.rejections,
             host_bug: RefCell::new(None),
         };
+        let budget = deadline.saturating_duration_since(Instant::now());
+        let running = watch::enter(
+            &self.name,
+            &self.plugin,
+            phase.as_str(),
+            step,
+            budget.as_secs_f64(),
+        );
         let sent = send(
             object,
             HostApi_TO::from_ptr(RMut::new(&mut host), TD_Opaque),
         );
+        drop(running);
         // A host-side panic served as an error disables the instance: the
         // world it saw may be half-updated.
         let message = match (sent, host.host_bug.into_inner()) {

@@ -5,8 +5,9 @@ mod elf;
 pub mod host_api;
 pub mod instance;
 pub mod loader;
-mod panics;
+pub mod panics;
 pub mod params;
+pub mod watch;
 
 pub use instance::{Failure, Instance, Phase};
 pub use loader::{
