@@ -157,6 +157,13 @@ fn a_planner_without_a_solution_exits_1_and_its_robots_hold() {
         "a planner with no plan is not stepped"
     );
     assert!(faulty["failure"].is_null());
+    // The summary does not call it "ok".
+    let line = run
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("faulty"))
+        .unwrap();
+    assert!(line.contains("NO PLAN"), "{line}");
     let path = write_scene(
         &dir,
         "approximate.toml",

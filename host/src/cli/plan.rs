@@ -20,9 +20,9 @@ use crate::scene::load_scene_with;
 pub struct PlanArgs {
     /// The scene.
     scene: PathBuf,
-    /// The robot to plan for.
+    /// The robot to plan for (may be left out when the scene has one).
     #[arg(long)]
-    robot: String,
+    robot: Option<String>,
     /// The planner: rrt-connect, rrt (5 % goal bias), prm (single-query roadmap) or
     /// rrt-star (anytime: spends all of --time).
     #[arg(long, default_value = "rrt-connect", value_parser = parse_planner)]
@@ -32,11 +32,17 @@ pub struct PlanArgs {
         long,
         value_delimiter = ',',
         allow_hyphen_values = true,
-        required = true
+        required = true,
+        value_parser = parse_number
     )]
     goal: Vec<f64>,
     /// Start joint positions (default: the robot's initial ones).
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_parser = parse_number
+    )]
     start: Option<Vec<f64>>,
     /// Time limit, s.
     #[arg(long, default_value_t = 5.0)]
@@ -68,11 +74,23 @@ pub struct PlanArgs {
 /// Plans and prints; exit 0 with a solution, 1 without.
 pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
     let scene = load_scene_with(&args.scene, &args.packages.search_path())?;
-    let index = scene
-        .robots
-        .iter()
-        .position(|r| r.name == args.robot)
-        .ok_or_else(|| anyhow::anyhow!("{}: no robot `{}`", scene.file.display(), args.robot))?;
+    let names: Vec<&str> = scene.robots.iter().map(|r| r.name.as_str()).collect();
+    let index = match (&args.robot, names.len()) {
+        (Some(name), _) => names.iter().position(|r| r == name).ok_or_else(|| {
+            anyhow::anyhow!(
+                "{}: no robot `{name}` (it has {})",
+                scene.file.display(),
+                names.join(", ")
+            )
+        })?,
+        (None, 1) => 0,
+        (None, _) => anyhow::bail!(
+            "{} has {} robots ({}): say which with --robot",
+            scene.file.display(),
+            names.len(),
+            names.join(", ")
+        ),
+    };
     let robot = &scene.robots[index];
     let n = robot.model.dof();
     let start = args.start.clone().unwrap_or_else(|| robot.initial.clone());
@@ -119,7 +137,9 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
         .planner
         .solve(&mut checker, &start, &args.goal, &settings);
     let checks = checker.checks;
-    // Independent re-validation of the returned path, twice as fine.
+    // Independent re-validation of the returned path, twice as fine, with
+    // no deadline (the planner's has passed when it used all its time).
+    checker.deadline = None;
     let validated = !result.path.is_empty()
         && result
             .path
@@ -159,7 +179,8 @@ fn print_result(
                 "validated": validated,
                 "resolution": args.resolution,
                 "joints": robot.model.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>(),
-                "path": result.path,
+                // A path its re-validation refused is not reported.
+                "path": if validated { result.path.clone() } else { Vec::new() },
             })
         );
     } else {
@@ -178,6 +199,13 @@ fn print_result(
                 String::new()
             }
         );
+        if result.status == PlanStatus::ExactSolution && !validated {
+            println!(
+                "  but its re-validation at {} rad found it in collision: no path is reported",
+                args.resolution / 2.0
+            );
+            return;
+        }
         for q in &result.path {
             println!(
                 "  {}",
@@ -222,6 +250,13 @@ fn why_refused(checker: &mut Checker<'_>, q: &[f64]) -> anyhow::Result<String> {
             format!("it is in collision: {}", pairs.join(", "))
         }
     })
+}
+
+/// A number of a comma-separated list, spaces around it allowed.
+fn parse_number(text: &str) -> Result<f64, String> {
+    text.trim()
+        .parse()
+        .map_err(|e| format!("`{}` is not a number: {e}", text.trim()))
 }
 
 /// A planner by its CLI name.

@@ -29,7 +29,10 @@ pub struct PlotArgs {
 /// Writes the figures and lists them.
 pub fn plot(args: &PlotArgs) -> anyhow::Result<i32> {
     let record = Record::read(&args.record)?;
-    let scene_file = args.scene.as_ref().unwrap_or(&record.header.scene);
+    let scene_file = &args
+        .scene
+        .clone()
+        .unwrap_or_else(|| crate::record::recording::scene_of(&record.header.scene, &args.record));
     let scene = load_scene_with(scene_file, &args.packages.search_path())
         .with_context(|| format!("the record's scene {}", scene_file.display()))?;
     let files = write_plots(&record, &scene, &args.out, &mut MeshCache::default())

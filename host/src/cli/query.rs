@@ -167,6 +167,11 @@ impl Robots {
                 let mut tau = vec![0.0; n];
                 ws.inverse_dynamics(model, &v, &a, &gravity, &mut tau)
                     .map_err(|e| e.to_string())?;
+                if let Some(bad) = tau.iter().find(|t| !t.is_finite()) {
+                    return Err(format!(
+                        "the joint efforts overflow ({bad}): the velocities or accelerations are too large"
+                    ));
+                }
                 let tau: Map<String, Value> = names
                     .iter()
                     .zip(&tau)

@@ -56,7 +56,9 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<i32> {
         println!("columns written to {}", file.display());
     }
     if let Some(file) = &args.html {
-        let scene_file = args.scene.as_ref().unwrap_or(&record.header.scene);
+        let scene_file = &args.scene.clone().unwrap_or_else(|| {
+            crate::record::recording::scene_of(&record.header.scene, &args.record)
+        });
         let scene = load_scene_with(scene_file, &args.packages.search_path())
             .with_context(|| format!("the record's scene {}", scene_file.display()))?;
         crate::record::viewer::write_html(&record, &scene, file, &Default::default())

@@ -304,6 +304,7 @@ fn print_summary(report: &RunReport, timing: &TimingReport) {
     for (c, t) in report.controllers.iter().zip(&timing.controllers) {
         let result = match (&c.failure, c.rejected_targets) {
             (Some(f), _) => format!("FAILED in {}: {}", f.phase, f.message),
+            (None, _) if !c.planned => "NO PLAN: its robots held still".to_owned(),
             (None, 0) => "ok".to_owned(),
             (None, n) => format!(
                 "ok ({n} target writes refused: {})",

@@ -204,6 +204,15 @@ pub fn triangle_mesh(
     scale: &Vector3<f64>,
 ) -> Result<SharedShape, String> {
     let fail = |what: String| format!("mesh {}: {what}", file.display());
+    let extension = file
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    if !matches!(extension.as_deref(), Some("stl" | "dae" | "obj")) {
+        return Err(fail(
+            "is in no format Gantry reads (STL, COLLADA .dae or OBJ, told by the file's extension)"
+                .to_owned(),
+        ));
+    }
     // mesh-loader 0.1.13 indexes out of bounds on some malformed COLLADA
     // files (found by fuzzing): its panic becomes this file's error.
     let loaded =

@@ -163,7 +163,8 @@ impl Recorder {
         let header = Header {
             format: "gantry-record".to_owned(),
             version: 1,
-            scene: scene.file.clone(),
+            // Absolute, so the record finds its scene from any folder.
+            scene: std::path::absolute(&scene.file).unwrap_or_else(|_| scene.file.clone()),
             dt: scene.settings.dt,
             seed: scene.settings.seed,
             gravity: scene.settings.gravity,
@@ -253,6 +254,19 @@ impl Recorder {
         self.out.write_all(b"\n")?;
         self.out.flush()
     }
+}
+
+/// The scene file a record read from `record_file` was made from: its
+/// header's path, which older records give relative to the folder they
+/// were made in — tried beside the record first, then from here.
+pub fn scene_of(header_scene: &Path, record_file: &Path) -> PathBuf {
+    if header_scene.is_relative()
+        && let Some(beside) = record_file.parent().map(|dir| dir.join(header_scene))
+        && beside.is_file()
+    {
+        return beside;
+    }
+    header_scene.to_path_buf()
 }
 
 /// A record read back.

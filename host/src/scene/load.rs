@@ -797,8 +797,10 @@ impl Ctx<'_> {
             floating_base: r.floating_base,
             joint_types: r.joint_types.clone(),
         };
-        let model = RobotModel::load(&urdf_path, self.packages, &options)
+        let mut model = RobotModel::load(&urdf_path, self.packages, &options)
             .map_err(|e| self.error(r.urdf.span(), format!("robot `{}`: {e}", r.name.get_ref())))?;
+        // Every message about the robot names it as the scene does.
+        model.name = r.name.get_ref().clone();
         let zero: Vec<f64> = model
             .joints
             .iter()
@@ -1300,10 +1302,18 @@ impl Ctx<'_> {
                     ));
                 }
                 if let Some(other) = owner.insert(index, name) {
-                    return Err(self.error(
-                        robot.span(),
-                        format!("robot `{}` is already controlled by `{other}`; a robot has one controller", robot.get_ref()),
-                    ));
+                    let message = if other == name {
+                        format!(
+                            "controller `{name}` lists robot `{}` twice",
+                            robot.get_ref()
+                        )
+                    } else {
+                        format!(
+                            "robot `{}` is already controlled by `{other}`; a robot has one controller",
+                            robot.get_ref()
+                        )
+                    };
+                    return Err(self.error(robot.span(), message));
                 }
                 indices.push(index);
             }

@@ -140,7 +140,9 @@ pub struct JointModel {
 /// A robot as read from a URDF file.
 #[derive(Debug, Clone)]
 pub struct RobotModel {
-    /// The `<robot name>` attribute.
+    /// The robot's name: the `<robot name>` attribute, replaced by the
+    /// scene's name for the robot once it is in a scene (so that messages
+    /// name the robot as the user does).
     pub name: String,
     /// The URDF file it was read from.
     pub file: PathBuf,
@@ -272,6 +274,12 @@ impl RobotModel {
                 return Err(format!("<link name=\"{}\"> is defined twice", link.name));
             }
         }
+        let mut seen_joints = HashMap::new();
+        for joint in &robot.joints {
+            if seen_joints.insert(joint.name.as_str(), ()).is_some() {
+                return Err(format!("<joint name=\"{}\"> is defined twice", joint.name));
+            }
+        }
         if let Some(name) = options
             .joint_types
             .keys()
@@ -307,11 +315,15 @@ impl RobotModel {
             .filter(|l| !parent_of.contains_key(l))
             .collect();
         let [mut root] = roots[..] else {
-            return Err(format!(
-                "the links must form one tree, but {} links have no parent joint: {}",
-                roots.len(),
-                roots.join(", ")
-            ));
+            return Err(if roots.is_empty() {
+                "the links must form one tree, but every link has a parent joint: the joints form a cycle".to_owned()
+            } else {
+                format!(
+                    "the links must form one tree, but {} links have no parent joint: {}",
+                    roots.len(),
+                    roots.join(", ")
+                )
+            });
         };
         let links: HashMap<&str, &urdf_rs::Link> =
             robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
@@ -624,6 +636,19 @@ fn joint_limits(joint: &urdf_rs::Joint) -> Result<JointLimits, String> {
         JointKind::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
         _ => (l.lower, l.upper),
     };
+    let no_limit = l.lower == 0.0 && l.upper == 0.0 && l.effort == 0.0 && l.velocity == 0.0;
+    if no_limit && kind != JointKind::Continuous {
+        return Err(format!(
+            "<joint name=\"{}\"> is {} but has no <limit> (it would be frozen at 0): \
+             give <limit lower=\"…\" upper=\"…\" effort=\"…\" velocity=\"…\"/>, or make it continuous",
+            joint.name,
+            if kind == JointKind::Prismatic {
+                "prismatic"
+            } else {
+                "revolute"
+            }
+        ));
+    }
     if lower.is_nan() || upper.is_nan() || lower > upper {
         return Err(format!(
             "<joint name=\"{}\">: <limit lower=\"{lower}\" upper=\"{upper}\"> is not an interval",
@@ -642,6 +667,39 @@ fn joint_limits(joint: &urdf_rs::Joint) -> Result<JointLimits, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn duplicate_joints_a_missing_limit_and_a_cycle_are_refused() {
+        let limit = "<limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"1\"/>";
+        let links = "<link name=\"root\"/><link name=\"a\"/><link name=\"b\"/>";
+        let twice = format!(
+            "<robot name=\"r\">{links}{}{}</robot>",
+            joint("j", "revolute", "root", "a", limit),
+            joint("j", "revolute", "a", "b", limit)
+        );
+        assert!(
+            model(&twice)
+                .unwrap_err()
+                .contains("<joint name=\"j\"> is defined twice")
+        );
+        let bare = format!(
+            "<robot name=\"r\">{links}{}{}</robot>",
+            joint("free", "revolute", "root", "a", ""),
+            joint("k", "continuous", "a", "b", "")
+        );
+        let refused = model(&bare).unwrap_err();
+        assert!(
+            refused.contains("<joint name=\"free\"> is revolute but has no <limit>"),
+            "{refused}"
+        );
+        let cycle = format!(
+            "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/>{}{}</robot>",
+            joint("ab", "revolute", "a", "b", limit),
+            joint("ba", "revolute", "b", "a", limit)
+        );
+        let refused = model(&cycle).unwrap_err();
+        assert!(refused.contains("the joints form a cycle"), "{refused}");
+    }
 
     fn model(xml: &str) -> Result<RobotModel, String> {
         let robot = urdf_rs::read_from_string(xml).expect("valid XML");

@@ -72,6 +72,10 @@ pub struct ControllerReport {
     pub status: Option<&'static str>,
     /// The offline phase's message.
     pub message: String,
+    /// Whether the offline phase gave it a plan (or it never got there):
+    /// the status is one the online phase runs with.
+    #[serde(skip)]
+    pub planned: bool,
     /// Set when the controller was disabled.
     pub failure: Option<FailureReport>,
     /// How many joint-target writes the host refused.
@@ -172,6 +176,7 @@ impl RunReport {
                     priority: i.priority,
                     seed: i.seed,
                     status: i.outcome.as_ref().map(|o| o.status.as_str()),
+                    planned: i.outcome.as_ref().is_none_or(|o| o.status.is_success()),
                     message: i
                         .outcome
                         .as_ref()

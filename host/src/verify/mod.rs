@@ -350,7 +350,7 @@ fn first_exceeded(model: &crate::scene::RobotModel, state: &RobotState) -> Optio
                 lower: l.lower,
                 upper: l.upper,
             })
-        } else if !(v.abs() <= l.velocity * (1.0 + slack) + slack) {
+        } else if v.is_nan() || v.abs() > l.velocity * (1.0 + slack) + slack {
             Some(FailureKind::VelocityLimit {
                 joint: j.name.clone(),
                 value: v,

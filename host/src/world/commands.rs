@@ -42,9 +42,14 @@ impl World {
             q.is_finite() && j.limits.lower <= q && q <= j.limits.upper
         }) {
             let l = &joint.limits;
+            let why = if q.is_finite() {
+                format!("is outside its limits [{}, {}]", l.lower, l.upper)
+            } else {
+                "is not finite".to_owned()
+            };
             return Err(Error::InvalidValue(format!(
-                "target {q} for joint `{}` of robot `{}` is outside its limits [{}, {}]; targets unchanged",
-                joint.name, spec.name, l.lower, l.upper
+                "target {q} for joint `{}` of robot `{}` {why}; targets unchanged",
+                joint.name, spec.name
             )));
         }
         let state = &mut self.robots[robot.0 as usize];
