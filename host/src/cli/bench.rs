@@ -61,6 +61,9 @@ pub struct BenchArgs {
     /// For ablations.
     #[arg(long = "variant", value_name = "[LABEL:]CONTROLLER.KEY=VALUE[;…]")]
     variants: Vec<String>,
+    /// With `--planners`: run every controller in a process of its own.
+    #[arg(long)]
+    isolate: bool,
 }
 
 /// Runs both benchmarks and prints their figures.
@@ -240,7 +243,7 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
     );
     let progress = indicatif::ProgressBar::new(args.seeds * variants.len() as u64);
     for (label, scene) in &variants {
-        let figures = planner_figures(scene, &registry, args.seeds, &progress)?;
+        let figures = planner_figures(scene, &registry, args.seeds, args.isolate, &progress)?;
         progress.suspend(|| {
             for mut f in figures {
                 let tree = if f.sizes.is_empty() {
@@ -311,6 +314,7 @@ fn planner_figures(
     scene: &Scene,
     registry: &PluginRegistry,
     seeds: u64,
+    isolate: bool,
     progress: &indicatif::ProgressBar,
 ) -> anyhow::Result<Vec<PlannerFigures>> {
     let mut figures: Vec<PlannerFigures> = scene
@@ -328,6 +332,7 @@ fn planner_figures(
             seed: Some(seed),
             duration: None,
             meshes: meshes.clone(),
+            isolate,
         };
         let mut session = Session::new(scene.clone(), registry, &options)?;
         session.prepare();

@@ -91,6 +91,17 @@ enum Command {
     Replay(replay::ReplayArgs),
     /// Draw a record's figures (joints against limits, distances, graphs).
     Plot(plot::PlotArgs),
+    /// Run one plugin instance for a host over shared memory (what `gantry
+    /// run` starts for `isolation = "process"`; not for direct use).
+    #[command(hide = true)]
+    PluginProcess {
+        /// The plugin library.
+        #[arg(long)]
+        library: PathBuf,
+        /// The host's shared-memory descriptor.
+        #[arg(long)]
+        fd: i32,
+    },
 }
 
 /// Parses the arguments, runs the command and returns the exit code (an
@@ -132,6 +143,9 @@ fn run_command(cli: Cli) -> i32 {
         Command::Plan(args) => plan::plan(&args),
         Command::Replay(args) => replay::replay(&args),
         Command::Plot(args) => plot::plot(&args),
+        Command::PluginProcess { library, fd } => {
+            Ok(crate::plugins::isolation::child::run(&library, fd))
+        }
     };
     match result {
         Ok(code) => code,

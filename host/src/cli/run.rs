@@ -50,6 +50,11 @@ pub struct RunArgs {
     /// `--record`).
     #[arg(long, value_name = "DIR")]
     plots: Option<PathBuf>,
+    /// Run every controller in a process of its own (as `isolation =
+    /// "process"` does for one): a plugin that crashes or hangs is
+    /// disabled, the others run to the end.
+    #[arg(long)]
+    isolate: bool,
     /// Skip the checks of the executed motion (collisions, limits, the
     /// scene's task and balance checks), which every run makes otherwise.
     #[arg(long)]
@@ -81,6 +86,7 @@ pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
         seed: args.seed,
         duration: args.duration,
         meshes: MeshCache::default(),
+        isolate: args.isolate,
     };
     let mut session = Session::new(scene, &registry, &options)?;
     let cancel = session.cancel_flag();

@@ -12,9 +12,12 @@ use std::time::{Duration, Instant};
 use abi_stable::sabi_trait::TD_Opaque;
 use abi_stable::sabi_types::RMut;
 use abi_stable::std_types::{RErr, ROk, RResult, RString};
-use gantry_plugin_api::abi::{Budget, HostApi_TO, HostRef, PlanStatus, PluginInstanceBox, RobotId};
+use gantry_plugin_api::abi::{
+    Budget, HostApi_TO, InstanceConfig, PlanStatus, PluginInstanceBox, RobotId,
+};
 
 use super::host_api::{HostContext, Rejections};
+use super::isolation::{Done, Message, PluginProcess};
 use super::watch;
 use crate::world::World;
 
@@ -108,8 +111,9 @@ pub struct Instance {
     pub planning_budget: f64,
     /// Per-step budget, s.
     pub step_budget: f64,
-    /// The plugin object; `None` when creation failed.
-    object: Option<PluginInstanceBox>,
+    /// The plugin object, in this process or a child; `None` when
+    /// creation failed.
+    object: Option<Backend>,
     /// Set when the instance failed; no more messages but `cleanup` follow.
     pub failure: Option<Failure>,
     /// The offline phase's outcome.
@@ -120,6 +124,14 @@ pub struct Instance {
     pub timing: Timing,
     /// Refused joint targets.
     pub rejections: Rejections,
+}
+
+/// Where an instance runs.
+enum Backend {
+    /// In the host's process, called directly.
+    InProcess(PluginInstanceBox),
+    /// In a child process (`isolation = "process"`).
+    Process(PluginProcess),
 }
 
 /// What a scene controller assigns to its instance.
@@ -155,16 +167,53 @@ impl Instance {
         created: RResult<PluginInstanceBox, RString>,
     ) -> Self {
         let (object, failure) = match created {
-            ROk(object) => (Some(object), None),
-            RErr(message) => (
+            ROk(object) => (Some(Backend::InProcess(object)), None),
+            RErr(message) => (None, Some(message.into_string())),
+        };
+        Self::with_backend(assignment, plugin, object, failure)
+    }
+
+    /// Starts the instance in a child process and creates it there with
+    /// `config` (a failure to start or to create gives a disabled
+    /// instance).
+    pub fn isolated(
+        assignment: Assignment,
+        plugin: &super::LoadedPlugin,
+        config: &InstanceConfig,
+        ctx: &mut CallContext<'_>,
+    ) -> Self {
+        let label = assignment.name.clone();
+        let budget = assignment.planning_budget;
+        let mut instance = match PluginProcess::spawn(&plugin.path, &label) {
+            Ok(process) => {
+                Self::with_backend(assignment, plugin, Some(Backend::Process(process)), None)
+            }
+            Err(why) => Self::with_backend(
+                assignment,
+                plugin,
                 None,
-                Some(Failure {
-                    phase: Phase::Create,
-                    step: None,
-                    message: message.into_string(),
-                }),
+                Some(format!(
+                    "plugin `{}` (instance `{label}`): {why}",
+                    plugin.name()
+                )),
             ),
         };
+        let create = Message::Create {
+            name: config.instance_name.to_string(),
+            seed: config.seed,
+            parameters: config.parameters.to_vec(),
+        };
+        let started = Instant::now();
+        instance.call(Phase::Create, ctx, deadline(started, budget), create);
+        instance
+    }
+
+    fn with_backend(
+        assignment: Assignment,
+        plugin: &super::LoadedPlugin,
+        object: Option<Backend>,
+        failure: Option<String>,
+    ) -> Self {
         let Assignment {
             name,
             robots,
@@ -184,7 +233,11 @@ impl Instance {
             planning_budget,
             step_budget,
             object,
-            failure,
+            failure: failure.map(|message| Failure {
+                phase: Phase::Create,
+                step: None,
+                message,
+            }),
             outcome: None,
             report: None,
             timing: Timing::default(),
@@ -206,13 +259,13 @@ impl Instance {
     /// Sends one message that must finish by `deadline`. Returns the
     /// result, or `None` if the instance is disabled or failed now (then
     /// [`Instance::failure`] says why).
-    fn call<T>(
+    fn call(
         &mut self,
         phase: Phase,
         ctx: &mut CallContext<'_>,
         deadline: Instant,
-        send: impl FnOnce(&mut PluginInstanceBox, HostRef<'_>) -> RResult<T, RString>,
-    ) -> Option<T> {
+        message: Message,
+    ) -> Option<Done> {
         if self.failure.is_some() {
             return None;
         }
@@ -235,23 +288,41 @@ impl Instance {
             step,
             budget.as_secs_f64(),
         );
-        let sent = send(
-            object,
-            HostApi_TO::from_ptr(RMut::new(&mut host), TD_Opaque),
-        );
-        drop(running);
-        // A host-side panic served as an error disables the instance: the
-        // world it saw may be half-updated.
-        let message = match (sent, host.host_bug.into_inner()) {
-            (ROk(value), None) => return Some(value),
-            (_, Some(bug)) => bug,
-            (RErr(message), None) => message.into_string(),
+        let sent = match object {
+            Backend::InProcess(object) => Ok(send(object, &message, &mut host)),
+            Backend::Process(process) => process.exchange(&message, Some(&mut host), deadline),
         };
-        log::error!("controller `{}` disabled: {message}", self.name);
+        drop(running);
+        let failed = match sent {
+            Err(died) => {
+                // A child that is gone takes no more messages, not even
+                // `cleanup`.
+                self.object = None;
+                format!(
+                    "plugin `{}` (instance `{}`) died in `{}`: {died}",
+                    self.plugin,
+                    self.name,
+                    phase.as_str()
+                )
+            }
+            Ok(done) => {
+                // A host-side panic served as an error disables the
+                // instance: the world it saw may be half-updated.
+                if let Some(bug) = host.host_bug.into_inner() {
+                    bug
+                } else {
+                    match done.error() {
+                        None => return Some(done),
+                        Some(message) => message,
+                    }
+                }
+            }
+        };
+        log::error!("controller `{}` disabled: {failed}", self.name);
         self.failure = Some(Failure {
             phase,
             step: (phase == Phase::Step).then_some(step),
-            message,
+            message: failed,
         });
         self.hold_robots(ctx.world);
         None
@@ -267,23 +338,22 @@ impl Instance {
 
     /// Sends a message with a budget of `budget` seconds from now, and
     /// returns its result and the wall time it took.
-    fn timed_call<T>(
+    fn timed_call(
         &mut self,
         phase: Phase,
         ctx: &mut CallContext<'_>,
         budget: f64,
-        send: impl FnOnce(&mut PluginInstanceBox, HostRef<'_>) -> RResult<T, RString>,
-    ) -> Option<(T, f64)> {
+        message: Message,
+    ) -> Option<(Done, f64)> {
         let started = Instant::now();
-        let value = self.call(phase, ctx, deadline(started, budget), send)?;
-        Some((value, started.elapsed().as_secs_f64()))
+        let done = self.call(phase, ctx, deadline(started, budget), message)?;
+        Some((done, started.elapsed().as_secs_f64()))
     }
 
     /// Sends `scene_loaded`.
     pub fn scene_loaded(&mut self, ctx: &mut CallContext<'_>) {
         let budget = self.planning_budget;
-        if let Some(((), t)) =
-            self.timed_call(Phase::SceneLoaded, ctx, budget, |o, h| o.scene_loaded(h))
+        if let Some((_, t)) = self.timed_call(Phase::SceneLoaded, ctx, budget, Message::SceneLoaded)
         {
             self.timing.scene_loaded = t;
         }
@@ -292,10 +362,8 @@ impl Instance {
     /// Sends `start` (offline planning) with the instance's planning budget.
     pub fn start(&mut self, ctx: &mut CallContext<'_>) {
         let budget = self.planning_budget;
-        let sent = self.timed_call(Phase::Start, ctx, budget, |o, h| {
-            o.start(h, Budget { seconds: budget })
-        });
-        if let Some((outcome, t)) = sent {
+        let sent = self.timed_call(Phase::Start, ctx, budget, Message::Start { budget });
+        if let Some((Done::Outcome(ROk(outcome)), t)) = sent {
             self.timing.start = t;
             if !outcome.status.is_success() {
                 self.hold_robots(ctx.world);
@@ -336,14 +404,16 @@ impl Instance {
     pub fn send_step(&mut self, ctx: &mut CallContext<'_>, deadline: Instant) -> bool {
         self.is_stepping()
             && self
-                .call(Phase::Step, ctx, deadline, |o, h| o.step(h))
+                .call(Phase::Step, ctx, deadline, Message::Step)
                 .is_some()
     }
 
     /// Sends `end` and keeps the plugin's report (a JSON object).
     pub fn end(&mut self, ctx: &mut CallContext<'_>) {
         let budget = self.planning_budget;
-        let Some((text, t)) = self.timed_call(Phase::End, ctx, budget, |o, h| o.end(h)) else {
+        let Some((Done::Report(ROk(text)), t)) =
+            self.timed_call(Phase::End, ctx, budget, Message::End)
+        else {
             return;
         };
         self.timing.end = t;
@@ -363,21 +433,54 @@ impl Instance {
     }
 
     /// Sends `cleanup` to every created instance, failed or not (a plugin
-    /// that panicked earlier refuses it itself), then drops the object.
+    /// that panicked earlier refuses it itself), then drops the object (a
+    /// child process ends).
     pub fn cleanup(&mut self) {
-        let Some(mut object) = self.object.take() else {
+        let Some(object) = self.object.take() else {
             return;
         };
-        if let RErr(message) = object.cleanup() {
+        let result = match object {
+            Backend::InProcess(mut object) => match object.cleanup() {
+                ROk(()) => Ok(()),
+                RErr(message) => Err(message.into_string()),
+            },
+            Backend::Process(mut process) => {
+                let ended = deadline(Instant::now(), self.planning_budget);
+                let done = process.exchange(&Message::Cleanup, None, ended);
+                process.finish();
+                match done {
+                    Ok(done) => done.error().map_or(Ok(()), Err),
+                    Err(died) => Err(format!(
+                        "plugin `{}` (instance `{}`) died in `cleanup`: {died}",
+                        self.plugin, self.name
+                    )),
+                }
+            }
+        };
+        if let Err(message) = result {
             if self.failure.is_none() {
                 self.failure = Some(Failure {
                     phase: Phase::Cleanup,
                     step: None,
-                    message: message.into_string(),
+                    message,
                 });
             } else {
                 log::debug!("cleanup of failed controller `{}`: {message}", self.name);
             }
+        }
+    }
+}
+
+/// Sends a lifecycle message to an instance in this process.
+fn send(object: &mut PluginInstanceBox, message: &Message, host: &mut HostContext<'_>) -> Done {
+    let host = HostApi_TO::from_ptr(RMut::new(host), TD_Opaque);
+    match message {
+        Message::SceneLoaded => Done::Unit(object.scene_loaded(host)),
+        Message::Start { budget } => Done::Outcome(object.start(host, Budget { seconds: *budget })),
+        Message::Step => Done::Unit(object.step(host)),
+        Message::End => Done::Report(object.end(host)),
+        Message::Create { .. } | Message::Cleanup => {
+            Done::Unit(RErr("create and cleanup are not sent with a host".into()))
         }
     }
 }

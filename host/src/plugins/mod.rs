@@ -4,6 +4,7 @@
 mod elf;
 pub mod host_api;
 pub mod instance;
+pub mod isolation;
 pub mod loader;
 pub mod panics;
 pub mod params;

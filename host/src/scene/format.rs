@@ -287,6 +287,22 @@ pub struct ControllerSpec {
     pub step_budget: Option<Spanned<f64>>,
     /// Parameters, checked against those the plugin declares.
     pub parameters: Option<Spanned<toml::Table>>,
+    /// Where the instance runs: `"in_process"` (default) or `"process"`
+    /// (a child process of its own, which may crash or hang without taking
+    /// the host or the other plugins down).
+    #[serde(default)]
+    pub isolation: Isolation,
+}
+
+/// Where a plugin instance runs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Isolation {
+    /// In the host's process: the fastest; a crash ends the run.
+    #[default]
+    InProcess,
+    /// In a child process: a crash or a hang disables only this instance.
+    Process,
 }
 
 /// A collision shape. Sizes are full extents, as in URDF.

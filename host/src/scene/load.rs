@@ -9,8 +9,9 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use toml::Spanned;
 
 use super::format::{
-    DriveMode, InterpolationSpec, MeshCollision, ObstacleSpec, PathSpec, PlacementSpec, RobotSpec,
-    SceneFile, SensorSpec, SensorType, ShapeSpec, SimulationSpec, TrajectorySpec, VolumeSpec,
+    DriveMode, InterpolationSpec, Isolation, MeshCollision, ObstacleSpec, PathSpec, PlacementSpec,
+    RobotSpec, SceneFile, SensorSpec, SensorType, ShapeSpec, SimulationSpec, TrajectorySpec,
+    VolumeSpec,
 };
 use super::geometry::{
     MAX_EXTENT, MIN_SIZE, PackagePath, representable_coordinate, representable_size,
@@ -189,6 +190,8 @@ pub struct SceneController {
     pub at: Location,
     /// Where its parameters are written.
     pub parameters_at: Location,
+    /// Where it runs (`isolation`).
+    pub isolation: Isolation,
 }
 
 /// A static or moving obstacle.
@@ -1340,6 +1343,7 @@ impl Ctx<'_> {
                 at: self.locate(c.name.span()),
                 parameters_at: self
                     .locate(c.parameters.as_ref().map_or(c.name.span(), |p| p.span())),
+                isolation: c.isolation,
             });
         }
         Ok(controllers)

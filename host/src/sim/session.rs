@@ -13,6 +13,7 @@ use crate::plugins::instance::{Assignment, CallContext};
 use crate::plugins::params::resolve_parameters;
 use crate::plugins::{Instance, PluginRegistry};
 use crate::rng::SplitMix64;
+use crate::scene::format::Isolation;
 use crate::scene::{Location, Scene, SceneController};
 use crate::world::World;
 
@@ -26,6 +27,9 @@ pub struct SessionOptions {
     /// The mesh cache the world reads through (one per process: pass a
     /// clone of the same cache to every session and verifier).
     pub meshes: MeshCache,
+    /// Runs every controller in a process of its own, whatever the scene
+    /// says (`--isolate`).
+    pub isolate: bool,
 }
 
 /// A scene that cannot run with the plugins at hand (bad input, exit 2).
@@ -66,8 +70,10 @@ pub fn instance_seed(scene_seed: u64, instance_name: &str) -> u64 {
 fn create_instance(
     controller: &SceneController,
     registry: &PluginRegistry,
-    scene_seed: u64,
+    isolate: bool,
+    ctx: &mut CallContext<'_>,
 ) -> Result<Instance, SessionError> {
+    let scene_seed = ctx.world.scene.settings.seed;
     let Some(plugin) = registry.find(&controller.plugin) else {
         let known: Vec<&str> = registry.loaded.iter().map(|p| p.name()).collect();
         return Err(SessionError {
@@ -115,11 +121,11 @@ fn create_instance(
             }
         })?;
     let seed = instance_seed(scene_seed, &controller.name);
-    let created = (plugin.module.create())(InstanceConfig {
+    let config = InstanceConfig {
         instance_name: controller.name.as_str().into(),
         seed,
         parameters,
-    });
+    };
     let assignment = Assignment {
         name: controller.name.clone(),
         robots: controller
@@ -132,7 +138,11 @@ fn create_instance(
         planning_budget: controller.planning_budget,
         step_budget: controller.step_budget,
     };
-    Ok(Instance::new(assignment, plugin, created))
+    Ok(if isolate || controller.isolation == Isolation::Process {
+        Instance::isolated(assignment, plugin, &config, ctx)
+    } else {
+        Instance::new(assignment, plugin, (plugin.module.create())(config))
+    })
 }
 
 impl Session {
@@ -155,12 +165,17 @@ impl Session {
             line: 0,
             column: 0,
         };
-        let world = World::with_physics(scene, options.meshes.clone())
+        let mut world = World::with_physics(scene, options.meshes.clone())
             .map_err(|message| SessionError { at, message })?;
-        let scene = &world.scene;
+        let cancel = Arc::new(AtomicBool::new(false));
+        let controllers = world.scene.controllers.clone();
         let mut instances: Vec<Instance> = Vec::new();
-        for controller in &scene.controllers {
-            match create_instance(controller, registry, scene.settings.seed) {
+        let mut ctx = CallContext {
+            world: &mut world,
+            cancel: &cancel,
+        };
+        for controller in &controllers {
+            match create_instance(controller, registry, options.isolate, &mut ctx) {
                 Ok(instance) => instances.push(instance),
                 Err(error) => {
                     // The scene is refused: those already created still get
@@ -177,7 +192,7 @@ impl Session {
         Ok(Session {
             world,
             instances,
-            cancel: Arc::new(AtomicBool::new(false)),
+            cancel,
         })
     }
 
