@@ -385,3 +385,82 @@ fn a_stuck_plugin_is_named_by_the_watchdog_and_a_second_ctrl_c_exits() {
         assert!(stderr.contains(said), "`{said}` missing: {stderr}");
     }
 }
+
+/// With `isolation = "process"`, every way a plugin can end its process,
+/// and an endless loop, disables only that instance: the report names it,
+/// the message, the step and how its process ended; the other plugin runs
+/// to the end, and the report and the record are written.
+#[cfg(unix)]
+#[test]
+fn an_isolated_plugin_that_crashes_or_hangs_disables_only_itself() {
+    let dir = scratch_dir("lifecycle-isolated");
+    for (fault, phase, said) in [
+        ("panic", "step", "panicked in `step`"),
+        ("error", "step", "failed in `step`"),
+        ("abort", "step", "killed by signal 6 (SIGABRT"),
+        ("segfault", "step", "killed by signal 11 (SIGSEGV"),
+        ("stack_overflow", "step", "has overflowed its stack"),
+        ("exit", "step", "it exited with status 42"),
+        ("hang", "step", "was killed 1.0 s into the message"),
+        ("hang", "start", "past its budget and 1 s of grace"),
+    ] {
+        let params = format!("fail_in = \"{phase}\"\nfault = \"{fault}\"\nat_step = 10");
+        let text = scene(&params)
+            .replace(
+                "plugin = \"probe\"",
+                "plugin = \"probe\"\nisolation = \"process\"",
+            )
+            .replace("planning_budget = 1.0", "planning_budget = 0.5");
+        let path = write_scene(&dir, &format!("{fault}-{phase}.toml"), &text);
+        let record = dir.join(format!("{fault}-{phase}.rec"));
+        let (run, report) = run_scene(&path, &["--record", record.to_str().unwrap()]);
+        let context = format!(
+            "{fault} in {phase}: stdout:\n{}\nstderr:\n{}",
+            run.stdout, run.stderr
+        );
+        assert_eq!(run.code, 1, "{context}");
+        assert_eq!(report["outcome"], "plugin_failed", "{context}");
+        assert_eq!(report["steps"], 50, "{context}");
+        assert_eq!(
+            controller(&report, "driver")["report"]["steps"],
+            50,
+            "{context}"
+        );
+        let failure = &controller(&report, "faulty")["failure"];
+        assert_eq!(failure["phase"], phase, "{context}");
+        let message = failure["message"].as_str().unwrap();
+        assert!(
+            message.contains("plugin `probe` (instance `faulty`)") && message.contains(said),
+            "{context}: {message}"
+        );
+        if phase == "step" {
+            assert_eq!(failure["step"], 10, "{context}");
+        }
+        let lines = std::fs::read_to_string(&record).unwrap().lines().count();
+        assert_eq!(lines, 52, "{context}: the header and 51 samples");
+    }
+}
+
+/// The same scene and seed give the same report and record, bit for bit,
+/// with its plugins in-process and isolated.
+#[test]
+fn isolated_and_in_process_runs_are_bit_for_bit_the_same() {
+    let dir = scratch_dir("lifecycle-isolation-determinism");
+    let text = scene("kinematics_frame = \"hand\"\ncalculations = true");
+    let path = write_scene(&dir, "same.toml", &text);
+    let mut outputs = Vec::new();
+    for mode in [&[][..], &["--isolate"][..]] {
+        let record = dir.join("same.rec");
+        let mut args = vec!["--record", record.to_str().unwrap()];
+        args.extend_from_slice(mode);
+        let (run, report) = run_scene(&path, &args);
+        assert_eq!(run.code, 0, "{mode:?}: {}", run.stderr);
+        assert!(
+            controller(&report, "faulty")["report"]["calculations"].is_object(),
+            "the probe made its host calls: {report}"
+        );
+        outputs.push((report, std::fs::read(&record).unwrap()));
+    }
+    assert_eq!(outputs[0].0, outputs[1].0, "reports differ");
+    assert!(outputs[0].1 == outputs[1].1, "records differ");
+}

@@ -78,24 +78,86 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         return planners(args, scene);
     }
     message_overhead(args, &scene_path)?;
+    isolation_overhead(args, &scene_path)?;
     startup(args, &scene_path)
 }
 
-fn message_overhead(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
+/// The bench scene's first `probe` controller, in a session of its own
+/// (in a child process with `isolate`), ready to step; `frame_pose_calls`
+/// sets the probe's host calls per step.
+fn probe_session(
+    args: &BenchArgs,
+    scene_path: &Path,
+    isolate: bool,
+    frame_pose_calls: u64,
+) -> anyhow::Result<(Session, usize)> {
     let registry = PluginRegistry::scan(&plugin_dirs(&args.dirs.dirs));
-    let scene = load_scene(scene_path)?;
-    let mut session = Session::new(scene, &registry, &SessionOptions::default())?;
-    let Some(index) = session.instances.iter().position(|i| i.plugin == "probe") else {
+    let mut scene = load_scene(scene_path)?;
+    let Some(probe) = scene
+        .controllers
+        .iter_mut()
+        .find(|c| c.plugin == "probe" && !c.robots.is_empty())
+    else {
         bail!(
-            "the bench scene {} needs a controller using the `probe` plugin",
+            "the bench scene {} needs a controller with a robot using the `probe` plugin",
             scene_path.display()
         );
     };
+    let name = probe.name.clone();
+    if frame_pose_calls > 0 {
+        probe
+            .parameters
+            .insert("frame_pose_calls".into(), (frame_pose_calls as i64).into());
+        probe
+            .parameters
+            .insert("kinematics_frame".into(), "hand".into());
+    }
+    let options = SessionOptions {
+        isolate,
+        ..SessionOptions::default()
+    };
+    let mut session = Session::new(scene, &registry, &options)?;
     session.prepare();
+    let index = session
+        .instances
+        .iter()
+        .position(|i| i.name == name)
+        .expect("the probe controller has an instance");
+    Ok((session, index))
+}
+
+/// The mean wall time of `calls` bare `step` messages to the probe, s.
+fn mean_step(session: &mut Session, index: usize, calls: u64) -> anyhow::Result<f64> {
     let cancel = std::sync::atomic::AtomicBool::new(false);
     let Session {
         world, instances, ..
+    } = session;
+    let instance = &mut instances[index];
+    let mut ctx = CallContext {
+        world,
+        cancel: &cancel,
+    };
+    let far = Instant::now() + std::time::Duration::from_secs(3600);
+    let started = Instant::now();
+    for _ in 0..calls {
+        instance.send_step(&mut ctx, far);
+    }
+    let mean = started.elapsed().as_secs_f64() / calls as f64;
+    if let Some(failure) = &instance.failure {
+        bail!(
+            "the probe plugin failed during the benchmark: {}",
+            failure.message
+        );
+    }
+    Ok(mean)
+}
+
+fn message_overhead(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
+    let (mut session, index) = probe_session(args, scene_path, false, 0)?;
+    let Session {
+        world, instances, ..
     } = &mut session;
+    let cancel = std::sync::atomic::AtomicBool::new(false);
     let instance = &mut instances[index];
     let mut ctx = CallContext {
         world,
@@ -131,6 +193,33 @@ fn message_overhead(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
             "the probe plugin failed during the benchmark: {}",
             failure.message
         );
+    }
+    Ok(())
+}
+
+/// The cost of process isolation: a `step` message's round trip to a
+/// probe in a child process, and one `frame_pose` host call's, against the
+/// same in-process.
+fn isolation_overhead(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
+    const HOST_CALLS: u64 = 100;
+    let calls = args.calls.min(200_000);
+    println!(
+        "process isolation (probe plugin; {calls} steps each, {HOST_CALLS} frame_pose calls per step for the host call):"
+    );
+    for isolate in [false, true] {
+        let (mut bare, index) = probe_session(args, scene_path, isolate, 0)?;
+        let step = mean_step(&mut bare, index, calls)?;
+        let (mut busy, index) = probe_session(args, scene_path, isolate, HOST_CALLS)?;
+        let with_calls = mean_step(&mut busy, index, calls / 10)?;
+        let per_call = (with_calls - step) / HOST_CALLS as f64;
+        println!(
+            "  {:<12} step round trip {:8.2} µs   frame_pose round trip {:6.2} µs",
+            if isolate { "isolated" } else { "in-process" },
+            step * 1e6,
+            per_call * 1e6
+        );
+        bare.finish(false);
+        busy.finish(false);
     }
     Ok(())
 }

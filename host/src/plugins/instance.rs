@@ -287,6 +287,7 @@ impl Instance {
             phase.as_str(),
             step,
             budget.as_secs_f64(),
+            matches!(object, Backend::Process(_)),
         );
         let sent = match object {
             Backend::InProcess(object) => Ok(send(object, &message, &mut host)),

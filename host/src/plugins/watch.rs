@@ -30,6 +30,8 @@ static SEQUENCE: AtomicU64 = AtomicU64::new(0);
 static HOST_EXITING: AtomicBool = AtomicBool::new(false);
 /// The record being written, for the crash message.
 static RECORD: OnceLock<String> = OnceLock::new();
+/// Whether the running message's instance is in a child process.
+static ISOLATED: AtomicBool = AtomicBool::new(false);
 
 fn epoch() -> Instant {
     static EPOCH: OnceLock<Instant> = OnceLock::new();
@@ -53,8 +55,16 @@ impl Drop for Running {
 /// Marks `controller` (of `plugin`) as running `message` at `step`, with
 /// `budget` seconds, until the returned guard is dropped. Allocates
 /// nothing.
-pub fn enter(controller: &str, plugin: &str, message: &str, step: u64, budget: f64) -> Running {
+pub fn enter(
+    controller: &str,
+    plugin: &str,
+    message: &str,
+    step: u64,
+    budget: f64,
+    isolated: bool,
+) -> Running {
     RUNNING.store(false, Ordering::Release);
+    ISOLATED.store(isolated, Ordering::Relaxed);
     let mut len = 0;
     for part in [
         "controller `",
@@ -143,9 +153,13 @@ fn watchdog(repeat: Duration) {
             _ => true,
         };
         if due {
+            let then = if ISOLATED.load(Ordering::Relaxed) {
+                "its process is killed once the grace period is over"
+            } else {
+                "an in-process plugin cannot be stopped; `isolation = \"process\"` would be"
+            };
             log::warn!(
-                "{label} at step {step} has run for {elapsed:.1} s, past its budget of {budget:.3} s \
-                 (an in-process plugin cannot be stopped; `isolation = \"process\"` would be)"
+                "{label} at step {step} has run for {elapsed:.1} s, past its budget of {budget:.3} s ({then})"
             );
             warned = Some((sequence, Instant::now()));
         }
@@ -296,7 +310,7 @@ mod tests {
 
     #[test]
     fn the_running_message_is_named_until_it_returns() {
-        let running = enter("left", "sine", "step", 41, 0.002);
+        let running = enter("left", "sine", "step", 41, 0.002, false);
         let (label, step, elapsed) = current().unwrap();
         assert_eq!(label, "controller `left` (plugin `sine`) in `step`");
         assert_eq!(step, 41);

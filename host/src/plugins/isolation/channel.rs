@@ -137,7 +137,7 @@ impl Channel {
         let mut spins = 0u32;
         while head.turn.load(Ordering::Acquire) != self.mine {
             spins += 1;
-            if spins % 64 != 0 || started.elapsed() < SPIN {
+            if !spins.is_multiple_of(64) || started.elapsed() < SPIN {
                 std::hint::spin_loop();
                 continue;
             }

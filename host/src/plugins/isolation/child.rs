@@ -115,7 +115,7 @@ pub fn run(library: &Path, fd: i32) -> i32 {
                 let created = (plugin.module.create())(InstanceConfig {
                     instance_name: name.as_str().into(),
                     seed: *seed,
-                    parameters: parameters.iter().cloned().collect::<Vec<Param>>().into(),
+                    parameters: parameters.to_vec().into(),
                 });
                 match created {
                     ROk(instance) => {

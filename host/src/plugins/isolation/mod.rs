@@ -207,7 +207,11 @@ impl PluginProcess {
         if kept.is_empty() {
             String::new()
         } else {
-            let lines: Vec<&str> = kept.iter().map(String::as_str).collect();
+            let lines: Vec<&str> = kept
+                .iter()
+                .map(|l| l.trim())
+                .filter(|l| !l.is_empty())
+                .collect();
             format!("; the last lines of its stderr: {}", lines.join(" | "))
         }
     }
