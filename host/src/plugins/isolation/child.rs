@@ -9,7 +9,7 @@ use std::time::Duration;
 use abi_stable::sabi_trait::TD_Opaque;
 use abi_stable::sabi_types::RMut;
 use abi_stable::std_types::{RErr, ROk, RString};
-use gantry_plugin_api::abi::{Budget, HostApi_TO, InstanceConfig, Param, PluginInstanceBox};
+use gantry_plugin_api::abi::{Budget, HostApi_TO, InstanceConfig, PluginInstanceBox};
 
 use super::calls::Call;
 use super::channel::Channel;
