@@ -116,6 +116,7 @@ fn bad_joint_targets_are_refused_and_the_world_stays_valid() {
         let expected = match fault {
             "unknown_robot" => "no Robot with index",
             "other_robot" => "robot `healthy` is not assigned to this controller",
+            "nan_target" => "is not finite",
             _ => "outside its limits",
         };
         assert!(why.contains(expected), "{fault}: {why}");

@@ -103,7 +103,7 @@ fn inconsistent_scenes_name_the_culprit() {
         (
             "shape.toml",
             "[[obstacle]]\nname = \"o\"\nshape = { type = \"sphere\", radius = -1 }\n".to_owned(),
-            vec!["shape.toml:", "must be positive"],
+            vec!["shape.toml:", "shape sizes must be from 0.000001 to 10000 m"],
         ),
         (
             "robot-trajectory.toml",

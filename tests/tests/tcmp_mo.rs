@@ -533,9 +533,12 @@ fn the_hosts_task_check_fails_a_welder_that_never_moves() {
         format!("{before}[[task_check]]{after}")
     });
     let run = gantry(&["-q", "run", scene.to_str().unwrap(), "--duration", "2"]);
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    // A failed task check fails the run.
+    assert_eq!(run.code, 3, "{}", run.stderr);
     assert!(
-        run.stdout.contains("task check welder/tool:") && run.stdout.contains("0.0 % done: FAILED"),
+        run.stdout.contains("task check welder/tool:")
+            && run.stdout.contains("0.0 % done: FAILED")
+            && run.stdout.contains("outcome: verification_failed"),
         "{}",
         run.stdout
     );

@@ -127,3 +127,55 @@ fn the_demo_replay_opens_in_chromium_and_shows_the_robots() {
         );
     }
 }
+
+/// A run that fails its checks: the viewer draws the links in collision
+/// red and names the first failure beside the time slider.
+#[test]
+fn the_replay_of_a_failed_run_shows_the_collision_in_red_and_the_first_failure() {
+    let dir = scratch_dir("viewer-failure");
+    let html = dir.join("touching.html");
+    let scene = repo_root().join("tests/scenes/arms-touching.toml");
+    let run = gantry(&[
+        "-q",
+        "run",
+        scene.to_str().unwrap(),
+        "--duration",
+        "1",
+        "--html",
+        html.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 3, "{}", run.stderr);
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(
+        page.contains(r#""first_failure":{"frame":0,"text":"t = 0.000 s: `arm_west/hand` touches `arm_east/hand`"#),
+        "the first failure is embedded"
+    );
+    let Some(browser) = chromium() else { return };
+    let url = format!("file://{}#t=0", html.display());
+    let profile = dir.join("profile");
+    let (dom, log) = headless(&browser, &profile, &url, &["--dump-dom"]);
+    assert!(dom.contains(r#"data-state="ready""#), "not ready: {log}");
+    assert!(dom.contains("first failure: t = 0.000 s"), "{log}");
+    let shot = dir.join("shot.png");
+    let (_, log) = headless(
+        &browser,
+        &profile,
+        &url,
+        &[&format!("--screenshot={}", shot.display())],
+    );
+    let decoder =
+        png::Decoder::new(std::fs::File::open(&shot).unwrap_or_else(|e| panic!("{e}\n{log}")));
+    let mut reader = decoder.read_info().unwrap();
+    let mut pixels = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut pixels).unwrap();
+    let channels = info.color_type.samples();
+    let red = pixels[..info.buffer_size()]
+        .chunks(channels)
+        .filter(|p| {
+            p[0] > 150
+                && u16::from(p[1]) * 3 < u16::from(p[0])
+                && u16::from(p[2]) * 3 < u16::from(p[0])
+        })
+        .count();
+    assert!(red > 1000, "{red} red pixels ({})", shot.display());
+}

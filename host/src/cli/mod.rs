@@ -16,7 +16,7 @@ mod new_plugin;
 mod plan;
 mod plot;
 mod plugins_cmd;
-mod query;
+pub mod query;
 mod replay;
 mod run;
 

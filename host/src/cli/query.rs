@@ -56,6 +56,42 @@ struct Robots {
     collision: Option<CollisionWorld>,
 }
 
+/// A query session on one scene: answers request lines.
+pub struct QuerySession {
+    robots: Robots,
+}
+
+impl QuerySession {
+    /// A session on `scene`'s robots.
+    pub fn new(scene: Scene) -> Self {
+        QuerySession {
+            robots: Robots {
+                workspaces: scene
+                    .robots
+                    .iter()
+                    .map(|r| Workspace::new(&r.model))
+                    .collect(),
+                scene,
+                collision: None,
+            },
+        }
+    }
+
+    /// The answer (one JSON line) to request line `line`, number `number`
+    /// of the input (for its error message).
+    pub fn answer_line(&mut self, line: &str, number: usize) -> String {
+        let answer = match serde_json::from_str::<Value>(line) {
+            Ok(Value::Object(request)) => self.robots.answer(&request),
+            Ok(_) => Err("a request must be a JSON object".to_owned()),
+            Err(e) => Err(format!("line {number}: not JSON: {e}")),
+        };
+        match answer {
+            Ok(value) => value.to_string(),
+            Err(message) => json!({ "error": message }).to_string(),
+        }
+    }
+}
+
 /// Runs the query loop on stdin/stdout.
 pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
     let scene = match (&args.scene, &args.urdf) {
@@ -73,15 +109,7 @@ pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
         (Some(scene), None) => load_scene_with(scene, &args.packages.search_path())?,
         (None, None) => anyhow::bail!("give a scene file or --urdf FILE"),
     };
-    let mut robots = Robots {
-        workspaces: scene
-            .robots
-            .iter()
-            .map(|r| Workspace::new(&r.model))
-            .collect(),
-        scene,
-        collision: None,
-    };
+    let mut session = QuerySession::new(scene);
     let stdin = std::io::stdin();
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     for (number, line) in stdin.lock().lines().enumerate() {
@@ -89,16 +117,7 @@ pub fn query(args: &QueryArgs) -> anyhow::Result<i32> {
         if line.trim().is_empty() {
             continue;
         }
-        let answer = match serde_json::from_str::<Value>(&line) {
-            Ok(Value::Object(request)) => robots.answer(&request),
-            Ok(_) => Err("a request must be a JSON object".to_owned()),
-            Err(e) => Err(format!("line {}: not JSON: {e}", number + 1)),
-        };
-        let text = match answer {
-            Ok(value) => value.to_string(),
-            Err(message) => json!({ "error": message }).to_string(),
-        };
-        writeln!(out, "{text}")?;
+        writeln!(out, "{}", session.answer_line(&line, number + 1))?;
         out.flush()?;
     }
     Ok(0)

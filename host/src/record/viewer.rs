@@ -5,6 +5,10 @@
 //! `viewer.html` beside this file (Gantry's own); this module computes the
 //! link poses of every frame by forward kinematics and embeds them.
 //!
+//! Links in a collision at a frame are drawn red, and the first failure of
+//! the run's checks is marked on the time slider (replayed from the
+//! record with the host's verifier).
+//!
 //! Opening `FILE.html#t=1.5` shows that instant, paused; the `<html>`
 //! element's `data-state` attribute becomes `ready` once it has drawn (or
 //! `error: …`), which the browser test reads.
@@ -20,6 +24,7 @@ use crate::collision::MeshCache;
 use crate::kinematics::Workspace;
 use crate::scene::format::ShapeSpec;
 use crate::scene::{Scene, SceneObstacle, SceneRobot, Shape};
+use crate::verify::Verifier;
 
 /// The viewer page, with `/*GANTRY_DATA*/null` where the data goes.
 const TEMPLATE: &str = include_str!("viewer.html");
@@ -88,6 +93,19 @@ struct ViewData {
     paths: Vec<Vec<f32>>,
     /// Plugins' overlays, each version from the frame it was drawn at.
     overlays: Vec<ViewOverlay>,
+    /// Per frame: the bodies (robot links) in a collision, drawn red.
+    collisions: Vec<Vec<usize>>,
+    /// The first failure of the checks, marked on the time slider.
+    first_failure: Option<ViewFailure>,
+}
+
+/// The first failure, as the page marks it.
+#[derive(Debug, Serialize)]
+struct ViewFailure {
+    /// The frame at or after it.
+    frame: usize,
+    /// What it was, with its time.
+    text: String,
 }
 
 /// One version of a plugin's overlay.
@@ -359,6 +377,70 @@ fn overlays(record: &Record, frames: &[usize]) -> Vec<ViewOverlay> {
     overlays
 }
 
+/// The checks of the run, replayed from the record: per embedded frame the
+/// bodies (indices into `bodies`, named `robot/link`) in a failing
+/// collision, and the first failure (every sample is checked, so a contact
+/// between two embedded frames is still found).
+fn collisions(
+    record: &Record,
+    scene: &Scene,
+    frames: &[usize],
+    bodies: &[String],
+    meshes: &MeshCache,
+) -> Result<(Vec<Vec<usize>>, Option<ViewFailure>), String> {
+    let mut verifier = Verifier::new(scene, 0, &mut meshes.clone())?;
+    let index: HashMap<&str, usize> = bodies
+        .iter()
+        .enumerate()
+        .map(|(i, name)| (name.as_str(), i))
+        .collect();
+    let free: Vec<(usize, &str)> = scene
+        .obstacles
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| o.free.is_some())
+        .map(|(k, o)| (k, o.name.as_str()))
+        .collect();
+    let mut per_frame = vec![Vec::new(); frames.len()];
+    for (k, sample) in record.samples.iter().enumerate() {
+        for &(o, name) in &free {
+            if let Some(pose) = sample.objects.get(name) {
+                verifier.place_free_body(o, super::recording::isometry(pose));
+            }
+        }
+        let states: Vec<_> = sample
+            .robots
+            .iter()
+            .zip(&scene.robots)
+            .map(|(s, robot)| {
+                let base = s
+                    .base
+                    .map_or(robot.base, |b| super::recording::isometry(&b));
+                (base, s.q.clone())
+            })
+            .collect();
+        verifier.check(scene, sample.t, &states);
+        if let Ok(f) = frames.binary_search(&k) {
+            per_frame[f] = verifier
+                .touching()
+                .iter()
+                .filter_map(|(r, link)| {
+                    index
+                        .get(format!("{}/{link}", scene.robots[*r].name).as_str())
+                        .copied()
+                })
+                .collect();
+        }
+    }
+    let first = verifier.first_failure(None).map(|failure| ViewFailure {
+        frame: frames
+            .partition_point(|&f| record.samples[f].t < failure.time)
+            .min(frames.len().saturating_sub(1)),
+        text: failure.to_string(),
+    });
+    Ok((per_frame, first))
+}
+
 /// Writes the viewer page for `record` (of a run of `scene`) to `out`.
 pub fn write_html(
     record: &Record,
@@ -415,6 +497,7 @@ pub fn write_html(
         traces,
         ..
     } = scenery;
+    let (collisions, first_failure) = collisions(record, scene, &frames, &bodies, meshes)?;
     let data = ViewData {
         title: format!("{} — Gantry replay", scene.file.display()),
         times: frames.iter().map(|&k| record.samples[k].t).collect(),
@@ -425,6 +508,8 @@ pub fn write_html(
         traces,
         paths,
         overlays: overlays(record, &frames),
+        collisions,
+        first_failure,
     };
     let json = serde_json::to_string(&data).map_err(|e| e.to_string())?;
     // `</` cannot close the script element from inside the data.

@@ -223,12 +223,18 @@ impl Verifier {
         &self.touching
     }
 
+    /// Puts free body `k` (a scene obstacle under the dynamics) at `pose`
+    /// for the checks from now on.
+    pub fn place_free_body(&mut self, k: usize, pose: Isometry3<f64>) {
+        self.obstacles.place(k, pose);
+    }
+
     /// Checks the world after a step: free bodies where the dynamics put
     /// them, then [`Verifier::observe`].
     pub fn observe_world(&mut self, world: &World) {
         for k in 0..world.scene.obstacles.len() {
             if let Some(pose) = world.free_body_pose(k) {
-                self.obstacles.place(k, pose);
+                self.place_free_body(k, pose);
             }
         }
         self.observe(&world.scene, world.time(), &world.robots);

@@ -240,6 +240,19 @@ impl Drop for PluginProcess {
     }
 }
 
+/// Answers one host call as a plugin process would send it — `message`
+/// holds the call's number and arguments — on `host`, the reply written
+/// into `reply`: the host side of every call, for fuzzing with arbitrary
+/// bytes. Returns whether the message decoded.
+pub fn serve_raw(host: &mut dyn HostApi, message: &[u8], reply: &mut [u8]) -> bool {
+    let mut r = Reader::new(message);
+    let Some(call) = r.get::<u32>().ok().and_then(calls::Call::from_wire) else {
+        return false;
+    };
+    let mut w = Writer::new(reply);
+    calls::serve(host, call, &mut r, &mut w).is_ok()
+}
+
 /// While the host waits: the child gone, or past `deadline` plus the grace
 /// (then it is killed).
 fn watch(child: &mut Child, started: Instant, deadline: Instant) -> Result<(), Gone> {
