@@ -8,6 +8,8 @@ pub mod isolation;
 pub mod loader;
 pub mod panics;
 pub mod params;
+#[cfg(test)]
+mod tests;
 pub mod watch;
 
 pub use instance::{Failure, Instance, Phase};

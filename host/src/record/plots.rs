@@ -9,10 +9,9 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use super::recording::Record;
+use super::recording::{Record, check_samples};
 use crate::collision::MeshCache;
 use crate::scene::Scene;
-use crate::verify::Verifier;
 
 /// Colours of successive series.
 const PALETTE: [RGBColor; 8] = [
@@ -141,28 +140,13 @@ fn clearances(
     scene: &Scene,
     meshes: &mut MeshCache,
 ) -> Result<Vec<Vec<(f64, f64)>>, String> {
-    let mut verifier = Verifier::new(scene, 0, meshes)?;
     let mut out = vec![Vec::new(); scene.robots.len()];
-    for sample in &record.samples {
-        let states: Vec<_> = sample
-            .robots
-            .iter()
-            .zip(&scene.robots)
-            .map(|(s, robot)| {
-                let base = s
-                    .base
-                    .map_or(robot.base, |b| super::recording::isometry(&b));
-                (base, s.q.clone())
-            })
-            .collect();
-        for (r, distance) in verifier
-            .check(scene, sample.t, &states)
-            .into_iter()
-            .enumerate()
-        {
-            out[r].extend(distance.map(|d| (sample.t, d)));
+    check_samples(record, scene, meshes, |k, _, distances| {
+        let t = record.samples[k].t;
+        for (r, distance) in distances.into_iter().enumerate() {
+            out[r].extend(distance.map(|d| (t, d)));
         }
-    }
+    })?;
     Ok(out)
 }
 

@@ -44,7 +44,10 @@ use std::path::{Path, PathBuf};
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
+use crate::collision::MeshCache;
+use crate::scene::Scene;
 use crate::scene::format::ShapeSpec;
+use crate::verify::Verifier;
 use crate::world::{Overlay, World};
 
 /// A pose as `[x, y, z, qx, qy, qz, qw]`.
@@ -267,6 +270,43 @@ pub fn scene_of(header_scene: &Path, record_file: &Path) -> PathBuf {
         return beside;
     }
     header_scene.to_path_buf()
+}
+
+/// Replays the host's checks over every sample of `record` (a run of
+/// `scene`), free bodies where the record has them, calling `each` with
+/// the sample's index, the verifier just after checking it and each
+/// robot's distance to the nearest obstacle or other robot; returns the
+/// verifier, holding what it found over the whole run.
+pub fn check_samples(
+    record: &Record,
+    scene: &Scene,
+    meshes: &mut MeshCache,
+    mut each: impl FnMut(usize, &Verifier, Vec<Option<f64>>),
+) -> Result<Verifier, String> {
+    let mut verifier = Verifier::new(scene, 0, meshes)?;
+    let free: Vec<(usize, &str)> = scene
+        .obstacles
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| o.free.is_some())
+        .map(|(k, o)| (k, o.name.as_str()))
+        .collect();
+    for (k, sample) in record.samples.iter().enumerate() {
+        for &(o, name) in &free {
+            if let Some(pose) = sample.objects.get(name) {
+                verifier.place_free_body(o, isometry(pose));
+            }
+        }
+        let states: Vec<_> = sample
+            .robots
+            .iter()
+            .zip(&scene.robots)
+            .map(|(s, robot)| (s.base.map_or(robot.base, |b| isometry(&b)), s.q.clone()))
+            .collect();
+        let distances = verifier.check(scene, sample.t, &states);
+        each(k, &verifier, distances);
+    }
+    Ok(verifier)
 }
 
 /// A record read back.

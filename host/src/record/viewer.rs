@@ -19,12 +19,11 @@ use std::path::Path;
 use nalgebra::{Isometry3, Vector3};
 use serde::Serialize;
 
-use super::recording::{PoseArray, Record, pose_array};
+use super::recording::{PoseArray, Record, check_samples, pose_array};
 use crate::collision::MeshCache;
 use crate::kinematics::Workspace;
 use crate::scene::format::ShapeSpec;
 use crate::scene::{Scene, SceneObstacle, SceneRobot, Shape};
-use crate::verify::Verifier;
 
 /// The viewer page, with `/*GANTRY_DATA*/null` where the data goes.
 const TEMPLATE: &str = include_str!("viewer.html");
@@ -388,38 +387,13 @@ fn collisions(
     bodies: &[String],
     meshes: &MeshCache,
 ) -> Result<(Vec<Vec<usize>>, Option<ViewFailure>), String> {
-    let mut verifier = Verifier::new(scene, 0, &mut meshes.clone())?;
     let index: HashMap<&str, usize> = bodies
         .iter()
         .enumerate()
         .map(|(i, name)| (name.as_str(), i))
         .collect();
-    let free: Vec<(usize, &str)> = scene
-        .obstacles
-        .iter()
-        .enumerate()
-        .filter(|(_, o)| o.free.is_some())
-        .map(|(k, o)| (k, o.name.as_str()))
-        .collect();
     let mut per_frame = vec![Vec::new(); frames.len()];
-    for (k, sample) in record.samples.iter().enumerate() {
-        for &(o, name) in &free {
-            if let Some(pose) = sample.objects.get(name) {
-                verifier.place_free_body(o, super::recording::isometry(pose));
-            }
-        }
-        let states: Vec<_> = sample
-            .robots
-            .iter()
-            .zip(&scene.robots)
-            .map(|(s, robot)| {
-                let base = s
-                    .base
-                    .map_or(robot.base, |b| super::recording::isometry(&b));
-                (base, s.q.clone())
-            })
-            .collect();
-        verifier.check(scene, sample.t, &states);
+    let verifier = check_samples(record, scene, &mut meshes.clone(), |k, verifier, _| {
         if let Ok(f) = frames.binary_search(&k) {
             per_frame[f] = verifier
                 .touching()
@@ -431,7 +405,7 @@ fn collisions(
                 })
                 .collect();
         }
-    }
+    })?;
     let first = verifier.first_failure(None).map(|failure| ViewFailure {
         frame: frames
             .partition_point(|&f| record.samples[f].t < failure.time)

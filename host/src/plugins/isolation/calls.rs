@@ -1,7 +1,10 @@
-//! Every host call, both ways: the child's [`ProxyHost`] implements
-//! [`HostApi`] by sending each call to the host, and [`serve`] answers it
-//! there with the real host context. Slices the plugin fills are sent as
-//! their length and come back filled.
+//! Every host call, both ways, from one table: the child's [`ProxyHost`]
+//! implements [`HostApi`] by sending each call to the host, and [`serve`]
+//! answers it there with the real host context. Each argument is of a kind
+//! that says how it crosses: `plain` values as they are, `text` and
+//! `slice`s (`ids` for robots) by value, `out` slices the host fills as
+//! their length (they come back filled), `grow` vectors the host fills from
+//! empty.
 
 use abi_stable::std_types::{ROption, RResult, RSlice, RSliceMut, RStr, RString, RVec};
 use gantry_plugin_api::abi::{
@@ -13,1049 +16,222 @@ use gantry_plugin_api::abi::{
 use super::child::ProxyHost;
 use super::wire::{Malformed, Reader, Writer};
 
-/// The host calls, by number on the wire.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u32)]
-pub enum Call {
-    /// [`HostApi::time`].
-    Time,
-    /// [`HostApi::dt`].
-    Dt,
-    /// [`HostApi::step_index`].
-    StepIndex,
-    /// [`HostApi::duration`].
-    Duration,
-    /// [`HostApi::should_stop`].
-    ShouldStop,
-    /// [`HostApi::remaining_budget`].
-    RemainingBudget,
-    /// [`HostApi::robots`].
-    Robots,
-    /// [`HostApi::find_object`].
-    FindObject,
-    /// [`HostApi::object_name`].
-    ObjectName,
-    /// [`HostApi::object_pose`].
-    ObjectPose,
-    /// [`HostApi::path_pose`].
-    PathPose,
-    /// [`HostApi::joint_names`].
-    JointNames,
-    /// [`HostApi::joint_limits`].
-    JointLimitsOf,
-    /// [`HostApi::joint_positions`].
-    JointPositions,
-    /// [`HostApi::joint_velocities`].
-    JointVelocities,
-    /// [`HostApi::joint_targets`].
-    JointTargets,
-    /// [`HostApi::set_joint_targets`].
-    SetJointTargets,
-    /// [`HostApi::find_frame`].
-    FindFrame,
-    /// [`HostApi::frame_pose`].
-    FramePose,
-    /// [`HostApi::frame_jacobian`].
-    FrameJacobian,
-    /// [`HostApi::frame_jacobian_derivative`].
-    FrameJacobianDerivative,
-    /// [`HostApi::center_of_mass`].
-    CenterOfMassOf,
-    /// [`HostApi::inverse_dynamics`].
-    InverseDynamics,
-    /// [`HostApi::mass_matrix`].
-    MassMatrix,
-    /// [`HostApi::in_collision`].
-    InCollision,
-    /// [`HostApi::min_distance`].
-    MinDistance,
-    /// [`HostApi::motion_valid`].
-    MotionValid,
-    /// [`HostApi::plan_motion`].
-    PlanMotion,
-    /// [`HostApi::inverse_kinematics`].
-    InverseKinematics,
-    /// [`HostApi::set_joint_velocity_targets`].
-    SetJointVelocityTargets,
-    /// [`HostApi::joint_efforts`].
-    JointEfforts,
-    /// [`HostApi::record_value`].
-    RecordValue,
-    /// [`HostApi::depth_image`].
-    DepthImage,
-    /// [`HostApi::point_cloud`].
-    PointCloud,
-    /// [`HostApi::proximity`].
-    ProximityOf,
-    /// [`HostApi::force_torque`].
-    ForceTorque,
-    /// [`HostApi::draw_lines`].
-    DrawLines,
-    /// [`HostApi::set_base_pose`].
-    SetBasePose,
-    /// [`HostApi::share_plan`].
-    SharePlan,
-    /// [`HostApi::group_clearance`].
-    GroupClearance,
-    /// [`HostApi::plan_motion_limited`].
-    PlanMotionLimited,
+/// The Rust type of an argument of a kind.
+macro_rules! arg_type {
+    ([plain $ty:ty]) => { $ty };
+    ([text]) => { RStr<'_> };
+    ([slice]) => { RSlice<'_, f64> };
+    ([ids]) => { RSlice<'_, RobotId> };
+    ([out]) => { RSliceMut<'_, f64> };
+    ([grow $ty:ty]) => { &mut RVec<$ty> };
 }
 
-impl Call {
-    /// All of them, in wire order.
-    const ALL: [Call; 41] = [
-        Call::Time,
-        Call::Dt,
-        Call::StepIndex,
-        Call::Duration,
-        Call::ShouldStop,
-        Call::RemainingBudget,
-        Call::Robots,
-        Call::FindObject,
-        Call::ObjectName,
-        Call::ObjectPose,
-        Call::PathPose,
-        Call::JointNames,
-        Call::JointLimitsOf,
-        Call::JointPositions,
-        Call::JointVelocities,
-        Call::JointTargets,
-        Call::SetJointTargets,
-        Call::FindFrame,
-        Call::FramePose,
-        Call::FrameJacobian,
-        Call::FrameJacobianDerivative,
-        Call::CenterOfMassOf,
-        Call::InverseDynamics,
-        Call::MassMatrix,
-        Call::InCollision,
-        Call::MinDistance,
-        Call::MotionValid,
-        Call::PlanMotion,
-        Call::InverseKinematics,
-        Call::SetJointVelocityTargets,
-        Call::JointEfforts,
-        Call::RecordValue,
-        Call::DepthImage,
-        Call::PointCloud,
-        Call::ProximityOf,
-        Call::ForceTorque,
-        Call::DrawLines,
-        Call::SetBasePose,
-        Call::SharePlan,
-        Call::GroupClearance,
-        Call::PlanMotionLimited,
-    ];
-
-    /// The call numbered `n`.
-    pub fn from_wire(n: u32) -> Option<Call> {
-        Call::ALL.get(n as usize).copied()
-    }
+/// Child side: what an argument sends.
+macro_rules! put {
+    ([plain] $w:ident $x:ident) => {
+        $w.put(&$x);
+    };
+    ([text] $w:ident $x:ident) => {
+        $w.put($x.as_str());
+    };
+    ([slice] $w:ident $x:ident) => {
+        $w.put($x.as_slice());
+    };
+    ([ids] $w:ident $x:ident) => {
+        $w.put($x.as_slice());
+    };
+    ([out] $w:ident $x:ident) => {
+        $w.put(&($x.len() as u64));
+    };
+    ([grow] $w:ident $x:ident) => {};
 }
 
-impl HostApi for ProxyHost<'_> {
-    fn time(&self) -> f64 {
-        self.call(Call::Time, |_| {}, |r| r.get())
-    }
-
-    fn dt(&self) -> f64 {
-        self.call(Call::Dt, |_| {}, |r| r.get())
-    }
-
-    fn step_index(&self) -> u64 {
-        self.call(Call::StepIndex, |_| {}, |r| r.get())
-    }
-
-    fn duration(&self) -> f64 {
-        self.call(Call::Duration, |_| {}, |r| r.get())
-    }
-
-    fn should_stop(&self) -> bool {
-        self.call(Call::ShouldStop, |_| {}, |r| r.get())
-    }
-
-    fn remaining_budget(&self) -> f64 {
-        self.call(Call::RemainingBudget, |_| {}, |r| r.get())
-    }
-
-    fn robots(&self) -> RVec<RobotId> {
-        self.call(Call::Robots, |_| {}, |r| r.get())
-    }
-
-    fn find_object(&self, name: RStr<'_>) -> ROption<ObjectRef> {
-        self.call(
-            Call::FindObject,
-            |w| {
-                w.put(name.as_str());
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn object_name(&self, object: ObjectRef) -> RResult<RString, HostError> {
-        self.call(
-            Call::ObjectName,
-            |w| {
-                w.put(&object);
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn object_pose(&self, object: ObjectRef, time: f64) -> RResult<Pose, HostError> {
-        self.call(
-            Call::ObjectPose,
-            |w| {
-                w.put(&object);
-                w.put(&time);
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn path_pose(&self, path: ObjectRef, s: f64) -> RResult<Pose, HostError> {
-        self.call(
-            Call::PathPose,
-            |w| {
-                w.put(&path);
-                w.put(&s);
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn joint_names(&self, robot: RobotId) -> RResult<RVec<RString>, HostError> {
-        self.call(
-            Call::JointNames,
-            |w| {
-                w.put(&robot);
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn joint_limits(&self, robot: RobotId) -> RResult<RVec<JointLimits>, HostError> {
-        self.call(
-            Call::JointLimitsOf,
-            |w| {
-                w.put(&robot);
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn joint_positions(
-        &self,
-        robot: RobotId,
-        mut out: RSliceMut<'_, f64>,
-    ) -> RResult<(), HostError> {
-        let out_len = out.len() as u64;
-        self.call(
-            Call::JointPositions,
-            |w| {
-                w.put(&robot);
-                w.put(&out_len);
-            },
-            |r| {
-                let result = r.get()?;
-                let filled: Vec<f64> = r.get()?;
-                if filled.len() == out.len() {
-                    out.copy_from_slice(&filled);
-                }
-                Ok(result)
-            },
-        )
-    }
-
-    fn joint_velocities(
-        &self,
-        robot: RobotId,
-        mut out: RSliceMut<'_, f64>,
-    ) -> RResult<(), HostError> {
-        let out_len = out.len() as u64;
-        self.call(
-            Call::JointVelocities,
-            |w| {
-                w.put(&robot);
-                w.put(&out_len);
-            },
-            |r| {
-                let result = r.get()?;
-                let filled: Vec<f64> = r.get()?;
-                if filled.len() == out.len() {
-                    out.copy_from_slice(&filled);
-                }
-                Ok(result)
-            },
-        )
-    }
-
-    fn joint_targets(&self, robot: RobotId, mut out: RSliceMut<'_, f64>) -> RResult<(), HostError> {
-        let out_len = out.len() as u64;
-        self.call(
-            Call::JointTargets,
-            |w| {
-                w.put(&robot);
-                w.put(&out_len);
-            },
-            |r| {
-                let result = r.get()?;
-                let filled: Vec<f64> = r.get()?;
-                if filled.len() == out.len() {
-                    out.copy_from_slice(&filled);
-                }
-                Ok(result)
-            },
-        )
-    }
-
-    fn set_joint_targets(
-        &mut self,
-        robot: RobotId,
-        targets: RSlice<'_, f64>,
-    ) -> RResult<(), HostError> {
-        self.call(
-            Call::SetJointTargets,
-            |w| {
-                w.put(&robot);
-                w.put(targets.as_slice());
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn find_frame(&self, robot: RobotId, link: RStr<'_>) -> RResult<FrameId, HostError> {
-        self.call(
-            Call::FindFrame,
-            |w| {
-                w.put(&robot);
-                w.put(link.as_str());
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn frame_pose(
-        &mut self,
-        robot: RobotId,
-        frame: FrameId,
-        q: RSlice<'_, f64>,
-    ) -> RResult<Pose, HostError> {
-        self.call(
-            Call::FramePose,
-            |w| {
-                w.put(&robot);
-                w.put(&frame);
-                w.put(q.as_slice());
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn frame_jacobian(
-        &mut self,
-        robot: RobotId,
-        frame: FrameId,
-        q: RSlice<'_, f64>,
-        mut out: RSliceMut<'_, f64>,
-    ) -> RResult<(), HostError> {
-        let out_len = out.len() as u64;
-        self.call(
-            Call::FrameJacobian,
-            |w| {
-                w.put(&robot);
-                w.put(&frame);
-                w.put(q.as_slice());
-                w.put(&out_len);
-            },
-            |r| {
-                let result = r.get()?;
-                let filled: Vec<f64> = r.get()?;
-                if filled.len() == out.len() {
-                    out.copy_from_slice(&filled);
-                }
-                Ok(result)
-            },
-        )
-    }
-
-    fn frame_jacobian_derivative(
-        &mut self,
-        robot: RobotId,
-        frame: FrameId,
-        q: RSlice<'_, f64>,
-        qd: RSlice<'_, f64>,
-        mut out: RSliceMut<'_, f64>,
-    ) -> RResult<(), HostError> {
-        let out_len = out.len() as u64;
-        self.call(
-            Call::FrameJacobianDerivative,
-            |w| {
-                w.put(&robot);
-                w.put(&frame);
-                w.put(q.as_slice());
-                w.put(qd.as_slice());
-                w.put(&out_len);
-            },
-            |r| {
-                let result = r.get()?;
-                let filled: Vec<f64> = r.get()?;
-                if filled.len() == out.len() {
-                    out.copy_from_slice(&filled);
-                }
-                Ok(result)
-            },
-        )
-    }
-
-    fn center_of_mass(
-        &mut self,
-        robot: RobotId,
-        q: RSlice<'_, f64>,
-        mut jacobian: RSliceMut<'_, f64>,
-    ) -> RResult<CenterOfMass, HostError> {
-        let jacobian_len = jacobian.len() as u64;
-        self.call(
-            Call::CenterOfMassOf,
-            |w| {
-                w.put(&robot);
-                w.put(q.as_slice());
-                w.put(&jacobian_len);
-            },
-            |r| {
-                let result = r.get()?;
-                let filled: Vec<f64> = r.get()?;
-                if filled.len() == jacobian.len() {
-                    jacobian.copy_from_slice(&filled);
-                }
-                Ok(result)
-            },
-        )
-    }
-
-    fn inverse_dynamics(
-        &mut self,
-        robot: RobotId,
-        q: RSlice<'_, f64>,
-        qd: RSlice<'_, f64>,
-        qdd: RSlice<'_, f64>,
-        mut tau: RSliceMut<'_, f64>,
-    ) -> RResult<(), HostError> {
-        let tau_len = tau.len() as u64;
-        self.call(
-            Call::InverseDynamics,
-            |w| {
-                w.put(&robot);
-                w.put(q.as_slice());
-                w.put(qd.as_slice());
-                w.put(qdd.as_slice());
-                w.put(&tau_len);
-            },
-            |r| {
-                let result = r.get()?;
-                let filled: Vec<f64> = r.get()?;
-                if filled.len() == tau.len() {
-                    tau.copy_from_slice(&filled);
-                }
-                Ok(result)
-            },
-        )
-    }
-
-    fn mass_matrix(
-        &mut self,
-        robot: RobotId,
-        q: RSlice<'_, f64>,
-        mut out: RSliceMut<'_, f64>,
-    ) -> RResult<(), HostError> {
-        let out_len = out.len() as u64;
-        self.call(
-            Call::MassMatrix,
-            |w| {
-                w.put(&robot);
-                w.put(q.as_slice());
-                w.put(&out_len);
-            },
-            |r| {
-                let result = r.get()?;
-                let filled: Vec<f64> = r.get()?;
-                if filled.len() == out.len() {
-                    out.copy_from_slice(&filled);
-                }
-                Ok(result)
-            },
-        )
-    }
-
-    fn in_collision(
-        &mut self,
-        robot: RobotId,
-        q: RSlice<'_, f64>,
-        time: f64,
-    ) -> RResult<bool, HostError> {
-        self.call(
-            Call::InCollision,
-            |w| {
-                w.put(&robot);
-                w.put(q.as_slice());
-                w.put(&time);
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn min_distance(
-        &mut self,
-        robot: RobotId,
-        q: RSlice<'_, f64>,
-        time: f64,
-    ) -> RResult<ROption<Proximity>, HostError> {
-        self.call(
-            Call::MinDistance,
-            |w| {
-                w.put(&robot);
-                w.put(q.as_slice());
-                w.put(&time);
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn motion_valid(
-        &mut self,
-        robot: RobotId,
-        from: RSlice<'_, f64>,
-        to: RSlice<'_, f64>,
-        resolution: f64,
-        time: f64,
-    ) -> RResult<bool, HostError> {
-        self.call(
-            Call::MotionValid,
-            |w| {
-                w.put(&robot);
-                w.put(from.as_slice());
-                w.put(to.as_slice());
-                w.put(&resolution);
-                w.put(&time);
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn plan_motion(
-        &mut self,
-        robot: RobotId,
-        start: RSlice<'_, f64>,
-        goal: RSlice<'_, f64>,
-        settings: MotionPlanSettings,
-    ) -> RResult<PlannedPath, HostError> {
-        self.call(
-            Call::PlanMotion,
-            |w| {
-                w.put(&robot);
-                w.put(start.as_slice());
-                w.put(goal.as_slice());
-                w.put(&settings);
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn inverse_kinematics(
-        &mut self,
-        robot: RobotId,
-        frame: FrameId,
-        request: IkRequest,
-        q0: RSlice<'_, f64>,
-    ) -> RResult<IkReply, HostError> {
-        self.call(
-            Call::InverseKinematics,
-            |w| {
-                w.put(&robot);
-                w.put(&frame);
-                w.put(&request);
-                w.put(q0.as_slice());
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn set_joint_velocity_targets(
-        &mut self,
-        robot: RobotId,
-        targets: RSlice<'_, f64>,
-    ) -> RResult<(), HostError> {
-        self.call(
-            Call::SetJointVelocityTargets,
-            |w| {
-                w.put(&robot);
-                w.put(targets.as_slice());
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn joint_efforts(&self, robot: RobotId, mut out: RSliceMut<'_, f64>) -> RResult<(), HostError> {
-        let out_len = out.len() as u64;
-        self.call(
-            Call::JointEfforts,
-            |w| {
-                w.put(&robot);
-                w.put(&out_len);
-            },
-            |r| {
-                let result = r.get()?;
-                let filled: Vec<f64> = r.get()?;
-                if filled.len() == out.len() {
-                    out.copy_from_slice(&filled);
-                }
-                Ok(result)
-            },
-        )
-    }
-
-    fn record_value(&mut self, name: RStr<'_>, value: f64) -> RResult<(), HostError> {
-        self.call(
-            Call::RecordValue,
-            |w| {
-                w.put(name.as_str());
-                w.put(&value);
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn depth_image(
-        &mut self,
-        sensor: RStr<'_>,
-        out: &mut RVec<f32>,
-    ) -> RResult<ImageSize, HostError> {
-        self.call(
-            Call::DepthImage,
-            |w| {
-                w.put(sensor.as_str());
-            },
-            |r| {
-                let result = r.get()?;
-                *out = r.get()?;
-                Ok(result)
-            },
-        )
-    }
-
-    fn point_cloud(&mut self, sensor: RStr<'_>, out: &mut RVec<f64>) -> RResult<u32, HostError> {
-        self.call(
-            Call::PointCloud,
-            |w| {
-                w.put(sensor.as_str());
-            },
-            |r| {
-                let result = r.get()?;
-                *out = r.get()?;
-                Ok(result)
-            },
-        )
-    }
-
-    fn proximity(&mut self, sensor: RStr<'_>) -> RResult<ROption<SensorDetection>, HostError> {
-        self.call(
-            Call::ProximityOf,
-            |w| {
-                w.put(sensor.as_str());
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn force_torque(&mut self, sensor: RStr<'_>) -> RResult<Wrench, HostError> {
-        self.call(
-            Call::ForceTorque,
-            |w| {
-                w.put(sensor.as_str());
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn draw_lines(
-        &mut self,
-        name: RStr<'_>,
-        segments: RSlice<'_, f64>,
-        rgb: Rgb,
-    ) -> RResult<(), HostError> {
-        self.call(
-            Call::DrawLines,
-            |w| {
-                w.put(name.as_str());
-                w.put(segments.as_slice());
-                w.put(&rgb);
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn set_base_pose(&mut self, robot: RobotId, pose: Pose) -> RResult<(), HostError> {
-        self.call(
-            Call::SetBasePose,
-            |w| {
-                w.put(&robot);
-                w.put(&pose);
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn share_plan(
-        &mut self,
-        robot: RobotId,
-        times: RSlice<'_, f64>,
-        positions: RSlice<'_, f64>,
-    ) -> RResult<(), HostError> {
-        self.call(
-            Call::SharePlan,
-            |w| {
-                w.put(&robot);
-                w.put(times.as_slice());
-                w.put(positions.as_slice());
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn group_clearance(
-        &mut self,
-        robots: RSlice<'_, RobotId>,
-        q: RSlice<'_, f64>,
-        time: f64,
-    ) -> RResult<f64, HostError> {
-        self.call(
-            Call::GroupClearance,
-            |w| {
-                w.put(robots.as_slice());
-                w.put(q.as_slice());
-                w.put(&time);
-            },
-            |r| r.get(),
-        )
-    }
-
-    fn plan_motion_limited(
-        &mut self,
-        robot: RobotId,
-        start: RSlice<'_, f64>,
-        goal: RSlice<'_, f64>,
-        settings: MotionPlanSettings,
-        max_iterations: u64,
-    ) -> RResult<LimitedPlan, HostError> {
-        self.call(
-            Call::PlanMotionLimited,
-            |w| {
-                w.put(&robot);
-                w.put(start.as_slice());
-                w.put(goal.as_slice());
-                w.put(&settings);
-                w.put(&max_iterations);
-            },
-            |r| r.get(),
-        )
-    }
+/// Child side: what comes back into an argument.
+macro_rules! fill {
+    ([out] $r:ident $x:ident) => {
+        let filled: Vec<f64> = $r.get()?;
+        if filled.len() == $x.len() {
+            $x.copy_from_slice(&filled);
+        }
+    };
+    ([grow] $r:ident $x:ident) => {
+        *$x = $r.get()?;
+    };
+    ([$other:ident] $r:ident $x:ident) => {};
 }
 
-/// Answers host call `call`, its arguments in `r`, on `host`; writes the
-/// reply into `w`.
-pub fn serve(
-    host: &mut dyn HostApi,
-    call: Call,
-    r: &mut Reader<'_>,
-    w: &mut Writer<'_>,
-) -> Result<(), Malformed> {
-    match call {
-        Call::Time => {
-            let result = host.time();
-            w.put(&result);
+/// Host side: an argument read back (an `out` slice as a zeroed buffer).
+macro_rules! take {
+    ([plain $ty:ty] $r:ident) => {
+        $r.get::<$ty>()?
+    };
+    ([text] $r:ident) => {
+        $r.get::<String>()?
+    };
+    ([slice] $r:ident) => {
+        $r.get::<Vec<f64>>()?
+    };
+    ([ids] $r:ident) => {
+        $r.get::<Vec<RobotId>>()?
+    };
+    ([out] $r:ident) => {
+        out_buffer($r)?
+    };
+    ([grow $ty:ty] $r:ident) => {
+        RVec::<$ty>::new()
+    };
+}
+
+/// Host side: an argument as the call takes it.
+macro_rules! pass {
+    ([plain] $x:ident) => {
+        $x
+    };
+    ([text] $x:ident) => {
+        $x.as_str().into()
+    };
+    ([slice] $x:ident) => {
+        $x.as_slice().into()
+    };
+    ([ids] $x:ident) => {
+        $x.as_slice().into()
+    };
+    ([out] $x:ident) => {
+        $x.as_mut_slice().into()
+    };
+    ([grow] $x:ident) => {
+        &mut $x
+    };
+}
+
+/// Host side: what an argument sends back after the call.
+macro_rules! give {
+    ([out] $w:ident $x:ident) => {
+        $w.put(&$x);
+    };
+    ([grow] $w:ident $x:ident) => {
+        $w.put(&$x);
+    };
+    ([$other:ident] $w:ident $x:ident) => {};
+}
+
+/// One proxy method, `&self` (`ref`) or `&mut self` (`mut`).
+macro_rules! proxy {
+    (ref $name:ident $method:ident($($arg:ident: [$kind:ident $($ty:ty)?]),*) -> $ret:ty) => {
+        // A call without arguments leaves `w` unused; `mut` is for `out`.
+        #[allow(unused_mut, unused_variables)]
+        fn $method(&self, $(mut $arg: arg_type!([$kind $($ty)?])),*) -> $ret {
+            self.request(Call::$name, |w| { $(put!([$kind] w $arg);)* });
+            self.reply(|r| {
+                let result = r.get()?;
+                $(fill!([$kind] r $arg);)*
+                Ok(result)
+            })
         }
-        Call::Dt => {
-            let result = host.dt();
-            w.put(&result);
+    };
+    (mut $name:ident $method:ident($($arg:ident: [$kind:ident $($ty:ty)?]),*) -> $ret:ty) => {
+        #[allow(unused_mut, unused_variables)]
+        fn $method(&mut self, $(mut $arg: arg_type!([$kind $($ty)?])),*) -> $ret {
+            self.request(Call::$name, |w| { $(put!([$kind] w $arg);)* });
+            self.reply(|r| {
+                let result = r.get()?;
+                $(fill!([$kind] r $arg);)*
+                Ok(result)
+            })
         }
-        Call::StepIndex => {
-            let result = host.step_index();
-            w.put(&result);
+    };
+}
+
+/// The call table: the wire numbers, the proxy and the server.
+macro_rules! host_calls {
+    ($($name:ident => $receiver:ident $method:ident($($arg:ident: [$kind:ident $($ty:ty)?]),*) -> $ret:ty;)*) => {
+        /// The host calls, by number on the wire.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        #[repr(u32)]
+        pub enum Call {
+            $(
+                #[doc = concat!("[`HostApi::", stringify!($method), "`].")]
+                $name,
+            )*
         }
-        Call::Duration => {
-            let result = host.duration();
-            w.put(&result);
+
+        impl Call {
+            /// All of them, in wire order.
+            const ALL: &[Call] = &[$(Call::$name),*];
+
+            /// The call numbered `n`.
+            pub fn from_wire(n: u32) -> Option<Call> {
+                Call::ALL.get(n as usize).copied()
+            }
         }
-        Call::ShouldStop => {
-            let result = host.should_stop();
-            w.put(&result);
+
+        impl HostApi for ProxyHost<'_> {
+            $(proxy!($receiver $name $method($($arg: [$kind $($ty)?]),*) -> $ret);)*
         }
-        Call::RemainingBudget => {
-            let result = host.remaining_budget();
-            w.put(&result);
+
+        /// Answers host call `call`, its arguments in `r`, on `host`;
+        /// writes the reply into `w`.
+        pub fn serve(
+            host: &mut dyn HostApi,
+            call: Call,
+            r: &mut Reader<'_>,
+            w: &mut Writer<'_>,
+        ) -> Result<(), Malformed> {
+            match call {
+                $(Call::$name => {
+                    $(#[allow(unused_mut)] let mut $arg = take!([$kind $($ty)?] r);)*
+                    let result = host.$method($(pass!([$kind] $arg)),*);
+                    w.put(&result);
+                    $(give!([$kind] w $arg);)*
+                })*
+            }
+            Ok(())
         }
-        Call::Robots => {
-            let result = host.robots();
-            w.put(&result);
-        }
-        Call::FindObject => {
-            let name: String = r.get()?;
-            let result = host.find_object(name.as_str().into());
-            w.put(&result);
-        }
-        Call::ObjectName => {
-            let object: ObjectRef = r.get()?;
-            let result = host.object_name(object);
-            w.put(&result);
-        }
-        Call::ObjectPose => {
-            let object: ObjectRef = r.get()?;
-            let time: f64 = r.get()?;
-            let result = host.object_pose(object, time);
-            w.put(&result);
-        }
-        Call::PathPose => {
-            let path: ObjectRef = r.get()?;
-            let s: f64 = r.get()?;
-            let result = host.path_pose(path, s);
-            w.put(&result);
-        }
-        Call::JointNames => {
-            let robot: RobotId = r.get()?;
-            let result = host.joint_names(robot);
-            w.put(&result);
-        }
-        Call::JointLimitsOf => {
-            let robot: RobotId = r.get()?;
-            let result = host.joint_limits(robot);
-            w.put(&result);
-        }
-        Call::JointPositions => {
-            let robot: RobotId = r.get()?;
-            let mut out = out_buffer(r)?;
-            let result = host.joint_positions(robot, out.as_mut_slice().into());
-            w.put(&result).put(&out);
-        }
-        Call::JointVelocities => {
-            let robot: RobotId = r.get()?;
-            let mut out = out_buffer(r)?;
-            let result = host.joint_velocities(robot, out.as_mut_slice().into());
-            w.put(&result).put(&out);
-        }
-        Call::JointTargets => {
-            let robot: RobotId = r.get()?;
-            let mut out = out_buffer(r)?;
-            let result = host.joint_targets(robot, out.as_mut_slice().into());
-            w.put(&result).put(&out);
-        }
-        Call::SetJointTargets => {
-            let robot: RobotId = r.get()?;
-            let targets: Vec<f64> = r.get()?;
-            let result = host.set_joint_targets(robot, targets.as_slice().into());
-            w.put(&result);
-        }
-        Call::FindFrame => {
-            let robot: RobotId = r.get()?;
-            let link: String = r.get()?;
-            let result = host.find_frame(robot, link.as_str().into());
-            w.put(&result);
-        }
-        Call::FramePose => {
-            let robot: RobotId = r.get()?;
-            let frame: FrameId = r.get()?;
-            let q: Vec<f64> = r.get()?;
-            let result = host.frame_pose(robot, frame, q.as_slice().into());
-            w.put(&result);
-        }
-        Call::FrameJacobian => {
-            let robot: RobotId = r.get()?;
-            let frame: FrameId = r.get()?;
-            let q: Vec<f64> = r.get()?;
-            let mut out = out_buffer(r)?;
-            let result =
-                host.frame_jacobian(robot, frame, q.as_slice().into(), out.as_mut_slice().into());
-            w.put(&result).put(&out);
-        }
-        Call::FrameJacobianDerivative => {
-            let robot: RobotId = r.get()?;
-            let frame: FrameId = r.get()?;
-            let q: Vec<f64> = r.get()?;
-            let qd: Vec<f64> = r.get()?;
-            let mut out = out_buffer(r)?;
-            let result = host.frame_jacobian_derivative(
-                robot,
-                frame,
-                q.as_slice().into(),
-                qd.as_slice().into(),
-                out.as_mut_slice().into(),
-            );
-            w.put(&result).put(&out);
-        }
-        Call::CenterOfMassOf => {
-            let robot: RobotId = r.get()?;
-            let q: Vec<f64> = r.get()?;
-            let mut jacobian = out_buffer(r)?;
-            let result =
-                host.center_of_mass(robot, q.as_slice().into(), jacobian.as_mut_slice().into());
-            w.put(&result).put(&jacobian);
-        }
-        Call::InverseDynamics => {
-            let robot: RobotId = r.get()?;
-            let q: Vec<f64> = r.get()?;
-            let qd: Vec<f64> = r.get()?;
-            let qdd: Vec<f64> = r.get()?;
-            let mut tau = out_buffer(r)?;
-            let result = host.inverse_dynamics(
-                robot,
-                q.as_slice().into(),
-                qd.as_slice().into(),
-                qdd.as_slice().into(),
-                tau.as_mut_slice().into(),
-            );
-            w.put(&result).put(&tau);
-        }
-        Call::MassMatrix => {
-            let robot: RobotId = r.get()?;
-            let q: Vec<f64> = r.get()?;
-            let mut out = out_buffer(r)?;
-            let result = host.mass_matrix(robot, q.as_slice().into(), out.as_mut_slice().into());
-            w.put(&result).put(&out);
-        }
-        Call::InCollision => {
-            let robot: RobotId = r.get()?;
-            let q: Vec<f64> = r.get()?;
-            let time: f64 = r.get()?;
-            let result = host.in_collision(robot, q.as_slice().into(), time);
-            w.put(&result);
-        }
-        Call::MinDistance => {
-            let robot: RobotId = r.get()?;
-            let q: Vec<f64> = r.get()?;
-            let time: f64 = r.get()?;
-            let result = host.min_distance(robot, q.as_slice().into(), time);
-            w.put(&result);
-        }
-        Call::MotionValid => {
-            let robot: RobotId = r.get()?;
-            let from: Vec<f64> = r.get()?;
-            let to: Vec<f64> = r.get()?;
-            let resolution: f64 = r.get()?;
-            let time: f64 = r.get()?;
-            let result = host.motion_valid(
-                robot,
-                from.as_slice().into(),
-                to.as_slice().into(),
-                resolution,
-                time,
-            );
-            w.put(&result);
-        }
-        Call::PlanMotion => {
-            let robot: RobotId = r.get()?;
-            let start: Vec<f64> = r.get()?;
-            let goal: Vec<f64> = r.get()?;
-            let settings: MotionPlanSettings = r.get()?;
-            let result = host.plan_motion(
-                robot,
-                start.as_slice().into(),
-                goal.as_slice().into(),
-                settings,
-            );
-            w.put(&result);
-        }
-        Call::InverseKinematics => {
-            let robot: RobotId = r.get()?;
-            let frame: FrameId = r.get()?;
-            let request: IkRequest = r.get()?;
-            let q0: Vec<f64> = r.get()?;
-            let result = host.inverse_kinematics(robot, frame, request, q0.as_slice().into());
-            w.put(&result);
-        }
-        Call::SetJointVelocityTargets => {
-            let robot: RobotId = r.get()?;
-            let targets: Vec<f64> = r.get()?;
-            let result = host.set_joint_velocity_targets(robot, targets.as_slice().into());
-            w.put(&result);
-        }
-        Call::JointEfforts => {
-            let robot: RobotId = r.get()?;
-            let mut out = out_buffer(r)?;
-            let result = host.joint_efforts(robot, out.as_mut_slice().into());
-            w.put(&result).put(&out);
-        }
-        Call::RecordValue => {
-            let name: String = r.get()?;
-            let value: f64 = r.get()?;
-            let result = host.record_value(name.as_str().into(), value);
-            w.put(&result);
-        }
-        Call::DepthImage => {
-            let sensor: String = r.get()?;
-            let mut out = RVec::<f32>::new();
-            let result = host.depth_image(sensor.as_str().into(), &mut out);
-            w.put(&result).put(&out);
-        }
-        Call::PointCloud => {
-            let sensor: String = r.get()?;
-            let mut out = RVec::<f64>::new();
-            let result = host.point_cloud(sensor.as_str().into(), &mut out);
-            w.put(&result).put(&out);
-        }
-        Call::ProximityOf => {
-            let sensor: String = r.get()?;
-            let result = host.proximity(sensor.as_str().into());
-            w.put(&result);
-        }
-        Call::ForceTorque => {
-            let sensor: String = r.get()?;
-            let result = host.force_torque(sensor.as_str().into());
-            w.put(&result);
-        }
-        Call::DrawLines => {
-            let name: String = r.get()?;
-            let segments: Vec<f64> = r.get()?;
-            let rgb: Rgb = r.get()?;
-            let result = host.draw_lines(name.as_str().into(), segments.as_slice().into(), rgb);
-            w.put(&result);
-        }
-        Call::SetBasePose => {
-            let robot: RobotId = r.get()?;
-            let pose: Pose = r.get()?;
-            let result = host.set_base_pose(robot, pose);
-            w.put(&result);
-        }
-        Call::SharePlan => {
-            let robot: RobotId = r.get()?;
-            let times: Vec<f64> = r.get()?;
-            let positions: Vec<f64> = r.get()?;
-            let result =
-                host.share_plan(robot, times.as_slice().into(), positions.as_slice().into());
-            w.put(&result);
-        }
-        Call::GroupClearance => {
-            let robots: Vec<RobotId> = r.get()?;
-            let q: Vec<f64> = r.get()?;
-            let time: f64 = r.get()?;
-            let result = host.group_clearance(robots.as_slice().into(), q.as_slice().into(), time);
-            w.put(&result);
-        }
-        Call::PlanMotionLimited => {
-            let robot: RobotId = r.get()?;
-            let start: Vec<f64> = r.get()?;
-            let goal: Vec<f64> = r.get()?;
-            let settings: MotionPlanSettings = r.get()?;
-            let max_iterations: u64 = r.get()?;
-            let result = host.plan_motion_limited(
-                robot,
-                start.as_slice().into(),
-                goal.as_slice().into(),
-                settings,
-                max_iterations,
-            );
-            w.put(&result);
-        }
-    }
-    Ok(())
+    };
+}
+
+host_calls! {
+    Time => ref time() -> f64;
+    Dt => ref dt() -> f64;
+    StepIndex => ref step_index() -> u64;
+    Duration => ref duration() -> f64;
+    ShouldStop => ref should_stop() -> bool;
+    RemainingBudget => ref remaining_budget() -> f64;
+    Robots => ref robots() -> RVec<RobotId>;
+    FindObject => ref find_object(name: [text]) -> ROption<ObjectRef>;
+    ObjectName => ref object_name(object: [plain ObjectRef]) -> RResult<RString, HostError>;
+    ObjectPose => ref object_pose(object: [plain ObjectRef], time: [plain f64]) -> RResult<Pose, HostError>;
+    PathPose => ref path_pose(path: [plain ObjectRef], s: [plain f64]) -> RResult<Pose, HostError>;
+    JointNames => ref joint_names(robot: [plain RobotId]) -> RResult<RVec<RString>, HostError>;
+    JointLimitsOf => ref joint_limits(robot: [plain RobotId]) -> RResult<RVec<JointLimits>, HostError>;
+    JointPositions => ref joint_positions(robot: [plain RobotId], out: [out]) -> RResult<(), HostError>;
+    JointVelocities => ref joint_velocities(robot: [plain RobotId], out: [out]) -> RResult<(), HostError>;
+    JointTargets => ref joint_targets(robot: [plain RobotId], out: [out]) -> RResult<(), HostError>;
+    SetJointTargets => mut set_joint_targets(robot: [plain RobotId], targets: [slice]) -> RResult<(), HostError>;
+    FindFrame => ref find_frame(robot: [plain RobotId], link: [text]) -> RResult<FrameId, HostError>;
+    FramePose => mut frame_pose(robot: [plain RobotId], frame: [plain FrameId], q: [slice]) -> RResult<Pose, HostError>;
+    FrameJacobian => mut frame_jacobian(robot: [plain RobotId], frame: [plain FrameId], q: [slice], out: [out]) -> RResult<(), HostError>;
+    FrameJacobianDerivative => mut frame_jacobian_derivative(robot: [plain RobotId], frame: [plain FrameId], q: [slice], qd: [slice], out: [out]) -> RResult<(), HostError>;
+    CenterOfMassOf => mut center_of_mass(robot: [plain RobotId], q: [slice], jacobian: [out]) -> RResult<CenterOfMass, HostError>;
+    InverseDynamics => mut inverse_dynamics(robot: [plain RobotId], q: [slice], qd: [slice], qdd: [slice], tau: [out]) -> RResult<(), HostError>;
+    MassMatrix => mut mass_matrix(robot: [plain RobotId], q: [slice], out: [out]) -> RResult<(), HostError>;
+    InCollision => mut in_collision(robot: [plain RobotId], q: [slice], time: [plain f64]) -> RResult<bool, HostError>;
+    MinDistance => mut min_distance(robot: [plain RobotId], q: [slice], time: [plain f64]) -> RResult<ROption<Proximity>, HostError>;
+    MotionValid => mut motion_valid(robot: [plain RobotId], from: [slice], to: [slice], resolution: [plain f64], time: [plain f64]) -> RResult<bool, HostError>;
+    PlanMotion => mut plan_motion(robot: [plain RobotId], start: [slice], goal: [slice], settings: [plain MotionPlanSettings]) -> RResult<PlannedPath, HostError>;
+    InverseKinematics => mut inverse_kinematics(robot: [plain RobotId], frame: [plain FrameId], request: [plain IkRequest], q0: [slice]) -> RResult<IkReply, HostError>;
+    SetJointVelocityTargets => mut set_joint_velocity_targets(robot: [plain RobotId], targets: [slice]) -> RResult<(), HostError>;
+    JointEfforts => ref joint_efforts(robot: [plain RobotId], out: [out]) -> RResult<(), HostError>;
+    RecordValue => mut record_value(name: [text], value: [plain f64]) -> RResult<(), HostError>;
+    DepthImage => mut depth_image(sensor: [text], out: [grow f32]) -> RResult<ImageSize, HostError>;
+    PointCloud => mut point_cloud(sensor: [text], out: [grow f64]) -> RResult<u32, HostError>;
+    ProximityOf => mut proximity(sensor: [text]) -> RResult<ROption<SensorDetection>, HostError>;
+    ForceTorque => mut force_torque(sensor: [text]) -> RResult<Wrench, HostError>;
+    DrawLines => mut draw_lines(name: [text], segments: [slice], rgb: [plain Rgb]) -> RResult<(), HostError>;
+    SetBasePose => mut set_base_pose(robot: [plain RobotId], pose: [plain Pose]) -> RResult<(), HostError>;
+    SharePlan => mut share_plan(robot: [plain RobotId], times: [slice], positions: [slice]) -> RResult<(), HostError>;
+    GroupClearance => mut group_clearance(robots: [ids], q: [slice], time: [plain f64]) -> RResult<f64, HostError>;
+    PlanMotionLimited => mut plan_motion_limited(robot: [plain RobotId], start: [slice], goal: [slice], settings: [plain MotionPlanSettings], max_iterations: [plain u64]) -> RResult<LimitedPlan, HostError>;
 }
 
 /// A buffer of the length the plugin's slice has, for the host to fill

@@ -45,14 +45,9 @@ fn wait_for_host(channel: &Channel, host: libc::pid_t) {
 }
 
 impl ProxyHost<'_> {
-    /// Sends host call `call` with the arguments `args` writes, waits for
-    /// the reply and reads it with `reply`.
-    pub(super) fn call<R>(
-        &self,
-        call: Call,
-        args: impl FnOnce(&mut Writer<'_>),
-        reply: impl FnOnce(&mut Reader<'_>) -> Result<R, Malformed>,
-    ) -> R {
+    /// Sends host call `call` with the arguments `args` writes and waits
+    /// for the host's reply (read with [`ProxyHost::reply`]).
+    pub(super) fn request(&self, call: Call, args: impl FnOnce(&mut Writer<'_>)) {
         let mut channel = self.channel.borrow_mut();
         let mut w = Writer::new(channel.buffer());
         w.put(&protocol::CALL).put(&(call as u32));
@@ -65,12 +60,16 @@ impl ProxyHost<'_> {
         let len = w.len();
         channel.send(len);
         wait_for_host(&channel, host_pid());
+    }
+
+    /// Reads the reply to the last request with `read`.
+    pub(super) fn reply<R>(&self, read: impl FnOnce(&mut Reader<'_>) -> Result<R, Malformed>) -> R {
+        let channel = self.channel.borrow();
         let mut r = Reader::new(channel.received());
-        match r.get::<u32>() {
-            Ok(protocol::REPLY) => {}
-            _ => die(&format!("no reply to `{call:?}`")),
+        if r.get::<u32>().ok() != Some(protocol::REPLY) {
+            die("a host call got no reply");
         }
-        reply(&mut r).unwrap_or_else(|_| die(&format!("a malformed reply to `{call:?}`")))
+        read(&mut r).unwrap_or_else(|_| die("a malformed reply to a host call"))
     }
 }
 
