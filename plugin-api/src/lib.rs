@@ -44,6 +44,7 @@ pub mod host;
 pub mod rng;
 pub mod sdk;
 pub mod settings;
+pub mod termination;
 
 /// The version of this API crate a plugin is built against; plugins built
 /// against an incompatible version (another 0.x minor) are refused at load.
@@ -62,6 +63,7 @@ pub mod prelude {
         Proximity, Report, Wrench, isometry_to_pose, pose_to_isometry, report, robot_object,
     };
     pub use crate::settings::{SettingValue, Settings, Value};
+    pub use crate::termination::{Caller, Stop, Termination};
     pub use crate::{choice_setting, export_plugin, settings};
     pub use log::{debug, error, info, trace, warn};
     pub use nalgebra;

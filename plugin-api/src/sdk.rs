@@ -3,6 +3,7 @@
 //! Implement [`Plugin`] for a type, then export it with
 //! [`export_plugin!`](crate::export_plugin). No `unsafe`, no `R*` types.
 
+use crate::termination::{Caller, Stop};
 use std::fmt;
 
 use abi_stable::std_types::{RSlice, RSliceMut, RStr, RString, RVec};
@@ -46,6 +47,17 @@ impl From<String> for PluginError {
 impl From<&str> for PluginError {
     fn from(message: &str) -> Self {
         PluginError(message.to_owned())
+    }
+}
+
+impl From<Stop> for abi::PlanStop {
+    fn from(stop: Stop) -> Self {
+        match stop {
+            Stop::Finished => abi::PlanStop::Finished,
+            Stop::TimeLimit => abi::PlanStop::TimeLimit,
+            Stop::IterationLimit => abi::PlanStop::IterationLimit,
+            Stop::Cancelled => abi::PlanStop::Cancelled,
+        }
     }
 }
 
@@ -384,6 +396,20 @@ impl<'a, 'h> Host<'a, 'h> {
     /// Wall-clock seconds left in the current call's budget.
     pub fn remaining_budget(&self) -> f64 {
         self.api.remaining_budget()
+    }
+
+    /// What the host says about going on, for a search's
+    /// [`Termination`](crate::termination::Termination): go on, the
+    /// message's budget is spent, or the user stopped the run
+    /// ([`Host::should_stop`] told apart by the budget left).
+    pub fn caller(&self) -> Caller {
+        if !self.should_stop() {
+            Caller::Go
+        } else if self.remaining_budget() > 0.0 {
+            Caller::Cancelled
+        } else {
+            Caller::BudgetSpent
+        }
     }
 
     /// The robots assigned to this instance, in scene order.

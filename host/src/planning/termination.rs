@@ -4,7 +4,7 @@
 //! does not reach) does the same work on any machine, so it returns the
 //! same path.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// How a planning call ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -33,40 +33,15 @@ impl PlanStatus {
     }
 }
 
-/// What ended a planner's search.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Stop {
-    /// The planner stopped by itself: it found a path (an anytime planner
-    /// never does), or refused the start or the goal.
-    Finished,
-    /// The time limit ran out.
-    TimeLimit,
-    /// The iteration limit was reached.
-    IterationLimit,
-    /// The caller asked it to stop.
-    Cancelled,
-}
+pub use gantry_plugin_api::termination::Stop;
+use gantry_plugin_api::termination::{Caller, Termination as Condition};
 
-impl Stop {
-    /// The reason as the CLI and reports spell it.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Stop::Finished => "finished",
-            Stop::TimeLimit => "time_limit",
-            Stop::IterationLimit => "iteration_limit",
-            Stop::Cancelled => "cancelled",
-        }
-    }
-}
-
-/// A planner's termination condition, polled once per iteration.
+/// A built-in planner's termination condition (the one plugins' searches
+/// use too), with the caller's stop as a function polled once per
+/// iteration.
 pub struct Termination<'a> {
-    started: Instant,
-    time_limit: Duration,
-    max_iterations: Option<u64>,
-    iterations: u64,
+    condition: Condition,
     cancelled: &'a dyn Fn() -> bool,
-    stopped_by: Stop,
 }
 
 impl<'a> Termination<'a> {
@@ -78,53 +53,34 @@ impl<'a> Termination<'a> {
         cancelled: &'a dyn Fn() -> bool,
     ) -> Self {
         Termination {
-            started: Instant::now(),
-            time_limit,
-            max_iterations,
-            iterations: 0,
+            condition: Condition::new(Some(time_limit), max_iterations),
             cancelled,
-            stopped_by: Stop::Finished,
         }
     }
 
     /// Whether to stop before the next iteration; counts it otherwise.
-    /// The iteration limit is checked first, so a run that reaches it did
-    /// exactly that many iterations.
     pub fn should_stop(&mut self) -> bool {
-        let stop = if self.max_iterations.is_some_and(|m| self.iterations >= m) {
-            Some(Stop::IterationLimit)
-        } else if (self.cancelled)() {
-            Some(Stop::Cancelled)
-        } else if self.started.elapsed() >= self.time_limit {
-            Some(Stop::TimeLimit)
+        let caller = if (self.cancelled)() {
+            Caller::Cancelled
         } else {
-            None
+            Caller::Go
         };
-        match stop {
-            Some(reason) => {
-                self.stopped_by = reason;
-                true
-            }
-            None => {
-                self.iterations += 1;
-                false
-            }
-        }
+        self.condition.next(caller)
     }
 
     /// Iterations begun so far.
     pub fn iterations(&self) -> u64 {
-        self.iterations
+        self.condition.iterations()
     }
 
     /// What stopped the search ([`Stop::Finished`] until a condition fired).
     pub fn stopped_by(&self) -> Stop {
-        self.stopped_by
+        self.condition.stopped_by()
     }
 
     /// Wall-clock time since the start, s.
     pub fn seconds(&self) -> f64 {
-        self.started.elapsed().as_secs_f64()
+        self.condition.seconds()
     }
 }
 
@@ -133,20 +89,17 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_first_condition_reached_stops_the_search_and_is_named() {
-        let never = || false;
-        let mut by_count = Termination::new(Duration::from_secs(60), Some(3), &never);
-        let stops: Vec<bool> = (0..5).map(|_| by_count.should_stop()).collect();
-        assert_eq!(stops, [false, false, false, true, true]);
-        assert_eq!(by_count.iterations(), 3);
-        assert_eq!(by_count.stopped_by(), Stop::IterationLimit);
+    fn the_callers_stop_ends_the_search() {
         let now = || true;
         let mut by_caller = Termination::new(Duration::from_secs(60), None, &now);
         assert!(by_caller.should_stop());
         assert_eq!(by_caller.stopped_by(), Stop::Cancelled);
-        let mut by_time = Termination::new(Duration::ZERO, Some(1000), &never);
-        assert!(by_time.should_stop());
-        assert_eq!(by_time.stopped_by(), Stop::TimeLimit);
-        assert_eq!(by_time.iterations(), 0);
+        let never = || false;
+        let mut by_count = Termination::new(Duration::from_secs(60), Some(2), &never);
+        assert!(!by_count.should_stop() && !by_count.should_stop() && by_count.should_stop());
+        assert_eq!(
+            (by_count.iterations(), by_count.stopped_by()),
+            (2, Stop::IterationLimit)
+        );
     }
 }

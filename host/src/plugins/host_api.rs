@@ -14,7 +14,7 @@ use gantry_plugin_api::sdk::{HostError, isometry_to_pose};
 use super::panics;
 use crate::kinematics::RobotState;
 use crate::kinematics::ik::{IkGoal, IkOptions, IkStatus, IkTask, MAX_RESTARTS, unit_quaternion};
-use crate::planning::{Checker, PlanResult, PlanStatus, Planner, PlannerSettings, Stop};
+use crate::planning::{Checker, PlanResult, PlanStatus, Planner, PlannerSettings};
 use crate::scene::geometry::{MAX_EXTENT, representable_coordinate};
 use crate::scene::keyframes::JointPath;
 use crate::world::{self, World};
@@ -805,12 +805,7 @@ impl HostApi for HostContext<'_> {
                     .map(|result| abi::LimitedPlan {
                         path: planned_path(&result),
                         iterations: result.iterations,
-                        stopped_by: match result.stopped_by {
-                            Stop::Finished => abi::PlanStop::Finished,
-                            Stop::TimeLimit => abi::PlanStop::TimeLimit,
-                            Stop::IterationLimit => abi::PlanStop::IterationLimit,
-                            Stop::Cancelled => abi::PlanStop::Cancelled,
-                        },
+                        stopped_by: result.stopped_by.into(),
                     }),
             )
         })

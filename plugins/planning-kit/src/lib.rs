@@ -8,8 +8,11 @@
 //! - [`tree`]: search trees over (q, t) states with nearest-vertex queries
 //!   that respect the direction of time;
 //! - [`SplitMix64`]: the seeded, reproducible generator of the plugin API;
-//! - [`stop`]: termination conditions (deadline, iterations, cancel);
 //! - [`playback`]: a timed joint path's positions at any time.
+//!
+//! Their searches stop with the plugin API's
+//! [`Termination`](gantry_plugin_api::termination::Termination), as the
+//! host's built-in planners do.
 //!
 //! Plain Rust and nalgebra (and the plugin API's generator), no host
 //! calls, so that every piece is tested on its own.
@@ -18,7 +21,6 @@
 
 pub mod playback;
 pub mod step;
-pub mod stop;
 pub mod task;
 pub mod tree;
 

@@ -27,11 +27,11 @@ mod settings;
 use gantry_planning_kit::SplitMix64;
 use gantry_planning_kit::playback::position_at;
 use gantry_planning_kit::step::task_step;
-use gantry_planning_kit::stop::{HostStop, Termination};
 use gantry_planning_kit::task::{TaskPath, ToleranceProfile};
 use gantry_planning_kit::tree::Tree;
 use gantry_plugin_api::prelude::nalgebra::{DMatrix, DVector, Isometry3, Matrix6xX, Vector3};
 use gantry_plugin_api::prelude::*;
+use gantry_plugin_api::termination::Termination;
 use settings::StcmpSettings;
 
 /// A state is on the hard task (L(s)) within this error, m.
@@ -591,7 +591,7 @@ impl Search<'_, '_, '_> {
         let mut goal = None;
         let n_samples = settings.samples;
         let sample_s = |k: usize| k as f64 / n_samples as f64;
-        while goal.is_none() && !stop.next(HostStop::of(self.host)) {
+        while goal.is_none() && !stop.next(self.host.caller()) {
             let on_frontier: Vec<usize> = (0..tree.vertices().len())
                 .filter(|&i| tree.vertices()[i].sample == h)
                 .collect();

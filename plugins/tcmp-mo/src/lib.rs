@@ -28,13 +28,13 @@ mod settings;
 use gantry_planning_kit::SplitMix64;
 use gantry_planning_kit::playback::position_at;
 use gantry_planning_kit::step::task_step;
-use gantry_planning_kit::stop::{HostStop, Termination};
 use gantry_planning_kit::task::{OrientationPath, TaskPath};
 use gantry_planning_kit::tree::Tree;
 use gantry_plugin_api::prelude::nalgebra::{
     DMatrix, DVector, Isometry3, Matrix6xX, Translation3, Vector3,
 };
 use gantry_plugin_api::prelude::*;
+use gantry_plugin_api::termination::Termination;
 use settings::TcmpMoSettings;
 
 /// The task is met when the link is this close to y_d(s), m.
@@ -912,7 +912,7 @@ impl Search<'_, '_, '_> {
         let mut motions = 0u64;
         let mut goal = None;
         let mut frontier = 0;
-        while goal.is_none() && !stop.next(HostStop::of(self.host)) {
+        while goal.is_none() && !stop.next(self.host.caller()) {
             // 1–3: a random task sample, a random IK solution of it, a
             // random time.
             let j = 1 + rng.index(settings.samples);
