@@ -234,7 +234,7 @@ fn a_planner_limited_by_iterations_gives_the_same_path_whatever_the_load() {
     assert_eq!(run.code, 2, "{}", run.stderr);
     assert!(
         run.stderr
-            .contains("--time must be a positive number of seconds"),
+            .contains("--time must be a positive, finite number of seconds"),
         "{}",
         run.stderr
     );

@@ -114,7 +114,7 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<i32> {
         .filter(|t| !t.is_zero())
         .ok_or_else(|| {
             anyhow::anyhow!(
-                "--time must be a positive number of seconds, not {}",
+                "--time must be a positive, finite number of seconds, not {}",
                 args.time
             )
         })?;

@@ -183,6 +183,39 @@ fn no_host_call_panics_whatever_its_arguments() {
 }
 
 #[test]
+fn a_nan_ik_target_and_a_zero_quaternion_are_errors_not_answers() {
+    let mut world = physics_world();
+    let q = world.robots[0].positions.clone();
+    for target in [
+        Pose {
+            position: [f64::NAN, 0.0, 0.5],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+        },
+        Pose {
+            position: [0.3, 0.0, 0.5],
+            orientation: [0.0, 0.0, 0.0, 0.0],
+        },
+    ] {
+        with_host(&mut world, "ik", |host| {
+            let request = IkRequest {
+                target,
+                goal: IkGoalKind::Pose,
+                restarts: 0,
+                seed: 1,
+            };
+            let answer =
+                host.inverse_kinematics(RobotId(0), FrameId(4), request, q.as_slice().into());
+            let error = answer.into_result().expect_err("refused");
+            assert!(
+                error.message.contains("must be finite"),
+                "{}",
+                error.message
+            );
+        });
+    }
+}
+
+#[test]
 fn extreme_plan_settings_are_refused_or_bounded_by_the_budget() {
     let mut world = physics_world();
     let q = world.robots[0].positions.clone();
