@@ -183,6 +183,22 @@ fn no_host_call_panics_whatever_its_arguments() {
 }
 
 #[test]
+fn the_clearance_of_an_empty_group_is_an_error() {
+    // The host-call fuzzer's first find: it panicked on the collision
+    // world it had not built.
+    let mut world = physics_world();
+    with_host(&mut world, "empty group", |host| {
+        let answer = host.group_clearance([].as_slice().into(), [].as_slice().into(), 0.0);
+        let error = answer.into_result().expect_err("refused");
+        assert!(
+            error.message.contains("at least one robot"),
+            "{}",
+            error.message
+        );
+    });
+}
+
+#[test]
 fn a_nan_ik_target_and_a_zero_quaternion_are_errors_not_answers() {
     let mut world = physics_world();
     let q = world.robots[0].positions.clone();

@@ -154,6 +154,13 @@ impl World {
         q: &[f64],
         time: f64,
     ) -> Result<f64, Error> {
+        if robots.is_empty() {
+            // Found by fuzzing the host calls: an empty group has no
+            // collision world to measure in.
+            return Err(Error::InvalidValue(
+                "group_clearance needs at least one robot".to_owned(),
+            ));
+        }
         let mut slices = Vec::with_capacity(robots.len());
         let mut at = 0;
         for &robot in robots {

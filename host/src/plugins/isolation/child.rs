@@ -84,6 +84,12 @@ fn host_pid() -> libc::pid_t {
 /// created. Returns the exit code.
 pub fn run(library: &Path, fd: i32) -> i32 {
     host_pid();
+    // Dies with the host, even while a plugin never returns to look.
+    #[cfg(target_os = "linux")]
+    // SAFETY: prctl with PR_SET_PDEATHSIG takes a signal number only.
+    unsafe {
+        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+    }
     let plugin = match super::super::loader::load_library(library) {
         Ok(plugin) => plugin,
         Err(failure) => die(&format!("{}: {}", library.display(), failure.reason)),
