@@ -2,7 +2,7 @@
 //! robot's distance to the obstacles and to the other robots, where the run
 //! actually put them, at every step and at instants in between, and its
 //! joint position and velocity limits; and the scene's `[[task_check]]`s
-//! ([`tasks`]) and `[[balance_check]]`s ([`balance`]). [`report`] turns
+//! (`tasks`) and `[[balance_check]]`s (`balance`). `report` turns
 //! what they found into the run report's `verification` section.
 
 mod balance;

@@ -1,7 +1,7 @@
 //! Process-isolated plugin instances (`isolation = "process"`): the same
 //! plugin library, unchanged, runs in a child `gantry plugin-process`; its
 //! lifecycle messages and host calls travel over shared memory
-//! ([`channel`], encoded by [`wire`]). When the child dies (abort,
+//! (`channel`, encoded by `wire`). When the child dies (abort,
 //! segfault, stack overflow, out of memory, `exit`) or overruns a message's
 //! budget plus a grace period (then it is killed), only that instance is
 //! disabled, with the signal or exit status and the last lines of its

@@ -47,7 +47,7 @@ pub enum Message {
 }
 
 impl Message {
-    /// Writes the message, after its [`MESSAGE`] tag.
+    /// Writes the message, after its `MESSAGE` tag.
     pub fn write(&self, w: &mut Writer<'_>) {
         w.put(&MESSAGE);
         match self {
