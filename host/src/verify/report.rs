@@ -83,8 +83,11 @@ impl fmt::Display for Failure {
                 depth_m,
             } => {
                 write!(f, "t = {t:.3} s: `{robot}/{link}` touches `{other}`")?;
-                if let Some(depth) = depth_m {
-                    write!(f, " ({:.3} mm deep)", depth * 1e3)?;
+                match depth_m {
+                    // Surfaces that meet without overlapping (to f32).
+                    Some(depth) if *depth < 1e-6 => write!(f, " (surfaces touching)")?,
+                    Some(depth) => write!(f, " ({:.3} mm deep)", depth * 1e3)?,
+                    None => {}
                 }
                 Ok(())
             }
