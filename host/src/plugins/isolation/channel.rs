@@ -1,8 +1,9 @@
 //! A request–reply channel between the host and one plugin child process
 //! over shared memory: one buffer, a turn word saying whose it is, and a
-//! futex to sleep on it. Each side spins briefly after handing the turn over
-//! (so a step message and the host calls in it cost microseconds), then
-//! sleeps on the futex (so an idle side costs no CPU).
+//! futex to sleep on it. Each side spins a little after handing the turn
+//! over, then yields its core for a while (so a step message and the host
+//! calls in it cost microseconds, even when the two sides share a core),
+//! then sleeps on the futex (so an idle side costs no CPU).
 
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
@@ -15,8 +16,15 @@ const HOST: u32 = 0;
 /// The child's turn: the host has written.
 const CHILD: u32 = 1;
 
-/// How long a side spins after handing the turn over before it sleeps.
+/// How long a side waits (spinning, then yielding) after handing the turn
+/// over before it sleeps.
 const SPIN: Duration = Duration::from_micros(100);
+
+/// The spins before yielding adapt between these (a spin is tens of
+/// nanoseconds).
+const MIN_SPINS: u32 = 16;
+/// See [`MIN_SPINS`].
+const MAX_SPINS: u32 = 8192;
 
 /// The shared region's head; the buffer follows it.
 #[repr(C)]
@@ -38,6 +46,8 @@ pub struct Channel {
     /// The turn this side waits for.
     mine: u32,
     fd: i32,
+    /// Spins before yielding, adapted to how quickly answers come.
+    spins: std::cell::Cell<u32>,
 }
 
 // SAFETY: the mapping is only touched through `&mut self` and atomics.
@@ -84,6 +94,7 @@ impl Channel {
             base: base.cast(),
             mine,
             fd,
+            spins: std::cell::Cell::new(MAX_SPINS / 4),
         })
     }
 
@@ -134,11 +145,20 @@ impl Channel {
     ) -> Result<(), E> {
         let head = self.head();
         let started = Instant::now();
-        let mut spins = 0u32;
+        let limit = self.spins.get();
+        let (mut spins, mut waited) = (0u32, false);
         while head.turn.load(Ordering::Acquire) != self.mine {
-            spins += 1;
-            if !spins.is_multiple_of(64) || started.elapsed() < SPIN {
+            // Spin while answers come quickly; then yield the core, so the
+            // other side runs when the two share one (a busy machine);
+            // past `SPIN`, sleep.
+            if spins < limit {
+                spins += 1;
                 std::hint::spin_loop();
+                continue;
+            }
+            waited = true;
+            if started.elapsed() < SPIN {
+                std::thread::yield_now();
                 continue;
             }
             head.sleepers.fetch_add(1, Ordering::SeqCst);
@@ -151,6 +171,13 @@ impl Channel {
                 check()?;
             }
         }
+        // Spin longer after an answer that came while spinning, shorter
+        // after one that did not.
+        self.spins.set(if waited {
+            (limit / 2).max(MIN_SPINS)
+        } else {
+            (limit * 2).min(MAX_SPINS)
+        });
         Ok(())
     }
 }
