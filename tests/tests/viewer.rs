@@ -53,6 +53,27 @@ fn headless(browser: &Path, profile: &Path, url: &str, extra: &[&str]) -> (Strin
     )
 }
 
+/// A screenshot of `url` into `shot`, decoded: its pixels and their layout.
+fn screenshot(
+    browser: &Path,
+    profile: &Path,
+    url: &str,
+    shot: &Path,
+) -> (Vec<u8>, png::OutputInfo) {
+    let (_, log) = headless(
+        browser,
+        profile,
+        url,
+        &[&format!("--screenshot={}", shot.display())],
+    );
+    let decoder =
+        png::Decoder::new(std::fs::File::open(shot).unwrap_or_else(|e| panic!("{e}\n{log}")));
+    let mut reader = decoder.read_info().unwrap();
+    let mut pixels = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut pixels).unwrap();
+    (pixels, info)
+}
+
 #[test]
 fn the_demo_replay_opens_in_chromium_and_shows_the_robots() {
     let Some(browser) = chromium() else { return };
@@ -85,17 +106,7 @@ fn the_demo_replay_opens_in_chromium_and_shows_the_robots() {
     assert!(!log.contains("Uncaught"), "console errors:\n{log}");
 
     let shot = dir.join("shot.png");
-    let (_, log) = headless(
-        &browser,
-        &profile,
-        &url,
-        &[&format!("--screenshot={}", shot.display())],
-    );
-    let decoder =
-        png::Decoder::new(std::fs::File::open(&shot).unwrap_or_else(|e| panic!("{e}\n{log}")));
-    let mut reader = decoder.read_info().unwrap();
-    let mut pixels = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut pixels).unwrap();
+    let (pixels, info) = screenshot(&browser, &profile, &url, &shot);
     let channels = info.color_type.samples();
     assert!(
         info.width >= 900 && info.height >= 600,
@@ -157,17 +168,7 @@ fn the_replay_of_a_failed_run_shows_the_collision_in_red_and_the_first_failure()
     assert!(dom.contains(r#"data-state="ready""#), "not ready: {log}");
     assert!(dom.contains("first failure: t = 0.000 s"), "{log}");
     let shot = dir.join("shot.png");
-    let (_, log) = headless(
-        &browser,
-        &profile,
-        &url,
-        &[&format!("--screenshot={}", shot.display())],
-    );
-    let decoder =
-        png::Decoder::new(std::fs::File::open(&shot).unwrap_or_else(|e| panic!("{e}\n{log}")));
-    let mut reader = decoder.read_info().unwrap();
-    let mut pixels = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut pixels).unwrap();
+    let (pixels, info) = screenshot(&browser, &profile, &url, &shot);
     let channels = info.color_type.samples();
     let red = pixels[..info.buffer_size()]
         .chunks(channels)
