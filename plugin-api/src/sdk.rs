@@ -342,7 +342,10 @@ impl Outcome {
 
 /// A plugin's end-of-run report: a JSON object the host embeds in the run
 /// report under the instance's name. Build it from a struct that derives
-/// `serde::Serialize` with [`report`].
+/// `serde::Serialize` with [`report`]. Wall-clock figures (planning times)
+/// go in a `timing` object inside it: the host moves that to the run
+/// report's `timing` section (written with `--timing` only), so that the
+/// report of a seed is the same on any machine.
 pub type Report = serde_json::Map<String, serde_json::Value>;
 
 /// The report of a serializable struct (its fields, by name); a value that

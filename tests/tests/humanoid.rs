@@ -225,8 +225,18 @@ fn the_humanoid_walks_without_sliding_touching_or_losing_balance() {
     );
     // The plugin's own account.
     assert_eq!(report["report"]["max_zmp_violation_m"], json!(0.0));
-    let budget = report["report"]["budget_s"].as_f64().unwrap();
-    for s in report["report"]["planning_s"].as_array().unwrap() {
+    // Its wall-clock figures are not in the deterministic report; the
+    // summary prints them.
+    assert!(report["report"].get("timing").is_none());
+    let printed_value = |key: &str| -> Value {
+        printed
+            .lines()
+            .find_map(|l| l.trim_start().strip_prefix(key))
+            .map(|rest| serde_json::from_str(rest.trim()).unwrap())
+            .unwrap_or_else(|| panic!("`{key}` not printed:\n{printed}"))
+    };
+    let budget = printed_value("budget_s").as_f64().unwrap();
+    for s in printed_value("planning_s").as_array().unwrap() {
         assert!(
             s.as_f64().unwrap() <= budget,
             "a local plan took {s} s of {budget}"

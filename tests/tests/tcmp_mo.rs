@@ -603,3 +603,45 @@ fn gantry_bench_prints_the_ablations_side_by_side_and_the_baseline_collides() {
         bad.stderr
     );
 }
+
+/// The report is deterministic: the planner's wall-clock planning time is
+/// kept apart, under `timing` (with `--timing` only), so two runs of the
+/// same seed write the same report, byte for byte.
+#[test]
+fn the_same_seed_writes_the_same_report_and_wall_clock_figures_go_to_timing() {
+    let dir = scratch_dir("tcmp-mo-report-repeat");
+    let scene = repo_root().join("scenes/tcmp-mo-weld.toml");
+    let reports: Vec<String> = (0..2)
+        .map(|k| {
+            let report = dir.join(format!("run{k}.json"));
+            let run = gantry(&[
+                "-q",
+                "run",
+                scene.to_str().unwrap(),
+                "--report",
+                report.to_str().unwrap(),
+            ]);
+            assert_eq!(run.code, 0, "{}", run.stderr);
+            std::fs::read_to_string(&report).unwrap()
+        })
+        .collect();
+    assert_eq!(
+        reports[0], reports[1],
+        "two runs of one seed wrote different reports"
+    );
+    assert!(!reports[0].contains("planning_s"));
+    let timed = dir.join("timed.json");
+    let run = gantry(&[
+        "-q",
+        "run",
+        scene.to_str().unwrap(),
+        "--report",
+        timed.to_str().unwrap(),
+        "--timing",
+    ]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let timed: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&timed).unwrap()).unwrap();
+    let planning = &timed["timing"]["controllers"][0]["plugin"]["planning_s"];
+    assert!(planning.as_f64().is_some_and(|s| s > 0.0), "{timed}");
+}

@@ -454,14 +454,18 @@ fn planner_figures(
             }
             figure.solved += u64::from(solved);
             figure.verified += u64::from(solved && passed);
-            // An anytime planner's local plans, each against its budget.
-            match c
-                .report
-                .get("planning_s")
+            // An anytime planner's local plans, each against its budget
+            // (wall-clock figures: the `timing` of its report).
+            let timed = |key: &str| t.plugin.as_ref().and_then(|p| p.get(key)).cloned();
+            match timed("planning_s")
+                .as_ref()
                 .and_then(serde_json::Value::as_array)
             {
                 Some(plans) => {
-                    let budget = entry("budget_s").unwrap_or(f64::INFINITY);
+                    let budget = timed("budget_s")
+                        .and_then(|b| b.as_f64())
+                        .or_else(|| entry("budget_s"))
+                        .unwrap_or(f64::INFINITY);
                     for s in plans.iter().filter_map(serde_json::Value::as_f64) {
                         figure.times.push(s);
                         figure.local_plans += 1;

@@ -334,13 +334,20 @@ fn print_summary(report: &RunReport, timing: &TimingReport) {
             t.name, t.step_overruns, t.step_budget_us, t.step_max_us
         );
     }
-    for c in &report.controllers {
+    for (c, t) in report.controllers.iter().zip(&timing.controllers) {
         let entries = c.report.as_object().filter(|r| !r.is_empty());
-        if entries.is_none() && c.message.is_empty() {
+        // The plugin's wall-clock figures are shown, though the report
+        // keeps them only with --timing.
+        let timed = t.plugin.as_ref().and_then(|p| p.as_object());
+        if entries.is_none() && timed.is_none() && c.message.is_empty() {
             continue;
         }
         println!("{}: {}", c.name, c.message);
-        for (key, value) in entries.into_iter().flatten() {
+        for (key, value) in entries
+            .into_iter()
+            .flatten()
+            .chain(timed.into_iter().flatten())
+        {
             println!("  {key:<24} {value}");
         }
     }

@@ -122,6 +122,9 @@ pub struct Instance {
     pub report: Option<serde_json::Value>,
     /// Wall-clock figures.
     pub timing: Timing,
+    /// The `timing` object of the plugin's report (its own wall-clock
+    /// figures), kept apart from the deterministic report.
+    pub plugin_timing: Option<serde_json::Value>,
     /// Refused joint targets.
     pub rejections: Rejections,
 }
@@ -241,6 +244,7 @@ impl Instance {
             outcome: None,
             report: None,
             timing: Timing::default(),
+            plugin_timing: None,
             rejections: Rejections::default(),
         }
     }
@@ -419,7 +423,12 @@ impl Instance {
         };
         self.timing.end = t;
         match serde_json::from_str::<serde_json::Value>(&text) {
-            Ok(value) => self.report = Some(value),
+            Ok(mut value) => {
+                // Wall-clock figures are not part of the deterministic
+                // report: they go with the host's own, under `--timing`.
+                self.plugin_timing = value.as_object_mut().and_then(|o| o.remove("timing"));
+                self.report = Some(value);
+            }
             Err(e) => {
                 self.failure = Some(Failure {
                     phase: Phase::End,

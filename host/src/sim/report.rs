@@ -112,6 +112,10 @@ pub struct ControllerTiming {
     pub step_overruns: u64,
     /// Step budget, µs.
     pub step_budget_us: f64,
+    /// The plugin's own wall-clock figures (the `timing` object of its
+    /// report).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plugin: Option<serde_json::Value>,
 }
 
 /// Wall-clock figures of the run (not deterministic).
@@ -236,6 +240,7 @@ impl TimingReport {
                     step_max_us: i.timing.step_max * 1e6,
                     step_overruns: i.timing.step_overruns,
                     step_budget_us: i.step_budget * 1e6,
+                    plugin: i.plugin_timing.clone(),
                 })
                 .collect(),
             wall_s: 0.0,

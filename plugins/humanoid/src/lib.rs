@@ -296,10 +296,12 @@ impl Plugin for Humanoid {
             max_task_error_m: h.hand_error,
             time_to_complete_s: h.reached_at,
             local_plans: h.plans,
-            planning_s: h.planning_s.clone(),
-            max_planning_s: h.planning_s.iter().copied().fold(0.0, f64::max),
-            budget_s: budget,
-            plans_within_budget: h.planning_s.iter().filter(|s| **s <= budget).count(),
+            timing: PlanningTiming {
+                planning_s: h.planning_s.clone(),
+                max_planning_s: h.planning_s.iter().copied().fold(0.0, f64::max),
+                budget_s: budget,
+                plans_within_budget: h.planning_s.iter().filter(|s| **s <= budget).count(),
+            },
             budget_cuts: h.capped,
             steps: h.steps,
             stops: h.stops,
@@ -314,6 +316,17 @@ impl Plugin for Humanoid {
     }
 }
 
+/// The wall-clock side of a `humanoid` run: each local plan's planning
+/// time against the budget ΔT_P (the report's `timing`).
+#[derive(serde::Serialize)]
+struct PlanningTiming {
+    /// The wall-clock time of each local plan, s.
+    planning_s: Vec<f64>,
+    max_planning_s: f64,
+    budget_s: f64,
+    plans_within_budget: usize,
+}
+
 /// What a `humanoid` controller reports about its run.
 #[derive(serde::Serialize)]
 struct RunReport {
@@ -323,11 +336,9 @@ struct RunReport {
     max_task_error_m: f64,
     time_to_complete_s: Option<f64>,
     local_plans: u64,
-    /// The wall-clock time of each local plan, s.
-    planning_s: Vec<f64>,
-    max_planning_s: f64,
-    budget_s: f64,
-    plans_within_budget: usize,
+    /// Wall-clock figures, which the host keeps apart from the
+    /// deterministic report.
+    timing: PlanningTiming,
     /// Local plans the budget cut short.
     budget_cuts: u64,
     steps: u64,

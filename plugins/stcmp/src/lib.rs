@@ -497,7 +497,9 @@ impl Plugin for Stcmp {
     fn end(&mut self, _host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
         match &self.plan {
             Some(plan) => report(&PlanReport {
-                planning_s: plan.planning_s,
+                timing: PlanTiming {
+                    planning_s: plan.planning_s,
+                },
                 tree_size: plan.tree_size,
                 soft_tree_size: plan.soft_tree_size,
                 obstructions: plan.obstructions,
@@ -512,10 +514,17 @@ impl Plugin for Stcmp {
     }
 }
 
+/// Wall-clock figures of a plan (the report's `timing`, which the host
+/// keeps apart from the deterministic report).
+#[derive(serde::Serialize)]
+struct PlanTiming {
+    planning_s: f64,
+}
+
 /// What an `stcmp` controller reports about its plan.
 #[derive(serde::Serialize)]
 struct PlanReport {
-    planning_s: f64,
+    timing: PlanTiming,
     tree_size: usize,
     soft_tree_size: usize,
     obstructions: usize,

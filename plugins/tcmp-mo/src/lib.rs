@@ -117,10 +117,17 @@ struct Plan {
     min_clearance: f64,
 }
 
+/// Wall-clock figures of a plan (the report's `timing`, which the host
+/// keeps apart from the deterministic report).
+#[derive(serde::Serialize)]
+struct PlanTiming {
+    planning_s: f64,
+}
+
 /// What a `tcmp-mo` controller reports about its plan.
 #[derive(serde::Serialize)]
 struct PlanReport {
-    planning_s: f64,
+    timing: PlanTiming,
     tree_size: usize,
     iterations: u64,
     path_duration_s: f64,
@@ -713,7 +720,9 @@ impl Plugin for TcmpMo {
     fn end(&mut self, _host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
         match &self.plan {
             Some(plan) => report(&PlanReport {
-                planning_s: plan.planning_s,
+                timing: PlanTiming {
+                    planning_s: plan.planning_s,
+                },
                 tree_size: plan.tree_size,
                 iterations: plan.iterations,
                 path_duration_s: plan.samples.last().map_or(0.0, |s| s.0),
