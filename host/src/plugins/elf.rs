@@ -4,7 +4,7 @@
 //! promise more bytes than the file holds is refused here instead.
 
 use std::fs::File;
-use std::io::Read;
+use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
 
 /// `\x7fELF`.
@@ -35,31 +35,45 @@ impl Reader<'_> {
     }
 }
 
+/// Reads `len` bytes of `file` from `offset` (within the file: checked
+/// before).
+fn read_at(file: &mut File, offset: u64, len: u64) -> std::io::Result<Vec<u8>> {
+    let mut bytes = vec![0; len as usize];
+    file.seek(SeekFrom::Start(offset))?;
+    file.read_exact(&mut bytes)?;
+    Ok(bytes)
+}
+
 /// Refuses an ELF file whose header, program headers, segments, section
 /// headers or sections reach past its end. Files that are not ELF (another
-/// platform's libraries) pass: the loader says what they are.
+/// platform's libraries) pass: the loader says what they are. Reads the
+/// header and the two header tables only, not the whole library.
 pub fn check_extents(path: &Path) -> Result<(), String> {
-    let mut bytes = Vec::new();
-    File::open(path)
-        .and_then(|f| f.take(u64::from(u32::MAX)).read_to_end(&mut bytes))
-        .map_err(|e| format!("cannot be read: {e}"))?;
-    if bytes.get(..4) != Some(&MAGIC[..]) {
+    let unreadable = |e: std::io::Error| format!("cannot be read: {e}");
+    let mut file = File::open(path).map_err(unreadable)?;
+    let len = file.metadata().map_err(unreadable)?.len();
+    let mut head = Vec::with_capacity(64);
+    (&mut file)
+        .take(64)
+        .read_to_end(&mut head)
+        .map_err(unreadable)?;
+    if head.get(..4) != Some(&MAGIC[..]) {
         return Ok(());
     }
     let truncated = |what: &str, end: u64| {
         format!(
-            "is truncated or corrupt: its ELF {what} ends at byte {end}, but the file has {} bytes",
-            bytes.len()
+            "is truncated or corrupt: its ELF {what} ends at byte {end}, but the file has {len} bytes"
         )
     };
-    let wide = match bytes.get(4) {
+    let wide = match head.get(4) {
         Some(1) => false,
         Some(2) => true,
         _ => return Err("is corrupt: its ELF class is neither 32- nor 64-bit".to_owned()),
     };
+    let big_endian = head.get(5) == Some(&2);
     let r = Reader {
-        bytes: &bytes,
-        big_endian: bytes.get(5) == Some(&2),
+        bytes: &head,
+        big_endian,
     };
     let word = if wide { 8 } else { 4 };
     let header_size = if wide { 64 } else { 52 };
@@ -73,37 +87,49 @@ pub fn check_extents(path: &Path) -> Result<(), String> {
     let tail = 24 + 3 * word + 4 + 2;
     let (ph_size, ph_count) = (field(tail, 2)?, field(tail + 2, 2)?);
     let (sh_size, sh_count) = (field(tail + 4, 2)?, field(tail + 6, 2)?);
-    let len = bytes.len() as u64;
-    let table_end = |offset: u64, size: u64, count: u64| offset.saturating_add(size * count);
-    let ph_end = table_end(ph_offset, ph_size, ph_count);
-    if ph_end > len {
-        return Err(truncated("program headers", ph_end));
-    }
-    let sh_end = table_end(sh_offset, sh_size, sh_count);
-    if sh_end > len {
-        return Err(truncated("section headers", sh_end));
-    }
-    // Each segment's bytes in the file: p_offset and p_filesz.
-    let (p_offset, p_filesz) = if wide { (8, 32) } else { (4, 16) };
-    for k in 0..ph_count {
-        let at = (ph_offset + k * ph_size) as usize;
-        let start = r.uint(at + p_offset, word).unwrap_or(0);
-        let end = start.saturating_add(r.uint(at + p_filesz, word).unwrap_or(0));
+    // Each table entry's (offset, size) fields, and the one to skip: a
+    // segment's p_offset and p_filesz; a section's sh_offset and sh_size,
+    // none for NOBITS sections (.bss has no bytes in the file).
+    let tables = [
+        (
+            "program headers",
+            "segment",
+            ph_offset,
+            ph_size,
+            ph_count,
+            if wide { (8, 32) } else { (4, 16) },
+            false,
+        ),
+        (
+            "section headers",
+            "section",
+            sh_offset,
+            sh_size,
+            sh_count,
+            if wide { (24, 32) } else { (16, 20) },
+            true,
+        ),
+    ];
+    for (table, entry, offset, size, count, (at_offset, at_size), skip_nobits) in tables {
+        let end = offset.saturating_add(size * count);
         if end > len {
-            return Err(truncated("segment", end));
+            return Err(truncated(table, end));
         }
-    }
-    // Each section's: sh_type, sh_offset, sh_size (none for NOBITS).
-    let (s_offset, s_size) = if wide { (24, 32) } else { (16, 20) };
-    for k in 0..sh_count {
-        let at = (sh_offset + k * sh_size) as usize;
-        if r.uint(at + 4, 4) == Some(u64::from(SHT_NOBITS)) {
-            continue;
-        }
-        let start = r.uint(at + s_offset, word).unwrap_or(0);
-        let end = start.saturating_add(r.uint(at + s_size, word).unwrap_or(0));
-        if end > len {
-            return Err(truncated("section", end));
+        let bytes = read_at(&mut file, offset, size * count).map_err(unreadable)?;
+        let r = Reader {
+            bytes: &bytes,
+            big_endian,
+        };
+        for k in 0..count {
+            let at = (k * size) as usize;
+            if skip_nobits && r.uint(at + 4, 4) == Some(u64::from(SHT_NOBITS)) {
+                continue;
+            }
+            let start = r.uint(at + at_offset, word).unwrap_or(0);
+            let end = start.saturating_add(r.uint(at + at_size, word).unwrap_or(0));
+            if end > len {
+                return Err(truncated(entry, end));
+            }
         }
     }
     Ok(())

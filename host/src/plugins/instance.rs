@@ -284,13 +284,12 @@ impl Instance {
             rejections: &mut self.rejections,
             host_bug: RefCell::new(None),
         };
-        let budget = deadline.saturating_duration_since(Instant::now());
         let running = watch::enter(
             &self.name,
             &self.plugin,
             phase.as_str(),
             step,
-            budget.as_secs_f64(),
+            (Instant::now(), deadline),
             matches!(object, Backend::Process(_)),
         );
         let sent = match object {

@@ -52,15 +52,15 @@ impl Drop for Running {
     }
 }
 
-/// Marks `controller` (of `plugin`) as running `message` at `step`, with
-/// `budget` seconds, until the returned guard is dropped. Allocates
-/// nothing.
+/// Marks `controller` (of `plugin`) as running `message` at `step`,
+/// started at `started` and due by `deadline`, until the returned guard is
+/// dropped. Allocates nothing and reads no clock.
 pub fn enter(
     controller: &str,
     plugin: &str,
     message: &str,
     step: u64,
-    budget: f64,
+    (started, deadline): (Instant, Instant),
     isolated: bool,
 ) -> Running {
     RUNNING.store(false, Ordering::Release);
@@ -84,13 +84,10 @@ pub fn enter(
     }
     LABEL_LEN.store(len, Ordering::Relaxed);
     STEP.store(step, Ordering::Relaxed);
-    STARTED_NS.store(now_ns(), Ordering::Relaxed);
-    let budget_ns = if budget.is_finite() && budget >= 0.0 {
-        (budget * 1e9).min(u64::MAX as f64) as u64
-    } else {
-        u64::MAX
-    };
-    BUDGET_NS.store(budget_ns, Ordering::Relaxed);
+    let since_epoch = started.saturating_duration_since(epoch()).as_nanos() as u64;
+    STARTED_NS.store(since_epoch, Ordering::Relaxed);
+    let budget = deadline.saturating_duration_since(started).as_nanos();
+    BUDGET_NS.store(u64::try_from(budget).unwrap_or(u64::MAX), Ordering::Relaxed);
     SEQUENCE.fetch_add(1, Ordering::Relaxed);
     RUNNING.store(true, Ordering::Release);
     Running(())
@@ -310,7 +307,8 @@ mod tests {
 
     #[test]
     fn the_running_message_is_named_until_it_returns() {
-        let running = enter("left", "sine", "step", 41, 0.002, false);
+        let now = Instant::now();
+        let running = enter("left", "sine", "step", 41, (now, now), false);
         let (label, step, elapsed) = current().unwrap();
         assert_eq!(label, "controller `left` (plugin `sine`) in `step`");
         assert_eq!(step, 41);
