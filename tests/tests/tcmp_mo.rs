@@ -1,5 +1,6 @@
-//! The TCMP-MO plugin on scene (a), the welder and the sweeping second arm,
-//! and scene (d), three arms planned in priority order. Every plan is
+//! The TCMP-MO plugin on scene (a), the welder and the two bars that come
+//! in across its circle, and scene (d), three arms planned in priority
+//! order. Every plan is
 //! re-verified independently of the planner, through `gantry query` on the
 //! recorded run (the host's own FK and collision, with every other robot
 //! where the record has it) at every step and halfway between steps; the
@@ -197,7 +198,7 @@ fn verify(scene: &str, lines: &[Value], robot: usize, link: &str) -> Verified {
 }
 
 #[test]
-fn welding_plans_follow_the_circle_and_never_touch_the_sweeping_arm() {
+fn welding_plans_follow_the_circle_and_never_touch_the_moving_bars() {
     let dir = scratch_dir("tcmp-mo-weld");
     let circle = Circle {
         center: [0.6, 0.0, 0.6],
@@ -544,6 +545,65 @@ fn the_hosts_task_check_fails_a_welder_that_never_moves() {
     );
 }
 
+/// Scene (a) needs waiting or backing along the circle: holding the start
+/// pose, and following the circle from t = 0 at any one path speed the
+/// planner may use (0.02–0.3 /s), all run into the clamp or the probe,
+/// as the host's check of the executed motion finds; the planner's own
+/// plan passes it.
+#[test]
+fn no_constant_path_speed_and_no_holding_still_gets_past_the_clamp_and_the_probe() {
+    let scene = repo_root().join("scenes/tcmp-mo-weld.toml");
+    let speeds = [0.02, 0.03, 0.05, 0.08, 0.1, 0.12, 0.15, 0.2, 0.25, 0.3];
+    let mut args = vec![
+        "-q".to_owned(),
+        "bench".to_owned(),
+        "--planners".to_owned(),
+        scene.to_str().unwrap().to_owned(),
+        "--seeds".to_owned(),
+        "1".to_owned(),
+        "--variant".to_owned(),
+        "hold still:weld.baseline=\"hold_still\"".to_owned(),
+    ];
+    for v in speeds {
+        args.push("--variant".to_owned());
+        args.push(format!(
+            "speed {v}:weld.baseline=\"constant_speed\";weld.baseline_speed={v}"
+        ));
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let run = gantry(&args);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let row = |label: &str| {
+        run.stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("  {label} ")))
+            .unwrap_or_else(|| panic!("no `{label}` row in {}", run.stdout))
+            .to_owned()
+    };
+    // The planner: solved and verified.
+    assert_eq!(
+        row("as in the scene").matches("1/1").count(),
+        2,
+        "{}",
+        run.stdout
+    );
+    let mut labels = vec!["hold still".to_owned()];
+    labels.extend(speeds.iter().map(|v| format!("speed {v}")));
+    for label in &labels {
+        let baseline = row(label);
+        // Its plan is executed, and the host finds the collision.
+        assert!(baseline.contains(" 0/1 "), "not failed: {baseline}");
+        assert!(
+            baseline.contains("`welder/link7` touches `clamp`")
+                || baseline.contains("`welder/link7` touches `probe`"),
+            "{baseline}"
+        );
+    }
+    // The slowest run into the clamp, the fastest into the probe.
+    assert!(row("hold still").contains("touches `clamp`"));
+    assert!(row("speed 0.3").contains("touches `probe`"));
+}
+
 #[test]
 fn the_same_seed_gives_the_same_run_bit_for_bit() {
     let dir = scratch_dir("tcmp-mo-repeat");
@@ -556,7 +616,7 @@ fn the_same_seed_gives_the_same_run_bit_for_bit() {
 #[test]
 fn gantry_bench_prints_the_ablations_side_by_side_and_the_baseline_collides() {
     // Following the circle by pseudoinverse integration at constant speed,
-    // ignoring the sweeper, runs into it: the case for planning at all.
+    // ignoring the bars, runs into the probe: the case for planning at all.
     // The host's check of the executed plan finds the contact.
     let scene = repo_root().join("scenes/tcmp-mo-weld.toml");
     let run = gantry(&[
@@ -569,7 +629,7 @@ fn gantry_bench_prints_the_ablations_side_by_side_and_the_baseline_collides() {
         "--variant",
         "manipulability:weld.cost=\"manipulability\"",
         "--variant",
-        "naive baseline:weld.baseline=true",
+        "naive baseline:weld.baseline=\"constant_speed\"",
     ]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     let row = |label: &str| {
@@ -587,7 +647,7 @@ fn gantry_bench_prints_the_ablations_side_by_side_and_the_baseline_collides() {
         baseline.contains("2/2") && baseline.contains("0/2"),
         "solved, not verified: {baseline}"
     );
-    assert!(baseline.contains("touches `sweeper/"), "{baseline}");
+    assert!(baseline.contains("touches `probe`"), "{baseline}");
     let bad = gantry(&[
         "-q",
         "bench",

@@ -12,6 +12,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use gantry_host::collision::MeshCache;
+use gantry_host::plugins::budget::CallBudget;
 use gantry_host::plugins::host_api::{HostContext, Rejections};
 use gantry_host::plugins::isolation::serve_raw;
 use gantry_host::scene::load_scene;
@@ -38,7 +39,7 @@ fuzz_target!(|data: &[u8]| {
             instance: "fuzz",
             assigned: &assigned,
             // A short budget: planning calls end quickly.
-            deadline: Instant::now() + Duration::from_millis(20),
+            budget: CallBudget::until(Instant::now() + Duration::from_millis(20)),
             cancel: &cancel,
             rejections: &mut rejections,
             host_bug: RefCell::new(None),

@@ -25,6 +25,11 @@ fuzz_target!(|data: &[u8]| {
     let file = dir.join("run.rec");
     std::fs::write(&file, data).expect("scratch file");
     if let Ok(record) = Record::read(&file) {
-        let _ = viewer::write_html(&record, demo(), &dir.join("run.html"), &MeshCache::default());
+        let _ = viewer::write_html(
+            &record,
+            demo(),
+            &dir.join("run.html"),
+            &MeshCache::default(),
+        );
     }
 });

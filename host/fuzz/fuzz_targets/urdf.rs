@@ -17,7 +17,12 @@ fuzz_target!(|data: &[u8]| {
                 floating_base,
                 ..ModelOptions::default()
             };
-            let _ = RobotModel::parse(text, Path::new("/nonexistent/fuzz.urdf"), &packages, &options);
+            let _ = RobotModel::parse(
+                text,
+                Path::new("/nonexistent/fuzz.urdf"),
+                &packages,
+                &options,
+            );
         }
     }
 });

@@ -23,6 +23,7 @@ use clap::Args;
 
 use super::PluginDirs;
 use crate::collision::MeshCache;
+use crate::plugins::budget::CallBudget;
 use crate::plugins::instance::CallContext;
 use crate::plugins::{PluginRegistry, plugin_dirs};
 use crate::scene::{Scene, load_scene};
@@ -64,6 +65,12 @@ pub struct BenchArgs {
     /// With `--planners`: run every controller in a process of its own.
     #[arg(long)]
     isolate: bool,
+    /// With `--planners`: run every seed a second time while busy threads
+    /// load every core, and say whether the two runs were the same, bit for
+    /// bit (every robot's joints at every step, and the report): what a
+    /// scene's `budget = "work"` is for.
+    #[arg(long)]
+    under_load: bool,
 }
 
 /// Runs both benchmarks and prints their figures.
@@ -140,7 +147,7 @@ fn mean_step(session: &mut Session, index: usize, calls: u64) -> anyhow::Result<
     let far = Instant::now() + std::time::Duration::from_secs(3600);
     let started = Instant::now();
     for _ in 0..calls {
-        instance.send_step(&mut ctx, far);
+        instance.send_step(&mut ctx, CallBudget::until(far));
     }
     let mean = started.elapsed().as_secs_f64() / calls as f64;
     if let Some(failure) = &instance.failure {
@@ -178,7 +185,7 @@ fn message_overhead(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
         };
     let far = Instant::now() + std::time::Duration::from_secs(3600);
     measure("step (bare)", &mut |i, c| {
-        i.send_step(c, far);
+        i.send_step(c, CallBudget::until(far));
     });
     // As in a run: each step's end time is the next one's start.
     let mut now = Instant::now();
@@ -330,9 +337,10 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
         "task err",
         "on hard"
     );
-    let progress = indicatif::ProgressBar::new(args.seeds * variants.len() as u64);
+    let runs = if args.under_load { 2 } else { 1 };
+    let progress = indicatif::ProgressBar::new(args.seeds * variants.len() as u64 * runs);
     for (label, scene) in &variants {
-        let figures = planner_figures(scene, &registry, args.seeds, args.isolate, &progress)?;
+        let (figures, same) = planner_figures(scene, &registry, args, &progress)?;
         progress.suspend(|| {
             for mut f in figures {
                 let tree = if f.sizes.is_empty() {
@@ -393,19 +401,31 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
                 }
             }
         });
+        if let Some((same, differing)) = same {
+            progress.suspend(|| {
+                println!(
+                    "  {label}: {same}/{} seeds ran the same, bit for bit, idle and with every core loaded{}",
+                    args.seeds,
+                    differing
+                        .map(|seed| format!(" (first that differed: seed {seed})"))
+                        .unwrap_or_default()
+                )
+            });
+        }
     }
     progress.finish_and_clear();
     Ok(())
 }
 
-/// Each controller's figures for `scene` over seeds 1..=`seeds`.
+/// Each controller's figures for `scene` over the seeds; with
+/// `--under-load`, also how many seeds ran the same idle and loaded, and
+/// the first that did not.
 fn planner_figures(
     scene: &Scene,
     registry: &PluginRegistry,
-    seeds: u64,
-    isolate: bool,
+    args: &BenchArgs,
     progress: &indicatif::ProgressBar,
-) -> anyhow::Result<Vec<PlannerFigures>> {
+) -> anyhow::Result<(Vec<PlannerFigures>, Option<(u64, Option<u64>)>)> {
     let mut figures: Vec<PlannerFigures> = scene
         .controllers
         .iter()
@@ -416,20 +436,35 @@ fn planner_figures(
         })
         .collect();
     let meshes = MeshCache::default();
-    for seed in 1..=seeds {
+    let mut same = args.under_load.then_some((0, None));
+    for seed in 1..=args.seeds {
         let options = SessionOptions {
             seed: Some(seed),
             duration: None,
             meshes: meshes.clone(),
-            isolate,
+            isolate: args.isolate,
         };
         let mut session = Session::new(scene.clone(), registry, &options)?;
         session.prepare();
         let mut verifier = Verifier::new(scene, CHECKS_BETWEEN_STEPS, &mut meshes.clone())
             .map_err(anyhow::Error::msg)?;
         verifier.observe_world(&session.world);
-        session.run(|world| verifier.observe_world(world));
+        let mut digest = RunDigest::default();
+        session.run(|world| {
+            verifier.observe_world(world);
+            digest.observe(world);
+        });
         let (report, timing) = session.finish(false);
+        if let Some((count, first_differing)) = &mut same {
+            digest.add_report(&report)?;
+            progress.inc(1);
+            let loaded = while_every_core_is_busy(|| loaded_digest(scene, registry, &options))?;
+            if loaded == digest.finish() {
+                *count += 1;
+            } else {
+                first_differing.get_or_insert(seed);
+            }
+        }
         for ((figure, (c, t)), spec) in figures
             .iter_mut()
             .zip(report.controllers.iter().zip(&timing.controllers))
@@ -499,7 +534,69 @@ fn planner_figures(
         }
         progress.inc(1);
     }
-    Ok(figures)
+    Ok((figures, same))
+}
+
+/// A digest of a run: every robot's joint positions at every step, then
+/// the report (what `gantry run --record` and `--report` would write).
+#[derive(Default)]
+struct RunDigest(std::collections::hash_map::DefaultHasher);
+
+impl RunDigest {
+    /// Adds the world as it is after a step.
+    fn observe(&mut self, world: &crate::world::World) {
+        use std::hash::Hasher;
+        for robot in &world.robots {
+            for q in &robot.positions {
+                self.0.write_u64(q.to_bits());
+            }
+        }
+    }
+
+    /// Adds the run report.
+    fn add_report(&mut self, report: &crate::sim::RunReport) -> anyhow::Result<()> {
+        use std::hash::Hasher;
+        self.0.write(serde_json::to_string(report)?.as_bytes());
+        Ok(())
+    }
+
+    fn finish(&self) -> u64 {
+        std::hash::Hasher::finish(&self.0)
+    }
+}
+
+/// The digest of `scene`'s run with `options`.
+fn loaded_digest(
+    scene: &Scene,
+    registry: &PluginRegistry,
+    options: &SessionOptions,
+) -> anyhow::Result<u64> {
+    let mut session = Session::new(scene.clone(), registry, options)?;
+    session.prepare();
+    let mut digest = RunDigest::default();
+    session.run(|world| digest.observe(world));
+    let (report, _) = session.finish(false);
+    digest.add_report(&report)?;
+    Ok(digest.finish())
+}
+
+/// Runs `work` while one busy thread per core spins.
+fn while_every_core_is_busy<T>(work: impl FnOnce() -> T) -> T {
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let cores = std::thread::available_parallelism().map_or(2, usize::from);
+    std::thread::scope(|scope| {
+        for _ in 0..cores {
+            scope.spawn(|| {
+                let mut x = 0u64;
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                }
+            });
+        }
+        let done = work();
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        done
+    })
 }
 
 /// One controller's figures over the seeds of `gantry bench --planners`.

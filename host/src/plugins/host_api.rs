@@ -11,6 +11,7 @@ use gantry_plugin_api::abi::{
 };
 use gantry_plugin_api::sdk::{HostError, isometry_to_pose};
 
+use super::budget::{CallBudget, PLAN_ITERATION_SECONDS, Work};
 use super::panics;
 use crate::kinematics::RobotState;
 use crate::kinematics::ik::{IkGoal, IkOptions, IkStatus, IkTask, MAX_RESTARTS, unit_quaternion};
@@ -36,8 +37,9 @@ pub struct HostContext<'a> {
     pub instance: &'a str,
     /// Robots assigned to the calling instance.
     pub assigned: &'a [RobotId],
-    /// When the current call's budget runs out.
-    pub deadline: Instant,
+    /// The current call's budget: when it runs out, and with `budget =
+    /// "work"` the work clock each heavy call below advances.
+    pub budget: CallBudget,
     /// Set when the user interrupts the run.
     pub cancel: &'a AtomicBool,
     /// Where refused targets are counted.
@@ -199,7 +201,6 @@ impl HostContext<'_> {
         settings: &abi::MotionPlanSettings,
         max_iterations: Option<u64>,
     ) -> Result<PlanResult, HostError> {
-        let remaining = self.deadline.saturating_duration_since(Instant::now());
         let name = self.robot_name(robot);
         finite_time(settings.time)?;
         let positive = |x: f64| x.is_finite() && x > 0.0;
@@ -229,10 +230,28 @@ impl HostContext<'_> {
                 "plan_motion: the goal of robot `{name}` holds {bad}"
             )));
         }
+        // The time limit and the message's budget, both counted in work
+        // (as iterations) with `budget = "work"`; the wall clock then only
+        // keeps the safety limit.
+        let wall_left = self
+            .budget
+            .deadline
+            .saturating_duration_since(Instant::now());
+        let (time_limit, max_iterations) = if self.budget.counts_work() {
+            let seconds = settings.time_limit.min(self.budget.remaining());
+            let affordable = (seconds / PLAN_ITERATION_SECONDS) as u64;
+            (
+                wall_left,
+                Some(max_iterations.map_or(affordable, |m| m.min(affordable))),
+            )
+        } else {
+            let limit = Duration::from_secs_f64(settings.time_limit);
+            (limit.min(wall_left), max_iterations)
+        };
         let planner_settings = PlannerSettings {
             range: settings.range,
             resolution: settings.resolution,
-            time_limit: Duration::from_secs_f64(settings.time_limit.min(remaining.as_secs_f64())),
+            time_limit,
             max_iterations,
             seed: settings.seed,
             ..PlannerSettings::default()
@@ -245,13 +264,15 @@ impl HostContext<'_> {
             settings.time,
         );
         let cancel = self.cancel;
-        Ok(builtin_planner(settings.planner).solve_until(
+        let result = builtin_planner(settings.planner).solve_until(
             &mut checker,
             start,
             goal,
             &planner_settings,
             &|| cancel.load(Ordering::Relaxed),
-        ))
+        );
+        self.budget.charge(Work::PlanIterations(result.iterations));
+        Ok(result)
     }
 }
 
@@ -273,13 +294,11 @@ impl HostApi for HostContext<'_> {
     }
 
     fn remaining_budget(&self) -> f64 {
-        self.deadline
-            .saturating_duration_since(Instant::now())
-            .as_secs_f64()
+        self.budget.remaining()
     }
 
     fn should_stop(&self) -> bool {
-        self.cancel.load(Ordering::Relaxed) || Instant::now() >= self.deadline
+        self.cancel.load(Ordering::Relaxed) || self.budget.spent()
     }
 
     fn robots(&self) -> RVec<RobotId> {
@@ -421,6 +440,7 @@ impl HostApi for HostContext<'_> {
                 this.world
                     .depth_image(sensor.as_str(), &mut image)
                     .map(|_| {
+                        this.budget.charge(Work::Rays(image.depth.len() as u64));
                         out.clear();
                         out.extend_from_slice(&image.depth);
                         abi::ImageSize {
@@ -443,6 +463,7 @@ impl HostApi for HostContext<'_> {
                 this.world
                     .depth_image(sensor.as_str(), &mut image)
                     .map(|(camera, pose)| {
+                        this.budget.charge(Work::Rays(image.depth.len() as u64));
                         let points = image.point_cloud(&camera, &pose);
                         out.clear();
                         for p in &points {
@@ -459,6 +480,7 @@ impl HostApi for HostContext<'_> {
         sensor: RStr<'_>,
     ) -> RResult<ROption<abi::SensorDetection>, abi::HostError> {
         self.guard_mut("proximity", |this| {
+            this.budget.charge(Work::Rays(1));
             to_abi(this.world.proximity(sensor.as_str()).map(|found| {
                 ROption::from(found.map(|d| abi::SensorDetection {
                     distance: d.distance,
@@ -549,6 +571,7 @@ impl HostApi for HostContext<'_> {
         time: f64,
     ) -> RResult<f64, abi::HostError> {
         self.guard_mut("group_clearance", |this| {
+            this.budget.charge(Work::Collision);
             to_abi(
                 finite_time(time)
                     .and_then(|()| Ok(this.world.group_clearance(&robots, &q, time)?)),
@@ -576,6 +599,7 @@ impl HostApi for HostContext<'_> {
         q: RSlice<'_, f64>,
     ) -> RResult<Pose, abi::HostError> {
         self.guard_mut("frame_pose", |this| {
+            this.budget.charge(Work::Kinematics);
             to_abi(this.at(robot, &q).and_then(|(model, k)| {
                 let body = frame_body(model, frame)?;
                 Ok(isometry_to_pose(&k.workspace.pose(body)))
@@ -591,6 +615,7 @@ impl HostApi for HostContext<'_> {
         mut out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
         self.guard_mut("frame_jacobian", |this| {
+            this.budget.charge(Work::Kinematics);
             to_abi(this.at(robot, &q).and_then(|(model, k)| {
                 let body = frame_body(model, frame)?;
                 k.workspace
@@ -610,6 +635,7 @@ impl HostApi for HostContext<'_> {
         mut out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
         self.guard_mut("frame_jacobian_derivative", |this| {
+            this.budget.charge(Work::Kinematics);
             to_abi(this.at(robot, &q).and_then(|(model, k)| {
                 let body = frame_body(model, frame)?;
                 let ws = &mut k.workspace;
@@ -635,6 +661,7 @@ impl HostApi for HostContext<'_> {
         mut jacobian: RSliceMut<'_, f64>,
     ) -> RResult<CenterOfMass, abi::HostError> {
         self.guard_mut("center_of_mass", |this| {
+            this.budget.charge(Work::Kinematics);
             to_abi(this.at(robot, &q).and_then(|(model, k)| {
                 let (mass, com) = k.workspace.center_of_mass(model);
                 if !jacobian.is_empty() {
@@ -665,6 +692,7 @@ impl HostApi for HostContext<'_> {
         mut tau: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
         self.guard_mut("inverse_dynamics", |this| {
+            this.budget.charge(Work::Dynamics);
             let gravity = nalgebra::Vector3::from(this.world.scene.settings.gravity);
             to_abi(this.at(robot, &q).and_then(|(model, k)| {
                 k.workspace
@@ -681,6 +709,7 @@ impl HostApi for HostContext<'_> {
         mut out: RSliceMut<'_, f64>,
     ) -> RResult<(), abi::HostError> {
         self.guard_mut("mass_matrix", |this| {
+            this.budget.charge(Work::Dynamics);
             to_abi(this.at(robot, &q).and_then(|(model, k)| {
                 k.workspace
                     .mass_matrix(model, &mut k.mass_matrix)
@@ -702,6 +731,7 @@ impl HostApi for HostContext<'_> {
         time: f64,
     ) -> RResult<bool, abi::HostError> {
         self.guard_mut("in_collision", |this| {
+            this.budget.charge(Work::Collision);
             to_abi(finite_time(time).and_then(|()| {
                 let view = this.world.collision_at(robot, &q)?;
                 Ok(view
@@ -718,6 +748,7 @@ impl HostApi for HostContext<'_> {
         time: f64,
     ) -> RResult<ROption<abi::Proximity>, abi::HostError> {
         self.guard_mut("min_distance", |this| {
+            this.budget.charge(Work::Collision);
             to_abi(finite_time(time).and_then(|()| {
                 let view = this.world.collision_at(robot, &q)?;
                 let found = view
@@ -745,7 +776,7 @@ impl HostApi for HostContext<'_> {
         time: f64,
     ) -> RResult<bool, abi::HostError> {
         self.guard_mut("motion_valid", |this| {
-            let deadline = this.deadline;
+            let deadline = this.budget.deadline;
             to_abi(finite_time(time).and_then(|()| {
                 if !(resolution.is_finite() && resolution > 0.0) {
                     return Err(invalid(format!(
@@ -764,6 +795,7 @@ impl HostApi for HostContext<'_> {
                     Checker::new(view.model, view.base, view.robot, view.obstacles, time);
                 checker.deadline = Some(deadline);
                 let valid = checker.valid(&from) && checker.edge_valid(&from, &to, resolution);
+                this.budget.charge(Work::Checks(checker.checks));
                 if checker.expired {
                     return Err(invalid(format!(
                         "motion_valid: {} checks at resolution {resolution} did not finish within the message's budget",
@@ -820,7 +852,8 @@ impl HostApi for HostContext<'_> {
     ) -> RResult<abi::IkReply, abi::HostError> {
         self.guard_mut("inverse_kinematics", |this| {
             let base = this.world.robots.get(robot.0 as usize).map(|r| r.base);
-            to_abi(this.at(robot, &q0).and_then(|(model, k)| {
+            let mut iterations = 0;
+            let reply = this.at(robot, &q0).and_then(|(model, k)| {
                 let body = frame_body(model, frame)?;
                 let target = checked_pose(request.target, "inverse_kinematics")?;
                 if request.restarts as usize > MAX_RESTARTS {
@@ -851,6 +884,7 @@ impl HostApi for HostContext<'_> {
                     .workspace
                     .inverse_kinematics(model, &base, &[task], &q0, &options)
                     .map_err(|e| HostError::from(world::Error::size(&model.name, &e)))?;
+                iterations = solution.iterations as u64;
                 Ok(abi::IkReply {
                     q: solution.q.into(),
                     outcome: match solution.status {
@@ -862,7 +896,9 @@ impl HostApi for HostContext<'_> {
                     error: solution.error,
                     iterations: solution.iterations as u32,
                 })
-            }))
+            });
+            this.budget.charge(Work::IkIterations(iterations));
+            to_abi(reply)
         })
     }
 }

@@ -7,7 +7,7 @@
 use std::cell::RefCell;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use abi_stable::sabi_trait::TD_Opaque;
 use abi_stable::sabi_types::RMut;
@@ -16,6 +16,7 @@ use gantry_plugin_api::abi::{
     Budget, HostApi_TO, InstanceConfig, PlanStatus, PluginInstanceBox, RobotId,
 };
 
+use super::budget::{self, CallBudget};
 use super::host_api::{HostContext, Rejections};
 use super::isolation::{Done, Message, PluginProcess};
 use super::watch;
@@ -206,8 +207,7 @@ impl Instance {
             seed: config.seed,
             parameters: config.parameters.to_vec(),
         };
-        let started = Instant::now();
-        instance.call(Phase::Create, ctx, deadline(started, budget), create);
+        instance.call(Phase::Create, ctx, budget, create);
         instance
     }
 
@@ -260,14 +260,27 @@ impl Instance {
         self.is_alive() && self.outcome.as_ref().is_none_or(|o| o.status.is_success())
     }
 
-    /// Sends one message that must finish by `deadline`. Returns the
-    /// result, or `None` if the instance is disabled or failed now (then
-    /// [`Instance::failure`] says why).
+    /// Sends one message with a budget of `budget` seconds from now,
+    /// counted as the scene says. Returns the result, or `None` if the
+    /// instance is disabled or failed now (then [`Instance::failure`] says
+    /// why).
     fn call(
         &mut self,
         phase: Phase,
         ctx: &mut CallContext<'_>,
-        deadline: Instant,
+        budget: f64,
+        message: Message,
+    ) -> Option<Done> {
+        let budget = CallBudget::new(ctx.world.scene.settings.budget, Instant::now(), budget);
+        self.call_with(phase, ctx, budget, message)
+    }
+
+    /// [`Instance::call`] with the budget given.
+    fn call_with(
+        &mut self,
+        phase: Phase,
+        ctx: &mut CallContext<'_>,
+        budget: CallBudget,
         message: Message,
     ) -> Option<Done> {
         if self.failure.is_some() {
@@ -275,11 +288,12 @@ impl Instance {
         }
         let object = self.object.as_mut()?;
         let step = ctx.world.step_index();
+        let deadline = budget.deadline;
         let mut host = HostContext {
             world: ctx.world,
             instance: &self.name,
             assigned: &self.robots,
-            deadline,
+            budget,
             cancel: ctx.cancel,
             rejections: &mut self.rejections,
             host_bug: RefCell::new(None),
@@ -297,6 +311,13 @@ impl Instance {
             Backend::Process(process) => process.exchange(&message, Some(&mut host), deadline),
         };
         drop(running);
+        if host.budget.safety_limit_reached() {
+            log::warn!(
+                "controller `{}`: `{}` ran past the wall-clock safety limit of its work budget; this run depends on the machine's speed",
+                self.name,
+                phase.as_str()
+            );
+        }
         let failed = match sent {
             Err(died) => {
                 // A child that is gone takes no more messages, not even
@@ -350,7 +371,7 @@ impl Instance {
         message: Message,
     ) -> Option<(Done, f64)> {
         let started = Instant::now();
-        let done = self.call(phase, ctx, deadline(started, budget), message)?;
+        let done = self.call(phase, ctx, budget, message)?;
         Some((done, started.elapsed().as_secs_f64()))
     }
 
@@ -390,7 +411,8 @@ impl Instance {
     /// previous call's end, so that a step of N instances reads the clock
     /// N + 1 times); returns when it ended.
     pub fn step(&mut self, ctx: &mut CallContext<'_>, started: Instant) -> Instant {
-        if !self.send_step(ctx, deadline(started, self.step_budget)) {
+        let budget = CallBudget::new(ctx.world.scene.settings.budget, started, self.step_budget);
+        if !self.send_step(ctx, budget) {
             return started;
         }
         let ended = Instant::now();
@@ -405,10 +427,10 @@ impl Instance {
 
     /// The bare `step` message, without wall-clock accounting: what
     /// [`Instance::step`] sends. Returns whether it was sent and succeeded.
-    pub fn send_step(&mut self, ctx: &mut CallContext<'_>, deadline: Instant) -> bool {
+    pub fn send_step(&mut self, ctx: &mut CallContext<'_>, budget: CallBudget) -> bool {
         self.is_stepping()
             && self
-                .call(Phase::Step, ctx, deadline, Message::Step)
+                .call_with(Phase::Step, ctx, budget, Message::Step)
                 .is_some()
     }
 
@@ -454,7 +476,7 @@ impl Instance {
                 RErr(message) => Err(message.into_string()),
             },
             Backend::Process(mut process) => {
-                let ended = deadline(Instant::now(), self.planning_budget);
+                let ended = budget::deadline(Instant::now(), self.planning_budget);
                 let done = process.exchange(&Message::Cleanup, None, ended);
                 process.finish();
                 match done {
@@ -492,12 +514,4 @@ fn send(object: &mut PluginInstanceBox, message: &Message, host: &mut HostContex
             Done::Unit(RErr("create and cleanup are not sent with a host".into()))
         }
     }
-}
-
-/// `start + budget`, saturating for huge budgets.
-fn deadline(start: Instant, budget: f64) -> Instant {
-    Duration::try_from_secs_f64(budget)
-        .ok()
-        .and_then(|d| start.checked_add(d))
-        .unwrap_or_else(|| start + Duration::from_secs(86_400 * 365))
 }

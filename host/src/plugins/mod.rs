@@ -1,6 +1,7 @@
 //! The plugin host: finding and loading libraries, checking parameters, the
 //! host API handed to plugins, and fault containment around every message.
 
+pub mod budget;
 mod elf;
 pub mod host_api;
 pub mod instance;

@@ -13,6 +13,7 @@ use gantry_plugin_api::abi::{
     ObjectRef, Pose, Rgb, RobotId,
 };
 
+use super::budget::CallBudget;
 use super::host_api::{HostContext, Rejections};
 use crate::collision::MeshCache;
 use crate::world::World;
@@ -46,7 +47,7 @@ fn with_host(world: &mut World, what: &str, call: impl FnOnce(&mut HostContext<'
         world,
         instance: "extremes",
         assigned: &assigned,
-        deadline: Instant::now() + Duration::from_millis(30),
+        budget: CallBudget::until(Instant::now() + Duration::from_millis(30)),
         cancel: &cancel,
         rejections: &mut rejections,
         host_bug: RefCell::new(None),

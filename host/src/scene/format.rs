@@ -129,6 +129,21 @@ pub struct SimulationSpec {
     pub planning_budget: Spanned<f64>,
     /// Default per-step budget per controller, in seconds.
     pub step_budget: Spanned<f64>,
+    /// How the budgets are counted: `"wall_clock"` (default) or `"work"`.
+    pub budget: BudgetClock,
+}
+
+/// How a message's budget is counted.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BudgetClock {
+    /// Wall-clock seconds: a busy machine cuts a search shorter.
+    #[default]
+    WallClock,
+    /// Seconds of work as the host counts it, each host call costing a
+    /// fixed time by its kind: the same seed gives the same run on any
+    /// machine, idle or busy (a wall-clock safety limit stays).
+    Work,
 }
 
 impl Default for SimulationSpec {
@@ -142,6 +157,7 @@ impl Default for SimulationSpec {
             seed: 0,
             planning_budget: Spanned::new(0..0, 10.0),
             step_budget: Spanned::new(0..0, 0.01),
+            budget: BudgetClock::WallClock,
         }
     }
 }

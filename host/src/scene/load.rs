@@ -9,9 +9,9 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use toml::Spanned;
 
 use super::format::{
-    DriveMode, InterpolationSpec, Isolation, MeshCollision, ObstacleSpec, PathSpec, PlacementSpec,
-    RobotSpec, SceneFile, SensorSpec, SensorType, ShapeSpec, SimulationSpec, TrajectorySpec,
-    VolumeSpec,
+    BudgetClock, DriveMode, InterpolationSpec, Isolation, MeshCollision, ObstacleSpec, PathSpec,
+    PlacementSpec, RobotSpec, SceneFile, SensorSpec, SensorType, ShapeSpec, SimulationSpec,
+    TrajectorySpec, VolumeSpec,
 };
 use super::geometry::{
     MAX_EXTENT, MIN_SIZE, PackagePath, representable_coordinate, representable_size,
@@ -94,6 +94,8 @@ pub struct Settings {
     pub planning_budget: f64,
     /// Default per-step budget per controller, s.
     pub step_budget: f64,
+    /// How the budgets are counted.
+    pub budget: BudgetClock,
 }
 
 /// A robot of the scene.
@@ -266,6 +268,7 @@ impl Scene {
                 seed: 0,
                 planning_budget: *defaults.planning_budget.get_ref(),
                 step_budget: *defaults.step_budget.get_ref(),
+                budget: defaults.budget,
             },
             robots: vec![SceneRobot {
                 name: model.name.clone(),
@@ -513,6 +516,7 @@ impl Ctx<'_> {
             seed: s.seed,
             planning_budget: self.positive(&s.planning_budget, "`planning_budget`")?,
             step_budget: self.positive(&s.step_budget, "`step_budget`")?,
+            budget: s.budget,
         })
     }
 

@@ -28,7 +28,8 @@ use gantry_plugin_api::prelude::*;
 use body::{Body, BodyState};
 use guide::Guide;
 use planner::{
-    Context, Frontier, LocalPlan, LocalPlanner, PlannerSettings, REFUSALS, nominal_at, stop_motion,
+    BudgetWatch, Context, Frontier, LocalPlan, LocalPlanner, PlannerSettings, REFUSALS, nominal_at,
+    stop_motion,
 };
 use primitives::{ComState, Foot, Gait, Kind, LEFT, RIGHT, Sole, Stance};
 use settings::HumanoidSettings;
@@ -88,6 +89,7 @@ struct Params {
 struct History {
     plans: u64,
     planning_s: Vec<f64>,
+    budget_used: Vec<f64>,
     capped: u64,
     steps: u64,
     stops: u64,
@@ -301,6 +303,7 @@ impl Plugin for Humanoid {
                 max_planning_s: h.planning_s.iter().copied().fold(0.0, f64::max),
                 budget_s: budget,
                 plans_within_budget: h.planning_s.iter().filter(|s| **s <= budget).count(),
+                max_budget_used_s: h.budget_used.iter().copied().fold(0.0, f64::max),
             },
             budget_cuts: h.capped,
             steps: h.steps,
@@ -325,6 +328,9 @@ struct PlanningTiming {
     max_planning_s: f64,
     budget_s: f64,
     plans_within_budget: usize,
+    /// The most budget a local plan used, s, as the host counts it
+    /// (wall-clock, or work with `budget = "work"`).
+    max_budget_used_s: f64,
 }
 
 /// What a `humanoid` controller reports about its run.
@@ -491,6 +497,7 @@ impl Humanoid {
     fn finish_planning(&mut self, planner: LocalPlanner) -> Option<LocalPlan> {
         let h = &mut self.history;
         h.planning_s.push(planner.effort.seconds);
+        h.budget_used.push(planner.effort.budget_used);
         h.capped += u64::from(planner.effort.capped);
         h.tree_sizes.push(planner.tree_size());
         for (total, n) in h.refusals.iter_mut().zip(planner.effort.refusals) {
@@ -653,6 +660,7 @@ fn refresh_guide(
     seen: f64,
 ) -> Result<(), PluginError> {
     let started = std::time::Instant::now();
+    let watch = BudgetWatch::start(host);
     let from = planner.start_com();
     let progress = planner.start_progress();
     if progress.s.is_some() {
@@ -687,6 +695,7 @@ fn refresh_guide(
     }
     ctx.guide = Some(guide);
     planner.effort.seconds += started.elapsed().as_secs_f64();
+    planner.effort.budget_used += watch.used(host);
     Ok(())
 }
 

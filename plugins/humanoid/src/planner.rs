@@ -23,8 +23,10 @@
 //!   subtree) and the next best is tried. The end must also admit a stop.
 //!
 //! The work is counted in units (a lazy iteration is one, generating an
-//! edge `generation_units`), so a plan comes out the same on any machine;
-//! the wall-clock budget ΔT_P is a cap on top, and its use is reported.
+//! edge `generation_units`); the budget ΔT_P is a cap on top, counted as
+//! the host counts the message's budget: wall-clock seconds, or with the
+//! scene's `budget = "work"` seconds of work, so that a plan comes out the
+//! same on any machine, idle or busy.
 
 use gantry_planning_kit::SplitMix64;
 use gantry_plugin_api::prelude::nalgebra::{
@@ -69,7 +71,7 @@ pub struct PlannerSettings {
     pub validations: u64,
     /// Work units of one edge generation.
     pub generation_units: u64,
-    /// The wall-clock budget ΔT_P, s.
+    /// The budget ΔT_P, s (as the host counts the message's budget).
     pub budget: f64,
     /// λ of γ, s.
     pub gamma_scale: f64,
@@ -189,17 +191,20 @@ pub struct Frontier {
 pub struct Effort {
     /// Wall-clock time spent, s.
     pub seconds: f64,
+    /// Budget spent, s, as the host counts it: wall-clock, or work with
+    /// `budget = "work"` (what the budget ΔT_P caps).
+    pub budget_used: f64,
     /// Lazy iterations done.
     pub iterations: u64,
     /// Edge generations done.
     pub generations: u64,
     /// Refusals by reason: limits, collision, balance, task, singular.
     pub refusals: [u64; 5],
-    /// Whether the wall-clock budget cut it short.
+    /// Whether the budget ΔT_P cut it short.
     pub capped: bool,
-    /// The longest edge generation, s.
+    /// The longest edge generation, budget s.
     pub longest_generation: f64,
-    /// The longest lazy iteration, s.
+    /// The longest lazy iteration, budget s.
     pub longest_iteration: f64,
 }
 
@@ -265,23 +270,25 @@ impl LocalPlanner {
             return Ok(());
         }
         let started = std::time::Instant::now();
+        let watch = BudgetWatch::start(host);
         let mut left = units;
         // Stop when one more edge generation (the longest so far) could
-        // overrun the budget.
+        // overrun the budget, as the host counts it (wall-clock, or work
+        // with the scene's `budget = "work"`).
         let budget = ctx.settings.budget;
-        let over_budget = |effort: &Effort, started: &std::time::Instant| {
+        let over_budget = |effort: &Effort, host: &Host<'_, '_>| {
             let longest = effort.longest_generation.max(effort.longest_iteration);
-            effort.seconds + started.elapsed().as_secs_f64() + longest >= budget * BUDGET_USE
+            effort.budget_used + watch.used(host) + longest >= budget * BUDGET_USE
         };
         let iterations = (ctx.settings.iterations as f64 * self.widen) as u64;
         while left > 0 && self.effort.iterations < iterations && !finish {
-            if over_budget(&self.effort, &started) {
+            if over_budget(&self.effort, host) {
                 self.effort.capped = true;
                 break;
             }
-            let iteration = std::time::Instant::now();
+            let iteration = BudgetWatch::start(host);
             self.grow(ctx, host)?;
-            let took = iteration.elapsed().as_secs_f64();
+            let took = iteration.used(host);
             self.effort.longest_iteration = self.effort.longest_iteration.max(took);
             self.effort.iterations += 1;
             left -= 1;
@@ -289,34 +296,33 @@ impl LocalPlanner {
         let lazy_done = self.effort.iterations >= iterations || self.effort.capped || finish;
         // Validation, edge by edge, within the units left (all of them when
         // finishing).
-        if !lazy_done {
-            self.effort.seconds += started.elapsed().as_secs_f64();
-            return Ok(());
+        if lazy_done {
+            loop {
+                let capped = over_budget(&self.effort, host);
+                if capped || self.effort.generations >= ctx.settings.validations {
+                    self.effort.capped |= capped;
+                    self.result = Some(self.best_validated());
+                    break;
+                }
+                if !finish && left < ctx.settings.generation_units {
+                    break;
+                }
+                let Some(best) = self.best() else {
+                    self.result = Some(self.best_validated());
+                    break;
+                };
+                let generation = BudgetWatch::start(host);
+                let validated = self.validate_next_edge(ctx, host, best)?;
+                let took = generation.used(host);
+                self.effort.longest_generation = self.effort.longest_generation.max(took);
+                if validated == Some(true) {
+                    self.result = Some(Some(self.plan_to(best)));
+                    break;
+                }
+                left = left.saturating_sub(ctx.settings.generation_units);
+            }
         }
-        loop {
-            let capped = over_budget(&self.effort, &started);
-            if capped || self.effort.generations >= ctx.settings.validations {
-                self.effort.capped |= capped;
-                self.result = Some(self.best_validated());
-                break;
-            }
-            if !finish && left < ctx.settings.generation_units {
-                break;
-            }
-            let Some(best) = self.best() else {
-                self.result = Some(self.best_validated());
-                break;
-            };
-            let generation = std::time::Instant::now();
-            let validated = self.validate_next_edge(ctx, host, best)?;
-            let took = generation.elapsed().as_secs_f64();
-            self.effort.longest_generation = self.effort.longest_generation.max(took);
-            if validated == Some(true) {
-                self.result = Some(Some(self.plan_to(best)));
-                break;
-            }
-            left = left.saturating_sub(ctx.settings.generation_units);
-        }
+        self.effort.budget_used += watch.used(host);
         self.effort.seconds += started.elapsed().as_secs_f64();
         Ok(())
     }
@@ -712,6 +718,26 @@ fn cost_toward(ctx: &Context, v: &Vertex, target: &Vector3<f64>) -> f64 {
         .filter(|w| w.norm() > 1e-9)
         .map_or(0.0, |w| wrap(w.y.atan2(w.x) - heading).abs());
     distance / ctx.settings.walk_speed + heading_error / ctx.settings.turn_speed
+}
+
+/// Budget seconds spent since it started, as the host counts them
+/// (wall-clock, or work with the scene's `budget = "work"`).
+pub struct BudgetWatch {
+    left: f64,
+}
+
+impl BudgetWatch {
+    /// Starts watching the current message's budget.
+    pub fn start(host: &Host<'_, '_>) -> Self {
+        BudgetWatch {
+            left: host.remaining_budget(),
+        }
+    }
+
+    /// Budget seconds spent since [`BudgetWatch::start`].
+    pub fn used(&self, host: &Host<'_, '_>) -> f64 {
+        (self.left - host.remaining_budget()).max(0.0)
+    }
 }
 
 /// The share of the budget ΔT_P the planner plans to use (the rest is

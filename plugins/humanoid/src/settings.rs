@@ -92,7 +92,8 @@ settings! {
         validations: u64 = 20, range(1, 1u64 << 30);
         /// Work units of an edge generation (a lazy iteration is one).
         generation_units: u64 = 20, range(1, 1u64 << 20);
-        /// ΔT_P: wall-clock planning budget of a local plan, s.
+        /// ΔT_P: planning budget of a local plan, s (wall-clock, or work with
+        /// the scene's `budget = "work"`).
         budget: f64 = 0.5, range(1e-3, 1e3);
         /// Λ of the task compatibility γ, s.
         gamma_scale: f64 = 2.0, range(1e-3, 1e3);

@@ -89,6 +89,23 @@ choice_setting!(Cost {
     Cost::CentroidalVariance => "centroidal_variance",
 });
 
+/// The naive baselines of the ablations, which ignore the obstacles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Baseline {
+    /// No baseline: the search.
+    None,
+    /// The task followed from t = 0 at one constant path speed.
+    ConstantSpeed,
+    /// The start pose held all along (no welding).
+    HoldStill,
+}
+
+choice_setting!(Baseline {
+    Baseline::None => "none",
+    Baseline::ConstantSpeed => "constant_speed",
+    Baseline::HoldStill => "hold_still",
+});
+
 /// A scene path task is sampled this many times finer than the task
 /// samples.
 const PATH_PIECES_PER_SAMPLE: usize = 16;
@@ -660,7 +677,7 @@ impl Plugin for TcmpMo {
         if let Some(refused) = search.refuse_start(&settings, &q0)? {
             return Ok(refused);
         }
-        if settings.baseline {
+        if settings.baseline != Baseline::None {
             return naive_baseline(&mut search, &settings, q0, started, &mut self.plan);
         }
         let grown = match search.grow(&settings, &q0, horizon, &mut self.rng)? {
@@ -1077,9 +1094,12 @@ impl Search<'_, '_, '_> {
     }
 }
 
-/// The naive baseline of the ablations: integrate along the whole task at
-/// the middle path speed with no residual and no search, ignoring the
-/// obstacles, then count the plan's samples in collision (at their times).
+/// A naive baseline of the ablations, ignoring the obstacles, its plan's
+/// samples in collision (at their times) counted:
+/// - constant_speed: integrate along the whole task from t = 0 at
+///   `baseline_speed` with no residual and no search;
+/// - hold_still: stay at the start pose to the scene's end, sampled every
+///   `check_dt`.
 fn naive_baseline(
     search: &mut Search<'_, '_, '_>,
     settings: &TcmpMoSettings,
@@ -1087,12 +1107,28 @@ fn naive_baseline(
     started: std::time::Instant,
     plan: &mut Option<Plan>,
 ) -> Result<Outcome, PluginError> {
-    let speed = (settings.speed.0 + settings.speed.1) / 2.0;
+    let speed = if settings.baseline_speed > 0.0 {
+        settings.baseline_speed
+    } else {
+        (settings.speed.0 + settings.speed.1) / 2.0
+    };
     let n = q0.len();
     let (mut samples, mut q, mut t) = (vec![(0.0, 0.0, q0.clone())], q0, 0.0);
-    let mut collisions = 0;
+    let mut collisions = usize::from(!search.clear(&q, 0.0, 0.0)?);
     let zero = DVector::zeros(n);
-    for k in 0..settings.samples {
+    let steps = match settings.baseline {
+        Baseline::HoldStill => {
+            let m = (search.deadline / settings.check_dt).ceil() as usize;
+            for k in 1..=m {
+                let ti = (k as f64 * settings.check_dt).min(search.deadline);
+                collisions += usize::from(!search.clear(&q, ti, 0.0)?);
+                samples.push((ti, 0.0, q.clone()));
+            }
+            0
+        }
+        _ => settings.samples,
+    };
+    for k in 0..steps {
         let Some(sub) = search.motion(settings, (&q, t), (k, k + 1), speed, &zero, false)? else {
             return Ok(Outcome::new(
                 PlanStatus::Infeasible,

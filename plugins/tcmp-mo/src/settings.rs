@@ -4,7 +4,7 @@
 use gantry_plugin_api::prelude::nalgebra::Vector3;
 use gantry_plugin_api::prelude::*;
 
-use crate::Cost;
+use crate::{Baseline, Cost};
 
 settings! {
     /// What a `tcmp-mo` controller is tuned by (PLANNERS.md §1).
@@ -73,9 +73,13 @@ settings! {
         /// clearance (from obstacles and robots), manipulability, or
         /// centroidal_variance (a formation's spread).
         cost: Cost = Cost::Centring;
-        /// No search: follow the task by pseudoinverse integration at the middle
-        /// path speed, ignoring the obstacles (the naive baseline; it reports its
-        /// collisions).
-        baseline: bool = false;
+        /// A naive baseline instead of the search, ignoring the obstacles (it
+        /// reports its collisions): none, constant_speed (follow the task by
+        /// pseudoinverse integration from t = 0 at `baseline_speed`) or
+        /// hold_still (stay at the start pose).
+        baseline: Baseline = Baseline::None;
+        /// The constant_speed baseline's path speed |ds/dt|, 1/s (0: the middle
+        /// of `speed`).
+        baseline_speed: f64 = 0.0, range(0.0, 100.0);
     }
 }
