@@ -574,6 +574,15 @@ pub trait HostApi {
         settings: MotionPlanSettings,
         max_iterations: u64,
     ) -> RResult<LimitedPlan, HostError>;
+
+    /// [`Host::set_joint_trajectory_point`](crate::sdk::Host::set_joint_trajectory_point), across the boundary.
+    fn set_joint_trajectory_point(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        qd: RSlice<'_, f64>,
+        tau: RSlice<'_, f64>,
+    ) -> RResult<(), HostError>;
 }
 
 /// A colour, each channel from 0 to 1.

@@ -760,6 +760,34 @@ impl<'a, 'h> Host<'a, 'h> {
             .into_result()?)
     }
 
+    /// Sets one point of a planned trajectory for one of this instance's
+    /// robots: position targets `q`, velocity targets `qd` and feed-forward
+    /// torques `tau` (N·m or N, as the plan's inverse dynamics gave them;
+    /// empty for none). Under `physics`, a dynamic robot's motors then
+    /// apply τ = Kp (q − q_now) + Kd (q̇ − q̇_now) + τ_ff, the feed-forward
+    /// taking the place of gravity compensation, until the next call or
+    /// [`Host::set_joint_targets`]; a kinematic robot moves toward `q` as
+    /// with [`Host::set_joint_targets`]. NaN, out-of-limit positions,
+    /// velocities over a joint's limit and torques over its effort limit are
+    /// refused (nothing changes) with an error naming the joint.
+    pub fn set_joint_trajectory_point(
+        &mut self,
+        robot: RobotId,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+    ) -> Result<(), HostError> {
+        Ok(self
+            .api
+            .set_joint_trajectory_point(
+                robot,
+                RSlice::from_slice(q),
+                RSlice::from_slice(qd),
+                RSlice::from_slice(tau),
+            )
+            .into_result()?)
+    }
+
     /// Switches one of this instance's robots to velocity control toward
     /// `velocities` (rad/s or m/s) until the next
     /// [`Host::set_joint_targets`]. NaN or values over a joint's velocity

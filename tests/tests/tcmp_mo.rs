@@ -20,7 +20,14 @@ fn run(scene: &str, seed: u64, dir: &std::path::Path) -> (Vec<Value>, Value, Str
 /// Scene (a) changed by `edit`, written to a scratch folder `name` with
 /// its robot paths made absolute; returns the new scene file.
 fn weld_variant(name: &str, edit: impl FnOnce(&str) -> String) -> std::path::PathBuf {
-    let text = std::fs::read_to_string(repo_root().join("scenes/tcmp-mo-weld.toml")).unwrap();
+    scene_variant("tcmp-mo-weld.toml", name, edit)
+}
+
+/// Scene file `scene` (of `scenes/`) changed by `edit`, written to a
+/// scratch folder `name` with its robot paths made absolute; returns the
+/// new scene file.
+fn scene_variant(scene: &str, name: &str, edit: impl FnOnce(&str) -> String) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(repo_root().join("scenes").join(scene)).unwrap();
     let robots = repo_root().join("scenes/robots");
     let text = edit(&text).replace("\"robots/", &format!("\"{}/", robots.display()));
     let scene = scratch_dir(name).join("scene.toml");
@@ -240,7 +247,7 @@ fn welding_plans_follow_the_circle_and_never_touch_the_moving_bars() {
             "{reported}"
         );
         // The planner keeps its 5 mm margin at its own instants.
-        let own = reported["min_clearance_m"].as_f64().unwrap();
+        let own = reported["planned_min_clearance_m"].as_f64().unwrap();
         assert!(own >= 0.005 - 1e-9, "reports {own}");
     }
 }
@@ -298,9 +305,14 @@ fn a_seam_path_is_followed_in_position_and_orientation() {
     assert!(furthest > 0.999, "the tool reached only s = {furthest}");
 }
 
+/// Scene (b): scene (a) with a 10 kg welding head, planned in the dynamic
+/// case and executed under the host's dynamics (the plan's torques as the
+/// motors' feed-forward): the executed tool stays within 0.5 mm of the
+/// circle, the motors within their limits, and the plan ends at rest; a
+/// kinematic plan of the same scene needs more torque than the joints
+/// have when executed exactly, and lags past 0.5 mm under the motors.
 #[test]
-fn dynamic_plans_follow_the_circle_within_the_torque_limits() {
-    // Scene (b): scene (a) planned in the dynamic case.
+fn dynamic_plans_executed_under_physics_keep_the_torque_limits_a_kinematic_plan_breaks() {
     let dir = scratch_dir("tcmp-mo-dynamic");
     let circle = Circle {
         center: [0.6, 0.0, 0.6],
@@ -310,12 +322,25 @@ fn dynamic_plans_follow_the_circle_within_the_torque_limits() {
     let (lines, report, _) = run("tcmp-mo-weld-dynamic.toml", 2, &dir);
     let controller = &report["controllers"][0];
     assert_eq!(controller["status"], "exact_solution", "{controller}");
+    let torques = &report["verification"]["torques"][0];
+    assert_eq!(torques["source"], "motors", "{torques}");
+    assert_eq!(torques["passed"], true, "{torques}");
+    // The head makes the torques count: over half of a limit somewhere.
+    let motor_ratio = torques["max_ratio"].as_f64().unwrap();
+    assert!(motor_ratio > 0.5 && motor_ratio < 1.0, "{torques}");
     let v = verify("tcmp-mo-weld-dynamic.toml", &lines, 0, "tool");
     assert!(v.clearance > 0.0, "clearance {}", v.clearance);
     assert!(
-        v.off(&circle) < 1e-3,
+        v.off(&circle) < 5e-4,
         "off the circle by {} m",
         v.off(&circle)
+    );
+    // At rest at the end (the plan ends at rest; the motors hold it).
+    let last: Vec<f64> =
+        serde_json::from_value(lines.last().unwrap()["robots"][0]["v"].clone()).unwrap();
+    assert!(
+        last.iter().all(|v| v.abs() < 1e-3),
+        "still moving at the end: {last:?}"
     );
     assert!(
         v.highest() > 0.699,
@@ -368,8 +393,39 @@ fn dynamic_plans_follow_the_circle_within_the_torque_limits() {
         }
     }
     assert!(
-        worst > 0.0 && worst < 1.0,
+        worst > 0.5 && worst < 1.0,
         "the executed motion needs {worst} of a torque limit"
+    );
+
+    // The kinematic plan of the same scene, executed exactly (physics
+    // off): the inverse dynamics of its motion breaks a torque limit.
+    let kinematic = scene_variant("tcmp-mo-weld-dynamic.toml", "tcmp-mo-kinematic", |text| {
+        text.replace("dynamic = true", "dynamic = false")
+            .replace("physics = true", "physics = false")
+    });
+    let exact = gantry(&["-q", "run", kinematic.to_str().unwrap(), "--seed", "2"]);
+    assert_eq!(exact.code, 3, "{}", exact.stdout);
+    assert!(
+        exact.stdout.contains("over its effort limit")
+            && exact
+                .stdout
+                .contains("torque check welder (inverse dynamics"),
+        "{}",
+        exact.stdout
+    );
+    // Under physics the motors cannot follow it within the tolerance.
+    let lagging = scene_variant(
+        "tcmp-mo-weld-dynamic.toml",
+        "tcmp-mo-kinematic-physics",
+        |text| text.replace("dynamic = true", "dynamic = false"),
+    );
+    let under_physics = gantry(&["-q", "run", lagging.to_str().unwrap(), "--seed", "2"]);
+    assert_eq!(under_physics.code, 3, "{}", under_physics.stdout);
+    assert!(
+        under_physics.stdout.contains("task check welder/tool")
+            && under_physics.stdout.contains("FAILED"),
+        "{}",
+        under_physics.stdout
     );
 }
 
@@ -409,48 +465,57 @@ fn an_orientation_task_keeps_the_tools_initial_orientation() {
 }
 
 #[test]
-fn arms_planned_in_priority_order_avoid_each_others_plans() {
+fn arms_planned_in_priority_order_avoid_each_others_plans_and_the_order_matters() {
     let dir = scratch_dir("tcmp-mo-cell");
     let (lines, report, _) = run("tcmp-mo-cell.toml", 4, &dir);
-    let circles = [
-        Circle {
-            center: [0.6, 0.0, 0.6],
-            normal: [1.0, 0.0, 0.0],
-            radius: 0.1,
-        },
-        Circle {
-            center: [0.67, 0.0, 0.6],
-            normal: [-1.0, 0.0, 0.0],
-            radius: 0.1,
-        },
-        Circle {
-            center: [0.65, -0.15, 0.6],
-            normal: [0.0, 1.0, 0.0],
-            radius: 0.1,
-        },
-    ];
-    for (r, circle) in circles.iter().enumerate() {
-        let controller = &report["controllers"][r];
+    // Scene robots: west (a circle), east (the long seam), south (a circle).
+    let west = Circle {
+        center: [0.55, 0.15, 0.35],
+        normal: [0.0, 0.0, 1.0],
+        radius: 0.15,
+    };
+    let south = Circle {
+        center: [0.6, -0.6, 0.5],
+        normal: [0.0, 1.0, 0.0],
+        radius: 0.1,
+    };
+    for controller in report["controllers"].as_array().unwrap() {
         assert_eq!(controller["status"], "exact_solution", "{controller}");
+    }
+    for (r, circle) in [(0, Some(&west)), (1, None), (2, Some(&south))] {
         let v = verify("tcmp-mo-cell.toml", &lines, r, "tool");
         assert!(v.clearance > 0.0, "arm {r}: clearance {}", v.clearance);
-        assert!(
-            v.off(circle) < 1e-3,
-            "arm {r}: off its circle by {}",
-            v.off(circle)
-        );
+        let off = match circle {
+            Some(circle) => v.off(circle),
+            // The seam: x = 0.6, z = 0.35, y from 0.45 to −0.5.
+            None => v
+                .positions
+                .iter()
+                .map(|p| {
+                    let y = p[1].clamp(-0.5, 0.45);
+                    ((p[0] - 0.6).powi(2) + (p[1] - y).powi(2) + (p[2] - 0.35).powi(2)).sqrt()
+                })
+                .fold(0.0, f64::max),
+        };
+        assert!(off < 1e-3, "arm {r}: off its task by {off}");
     }
 
-    // Without sharing their plans the planners collide (seed 1): the
-    // host's check of the executed run catches it.
-    let scene = repo_root().join("scenes/tcmp-mo-cell.toml");
+    // With the same (smaller) budget: planned in the reverse order, west
+    // goes round at once and east, planned last, cannot get past it in
+    // time; without sharing their plans, west and east meet — the host's
+    // check of the executed run catches it.
+    let scene = scene_variant("tcmp-mo-cell.toml", "tcmp-mo-cell-orders", |text| {
+        text.replace("planning_budget = 10.0", "planning_budget = 3.0")
+    });
     let bench = gantry(&[
         "-q",
         "bench",
         "--planners",
         scene.to_str().unwrap(),
         "--seeds",
-        "2",
+        "1",
+        "--variant",
+        "reversed:weld_east.priority=3;weld_south.priority=1",
         "--variant",
         "no sharing:weld_west.share=false;weld_east.share=false;weld_south.share=false",
     ]);
@@ -465,15 +530,25 @@ fn arms_planned_in_priority_order_avoid_each_others_plans() {
     };
     for arm in ["weld_west", "weld_east", "weld_south"] {
         assert_eq!(
-            row("as in the scene", arm).matches("2/2").count(),
+            row("as in the scene", arm).matches("1/1").count(),
             2,
             "solved and verified: {}",
             bench.stdout
         );
     }
-    // Seed 1 without sharing: south and west meet.
-    let unshared = row("no sharing", "weld_south");
-    assert!(unshared.contains("touches `west/"), "{}", bench.stdout);
+    let reversed = row("reversed", "weld_east");
+    assert!(
+        reversed.contains("0/1") && reversed.contains("no plan"),
+        "{}",
+        bench.stdout
+    );
+    assert_eq!(row("reversed", "weld_west").matches("1/1").count(), 2);
+    let unshared = row("no sharing", "weld_west");
+    assert!(
+        unshared.contains(" 0/1 ") && unshared.contains("touches `east/"),
+        "{}",
+        bench.stdout
+    );
 }
 
 #[test]

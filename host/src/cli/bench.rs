@@ -52,8 +52,9 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 20)]
     seeds: u64,
     /// With `--planners`: override a controller parameter,
-    /// `CONTROLLER.KEY=VALUE` (VALUE in TOML: `false`, `3`, `[0.1, 0.5]`);
-    /// repeatable. For ablations.
+    /// `CONTROLLER.KEY=VALUE` (VALUE in TOML: `false`, `3`, `[0.1, 0.5]`),
+    /// or its `priority` (`CONTROLLER.priority=2`); repeatable. For
+    /// ablations.
     #[arg(long = "set", value_name = "CONTROLLER.KEY=VALUE")]
     overrides: Vec<String>,
     /// With `--planners`: also benchmark the scene with these overrides
@@ -288,7 +289,16 @@ fn apply_override(scene: &mut Scene, set: &str) -> anyhow::Result<()> {
     let Some(c) = scene.controllers.iter_mut().find(|c| c.name == controller) else {
         bail!("`{set}`: the scene has no controller `{controller}`");
     };
-    c.parameters.insert(key.to_owned(), value);
+    // `priority` is the controller's own (the order of planning and
+    // stepping), every other key a plugin parameter.
+    if key == "priority" {
+        let Some(priority) = value.as_integer().and_then(|p| i32::try_from(p).ok()) else {
+            bail!("`{set}`: a priority is an integer");
+        };
+        c.priority = Some(priority);
+    } else {
+        c.parameters.insert(key.to_owned(), value);
+    }
     Ok(())
 }
 
@@ -465,11 +475,13 @@ fn planner_figures(
                 first_differing.get_or_insert(seed);
             }
         }
-        for ((figure, (c, t)), spec) in figures
-            .iter_mut()
-            .zip(report.controllers.iter().zip(&timing.controllers))
-            .zip(&scene.controllers)
-        {
+        // The report lists controllers in priority order, the scene in
+        // file order: matched by name.
+        for (figure, spec) in figures.iter_mut().zip(&scene.controllers) {
+            let by_name = report.controllers.iter().zip(&timing.controllers);
+            let Some((c, t)) = by_name.into_iter().find(|(c, _)| c.name == spec.name) else {
+                bail!("controller `{}` is missing from the run report", spec.name);
+            };
             let entry = |key: &str| c.report.get(key).and_then(serde_json::Value::as_f64);
             // An anytime planner says whether it reached its task.
             let reached = c.report.get("reached").and_then(serde_json::Value::as_bool);

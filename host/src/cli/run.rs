@@ -260,6 +260,26 @@ fn print_verification(v: &VerificationReport) {
             if b.passed { "passed" } else { "FAILED" }
         );
     }
+    for c in &v.torques {
+        println!(
+            "  torque check {} ({}): at most {:.1} % of an effort limit{}, {}/{} steps at or over one: {}",
+            c.label,
+            if c.source == "motors" {
+                "motor torques"
+            } else {
+                "inverse dynamics of the executed motion"
+            },
+            100.0 * c.max_ratio,
+            c.worst
+                .as_ref()
+                .map_or(String::new(), |(t, joint, _)| format!(
+                    " (`{joint}` at t = {t:.2} s)"
+                )),
+            c.over,
+            c.steps,
+            if c.passed { "passed" } else { "FAILED" }
+        );
+    }
     if let Some(first) = &v.first_failure {
         println!("  first failure: {first}");
     }

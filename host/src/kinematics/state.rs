@@ -22,6 +22,12 @@ pub struct RobotState {
     /// Whether the joints follow `velocity_targets` (velocity control)
     /// rather than `targets` (position control).
     pub velocity_control: bool,
+    /// Feed-forward motor torques of a planned trajectory (dynamic robots;
+    /// used when `feed_forward_on`), N·m or N.
+    pub feed_forward: Vec<f64>,
+    /// Whether the motors add `feed_forward` (in place of gravity
+    /// compensation).
+    pub feed_forward_on: bool,
     /// Joint accelerations over the last step (change of velocity / dt).
     pub accelerations: Vec<f64>,
     /// The base pose now: the scene's, or where a plugin set a floating
@@ -40,6 +46,8 @@ impl RobotState {
             velocity_targets: vec![0.0; n],
             efforts: vec![0.0; n],
             velocity_control: false,
+            feed_forward: vec![0.0; n],
+            feed_forward_on: false,
             accelerations: vec![0.0; n],
             base,
         }

@@ -10,7 +10,8 @@
 //!
 //! (B + h Kd + h² Kp) q̈ = Kp (q* − q − h v) + Kd (v* − v) + τ_ff − b,
 //!
-//! where τ_ff is the gravity feed-forward when asked for. A joint whose
+//! where τ_ff is a planned trajectory's feed-forward torque when given,
+//! else the gravity torque when compensation is asked for. A joint whose
 //! torque would exceed its effort limit is saturated at the limit and the
 //! system solved again without its motor terms.
 //!
@@ -146,6 +147,9 @@ pub struct Targets<'a> {
     pub v: &'a [f64],
     /// Velocity control: the position gains are left out (τ = Kd (v* − v)).
     pub velocity_only: bool,
+    /// Feed-forward torques of a planned trajectory, in place of gravity
+    /// compensation.
+    pub feed_forward: Option<&'a [f64]>,
 }
 
 /// Buffers for stepping one robot, made once: a step allocates nothing.
@@ -227,7 +231,22 @@ impl Articulated {
             }
         };
         ws.inverse_dynamics(model, state.v, &self.zeros, gravity, &mut self.bias)?;
-        if gains.gravity_compensation {
+        if let Some(tau) = targets.feed_forward
+            && tau.len() != n
+        {
+            return Err(SizeMismatch {
+                what: "feed-forward torques",
+                given: tau.len(),
+                needed: n,
+            });
+        }
+        // The plan's torques, else the gravity torque when compensating.
+        let feed_forward = |i: usize, gravity_torque: &[f64]| match targets.feed_forward {
+            Some(tau) => tau[i],
+            None if gains.gravity_compensation => gravity_torque[i],
+            None => 0.0,
+        };
+        if gains.gravity_compensation && targets.feed_forward.is_none() {
             ws.inverse_dynamics(
                 model,
                 &self.zeros,
@@ -244,11 +263,7 @@ impl Articulated {
         for _ in 0..=n + contacts.len() {
             ws.mass_matrix(model, &mut self.mass)?;
             for i in 0..n {
-                let feed_forward = if gains.gravity_compensation {
-                    self.gravity_torque[i]
-                } else {
-                    0.0
-                };
+                let feed_forward = feed_forward(i, &self.gravity_torque);
                 let rhs = if self.saturated[i] {
                     state.effort[i] - self.bias[i]
                 } else {
@@ -306,11 +321,7 @@ impl Articulated {
                 }
                 let v_next = state.v[i] + h * self.acceleration[i];
                 let q_next = state.q[i] + h * v_next;
-                let feed_forward = if gains.gravity_compensation {
-                    self.gravity_torque[i]
-                } else {
-                    0.0
-                };
+                let feed_forward = feed_forward(i, &self.gravity_torque);
                 let torque = kp(i) * (targets.q[i] - q_next)
                     + gains.kd[i] * (targets.v[i] - v_next)
                     + feed_forward;

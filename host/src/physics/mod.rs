@@ -140,6 +140,7 @@ impl Physics {
                         q: &s.targets,
                         v: &s.velocity_targets,
                         velocity_only: s.velocity_control,
+                        feed_forward: s.feed_forward_on.then_some(&s.feed_forward[..]),
                     };
                     let contacts = &dynamic.contacts[..dynamic.active];
                     dynamic

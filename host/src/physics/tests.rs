@@ -94,6 +94,7 @@ fn simulate(
             q: &zeros,
             v: &zeros,
             velocity_only: false,
+            feed_forward: None,
         };
         step(
             &mut engine,
@@ -257,6 +258,7 @@ fn track(
             q: &target,
             v: &zeros,
             velocity_only: false,
+            feed_forward: None,
         };
         step(
             &mut engine,
@@ -326,6 +328,7 @@ fn motor_torques_stay_within_their_limits() {
             q: &target,
             v: &zeros,
             velocity_only: false,
+            feed_forward: None,
         };
         step(
             &mut engine,
@@ -370,6 +373,7 @@ fn velocity_control_brings_a_joint_to_its_target_speed() {
             q: &position,
             v: &speed,
             velocity_only: true,
+            feed_forward: None,
         };
         step(
             &mut engine,
@@ -424,6 +428,7 @@ fn friction_brakes_a_sliding_link_at_mu_times_the_normal_force() {
             q: &zeros,
             v: &zeros,
             velocity_only: true,
+            feed_forward: None,
         };
         engine
             .step(
@@ -454,4 +459,57 @@ fn friction_brakes_a_sliding_link_at_mu_times_the_normal_force() {
         q[0]
     );
     assert!(v[0].abs() < 1e-6, "it stays: {} m/s", v[0]);
+}
+
+/// A pendulum driven along q*(t) = 0.5 sin 2t by soft PD gains: with the
+/// hand-derived inverse dynamics τ = m l² q̈* + m g l sin q* as feed-forward
+/// it tracks within a fraction of a milliradian; with gravity compensation
+/// only, the same gains lag by tens of milliradians.
+#[test]
+fn a_feed_forward_of_the_inverse_dynamics_lets_soft_gains_track_a_trajectory() {
+    let (l, m, g) = (0.8, 1.0, 9.81);
+    let model = model(&pendulum_urdf(l, m, ""));
+    let gravity = Vector3::new(0.0, 0.0, -g);
+    let gains = Gains {
+        kp: vec![20.0],
+        kd: vec![2.0],
+        gravity_compensation: true,
+    };
+    let h = 0.001;
+    let worst_error = |with_feed_forward: bool| {
+        let mut engine = Articulated::new(&model);
+        let (mut q, mut v, mut effort) = ([0.0], [1.0], [0.0]);
+        let mut worst = 0.0_f64;
+        for k in 1..=3000 {
+            // The reference at the end of the step (the motor terms are
+            // taken there).
+            let t = k as f64 * h;
+            let (qd, vd, ad) = (
+                0.5 * (2.0 * t).sin(),
+                (2.0 * t).cos(),
+                -2.0 * (2.0 * t).sin(),
+            );
+            let tau = [m * l * l * ad + m * g * l * qd.sin()];
+            let targets = Targets {
+                q: &[qd],
+                v: &[vd],
+                velocity_only: false,
+                feed_forward: with_feed_forward.then_some(&tau[..]),
+            };
+            step(
+                &mut engine,
+                &model,
+                &gravity,
+                &gains,
+                targets,
+                h,
+                (&mut q, &mut v, &mut effort),
+            );
+            worst = worst.max((q[0] - qd).abs());
+        }
+        worst
+    };
+    let (with, without) = (worst_error(true), worst_error(false));
+    assert!(with < 5e-4, "with the feed-forward: {with} rad");
+    assert!(without > 2e-2, "gravity compensation only: {without} rad");
 }

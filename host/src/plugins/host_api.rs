@@ -391,6 +391,20 @@ impl HostApi for HostContext<'_> {
         })
     }
 
+    fn set_joint_trajectory_point(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        qd: RSlice<'_, f64>,
+        tau: RSlice<'_, f64>,
+    ) -> RResult<(), abi::HostError> {
+        self.guard_mut("set_joint_trajectory_point", |this| {
+            this.drive(robot, "trajectory point", |world| {
+                world.set_trajectory_point(robot, &q, &qd, &tau)
+            })
+        })
+    }
+
     fn set_joint_velocity_targets(
         &mut self,
         robot: RobotId,

@@ -41,6 +41,21 @@ pub struct SceneFile {
     /// executed runs.
     #[serde(default)]
     pub balance_check: Vec<Spanned<BalanceCheckSpec>>,
+    /// `[[torque_check]]` entries: joint torques within their effort
+    /// limits, checked on executed runs.
+    #[serde(default)]
+    pub torque_check: Vec<Spanned<TorqueCheckSpec>>,
+}
+
+/// `[[torque_check]]`: a fixed-base robot's joint torques within the
+/// effort limits of its URDF, checked on an executed run — the motors'
+/// torques under `physics`, else the inverse dynamics of the executed
+/// motion.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TorqueCheckSpec {
+    /// The robot.
+    pub robot: Spanned<String>,
 }
 
 /// `[[balance_check]]`: a legged robot's equilibrium, checked on an
@@ -224,6 +239,9 @@ pub struct RobotSpec {
     /// with them as contacts, not collisions.
     #[serde(default)]
     pub may_touch: Vec<Spanned<String>>,
+    /// A load the robot carries, rigidly fixed to one of its links: its
+    /// mass adds to the link's in kinematics' CoM and in the dynamics.
+    pub payload: Option<Spanned<PayloadSpec>>,
     /// With `physics`: `"dynamic"` (default: joint motors under dynamics)
     /// or `"kinematic"` (joints follow their targets exactly, at most at
     /// their velocity limits, as planners' plans are executed).
@@ -308,6 +326,24 @@ pub struct ControllerSpec {
     /// the host or the other plugins down).
     #[serde(default)]
     pub isolation: Isolation,
+}
+
+/// `payload = { link = "tool", mass = 3.0, com = [0, 0, 0.05] }`: a point
+/// mass fixed to a link.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadSpec {
+    /// The link that carries it.
+    pub link: String,
+    /// Its mass, kg.
+    pub mass: f64,
+    /// Its centre of mass in the link's frame, m.
+    #[serde(default)]
+    pub com: [f64; 3],
+    /// Its inertia about its centre of mass `[ixx, iyy, izz]` in the link's
+    /// axes, kg·m² (default: a point mass).
+    #[serde(default)]
+    pub inertia: [f64; 3],
 }
 
 /// Where a plugin instance runs.

@@ -5,13 +5,13 @@ use std::fmt;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use toml::Spanned;
 
 use super::format::{
     BudgetClock, DriveMode, InterpolationSpec, Isolation, MeshCollision, ObstacleSpec, PathSpec,
-    PlacementSpec, RobotSpec, SceneFile, SensorSpec, SensorType, ShapeSpec, SimulationSpec,
-    TrajectorySpec, VolumeSpec,
+    PayloadSpec, PlacementSpec, RobotSpec, SceneFile, SensorSpec, SensorType, ShapeSpec,
+    SimulationSpec, TrajectorySpec, VolumeSpec,
 };
 use super::geometry::{
     MAX_EXTENT, MIN_SIZE, PackagePath, representable_coordinate, representable_size,
@@ -74,6 +74,9 @@ impl SceneError {
         }
     }
 }
+
+/// The heaviest payload a robot may carry, kg.
+pub const MAX_PAYLOAD: f64 = 1e4;
 
 /// Settings from `[simulation]`, validated.
 #[derive(Debug, Clone, PartialEq)]
@@ -244,6 +247,9 @@ pub struct Scene {
     pub task_checks: Vec<TaskCheck>,
     /// Legged robots' equilibrium, checked on executed runs.
     pub balance_checks: Vec<BalanceCheck>,
+    /// Robots whose joint torques are checked on executed runs, by scene
+    /// index (`[[torque_check]]`).
+    pub torque_checks: Vec<usize>,
 }
 
 impl Scene {
@@ -285,6 +291,7 @@ impl Scene {
             sensors: Vec::new(),
             task_checks: Vec::new(),
             balance_checks: Vec::new(),
+            torque_checks: Vec::new(),
         }
     }
 }
@@ -427,6 +434,11 @@ pub fn parse_scene_with(
         .iter()
         .map(|spec| ctx.balance_check(spec, &robots))
         .collect::<Result<_, _>>()?;
+    let torque_checks = raw
+        .torque_check
+        .iter()
+        .map(|spec| ctx.torque_check(spec, &robots))
+        .collect::<Result<_, _>>()?;
     Ok(Scene {
         file: file.to_path_buf(),
         settings,
@@ -437,6 +449,7 @@ pub fn parse_scene_with(
         sensors,
         task_checks,
         balance_checks,
+        torque_checks,
     })
 }
 
@@ -635,6 +648,31 @@ impl Ctx<'_> {
         }
         JointPath::new(times, positions, model.joints.len())
             .map_err(|e| self.error(spec.span(), format!("robot `{robot}` trajectory: {e}")))
+    }
+
+    /// A `[[torque_check]]`: its robot, which has a fixed base.
+    fn torque_check(
+        &self,
+        spec: &Spanned<crate::scene::format::TorqueCheckSpec>,
+        robots: &[SceneRobot],
+    ) -> Result<usize, SceneError> {
+        let name = spec.get_ref().robot.get_ref();
+        let span = spec.get_ref().robot.span();
+        let Some(robot) = robots.iter().position(|r| &r.name == name) else {
+            return Err(self.error(
+                span,
+                format!("`torque_check` names robot `{name}`, which the scene does not define"),
+            ));
+        };
+        if robots[robot].model.floating_base {
+            return Err(self.error(
+                span,
+                format!(
+                    "`torque_check` needs a fixed-base robot; `{name}` has a floating base (use a `balance_check`)"
+                ),
+            ));
+        }
+        Ok(robot)
     }
 
     /// A `[[balance_check]]`: its robot and the soles of its feet.
@@ -839,6 +877,9 @@ impl Ctx<'_> {
                 ),
             ));
         }
+        if let Some(payload) = &r.payload {
+            self.add_payload(&mut model, name, payload)?;
+        }
         let drive = self.drive(r, &model, settings)?;
         Ok(SceneRobot {
             name: r.name.get_ref().clone(),
@@ -855,6 +896,51 @@ impl Ctx<'_> {
                 may_touch: r.may_touch.iter().map(|n| n.get_ref().clone()).collect(),
             },
         })
+    }
+
+    /// Adds a robot's `payload` to its link's mass, centre of mass and
+    /// inertia (the parallel-axis theorem about the combined centre).
+    fn add_payload(
+        &self,
+        model: &mut RobotModel,
+        robot: &str,
+        spec: &Spanned<PayloadSpec>,
+    ) -> Result<(), SceneError> {
+        let p = spec.get_ref();
+        let bad = |why: String| self.error(spec.span(), format!("robot `{robot}`: payload: {why}"));
+        let Some(index) = model.body_index(&p.link) else {
+            return Err(bad(format!("the robot has no link `{}`", p.link)));
+        };
+        if !(p.mass.is_finite() && p.mass > 0.0 && p.mass <= MAX_PAYLOAD) {
+            return Err(bad(format!(
+                "`mass` must be in (0, {MAX_PAYLOAD}] kg, not {}",
+                p.mass
+            )));
+        }
+        let finite = |v: &[f64; 3]| v.iter().all(|x| x.is_finite() && x.abs() <= MAX_EXTENT);
+        if !finite(&p.com) || !finite(&p.inertia) || p.inertia.iter().any(|i| *i < 0.0) {
+            return Err(bad(
+                "`com` must be finite and within 10 km, `inertia` finite and not negative"
+                    .to_owned(),
+            ));
+        }
+        let body = &mut model.bodies[index];
+        let (m1, m2) = (body.mass, p.mass);
+        let c2 = Vector3::from(p.com);
+        let com = (body.com * m1 + c2 * m2) / (m1 + m2);
+        // Each part's inertia moved to the combined centre: I + m (|d|² 1 − d dᵀ).
+        let shifted = |inertia: Matrix3<f64>, m: f64, d: Vector3<f64>| {
+            inertia + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * m
+        };
+        body.inertia = shifted(body.inertia, m1, body.com - com)
+            + shifted(
+                Matrix3::from_diagonal(&Vector3::from(p.inertia)),
+                m2,
+                c2 - com,
+            );
+        body.com = com;
+        body.mass = m1 + m2;
+        Ok(())
     }
 
     /// Every name in a robot's `may_touch` is another robot or an obstacle.

@@ -2,12 +2,14 @@
 //! robot's distance to the obstacles and to the other robots, where the run
 //! actually put them, at every step and at instants in between, and its
 //! joint position and velocity limits; and the scene's `[[task_check]]`s
-//! (`tasks`) and `[[balance_check]]`s (`balance`). `report` turns
+//! (`tasks`), `[[balance_check]]`s (`balance`) and `[[torque_check]]`s
+//! (`torques`). `report` turns
 //! what they found into the run report's `verification` section.
 
 mod balance;
 mod report;
 mod tasks;
+mod torques;
 
 use nalgebra::Isometry3;
 
@@ -19,6 +21,7 @@ use crate::world::World;
 pub use balance::BalanceVerdict;
 pub use report::{Failure, FailureKind, VerificationReport};
 pub use tasks::TaskVerdict;
+pub use torques::TorqueVerdict;
 
 /// Instants checked between two steps of a run (linear in joint space, as
 /// the robots move between steps), besides the steps themselves.
@@ -94,6 +97,8 @@ pub struct Verifier {
     pub tasks: Vec<TaskVerdict>,
     /// By `[[balance_check]]`, in scene order.
     pub balance: Vec<BalanceVerdict>,
+    /// By `[[torque_check]]`, in scene order.
+    pub torques: Vec<TorqueVerdict>,
     /// Robot names, by scene index.
     names: Vec<String>,
 }
@@ -142,6 +147,11 @@ impl Verifier {
                 .balance_checks
                 .iter()
                 .map(|c| BalanceVerdict::new(scene, c))
+                .collect(),
+            torques: scene
+                .torque_checks
+                .iter()
+                .map(|&r| TorqueVerdict::new(scene, r))
                 .collect(),
             names: scene.robots.iter().map(|r| r.name.clone()).collect(),
         })
@@ -267,6 +277,9 @@ impl Verifier {
             let state = &robots[check.robot];
             verdict.observe(scene, check, t, state.base, &state.positions);
         }
+        for verdict in &mut self.torques {
+            verdict.observe(scene, t, &robots[verdict.robot]);
+        }
         for ((verdict, state), robot) in self.verdicts.iter_mut().zip(robots).zip(&scene.robots) {
             let exceeded = first_exceeded(&robot.model, state);
             if let Some(kind) = exceeded {
@@ -332,6 +345,20 @@ impl Verifier {
                     slides: b.slides,
                 },
             });
+        }
+        for v in self.torques.iter().filter(|v| wanted(v.robot)) {
+            if let Some((time, joint, torque, limit)) = &v.first_over {
+                found.push(Failure {
+                    time: *time,
+                    robot: v.label.clone(),
+                    kind: FailureKind::Torque {
+                        joint: joint.clone(),
+                        torque_nm: *torque,
+                        limit_nm: *limit,
+                        motors: v.motors,
+                    },
+                });
+            }
         }
         found.into_iter().min_by(|a, b| a.time.total_cmp(&b.time))
     }

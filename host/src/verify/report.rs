@@ -1,5 +1,6 @@
 //! What the checks found, as the run report carries it: every robot's,
-//! task's and balance check's figures, and the first failure.
+//! task's, balance check's and torque check's figures, and the first
+//! failure.
 
 use std::fmt;
 
@@ -62,6 +63,18 @@ pub enum FailureKind {
         /// How much was done (1 = all).
         progress: f64,
     },
+    /// A `[[torque_check]]` failed: a joint at or over its effort limit.
+    Torque {
+        /// The joint.
+        joint: String,
+        /// Its torque, N·m (or N).
+        torque_nm: f64,
+        /// Its effort limit.
+        limit_nm: f64,
+        /// Whether it is a motor's torque (physics: the motor saturated)
+        /// rather than the inverse dynamics of the executed motion.
+        motors: bool,
+    },
     /// A `[[balance_check]]` failed.
     Balance {
         /// Steps with the ZMP outside the support polygon.
@@ -117,6 +130,24 @@ impl fmt::Display for Failure {
                 "t = {t:.3} s: task `{robot}` {max_error_m:.2e} m off (tolerance {tolerance_m:.0e}), {:.1} % done",
                 100.0 * progress
             ),
+            FailureKind::Torque {
+                joint,
+                torque_nm,
+                limit_nm,
+                motors,
+            } => {
+                if *motors {
+                    write!(
+                        f,
+                        "t = {t:.3} s: `{robot}` joint `{joint}`'s motor saturates at {torque_nm:.2} (limit {limit_nm})"
+                    )
+                } else {
+                    write!(
+                        f,
+                        "t = {t:.3} s: `{robot}` joint `{joint}` needs {torque_nm:.2}, over its effort limit {limit_nm}"
+                    )
+                }
+            }
             FailureKind::Balance {
                 outside,
                 airborne,
@@ -188,6 +219,25 @@ pub struct BalanceChecks {
     pub max_slide_m: f64,
 }
 
+/// One `[[torque_check]]`'s figures.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TorqueChecks {
+    /// The robot.
+    pub label: String,
+    /// Whether it passed.
+    pub passed: bool,
+    /// `"motors"` (physics) or `"inverse_dynamics"` (of the executed motion).
+    pub source: &'static str,
+    /// Steps checked.
+    pub steps: u64,
+    /// Steps with a joint at or over its limit.
+    pub over: u64,
+    /// The largest |τ| / limit.
+    pub max_ratio: f64,
+    /// Where that was: (time, joint, torque).
+    pub worst: Option<(f64, String, f64)>,
+}
+
 /// The verification of a run, as its report carries it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct VerificationReport {
@@ -206,6 +256,8 @@ pub struct VerificationReport {
     pub tasks: Vec<TaskChecks>,
     /// By `[[balance_check]]`, in scene order.
     pub balance: Vec<BalanceChecks>,
+    /// By `[[torque_check]]`, in scene order.
+    pub torques: Vec<TorqueChecks>,
 }
 
 impl VerificationReport {
@@ -218,7 +270,8 @@ impl VerificationReport {
             .map(|v| v.collisions + v.limit_violations)
             .sum::<u64>()
             + verifier.tasks.iter().filter(|t| !t.passed()).count() as u64
-            + verifier.balance.iter().filter(|b| !b.passed()).count() as u64;
+            + verifier.balance.iter().filter(|b| !b.passed()).count() as u64
+            + verifier.torques.iter().filter(|v| !v.passed()).count() as u64;
         VerificationReport {
             passed: failures == 0,
             checks_between_steps: verifier.between,
@@ -262,6 +315,23 @@ impl VerificationReport {
                     worst_at: b.worst_at,
                     airborne: b.airborne,
                     max_slide_m: b.max_slide,
+                })
+                .collect(),
+            torques: verifier
+                .torques
+                .iter()
+                .map(|v| TorqueChecks {
+                    label: v.label.clone(),
+                    passed: v.passed(),
+                    source: if v.motors {
+                        "motors"
+                    } else {
+                        "inverse_dynamics"
+                    },
+                    steps: v.steps,
+                    over: v.over,
+                    max_ratio: v.max_ratio,
+                    worst: v.worst.clone(),
                 })
                 .collect(),
         }

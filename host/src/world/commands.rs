@@ -56,6 +56,72 @@ impl World {
         state.targets.copy_from_slice(targets);
         state.velocity_targets.fill(0.0);
         state.velocity_control = false;
+        state.feed_forward_on = false;
+        Ok(())
+    }
+
+    /// Sets a point of a planned trajectory: position targets `q`,
+    /// velocity targets `qd` and feed-forward torques `tau` (empty: none),
+    /// each checked against its joint's limits (position, velocity,
+    /// effort); otherwise nothing changes.
+    pub fn set_trajectory_point(
+        &mut self,
+        robot: RobotId,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+    ) -> Result<(), Error> {
+        let given = format!("{} targets were given", q.len());
+        let spec = self.joints_of(robot, q.len(), &given)?;
+        let refuse = |what: &str, joint: &JointModel, value: f64, why: String| {
+            Error::InvalidValue(format!(
+                "{what} {value} for joint `{}` of robot `{}` {why}; targets unchanged",
+                joint.name, spec.name
+            ))
+        };
+        for (what, values, needed) in [
+            ("velocity targets", qd, q.len()),
+            (
+                "feed-forward torques",
+                tau,
+                if tau.is_empty() { 0 } else { q.len() },
+            ),
+        ] {
+            if values.len() != needed {
+                return Err(Error::SizeMismatch(format!(
+                    "{} {what} were given, robot `{}` has {} joints",
+                    values.len(),
+                    spec.name,
+                    q.len()
+                )));
+            }
+        }
+        let joints = &spec.model.joints;
+        if let Some((joint, v)) = first_outside(joints, q, |j, v| {
+            v.is_finite() && j.limits.lower <= v && v <= j.limits.upper
+        }) {
+            return Err(refuse("target", joint, v, "is outside its limits".into()));
+        }
+        if let Some((joint, v)) = first_outside(joints, qd, |j, v| {
+            v.is_finite() && v.abs() <= j.limits.velocity
+        }) {
+            let why = format!("is over its velocity limit {}", joint.limits.velocity);
+            return Err(refuse("velocity target", joint, v, why));
+        }
+        if let Some((joint, v)) = first_outside(joints, tau, |j, v| {
+            v.is_finite() && v.abs() <= j.limits.effort
+        }) {
+            let why = format!("is over its effort limit {}", joint.limits.effort);
+            return Err(refuse("feed-forward torque", joint, v, why));
+        }
+        let state = &mut self.robots[robot.0 as usize];
+        state.targets.copy_from_slice(q);
+        state.velocity_targets.copy_from_slice(qd);
+        state.velocity_control = false;
+        state.feed_forward_on = !tau.is_empty();
+        if state.feed_forward_on {
+            state.feed_forward.copy_from_slice(tau);
+        }
         Ok(())
     }
 
@@ -79,6 +145,7 @@ impl World {
         let state = &mut self.robots[robot.0 as usize];
         state.velocity_targets.copy_from_slice(velocities);
         state.velocity_control = true;
+        state.feed_forward_on = false;
         Ok(())
     }
 

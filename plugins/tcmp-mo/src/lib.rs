@@ -67,6 +67,13 @@ const RANDOM_VELOCITY_SHARE: f64 = 0.2;
 /// where the next may go either way, or wait).
 const REST_CHANCE: f64 = 0.2;
 
+/// Dynamic case: the longest the arm may take to come to rest at the
+/// task's end, s.
+const SETTLE_S: f64 = 3.0;
+
+/// Dynamic case: at rest means every joint slower than this, rad/s.
+const REST_SPEED: f64 = 1e-3;
+
 /// The cost H(q) whose negative gradient the exploitation motions follow
 /// in the null space.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -130,8 +137,15 @@ struct Plan {
     max_velocity_ratio: f64,
     /// The largest |τ_i| / effort limit over the plan (dynamic case).
     max_torque_ratio: Option<f64>,
+    /// Motions the search refused for a torque over its limit (dynamic
+    /// case).
+    torque_refusals: Option<u64>,
     /// The smallest obstacle (and other robot) distance over its samples, m.
     min_clearance: f64,
+    /// Dynamic case: each sample's joint velocities and the torques of the
+    /// step that starts there, sent with the positions as trajectory points
+    /// (the torques as the motors' feed-forward under physics).
+    feed_forward: Option<Vec<(Vec<f64>, Vec<f64>)>>,
 }
 
 /// Wall-clock figures of a plan (the report's `timing`, which the host
@@ -156,9 +170,16 @@ struct PlanReport {
     /// In the dynamic case.
     #[serde(skip_serializing_if = "Option::is_none")]
     max_torque_ratio: Option<f64>,
+    /// In the dynamic case.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    torque_refusals: Option<u64>,
+    /// The plan's clearance at its own samples from what the planner saw
+    /// (the obstacles, and the robots planned before it on their shared
+    /// plans, the others where they start); what the run executed, against
+    /// everything that moved, is the host's verification's `min_distance_m`.
     /// With anything to measure to.
     #[serde(skip_serializing_if = "Option::is_none")]
-    min_clearance_m: Option<f64>,
+    planned_min_clearance_m: Option<f64>,
     samples: usize,
     collisions: usize,
 }
@@ -194,6 +215,8 @@ struct Search<'a, 'h, 'w> {
     /// Scratch for J̇ and torques (dynamic case, one robot).
     jacobian_rate: Matrix6xX<f64>,
     torques: Vec<f64>,
+    /// Dynamic case: motions refused for a torque over its limit.
+    torque_refusals: u64,
 }
 
 impl Search<'_, '_, '_> {
@@ -435,18 +458,29 @@ impl Search<'_, '_, '_> {
     ) -> Result<Option<(TimedPath, Motion)>, PluginError> {
         let n_samples = settings.samples as f64;
         let (s0, s1) = (from as f64 / n_samples, to as f64 / n_samples);
-        let sigma = (s1 - s0).signum();
+        // `from == to`: coming to rest there (the path still, the joints
+        // braked by the null-space damping), until every joint is slower
+        // than REST_SPEED, within SETTLE_S.
+        let settling = from == to;
+        let sigma = if settling { 0.0 } else { (s1 - s0).signum() };
         let distance = (s1 - s0).abs();
         let u0 = start.sdot * sigma;
-        if u0 < 0.0 || u0 + end_speed <= 0.0 {
-            return Ok(None);
-        }
-        let accel = (end_speed * end_speed - u0 * u0) / (2.0 * distance);
-        if accel.abs() > settings.acceleration {
-            return Ok(None);
-        }
-        let duration = 2.0 * distance / (u0 + end_speed);
-        if t + duration > self.deadline {
+        let (accel, duration) = if settling {
+            if start.sdot != 0.0 {
+                return Ok(None);
+            }
+            (0.0, SETTLE_S.min(self.deadline - t))
+        } else {
+            if u0 < 0.0 || u0 + end_speed <= 0.0 {
+                return Ok(None);
+            }
+            let accel = (end_speed * end_speed - u0 * u0) / (2.0 * distance);
+            if accel.abs() > settings.acceleration {
+                return Ok(None);
+            }
+            (accel, 2.0 * distance / (u0 + end_speed))
+        };
+        if duration <= 0.0 || t + duration > self.deadline {
             return Ok(None);
         }
         let m = ((duration / settings.check_dt).ceil() as usize).max(1);
@@ -499,6 +533,7 @@ impl Search<'_, '_, '_> {
                 torque_ratio = torque_ratio.max(tau.abs() / l.effort);
             }
             if torque_ratio > 1.0 {
+                self.torque_refusals += 1;
                 return Ok(None);
             }
             qd += &qdd * h;
@@ -515,6 +550,12 @@ impl Search<'_, '_, '_> {
             let elapsed = h * (k + 1) as f64;
             let s_next = s0 + sigma * (u0 * elapsed + 0.5 * accel * elapsed * elapsed);
             out.push((time, s_next, q.as_slice().to_vec()));
+            if settling && qd.iter().all(|v| v.abs() < REST_SPEED) {
+                break;
+            }
+        }
+        if settling && qd.iter().any(|v| v.abs() >= REST_SPEED) {
+            return Ok(None);
         }
         let end = self.position(q.as_slice())?;
         if (self.task.position(s1) - end).norm() > TASK_TOLERANCE {
@@ -673,6 +714,7 @@ impl Plugin for TcmpMo {
             jacobians,
             jacobian_rate: Matrix6xX::zeros(n),
             torques: vec![0.0; n],
+            torque_refusals: 0,
         };
         if let Some(refused) = search.refuse_start(&settings, &q0)? {
             return Ok(refused);
@@ -689,6 +731,11 @@ impl Plugin for TcmpMo {
             samples.extend(grown.subpaths[v].iter().cloned());
         }
         let figures = search.figures(&samples)?;
+        let feed_forward = if settings.dynamic {
+            Some(search.feed_forward(&samples)?)
+        } else {
+            None
+        };
         search.draw(&settings, &grown.tree)?;
         let duration = samples.last().map_or(0.0, |s| s.0);
         let min_clearance = search.min_clearance(&samples)?;
@@ -716,7 +763,9 @@ impl Plugin for TcmpMo {
             max_torque_ratio: settings
                 .dynamic
                 .then(|| grown.states[grown.goal].torque_ratio),
+            torque_refusals: settings.dynamic.then_some(search.torque_refusals),
             min_clearance,
+            feed_forward,
         });
         Ok(Outcome::new(PlanStatus::ExactSolution, message))
     }
@@ -728,9 +777,28 @@ impl Plugin for TcmpMo {
         // Where the plan is at the end of this step.
         let t = host.time() + host.dt();
         let q = position_at(&plan.samples, t, |(t, _, q)| (*t, q.as_slice()));
-        for m in &plan.members {
-            host.set_joint_targets(m.robot, &q[m.joints.clone()])?;
-        }
+        let Some(feed_forward) = &plan.feed_forward else {
+            for m in &plan.members {
+                host.set_joint_targets(m.robot, &q[m.joints.clone()])?;
+            }
+            return Ok(());
+        };
+        // The dynamic case (one robot): its velocity there, and the
+        // torques of the plan's step under way when this step starts.
+        let rows: Vec<(f64, &[f64])> = plan
+            .samples
+            .iter()
+            .zip(feed_forward)
+            .map(|(sample, (qd, _))| (sample.0, qd.as_slice()))
+            .collect();
+        let qd = position_at(&rows, t, |(t, qd)| (*t, qd));
+        let now = host.time();
+        let under_way = plan
+            .samples
+            .partition_point(|s| s.0 <= now)
+            .saturating_sub(1);
+        let tau = &feed_forward[under_way].1;
+        host.set_joint_trajectory_point(plan.members[0].robot, &q, &qd, tau)?;
         Ok(())
     }
 
@@ -750,7 +818,11 @@ impl Plugin for TcmpMo {
                     .then_some(plan.max_orientation_error),
                 max_velocity_ratio: plan.max_velocity_ratio,
                 max_torque_ratio: plan.max_torque_ratio,
-                min_clearance_m: plan.min_clearance.is_finite().then_some(plan.min_clearance),
+                torque_refusals: plan.torque_refusals,
+                planned_min_clearance_m: plan
+                    .min_clearance
+                    .is_finite()
+                    .then_some(plan.min_clearance),
                 samples: plan.samples.len(),
                 collisions: plan.collisions,
             }),
@@ -989,15 +1061,41 @@ impl Search<'_, '_, '_> {
                 };
                 let speed = rng.range(settings.speed.0, settings.speed.1);
                 let found = if settings.dynamic {
-                    let end_speed = if rng.unit() < REST_CHANCE { 0.0 } else { speed };
-                    self.dynamic_motion(
+                    // The task's end is reached at rest, and the joints
+                    // come to rest there.
+                    let last = to == settings.samples;
+                    let end_speed = if last || rng.unit() < REST_CHANCE {
+                        0.0
+                    } else {
+                        speed
+                    };
+                    let motion = self.dynamic_motion(
                         settings,
                         (&q_near, t_near),
                         &states[near],
                         (k, to),
                         end_speed,
                         &residual,
-                    )?
+                    )?;
+                    match motion {
+                        Some((mut sub, state)) if last => {
+                            let (t_end, _, q_end) = sub.last().cloned().expect("a substep");
+                            let zero = DVector::zeros(n);
+                            let rest = self.dynamic_motion(
+                                settings,
+                                (&q_end, t_end),
+                                &state,
+                                (to, to),
+                                0.0,
+                                &zero,
+                            )?;
+                            rest.map(|(settle, state)| {
+                                sub.extend(settle);
+                                (sub, state)
+                            })
+                        }
+                        other => other,
+                    }
                 } else {
                     self.motion(settings, (&q_near, t_near), (k, to), speed, &residual, true)?
                         .map(|sub| (sub, Motion::default()))
@@ -1013,7 +1111,12 @@ impl Search<'_, '_, '_> {
                     if to > front.sample || (to == front.sample && t_new < front.t) {
                         frontier = id;
                     }
-                    if to == settings.samples {
+                    // The end is a goal only if the robot may stay there
+                    // to the scene's end: nothing that moves runs into it
+                    // later.
+                    if to == settings.samples
+                        && self.clear_until_the_end(settings, &q_new, t_new)?
+                    {
                         goal = Some(id);
                         break;
                     }
@@ -1042,6 +1145,71 @@ impl Search<'_, '_, '_> {
             goal,
             iterations: stop.iterations(),
         }))
+    }
+
+    /// Whether `q`, held from `t` to the scene's end, keeps the margin from
+    /// everything that moves (checked every `check_dt`).
+    fn clear_until_the_end(
+        &mut self,
+        settings: &TcmpMoSettings,
+        q: &[f64],
+        t: f64,
+    ) -> Result<bool, PluginError> {
+        let steps = ((self.deadline - t) / settings.check_dt).ceil().max(0.0) as usize;
+        for k in 1..=steps {
+            let at = (t + k as f64 * settings.check_dt).min(self.deadline);
+            if !self.clear(q, at, settings.margin)? {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    /// Dynamic case: each sample's joint velocity and the inverse-dynamics
+    /// torques of the step that starts there, from the plan's own
+    /// integration (semi-implicit Euler: q̇ at a sample is its position
+    /// step over its time step; q̈ is the next sample's velocity change over
+    /// the next time step). After the last sample the arm is at rest: its
+    /// torques hold it against gravity.
+    fn feed_forward(
+        &mut self,
+        samples: &TimedPath,
+    ) -> Result<Vec<(Vec<f64>, Vec<f64>)>, PluginError> {
+        let n = self.limits.len();
+        let velocity = |i: usize| -> Vec<f64> {
+            if i == 0 || i >= samples.len() {
+                return vec![0.0; n];
+            }
+            let ((t0, _, a), (t1, _, b)) = (&samples[i - 1], &samples[i]);
+            a.iter().zip(b).map(|(x, y)| (y - x) / (t1 - t0)).collect()
+        };
+        let robot = self.members[0].robot;
+        let mut out = Vec::with_capacity(samples.len());
+        for i in 0..samples.len() {
+            let qd = velocity(i);
+            let qdd: Vec<f64> = match samples.get(i + 1) {
+                Some((t1, _, _)) => {
+                    let h = t1 - samples[i].0;
+                    velocity(i + 1)
+                        .iter()
+                        .zip(&qd)
+                        .map(|(next, now)| (next - now) / h)
+                        .collect()
+                }
+                None => vec![0.0; n],
+            };
+            let mut tau = vec![0.0; n];
+            self.host
+                .inverse_dynamics(robot, &samples[i].2, &qd, &qdd, &mut tau)?;
+            // At rest after the last sample: no velocity.
+            let qd = if i + 1 == samples.len() {
+                vec![0.0; n]
+            } else {
+                qd
+            };
+            out.push((qd, tau));
+        }
+        Ok(out)
     }
 
     /// The plan's largest task, orientation and velocity-ratio errors.
@@ -1154,7 +1322,9 @@ fn naive_baseline(
         max_orientation_error: 0.0,
         max_velocity_ratio: 0.0,
         max_torque_ratio: None,
+        torque_refusals: None,
         min_clearance,
+        feed_forward: None,
     });
     Ok(Outcome::new(
         PlanStatus::ExactSolution,
