@@ -575,6 +575,16 @@ pub trait HostApi {
         max_iterations: u64,
     ) -> RResult<LimitedPlan, HostError>;
 
+    /// [`Host::motion_clear`](crate::sdk::Host::motion_clear), across the boundary.
+    fn motion_clear(
+        &mut self,
+        robot: RobotId,
+        from: RSlice<'_, f64>,
+        to: RSlice<'_, f64>,
+        margin: f64,
+        time: f64,
+    ) -> RResult<bool, HostError>;
+
     /// [`Host::set_joint_trajectory_point`](crate::sdk::Host::set_joint_trajectory_point), across the boundary.
     fn set_joint_trajectory_point(
         &mut self,

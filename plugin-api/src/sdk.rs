@@ -652,6 +652,34 @@ impl<'a, 'h> Host<'a, 'h> {
         }))
     }
 
+    /// Whether `robot` moving straight in joint space from `from` to `to`
+    /// keeps more than `margin` (m) from the obstacles and the other robots
+    /// (as they are at simulation time `time`) all along the motion, not
+    /// only at samples: the host walks the motion in steps no larger than
+    /// its geometry proves safe (a bound on how far any link point moves
+    /// per joint step), so the margin holds between the checked points too.
+    /// Joint limits are not checked. Errors on a size mismatch, a
+    /// non-finite value or a negative margin.
+    pub fn motion_clear(
+        &mut self,
+        robot: RobotId,
+        from: &[f64],
+        to: &[f64],
+        margin: f64,
+        time: f64,
+    ) -> Result<bool, HostError> {
+        Ok(self
+            .api
+            .motion_clear(
+                robot,
+                RSlice::from_slice(from),
+                RSlice::from_slice(to),
+                margin,
+                time,
+            )
+            .into_result()?)
+    }
+
     /// Whether the straight motion `from` → `to` is collision-free at
     /// `time`, checked at least every `resolution` (largest joint change).
     pub fn motion_valid(

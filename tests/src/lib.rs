@@ -214,3 +214,7 @@ pub fn record_run(scene: &Path, seed: u64, dir: &Path) -> RecordedRun {
         printed: run.stdout,
     }
 }
+
+/// Runs a closure while one busy thread per core spins (a fully loaded
+/// machine): the host's own, as `gantry bench --under-load` uses it.
+pub use gantry_host::cli::while_every_core_is_busy;

@@ -6,7 +6,7 @@
 //! differences here) stays in the support polygon; and the same seed
 //! gives the same run.
 
-use gantry_tests::{query, record_run, repo_root, scratch_dir};
+use gantry_tests::{gantry, query, record_run, repo_root, scratch_dir, while_every_core_is_busy};
 use serde_json::{Map, Value, json};
 
 /// Runs scene `humanoid-NAME.toml` for `duration` s with `seed`: the
@@ -28,15 +28,11 @@ fn run_edited(
     let robots = repo_root().join("scenes").join("robots");
     let text =
         std::fs::read_to_string(repo_root().join(format!("scenes/humanoid-{name}.toml"))).unwrap();
-    // A wall-clock budget that never binds in a test build (unoptimised,
-    // sharing the machine with other tests): the planner's work is then
-    // counted in units alone, and the run is the release run.
+    // The scenes count their budgets in work, so the test build (slower,
+    // sharing the machine with other tests) runs what the release build
+    // runs.
     let text = regex_free_duration(&edit(&text), duration)
-        .replace("\"robots/", &format!("\"{}/", robots.display()))
-        .replace(
-            "[controller.parameters]\n",
-            "[controller.parameters]\nbudget = 20.0\n",
-        );
+        .replace("\"robots/", &format!("\"{}/", robots.display()));
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, text).unwrap();
     let run = record_run(&scene, seed, &dir);
@@ -235,13 +231,16 @@ fn the_humanoid_walks_without_sliding_touching_or_losing_balance() {
             .map(|rest| serde_json::from_str(rest.trim()).unwrap())
             .unwrap_or_else(|| panic!("`{key}` not printed:\n{printed}"))
     };
+    // Every local plan within ΔT_P as the work clock counts it (a test
+    // build's wall-clock times are longer: the budget does not count
+    // them).
     let budget = printed_value("budget_s").as_f64().unwrap();
-    for s in printed_value("planning_s").as_array().unwrap() {
-        assert!(
-            s.as_f64().unwrap() <= budget,
-            "a local plan took {s} s of {budget}"
-        );
-    }
+    let used = printed_value("max_budget_used_s").as_f64().unwrap();
+    assert!(
+        used > 0.0 && used <= budget,
+        "a local plan used {used} s of {budget}"
+    );
+    assert!(!printed_value("planning_s").as_array().unwrap().is_empty());
     assert!(report["report"]["local_plans"].as_u64().unwrap() >= 2);
     // The host's own balance check (inverse dynamics of the recorded
     // motion) agrees.
@@ -322,4 +321,56 @@ fn a_box_that_appears_on_the_route_drops_the_plan_made_before_and_the_robot_repl
         "the body touched something"
     );
     assert!(!printed.contains("FAILED"), "{printed}");
+}
+
+/// The budget ΔT_P counts work (the scene's `budget = "work"`), not
+/// wall-clock time: with every core loaded by busy threads the run is the
+/// same, bit for bit, as on an idle machine — with the scene's ΔT_P, and
+/// with one so small that it cuts the local plans short.
+#[test]
+fn a_work_budget_gives_the_same_run_on_a_busy_machine() {
+    for budget in [None, Some(0.04)] {
+        let edit = |text: &str| match budget {
+            Some(b) => text.replace(
+                "[controller.parameters]\n",
+                &format!("[controller.parameters]\nbudget = {b}\n"),
+            ),
+            None => text.to_owned(),
+        };
+        let text = std::fs::read_to_string(repo_root().join("scenes/humanoid-path.toml")).unwrap();
+        let robots = repo_root().join("scenes").join("robots");
+        let text = edit(&text).replace("\"robots/", &format!("\"{}/", robots.display()));
+        let dir = scratch_dir(&format!("humanoid-work-budget-{budget:?}"));
+        let scene = dir.join("scene.toml");
+        std::fs::write(&scene, text).unwrap();
+        // The first 8 s (the task is not done by then: the run's outcome
+        // is a failed check, the same both times).
+        let run = |name: &str| {
+            let record = dir.join(format!("{name}.rec"));
+            let report = dir.join(format!("{name}.json"));
+            let run = gantry(&[
+                "-q",
+                "run",
+                scene.to_str().unwrap(),
+                "--duration",
+                "8",
+                "--record",
+                record.to_str().unwrap(),
+                "--report",
+                report.to_str().unwrap(),
+            ]);
+            let read = |f: &std::path::Path| std::fs::read_to_string(f).unwrap();
+            (run.code, read(&record), read(&report))
+        };
+        let idle = run("idle");
+        let busy = while_every_core_is_busy(|| run("busy"));
+        assert!(idle == busy, "budget {budget:?}: the loaded run differs");
+        let report: Value = serde_json::from_str(&idle.2).unwrap();
+        let report = &report["controllers"][0];
+        let cuts = report["report"]["budget_cuts"].as_u64().unwrap();
+        match budget {
+            Some(_) => assert!(cuts > 0, "the small budget cut nothing: {report}"),
+            None => assert!(report["report"]["steps"].as_u64().unwrap() > 0, "{report}"),
+        }
+    }
 }

@@ -213,3 +213,72 @@ fn the_same_seed_gives_the_same_run_bit_for_bit() {
     let (_, _, second) = run("stcmp-post.toml", 5);
     assert!(first == second, "two runs with seed 5 differ");
 }
+
+/// Scene (d): two posts on the line and a tolerance that is 5 cm only round
+/// them. The tip leaves the line twice and comes back in between; our own
+/// re-check (the host's FK and distance through `gantry query`, on the
+/// recorded run) finds it within 1 cm of the line where the tolerance is
+/// 1 cm, between the posts included, touching nothing and keeping the
+/// 5 mm margin between the planned states too; a constant 1 cm tolerance,
+/// or the hard planner alone, finds no way past the first post.
+#[test]
+fn two_posts_make_two_departures_inside_a_tolerance_that_widens_only_round_them() {
+    let (lines, controller, _) = run("stcmp-posts.toml", 3);
+    assert_eq!(controller["status"], "exact_solution", "{controller}");
+    assert_eq!(controller["report"]["departures"], 2, "{controller}");
+    let checked = positions_and_clearances("stcmp-posts.toml", &lines, "tool_tip");
+    // The profile: 1 cm up to s = 0.08, between 0.42 and 0.58, from 0.92
+    // (y = −0.3 + 0.6 s); 5 cm from 0.13 to 0.37 and 0.63 to 0.87.
+    let tight = |y: f64| {
+        let s = (y + 0.3) / 0.6;
+        s <= 0.08 || (0.42..=0.58).contains(&s) || s >= 0.92
+    };
+    // Off the line: at most, where it is tight; round each post.
+    let (mut off_tight, mut nearest): (f64, f64) = (0.0, f64::INFINITY);
+    let mut off_round = [0.0_f64; 2];
+    for (p, clearance) in &checked {
+        nearest = nearest.min(*clearance);
+        let off = (p[0] - 0.75).abs();
+        if tight(p[1]) {
+            off_tight = off_tight.max(off);
+        } else {
+            let post = usize::from(p[1] > 0.0);
+            off_round[post] = off_round[post].max(off);
+        }
+    }
+    assert!(
+        off_tight <= 0.01 + 1e-6,
+        "{off_tight} m off where 1 cm is allowed"
+    );
+    // A departure round each post, each back within 1 cm between them.
+    for off in off_round {
+        assert!(
+            off > 0.02 && off <= 0.05 + 1e-6,
+            "{off_round:?} m off round the posts"
+        );
+    }
+    // The 5 mm margin, executed (the host replays linearly between states).
+    assert!(nearest >= 0.005 - 1e-6, "{nearest} m from a post");
+    let scene = repo_root().join("scenes/stcmp-posts.toml");
+    let bench = gantry(&[
+        "-q",
+        "bench",
+        "--planners",
+        scene.to_str().unwrap(),
+        "--seeds",
+        "1",
+        "--variant",
+        "constant 1 cm:trace.tolerance_profile=[];trace.max_iterations=1500",
+        "--variant",
+        "hard only:trace.mode=\"hard\";trace.max_iterations=1500",
+    ]);
+    assert_eq!(bench.code, 0, "{}", bench.stderr);
+    for label in ["constant 1 cm", "hard only"] {
+        let row = bench
+            .stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("  {label} ")))
+            .unwrap_or_else(|| panic!("no {label} row in {}", bench.stdout));
+        assert!(row.contains("0/1") && row.contains("no plan"), "{row}");
+    }
+}

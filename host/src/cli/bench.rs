@@ -592,8 +592,9 @@ fn loaded_digest(
     Ok(digest.finish())
 }
 
-/// Runs `work` while one busy thread per core spins.
-fn while_every_core_is_busy<T>(work: impl FnOnce() -> T) -> T {
+/// Runs `work` while one busy thread per core spins (a fully loaded
+/// machine), for `--under-load` and the tests.
+pub fn while_every_core_is_busy<T>(work: impl FnOnce() -> T) -> T {
     let stop = std::sync::atomic::AtomicBool::new(false);
     let cores = std::thread::available_parallelism().map_or(2, usize::from);
     std::thread::scope(|scope| {

@@ -20,6 +20,8 @@ pub mod query;
 mod replay;
 mod run;
 
+pub use bench::while_every_core_is_busy;
+
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};

@@ -234,11 +234,20 @@ fn print_verification(v: &VerificationReport) {
         }
     }
     for task in &v.tasks {
+        let within = match task.max_axis_ratio {
+            Some(ratio) => format!(
+                "at most {:.2e} m off, {:.1} % of its per-axis tolerance",
+                task.max_error_m,
+                100.0 * ratio
+            ),
+            None => format!(
+                "at most {:.2e} m off (tolerance {:.0e})",
+                task.max_error_m, task.tolerance_m
+            ),
+        };
         println!(
-            "  task check {}: at most {:.2e} m off (tolerance {:.0e}), {:.1} % done: {}",
+            "  task check {}: {within}, {:.1} % done: {}",
             task.label,
-            task.max_error_m,
-            task.tolerance_m,
             100.0 * task.progress,
             if task.passed { "passed" } else { "FAILED" }
         );

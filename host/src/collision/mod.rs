@@ -32,6 +32,7 @@ use crate::kinematics::{Frame, Workspace};
 use crate::scene::format::ShapeSpec;
 use crate::scene::geometry::{MAX_EXTENT, representable_coordinate};
 use crate::scene::keyframes::{Interpolation, JointPath, Keyframes};
+use crate::scene::urdf::Motion as JointMotion;
 use crate::scene::{CollisionOptions, RobotModel, Scene, Shape};
 
 pub use world::{CollisionWorld, Contents};
@@ -760,6 +761,46 @@ impl RobotCollision {
             placed,
             candidates: RefCell::new(Vec::new()),
         })
+    }
+
+    /// For each joint of `model` (by its index in joint vectors), a bound
+    /// on how far any point of the link shapes it moves can be from its
+    /// axis — so that a joint step Δq moves no shape point further than
+    /// Σ_i bound_i |Δq_i| (m per rad for revolute joints, 1 for prismatic
+    /// ones; a screw adds its pitch). By the triangle inequality along the
+    /// chain: the joint origins' offsets down to each link (plus the
+    /// travel of prismatic joints on the way), then the shape's own
+    /// bounding sphere.
+    pub fn sweep_bounds(&self, model: &RobotModel) -> Vec<f64> {
+        let mut bounds = vec![0.0; model.dof()];
+        for (body, _, placed) in &self.links {
+            let sphere = placed.shape.compute_local_bounding_sphere();
+            let mut reach = placed.local.translation.vector.norm()
+                + f64::from(sphere.center().length() + sphere.radius());
+            // Up the chain from the shape's link: at each joint, the reach
+            // so far is how far the shape can be from that joint's axis.
+            let mut at = Some(*body);
+            while let Some(b) = at {
+                let link = &model.bodies[b];
+                if let Some(dof) = link.dof {
+                    let travel = model.joints[dof].limits;
+                    bounds[dof] = f64::max(
+                        bounds[dof],
+                        match link.motion {
+                            JointMotion::Prismatic => 1.0,
+                            JointMotion::Screw { pitch } => reach + pitch.abs(),
+                            _ => reach,
+                        },
+                    );
+                    if matches!(link.motion, JointMotion::Prismatic) {
+                        reach += travel.lower.abs().max(travel.upper.abs());
+                    }
+                }
+                reach += link.origin.translation.vector.norm();
+                at = link.parent;
+            }
+        }
+        bounds
     }
 
     /// Calls `visit(body, point)` with the lowest world point of every link

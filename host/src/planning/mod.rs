@@ -261,6 +261,63 @@ impl<'a> Checker<'a> {
     }
 }
 
+impl Checker<'_> {
+    /// Whether the straight joint-space segment a → b keeps more than
+    /// `margin` from the obstacles and other robots all along, not only at
+    /// samples: from each checked point at distance d the walk advances by
+    /// the fraction (d − margin) / D of the segment, where D = Σ_i bound_i
+    /// |b_i − a_i| bounds how far any shape point moves over the whole
+    /// segment (`bounds` from [`RobotCollision::sweep_bounds`]), so no point
+    /// in between can come nearer than `margin`. A point in collision, one
+    /// nearer than `margin` (+1 µm, so that the walk advances), or the
+    /// deadline makes it invalid. Joint limits are the caller's.
+    pub fn edge_clear(&mut self, a: &[f64], b: &[f64], margin: f64, bounds: &[f64]) -> bool {
+        /// How much nearer than the certified distance a point may be and
+        /// still advance the walk, m.
+        const SLACK: f64 = 1e-6;
+        /// Points walked at most (an edge that creeps along the margin
+        /// beyond them is refused).
+        const MAX_POINTS: u32 = 100_000;
+        let sweep: f64 = a
+            .iter()
+            .zip(b)
+            .zip(bounds)
+            .map(|((x, y), k)| (y - x).abs() * k)
+            .sum();
+        let mut q = a.to_vec();
+        let mut u = 0.0_f64;
+        for _ in 0..MAX_POINTS {
+            for (k, v) in q.iter_mut().enumerate() {
+                *v = a[k] + (b[k] - a[k]) * u;
+            }
+            self.checks += 1;
+            if self.workspace.forward(self.model, &self.base, &q).is_err()
+                || self
+                    .collision
+                    .in_collision(&self.workspace, self.obstacles, self.time)
+            {
+                return false;
+            }
+            let d = self
+                .collision
+                .min_distance(&self.workspace, self.obstacles, self.time)
+                .map_or(f64::INFINITY, |p| p.distance);
+            if d <= margin + SLACK {
+                return false;
+            }
+            if u >= 1.0 || sweep == 0.0 {
+                return true;
+            }
+            if self.deadline.is_some_and(|t| Instant::now() >= t) {
+                self.expired = true;
+                return false;
+            }
+            u = (u + (d - margin) / sweep).min(1.0);
+        }
+        false
+    }
+}
+
 /// A tree of configurations with parent links, stored flat (one row of
 /// `dof` values per vertex), with a kd-tree for nearest-neighbour queries.
 struct Tree {

@@ -821,6 +821,46 @@ impl HostApi for HostContext<'_> {
         })
     }
 
+    fn motion_clear(
+        &mut self,
+        robot: RobotId,
+        from: RSlice<'_, f64>,
+        to: RSlice<'_, f64>,
+        margin: f64,
+        time: f64,
+    ) -> RResult<bool, abi::HostError> {
+        self.guard_mut("motion_clear", |this| {
+            let deadline = this.budget.deadline;
+            to_abi(finite_time(time).and_then(|()| {
+                if !(margin.is_finite() && margin >= 0.0) {
+                    return Err(invalid(format!(
+                        "motion_clear: margin {margin} must be finite and not negative"
+                    )));
+                }
+                let view = this.world.collision_at(robot, &to)?;
+                if from.len() != to.len() || from.iter().chain(to.iter()).any(|v| !v.is_finite()) {
+                    return Err(invalid(format!(
+                        "motion_clear: `from` has {} values, `to` {}, all finite",
+                        from.len(),
+                        to.len()
+                    )));
+                }
+                let bounds = view.robot.sweep_bounds(view.model);
+                let mut checker =
+                    Checker::new(view.model, view.base, view.robot, view.obstacles, time);
+                checker.deadline = Some(deadline);
+                let clear = checker.edge_clear(&from, &to, margin, &bounds);
+                this.budget.charge(Work::Checks(checker.checks));
+                if checker.expired {
+                    return Err(invalid(
+                        "motion_clear did not finish within the message's budget".to_owned(),
+                    ));
+                }
+                Ok(clear)
+            }))
+        })
+    }
+
     fn plan_motion(
         &mut self,
         robot: RobotId,

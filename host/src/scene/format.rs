@@ -104,6 +104,15 @@ pub struct TaskCheckSpec {
     /// Largest distance from the circle or path, m.
     #[serde(default = "default_task_tolerance")]
     pub tolerance: f64,
+    /// Paths: a per-axis tolerance instead, `[Δx, Δy, Δz]` m: the link
+    /// within Δ on each world axis of some point y_d(s) of the path (the
+    /// soft task of a planner such as STCMP; s taken at the path's 512
+    /// steps and its nearest point).
+    pub tolerance_box: Option<[f64; 3]>,
+    /// Paths: a per-axis tolerance varying along the path, `[s, Δx, Δy,
+    /// Δz, s, …]` at increasing s (the path's parameter, 0 to 1), linear in
+    /// between and held beyond the ends.
+    pub tolerance_profile: Option<Spanned<Vec<f64>>>,
 }
 
 /// A circle in space.

@@ -321,8 +321,28 @@ pub struct TaskCheck {
     pub curve: TaskCurve,
     /// Largest distance from the curve, m.
     pub tolerance: f64,
+    /// Paths: a per-axis tolerance (`tolerance_box` or
+    /// `tolerance_profile`) as (s, [Δx, Δy, Δz]) keys at increasing s,
+    /// which replaces `tolerance`.
+    pub per_axis: Option<Vec<(f64, Vector3<f64>)>>,
     /// "robot/link" (or "a+b+c/link"), for messages.
     pub label: String,
+}
+
+impl TaskCheck {
+    /// The per-axis tolerance at path parameter `s`: linear between the
+    /// keys, held beyond the ends.
+    pub fn per_axis_at(keys: &[(f64, Vector3<f64>)], s: f64) -> Vector3<f64> {
+        let i = keys.partition_point(|(k, _)| *k <= s);
+        match (i, keys.get(i)) {
+            (0, _) => keys[0].1,
+            (_, None) => keys[keys.len() - 1].1,
+            (i, Some((s1, d1))) => {
+                let (s0, d0) = keys[i - 1];
+                d0 + (d1 - d0) * ((s - s0) / (s1 - s0))
+            }
+        }
+    }
 }
 
 /// The curve of a [`TaskCheck`].
@@ -821,13 +841,68 @@ impl Ctx<'_> {
                 ));
             }
         };
+        let per_axis = self.per_axis_tolerance(c, spec.span(), &curve)?;
         let names: Vec<&str> = c.robots.iter().map(|n| n.get_ref().as_str()).collect();
         Ok(TaskCheck {
             links,
             curve,
             tolerance: c.tolerance,
+            per_axis,
             label: format!("{}/{link}", names.join("+")),
         })
+    }
+
+    /// A task check's `tolerance_box` or `tolerance_profile` (paths only)
+    /// as (s, Δ) keys.
+    fn per_axis_tolerance(
+        &self,
+        c: &crate::scene::format::TaskCheckSpec,
+        span: Range<usize>,
+        curve: &TaskCurve,
+    ) -> Result<Option<Vec<(f64, Vector3<f64>)>>, SceneError> {
+        let keys: Vec<f64> = match (&c.tolerance_box, &c.tolerance_profile) {
+            (None, None) => return Ok(None),
+            (Some(_), Some(_)) => {
+                return Err(self.error(
+                    span,
+                    "a `task_check` has a `tolerance_box` or a `tolerance_profile`, not both"
+                        .to_owned(),
+                ));
+            }
+            (Some(b), None) => vec![0.0, b[0], b[1], b[2]],
+            (None, Some(profile)) => profile.get_ref().clone(),
+        };
+        if !matches!(curve, TaskCurve::Path { .. }) {
+            return Err(self.error(
+                span,
+                "a per-axis tolerance needs a `path` (its parameter s)".to_owned(),
+            ));
+        }
+        let bad = |why: &str| {
+            let at = c
+                .tolerance_profile
+                .as_ref()
+                .map_or(span.clone(), Spanned::span);
+            self.error(at, format!("`tolerance_profile`/`tolerance_box`: {why}"))
+        };
+        if keys.is_empty() || !keys.len().is_multiple_of(4) {
+            return Err(bad("expected groups of four numbers: s, Δx, Δy, Δz"));
+        }
+        let keys: Vec<(f64, Vector3<f64>)> = keys
+            .chunks(4)
+            .map(|k| (k[0], Vector3::new(k[1], k[2], k[3])))
+            .collect();
+        if keys.iter().any(|(s, d)| {
+            !(0.0..=1.0).contains(s) || d.iter().any(|x| !(x.is_finite() && *x >= 0.0))
+        }) {
+            return Err(bad(
+                "s must be within [0, 1] and every Δ finite and not negative",
+            ));
+        }
+        if keys.windows(2).any(|w| w[1].0 <= w[0].0) {
+            return Err(bad("s must increase from key to key"));
+        }
+        Ok(Some(keys))
     }
 
     fn robot(

@@ -222,7 +222,7 @@ impl Verifier {
                 .iter()
                 .map(|&(r, body)| self.workspaces[r].frames[body].translation.vector)
                 .sum();
-            verdict.observe(&check.curve, t, sum / check.links.len() as f64);
+            verdict.observe(check, t, sum / check.links.len() as f64);
         }
         distances
     }

@@ -194,6 +194,10 @@ pub struct TaskChecks {
     pub max_error_m: f64,
     /// The tolerance, m.
     pub tolerance_m: f64,
+    /// With a per-axis tolerance (`tolerance_box`, `tolerance_profile`):
+    /// the largest offset over its axis's tolerance (1 = at it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_axis_ratio: Option<f64>,
     /// How much was done (1 = all).
     pub progress: f64,
 }
@@ -300,6 +304,7 @@ impl VerificationReport {
                     passed: t.passed(),
                     max_error_m: t.max_error,
                     tolerance_m: t.tolerance,
+                    max_axis_ratio: t.max_axis_ratio,
                     progress: t.progress,
                 })
                 .collect(),

@@ -17,6 +17,9 @@ pub struct TaskVerdict {
     pub max_error: f64,
     /// The tolerance, m.
     pub tolerance: f64,
+    /// With a per-axis tolerance: the largest max_i |offset_i| / Δ_i(s)
+    /// over the run (1 is the tolerance).
+    pub max_axis_ratio: Option<f64>,
     /// How much of the task was done at the last instant: the fraction of
     /// the circle gone round (net), or of the path's length reached.
     pub progress: f64,
@@ -37,8 +40,16 @@ impl TaskVerdict {
     /// Whether the task was met: within the tolerance all along, and done
     /// (all the way round, or at the path's end within the tolerance).
     pub fn passed(&self) -> bool {
-        self.max_error <= self.tolerance
-            && (self.progress >= 1.0 - 1e-3 || self.end_distance <= self.tolerance)
+        self.within() && (self.progress >= 1.0 - 1e-3 || self.end_distance <= self.tolerance)
+    }
+
+    /// Whether the task point stayed within the tolerance: per axis, or
+    /// within the distance.
+    fn within(&self) -> bool {
+        match self.max_axis_ratio {
+            Some(ratio) => ratio <= 1.0,
+            None => self.max_error <= self.tolerance,
+        }
     }
 
     pub(super) fn new(check: &TaskCheck) -> Self {
@@ -47,6 +58,7 @@ impl TaskVerdict {
             robots: check.links.iter().map(|(r, _)| *r).collect(),
             max_error: 0.0,
             tolerance: check.tolerance,
+            max_axis_ratio: check.per_axis.as_ref().map(|_| 0.0),
             progress: 0.0,
             last_angle: None,
             turned: 0.0,
@@ -67,16 +79,16 @@ impl TaskVerdict {
     }
 
     /// Takes the task point `p` at instant `t`.
-    pub(super) fn observe(&mut self, curve: &TaskCurve, t: f64, p: Vector3<f64>) {
+    pub(super) fn observe(&mut self, check: &TaskCheck, t: f64, p: Vector3<f64>) {
         self.last_time = t;
-        self.trace(curve, p);
-        if self.max_error > self.tolerance && self.first_off.is_none() {
+        self.trace(check, p);
+        if !self.within() && self.first_off.is_none() {
             self.first_off = Some(t);
         }
     }
 
-    fn trace(&mut self, curve: &TaskCurve, p: Vector3<f64>) {
-        match curve {
+    fn trace(&mut self, check: &TaskCheck, p: Vector3<f64>) {
+        match &check.curve {
             TaskCurve::Circle {
                 center,
                 radius,
@@ -106,37 +118,94 @@ impl TaskVerdict {
                 self.progress = self.turned.abs() / std::f64::consts::TAU;
             }
             TaskCurve::Path { points, .. } => {
-                let (error, fraction) = nearest_on_polyline(points, &p);
-                self.max_error = self.max_error.max(error);
-                self.progress = fraction;
-                self.end_distance = (points[points.len() - 1] - p).norm();
+                let nearest = nearest_on_polyline(points, &p);
+                self.max_error = self.max_error.max(nearest.distance);
+                self.progress = nearest.fraction;
+                let end = points[points.len() - 1];
+                self.end_distance = (end - p).norm();
+                if let (Some(keys), Some(ratio)) = (&check.per_axis, &mut self.max_axis_ratio) {
+                    // Inside the tolerance box of some point of the path:
+                    // the least, over the path's points and the nearest
+                    // one, of max_i |offset_i| / Δ_i(s).
+                    let pieces = (points.len() - 1).max(1) as f64;
+                    let box_ratio = |at: &Vector3<f64>, s: f64| {
+                        let allowed = TaskCheck::per_axis_at(keys, s);
+                        (p - at)
+                            .iter()
+                            .zip(allowed.iter())
+                            .map(|(o, d)| match (*o == 0.0, *d > 0.0) {
+                                (true, _) => 0.0,
+                                (false, true) => o.abs() / d,
+                                (false, false) => f64::INFINITY,
+                            })
+                            .fold(0.0, f64::max)
+                    };
+                    let best = points
+                        .iter()
+                        .enumerate()
+                        .map(|(i, at)| box_ratio(at, i as f64 / pieces))
+                        .fold(box_ratio(&nearest.point, nearest.s), f64::min);
+                    *ratio = ratio.max(best);
+                    // At the end within the end's tolerance box counts as
+                    // done.
+                    let at_end = TaskCheck::per_axis_at(keys, 1.0);
+                    let inside = (end - p)
+                        .iter()
+                        .zip(at_end.iter())
+                        .all(|(o, d)| o.abs() <= *d);
+                    self.end_distance = if inside { 0.0 } else { f64::INFINITY };
+                }
             }
         }
     }
 }
 
-/// The distance from `p` to a polyline and the arc-length fraction of its
-/// nearest point.
-fn nearest_on_polyline(points: &[Vector3<f64>], p: &Vector3<f64>) -> (f64, f64) {
+/// The nearest point of a polyline.
+struct Nearest {
+    /// Its distance from the point asked about, m.
+    distance: f64,
+    /// The arc-length fraction of the polyline up to it.
+    fraction: f64,
+    /// The polyline's parameter there, with its points at equal steps of s
+    /// from 0 to 1.
+    s: f64,
+    /// The point itself.
+    point: Vector3<f64>,
+}
+
+/// The point of a polyline nearest to `p`.
+fn nearest_on_polyline(points: &[Vector3<f64>], p: &Vector3<f64>) -> Nearest {
     let lengths: Vec<f64> = points.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
     let total: f64 = lengths.iter().sum();
-    let (mut best, mut fraction, mut walked) = (f64::INFINITY, 0.0, 0.0);
-    for (w, length) in points.windows(2).zip(&lengths) {
+    let pieces = lengths.len().max(1) as f64;
+    let mut best = Nearest {
+        distance: f64::INFINITY,
+        fraction: 0.0,
+        s: 0.0,
+        point: points[0],
+    };
+    let mut walked = 0.0;
+    for (i, (w, length)) in points.windows(2).zip(&lengths).enumerate() {
         let along = if *length > 0.0 {
             ((p - w[0]).dot(&(w[1] - w[0])) / (length * length)).clamp(0.0, 1.0)
         } else {
             0.0
         };
-        let distance = (w[0] + (w[1] - w[0]) * along - p).norm();
-        if distance < best {
-            best = distance;
-            fraction = if total > 0.0 {
-                (walked + along * length) / total
-            } else {
-                1.0
+        let point = w[0] + (w[1] - w[0]) * along;
+        let distance = (point - p).norm();
+        if distance < best.distance {
+            best = Nearest {
+                distance,
+                fraction: if total > 0.0 {
+                    (walked + along * length) / total
+                } else {
+                    1.0
+                },
+                s: (i as f64 + along) / pieces,
+                point,
             };
         }
         walked += length;
     }
-    (best, fraction)
+    best
 }

@@ -81,6 +81,8 @@ struct Plan {
     iterations: u64,
     planning_s: f64,
     hard_fraction: f64,
+    /// Stretches of the plan off the hard task.
+    departures: usize,
     max_ratio: f64,
     mean_ratio: f64,
 }
@@ -137,17 +139,7 @@ impl Search<'_, '_, '_> {
     /// collision, away from singularities (√det(J Jᵀ) over the threshold)
     /// and compliant with the soft task.
     fn valid(&mut self, q: &[f64], s: f64) -> Result<bool, PluginError> {
-        if q.iter()
-            .zip(&self.limits)
-            .any(|(x, l)| *x < l.lower || *x > l.upper)
-        {
-            return Ok(false);
-        }
-        let error = self.error(q, s)?;
-        if !self.tolerance.at(s).admits(&error) {
-            return Ok(false);
-        }
-        if manipulability(&self.jacobian(q)?) < self.manipulability_min {
+        if !self.valid_for_the_task(q, s)? {
             return Ok(false);
         }
         if self.host.in_collision(self.robot, q, 0.0)? {
@@ -160,8 +152,27 @@ impl Search<'_, '_, '_> {
                 .is_none_or(|p| p.distance > self.margin))
     }
 
-    /// Whether the straight edge from (a, s_a) to (b, s_b) is valid at
-    /// `resolution` rad (q and s interpolated together; b itself checked).
+    /// The validity of q at s apart from collision: inside the joint
+    /// limits, compliant with the soft task, away from singularities.
+    fn valid_for_the_task(&mut self, q: &[f64], s: f64) -> Result<bool, PluginError> {
+        if q.iter()
+            .zip(&self.limits)
+            .any(|(x, l)| *x < l.lower || *x > l.upper)
+        {
+            return Ok(false);
+        }
+        let error = self.error(q, s)?;
+        if !self.tolerance.at(s).admits(&error) {
+            return Ok(false);
+        }
+        Ok(manipulability(&self.jacobian(q)?) >= self.manipulability_min)
+    }
+
+    /// Whether the straight edge from (a, s_a) to (b, s_b) is valid: the
+    /// task, limits and singularities at `resolution` rad (q and s
+    /// interpolated together; b itself checked), and the clearance `margin`
+    /// all along it, between the checked points too (the host's
+    /// [`Host::motion_clear`]).
     fn edge_valid(&mut self, a: &State, b: &State) -> Result<bool, PluginError> {
         let longest =
             a.q.iter()
@@ -175,11 +186,13 @@ impl Search<'_, '_, '_> {
             for (x, (p, r)) in q.iter_mut().zip(a.q.iter().zip(&b.q)) {
                 *x = p + (r - p) * u;
             }
-            if !self.valid(&q, a.s + (b.s - a.s) * u)? {
+            if !self.valid_for_the_task(&q, a.s + (b.s - a.s) * u)? {
                 return Ok(false);
             }
         }
-        Ok(true)
+        Ok(self
+            .host
+            .motion_clear(self.robot, &a.q, &b.q, self.margin, 0.0)?)
     }
 
     /// A random configuration within the limits (turns within ±π).
@@ -478,6 +491,7 @@ impl Plugin for Stcmp {
             iterations: grown.iterations,
             planning_s: started.elapsed().as_secs_f64(),
             hard_fraction: figures.hard,
+            departures: figures.departures,
             max_ratio: figures.max_ratio,
             mean_ratio: figures.mean_ratio,
         });
@@ -505,6 +519,7 @@ impl Plugin for Stcmp {
                 obstructions: plan.obstructions,
                 iterations: plan.iterations,
                 hard_fraction: plan.hard_fraction,
+                departures: plan.departures,
                 max_error_ratio: plan.max_ratio,
                 mean_error_ratio: plan.mean_ratio,
                 path_duration_s: plan.samples.last().map_or(0.0, |s| s.0),
@@ -531,6 +546,8 @@ struct PlanReport {
     iterations: u64,
     /// The share of the path parameter planned on the hard task.
     hard_fraction: f64,
+    /// Stretches of the plan off the hard task (into the tolerance).
+    departures: usize,
     /// The largest and mean |e_i| / Δy_i over the plan.
     max_error_ratio: f64,
     mean_error_ratio: f64,
@@ -553,6 +570,8 @@ struct Grown {
 /// Figures of a plan: the share of s on the hard task, |e|/Δy.
 struct Figures {
     hard: f64,
+    /// Stretches of the plan off the hard task.
+    departures: usize,
     max_ratio: f64,
     mean_ratio: f64,
 }
@@ -737,6 +756,11 @@ impl Search<'_, '_, '_> {
                 hard += (w[1].s - w[0].s).abs();
             }
         }
+        // Departures: each stretch of states off the hard task.
+        let departures = errors
+            .windows(2)
+            .filter(|e| e[0].norm() <= ON_TASK && e[1].norm() > ON_TASK)
+            .count();
         for (e, st) in errors.iter().zip(states) {
             let r = self.tolerance.at(st.s).ratio(e);
             ratio_sum += r;
@@ -744,6 +768,7 @@ impl Search<'_, '_, '_> {
         }
         Ok(Figures {
             hard,
+            departures,
             max_ratio,
             mean_ratio: ratio_sum / errors.len() as f64,
         })

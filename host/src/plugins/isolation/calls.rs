@@ -232,6 +232,7 @@ host_calls! {
     SharePlan => mut share_plan(robot: [plain RobotId], times: [slice], positions: [slice]) -> RResult<(), HostError>;
     GroupClearance => mut group_clearance(robots: [ids], q: [slice], time: [plain f64]) -> RResult<f64, HostError>;
     PlanMotionLimited => mut plan_motion_limited(robot: [plain RobotId], start: [slice], goal: [slice], settings: [plain MotionPlanSettings], max_iterations: [plain u64]) -> RResult<LimitedPlan, HostError>;
+    MotionClear => mut motion_clear(robot: [plain RobotId], from: [slice], to: [slice], margin: [plain f64], time: [plain f64]) -> RResult<bool, HostError>;
     SetJointTrajectoryPoint => mut set_joint_trajectory_point(robot: [plain RobotId], q: [slice], qd: [slice], tau: [slice]) -> RResult<(), HostError>;
 }
 

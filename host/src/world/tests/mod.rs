@@ -261,3 +261,55 @@ fn parallel_cylinders_side_by_side_are_as_far_apart_as_their_axes_say() {
         axes - 0.3
     );
 }
+
+/// A one-link arm swinging about z with a 5 cm ball 1 m out, and a 5 cm
+/// ball 1.12 m out on the x axis: over the swing from −0.5 to 0.6 rad the
+/// gap is least, 2 cm, at 0 rad (hand-derived: 0.12 − 2 × 0.05). Sampled
+/// every 0.11 rad the swing comes no nearer than 3.11 cm (at 0.05 rad), so
+/// samples would pass a 2.5 cm margin; the certified walk does not, and
+/// passes a 1.5 cm one. The sweep bound is the ball's reach, 1.05 m.
+#[test]
+fn a_certified_edge_check_finds_the_margin_broken_between_samples() {
+    let dir = std::env::temp_dir().join(format!("gantry-edge-clear-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("swing.urdf");
+    std::fs::write(
+        &urdf,
+        r#"<robot name="swing"><link name="base"/>
+  <joint name="swing" type="revolute"><parent link="base"/><child link="arm"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <link name="arm"><collision><origin xyz="1 0 0"/><geometry><sphere radius="0.05"/></geometry></collision></link>
+</robot>"#,
+    )
+    .unwrap();
+    let text = format!(
+        "[[robot]]\nname = \"arm\"\nurdf = \"{}\"\n[[obstacle]]\nname = \"ball\"\n\
+         shape = {{ type = \"sphere\", radius = 0.05 }}\nposition = [1.12, 0, 0]\n",
+        urdf.display()
+    );
+    let mut w = World::new(parse_scene(std::path::Path::new("test.toml"), &text).unwrap());
+    let view = w.collision_at(RobotId(0), &[0.0]).unwrap();
+    let bounds = view.robot.sweep_bounds(view.model);
+    assert!((bounds[0] - 1.05).abs() < 1e-6, "{bounds:?}");
+    let mut checker =
+        crate::planning::Checker::new(view.model, view.base, view.robot, view.obstacles, 0.0);
+    let gap_at = |checker: &mut crate::planning::Checker<'_>, q: f64| {
+        checker
+            .workspace
+            .forward(checker.model, &checker.base, &[q])
+            .unwrap();
+        checker
+            .collision
+            .min_distance(&checker.workspace, checker.obstacles, 0.0)
+            .unwrap()
+            .distance
+    };
+    let sampled = (0..=10)
+        .map(|k| gap_at(&mut checker, -0.5 + 0.11 * k as f64))
+        .fold(f64::INFINITY, f64::min);
+    assert!((sampled - 0.0311).abs() < 1e-3, "sampled gap {sampled}");
+    assert!(!checker.edge_clear(&[-0.5], &[0.6], 0.025, &bounds));
+    assert!(checker.edge_clear(&[-0.5], &[0.6], 0.015, &bounds));
+    // The least gap is where the hand derivation puts it.
+    assert!((gap_at(&mut checker, 0.0) - 0.02).abs() < 1e-6);
+}
