@@ -435,7 +435,7 @@ fn planner_figures(
     registry: &PluginRegistry,
     args: &BenchArgs,
     progress: &indicatif::ProgressBar,
-) -> anyhow::Result<(Vec<PlannerFigures>, Option<(u64, Option<u64>)>)> {
+) -> anyhow::Result<(Vec<PlannerFigures>, Option<UnderLoad>)> {
     let mut figures: Vec<PlannerFigures> = scene
         .controllers
         .iter()
@@ -548,6 +548,10 @@ fn planner_figures(
     }
     Ok((figures, same))
 }
+
+/// With `--under-load`: the seeds that ran the same idle and loaded, and
+/// the first that did not.
+type UnderLoad = (u64, Option<u64>);
 
 /// A digest of a run: every robot's joint positions at every step, then
 /// the report (what `gantry run --record` and `--report` would write).

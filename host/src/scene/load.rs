@@ -75,6 +75,9 @@ impl SceneError {
     }
 }
 
+/// A per-axis task tolerance: (s, [Δx, Δy, Δz]) keys at increasing s.
+pub type AxisTolerance = Vec<(f64, Vector3<f64>)>;
+
 /// The heaviest payload a robot may carry, kg.
 pub const MAX_PAYLOAD: f64 = 1e4;
 
@@ -324,7 +327,7 @@ pub struct TaskCheck {
     /// Paths: a per-axis tolerance (`tolerance_box` or
     /// `tolerance_profile`) as (s, [Δx, Δy, Δz]) keys at increasing s,
     /// which replaces `tolerance`.
-    pub per_axis: Option<Vec<(f64, Vector3<f64>)>>,
+    pub per_axis: Option<AxisTolerance>,
     /// "robot/link" (or "a+b+c/link"), for messages.
     pub label: String,
 }
@@ -859,7 +862,7 @@ impl Ctx<'_> {
         c: &crate::scene::format::TaskCheckSpec,
         span: Range<usize>,
         curve: &TaskCurve,
-    ) -> Result<Option<Vec<(f64, Vector3<f64>)>>, SceneError> {
+    ) -> Result<Option<AxisTolerance>, SceneError> {
         let keys: Vec<f64> = match (&c.tolerance_box, &c.tolerance_profile) {
             (None, None) => return Ok(None),
             (Some(_), Some(_)) => {

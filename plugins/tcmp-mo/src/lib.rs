@@ -145,7 +145,7 @@ struct Plan {
     /// Dynamic case: each sample's joint velocities and the torques of the
     /// step that starts there, sent with the positions as trajectory points
     /// (the torques as the motors' feed-forward under physics).
-    feed_forward: Option<Vec<(Vec<f64>, Vec<f64>)>>,
+    feed_forward: Option<FeedForward>,
 }
 
 /// Wall-clock figures of a plan (the report's `timing`, which the host
@@ -186,6 +186,9 @@ struct PlanReport {
 
 /// (time, path parameter s, joint positions), in time order.
 type TimedPath = Vec<(f64, f64, Vec<f64>)>;
+
+/// Dynamic case: per sample of a plan, (joint velocities, torques).
+type FeedForward = Vec<(Vec<f64>, Vec<f64>)>;
 
 /// One robot of the planned system: its joints are `joints` of the
 /// stacked joint vector.
@@ -1064,10 +1067,18 @@ impl Search<'_, '_, '_> {
                     // The task's end is reached at rest, and the joints
                     // come to rest there.
                     let last = to == settings.samples;
+                    // Going forward, never faster than it can still stop
+                    // by the task's end (|s̈| within `acceleration`).
+                    let stoppable = if to > k {
+                        let left = (settings.samples - to) as f64 / settings.samples as f64;
+                        (2.0 * settings.acceleration * left).sqrt()
+                    } else {
+                        f64::INFINITY
+                    };
                     let end_speed = if last || rng.unit() < REST_CHANCE {
                         0.0
                     } else {
-                        speed
+                        speed.min(stoppable)
                     };
                     let motion = self.dynamic_motion(
                         settings,
@@ -1171,10 +1182,7 @@ impl Search<'_, '_, '_> {
     /// step over its time step; q̈ is the next sample's velocity change over
     /// the next time step). After the last sample the arm is at rest: its
     /// torques hold it against gravity.
-    fn feed_forward(
-        &mut self,
-        samples: &TimedPath,
-    ) -> Result<Vec<(Vec<f64>, Vec<f64>)>, PluginError> {
+    fn feed_forward(&mut self, samples: &TimedPath) -> Result<FeedForward, PluginError> {
         let n = self.limits.len();
         let velocity = |i: usize| -> Vec<f64> {
             if i == 0 || i >= samples.len() {
