@@ -148,3 +148,56 @@ fn collision_queries_see_a_free_body_where_it_fell() {
             .in_collision(&view.buffers.workspace, view.obstacles, 0.0)
     );
 }
+
+/// A 3 kg payload 0.2 m out on a link of 2 kg whose centre of mass is
+/// 0.1 m out (the test URDF below): 5 kg whose centre is at
+/// (2 · 0.1 + 3 · 0.2) / 5 = 0.16 m, and an inertia about it larger by the
+/// parallel-axis terms 2 · 0.06² + 3 · 0.04² = 0.012 kg·m² about x and y
+/// (hand-derived); a payload on a link the robot lacks is refused naming
+/// it.
+#[test]
+fn a_payload_adds_its_mass_to_its_link_by_the_parallel_axis_theorem() {
+    let dir = std::env::temp_dir().join(format!("gantry-payload-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("rod.urdf");
+    std::fs::write(
+        &urdf,
+        r#"<robot name="rod"><link name="base"/>
+  <joint name="j" type="revolute"><parent link="base"/><child link="rod"/>
+    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <link name="rod"><inertial><origin xyz="0 0 0.1"/><mass value="2.0"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+</robot>"#,
+    )
+    .unwrap();
+    let scene = |payload: &str| {
+        let text = format!(
+            "[[robot]]\nname = \"arm\"\nurdf = \"{}\"\n{payload}",
+            urdf.display()
+        );
+        parse_scene(std::path::Path::new("test.toml"), &text)
+    };
+    let carried =
+        scene("payload = { link = \"rod\", mass = 3.0, com = [0.0, 0.0, 0.2] }\n").unwrap();
+    let body = &carried.robots[0].model.bodies[carried.robots[0].model.body_index("rod").unwrap()];
+    assert!((body.mass - 5.0).abs() < 1e-12);
+    assert!((body.com.z - 0.16).abs() < 1e-12, "{}", body.com);
+    assert!(
+        (body.inertia[(0, 0)] - 0.022).abs() < 1e-12,
+        "{}",
+        body.inertia
+    );
+    assert!((body.inertia[(1, 1)] - 0.022).abs() < 1e-12);
+    assert!((body.inertia[(2, 2)] - 0.001).abs() < 1e-12);
+    let error = scene("payload = { link = \"hand\", mass = 3.0 }\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("payload") && error.contains("no link `hand`"),
+        "{error}"
+    );
+    let error = scene("payload = { link = \"rod\", mass = -1.0 }\n")
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("`mass`"), "{error}");
+}
