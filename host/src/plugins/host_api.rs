@@ -190,6 +190,42 @@ impl HostContext<'_> {
 }
 
 impl HostContext<'_> {
+    /// An edge check of `robot` from `from` to `to` against the world at
+    /// `time` (`motion_valid`, `motion_clear`): both ends checked for size
+    /// and finiteness, `check` run on a checker that gives up at the
+    /// message's deadline, the configurations it checked charged to the
+    /// budget.
+    fn edge_check(
+        &mut self,
+        call: &str,
+        robot: RobotId,
+        (from, to): (&[f64], &[f64]),
+        time: f64,
+        check: impl FnOnce(&mut Checker<'_>) -> bool,
+    ) -> Result<bool, HostError> {
+        finite_time(time)?;
+        let deadline = self.budget.deadline;
+        let view = self.world.collision_at(robot, to)?;
+        if from.len() != to.len() || from.iter().chain(to).any(|v| !v.is_finite()) {
+            return Err(invalid(format!(
+                "{call}: `from` has {} values and `to` {}; they must match and be finite",
+                from.len(),
+                to.len()
+            )));
+        }
+        let mut checker = Checker::new(view.model, view.base, view.robot, view.obstacles, time);
+        checker.deadline = Some(deadline);
+        let passed = check(&mut checker);
+        self.budget.charge(Work::Checks(checker.checks));
+        if checker.expired {
+            return Err(invalid(format!(
+                "{call}: {} checks did not finish within the message's budget",
+                checker.checks
+            )));
+        }
+        Ok(passed)
+    }
+
     /// Runs a built-in planner for `robot` from `start` to `goal` against
     /// the collision world at `settings.time`, within the settings' time
     /// limit, this message's budget, `max_iterations` and the user's stop.
@@ -245,7 +281,7 @@ impl HostContext<'_> {
                 Some(max_iterations.map_or(affordable, |m| m.min(affordable))),
             )
         } else {
-            let limit = Duration::from_secs_f64(settings.time_limit);
+            let limit = Duration::try_from_secs_f64(settings.time_limit).unwrap_or(Duration::MAX);
             (limit.min(wall_left), max_iterations)
         };
         let planner_settings = PlannerSettings {
@@ -790,34 +826,15 @@ impl HostApi for HostContext<'_> {
         time: f64,
     ) -> RResult<bool, abi::HostError> {
         self.guard_mut("motion_valid", |this| {
-            let deadline = this.budget.deadline;
-            to_abi(finite_time(time).and_then(|()| {
-                if !(resolution.is_finite() && resolution > 0.0) {
-                    return Err(invalid(format!(
-                        "motion_valid: resolution {resolution} must be positive"
-                    )));
-                }
-                let view = this.world.collision_at(robot, &to)?;
-                if from.len() != to.len() || to.iter().any(|v| !v.is_finite()) {
-                    return Err(invalid(format!(
-                        "motion_valid: `from` has {} values, `to` {}",
-                        from.len(),
-                        to.len()
-                    )));
-                }
-                let mut checker =
-                    Checker::new(view.model, view.base, view.robot, view.obstacles, time);
-                checker.deadline = Some(deadline);
-                let valid = checker.valid(&from) && checker.edge_valid(&from, &to, resolution);
-                this.budget.charge(Work::Checks(checker.checks));
-                if checker.expired {
-                    return Err(invalid(format!(
-                        "motion_valid: {} checks at resolution {resolution} did not finish within the message's budget",
-                        checker.checks
-                    )));
-                }
-                Ok(valid)
-            }))
+            to_abi(if resolution.is_finite() && resolution > 0.0 {
+                this.edge_check("motion_valid", robot, (&from, &to), time, |checker| {
+                    checker.valid(&from) && checker.edge_valid(&from, &to, resolution)
+                })
+            } else {
+                Err(invalid(format!(
+                    "motion_valid: resolution {resolution} must be positive"
+                )))
+            })
         })
     }
 
@@ -830,34 +847,16 @@ impl HostApi for HostContext<'_> {
         time: f64,
     ) -> RResult<bool, abi::HostError> {
         self.guard_mut("motion_clear", |this| {
-            let deadline = this.budget.deadline;
-            to_abi(finite_time(time).and_then(|()| {
-                if !(margin.is_finite() && margin >= 0.0) {
-                    return Err(invalid(format!(
-                        "motion_clear: margin {margin} must be finite and not negative"
-                    )));
-                }
-                let view = this.world.collision_at(robot, &to)?;
-                if from.len() != to.len() || from.iter().chain(to.iter()).any(|v| !v.is_finite()) {
-                    return Err(invalid(format!(
-                        "motion_clear: `from` has {} values, `to` {}, all finite",
-                        from.len(),
-                        to.len()
-                    )));
-                }
-                let bounds = view.robot.sweep_bounds(view.model);
-                let mut checker =
-                    Checker::new(view.model, view.base, view.robot, view.obstacles, time);
-                checker.deadline = Some(deadline);
-                let clear = checker.edge_clear(&from, &to, margin, &bounds);
-                this.budget.charge(Work::Checks(checker.checks));
-                if checker.expired {
-                    return Err(invalid(
-                        "motion_clear did not finish within the message's budget".to_owned(),
-                    ));
-                }
-                Ok(clear)
-            }))
+            to_abi(if margin.is_finite() && margin >= 0.0 {
+                this.edge_check("motion_clear", robot, (&from, &to), time, |checker| {
+                    let bounds = checker.collision.sweep_bounds(checker.model);
+                    checker.edge_clear(&from, &to, margin, &bounds)
+                })
+            } else {
+                Err(invalid(format!(
+                    "motion_clear: margin {margin} must be finite and not negative"
+                )))
+            })
         })
     }
 
