@@ -162,6 +162,12 @@ impl HostApi for EmptyHost {
     fn plan_motion_limited(&mut self, _: RobotId, _: RSlice<'_, f64>, _: RSlice<'_, f64>, _: MotionPlanSettings, _: u64) -> RResult<LimitedPlan, HostError> {
         none()
     }
+    fn motion_clear(&mut self, _: RobotId, _: RSlice<'_, f64>, _: RSlice<'_, f64>, _: f64, _: f64) -> RResult<bool, HostError> {
+        none()
+    }
+    fn set_joint_trajectory_point(&mut self, _: RobotId, _: RSlice<'_, f64>, _: RSlice<'_, f64>, _: RSlice<'_, f64>) -> RResult<(), HostError> {
+        none()
+    }
     fn added_later(&self) -> u32 {
         7
     }

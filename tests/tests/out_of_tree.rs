@@ -316,24 +316,40 @@ fn a_plugin_built_against_an_extended_api_still_loads() {
 
 #[test]
 fn an_older_plugin_loaded_first_does_not_keep_newer_ones_out() {
-    // A plugin built against plugin-api as it was before its last host
-    // call (`plan_motion_limited`, 0.1.1) was appended, named to be found
-    // first, beside the workspace's current `sine`: abi_stable records the
-    // first layout it checks process-wide, so the host must initialise the
-    // older one last, or `sine` is refused ("too many fields"). The
-    // scaffold calls no planner, so the SDK's `plan_motion` goes with it.
+    // A plugin built against plugin-api as it was before the host calls
+    // appended since 0.1.0 (`plan_motion_limited`, then `motion_clear` and
+    // `set_joint_trajectory_point`), named to be found first, beside the
+    // workspace's current `sine`: abi_stable records the first layout it
+    // checks process-wide, so the host must initialise the older one last,
+    // or `sine` is refused ("too many fields"). The scaffold calls none of
+    // them, so the SDK's wrappers go with them.
     let api = edited_api("before-plan-motion-limited", "src/abi.rs", |text| {
+        // Every method from `plan_motion_limited` to the trait's end.
         let start = text.find("    /// [`HostApi::plan_motion`] that also stops after")?;
-        let end = text[start..].find("RResult<LimitedPlan, HostError>;")?
-            + start
-            + "RResult<LimitedPlan, HostError>;".len();
+        let end = text[start..].find("\n}\n")? + start + 1;
         Some(format!("{}{}", &text[..start], &text[end..]))
     });
-    edit_file(&api, "src/sdk.rs", |text| {
-        let start =
-            text.find("    /// Plans a collision-free joint-space path from `start` to `goal`")?;
-        let end = text[start..].find("    /// Inverse kinematics of `frame`")? + start;
+    let cut = |text: &str, from: &str, to: &str| -> Option<String> {
+        let start = text.find(from)?;
+        let end = text[start..].find(to)? + start;
         Some(format!("{}{}", &text[..start], &text[end..]))
+    };
+    edit_file(&api, "src/sdk.rs", |text| {
+        let text = cut(
+            text,
+            "    /// Plans a collision-free joint-space path from `start` to `goal`",
+            "    /// Inverse kinematics of `frame`",
+        )?;
+        let text = cut(
+            &text,
+            "    /// Whether `robot` moving straight in joint space",
+            "    /// Whether the straight motion",
+        )?;
+        cut(
+            &text,
+            "    /// Sets one point of a planned trajectory",
+            "    /// Switches one of this instance's robots to velocity control",
+        )
     });
     edit_file(&api, "Cargo.toml", |text| {
         Some(text.replacen("version = \"0.1.1\"", "version = \"0.1.0\"", 1))

@@ -225,6 +225,17 @@ fn print_verification(v: &VerificationReport) {
         v.checks_between_steps,
         if v.passed { "passed" } else { "FAILED" }
     );
+    // What the run executed came this close to anything, robot by robot
+    // (the planners' own clearances are of what they saw).
+    for r in &v.robots {
+        if let (Some(d), Some((t, link, other))) = (r.min_distance_m, &r.nearest) {
+            println!(
+                "  `{}` came within {:.1} mm of anything (`{link}` to `{other}` at t = {t:.2} s)",
+                r.name,
+                d * 1e3
+            );
+        }
+    }
     for r in v.robots.iter().filter(|r| r.contacts > 0) {
         if let Some((t, link, other)) = &r.first_contact {
             println!(
