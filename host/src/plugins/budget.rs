@@ -180,12 +180,12 @@ mod tests {
         let budget = CallBudget::new(BudgetClock::Work, Instant::now(), 0.0);
         // A zero budget: spent at once by the work clock.
         assert!(budget.spent());
-        let long = CallBudget::new(
-            BudgetClock::Work,
-            Instant::now() - Duration::from_secs(60),
-            1.0,
-        );
-        // Started a minute ago with a 1 s budget: past 20 × 1 + 5 s.
-        assert!(long.safety_limit_reached() && long.spent());
+        // Started a minute ago with a 1 s budget: past 20 × 1 + 5 s (on a
+        // machine up for over a minute, as the monotonic clock needs).
+        if let Some(a_minute_ago) = Instant::now().checked_sub(Duration::from_secs(60)) {
+            let long = CallBudget::new(BudgetClock::Work, a_minute_ago, 1.0);
+            assert!(long.safety_limit_reached() && long.spent());
+            assert_eq!(long.remaining(), 0.0);
+        }
     }
 }
