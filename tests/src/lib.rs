@@ -215,6 +215,16 @@ pub fn record_run(scene: &Path, seed: u64, dir: &Path) -> RecordedRun {
     }
 }
 
+/// The row of `gantry bench --planners` output `stdout` labelled `label`
+/// (a variant's), panicking with the output when there is none.
+pub fn bench_row(stdout: &str, label: &str) -> String {
+    stdout
+        .lines()
+        .find(|l| l.starts_with(&format!("  {label} ")))
+        .unwrap_or_else(|| panic!("no `{label}` row in {stdout}"))
+        .to_owned()
+}
+
 /// Runs a closure while one busy thread per core spins (a fully loaded
 /// machine): the host's own, as `gantry bench --under-load` uses it.
 pub use gantry_host::cli::while_every_core_is_busy;

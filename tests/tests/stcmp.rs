@@ -4,7 +4,7 @@
 //! with the hard and soft planners alone, and the same run for the same
 //! seed.
 
-use gantry_tests::{gantry, query, record_run, repo_root, scratch_dir};
+use gantry_tests::{bench_row, gantry, query, record_run, repo_root, scratch_dir};
 use serde_json::{Map, Value, json};
 
 /// Runs `scene` with `seed`, recording; returns the record lines, the
@@ -166,14 +166,7 @@ fn the_planners_alone_fail_or_leave_the_task_where_the_opportunistic_one_does_no
         "soft only:trace.mode=\"soft\"",
     ]);
     assert_eq!(bench.code, 0, "{}", bench.stderr);
-    let row = |label: &str| {
-        bench
-            .stdout
-            .lines()
-            .find(|l| l.starts_with(&format!("  {label}")))
-            .unwrap_or_else(|| panic!("no `{label}` row in {}", bench.stdout))
-            .to_owned()
-    };
+    let row = |label: &str| bench_row(&bench.stdout, label);
     let hard_share = |line: &str| -> f64 {
         let (before, _) = line.rsplit_once(" %").unwrap();
         before.rsplit(' ').next().unwrap().parse().unwrap()
@@ -274,11 +267,7 @@ fn two_posts_make_two_departures_inside_a_tolerance_that_widens_only_round_them(
     ]);
     assert_eq!(bench.code, 0, "{}", bench.stderr);
     for label in ["constant 1 cm", "hard only"] {
-        let row = bench
-            .stdout
-            .lines()
-            .find(|l| l.starts_with(&format!("  {label} ")))
-            .unwrap_or_else(|| panic!("no {label} row in {}", bench.stdout));
+        let row = bench_row(&bench.stdout, label);
         assert!(row.contains("0/1") && row.contains("no plan"), "{row}");
     }
 }

@@ -7,7 +7,7 @@
 //! same seed gives the same run, bit for bit; `gantry bench` prints the
 //! ablations side by side.
 
-use gantry_tests::{gantry, query, record_run, repo_root, scratch_dir};
+use gantry_tests::{bench_row, gantry, query, record_run, repo_root, scratch_dir};
 use serde_json::{Map, Value, json};
 
 /// Runs `scene` with `seed`, recording; returns the record lines, the
@@ -648,13 +648,7 @@ fn no_constant_path_speed_and_no_holding_still_gets_past_the_clamp_and_the_probe
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let run = gantry(&args);
     assert_eq!(run.code, 0, "{}", run.stderr);
-    let row = |label: &str| {
-        run.stdout
-            .lines()
-            .find(|l| l.starts_with(&format!("  {label} ")))
-            .unwrap_or_else(|| panic!("no `{label}` row in {}", run.stdout))
-            .to_owned()
-    };
+    let row = |label: &str| bench_row(&run.stdout, label);
     // The planner: solved and verified.
     assert_eq!(
         row("as in the scene").matches("1/1").count(),
@@ -707,13 +701,7 @@ fn gantry_bench_prints_the_ablations_side_by_side_and_the_baseline_collides() {
         "naive baseline:weld.baseline=\"constant_speed\"",
     ]);
     assert_eq!(run.code, 0, "{}", run.stderr);
-    let row = |label: &str| {
-        run.stdout
-            .lines()
-            .find(|l| l.starts_with(&format!("  {label}")))
-            .unwrap_or_else(|| panic!("no `{label}` row in {}", run.stdout))
-            .to_owned()
-    };
+    let row = |label: &str| bench_row(&run.stdout, label);
     for label in ["as in the scene", "manipulability"] {
         assert_eq!(row(label).matches("2/2").count(), 2, "{}", run.stdout);
     }

@@ -454,21 +454,25 @@ fn planner_figures(
             meshes: meshes.clone(),
             isolate: args.isolate,
         };
-        let mut session = Session::new(scene.clone(), registry, &options)?;
-        session.prepare();
         let mut verifier = Verifier::new(scene, CHECKS_BETWEEN_STEPS, &mut meshes.clone())
             .map_err(anyhow::Error::msg)?;
-        verifier.observe_world(&session.world);
         let mut digest = RunDigest::default();
-        session.run(|world| {
+        let (report, timing) = run_session(scene, registry, &options, |world| {
             verifier.observe_world(world);
-            digest.observe(world);
-        });
-        let (report, timing) = session.finish(false);
+            if args.under_load {
+                digest.observe(world);
+            }
+        })?;
         if let Some((count, first_differing)) = &mut same {
             digest.add_report(&report)?;
             progress.inc(1);
-            let loaded = while_every_core_is_busy(|| loaded_digest(scene, registry, &options))?;
+            let loaded = while_every_core_is_busy(|| {
+                let mut loaded = RunDigest::default();
+                let (report, _) =
+                    run_session(scene, registry, &options, |world| loaded.observe(world))?;
+                loaded.add_report(&report)?;
+                anyhow::Ok(loaded.finish())
+            })?;
             if loaded == digest.finish() {
                 *count += 1;
             } else {
@@ -478,8 +482,8 @@ fn planner_figures(
         // The report lists controllers in priority order, the scene in
         // file order: matched by name.
         for (figure, spec) in figures.iter_mut().zip(&scene.controllers) {
-            let by_name = report.controllers.iter().zip(&timing.controllers);
-            let Some((c, t)) = by_name.into_iter().find(|(c, _)| c.name == spec.name) else {
+            let mut by_name = report.controllers.iter().zip(&timing.controllers);
+            let Some((c, t)) = by_name.find(|(c, _)| c.name == spec.name) else {
                 bail!("controller `{}` is missing from the run report", spec.name);
             };
             let entry = |key: &str| c.report.get(key).and_then(serde_json::Value::as_f64);
@@ -581,19 +585,19 @@ impl RunDigest {
     }
 }
 
-/// The digest of `scene`'s run with `options`.
-fn loaded_digest(
+/// Runs `scene` with `options` to its end, calling `observe` with the
+/// world before the first step and after every step.
+fn run_session(
     scene: &Scene,
     registry: &PluginRegistry,
     options: &SessionOptions,
-) -> anyhow::Result<u64> {
+    mut observe: impl FnMut(&crate::world::World),
+) -> anyhow::Result<(crate::sim::RunReport, crate::sim::TimingReport)> {
     let mut session = Session::new(scene.clone(), registry, options)?;
     session.prepare();
-    let mut digest = RunDigest::default();
-    session.run(|world| digest.observe(world));
-    let (report, _) = session.finish(false);
-    digest.add_report(&report)?;
-    Ok(digest.finish())
+    observe(&session.world);
+    session.run(observe);
+    Ok(session.finish(false))
 }
 
 /// Runs `work` while one busy thread per core spins (a fully loaded

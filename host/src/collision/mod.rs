@@ -364,6 +364,9 @@ pub struct RobotCollision {
     /// (distance bound, link shape, obstacle) pairs of the last distance
     /// query.
     candidates: RefCell<Vec<(f64, usize, usize)>>,
+    /// Per joint, how far a link shape point it moves can be from its axis
+    /// ([`RobotCollision::sweep_bounds`]).
+    sweep_bounds: Vec<f64>,
 }
 
 /// One colliding pair, by name.
@@ -707,6 +710,42 @@ impl Obstacles {
     }
 }
 
+/// [`RobotCollision::sweep_bounds`] of `model` with link shapes `links`,
+/// by the triangle inequality along the chain: the joint origins' offsets
+/// down to each link (plus the travel of prismatic joints on the way), then
+/// the shape's own bounding sphere.
+fn sweep_bounds(model: &RobotModel, links: &[(usize, String, Placed)]) -> Vec<f64> {
+    let mut bounds = vec![0.0; model.dof()];
+    for (body, _, placed) in links {
+        let sphere = placed.shape.compute_local_bounding_sphere();
+        let mut reach = placed.local.translation.vector.norm()
+            + f64::from(sphere.center().length() + sphere.radius());
+        // Up the chain from the shape's link: at each joint, the reach
+        // so far is how far the shape can be from that joint's axis.
+        let mut at = Some(*body);
+        while let Some(b) = at {
+            let link = &model.bodies[b];
+            if let Some(dof) = link.dof {
+                let travel = model.joints[dof].limits;
+                bounds[dof] = f64::max(
+                    bounds[dof],
+                    match link.motion {
+                        JointMotion::Prismatic => 1.0,
+                        JointMotion::Screw { pitch } => reach + pitch.abs(),
+                        _ => reach,
+                    },
+                );
+                if matches!(link.motion, JointMotion::Prismatic) {
+                    reach += travel.lower.abs().max(travel.upper.abs());
+                }
+            }
+            reach += link.origin.translation.vector.norm();
+            at = link.parent;
+        }
+    }
+    bounds
+}
+
 impl RobotCollision {
     /// The collision shapes of `model` (meshes loaded through `meshes`),
     /// with the scene's collision settings for it.
@@ -754,53 +793,24 @@ impl RobotCollision {
             }
         }
         let placed = RefCell::new(Vec::with_capacity(links.len()));
+        let sweep_bounds = sweep_bounds(model, &links);
         Ok(RobotCollision {
             owner: None,
             links,
             self_pairs,
             placed,
             candidates: RefCell::new(Vec::new()),
+            sweep_bounds,
         })
     }
 
-    /// For each joint of `model` (by its index in joint vectors), a bound
+    /// For each joint of the model (by its index in joint vectors), a bound
     /// on how far any point of the link shapes it moves can be from its
     /// axis — so that a joint step Δq moves no shape point further than
     /// Σ_i bound_i |Δq_i| (m per rad for revolute joints, 1 for prismatic
-    /// ones; a screw adds its pitch). By the triangle inequality along the
-    /// chain: the joint origins' offsets down to each link (plus the
-    /// travel of prismatic joints on the way), then the shape's own
-    /// bounding sphere.
-    pub fn sweep_bounds(&self, model: &RobotModel) -> Vec<f64> {
-        let mut bounds = vec![0.0; model.dof()];
-        for (body, _, placed) in &self.links {
-            let sphere = placed.shape.compute_local_bounding_sphere();
-            let mut reach = placed.local.translation.vector.norm()
-                + f64::from(sphere.center().length() + sphere.radius());
-            // Up the chain from the shape's link: at each joint, the reach
-            // so far is how far the shape can be from that joint's axis.
-            let mut at = Some(*body);
-            while let Some(b) = at {
-                let link = &model.bodies[b];
-                if let Some(dof) = link.dof {
-                    let travel = model.joints[dof].limits;
-                    bounds[dof] = f64::max(
-                        bounds[dof],
-                        match link.motion {
-                            JointMotion::Prismatic => 1.0,
-                            JointMotion::Screw { pitch } => reach + pitch.abs(),
-                            _ => reach,
-                        },
-                    );
-                    if matches!(link.motion, JointMotion::Prismatic) {
-                        reach += travel.lower.abs().max(travel.upper.abs());
-                    }
-                }
-                reach += link.origin.translation.vector.norm();
-                at = link.parent;
-            }
-        }
-        bounds
+    /// ones; a screw adds its pitch). Worked out once, with the shapes.
+    pub fn sweep_bounds(&self) -> &[f64] {
+        &self.sweep_bounds
     }
 
     /// Calls `visit(body, point)` with the lowest world point of every link

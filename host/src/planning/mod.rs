@@ -267,11 +267,11 @@ impl Checker<'_> {
     /// samples: from each checked point at distance d the walk advances by
     /// the fraction (d − margin) / D of the segment, where D = Σ_i bound_i
     /// |b_i − a_i| bounds how far any shape point moves over the whole
-    /// segment (`bounds` from [`RobotCollision::sweep_bounds`]), so no point
+    /// segment ([`RobotCollision::sweep_bounds`]), so no point
     /// in between can come nearer than `margin`. A point in collision, one
     /// nearer than `margin` (+1 µm, so that the walk advances), or the
     /// deadline makes it invalid. Joint limits are the caller's.
-    pub fn edge_clear(&mut self, a: &[f64], b: &[f64], margin: f64, bounds: &[f64]) -> bool {
+    pub fn edge_clear(&mut self, a: &[f64], b: &[f64], margin: f64) -> bool {
         /// How much nearer than the certified distance a point may be and
         /// still advance the walk, m.
         const SLACK: f64 = 1e-6;
@@ -281,7 +281,7 @@ impl Checker<'_> {
         let sweep: f64 = a
             .iter()
             .zip(b)
-            .zip(bounds)
+            .zip(self.collision.sweep_bounds())
             .map(|((x, y), k)| (y - x).abs() * k)
             .sum();
         let mut q = a.to_vec();

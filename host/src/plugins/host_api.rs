@@ -849,8 +849,7 @@ impl HostApi for HostContext<'_> {
         self.guard_mut("motion_clear", |this| {
             to_abi(if margin.is_finite() && margin >= 0.0 {
                 this.edge_check("motion_clear", robot, (&from, &to), time, |checker| {
-                    let bounds = checker.collision.sweep_bounds(checker.model);
-                    checker.edge_clear(&from, &to, margin, &bounds)
+                    checker.edge_clear(&from, &to, margin)
                 })
             } else {
                 Err(invalid(format!(

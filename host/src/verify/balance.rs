@@ -124,10 +124,9 @@ impl BalanceVerdict {
         v.extend(((w01 + w12) / 2.0).iter());
         a.extend((((p2 - p1) / h1 - (p1 - p0) / h0) * (2.0 / (h0 + h1))).iter());
         a.extend(((w12 - w01) * (2.0 / (h0 + h1))).iter());
-        for i in 0..q1.len() {
-            v.push((q2[i] - q0[i]) / (h0 + h1));
-            a.push(((q2[i] - q1[i]) / h1 - (q1[i] - q0[i]) / h0) * 2.0 / (h0 + h1));
-        }
+        v.resize(6 + q1.len(), 0.0);
+        a.resize(6 + q1.len(), 0.0);
+        super::central_differences((q0, q1, q2), (h0, h1), &mut v[6..], &mut a[6..]);
         let ws = &mut self.workspace;
         let mut tau = vec![0.0; v.len()];
         let gravity = Vector3::from(scene.settings.gravity);

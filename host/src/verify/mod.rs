@@ -369,6 +369,21 @@ impl Verifier {
     }
 }
 
+/// The velocities and accelerations at the middle of three consecutive
+/// joint vectors, `h0` and `h1` apart, by central differences (for the
+/// inverse dynamics of a recorded motion), into `v` and `a`.
+fn central_differences(
+    (q0, q1, q2): (&[f64], &[f64], &[f64]),
+    (h0, h1): (f64, f64),
+    v: &mut [f64],
+    a: &mut [f64],
+) {
+    for i in 0..q1.len() {
+        v[i] = (q2[i] - q0[i]) / (h0 + h1);
+        a[i] = ((q2[i] - q1[i]) / h1 - (q1[i] - q0[i]) / h0) * 2.0 / (h0 + h1);
+    }
+}
+
 /// The first joint of `state` outside its position or velocity limits
 /// (allowing for rounding), if any.
 fn first_exceeded(model: &crate::scene::RobotModel, state: &RobotState) -> Option<FailureKind> {

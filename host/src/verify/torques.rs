@@ -87,11 +87,12 @@ impl TorqueVerdict {
             if !(h0 > 0.0 && h1 > 0.0) {
                 return;
             }
-            for i in 0..q1.len() {
-                self.velocity[i] = (q2[i] - q0[i]) / (h0 + h1);
-                self.acceleration[i] =
-                    ((q2[i] - q1[i]) / h1 - (q1[i] - q0[i]) / h0) * 2.0 / (h0 + h1);
-            }
+            super::central_differences(
+                (q0, q1, q2),
+                (h0, h1),
+                &mut self.velocity,
+                &mut self.acceleration,
+            );
             let gravity = Vector3::from(scene.settings.gravity);
             let ws = &mut self.workspace;
             if ws.forward(&robot.model, &robot.base, q1).is_err()

@@ -38,20 +38,7 @@ impl World {
     pub fn set_targets(&mut self, robot: RobotId, targets: &[f64]) -> Result<(), Error> {
         let given = format!("{} targets were given", targets.len());
         let spec = self.joints_of(robot, targets.len(), &given)?;
-        if let Some((joint, q)) = first_outside(&spec.model.joints, targets, |j, q| {
-            q.is_finite() && j.limits.lower <= q && q <= j.limits.upper
-        }) {
-            let l = &joint.limits;
-            let why = if q.is_finite() {
-                format!("is outside its limits [{}, {}]", l.lower, l.upper)
-            } else {
-                "is not finite".to_owned()
-            };
-            return Err(Error::InvalidValue(format!(
-                "target {q} for joint `{}` of robot `{}` {why}; targets unchanged",
-                joint.name, spec.name
-            )));
-        }
+        positions_within_limits(spec, targets)?;
         let state = &mut self.robots[robot.0 as usize];
         state.targets.copy_from_slice(targets);
         state.velocity_targets.fill(0.0);
@@ -73,12 +60,6 @@ impl World {
     ) -> Result<(), Error> {
         let given = format!("{} targets were given", q.len());
         let spec = self.joints_of(robot, q.len(), &given)?;
-        let refuse = |what: &str, joint: &JointModel, value: f64, why: String| {
-            Error::InvalidValue(format!(
-                "{what} {value} for joint `{}` of robot `{}` {why}; targets unchanged",
-                joint.name, spec.name
-            ))
-        };
         for (what, values, needed) in [
             ("velocity targets", qd, q.len()),
             (
@@ -96,23 +77,15 @@ impl World {
                 )));
             }
         }
-        let joints = &spec.model.joints;
-        if let Some((joint, v)) = first_outside(joints, q, |j, v| {
-            v.is_finite() && j.limits.lower <= v && v <= j.limits.upper
-        }) {
-            return Err(refuse("target", joint, v, "is outside its limits".into()));
-        }
-        if let Some((joint, v)) = first_outside(joints, qd, |j, v| {
-            v.is_finite() && v.abs() <= j.limits.velocity
-        }) {
-            let why = format!("is over its velocity limit {}", joint.limits.velocity);
-            return Err(refuse("velocity target", joint, v, why));
-        }
-        if let Some((joint, v)) = first_outside(joints, tau, |j, v| {
+        positions_within_limits(spec, q)?;
+        velocities_within_limits(spec, qd)?;
+        if let Some((joint, v)) = first_outside(&spec.model.joints, tau, |j, v| {
             v.is_finite() && v.abs() <= j.limits.effort
         }) {
-            let why = format!("is over its effort limit {}", joint.limits.effort);
-            return Err(refuse("feed-forward torque", joint, v, why));
+            return Err(Error::InvalidValue(format!(
+                "feed-forward torque {v} for joint `{}` of robot `{}` is over its effort limit {}; targets unchanged",
+                joint.name, spec.name, joint.limits.effort
+            )));
         }
         let state = &mut self.robots[robot.0 as usize];
         state.targets.copy_from_slice(q);
@@ -134,14 +107,7 @@ impl World {
     ) -> Result<(), Error> {
         let given = format!("{} velocity targets were given", velocities.len());
         let spec = self.joints_of(robot, velocities.len(), &given)?;
-        if let Some((joint, v)) = first_outside(&spec.model.joints, velocities, |j, v| {
-            v.is_finite() && v.abs() <= j.limits.velocity
-        }) {
-            return Err(Error::InvalidValue(format!(
-                "velocity target {v} for joint `{}` of robot `{}` is over its limit {}; targets unchanged",
-                joint.name, spec.name, joint.limits.velocity
-            )));
-        }
+        velocities_within_limits(spec, velocities)?;
         let state = &mut self.robots[robot.0 as usize];
         state.velocity_targets.copy_from_slice(velocities);
         state.velocity_control = true;
@@ -215,6 +181,40 @@ impl World {
                 self.graphs.insert(name.to_owned(), value);
             }
         }
+    }
+}
+
+/// Refuses position targets that are not finite or outside their joints'
+/// limits.
+fn positions_within_limits(spec: &SceneRobot, targets: &[f64]) -> Result<(), Error> {
+    let Some((joint, q)) = first_outside(&spec.model.joints, targets, |j, q| {
+        q.is_finite() && j.limits.lower <= q && q <= j.limits.upper
+    }) else {
+        return Ok(());
+    };
+    let l = &joint.limits;
+    let why = if q.is_finite() {
+        format!("is outside its limits [{}, {}]", l.lower, l.upper)
+    } else {
+        "is not finite".to_owned()
+    };
+    Err(Error::InvalidValue(format!(
+        "target {q} for joint `{}` of robot `{}` {why}; targets unchanged",
+        joint.name, spec.name
+    )))
+}
+
+/// Refuses velocity targets that are not finite or over their joints'
+/// velocity limits.
+fn velocities_within_limits(spec: &SceneRobot, velocities: &[f64]) -> Result<(), Error> {
+    match first_outside(&spec.model.joints, velocities, |j, v| {
+        v.is_finite() && v.abs() <= j.limits.velocity
+    }) {
+        Some((joint, v)) => Err(Error::InvalidValue(format!(
+            "velocity target {v} for joint `{}` of robot `{}` is over its limit {}; targets unchanged",
+            joint.name, spec.name, joint.limits.velocity
+        ))),
+        None => Ok(()),
     }
 }
 

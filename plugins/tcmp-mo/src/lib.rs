@@ -187,8 +187,8 @@ struct PlanReport {
 /// (time, path parameter s, joint positions), in time order.
 type TimedPath = Vec<(f64, f64, Vec<f64>)>;
 
-/// Dynamic case: per sample of a plan, (joint velocities, torques).
-type FeedForward = Vec<(Vec<f64>, Vec<f64>)>;
+/// Dynamic case: per sample of a plan, (time, joint velocities, torques).
+type FeedForward = Vec<(f64, Vec<f64>, Vec<f64>)>;
 
 /// One robot of the planned system: its joints are `joints` of the
 /// stacked joint vector.
@@ -788,19 +788,12 @@ impl Plugin for TcmpMo {
         };
         // The dynamic case (one robot): its velocity there, and the
         // torques of the plan's step under way when this step starts.
-        let rows: Vec<(f64, &[f64])> = plan
-            .samples
-            .iter()
-            .zip(feed_forward)
-            .map(|(sample, (qd, _))| (sample.0, qd.as_slice()))
-            .collect();
-        let qd = position_at(&rows, t, |(t, qd)| (*t, qd));
+        let qd = position_at(feed_forward, t, |(t, qd, _)| (*t, qd.as_slice()));
         let now = host.time();
-        let under_way = plan
-            .samples
-            .partition_point(|s| s.0 <= now)
+        let under_way = feed_forward
+            .partition_point(|row| row.0 <= now)
             .saturating_sub(1);
-        let tau = &feed_forward[under_way].1;
+        let tau = &feed_forward[under_way].2;
         host.set_joint_trajectory_point(plan.members[0].robot, &q, &qd, tau)?;
         Ok(())
     }
@@ -1158,6 +1151,14 @@ impl Search<'_, '_, '_> {
         }))
     }
 
+    /// The instants after `t` to the scene's end, every `check_dt` (the
+    /// last at the end).
+    fn instants_to_the_end(&self, t: f64, check_dt: f64) -> impl Iterator<Item = f64> + use<> {
+        let end = self.deadline;
+        let steps = ((end - t) / check_dt).ceil().max(0.0) as usize;
+        (1..=steps).map(move |k| (t + k as f64 * check_dt).min(end))
+    }
+
     /// Whether `q`, held from `t` to the scene's end, keeps the margin from
     /// everything that moves (checked every `check_dt`).
     fn clear_until_the_end(
@@ -1166,9 +1167,7 @@ impl Search<'_, '_, '_> {
         q: &[f64],
         t: f64,
     ) -> Result<bool, PluginError> {
-        let steps = ((self.deadline - t) / settings.check_dt).ceil().max(0.0) as usize;
-        for k in 1..=steps {
-            let at = (t + k as f64 * settings.check_dt).min(self.deadline);
+        for at in self.instants_to_the_end(t, settings.check_dt) {
             if !self.clear(q, at, settings.margin)? {
                 return Ok(false);
             }
@@ -1184,38 +1183,32 @@ impl Search<'_, '_, '_> {
     /// torques hold it against gravity.
     fn feed_forward(&mut self, samples: &TimedPath) -> Result<FeedForward, PluginError> {
         let n = self.limits.len();
-        let velocity = |i: usize| -> Vec<f64> {
-            if i == 0 || i >= samples.len() {
-                return vec![0.0; n];
-            }
-            let ((t0, _, a), (t1, _, b)) = (&samples[i - 1], &samples[i]);
+        let mut velocities = vec![vec![0.0; n]];
+        velocities.extend(samples.windows(2).map(|w| {
+            let ((t0, _, a), (t1, _, b)) = (&w[0], &w[1]);
             a.iter().zip(b).map(|(x, y)| (y - x) / (t1 - t0)).collect()
-        };
+        }));
         let robot = self.members[0].robot;
         let mut out = Vec::with_capacity(samples.len());
-        for i in 0..samples.len() {
-            let qd = velocity(i);
-            let qdd: Vec<f64> = match samples.get(i + 1) {
-                Some((t1, _, _)) => {
-                    let h = t1 - samples[i].0;
-                    velocity(i + 1)
-                        .iter()
-                        .zip(&qd)
-                        .map(|(next, now)| (next - now) / h)
-                        .collect()
-                }
-                None => vec![0.0; n],
+        for (i, (t, _, q)) in samples.iter().enumerate() {
+            let qdd: Vec<f64> = match (samples.get(i + 1), velocities.get(i + 1)) {
+                (Some((t1, _, _)), Some(next)) => next
+                    .iter()
+                    .zip(&velocities[i])
+                    .map(|(next, now)| (next - now) / (t1 - t))
+                    .collect(),
+                _ => vec![0.0; n],
             };
             let mut tau = vec![0.0; n];
             self.host
-                .inverse_dynamics(robot, &samples[i].2, &qd, &qdd, &mut tau)?;
+                .inverse_dynamics(robot, q, &velocities[i], &qdd, &mut tau)?;
             // At rest after the last sample: no velocity.
             let qd = if i + 1 == samples.len() {
                 vec![0.0; n]
             } else {
-                qd
+                velocities[i].clone()
             };
-            out.push((qd, tau));
+            out.push((*t, qd, tau));
         }
         Ok(out)
     }
@@ -1290,33 +1283,27 @@ fn naive_baseline(
     };
     let n = q0.len();
     let (mut samples, mut q, mut t) = (vec![(0.0, 0.0, q0.clone())], q0, 0.0);
-    let mut collisions = usize::from(!search.clear(&q, 0.0, 0.0)?);
     let zero = DVector::zeros(n);
-    let steps = match settings.baseline {
-        Baseline::HoldStill => {
-            let m = (search.deadline / settings.check_dt).ceil() as usize;
-            for k in 1..=m {
-                let ti = (k as f64 * settings.check_dt).min(search.deadline);
-                collisions += usize::from(!search.clear(&q, ti, 0.0)?);
-                samples.push((ti, 0.0, q.clone()));
-            }
-            0
+    if settings.baseline == Baseline::HoldStill {
+        let held = search.instants_to_the_end(0.0, settings.check_dt);
+        samples.extend(held.map(|ti| (ti, 0.0, q.clone())));
+    } else {
+        for k in 0..settings.samples {
+            let Some(sub) = search.motion(settings, (&q, t), (k, k + 1), speed, &zero, false)?
+            else {
+                return Ok(Outcome::new(
+                    PlanStatus::Infeasible,
+                    format!("the task integration failed at sample {k}"),
+                ));
+            };
+            let (t_end, _, q_end) = sub.last().cloned().expect("at least one substep");
+            (t, q) = (t_end, q_end);
+            samples.extend(sub);
         }
-        _ => settings.samples,
-    };
-    for k in 0..steps {
-        let Some(sub) = search.motion(settings, (&q, t), (k, k + 1), speed, &zero, false)? else {
-            return Ok(Outcome::new(
-                PlanStatus::Infeasible,
-                format!("the task integration failed at sample {k}"),
-            ));
-        };
-        for (ti, _, qi) in &sub {
-            collisions += usize::from(!search.clear(qi, *ti, 0.0)?);
-        }
-        let (t_end, _, q_end) = sub.last().cloned().expect("at least one substep");
-        (t, q) = (t_end, q_end);
-        samples.extend(sub);
+    }
+    let mut collisions = 0;
+    for (ti, _, qi) in &samples {
+        collisions += usize::from(!search.clear(qi, *ti, 0.0)?);
     }
     let min_clearance = search.min_clearance(&samples)?;
     *plan = Some(Plan {

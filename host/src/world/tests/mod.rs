@@ -289,7 +289,7 @@ fn a_certified_edge_check_finds_the_margin_broken_between_samples() {
     );
     let mut w = World::new(parse_scene(std::path::Path::new("test.toml"), &text).unwrap());
     let view = w.collision_at(RobotId(0), &[0.0]).unwrap();
-    let bounds = view.robot.sweep_bounds(view.model);
+    let bounds = view.robot.sweep_bounds();
     assert!((bounds[0] - 1.05).abs() < 1e-6, "{bounds:?}");
     let mut checker =
         crate::planning::Checker::new(view.model, view.base, view.robot, view.obstacles, 0.0);
@@ -308,8 +308,8 @@ fn a_certified_edge_check_finds_the_margin_broken_between_samples() {
         .map(|k| gap_at(&mut checker, -0.5 + 0.11 * k as f64))
         .fold(f64::INFINITY, f64::min);
     assert!((sampled - 0.0311).abs() < 1e-3, "sampled gap {sampled}");
-    assert!(!checker.edge_clear(&[-0.5], &[0.6], 0.025, &bounds));
-    assert!(checker.edge_clear(&[-0.5], &[0.6], 0.015, &bounds));
+    assert!(!checker.edge_clear(&[-0.5], &[0.6], 0.025));
+    assert!(checker.edge_clear(&[-0.5], &[0.6], 0.015));
     // The least gap is where the hand derivation puts it.
     assert!((gap_at(&mut checker, 0.0) - 0.02).abs() < 1e-6);
 }
