@@ -813,17 +813,41 @@ impl RobotCollision {
         &self.sweep_bounds
     }
 
-    /// Calls `visit(body, point)` with the lowest world point of every link
-    /// shape reaching below the height `z` (after `ws.forward`): the
-    /// contact points of the links with a ground at that height.
-    pub fn points_below(&self, ws: &Workspace, z: f64, mut visit: impl FnMut(usize, Vector3<f64>)) {
-        for (body, _, placed) in &self.links {
+    /// Calls `visit(body, key, point)` with the world points of the link
+    /// shapes reaching below the height `z` (after `ws.forward`): the
+    /// contact points of the links with a ground at that height — every
+    /// corner below it of a box (a sole rests on four), the lowest point of
+    /// any other shape. `key` tells the points apart from step to step:
+    /// the same shape's same corner has the same key.
+    pub fn points_below(
+        &self,
+        ws: &Workspace,
+        z: f64,
+        mut visit: impl FnMut(usize, u32, Vector3<f64>),
+    ) {
+        /// Keys per shape: eight corners, then the lowest point.
+        const PER_SHAPE: u32 = 9;
+        for (i, (body, _, placed)) in self.links.iter().enumerate() {
             let frame = ws.frames[*body] * placed.local_frame;
             let below = match world_aabb(&placed.shape, &frame) {
                 Some(aabb) => f64::from(aabb.mins.z) < z,
                 None => true,
             };
             if !below {
+                continue;
+            }
+            let key = i as u32 * PER_SHAPE;
+            if let Some(cuboid) = placed.shape.as_cuboid() {
+                // In f64 from the link frame: resting depths to the nm.
+                let h = convert::from_vector(cuboid.half_extents);
+                for corner in 0..8u32 {
+                    let sign = |bit: u32| if corner & bit == 0 { -1.0 } else { 1.0 };
+                    let local = nalgebra::Point3::new(h.x * sign(1), h.y * sign(2), h.z * sign(4));
+                    let point = (frame * local).coords;
+                    if point.z < z {
+                        visit(*body, key + corner, point);
+                    }
+                }
                 continue;
             }
             let pose = convert::frame(&frame);
@@ -840,22 +864,25 @@ impl RobotCollision {
                     .map(|convex| convex.support_point(&pose, down))
             };
             if let Some(point) = lowest.filter(|p| f64::from(p.z) < z) {
-                visit(*body, convert::from_vector(point));
+                visit(*body, key + 8, convert::from_vector(point));
             }
         }
     }
 
-    /// Calls `visit(body, point, push, depth)` for every link shape that
-    /// penetrates an obstacle at time `t` (after `ws.forward`): the deepest
-    /// point on the link, the unit direction the obstacle pushes it along
-    /// and the depth, m.
+    /// Calls `visit(body, key, point, push, depth)` for every link shape
+    /// that penetrates an obstacle at time `t` (after `ws.forward`): the
+    /// deepest point on the link, the unit direction the obstacle pushes it
+    /// along and the depth, m. `key` names the (shape, obstacle) pair, the
+    /// same from step to step and apart from [`RobotCollision::points_below`]'s.
     pub fn obstacle_contacts(
         &self,
         ws: &Workspace,
         obstacles: &Obstacles,
         t: f64,
-        mut visit: impl FnMut(usize, Vector3<f64>, Vector3<f64>, f64),
+        mut visit: impl FnMut(usize, u32, Vector3<f64>, Vector3<f64>, f64),
     ) {
+        /// Where the pair keys start (past every ground key).
+        const FIRST_KEY: u32 = 1 << 24;
         let links = self.place(ws);
         let others = obstacles.at(t);
         for (i, (body, _, placed)) in self.links.iter().enumerate() {
@@ -874,8 +901,10 @@ impl RobotCollision {
                 ) && c.dist < 0.0
                 {
                     let push = -convert::from_vector(c.normal1);
+                    let key = FIRST_KEY + (i * obstacles.items.len() + k) as u32;
                     visit(
                         *body,
+                        key,
                         convert::from_vector(c.point1),
                         push,
                         -f64::from(c.dist),

@@ -33,6 +33,9 @@ pub struct RobotState {
     /// The base pose now: the scene's, or where a plugin set a floating
     /// base (`set_base_pose`).
     pub base: Isometry3<f64>,
+    /// A floating base's velocity under physics: its origin's linear
+    /// velocity, then its angular velocity (world axes; 0 otherwise).
+    pub base_velocity: [f64; 6],
 }
 
 impl RobotState {
@@ -50,6 +53,7 @@ impl RobotState {
             feed_forward_on: false,
             accelerations: vec![0.0; n],
             base,
+            base_velocity: [0.0; 6],
         }
     }
 

@@ -11,7 +11,7 @@ pub mod rigid;
 
 use nalgebra::{Isometry3, Matrix6xX, Vector3};
 
-pub use articulated::{Articulated, Contact, Gains, JointState, Targets};
+pub use articulated::{Articulated, BaseState, Contact, ContactForce, Gains, JointState, Targets};
 
 #[cfg(test)]
 pub(crate) mod tests;
@@ -29,6 +29,33 @@ pub const GROUND_DAMPING: f64 = 1.0e3;
 /// Friction coefficient between robot links and the ground or obstacles.
 pub const CONTACT_FRICTION: f64 = 0.8;
 
+/// A contact point found at the start of a step.
+#[derive(Debug, Clone, Copy)]
+struct Touch {
+    body: usize,
+    /// Which shape point or (shape, obstacle) pair it is, step to step.
+    key: u32,
+    point: Vector3<f64>,
+    /// The unit direction the ground or obstacle pushes along.
+    push: Vector3<f64>,
+    /// Two unit tangents orthogonal to `push`.
+    tangents: [Vector3<f64>; 2],
+    depth: f64,
+}
+
+/// The force one contact exerted on a robot link over the last step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AppliedForce {
+    /// The link's body index.
+    pub body: usize,
+    /// Where it acted (world, m).
+    pub point: Vector3<f64>,
+    /// The force, N (world axes).
+    pub force: Vector3<f64>,
+    /// Whether the contact slid.
+    pub sliding: bool,
+}
+
 /// A dynamic robot's engine, gains and scratch.
 struct DynamicRobot {
     engine: Articulated,
@@ -38,9 +65,14 @@ struct DynamicRobot {
     contacts: Vec<Contact>,
     /// How many of `contacts` are touching this step.
     active: usize,
-    /// (body, world point, push direction, depth) of the contacts found
-    /// this step.
-    touching: Vec<(usize, Vector3<f64>, Vector3<f64>, f64)>,
+    /// The contacts found this step.
+    touching: Vec<Touch>,
+    /// (key, world point) where each contact that stuck over the last step
+    /// stuck; the next step's list is built in `next_anchors`.
+    anchors: Vec<(u32, Vector3<f64>)>,
+    next_anchors: Vec<(u32, Vector3<f64>)>,
+    /// What each contact exerted over the last step.
+    applied: Vec<AppliedForce>,
     jacobian: Matrix6xX<f64>,
 }
 
@@ -92,6 +124,9 @@ impl Physics {
                         contacts: Vec::new(),
                         active: 0,
                         touching: Vec::new(),
+                        anchors: Vec::new(),
+                        next_anchors: Vec::new(),
+                        applied: Vec::new(),
                         jacobian: Matrix6xX::zeros(robot.model.nv()),
                     }));
                     kinematic.push(None);
@@ -130,11 +165,24 @@ impl Physics {
             match slot {
                 Some(dynamic) => {
                     let (ground, obstacles) = (self.ground, &self.obstacles);
-                    dynamic.find_contacts(robot, &s.positions, ground, obstacles, t_next - h)?;
+                    let base = &s.base;
+                    dynamic.find_contacts(
+                        robot,
+                        base,
+                        &s.positions,
+                        ground,
+                        obstacles,
+                        t_next - h,
+                    )?;
+                    let floating = robot.model.floating_base;
                     let state = JointState {
                         q: &mut s.positions,
                         v: &mut s.velocities,
                         effort: &mut s.efforts,
+                        base: floating.then_some(BaseState {
+                            pose: &mut s.base,
+                            velocity: &mut s.base_velocity,
+                        }),
                     };
                     let targets = Targets {
                         q: &s.targets,
@@ -156,6 +204,7 @@ impl Physics {
                             state,
                         )
                         .map_err(fail)?;
+                    dynamic.keep_forces();
                 }
                 None => {
                     if let (Some(ws), true) = (&mut self.kinematic[r], self.rigid.is_some()) {
@@ -176,6 +225,37 @@ impl Physics {
         Ok(())
     }
 
+    /// The forces robot `r`'s contacts exerted over the last step (empty
+    /// for a kinematic robot or one touching nothing).
+    pub fn contact_forces(&self, r: usize) -> &[AppliedForce] {
+        match self.robots.get(r) {
+            Some(Some(dynamic)) => &dynamic.applied,
+            _ => &[],
+        }
+    }
+
+    /// The wrench robot `r`'s contacts exerted on body `body` over the
+    /// last step: (force, moment about `origin`), world axes.
+    pub fn contact_wrench(
+        &self,
+        r: usize,
+        body: usize,
+        origin: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let on_body = self.contact_forces(r).iter().filter(|a| a.body == body);
+        on_body.fold((Vector3::zeros(), Vector3::zeros()), |(f, m), a| {
+            (f + a.force, m + (a.point - origin).cross(&a.force))
+        })
+    }
+
+    /// The centre of pressure of robot `r`'s contacts over the last step
+    /// (the measured ZMP): the point of the horizontal plane at their mean
+    /// height (weighted by the vertical force) where their moment has no
+    /// horizontal part. `None` when they carry less than 1 mN vertically.
+    pub fn center_of_pressure(&self, r: usize) -> Option<Vector3<f64>> {
+        center_of_pressure(self.contact_forces(r))
+    }
+
     /// The pose of obstacle `k` when it is a free body.
     pub fn free_pose(&self, k: usize) -> Option<Isometry3<f64>> {
         self.rigid.as_ref().and_then(|r| r.free_pose(k))
@@ -187,55 +267,54 @@ impl Physics {
     }
 }
 
+/// The centre of pressure of `forces`: see [`Physics::center_of_pressure`].
+pub fn center_of_pressure(forces: &[AppliedForce]) -> Option<Vector3<f64>> {
+    const MIN_VERTICAL_FORCE: f64 = 1e-3;
+    let (mut force, mut moment, mut height) = (Vector3::zeros(), Vector3::zeros(), 0.0);
+    for a in forces {
+        force += a.force;
+        moment += a.point.cross(&a.force);
+        height += a.point.z * a.force.z;
+    }
+    if force.z < MIN_VERTICAL_FORCE {
+        return None;
+    }
+    let z = height / force.z;
+    // The moment about (x, y, z) is M − p × F; its x and y parts vanish.
+    let x = (z * force.x - moment.y) / force.z;
+    let y = (moment.x + z * force.y) / force.z;
+    Some(Vector3::new(x, y, z))
+}
+
 impl DynamicRobot {
     /// The links' points below the ground (with `ground`) or inside an
-    /// obstacle at time `t`, at `q`, as the first `self.active` of
-    /// `self.contacts` (their buffers reused step to step).
+    /// obstacle at time `t`, with the robot on `base` at `q`, as the first
+    /// `self.active` of `self.contacts` (their buffers reused step to step).
     fn find_contacts(
         &mut self,
         robot: &crate::scene::SceneRobot,
+        base: &Isometry3<f64>,
         q: &[f64],
         ground: bool,
         obstacles: &Obstacles,
         t: f64,
     ) -> Result<(), String> {
         self.active = 0;
+        self.touching.clear();
         let Some(collision) = &self.collision else {
             return Ok(());
         };
         let fail = |e: crate::kinematics::SizeMismatch| format!("robot `{}`: {e}", robot.name);
-        self.engine
-            .forward(&robot.model, &robot.base, q)
-            .map_err(fail)?;
+        let base = if robot.model.floating_base {
+            base
+        } else {
+            &robot.base
+        };
+        self.engine.forward(&robot.model, base, q).map_err(fail)?;
         let ws = self.engine.workspace();
-        self.touching.clear();
         let touching = &mut self.touching;
-        if ground {
-            collision.points_below(ws, 0.0, |body, point| {
-                touching.push((body, point, Vector3::z(), -point.z));
-            });
-        }
-        if !obstacles.is_empty() {
-            collision.obstacle_contacts(ws, obstacles, t, |body, point, push, depth| {
-                touching.push((body, point, push, depth));
-            });
-        }
-        let n = robot.model.dof();
-        for &(body, point, push, depth) in &self.touching {
-            ws.point_jacobian(&robot.model, body, &point, &mut self.jacobian)
-                .map_err(fail)?;
-            if self.active == self.contacts.len() {
-                self.contacts.push(Contact {
-                    normal_row: vec![0.0; n],
-                    tangent_rows: [vec![0.0; n], vec![0.0; n]],
-                    depth: 0.0,
-                    stiffness: GROUND_STIFFNESS,
-                    damping: GROUND_DAMPING,
-                    friction: CONTACT_FRICTION,
-                });
-            }
-            let contact = &mut self.contacts[self.active];
-            // The rows of the point Jacobian along the push and two tangents.
+        let mut touch = |body, key, point, push: Vector3<f64>, depth| {
+            // Two tangents orthogonal to the push.
             let side = if push.x.abs() < 0.9 {
                 Vector3::x()
             } else {
@@ -243,6 +322,42 @@ impl DynamicRobot {
             };
             let t1 = push.cross(&side).normalize();
             let t2 = push.cross(&t1);
+            touching.push(Touch {
+                body,
+                key,
+                point,
+                push,
+                tangents: [t1, t2],
+                depth,
+            });
+        };
+        if ground {
+            collision.points_below(ws, 0.0, |body, key, point| {
+                touch(body, key, point, Vector3::z(), -point.z);
+            });
+        }
+        if !obstacles.is_empty() {
+            collision.obstacle_contacts(ws, obstacles, t, |body, key, point, push, depth| {
+                touch(body, key, point, push, depth);
+            });
+        }
+        let nv = robot.model.nv();
+        for touch in &self.touching {
+            ws.point_jacobian(&robot.model, touch.body, &touch.point, &mut self.jacobian)
+                .map_err(fail)?;
+            if self.active == self.contacts.len() {
+                self.contacts.push(Contact {
+                    normal_row: vec![0.0; nv],
+                    tangent_rows: [vec![0.0; nv], vec![0.0; nv]],
+                    depth: 0.0,
+                    tangent_offset: [0.0; 2],
+                    stiffness: GROUND_STIFFNESS,
+                    damping: GROUND_DAMPING,
+                    friction: CONTACT_FRICTION,
+                });
+            }
+            let contact = &mut self.contacts[self.active];
+            // The rows of the point Jacobian along the push and the tangents.
             let jacobian = &self.jacobian;
             let project = |d: &Vector3<f64>, row: &mut [f64]| {
                 for (c, value) in row.iter_mut().enumerate() {
@@ -250,13 +365,39 @@ impl DynamicRobot {
                         d.x * jacobian[(0, c)] + d.y * jacobian[(1, c)] + d.z * jacobian[(2, c)];
                 }
             };
-            project(&push, &mut contact.normal_row);
+            project(&touch.push, &mut contact.normal_row);
             let [r1, r2] = &mut contact.tangent_rows;
-            project(&t1, r1);
-            project(&t2, r2);
-            contact.depth = depth;
+            project(&touch.tangents[0], r1);
+            project(&touch.tangents[1], r2);
+            contact.depth = touch.depth;
+            // How far it is from where it stuck (0 when new or sliding).
+            let anchor = self.anchors.iter().find(|(key, _)| *key == touch.key);
+            let away = anchor.map_or(Vector3::zeros(), |(_, at)| touch.point - at);
+            contact.tangent_offset = touch.tangents.map(|t| t.dot(&away));
             self.active += 1;
         }
         Ok(())
+    }
+
+    /// After a step: the world force of every contact, and where the
+    /// contacts that stuck stay anchored.
+    fn keep_forces(&mut self) {
+        self.applied.clear();
+        self.next_anchors.clear();
+        for (touch, force) in self.touching.iter().zip(self.engine.contact_forces()) {
+            let [t1, t2] = touch.tangents;
+            self.applied.push(AppliedForce {
+                body: touch.body,
+                point: touch.point,
+                force: touch.push * force.normal + t1 * force.tangent[0] + t2 * force.tangent[1],
+                sliding: force.sliding,
+            });
+            if force.normal > 0.0 && !force.sliding {
+                let anchor = self.anchors.iter().find(|(key, _)| *key == touch.key);
+                let at = anchor.map_or(touch.point, |(_, at)| *at);
+                self.next_anchors.push((touch.key, at));
+            }
+        }
+        std::mem::swap(&mut self.anchors, &mut self.next_anchors);
     }
 }

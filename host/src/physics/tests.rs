@@ -119,7 +119,12 @@ fn step(
     h: f64,
     (q, v, effort): (&mut [f64], &mut [f64], &mut [f64]),
 ) {
-    let state = JointState { q, v, effort };
+    let state = JointState {
+        q,
+        v,
+        effort,
+        base: None,
+    };
     engine
         .step(
             model,
@@ -409,6 +414,7 @@ fn friction_brakes_a_sliding_link_at_mu_times_the_normal_force() {
         normal_row: vec![0.0],
         tangent_rows: [vec![1.0], vec![0.0]],
         depth: 1e-3,
+        tangent_offset: [0.0; 2],
         stiffness: 5e4,
         damping: 1e3,
         friction: 0.5,
@@ -423,6 +429,7 @@ fn friction_brakes_a_sliding_link_at_mu_times_the_normal_force() {
             q: &mut q,
             v: &mut v,
             effort: &mut effort,
+            base: None,
         };
         let targets = Targets {
             q: &zeros,

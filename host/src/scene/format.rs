@@ -280,7 +280,8 @@ pub struct ControlSpec {
     /// initial configuration.
     pub frequency: f64,
     /// Position gains by joint name (N·m/rad or N/m), overriding the
-    /// defaults.
+    /// defaults; a name may hold `*` for any run of characters (`"*Knee*"`,
+    /// `"*"`), and a joint's own name wins over patterns.
     pub kp: BTreeMap<String, f64>,
     /// Velocity gains by joint name (N·m·s/rad or N·s/m).
     pub kd: BTreeMap<String, f64>,

@@ -1109,17 +1109,8 @@ impl Ctx<'_> {
                     ),
                 ));
             }
-            Some((DriveMode::Dynamic, span)) if model.floating_base => {
-                return Err(self.error(
-                    span,
-                    format!(
-                        "robot `{name}`: floating-base robots run kinematically only so far; \
-                         set `mode = \"kinematic\"`"
-                    ),
-                ));
-            }
             Some((mode, _)) => mode == DriveMode::Dynamic,
-            None => settings.physics && !model.floating_base,
+            None => settings.physics,
         };
         if !dynamic {
             return Ok(Drive::Kinematic);
@@ -1139,20 +1130,29 @@ impl Ctx<'_> {
             kd: vec![None; n],
         };
         for (table, values) in [(&control.kp, &mut motors.kp), (&control.kd, &mut motors.kd)] {
-            for (joint, gain) in table {
-                let Some(i) = model.joints.iter().position(|j| &j.name == joint) else {
+            // Patterns (`*` for any run of characters) first, so that a
+            // joint's own name wins over them.
+            let (patterns, names): (Vec<_>, Vec<_>) =
+                table.iter().partition(|(k, _)| k.contains('*'));
+            for (joint, gain) in patterns.into_iter().chain(names) {
+                let matching: Vec<usize> = (0..n)
+                    .filter(|&i| name_matches(joint, &model.joints[i].name))
+                    .collect();
+                if matching.is_empty() {
                     return Err(self.error(
                         r.name.span(),
                         format!("robot `{name}`: `control` names no joint of it: `{joint}`"),
                     ));
-                };
+                }
                 if !(gain.is_finite() && *gain >= 0.0) {
                     return Err(self.error(
                         r.name.span(),
                         format!("robot `{name}`: gain {gain} of `{joint}` must be ≥ 0"),
                     ));
                 }
-                values[i] = Some(*gain);
+                for i in matching {
+                    values[i] = Some(*gain);
+                }
             }
         }
         Ok(Drive::Dynamic(motors))
@@ -1522,5 +1522,49 @@ fn interpolation(spec: InterpolationSpec) -> Interpolation {
     match spec {
         InterpolationSpec::Linear => Interpolation::Linear,
         InterpolationSpec::Smooth => Interpolation::Smooth,
+    }
+}
+
+/// Whether `name` matches `pattern`, where `*` stands for any run of
+/// characters (`"L*Pitch"` matches `LHipPitch`); without `*`, equality.
+fn name_matches(pattern: &str, name: &str) -> bool {
+    let mut parts = pattern.split('*');
+    let first = parts.next().unwrap_or_default();
+    let Some(mut rest) = name.strip_prefix(first) else {
+        return false;
+    };
+    let parts: Vec<&str> = parts.collect();
+    let Some((last, middle)) = parts.split_last() else {
+        return rest.is_empty();
+    };
+    for part in middle {
+        match rest.find(part) {
+            Some(at) => rest = &rest[at + part.len()..],
+            None => return false,
+        }
+    }
+    rest.len() >= last.len() && rest.ends_with(last)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::name_matches;
+
+    #[test]
+    fn gain_patterns_match_runs_of_characters() {
+        for (pattern, name, matches) in [
+            ("*", "LKneePitch", true),
+            ("LKneePitch", "LKneePitch", true),
+            ("LKnee", "LKneePitch", false),
+            ("L*Pitch", "LHipPitch", true),
+            ("L*Pitch", "RHipPitch", false),
+            ("*Knee*", "RKneePitch", true),
+            ("*Roll", "LHipPitch", false),
+            ("a*b*a", "aba", true),
+            ("a*b*a", "ab", false),
+            ("a*b*a", "abba", true),
+        ] {
+            assert_eq!(name_matches(pattern, name), matches, "{pattern} ~ {name}");
+        }
     }
 }

@@ -125,6 +125,17 @@ impl World {
                 spec.name
             )));
         }
+        if self
+            .physics
+            .as_ref()
+            .is_some_and(|p| p.is_dynamic(robot.0 as usize))
+        {
+            return Err(Error::InvalidValue(format!(
+                "robot `{}` runs under physics: its base moves by its dynamics, not by \
+                 `set_base_pose` (drive its joints)",
+                spec.name
+            )));
+        }
         let t = pose.translation.vector;
         let q = pose.rotation.quaternion();
         if !(t.iter().chain(q.coords.iter()).all(|x| x.is_finite())) {

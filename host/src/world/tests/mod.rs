@@ -1,3 +1,4 @@
+mod floating;
 mod physics;
 mod sensing;
 

@@ -9,7 +9,7 @@ use crate::scene::parse_scene;
 use crate::world::World;
 
 /// A scene file in a fresh temporary folder, with `urdf` beside it.
-fn scene_with(name: &str, urdf: &str, scene: &str) -> World {
+pub(super) fn scene_with(name: &str, urdf: &str, scene: &str) -> World {
     let folder: PathBuf =
         std::env::temp_dir().join(format!("gantry-physics-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&folder).unwrap();
