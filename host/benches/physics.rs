@@ -3,7 +3,9 @@
 //! ground on (every link checked against it every step), through
 //! `World::advance` as a run steps it: `cargo bench -p gantry-host --bench
 //! physics`. Prints simulated seconds per wall-clock second for 1 and 16
-//! arms, and with a free box falling among them (rapier3d stepping too).
+//! arms, with a free box falling among them (rapier3d stepping too), and
+//! for the NAO-sized humanoid of `scenes/humanoid-stand.toml` at 500 Hz (a
+//! floating base on eight sole-corner contacts, its arms swinging).
 
 use std::path::Path;
 use std::time::Instant;
@@ -39,17 +41,19 @@ fn scene(arms: usize, with_box: bool) -> World {
     .expect("the dynamics build")
 }
 
-/// Simulated seconds per wall-clock second over `seconds` of simulation.
-fn real_time_factor(world: &mut World, seconds: f64) -> f64 {
-    let steps = (seconds * RATE) as usize;
+/// Simulated seconds per wall-clock second over `seconds` of simulation at
+/// `rate` Hz, every robot's joints `moving` swinging by 0.3 rad about where
+/// they started.
+fn real_time_factor(world: &mut World, seconds: f64, rate: f64, moving: &[usize]) -> f64 {
+    let steps = (seconds * rate) as usize;
     let initial: Vec<Vec<f64>> = world.robots.iter().map(|r| r.positions.clone()).collect();
-    let mut target = vec![0.0; 7];
+    let mut target = initial[0].clone();
     let start = Instant::now();
     for k in 0..steps {
-        let t = k as f64 / RATE;
+        let t = k as f64 / rate;
         for (r, start) in initial.iter().enumerate() {
-            for (j, q) in target.iter_mut().enumerate() {
-                *q = start[j] + 0.3 * (std::f64::consts::TAU * 0.5 * t + j as f64).sin();
+            for &j in moving {
+                target[j] = start[j] + 0.3 * (std::f64::consts::TAU * 0.5 * t + j as f64).sin();
             }
             world
                 .set_targets(RobotId(r as u32), &target)
@@ -60,13 +64,25 @@ fn real_time_factor(world: &mut World, seconds: f64) -> f64 {
     seconds / start.elapsed().as_secs_f64()
 }
 
+/// The standing humanoid of `scenes/humanoid-stand.toml`.
+fn humanoid() -> World {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/humanoid-stand.toml");
+    let text = std::fs::read_to_string(&file).expect("the scene is there");
+    World::with_physics(
+        parse_scene(&file, &text).expect("the scene parses"),
+        Default::default(),
+    )
+    .expect("the dynamics build")
+}
+
 fn main() {
     // `cargo bench` passes `--bench`; a filter argument is ignored.
     println!("Real-time factor at {RATE} Hz, PD control, ground contact on (one core):");
     for (arms, with_box, seconds) in [(1, false, 60.0), (16, false, 10.0), (16, true, 10.0)] {
         let mut world = scene(arms, with_box);
-        real_time_factor(&mut world, 1.0); // warm-up
-        let factor = real_time_factor(&mut world, seconds);
+        let all: Vec<usize> = (0..7).collect();
+        real_time_factor(&mut world, 1.0, RATE, &all); // warm-up
+        let factor = real_time_factor(&mut world, seconds, RATE, &all);
         let what = if with_box {
             " + a free box (rapier3d)"
         } else {
@@ -78,4 +94,22 @@ fn main() {
             1e6 / (factor * RATE)
         );
     }
+    let mut world = humanoid();
+    let rate = 1.0 / world.scene.settings.dt;
+    let model = &world.scene.robots[0].model;
+    let arms: Vec<usize> = (0..model.dof())
+        .filter(|&j| model.joints[j].name.contains("Shoulder"))
+        .collect();
+    let dof = model.dof();
+    real_time_factor(&mut world, 1.0, rate, &arms); // settle
+    let factor = real_time_factor(&mut world, 20.0, rate, &arms);
+    let contacts = world
+        .physics
+        .as_ref()
+        .map_or(0, |p| p.contact_forces(0).len());
+    println!(
+        "  NAO-sized humanoid ({dof} joints + a floating base, {contacts} sole contacts) at {rate} Hz: \
+         {factor:>6.0}x real time ({:.2} us per step)",
+        1e6 / (factor * rate)
+    );
 }

@@ -593,6 +593,12 @@ pub trait HostApi {
         qd: RSlice<'_, f64>,
         tau: RSlice<'_, f64>,
     ) -> RResult<(), HostError>;
+
+    /// [`Host::contact_wrench`](crate::sdk::Host::contact_wrench), across the boundary.
+    fn contact_wrench(&mut self, robot: RobotId, frame: FrameId) -> RResult<Wrench, HostError>;
+
+    /// [`Host::center_of_pressure`](crate::sdk::Host::center_of_pressure), across the boundary.
+    fn center_of_pressure(&mut self, robot: RobotId) -> RResult<ROption<[f64; 3]>, HostError>;
 }
 
 /// A colour, each channel from 0 to 1.

@@ -897,6 +897,31 @@ impl<'a, 'h> Host<'a, 'h> {
         })
     }
 
+    /// What the ground and the obstacles exert on link `frame` of a robot
+    /// under physics, over the last step: the sum of its contact forces and
+    /// their moment about the link frame's origin, world axes (zero when the
+    /// link touches nothing). Errors for a robot that runs kinematically.
+    pub fn contact_wrench(&mut self, robot: RobotId, frame: FrameId) -> Result<Wrench, HostError> {
+        let w = self.api.contact_wrench(robot, frame).into_result()?;
+        Ok(Wrench {
+            force: Vector3::from(w.force),
+            torque: Vector3::from(w.torque),
+        })
+    }
+
+    /// The centre of pressure of all of a robot's contacts over the last
+    /// step — its measured ZMP: the point of the horizontal plane at the
+    /// contacts' mean height (weighted by their vertical force) about which
+    /// their moment has no horizontal part; `None` when the robot is in the
+    /// air. Errors for a robot that runs kinematically.
+    pub fn center_of_pressure(
+        &mut self,
+        robot: RobotId,
+    ) -> Result<Option<Vector3<f64>>, HostError> {
+        let p = self.api.center_of_pressure(robot).into_result()?;
+        Ok(p.into_option().map(Vector3::from))
+    }
+
     /// Draws (or redraws) the replay viewer's overlay `name` from this step
     /// on: line segments as pairs of world points, in colour `rgb` (0 to
     /// 1); none clears it. For planned trees and paths.

@@ -168,6 +168,12 @@ impl HostApi for EmptyHost {
     fn set_joint_trajectory_point(&mut self, _: RobotId, _: RSlice<'_, f64>, _: RSlice<'_, f64>, _: RSlice<'_, f64>) -> RResult<(), HostError> {
         none()
     }
+    fn contact_wrench(&mut self, _: RobotId, _: FrameId) -> RResult<Wrench, HostError> {
+        none()
+    }
+    fn center_of_pressure(&mut self, _: RobotId) -> RResult<ROption<[f64; 3]>, HostError> {
+        none()
+    }
     fn added_later(&self) -> u32 {
         7
     }

@@ -317,8 +317,9 @@ fn a_plugin_built_against_an_extended_api_still_loads() {
 #[test]
 fn an_older_plugin_loaded_first_does_not_keep_newer_ones_out() {
     // A plugin built against plugin-api as it was before the host calls
-    // appended since 0.1.0 (`plan_motion_limited`, then `motion_clear` and
-    // `set_joint_trajectory_point`), named to be found first, beside the
+    // appended since 0.1.0 (`plan_motion_limited`, then `motion_clear`,
+    // `set_joint_trajectory_point`, `contact_wrench` and
+    // `center_of_pressure`), named to be found first, beside the
     // workspace's current `sine`: abi_stable records the first layout it
     // checks process-wide, so the host must initialise the older one last,
     // or `sine` is refused ("too many fields"). The scaffold calls none of
@@ -345,10 +346,15 @@ fn an_older_plugin_loaded_first_does_not_keep_newer_ones_out() {
             "    /// Whether `robot` moving straight in joint space",
             "    /// Whether the straight motion",
         )?;
-        cut(
+        let text = cut(
             &text,
             "    /// Sets one point of a planned trajectory",
             "    /// Switches one of this instance's robots to velocity control",
+        )?;
+        cut(
+            &text,
+            "    /// What the ground and the obstacles exert on link",
+            "    /// Draws (or redraws) the replay viewer's overlay",
         )
     });
     edit_file(&api, "Cargo.toml", |text| {

@@ -554,6 +554,40 @@ impl HostApi for HostContext<'_> {
         })
     }
 
+    fn contact_wrench(
+        &mut self,
+        robot: RobotId,
+        frame: FrameId,
+    ) -> RResult<abi::Wrench, abi::HostError> {
+        self.guard_mut("contact_wrench", |this| {
+            this.budget.charge(Work::Kinematics);
+            let body = match this.model(robot).and_then(|m| frame_body(m, frame)) {
+                Ok(body) => body,
+                Err(error) => return RErr(error.into()),
+            };
+            to_abi(
+                this.world
+                    .contact_wrench(robot, body)
+                    .map(|(f, t)| abi::Wrench {
+                        force: [f.x, f.y, f.z],
+                        torque: [t.x, t.y, t.z],
+                    })
+                    .map_err(HostError::from),
+            )
+        })
+    }
+
+    fn center_of_pressure(&mut self, robot: RobotId) -> RResult<ROption<[f64; 3]>, abi::HostError> {
+        self.guard_mut("center_of_pressure", |this| {
+            to_abi(
+                this.world
+                    .center_of_pressure(robot)
+                    .map(|p| ROption::from(p.map(|p| [p.x, p.y, p.z])))
+                    .map_err(HostError::from),
+            )
+        })
+    }
+
     fn draw_lines(
         &mut self,
         name: RStr<'_>,

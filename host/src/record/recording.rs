@@ -25,7 +25,11 @@
 //!
 //! `q`, `v` and `effort` follow the header's joint order (rad, rad/s, N·m;
 //! m, m/s, N for prismatic joints); a floating-base robot's line also has
-//! `"base"`. `objects` holds the moving obstacles and free bodies only
+//! `"base"`. A robot under physics touching something has `"contacts"`
+//! (`[{"link": index, "point": [x, y, z], "force": [fx, fy, fz],
+//! "sliding": true}]`, world frame, what each contact exerted on the link
+//! over the step; `sliding` only when it slid) and `"cop"`, their centre
+//! of pressure (the measured ZMP). `objects` holds the moving obstacles and free bodies only
 //! (the others stay at their header pose); `graphs` the streams written
 //! during that step; `overlays`, when a plugin drew some that step,
 //! `{"name": {"color": [r, g, b], "segments": [x, y, z, x, y, z, …]}}`.
@@ -131,6 +135,27 @@ pub struct RobotSample {
     /// Base pose (floating-base robots only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub base: Option<PoseArray>,
+    /// Under physics: what each contact exerted over the last step.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub contacts: Vec<ContactSample>,
+    /// Under physics: the centre of pressure of the contacts (the measured
+    /// ZMP), when the robot touches something.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cop: Option<[f64; 3]>,
+}
+
+/// One contact's force in a sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ContactSample {
+    /// The link's index in the robot's URDF link order.
+    pub link: usize,
+    /// Where it acted, world, m.
+    pub point: [f64; 3],
+    /// The force on the link, world axes, N.
+    pub force: [f64; 3],
+    /// Whether it slid.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub sliding: bool,
 }
 
 /// One instant of the run.
@@ -231,17 +256,32 @@ impl Recorder {
                 v: Vec::new(),
                 effort: Vec::new(),
                 base: None,
+                contacts: Vec::new(),
+                cop: None,
             });
-        for ((out, state), robot) in sample
+        for (r, ((out, state), robot)) in sample
             .robots
             .iter_mut()
             .zip(&world.robots)
             .zip(&world.scene.robots)
+            .enumerate()
         {
             out.q.clone_from(&state.positions);
             out.v.clone_from(&state.velocities);
             out.effort.clone_from(&state.efforts);
             out.base = robot.model.floating_base.then(|| pose_array(&state.base));
+            out.contacts.clear();
+            out.cop = None;
+            if let Some(physics) = world.physics() {
+                out.contacts
+                    .extend(physics.contact_forces(r).iter().map(|a| ContactSample {
+                        link: a.body,
+                        point: a.point.into(),
+                        force: a.force.into(),
+                        sliding: a.sliding,
+                    }));
+                out.cop = physics.center_of_pressure(r).map(Into::into);
+            }
         }
         sample.objects.clear();
         for (k, o) in world.scene.obstacles.iter().enumerate() {

@@ -1,10 +1,14 @@
-//! Sensor readouts: depth images and point clouds, proximity detections
-//! and force/torque, of the world as it is now.
+//! Sensor readouts: depth images and point clouds, proximity detections,
+//! force/torque and the contact forces of robots under physics, of the
+//! world as it is now.
 
 use nalgebra::{Isometry3, Vector3};
 
+use gantry_plugin_api::abi::RobotId;
+
 use super::{Error, World};
 use crate::kinematics::Workspace;
+use crate::physics::Physics;
 use crate::sensors::raycast::RayScene;
 use crate::sensors::{DepthCamera, DepthImage, Detection, SensorKind};
 
@@ -136,5 +140,50 @@ impl World {
         let torque = moment + arm.cross(&force);
         let to_sensor = sensor_pose.rotation.inverse();
         Ok((to_sensor * force, to_sensor * torque))
+    }
+
+    /// The dynamics, with `physics = true`.
+    pub fn physics(&self) -> Option<&Physics> {
+        self.physics.as_ref()
+    }
+
+    /// The dynamics of `robot`, or an error naming it when it runs
+    /// kinematically (its contacts carry no forces).
+    fn dynamics_of(&self, robot: RobotId) -> Result<&Physics, Error> {
+        let spec = self.scene_robot(robot)?;
+        match &self.physics {
+            Some(physics) if physics.is_dynamic(robot.0 as usize) => Ok(physics),
+            _ => Err(Error::InvalidValue(format!(
+                "robot `{}` runs kinematically: it has no contact forces (they need \
+                 `physics = true` and the robot under dynamics)",
+                spec.name
+            ))),
+        }
+    }
+
+    /// What the ground and obstacles exerted on link `body` of `robot`
+    /// over the last step: (force, moment about the link frame's origin),
+    /// world axes.
+    pub fn contact_wrench(
+        &mut self,
+        robot: RobotId,
+        body: usize,
+    ) -> Result<(Vector3<f64>, Vector3<f64>), Error> {
+        let r = robot.0 as usize;
+        self.dynamics_of(robot)?;
+        let (spec, state) = (&self.scene.robots[r], &self.robots[r]);
+        let ws = &mut self.kinematics[r].workspace;
+        ws.forward(&spec.model, &state.base, &state.positions)
+            .map_err(|e| Error::size(&spec.name, &e))?;
+        let origin = ws.frames[body].translation.vector;
+        Ok(self.dynamics_of(robot)?.contact_wrench(r, body, &origin))
+    }
+
+    /// The centre of pressure of `robot`'s contacts over the last step (its
+    /// measured ZMP), `None` when it is in the air.
+    pub fn center_of_pressure(&self, robot: RobotId) -> Result<Option<Vector3<f64>>, Error> {
+        Ok(self
+            .dynamics_of(robot)?
+            .center_of_pressure(robot.0 as usize))
     }
 }

@@ -234,6 +234,8 @@ host_calls! {
     PlanMotionLimited => mut plan_motion_limited(robot: [plain RobotId], start: [slice], goal: [slice], settings: [plain MotionPlanSettings], max_iterations: [plain u64]) -> RResult<LimitedPlan, HostError>;
     MotionClear => mut motion_clear(robot: [plain RobotId], from: [slice], to: [slice], margin: [plain f64], time: [plain f64]) -> RResult<bool, HostError>;
     SetJointTrajectoryPoint => mut set_joint_trajectory_point(robot: [plain RobotId], q: [slice], qd: [slice], tau: [slice]) -> RResult<(), HostError>;
+    ContactWrench => mut contact_wrench(robot: [plain RobotId], frame: [plain FrameId]) -> RResult<Wrench, HostError>;
+    CenterOfPressure => mut center_of_pressure(robot: [plain RobotId]) -> RResult<ROption<[f64; 3]>, HostError>;
 }
 
 /// A buffer of the length the plugin's slice has, for the host to fill

@@ -210,3 +210,66 @@ fn a_tumbling_body_in_free_flight_keeps_its_momentum_and_energy() {
         );
     }
 }
+
+#[test]
+fn a_humanoid_stands_under_pd_control_with_its_zmp_under_its_centre_of_mass() {
+    // scenes/humanoid-stand.toml: the NAO-sized humanoid held at its
+    // initial joint positions, 60 s at its 500 Hz and at the walking
+    // scenes' 100 Hz. It sags under its weight (under 2 mm) and settles
+    // within seconds; from 5 s on its base moves by under a micrometre and
+    // tilts by under 2 mrad, and the measured centre of pressure stays
+    // within 0.1 mm of its centre of mass's ground projection (standing
+    // still, the two coincide).
+    let file =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/humanoid-stand.toml");
+    let text = std::fs::read_to_string(&file).unwrap();
+    for dt in ["0.002", "0.01"] {
+        let text = text.replace("dt = 0.002", &format!("dt = {dt}"));
+        let scene = crate::scene::parse_scene(&file, &text).unwrap();
+        let mut world = World::with_physics(scene, Default::default()).unwrap();
+        let start = world.robots[0].base;
+        let mut settled = None;
+        let model = world.scene.robots[0].model.clone();
+        let mut ws = crate::kinematics::Workspace::new(&model);
+        while world.time() < 60.0 - 1e-9 {
+            world.advance();
+            let s = &world.robots[0];
+            let sag = (s.base.translation.vector - start.translation.vector).norm();
+            assert!(
+                sag < 2e-3,
+                "dt {dt}: the base moved {sag} m by t = {}",
+                world.time()
+            );
+            if world.time() < 5.0 {
+                continue;
+            }
+            let base = s.base;
+            let settled = *settled.get_or_insert(base);
+            let drift = (base.translation.vector - settled.translation.vector).norm();
+            assert!(
+                drift < 1e-6,
+                "dt {dt}: drifted {drift} m by t = {}",
+                world.time()
+            );
+            let tilt = (base.rotation * start.rotation.inverse()).angle();
+            assert!(tilt < 2e-3, "dt {dt}: tilted {tilt} rad");
+            ws.forward(&model, &base, &s.positions).unwrap();
+            let com = ws.center_of_mass(&model).1;
+            let physics = world.physics.as_ref().unwrap();
+            let cop = physics
+                .center_of_pressure(0)
+                .expect("it stands on the ground");
+            let offset = (cop.xy() - com.xy()).norm();
+            assert!(
+                offset < 1e-4,
+                "dt {dt}: centre of pressure {offset} m from the centre of mass at t = {}",
+                world.time()
+            );
+            assert_eq!(
+                physics.contact_forces(0).len(),
+                8,
+                "dt {dt}: four corners per sole"
+            );
+        }
+    }
+}
