@@ -103,10 +103,7 @@ fn main() {
     let dof = model.dof();
     real_time_factor(&mut world, 1.0, rate, &arms); // settle
     let factor = real_time_factor(&mut world, 20.0, rate, &arms);
-    let contacts = world
-        .physics
-        .as_ref()
-        .map_or(0, |p| p.contact_forces(0).len());
+    let contacts = world.physics().map_or(0, |p| p.contact_forces(0).len());
     println!(
         "  NAO-sized humanoid ({dof} joints + a floating base, {contacts} sole contacts) at {rate} Hz: \
          {factor:>6.0}x real time ({:.2} us per step)",
