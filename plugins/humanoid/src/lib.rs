@@ -15,6 +15,7 @@ pub mod body;
 pub mod guide;
 pub mod planner;
 pub mod primitives;
+pub mod stabiliser;
 pub mod task;
 
 mod settings;
@@ -33,6 +34,7 @@ use planner::{
 };
 use primitives::{ComState, Foot, Gait, Kind, LEFT, RIGHT, Sole, Stance};
 use settings::HumanoidSettings;
+use stabiliser::Stabiliser;
 use task::{Progress, Task, TaskKind};
 
 /// Gravity of the pendulum, m/s².
@@ -49,6 +51,8 @@ pub struct Humanoid {
     current: Option<LocalPlan>,
     next: Option<LocalPlanner>,
     history: History,
+    /// Under physics: what turns the plan into joint targets.
+    stabiliser: Option<Stabiliser>,
 }
 
 /// What `create` reads that `start` needs.
@@ -193,6 +197,7 @@ impl Plugin for Humanoid {
             path: p.path,
         };
         Ok(Humanoid {
+            stabiliser: None,
             context: None,
             setup: Setup {
                 seed: context.seed,
@@ -210,6 +215,10 @@ impl Plugin for Humanoid {
 
     fn start(&mut self, host: &mut Host<'_, '_>) -> Result<Outcome, PluginError> {
         let (mut ctx, from) = self.build(host)?;
+        // A robot the dynamics move answers for its contact forces.
+        if host.center_of_pressure(ctx.body.robot).is_ok() {
+            self.stabiliser = Some(Stabiliser::new(host, &ctx.body, &from.body.q)?);
+        }
         draw_task(host, &ctx)?;
         let mut planner = LocalPlanner::new(&ctx, &from, 0.0, 1.0);
         refresh_guide(&mut ctx, host, &mut planner, 0.0)?;
@@ -257,14 +266,17 @@ impl Plugin for Humanoid {
         let Some(current) = &self.current else {
             return Ok(());
         };
-        let q = position_at(&current.samples, t_next, |(t, q)| (*t, q.as_slice()));
-        let body = BodyState { q, v: Vec::new() };
-        host.set_base_pose(
-            self.context.as_ref().expect("started").body.robot,
-            &body.base(),
-        )?;
-        let robot = self.context.as_ref().expect("started").body.robot;
-        host.set_joint_targets(robot, &body.q[7..])?;
+        let sample = |t: f64| position_at(&current.samples, t, |(t, q)| (*t, q.as_slice()));
+        let q = sample(t_next);
+        let ctx = self.context.as_ref().expect("started");
+        match &mut self.stabiliser {
+            Some(stabiliser) => stabiliser.command(host, &ctx.body, &q, &sample(t_next + dt), dt)?,
+            None => {
+                let body = BodyState { q, v: Vec::new() };
+                host.set_base_pose(ctx.body.robot, &body.base())?;
+                host.set_joint_targets(ctx.body.robot, &body.q[7..])?;
+            }
+        }
         if let Some(i) = current
             .traces
             .iter()

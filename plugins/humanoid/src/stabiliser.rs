@@ -1,0 +1,204 @@
+//! Whole-body execution under physics: the plan's floating base cannot be
+//! set on a robot the dynamics move, so the joints must put it there.
+//! Every step the stabiliser takes the planned configuration and, for each
+//! sole, corrects that leg's joint targets so that the sole would be at its
+//! planned world pose *from the base where it actually is* (a damped
+//! least-squares step on the sole's Jacobian, leg columns only): with a
+//! stance sole flat on the ground this moves the base back toward its plan
+//! (the drift of the base under compliance and slip is fed back through
+//! the legs), and a swing sole lands where the plan puts it. The motors
+//! then track those targets with the plan's joint velocities as velocity
+//! targets (PD on position and velocity, `set_joint_trajectory_point`) and
+//! a feed-forward of the static whole-body inverse dynamics: the torques
+//! that hold the planned posture with the ground carrying the robot through
+//! the soles on the ground, the load shared between two soles by where the
+//! centre of mass is between them (each sole's wrench mapped to the joints
+//! by its Jacobian's transpose).
+
+use gantry_plugin_api::prelude::nalgebra::{
+    DMatrix, DVector, Isometry3, Matrix6xX, Vector3, Vector6,
+};
+use gantry_plugin_api::prelude::*;
+
+use crate::body::Body;
+
+/// Damping of the least-squares step, m (keeps a stretched leg tame).
+const DAMPING: f64 = 1e-3;
+
+/// Newton steps per sole and step.
+const ITERATIONS: usize = 2;
+
+/// A planned sole this high above the ground (m) is swinging.
+const SWINGING: f64 = 2e-3;
+
+/// The stabiliser's buffers and what it knows of the legs.
+#[derive(Debug, Clone)]
+pub struct Stabiliser {
+    /// Per sole, the joints (by joint index) that move it.
+    legs: [Vec<usize>; 2],
+    jacobian: Matrix6xX<f64>,
+    /// The planned configuration with the actual base.
+    at: Vec<f64>,
+    targets: Vec<f64>,
+    velocities: Vec<f64>,
+    /// The inverse dynamics and the feed-forward torques.
+    bias: Vec<f64>,
+    zeros: Vec<f64>,
+    torques: Vec<f64>,
+}
+
+/// A pose's error from `from` to `to`: translation, then rotation vector
+/// (world axes).
+fn pose_error(from: &Isometry3<f64>, to: &Isometry3<f64>) -> Vector6<f64> {
+    let d = to.translation.vector - from.translation.vector;
+    let r = (to.rotation * from.rotation.inverse()).scaled_axis();
+    Vector6::new(d.x, d.y, d.z, r.x, r.y, r.z)
+}
+
+impl Stabiliser {
+    /// The stabiliser for `body` standing at `q` (x, y, z, qx, qy, qz, qw,
+    /// joints): each leg is the joints the sole's Jacobian depends on.
+    pub fn new(host: &mut Host<'_, '_>, body: &Body, q: &[f64]) -> Result<Self, PluginError> {
+        let n = q.len() - 7;
+        let mut jacobian = Matrix6xX::zeros(n + 6);
+        let mut legs = [Vec::new(), Vec::new()];
+        for (side, leg) in legs.iter_mut().enumerate() {
+            host.frame_jacobian(body.robot, body.soles[side], q, &mut jacobian)?;
+            leg.extend((0..n).filter(|&j| jacobian.column(6 + j).norm() > 0.0));
+            if leg.is_empty() {
+                return Err(PluginError::new(format!(
+                    "no joint moves sole {side} relative to the base: cannot stabilise the robot"
+                )));
+            }
+        }
+        Ok(Stabiliser {
+            legs,
+            jacobian,
+            at: q.to_vec(),
+            targets: vec![0.0; n],
+            velocities: vec![0.0; n],
+            bias: vec![0.0; n + 6],
+            zeros: vec![0.0; n + 6],
+            torques: vec![0.0; n],
+        })
+    }
+
+    /// Drives `body` toward the planned configuration `planned` (now) and
+    /// `next` (one step `dt` later) from the base where it is now.
+    pub fn command(
+        &mut self,
+        host: &mut Host<'_, '_>,
+        body: &Body,
+        planned: &[f64],
+        next: &[f64],
+        dt: f64,
+    ) -> Result<(), PluginError> {
+        let time = host.time();
+        let base = host.object_pose(gantry_plugin_api::sdk::robot_object(body.robot), time)?;
+        let t = base.translation.vector;
+        let r = base.rotation.coords;
+        self.at.copy_from_slice(planned);
+        self.at[..7].copy_from_slice(&[t.x, t.y, t.z, r.x, r.y, r.z, r.w]);
+        self.feed_forward(host, body, planned)?;
+        for (side, leg) in self.legs.iter().enumerate() {
+            let sole = body.soles[side];
+            let wanted = host.frame_pose(body.robot, sole, planned)?;
+            if wanted.translation.z < SWINGING {
+                // On the ground: the planned joints put the base where the
+                // plan has it over this sole.
+                continue;
+            }
+            for _ in 0..ITERATIONS {
+                let now = host.frame_pose(body.robot, sole, &self.at)?;
+                let error = pose_error(&now, &wanted);
+                host.frame_jacobian(body.robot, sole, &self.at, &mut self.jacobian)?;
+                let k = leg.len();
+                let j = DMatrix::from_fn(6, k, |row, c| self.jacobian[(row, 6 + leg[c])]);
+                // Δ = Jᵀ (J Jᵀ + λ² I)⁻¹ e.
+                let mut system = &j * j.transpose();
+                for d in 0..6 {
+                    system[(d, d)] += DAMPING * DAMPING;
+                }
+                let Some(solved) = system.cholesky() else {
+                    break;
+                };
+                let step: DVector<f64> = j.transpose() * solved.solve(&DVector::from_column_slice(error.as_slice()));
+                for (c, &joint) in leg.iter().enumerate() {
+                    self.at[7 + joint] += step[c];
+                }
+            }
+        }
+        for (j, limits) in body.limits.iter().enumerate() {
+            self.targets[j] = self.at[7 + j].clamp(limits.lower, limits.upper);
+            let speed = (next[7 + j] - planned[7 + j]) / dt;
+            self.velocities[j] = speed.clamp(-limits.velocity, limits.velocity);
+            self.torques[j] = self.torques[j].clamp(-limits.effort, limits.effort);
+        }
+        host.set_joint_trajectory_point(body.robot, &self.targets, &self.velocities, &self.torques)?;
+        Ok(())
+    }
+
+    /// The static feed-forward torques into `self.torques`: the inverse
+    /// dynamics at rest of the planned posture on the actual base
+    /// (`self.at`), less what the soles on the ground carry.
+    fn feed_forward(
+        &mut self,
+        host: &mut Host<'_, '_>,
+        body: &Body,
+        planned: &[f64],
+    ) -> Result<(), PluginError> {
+        let robot = body.robot;
+        host.inverse_dynamics(robot, &self.at, &self.zeros, &self.zeros, &mut self.bias)?;
+        // The base's force and moment (about its origin) the ground must
+        // supply, and the soles on the ground in the plan.
+        let force = Vector3::new(self.bias[0], self.bias[1], self.bias[2]);
+        let moment = Vector3::new(self.bias[3], self.bias[4], self.bias[5]);
+        let origin = Vector3::new(self.at[0], self.at[1], self.at[2]);
+        let mut soles = Vec::with_capacity(2);
+        for side in 0..2 {
+            if host.frame_pose(robot, body.soles[side], planned)?.translation.z < SWINGING {
+                let at = host.frame_pose(robot, body.soles[side], &self.at)?;
+                soles.push((side, at.translation.vector));
+            }
+        }
+        // Each sole's share of the load: by where the centre of mass is
+        // along the line between them.
+        let com = Vector3::from(host.center_of_mass(robot, &self.at)?.position);
+        let shares: Vec<f64> = match soles.as_slice() {
+            [_] => vec![1.0],
+            [(_, a), (_, b)] => {
+                let line = b - a;
+                let s = ((com - a).xy().dot(&line.xy()) / line.xy().norm_squared().max(1e-12))
+                    .clamp(0.0, 1.0);
+                vec![1.0 - s, s]
+            }
+            _ => Vec::new(),
+        };
+        for (j, t) in self.torques.iter_mut().enumerate() {
+            *t = self.bias[6 + j];
+        }
+        if soles.is_empty() {
+            return Ok(());
+        }
+        // Forces by share; the moment left over, about each sole, by share.
+        let mut residual = moment;
+        for ((_, at), share) in soles.iter().zip(&shares) {
+            residual -= (at - origin).cross(&(force * *share));
+        }
+        for ((side, _), share) in soles.iter().zip(&shares) {
+            let wrench = Vector6::new(
+                force.x * share,
+                force.y * share,
+                force.z * share,
+                residual.x * share,
+                residual.y * share,
+                residual.z * share,
+            );
+            host.frame_jacobian(robot, body.soles[*side], &self.at, &mut self.jacobian)?;
+            for (j, t) in self.torques.iter_mut().enumerate() {
+                *t -= self.jacobian.column(6 + j).dot(&wrench);
+            }
+        }
+        Ok(())
+    }
+}
