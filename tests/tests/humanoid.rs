@@ -374,3 +374,42 @@ fn a_work_budget_gives_the_same_run_on_a_busy_machine() {
         }
     }
 }
+
+#[test]
+fn under_physics_the_stabiliser_walks_the_robot_without_a_fall() {
+    // scenes/humanoid-path-dynamic.toml's first 5 s (two steps): the base
+    // is never set, only the joints driven; the robot stays upright (its
+    // base within 0.05 rad of level and 2 cm of its standing height), its
+    // contacts carry it (the record's centre of pressure under the soles
+    // at every step on the ground) and nothing collides.
+    let (lines, controller, printed) = run("path-dynamic", 5.0, 1);
+    assert_eq!(controller["status"], "approximate_solution", "{printed}");
+    assert!(printed.contains(" 0 in collision"), "{printed}");
+    let mut touching = 0;
+    for line in &lines[1..] {
+        let robot = &line["robots"][0];
+        let base: Vec<f64> = serde_json::from_value(robot["base"].clone()).unwrap();
+        let tilt = 2.0 * base[6].abs().min(1.0).acos();
+        assert!(tilt < 0.05, "t = {}: tilted {tilt} rad", line["t"]);
+        assert!(
+            (base[2] - 0.30317).abs() < 0.02,
+            "t = {}: base at {} m",
+            line["t"],
+            base[2]
+        );
+        if let Some(cop) = robot["cop"].as_array() {
+            touching += 1;
+            let x = cop[0].as_f64().unwrap();
+            assert!(
+                (-0.06..0.15).contains(&x),
+                "t = {}: centre of pressure {cop:?}",
+                line["t"]
+            );
+        }
+    }
+    assert!(
+        touching > lines.len() * 9 / 10,
+        "on the ground {touching} of {} steps",
+        lines.len()
+    );
+}

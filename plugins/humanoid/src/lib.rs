@@ -5,7 +5,9 @@
 //!
 //! Offline (`start`) it plans the first local plan from the standing
 //! robot. Online, at every step it plays the current local plan back
-//! (floating base and joints set from the plan, kinematic mode) and spends
+//! (floating base and joints set from the plan for a kinematic robot;
+//! under physics, joint targets, velocities and torques from the
+//! [`stabiliser`]) and spends
 //! a share of the budget on the next local plan, which starts where the
 //! current one ends. When the current plan ends the next takes over, once
 //! re-checked against the obstacles as they are then; without a valid one
@@ -270,7 +272,9 @@ impl Plugin for Humanoid {
         let q = sample(t_next);
         let ctx = self.context.as_ref().expect("started");
         match &mut self.stabiliser {
-            Some(stabiliser) => stabiliser.command(host, &ctx.body, &q, &sample(t_next + dt), dt)?,
+            Some(stabiliser) => {
+                stabiliser.command(host, &ctx.body, &q, &sample(t_next + dt), dt)?
+            }
             None => {
                 let body = BodyState { q, v: Vec::new() };
                 host.set_base_pose(ctx.body.robot, &body.base())?;

@@ -28,6 +28,10 @@ const DAMPING: f64 = 1e-3;
 /// Newton steps per sole and step.
 const ITERATIONS: usize = 2;
 
+/// How strongly a leg on the ground pushes the base toward its plan: the
+/// share of the base's error it adds against it.
+const BASE_FEEDBACK: f64 = 0.5;
+
 /// A planned sole this high above the ground (m) is swinging.
 const SWINGING: f64 = 2e-3;
 
@@ -103,11 +107,15 @@ impl Stabiliser {
         for (side, leg) in self.legs.iter().enumerate() {
             let sole = body.soles[side];
             let wanted = host.frame_pose(body.robot, sole, planned)?;
-            if wanted.translation.z < SWINGING {
-                // On the ground: the planned joints put the base where the
-                // plan has it over this sole.
-                continue;
-            }
+            // A swing sole goes to its planned pose from the actual base;
+            // a sole on the ground stays, so its leg's correction would
+            // only follow the base's error: the leg moves against it
+            // instead, pushing the base back toward the plan.
+            let gain = if wanted.translation.z < SWINGING {
+                -BASE_FEEDBACK
+            } else {
+                1.0
+            };
             for _ in 0..ITERATIONS {
                 let now = host.frame_pose(body.robot, sole, &self.at)?;
                 let error = pose_error(&now, &wanted);
@@ -122,9 +130,13 @@ impl Stabiliser {
                 let Some(solved) = system.cholesky() else {
                     break;
                 };
-                let step: DVector<f64> = j.transpose() * solved.solve(&DVector::from_column_slice(error.as_slice()));
+                let step: DVector<f64> =
+                    j.transpose() * solved.solve(&DVector::from_column_slice(error.as_slice()));
                 for (c, &joint) in leg.iter().enumerate() {
-                    self.at[7 + joint] += step[c];
+                    self.at[7 + joint] += gain * step[c];
+                }
+                if gain < 0.0 {
+                    break;
                 }
             }
         }
@@ -134,7 +146,12 @@ impl Stabiliser {
             self.velocities[j] = speed.clamp(-limits.velocity, limits.velocity);
             self.torques[j] = self.torques[j].clamp(-limits.effort, limits.effort);
         }
-        host.set_joint_trajectory_point(body.robot, &self.targets, &self.velocities, &self.torques)?;
+        host.set_joint_trajectory_point(
+            body.robot,
+            &self.targets,
+            &self.velocities,
+            &self.torques,
+        )?;
         Ok(())
     }
 
@@ -156,7 +173,12 @@ impl Stabiliser {
         let origin = Vector3::new(self.at[0], self.at[1], self.at[2]);
         let mut soles = Vec::with_capacity(2);
         for side in 0..2 {
-            if host.frame_pose(robot, body.soles[side], planned)?.translation.z < SWINGING {
+            if host
+                .frame_pose(robot, body.soles[side], planned)?
+                .translation
+                .z
+                < SWINGING
+            {
                 let at = host.frame_pose(robot, body.soles[side], &self.at)?;
                 soles.push((side, at.translation.vector));
             }
