@@ -26,6 +26,8 @@ use crate::scene::{Drive, Scene};
 pub const GROUND_STIFFNESS: f64 = 5.0e4;
 /// Damping of the ground and obstacles under robot links, N·s/m.
 pub const GROUND_DAMPING: f64 = 1.0e3;
+/// How close above the ground a point already touches it, m.
+const TOUCHING: f64 = 1e-4;
 /// Friction coefficient between robot links and the ground or obstacles.
 pub const CONTACT_FRICTION: f64 = 0.8;
 
@@ -332,7 +334,10 @@ impl DynamicRobot {
             });
         };
         if ground {
-            collision.points_below(ws, 0.0, |body, key, point| {
+            // Points touching the ground count from the start (a robot
+            // standing at z = 0 is held from its first step); one that
+            // would pull lets go in the step.
+            collision.points_below(ws, TOUCHING, |body, key, point| {
                 touch(body, key, point, Vector3::z(), -point.z);
             });
         }

@@ -69,7 +69,8 @@ pub struct BalanceCheckSpec {
     pub robot: Spanned<String>,
     /// Its feet: links whose collision box's bottom face is the sole.
     pub feet: Vec<Spanned<String>>,
-    /// A sole is on the ground when its corners are this close to it, m.
+    /// A sole corner is on the ground when it is at most this high above
+    /// it (or below it, pressed in under physics), m.
     #[serde(default = "default_contact_height")]
     pub contact_height: f64,
     /// Largest movement of a sole on the ground between two steps, m.

@@ -2,7 +2,7 @@
 //! recorded motion — the ground wrench the robot's inverse dynamics needs
 //! at its free base, for the central-difference velocities and
 //! accelerations of three consecutive steps — inside the support polygon
-//! of the soles on the ground, and the soles on the ground not sliding.
+//! of the sole corners on the ground, and no corner on the ground sliding.
 
 use nalgebra::{Isometry3, Vector2, Vector3};
 
@@ -37,8 +37,9 @@ pub struct BalanceVerdict {
     slide_tolerance: f64,
     /// The last three observations: time, base, q.
     window: Vec<(f64, Isometry3<f64>, Vec<f64>)>,
-    /// Each foot's sole corners at the last evaluated step, if on the ground.
-    soles: Vec<Option<[Vector3<f64>; 4]>>,
+    /// Each foot's sole corners at the last evaluated step, those on the
+    /// ground.
+    soles: Vec<[Option<Vector3<f64>>; 4]>,
     workspace: Workspace,
 }
 
@@ -64,7 +65,7 @@ impl BalanceVerdict {
             first_failure: None,
             slide_tolerance: check.slide_tolerance,
             window: Vec::with_capacity(3),
-            soles: vec![None; check.feet.len()],
+            soles: vec![[None; 4]; check.feet.len()],
             workspace: Workspace::new(&robot.model),
         }
     }
@@ -138,28 +139,33 @@ impl BalanceVerdict {
             return;
         }
         self.steps += 1;
-        // The soles on the ground (z = 0) and their polygon.
+        // The sole corners on the ground (z = 0) and their polygon: a
+        // sole flat on the ground gives four, one rolling over an edge (or
+        // touching down on it) two.
         let mut corners = Vec::new();
+        let mut slid = false;
         for (k, (body, sole)) in check.feet.iter().enumerate() {
             let frame = ws.frames[*body];
             let world = sole
                 .map(|c| frame * nalgebra::Point3::from(c))
                 .map(|p| p.coords);
-            let down = world.iter().all(|c| c.z.abs() <= check.contact_height);
-            if down {
-                if let Some(before) = &self.soles[k] {
-                    let slide = world
-                        .iter()
-                        .zip(before)
-                        .map(|(a, b)| (a.xy() - b.xy()).norm())
-                        .fold(0.0, f64::max);
-                    self.max_slide = self.max_slide.max(slide);
-                    self.slides += u64::from(slide > self.slide_tolerance);
+            // Under the ground (a sole pressed in under physics) or at
+            // most `contact_height` above it.
+            let down = world.map(|c| c.z <= check.contact_height);
+            for (c, corner) in world.iter().enumerate() {
+                if !down[c] {
+                    continue;
                 }
-                corners.extend(world.iter().map(|c| c.xy()));
+                if let Some(before) = self.soles[k][c] {
+                    let slide = (corner.xy() - before.xy()).norm();
+                    self.max_slide = self.max_slide.max(slide);
+                    slid |= slide > self.slide_tolerance;
+                }
+                corners.push(corner.xy());
             }
-            self.soles[k] = down.then_some(world);
+            self.soles[k] = [0, 1, 2, 3].map(|c| down[c].then_some(world[c]));
         }
+        self.slides += u64::from(slid);
         let (force, moment) = (
             Vector3::new(tau[0], tau[1], tau[2]),
             Vector3::new(tau[3], tau[4], tau[5]),

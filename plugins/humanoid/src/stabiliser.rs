@@ -30,7 +30,7 @@ const ITERATIONS: usize = 2;
 
 /// How strongly a leg on the ground pushes the base toward its plan: the
 /// share of the base's error it adds against it.
-const BASE_FEEDBACK: f64 = 0.5;
+const BASE_FEEDBACK: f64 = 1.0;
 
 /// A planned sole this high above the ground (m) is swinging.
 const SWINGING: f64 = 2e-3;
