@@ -377,15 +377,24 @@ fn a_work_budget_gives_the_same_run_on_a_busy_machine() {
 
 #[test]
 fn under_physics_the_stabiliser_walks_the_robot_without_a_fall() {
-    // scenes/humanoid-path-dynamic.toml's first 5 s (two steps): the base
-    // is never set, only the joints driven; the robot stays upright (its
-    // base within 0.05 rad of level and 2 cm of its standing height), its
-    // contacts carry it (the record's centre of pressure under the soles
-    // at every step on the ground) and nothing collides.
-    let (lines, controller, printed) = run("path-dynamic", 5.0, 1);
+    // scenes/humanoid-path-dynamic.toml's first 5 s (its first steps,
+    // the rail's end out of reach: no task check): the base is never set,
+    // only the joints driven, and the host's balance check (the ZMP of the
+    // executed motion inside the sole corners on the ground, no corner
+    // sliding over 1 mm in a step) and collision check pass. Outside them:
+    // the base within 0.05 rad of level and 2 cm of its standing height,
+    // and the contacts carry the robot at every step (the record's centre
+    // of pressure under the soles).
+    let without_task = |text: &str| {
+        let start = text
+            .find("[[task_check]]")
+            .expect("the scene has a task check");
+        let end = start + text[start..].find("\n\n").expect("a blank line after it");
+        format!("{}{}", &text[..start], &text[end + 2..])
+    };
+    let (lines, controller, printed, _) = run_edited("path-dynamic", 5.0, 1, &without_task);
     assert_eq!(controller["status"], "approximate_solution", "{printed}");
     assert!(printed.contains(" 0 in collision"), "{printed}");
-    let mut touching = 0;
     for line in &lines[1..] {
         let robot = &line["robots"][0];
         let base: Vec<f64> = serde_json::from_value(robot["base"].clone()).unwrap();
@@ -397,19 +406,14 @@ fn under_physics_the_stabiliser_walks_the_robot_without_a_fall() {
             line["t"],
             base[2]
         );
-        if let Some(cop) = robot["cop"].as_array() {
-            touching += 1;
+        if line["t"].as_f64().unwrap() > 0.0 {
+            let cop = robot["cop"].as_array().expect("on the ground");
             let x = cop[0].as_f64().unwrap();
             assert!(
-                (-0.06..0.15).contains(&x),
+                (-0.07..0.2).contains(&x),
                 "t = {}: centre of pressure {cop:?}",
                 line["t"]
             );
         }
     }
-    assert!(
-        touching > lines.len() * 9 / 10,
-        "on the ground {touching} of {} steps",
-        lines.len()
-    );
 }

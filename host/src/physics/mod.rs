@@ -159,54 +159,20 @@ impl Physics {
         t_next: f64,
         states: &mut [RobotState],
     ) -> Result<(), String> {
-        let h = scene.settings.dt;
+        let dt = scene.settings.dt;
+        let substeps = scene.settings.substeps.max(1);
+        let h = dt / f64::from(substeps);
         for (r, slot) in self.robots.iter_mut().enumerate() {
             let robot = &scene.robots[r];
             let s = &mut states[r];
             let fail = |e: crate::kinematics::SizeMismatch| format!("robot `{}`: {e}", robot.name);
             match slot {
                 Some(dynamic) => {
-                    let (ground, obstacles) = (self.ground, &self.obstacles);
-                    let base = &s.base;
-                    dynamic.find_contacts(
-                        robot,
-                        base,
-                        &s.positions,
-                        ground,
-                        obstacles,
-                        t_next - h,
-                    )?;
-                    let floating = robot.model.floating_base;
-                    let state = JointState {
-                        q: &mut s.positions,
-                        v: &mut s.velocities,
-                        effort: &mut s.efforts,
-                        base: floating.then_some(BaseState {
-                            pose: &mut s.base,
-                            velocity: &mut s.base_velocity,
-                        }),
-                    };
-                    let targets = Targets {
-                        q: &s.targets,
-                        v: &s.velocity_targets,
-                        velocity_only: s.velocity_control,
-                        feed_forward: s.feed_forward_on.then_some(&s.feed_forward[..]),
-                    };
-                    let contacts = &dynamic.contacts[..dynamic.active];
-                    dynamic
-                        .engine
-                        .step(
-                            &robot.model,
-                            &robot.base,
-                            &self.gravity,
-                            &dynamic.gains,
-                            targets,
-                            contacts,
-                            h,
-                            state,
-                        )
-                        .map_err(fail)?;
-                    dynamic.keep_forces();
+                    for k in 0..substeps {
+                        let t = t_next - dt + f64::from(k) * h;
+                        let world = (self.ground, &self.obstacles, &self.gravity);
+                        dynamic.advance(robot, s, world, t, h)?;
+                    }
                 }
                 None => {
                     if let (Some(ws), true) = (&mut self.kinematic[r], self.rigid.is_some()) {
@@ -289,6 +255,50 @@ pub fn center_of_pressure(forces: &[AppliedForce]) -> Option<Vector3<f64>> {
 }
 
 impl DynamicRobot {
+    /// One dynamics step of `h` s from time `t` for robot `robot` in state
+    /// `s`, in a world of (ground, obstacles, gravity).
+    fn advance(
+        &mut self,
+        robot: &crate::scene::SceneRobot,
+        s: &mut RobotState,
+        (ground, obstacles, gravity): (bool, &Obstacles, &Vector3<f64>),
+        t: f64,
+        h: f64,
+    ) -> Result<(), String> {
+        let fail = |e: crate::kinematics::SizeMismatch| format!("robot `{}`: {e}", robot.name);
+        self.find_contacts(robot, &s.base, &s.positions, ground, obstacles, t)?;
+        let state = JointState {
+            q: &mut s.positions,
+            v: &mut s.velocities,
+            effort: &mut s.efforts,
+            base: robot.model.floating_base.then_some(BaseState {
+                pose: &mut s.base,
+                velocity: &mut s.base_velocity,
+            }),
+        };
+        let targets = Targets {
+            q: &s.targets,
+            v: &s.velocity_targets,
+            velocity_only: s.velocity_control,
+            feed_forward: s.feed_forward_on.then_some(&s.feed_forward[..]),
+        };
+        let contacts = &self.contacts[..self.active];
+        self.engine
+            .step(
+                &robot.model,
+                &robot.base,
+                gravity,
+                &self.gains,
+                targets,
+                contacts,
+                h,
+                state,
+            )
+            .map_err(fail)?;
+        self.keep_forces();
+        Ok(())
+    }
+
     /// The links' points below the ground (with `ground`) or inside an
     /// obstacle at time `t`, with the robot on `base` at `q`, as the first
     /// `self.active` of `self.contacts` (their buffers reused step to step).

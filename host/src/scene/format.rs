@@ -148,6 +148,10 @@ pub struct SimulationSpec {
     /// A ground plane at z = 0 (with `physics`): robots' links and free
     /// bodies rest on it.
     pub ground: bool,
+    /// Dynamics steps per simulation step for the robots (with `physics`):
+    /// the motors hold their targets over them, the contacts are resolved
+    /// at dt / substeps.
+    pub substeps: Spanned<u32>,
     /// Seed from which every plugin instance's seed is derived.
     pub seed: u64,
     /// Default offline planning budget per controller, in seconds.
@@ -179,6 +183,7 @@ impl Default for SimulationSpec {
             gravity: Spanned::new(0..0, [0.0, 0.0, -9.81]),
             physics: false,
             ground: false,
+            substeps: Spanned::new(0..0, 1),
             seed: 0,
             planning_budget: Spanned::new(0..0, 10.0),
             step_budget: Spanned::new(0..0, 0.01),

@@ -81,6 +81,9 @@ pub type AxisTolerance = Vec<(f64, Vector3<f64>)>;
 /// The heaviest payload a robot may carry, kg.
 pub const MAX_PAYLOAD: f64 = 1e4;
 
+/// The most dynamics steps per simulation step (`[simulation] substeps`).
+pub const MAX_SUBSTEPS: u32 = 100;
+
 /// Settings from `[simulation]`, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
@@ -94,6 +97,8 @@ pub struct Settings {
     pub physics: bool,
     /// Whether a ground plane at z = 0 takes part in the dynamics.
     pub ground: bool,
+    /// Dynamics steps of the robots per simulation step.
+    pub substeps: u32,
     /// The scene seed.
     pub seed: u64,
     /// Default offline budget per controller, s.
@@ -274,6 +279,7 @@ impl Scene {
                 gravity: *defaults.gravity.get_ref(),
                 physics: false,
                 ground: false,
+                substeps: 1,
                 seed: 0,
                 planning_budget: *defaults.planning_budget.get_ref(),
                 step_budget: *defaults.step_budget.get_ref(),
@@ -549,6 +555,15 @@ impl Ctx<'_> {
             gravity: *s.gravity.get_ref(),
             physics: s.physics,
             ground: s.ground,
+            substeps: match *s.substeps.get_ref() {
+                n @ 1..=MAX_SUBSTEPS => n,
+                n => {
+                    return Err(self.error(
+                        s.substeps.span(),
+                        format!("`substeps` must be from 1 to {MAX_SUBSTEPS}, not {n}"),
+                    ));
+                }
+            },
             seed: s.seed,
             planning_budget: self.positive(&s.planning_budget, "`planning_budget`")?,
             step_budget: self.positive(&s.step_budget, "`step_budget`")?,

@@ -32,8 +32,13 @@ const ITERATIONS: usize = 2;
 /// share of the base's error it adds against it.
 const BASE_FEEDBACK: f64 = 1.0;
 
-/// A planned sole this high above the ground (m) is swinging.
+/// A planned sole this high above the ground (m) is swinging (carries no
+/// load in the feed-forward).
 const SWINGING: f64 = 2e-3;
+
+/// Over the first this many metres of a planned sole's lift its leg goes
+/// from pushing the base to placing the sole, m.
+const BLEND_HEIGHT: f64 = 0.01;
 
 /// The stabiliser's buffers and what it knows of the legs.
 #[derive(Debug, Clone)]
@@ -111,11 +116,10 @@ impl Stabiliser {
             // a sole on the ground stays, so its leg's correction would
             // only follow the base's error: the leg moves against it
             // instead, pushing the base back toward the plan.
-            let gain = if wanted.translation.z < SWINGING {
-                -BASE_FEEDBACK
-            } else {
-                1.0
-            };
+            // Blended by the planned sole's height (the targets must not
+            // jump when a sole lifts or lands).
+            let lift = (wanted.translation.z / BLEND_HEIGHT).clamp(0.0, 1.0);
+            let gain = -BASE_FEEDBACK + lift * (1.0 + BASE_FEEDBACK);
             for _ in 0..ITERATIONS {
                 let now = host.frame_pose(body.robot, sole, &self.at)?;
                 let error = pose_error(&now, &wanted);
@@ -135,7 +139,7 @@ impl Stabiliser {
                 for (c, &joint) in leg.iter().enumerate() {
                     self.at[7 + joint] += gain * step[c];
                 }
-                if gain < 0.0 {
+                if lift < 1.0 {
                     break;
                 }
             }
