@@ -37,6 +37,23 @@ use nalgebra::{DMatrix, DVector, Isometry3, Translation3, UnitQuaternion, Vector
 use crate::kinematics::{SizeMismatch, Workspace};
 use crate::scene::{MotorSettings, RobotModel};
 
+/// Why a dynamics step failed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum StepError {
+    /// An input of the wrong length.
+    #[error(transparent)]
+    Size(#[from] SizeMismatch),
+    /// The accelerations came out non-finite (the robot was left where it
+    /// was).
+    #[error(
+        "the dynamics diverged (velocity variable {variable} got a non-finite acceleration); the robot stays where it was"
+    )]
+    Diverged {
+        /// The first non-finite one, by index in the velocity vector.
+        variable: usize,
+    },
+}
+
 /// How a robot's joint motors follow their targets.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gains {
@@ -267,7 +284,7 @@ impl Articulated {
         contacts: &[Contact],
         h: f64,
         mut state: JointState<'_>,
-    ) -> Result<(), SizeMismatch> {
+    ) -> Result<(), StepError> {
         let (n, nv, offset) = (model.dof(), model.nv(), model.base_dof());
         for (what, len) in [
             ("state velocities", state.v.len()),
@@ -278,19 +295,19 @@ impl Articulated {
             ("velocity gains", gains.kd.len()),
         ] {
             if len != n {
-                return Err(SizeMismatch {
+                return Err(StepError::from(SizeMismatch {
                     what,
                     given: len,
                     needed: n,
-                });
+                }));
             }
         }
         if model.floating_base != state.base.is_some() {
-            return Err(SizeMismatch {
+            return Err(StepError::from(SizeMismatch {
                 what: "floating-base states",
                 given: usize::from(state.base.is_some()),
                 needed: usize::from(model.floating_base),
-            });
+            }));
         }
         for (what, len) in contacts.iter().flat_map(|c| {
             [
@@ -300,21 +317,21 @@ impl Articulated {
             ]
         }) {
             if len != nv {
-                return Err(SizeMismatch {
+                return Err(StepError::from(SizeMismatch {
                     what,
                     given: len,
                     needed: nv,
-                });
+                }));
             }
         }
         if let Some(tau) = targets.feed_forward
             && tau.len() != n
         {
-            return Err(SizeMismatch {
+            return Err(StepError::from(SizeMismatch {
                 what: "feed-forward torques",
                 given: tau.len(),
                 needed: n,
-            });
+            }));
         }
         let pose = state.base.as_ref().map_or(*base, |b| *b.pose);
         self.forward(model, &pose, state.q)?;
@@ -504,6 +521,10 @@ impl Articulated {
                 break;
             }
         }
+        // A step that diverged (non-finite accelerations) moves nothing.
+        if let Some(variable) = (0..nv).find(|&r| !self.acceleration[r].is_finite()) {
+            return Err(StepError::Diverged { variable });
+        }
         for i in 0..n {
             let limits = &model.joints[i].limits;
             let mut v = state.v[i] + h * self.acceleration[offset + i];
@@ -528,7 +549,7 @@ impl Articulated {
             );
         }
         let base = state.base.as_ref().map_or(*base, |b| *b.pose);
-        self.forward(model, &base, state.q)
+        Ok(self.forward(model, &base, state.q)?)
     }
 
     /// What each contact of the last step exerted, in the order given.

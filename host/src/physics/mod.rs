@@ -265,7 +265,8 @@ impl DynamicRobot {
         t: f64,
         h: f64,
     ) -> Result<(), String> {
-        let fail = |e: crate::kinematics::SizeMismatch| format!("robot `{}`: {e}", robot.name);
+        let fail =
+            |e: articulated::StepError| format!("robot `{}` at t = {t:.3} s: {e}", robot.name);
         self.find_contacts(robot, &s.base, &s.positions, ground, obstacles, t)?;
         let state = JointState {
             q: &mut s.positions,

@@ -33,8 +33,19 @@ fn box_urdf(mass: f64, size: [f64; 3], com: [f64; 3]) -> String {
 
 /// A scene with one floating-base robot `crate` from `urdf` at height `z`.
 fn crate_world(name: &str, urdf: &str, dt: f64, ground: bool, z: f64) -> World {
+    crate_world_substeps(name, urdf, (dt, 1), ground, z)
+}
+
+/// [`crate_world`] with `substeps` dynamics steps per step of `dt`.
+fn crate_world_substeps(
+    name: &str,
+    urdf: &str,
+    (dt, substeps): (f64, u32),
+    ground: bool,
+    z: f64,
+) -> World {
     let text = format!(
-        "[simulation]\ndt = {dt}\nphysics = true\nground = {ground}\n\
+        "[simulation]\ndt = {dt}\nsubsteps = {substeps}\nphysics = true\nground = {ground}\n\
          [[robot]]\nname = \"crate\"\nurdf = \"robot.urdf\"\nfloating_base = true\nposition = [0, 0, {z}]\n"
     );
     scene_with(name, urdf, &text)
@@ -48,12 +59,14 @@ fn contact_force(world: &World) -> Vector3<f64> {
 
 #[test]
 fn a_box_at_rest_carries_its_weight_on_its_corners_and_does_not_creep() {
-    // 60 s at the humanoid scenes' 100 Hz and at 500 Hz: the four bottom
-    // corners carry m g, sunk by m g / 4k, and the box stays where it is.
-    for dt in [0.01, 0.002] {
+    // 60 s at the humanoid scenes' 100 Hz, at 500 Hz and at 100 Hz in 5
+    // substeps: the four bottom corners carry m g, sunk by m g / 4k, and
+    // the box stays where it is.
+    for (dt, substeps) in [(0.01, 1), (0.002, 1), (0.01, 5)] {
         let (mass, g) = (2.0, 9.81);
         let urdf = box_urdf(mass, [0.3, 0.2, 0.1], [0.0; 3]);
-        let mut world = crate_world(&format!("rest-{dt}"), &urdf, dt, true, 0.05);
+        let name = format!("rest-{dt}-{substeps}");
+        let mut world = crate_world_substeps(&name, &urdf, (dt, substeps), true, 0.05);
         let steps = (60.0 / dt).round() as usize;
         for _ in 0..steps {
             world.advance();
