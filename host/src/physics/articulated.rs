@@ -37,16 +37,20 @@ use nalgebra::{DMatrix, DVector, Isometry3, Translation3, UnitQuaternion, Vector
 use crate::kinematics::{SizeMismatch, Workspace};
 use crate::scene::{MotorSettings, RobotModel};
 
+/// A speed no robot reaches (rad/s or m/s): a step that would give one has
+/// diverged.
+pub const MAX_SPEED: f64 = 1e3;
+
 /// Why a dynamics step failed.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum StepError {
     /// An input of the wrong length.
     #[error(transparent)]
     Size(#[from] SizeMismatch),
-    /// The accelerations came out non-finite (the robot was left where it
-    /// was).
+    /// A velocity came out non-finite or over [`MAX_SPEED`] (the robot was
+    /// left where it was).
     #[error(
-        "the dynamics diverged (velocity variable {variable} got a non-finite acceleration); the robot stays where it was"
+        "the dynamics diverged (velocity variable {variable} came out non-finite or over {MAX_SPEED}); the robot stays where it was"
     )]
     Diverged {
         /// The first non-finite one, by index in the velocity vector.
@@ -521,8 +525,12 @@ impl Articulated {
                 break;
             }
         }
-        // A step that diverged (non-finite accelerations) moves nothing.
-        if let Some(variable) = (0..nv).find(|&r| !self.acceleration[r].is_finite()) {
+        // A step that diverged (non-finite accelerations, or speeds no
+        // robot reaches) moves nothing.
+        if let Some(variable) = (0..nv).find(|&r| {
+            let speed = v[r] + h * self.acceleration[r];
+            !speed.is_finite() || speed.abs() > MAX_SPEED
+        }) {
             return Err(StepError::Diverged { variable });
         }
         for i in 0..n {

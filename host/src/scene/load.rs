@@ -930,7 +930,16 @@ impl Ctx<'_> {
     ) -> Result<SceneRobot, SceneError> {
         let r = spec.get_ref();
         let base = self.placement(spec.span(), r.position, r.rpy, r.quaternion)?;
-        let urdf_path = self.resolve(r.urdf.get_ref());
+        // `package://` URIs through the package path, like a URDF's meshes.
+        let urdf_path = if r.urdf.get_ref().starts_with("package://") {
+            self.packages
+                .resolve(r.urdf.get_ref(), self.file)
+                .map_err(|e| {
+                    self.error(r.urdf.span(), format!("robot `{}`: {e}", r.name.get_ref()))
+                })?
+        } else {
+            self.resolve(r.urdf.get_ref())
+        };
         let options = ModelOptions {
             floating_base: r.floating_base,
             joint_types: r.joint_types.clone(),

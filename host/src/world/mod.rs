@@ -79,6 +79,8 @@ pub struct World {
     collision: Option<CollisionWorld>,
     /// The dynamics, with `physics = true`.
     physics: Option<Physics>,
+    /// Whether the last dynamics step failed (its error was logged).
+    dynamics_failing: bool,
     /// Graph values written during the current step, by stream name.
     pub graphs: BTreeMap<String, f64>,
     /// Viewer overlays drawn during the current step, by name: colour and
@@ -156,6 +158,7 @@ impl World {
             robots,
             collision: None,
             physics: None,
+            dynamics_failing: false,
             graphs: BTreeMap::new(),
             overlays: BTreeMap::new(),
             ray_scene: None,
@@ -209,10 +212,16 @@ impl World {
                 state.move_toward_targets(&robot.model, dt);
             }
         }
-        if let Some(physics) = &mut self.physics
-            && let Err(error) = physics.step(&self.scene, t_next, &mut self.robots)
-        {
-            log::error!("dynamics: {error}");
+        if let Some(physics) = &mut self.physics {
+            match physics.step(&self.scene, t_next, &mut self.robots) {
+                // Once per spell of failing steps, not at every step.
+                Err(error) if !self.dynamics_failing => {
+                    log::error!("dynamics: {error} (and so on until it recovers)");
+                    self.dynamics_failing = true;
+                }
+                Err(_) => {}
+                Ok(()) => self.dynamics_failing = false,
+            }
         }
         for state in &mut self.robots {
             for (a, v) in state.accelerations.iter_mut().zip(&state.velocities) {
