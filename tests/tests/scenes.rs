@@ -35,6 +35,23 @@ fn every_shipped_scene_checks_out() {
         assert_eq!(run.code, 0, "{}: {}", scene.display(), run.stderr);
         assert!(run.stdout.contains(": ok"), "{}", run.stdout);
     }
+    // Scenes on published models that are not in the repository: they
+    // check out where the model is installed (its package found through
+    // ROS_PACKAGE_PATH), else they are refused with the way to fix it.
+    for entry in std::fs::read_dir(repo_root().join("scenes/external")).unwrap() {
+        let scene = entry.unwrap().path();
+        let run = gantry(&["check", scene.to_str().unwrap()]);
+        let missing = run.stderr.contains("cannot find")
+            && run.stderr.contains("add the folder that holds")
+            && run.stderr.contains("--package-path or ROS_PACKAGE_PATH");
+        assert!(
+            (run.code == 0 && run.stdout.contains(": ok")) || (run.code == 2 && missing),
+            "{}: {}{}",
+            scene.display(),
+            run.stdout,
+            run.stderr
+        );
+    }
 }
 
 #[test]
