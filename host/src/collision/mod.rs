@@ -529,9 +529,14 @@ pub struct Proximity {
 }
 
 impl Obstacles {
-    /// The collidable obstacles of a scene.
-    pub(super) fn from_scene(scene: &Scene, meshes: &mut MeshCache) -> Result<Self, String> {
-        Self::matching(scene, meshes, |_| true)
+    /// The collidable obstacles of a scene (with `known_only`, those the
+    /// controllers know of).
+    pub(super) fn from_scene(
+        scene: &Scene,
+        meshes: &mut MeshCache,
+        known_only: bool,
+    ) -> Result<Self, String> {
+        Self::matching(scene, meshes, |o| o.known || !known_only)
     }
 
     /// The collidable obstacles of a scene that are not free bodies (those

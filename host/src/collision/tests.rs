@@ -31,7 +31,7 @@ fn setup(obstacles: &str) -> (RobotModel, RobotCollision, Obstacles) {
     let mut meshes = MeshCache::default();
     let model = scene.robots[0].model.clone();
     let robot = RobotCollision::new(&model, &scene.robots[0].collision, &mut meshes).unwrap();
-    let obstacles = Obstacles::from_scene(&scene, &mut meshes).unwrap();
+    let obstacles = Obstacles::from_scene(&scene, &mut meshes, false).unwrap();
     (model, robot, obstacles)
 }
 
@@ -234,7 +234,7 @@ fn a_convex_hull_is_never_farther_than_its_mesh() {
     let scene = crate::scene::load_scene(&root.join("planning/lwr_window.toml")).unwrap();
     let model = RobotModel::from_file(&root.join("robots/lwr4_mesh.urdf")).unwrap();
     let mut meshes = MeshCache::default();
-    let obstacles = Obstacles::from_scene(&scene, &mut meshes).unwrap();
+    let obstacles = Obstacles::from_scene(&scene, &mut meshes, false).unwrap();
     let hulls = crate::scene::CollisionOptions {
         convex_hulls: true,
         ..Default::default()

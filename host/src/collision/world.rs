@@ -21,6 +21,9 @@ pub enum Contents {
     /// Every collidable obstacle, and with several robots each robot's
     /// links as obstacles to the others.
     Everything,
+    /// [`Contents::Everything`] but the obstacles unknown to the
+    /// controllers (`known = false`): what plugins' queries see.
+    Known,
     /// The collidable obstacles that are not free bodies, and no robot
     /// links: what the dynamics' robot contacts are computed against
     /// (free bodies are the rigid-body engine's).
@@ -65,8 +68,9 @@ impl CollisionWorld {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let obstacles = match contents {
-            Contents::Everything => {
-                let mut obstacles = Obstacles::from_scene(scene, meshes)?;
+            Contents::Everything | Contents::Known => {
+                let known_only = contents == Contents::Known;
+                let mut obstacles = Obstacles::from_scene(scene, meshes, known_only)?;
                 if robots.len() > 1 {
                     obstacles = obstacles.with_robots(scene, &mut robots);
                     for (r, robot) in scene.robots.iter().enumerate() {

@@ -436,6 +436,12 @@ pub struct ObstacleSpec {
     /// Whether collision checks consider it (default true).
     #[serde(default = "yes")]
     pub collidable: bool,
+    /// Whether the controllers know of it (default true). An unknown
+    /// obstacle is simulated, sensed and checked like any other, but the
+    /// plugins' queries (objects, collision, distance, planning) do not see
+    /// it: a sensor-based planner must find it.
+    #[serde(default = "yes")]
+    pub known: bool,
     /// Makes the obstacle move: waypoints with times.
     pub trajectory: Option<Spanned<TrajectorySpec>>,
     /// With `physics`: a free rigid body of this mass (kg) instead of a

@@ -220,6 +220,9 @@ pub struct SceneObstacle {
     pub moving: bool,
     /// Whether collision checks consider it.
     pub collidable: bool,
+    /// Whether the controllers' queries see it (`known = false`: only
+    /// sensors, the dynamics and the run's checks do).
+    pub known: bool,
     /// Under physics, a free rigid body rather than a fixed (or
     /// trajectory-following) obstacle.
     pub free: Option<FreeBody>,
@@ -1233,6 +1236,7 @@ impl Ctx<'_> {
             motion,
             moving,
             collidable: o.collidable,
+            known: o.known,
             free,
         })
     }

@@ -20,7 +20,7 @@ use std::collections::{BTreeMap, HashMap};
 use gantry_plugin_api::abi::{ObjectKind, ObjectRef, RobotId};
 use nalgebra::{DMatrix, Matrix3xX, Matrix6xX};
 
-use crate::collision::{CollisionWorld, MeshCache};
+use crate::collision::{CollisionWorld, Contents, MeshCache};
 use crate::kinematics::{RobotState, Workspace};
 use crate::physics::Physics;
 use crate::scene::keyframes::JointPath;
@@ -256,8 +256,10 @@ impl World {
     /// up to now (a mesh that cannot be read is an error naming it).
     fn collision_world(&mut self) -> Result<&mut CollisionWorld, Error> {
         if self.collision.is_none() {
-            let mut collision = CollisionWorld::from_scene(&self.scene, &mut self.meshes)
-                .map_err(Error::InvalidValue)?;
+            // What the controllers' queries see: not the unknown obstacles.
+            let mut collision =
+                CollisionWorld::build(&self.scene, &mut self.meshes, Contents::Known)
+                    .map_err(Error::InvalidValue)?;
             for (r, path) in self.paths.iter().enumerate() {
                 if let Some(path) = path {
                     collision.set_robot_path(r, self.robots[r].base, path.clone());

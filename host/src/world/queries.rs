@@ -28,11 +28,28 @@ pub struct CollisionView<'a> {
 impl World {
     /// Looks up any object by name.
     pub fn find_object(&self, name: &str) -> Option<ObjectRef> {
-        self.by_name.get(name).copied()
+        self.by_name
+            .get(name)
+            .copied()
+            .filter(|o| !self.unknown_to_controllers(*o))
+    }
+
+    /// Whether `object` is an obstacle the controllers do not know of
+    /// (`known = false`): the object queries answer as if it did not exist.
+    fn unknown_to_controllers(&self, object: ObjectRef) -> bool {
+        object.kind == ObjectKind::Obstacle
+            && self
+                .scene
+                .obstacles
+                .get(object.index as usize)
+                .is_some_and(|o| !o.known)
     }
 
     /// The scene name of an object.
     pub fn object_name(&self, object: ObjectRef) -> Result<&str, Error> {
+        if self.unknown_to_controllers(object) {
+            return Err(Error::unknown(object));
+        }
         let index = object.index as usize;
         let name = match object.kind {
             ObjectKind::Robot => self.scene.robots.get(index).map(|r| &r.name),
@@ -45,6 +62,9 @@ impl World {
 
     /// The world pose of an object at time `time`.
     pub fn object_pose(&self, object: ObjectRef, time: f64) -> Result<Isometry3<f64>, Error> {
+        if self.unknown_to_controllers(object) {
+            return Err(Error::unknown(object));
+        }
         let index = object.index as usize;
         let pose = match object.kind {
             ObjectKind::Robot => self.robots.get(index).map(|r| r.base),

@@ -314,3 +314,40 @@ fn a_certified_edge_check_finds_the_margin_broken_between_samples() {
     // The least gap is where the hand derivation puts it.
     assert!((gap_at(&mut checker, 0.0) - 0.02).abs() < 1e-6);
 }
+
+#[test]
+fn an_unknown_obstacle_is_hidden_from_the_controllers_but_not_from_the_checks() {
+    // planar3 stretched along x at q = 0 passes through the `hidden` box
+    // (`known = false`); the `seen` one stands aside.
+    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/robots/planar3.urdf");
+    let text = format!(
+        "[[robot]]\nname = \"arm\"\nurdf = \"{urdf}\"\n\
+         [[obstacle]]\nname = \"seen\"\nshape = {{ type = \"box\", size = [0.05, 0.05, 0.05] }}\nposition = [0.3, 0.5, 0.1]\n\
+         [[obstacle]]\nname = \"hidden\"\nknown = false\nshape = {{ type = \"box\", size = [0.05, 0.05, 0.05] }}\nposition = [0.3, 0, 0.1]\n"
+    );
+    let scene = parse_scene(std::path::Path::new("test.toml"), &text).unwrap();
+    let mut w = World::new(scene.clone());
+    assert!(w.find_object("seen").is_some());
+    assert!(
+        w.find_object("hidden").is_none(),
+        "the controllers do not know it"
+    );
+    let hidden = ObjectRef {
+        kind: ObjectKind::Obstacle,
+        index: 1,
+    };
+    assert!(w.object_pose(hidden, 0.0).is_err());
+    assert!(w.object_name(hidden).is_err());
+    let q = [0.0, 0.0, 0.0];
+    assert!(
+        !collides(&mut w, 0, &q, 0.0),
+        "the controllers' queries do not see it"
+    );
+    // What the run's checks build from the scene sees it.
+    let mut meshes = crate::collision::MeshCache::default();
+    let everything = crate::collision::CollisionWorld::from_scene(&scene, &mut meshes).unwrap();
+    let model = &scene.robots[0].model;
+    let mut ws = crate::kinematics::Workspace::new(model);
+    ws.forward(model, &scene.robots[0].base, &q).unwrap();
+    assert!(everything.robots[0].in_collision(&ws, &everything.obstacles, 0.0));
+}
