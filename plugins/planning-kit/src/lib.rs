@@ -8,7 +8,9 @@
 //! - [`tree`]: search trees over (q, t) states with nearest-vertex queries
 //!   that respect the direction of time;
 //! - [`SplitMix64`]: the seeded, reproducible generator of the plugin API;
-//! - [`playback`]: a timed joint path's positions at any time.
+//! - [`playback`]: a timed joint path's positions at any time;
+//! - [`occupancy`]: a 3D occupancy grid integrating depth images (the
+//!   mapping module of sensor-based planning).
 //!
 //! Their searches stop with the plugin API's
 //! [`Termination`](gantry_plugin_api::termination::Termination), as the
@@ -19,6 +21,7 @@
 
 #![warn(missing_docs)]
 
+pub mod occupancy;
 pub mod playback;
 pub mod step;
 pub mod task;
