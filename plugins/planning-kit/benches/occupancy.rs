@@ -1,9 +1,8 @@
 //! Mapping time per depth image: a 320×240 image (60° vertical field of
 //! view) of a room — a wall 3 m ahead, a box 1.5 m ahead in the middle —
-//! integrated into a 2 cm occupancy grid of 6 × 6 × 2 m, free space carved
-//! along every pixel's ray (stride 1) and every second pixel's in each
-//! direction (stride 2): `cargo bench -p gantry-planning-kit --bench
-//! occupancy`. Target: under 5 ms per image.
+//! integrated into a 2 cm occupancy grid of 6 × 6 × 2 m (rays sharing the
+//! clearing by distance, see `OccupancyGrid::integrate`): `cargo bench -p
+//! gantry-planning-kit --bench occupancy`. Target: under 5 ms per image.
 
 use std::hint::black_box;
 
@@ -29,17 +28,14 @@ fn occupancy(c: &mut Criterion) {
             depth[v * camera.width + u] = 1.5;
         }
     }
-    for stride in [1, 2] {
-        let mut map = OccupancyGrid::new(
-            Vector3::new(-1.0, -3.0, 0.0),
-            Vector3::new(5.0, 3.0, 2.0),
-            0.02,
-        );
-        c.bench_function(
-            &format!("integrate a 320x240 depth image into a 2 cm grid, stride {stride}"),
-            |b| b.iter(|| map.integrate(&camera, &pose, black_box(&depth), 4.0, stride)),
-        );
-    }
+    let mut map = OccupancyGrid::new(
+        Vector3::new(-1.0, -3.0, 0.0),
+        Vector3::new(5.0, 3.0, 2.0),
+        0.02,
+    );
+    c.bench_function("integrate a 320x240 depth image into a 2 cm grid", |b| {
+        b.iter(|| map.integrate(&camera, &pose, black_box(&depth), 4.0))
+    });
 }
 
 criterion_group!(benches, occupancy);

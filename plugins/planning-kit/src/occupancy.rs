@@ -201,34 +201,44 @@ impl OccupancyGrid {
 
     /// Integrates depth image `depth` (row-major, m along the optical
     /// axis, `inf` for nothing in range) of `camera` at pose `pose` (the
-    /// optical frame in the world): each pixel's ray clears the cells it
-    /// crosses up to its surface point, or up to `range` m along the axis
-    /// when it saw nothing nearer, and its surface point's cell is hit.
-    /// Free space is carved along every `stride`-th pixel's ray in each
-    /// direction (1: every pixel); every surface point is hit.
+    /// optical frame in the world): each pixel's surface point's cell is
+    /// hit, and the rays clear the cells they cross up to their surface
+    /// point, or up to `range` m along the axis when they saw nothing
+    /// nearer.
+    ///
+    /// Rays share the work of clearing by distance: near the camera a
+    /// sparse lattice of rays already passes through every cell. A pixel
+    /// whose coordinates are both multiples of 2^k (k largest) clears only
+    /// from the depth where the lattice of spacing 2^(k+1) pixels grows
+    /// wider than a cell, r = resolution / (2^(k+1) α) with α the angle of
+    /// one pixel; the coarsest lattice clears from the camera. Every cell
+    /// a ray of the full image would clear is then crossed by some ray
+    /// within a cell of it, at a fraction of the walking.
     pub fn integrate(
         &mut self,
         camera: &Pinhole,
         pose: &Isometry3<f64>,
         depth: &[f32],
         range: f64,
-        stride: usize,
     ) {
-        let stride = stride.max(1);
         let origin = pose.translation.vector;
+        let alpha = 1.0 / camera.focal();
+        let coarsest = camera.width.min(camera.height).max(1).ilog2();
         for v in 0..camera.height {
             for u in 0..camera.width {
                 let d = f64::from(depth[v * camera.width + u]);
-                let carve = u % stride == 0 && v % stride == 0;
                 let seen = d.is_finite() && d <= range;
-                if !carve && !seen {
-                    continue;
-                }
                 let ray = pose.rotation * camera.direction(u, v);
                 let end = origin + ray * if seen { d } else { range };
                 let end_cell = self.index(&end);
-                if carve {
-                    self.walk(&origin, &end, |grid, c| {
+                let level = (u | v).trailing_zeros().min(coarsest);
+                let from = if level == coarsest {
+                    0.0
+                } else {
+                    self.resolution / (f64::from(2u32 << level) * alpha)
+                };
+                if from < if seen { d } else { range } {
+                    self.walk(&(origin + ray * from), &end, |grid, c| {
                         if Some(c) != end_cell || !seen {
                             grid.update(c, MISS);
                         }
@@ -375,7 +385,7 @@ mod tests {
         // A wall 1.51 m ahead (mid-cell), square to the optical axis.
         let mut map = grid();
         let depth = vec![1.51_f32; CAMERA.width * CAMERA.height];
-        map.integrate(&CAMERA, &looking_along_x(), &depth, 3.0, 1);
+        map.integrate(&CAMERA, &looking_along_x(), &depth, 3.0);
         let on_axis = |x: f64| map.cell_at(&Vector3::new(x, 0.0, 0.5));
         assert_eq!(on_axis(1.51), Cell::Occupied);
         for x in [0.1, 0.5, 1.0, 1.45] {
@@ -412,14 +422,14 @@ mod tests {
         let mut map = grid();
         let pose = looking_along_x();
         let wall = vec![1.5_f32; CAMERA.width * CAMERA.height];
-        map.integrate(&CAMERA, &pose, &wall, 3.0, 1);
+        map.integrate(&CAMERA, &pose, &wall, 3.0);
         let at = Vector3::new(1.51, 0.0, 0.5);
         assert_eq!(map.cell_at(&at), Cell::Occupied);
         // Then nothing within 2 m: each image clears the rays to 2 m. The
         // hit's log-odds 0.85 falls to 0 or below after three misses of 0.4.
         let nothing = vec![f32::INFINITY; CAMERA.width * CAMERA.height];
         for k in 1..=3 {
-            map.integrate(&CAMERA, &pose, &nothing, 2.0, 1);
+            map.integrate(&CAMERA, &pose, &nothing, 2.0);
             let expected = if k < 3 { Cell::Occupied } else { Cell::Free };
             assert_eq!(map.cell_at(&at), expected, "after {k} empty images");
         }
@@ -449,7 +459,7 @@ mod tests {
     fn free_space_around_a_point_needs_every_nearby_cell_seen_free() {
         let mut map = grid();
         let depth = vec![1.5_f32; CAMERA.width * CAMERA.height];
-        map.integrate(&CAMERA, &looking_along_x(), &depth, 3.0, 1);
+        map.integrate(&CAMERA, &looking_along_x(), &depth, 3.0);
         assert!(map.is_free_around(&Vector3::new(0.8, 0.0, 0.5), 0.05));
         assert!(
             !map.is_free_around(&Vector3::new(1.45, 0.0, 0.5), 0.1),
@@ -459,5 +469,53 @@ mod tests {
             !map.is_free_around(&Vector3::new(2.0, 0.0, 0.5), 0.05),
             "unknown"
         );
+    }
+
+    #[test]
+    fn rays_sharing_the_clearing_reach_every_cell_all_rays_would() {
+        // The reference clears along every pixel's ray from the camera.
+        // Every cell it frees is free in the shared-work map too, or lies
+        // next to a cell that is (the lattices' rays pass within a cell).
+        let pose = looking_along_x();
+        let depth = vec![2.01_f32; CAMERA.width * CAMERA.height];
+        let mut shared = grid();
+        shared.integrate(&CAMERA, &pose, &depth, 3.0);
+        let mut reference = grid();
+        let origin = pose.translation.vector;
+        for v in 0..CAMERA.height {
+            for u in 0..CAMERA.width {
+                let end = origin + pose.rotation * CAMERA.direction(u, v) * 2.01;
+                let end_cell = reference.index(&end);
+                reference.walk(&origin, &end, |g, c| {
+                    if Some(c) != end_cell {
+                        g.update(c, MISS);
+                    }
+                });
+            }
+        }
+        let [nx, ny, nz] = reference.dims();
+        let (mut freed, mut missed) = (0, 0);
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    if reference.cell([x, y, z]) != Cell::Free {
+                        continue;
+                    }
+                    freed += 1;
+                    let near = (-1i64..=1).any(|dz| {
+                        (-1i64..=1).any(|dy| {
+                            (-1i64..=1).any(|dx| {
+                                let c = [x as i64 + dx, y as i64 + dy, z as i64 + dz];
+                                (0..3).all(|a| c[a] >= 0 && (c[a] as usize) < [nx, ny, nz][a])
+                                    && shared.cell(c.map(|v| v as usize)) == Cell::Free
+                            })
+                        })
+                    });
+                    missed += usize::from(!near);
+                }
+            }
+        }
+        assert!(freed > 10_000, "{freed}");
+        assert_eq!(missed, 0, "{missed} of {freed} cells");
     }
 }
