@@ -191,7 +191,10 @@ impl OccupancyGrid {
     }
 
     fn update(&mut self, c: [usize; 3], delta: i8) {
-        let i = self.flat(c);
+        self.update_flat(self.flat(c), delta);
+    }
+
+    fn update_flat(&mut self, i: usize, delta: i8) {
         let v = match self.cells[i] {
             UNKNOWN => 0,
             v => v,
@@ -231,6 +234,11 @@ impl OccupancyGrid {
                 let ray = pose.rotation * camera.direction(u, v);
                 let end = origin + ray * if seen { d } else { range };
                 let end_cell = self.index(&end);
+                // Compared as a flat index (an array compare per cell stalls).
+                let end_flat = match (seen, end_cell) {
+                    (true, Some(c)) => self.flat(c),
+                    _ => usize::MAX,
+                };
                 let level = (u | v).trailing_zeros().min(coarsest);
                 let from = if level == coarsest {
                     0.0
@@ -239,13 +247,14 @@ impl OccupancyGrid {
                 };
                 if from < if seen { d } else { range } {
                     self.walk(&(origin + ray * from), &end, |grid, c| {
-                        if Some(c) != end_cell || !seen {
-                            grid.update(c, MISS);
+                        let i = grid.flat(c);
+                        if i != end_flat {
+                            grid.update_flat(i, MISS);
                         }
                     });
                 }
-                if let (true, Some(c)) = (seen, end_cell) {
-                    self.update(c, HIT);
+                if end_flat != usize::MAX {
+                    self.update_flat(end_flat, HIT);
                 }
             }
         }
@@ -303,24 +312,35 @@ impl OccupancyGrid {
                 t_delta[k] = -h / d[k];
             }
         }
+        // In scalars, one branch per axis: indexing the arrays by a
+        // computed axis keeps them in memory and stalls every step.
+        let [mut x, mut y, mut z] = cell;
+        let [mut tx, mut ty, mut tz] = t_max;
+        let [sx, sy, sz] = step;
+        let [dx, dy, dz] = t_delta;
+        let [nx, ny, nz] = self.dims.map(|n| n as i64);
         loop {
-            visit(self, [cell[0] as usize, cell[1] as usize, cell[2] as usize]);
-            // The axis whose boundary comes first.
-            let k = if t_max[0] < t_max[1] {
-                if t_max[0] < t_max[2] { 0 } else { 2 }
-            } else if t_max[1] < t_max[2] {
-                1
+            visit(self, [x as usize, y as usize, z as usize]);
+            // Across the boundary that comes first.
+            if tx < ty && tx < tz {
+                x += sx;
+                if tx > t1 || !(0..nx).contains(&x) {
+                    return;
+                }
+                tx += dx;
+            } else if ty < tz {
+                y += sy;
+                if ty > t1 || !(0..ny).contains(&y) {
+                    return;
+                }
+                ty += dy;
             } else {
-                2
-            };
-            if t_max[k] > t1 {
-                return;
+                z += sz;
+                if tz > t1 || !(0..nz).contains(&z) {
+                    return;
+                }
+                tz += dz;
             }
-            cell[k] += step[k];
-            if cell[k] < 0 || cell[k] >= self.dims[k] as i64 {
-                return;
-            }
-            t_max[k] += t_delta[k];
         }
     }
 
