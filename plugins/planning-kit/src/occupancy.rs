@@ -190,10 +190,6 @@ impl OccupancyGrid {
             .map(|i| self.center(self.unflat(i)))
     }
 
-    fn update(&mut self, c: [usize; 3], delta: i8) {
-        self.update_flat(self.flat(c), delta);
-    }
-
     fn update_flat(&mut self, i: usize, delta: i8) {
         let v = match self.cells[i] {
             UNKNOWN => 0,
@@ -508,7 +504,7 @@ mod tests {
                 let end_cell = reference.index(&end);
                 reference.walk(&origin, &end, |g, c| {
                     if Some(c) != end_cell {
-                        g.update(c, MISS);
+                        g.update_flat(g.flat(c), MISS);
                     }
                 });
             }
