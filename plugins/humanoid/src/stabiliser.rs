@@ -1,19 +1,20 @@
 //! Whole-body execution under physics: the plan's floating base cannot be
 //! set on a robot the dynamics move, so the joints must put it there.
-//! Every step the stabiliser takes the planned configuration and, for each
-//! sole, corrects that leg's joint targets so that the sole would be at its
-//! planned world pose *from the base where it actually is* (a damped
-//! least-squares step on the sole's Jacobian, leg columns only): with a
-//! stance sole flat on the ground this moves the base back toward its plan
-//! (the drift of the base under compliance and slip is fed back through
-//! the legs), and a swing sole lands where the plan puts it. The motors
-//! then track those targets with the plan's joint velocities as velocity
-//! targets (PD on position and velocity, `set_joint_trajectory_point`) and
-//! a feed-forward of the static whole-body inverse dynamics: the torques
-//! that hold the planned posture with the ground carrying the robot through
-//! the soles on the ground, the load shared between two soles by where the
-//! centre of mass is between them (each sole's wrench mapped to the joints
-//! by its Jacobian's transpose).
+//! Every step the stabiliser takes the planned configuration and corrects
+//! each leg by a damped least-squares step on its sole's Jacobian (leg
+//! columns only), from the base where it actually is: a swinging sole's
+//! leg so that the sole reaches its planned world pose (it lands where
+//! the plan puts it); a leg on the ground the other way, against the
+//! base's error (its sole cannot move, so the leg pushes the base back
+//! toward the plan); the two blended over the first centimetre of a sole's
+//! planned lift so that targets never jump. The motors then track those
+//! targets with the plan's joint velocities as velocity targets (PD on
+//! position and velocity, `set_joint_trajectory_point`) and a feed-forward
+//! of the static whole-body inverse dynamics: the torques that hold the
+//! planned posture with the ground carrying the robot through the soles on
+//! the ground, the load shared between two soles by where the centre of
+//! mass is between them (each sole's wrench mapped to the joints by its
+//! Jacobian's transpose).
 
 use gantry_plugin_api::prelude::nalgebra::{
     DMatrix, DVector, Isometry3, Matrix6xX, Vector3, Vector6,
