@@ -161,6 +161,25 @@ pub struct Contact {
     pub friction: f64,
 }
 
+impl Contact {
+    /// Its spring-damper's normal force, N, for a normal speed `speed`
+    /// (m/s, positive away from the surface) held over a step of `h` s.
+    fn normal_force(&self, speed: f64, h: f64) -> f64 {
+        self.stiffness * (self.depth - h * speed) - self.damping * speed
+    }
+
+    /// Its sticking spring-damper's force along tangent `t`, N, for a
+    /// tangential speed `speed` held over a step of `h` s.
+    fn sticking_force(&self, t: usize, speed: f64, h: f64) -> f64 {
+        -self.stiffness * (self.tangent_offset[t] + h * speed) - self.damping * speed
+    }
+
+    /// The implicit coefficient (c h + k h²) of its spring-dampers.
+    fn implicit(&self, h: f64) -> f64 {
+        self.damping * h + self.stiffness * h * h
+    }
+}
+
 /// The force a contact exerted over the last step.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ContactForce {
@@ -395,13 +414,11 @@ impl Articulated {
                 if !self.pushing[c] {
                     continue;
                 }
-                let (k, d) = (contact.stiffness, contact.damping);
                 let j = &contact.normal_row;
-                let normal_speed = dot(j, v);
-                let force = k * (contact.depth - h * normal_speed) - d * normal_speed;
+                let force = contact.normal_force(dot(j, v), h);
                 let (system, rhs, nonzero) =
                     (&mut self.system, &mut self.acceleration, &mut self.nonzero);
-                add_row(system, rhs, j, force, d * h + k * h * h, nonzero);
+                add_row(system, rhs, j, force, contact.implicit(h), nonzero);
                 let sliding = &self.forces[c];
                 for (t, row) in contact.tangent_rows.iter().enumerate() {
                     let speed = dot(row, v);
@@ -411,9 +428,8 @@ impl Articulated {
                         add_row(system, rhs, row, sliding.tangent[t], 0.0, nonzero);
                     } else {
                         // Stuck: a spring about where it stuck, and a damper.
-                        let offset = contact.tangent_offset[t];
-                        let force = -k * (offset + h * speed) - d * speed;
-                        add_row(system, rhs, row, force, d * h + k * h * h, nonzero);
+                        let force = contact.sticking_force(t, speed, h);
+                        add_row(system, rhs, row, force, contact.implicit(h), nonzero);
                     }
                 }
             }
@@ -456,10 +472,8 @@ impl Articulated {
                     .map(|r| row[r] * (v[r] + h * self.acceleration[r]))
                     .sum()
             };
-            let normal_after = |contact: &Contact| {
-                let speed = speed_after(&contact.normal_row);
-                contact.stiffness * (contact.depth - h * speed) - contact.damping * speed
-            };
+            let normal_after =
+                |contact: &Contact| contact.normal_force(speed_after(&contact.normal_row), h);
             let mut slid = false;
             for (c, contact) in contacts.iter().enumerate() {
                 let force = &mut self.forces[c];
@@ -469,12 +483,8 @@ impl Articulated {
                 // A sticking guess may lift a contact that sliding keeps
                 // down: judged with N ≥ 0, it slides.
                 let normal = normal_after(contact).max(0.0);
-                let (k, d) = (contact.stiffness, contact.damping);
-                let mut tangent = [0.0; 2];
-                for (t, row) in contact.tangent_rows.iter().enumerate() {
-                    let speed = speed_after(row);
-                    tangent[t] = -k * (contact.tangent_offset[t] + h * speed) - d * speed;
-                }
+                let tangent = [0, 1]
+                    .map(|t| contact.sticking_force(t, speed_after(&contact.tangent_rows[t]), h));
                 let magnitude = tangent[0].hypot(tangent[1]);
                 let cap = contact.friction * normal;
                 if magnitude > cap {

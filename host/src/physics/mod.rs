@@ -43,6 +43,8 @@ struct Touch {
     /// Two unit tangents orthogonal to `push`.
     tangents: [Vector3<f64>; 2],
     depth: f64,
+    /// Where it stuck over the last step, if it did.
+    anchor: Option<Vector3<f64>>,
 }
 
 /// The force one contact exerted on a robot link over the last step.
@@ -236,7 +238,7 @@ impl Physics {
 }
 
 /// The centre of pressure of `forces`: see [`Physics::center_of_pressure`].
-pub fn center_of_pressure(forces: &[AppliedForce]) -> Option<Vector3<f64>> {
+fn center_of_pressure(forces: &[AppliedForce]) -> Option<Vector3<f64>> {
     const MIN_VERTICAL_FORCE: f64 = 1e-3;
     let (mut force, mut moment, mut height) = (Vector3::zeros(), Vector3::zeros(), 0.0);
     for a in forces {
@@ -301,7 +303,8 @@ impl DynamicRobot {
     }
 
     /// The links' points below the ground (with `ground`) or inside an
-    /// obstacle at time `t`, with the robot on `base` at `q`, as the first
+    /// obstacle at time `t`, with the robot on `base` (its state's: the
+    /// scene's for a fixed base) at `q`, as the first
     /// `self.active` of `self.contacts` (their buffers reused step to step).
     fn find_contacts(
         &mut self,
@@ -318,14 +321,9 @@ impl DynamicRobot {
             return Ok(());
         };
         let fail = |e: crate::kinematics::SizeMismatch| format!("robot `{}`: {e}", robot.name);
-        let base = if robot.model.floating_base {
-            base
-        } else {
-            &robot.base
-        };
         self.engine.forward(&robot.model, base, q).map_err(fail)?;
         let ws = self.engine.workspace();
-        let touching = &mut self.touching;
+        let (touching, anchors) = (&mut self.touching, &self.anchors);
         let mut touch = |body, key, point, push: Vector3<f64>, depth| {
             // Two tangents orthogonal to the push.
             let side = if push.x.abs() < 0.9 {
@@ -335,6 +333,7 @@ impl DynamicRobot {
             };
             let t1 = push.cross(&side).normalize();
             let t2 = push.cross(&t1);
+            let anchor = anchors.iter().find(|(k, _)| *k == key).map(|(_, at)| *at);
             touching.push(Touch {
                 body,
                 key,
@@ -342,6 +341,7 @@ impl DynamicRobot {
                 push,
                 tangents: [t1, t2],
                 depth,
+                anchor,
             });
         };
         if ground {
@@ -387,8 +387,7 @@ impl DynamicRobot {
             project(&touch.tangents[1], r2);
             contact.depth = touch.depth;
             // How far it is from where it stuck (0 when new or sliding).
-            let anchor = self.anchors.iter().find(|(key, _)| *key == touch.key);
-            let away = anchor.map_or(Vector3::zeros(), |(_, at)| touch.point - at);
+            let away = touch.anchor.map_or(Vector3::zeros(), |at| touch.point - at);
             contact.tangent_offset = touch.tangents.map(|t| t.dot(&away));
             self.active += 1;
         }
@@ -409,9 +408,8 @@ impl DynamicRobot {
                 sliding: force.sliding,
             });
             if force.normal > 0.0 && !force.sliding {
-                let anchor = self.anchors.iter().find(|(key, _)| *key == touch.key);
-                let at = anchor.map_or(touch.point, |(_, at)| *at);
-                self.next_anchors.push((touch.key, at));
+                self.next_anchors
+                    .push((touch.key, touch.anchor.unwrap_or(touch.point)));
             }
         }
         std::mem::swap(&mut self.anchors, &mut self.next_anchors);

@@ -109,10 +109,13 @@ impl Stabiliser {
         let r = base.rotation.coords;
         self.at.copy_from_slice(planned);
         self.at[..7].copy_from_slice(&[t.x, t.y, t.z, r.x, r.y, r.z, r.w]);
-        self.feed_forward(host, body, planned)?;
+        let wanted = [
+            host.frame_pose(body.robot, body.soles[0], planned)?,
+            host.frame_pose(body.robot, body.soles[1], planned)?,
+        ];
+        self.feed_forward(host, body, &wanted)?;
         for (side, leg) in self.legs.iter().enumerate() {
-            let sole = body.soles[side];
-            let wanted = host.frame_pose(body.robot, sole, planned)?;
+            let (sole, wanted) = (body.soles[side], &wanted[side]);
             // A swing sole goes to its planned pose from the actual base;
             // a sole on the ground stays, so its leg's correction would
             // only follow the base's error: the leg moves against it
@@ -123,7 +126,7 @@ impl Stabiliser {
             let gain = -BASE_FEEDBACK + lift * (1.0 + BASE_FEEDBACK);
             for _ in 0..ITERATIONS {
                 let now = host.frame_pose(body.robot, sole, &self.at)?;
-                let error = pose_error(&now, &wanted);
+                let error = pose_error(&now, wanted);
                 host.frame_jacobian(body.robot, sole, &self.at, &mut self.jacobian)?;
                 let k = leg.len();
                 let j = DMatrix::from_fn(6, k, |row, c| self.jacobian[(row, 6 + leg[c])]);
@@ -167,52 +170,50 @@ impl Stabiliser {
         &mut self,
         host: &mut Host<'_, '_>,
         body: &Body,
-        planned: &[f64],
+        wanted: &[Isometry3<f64>; 2],
     ) -> Result<(), PluginError> {
         let robot = body.robot;
         host.inverse_dynamics(robot, &self.at, &self.zeros, &self.zeros, &mut self.bias)?;
         // The base's force and moment (about its origin) the ground must
-        // supply, and the soles on the ground in the plan.
+        // supply, and where the soles on the ground in the plan (`wanted`)
+        // are from the actual base.
         let force = Vector3::new(self.bias[0], self.bias[1], self.bias[2]);
         let moment = Vector3::new(self.bias[3], self.bias[4], self.bias[5]);
         let origin = Vector3::new(self.at[0], self.at[1], self.at[2]);
-        let mut soles = Vec::with_capacity(2);
+        let mut on_ground = [None; 2];
         for side in 0..2 {
-            if host
-                .frame_pose(robot, body.soles[side], planned)?
-                .translation
-                .z
-                < SWINGING
-            {
+            if wanted[side].translation.z < SWINGING {
                 let at = host.frame_pose(robot, body.soles[side], &self.at)?;
-                soles.push((side, at.translation.vector));
+                on_ground[side] = Some(at.translation.vector);
             }
         }
         // Each sole's share of the load: by where the centre of mass is
         // along the line between them.
-        let com = Vector3::from(host.center_of_mass(robot, &self.at)?.position);
-        let shares: Vec<f64> = match soles.as_slice() {
-            [_] => vec![1.0],
-            [(_, a), (_, b)] => {
+        let shares = match on_ground {
+            [Some(a), Some(b)] => {
+                let com = Vector3::from(host.center_of_mass(robot, &self.at)?.position);
                 let line = b - a;
                 let s = ((com - a).xy().dot(&line.xy()) / line.xy().norm_squared().max(1e-12))
                     .clamp(0.0, 1.0);
-                vec![1.0 - s, s]
+                [1.0 - s, s]
             }
-            _ => Vec::new(),
+            [a, b] => [a, b].map(|sole| if sole.is_some() { 1.0 } else { 0.0 }),
         };
         for (j, t) in self.torques.iter_mut().enumerate() {
             *t = self.bias[6 + j];
         }
-        if soles.is_empty() {
-            return Ok(());
-        }
         // Forces by share; the moment left over, about each sole, by share.
         let mut residual = moment;
-        for ((_, at), share) in soles.iter().zip(&shares) {
-            residual -= (at - origin).cross(&(force * *share));
+        for side in 0..2 {
+            if let Some(at) = on_ground[side] {
+                residual -= (at - origin).cross(&(force * shares[side]));
+            }
         }
-        for ((side, _), share) in soles.iter().zip(&shares) {
+        for side in 0..2 {
+            if on_ground[side].is_none() {
+                continue;
+            }
+            let share = shares[side];
             let wrench = Vector6::new(
                 force.x * share,
                 force.y * share,
@@ -221,7 +222,7 @@ impl Stabiliser {
                 residual.y * share,
                 residual.z * share,
             );
-            host.frame_jacobian(robot, body.soles[*side], &self.at, &mut self.jacobian)?;
+            host.frame_jacobian(robot, body.soles[side], &self.at, &mut self.jacobian)?;
             for (j, t) in self.torques.iter_mut().enumerate() {
                 *t -= self.jacobian.column(6 + j).dot(&wrench);
             }

@@ -61,7 +61,11 @@ impl Pinhole {
 
     /// The camera-frame direction of pixel (u, v), z = 1.
     pub fn direction(&self, u: usize, v: usize) -> Vector3<f64> {
-        let f = self.focal();
+        self.direction_at(self.focal(), u, v)
+    }
+
+    /// [`Pinhole::direction`] with the focal length `f` worked out once.
+    fn direction_at(&self, f: f64, u: usize, v: usize) -> Vector3<f64> {
         let x = u as f64 + 0.5 - self.width as f64 / 2.0;
         let y = v as f64 + 0.5 - self.height as f64 / 2.0;
         Vector3::new(x / f, y / f, 1.0)
@@ -221,13 +225,14 @@ impl OccupancyGrid {
         range: f64,
     ) {
         let origin = pose.translation.vector;
-        let alpha = 1.0 / camera.focal();
+        let focal = camera.focal();
+        let alpha = 1.0 / focal;
         let coarsest = camera.width.min(camera.height).max(1).ilog2();
         for v in 0..camera.height {
             for u in 0..camera.width {
                 let d = f64::from(depth[v * camera.width + u]);
                 let seen = d.is_finite() && d <= range;
-                let ray = pose.rotation * camera.direction(u, v);
+                let ray = pose.rotation * camera.direction_at(focal, u, v);
                 let end = origin + ray * if seen { d } else { range };
                 let end_cell = self.index(&end);
                 // Compared as a flat index (an array compare per cell stalls).
