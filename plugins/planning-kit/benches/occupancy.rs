@@ -1,8 +1,9 @@
 //! Mapping time per depth image: a 320×240 image (60° vertical field of
 //! view) of a room — a wall 3 m ahead, a box 1.5 m ahead in the middle —
-//! integrated into a 2 cm occupancy grid of 6 × 6 × 2 m (rays sharing the
-//! clearing by distance, see `OccupancyGrid::integrate`): `cargo bench -p
-//! gantry-planning-kit --bench occupancy`. Target: under 5 ms per image.
+//! integrated into a 2 cm occupancy grid of 6 × 6 × 2 m, out to a 4 m range
+//! (bricks of cells projected into the image, on every core; see
+//! `OccupancyGrid::integrate`): `cargo bench -p gantry-planning-kit --bench
+//! occupancy`. Target: under 5 ms per image.
 
 use std::hint::black_box;
 

@@ -8,8 +8,9 @@
 //! [`LOG_ODDS_STEP`]), clamped so that a cell can change its mind within a
 //! few images: a hit adds [`HIT`], a pass [`MISS`]; a cell is occupied
 //! above 0, free at or below, unknown until a ray reaches it.
-//! Rays are walked voxel by voxel (Amanatides and Woo's 3D DDA). A pixel
-//! with nothing in range (`inf`) clears its ray up to the range.
+//! A ray crosses a cell when the cell's centre projects into the image in
+//! front of its pixel's depth (cells are projected, not rays walked); a
+//! pixel with nothing in range (`inf`) clears its ray up to the range.
 //!
 //! The camera model is Gantry's depth cameras' (perspective, optical
 //! frame: +z forward, x right, y down; depth measured along +z; pixel
@@ -27,6 +28,11 @@ pub const MISS: i8 = -8;
 pub const CLAMP: (i8, i8) = (-40, 70);
 /// A cell no ray has reached.
 const UNKNOWN: i8 = i8::MIN;
+/// Half a cube's diagonal over its edge (√3/2, rounded up).
+const HALF_DIAGONAL: f64 = 0.87;
+/// Pixels per tile edge: the least and greatest depth are kept per tile
+/// to decide a brick from its image footprint.
+const TILE: usize = 8;
 /// Cells per brick edge: cells are stored brick by brick (8 × 8 × 8 bytes)
 /// so that a ray's next cell is mostly in the same cache lines.
 const BRICK: usize = 8;
@@ -85,6 +91,8 @@ pub struct OccupancyGrid {
     /// Log-odds per cell in steps ([`UNKNOWN`]: none yet), brick by brick,
     /// x fastest within and across bricks.
     cells: Vec<i8>,
+    /// Per-image buffers, kept to integrate without allocating.
+    scratch: Scratch,
 }
 
 impl OccupancyGrid {
@@ -100,6 +108,7 @@ impl OccupancyGrid {
             dims,
             bricks,
             cells: vec![UNKNOWN; n],
+            scratch: Scratch::default(),
         }
     }
 
@@ -117,7 +126,8 @@ impl OccupancyGrid {
     pub fn index(&self, p: &Vector3<f64>) -> Option<[usize; 3]> {
         let mut cell = [0; 3];
         for a in 0..3 {
-            let c = ((p[a] - self.min[a]) / self.resolution).floor();
+            // Truncation is the floor here: c ≥ 0.
+            let c = (p[a] - self.min[a]) / self.resolution;
             if !(c >= 0.0 && c < self.dims[a] as f64) {
                 return None;
             }
@@ -195,28 +205,23 @@ impl OccupancyGrid {
     }
 
     fn update_flat(&mut self, i: usize, delta: i8) {
-        let v = match self.cells[i] {
-            UNKNOWN => 0,
-            v => v,
-        };
-        self.cells[i] = v.saturating_add(delta).clamp(CLAMP.0, CLAMP.1);
+        self.cells[i] = updated(self.cells[i], delta);
     }
 
     /// Integrates depth image `depth` (row-major, m along the optical
     /// axis, `inf` for nothing in range) of `camera` at pose `pose` (the
     /// optical frame in the world): each pixel's surface point's cell is
-    /// hit, and the rays clear the cells they cross up to their surface
-    /// point, or up to `range` m along the axis when they saw nothing
-    /// nearer.
+    /// hit, and every cell whose centre lies in the field of view in front
+    /// of what its pixel saw (by more than half a cell diagonal, so the
+    /// surface's own cell is not cleared), or nearer than `range` m along
+    /// the axis where the pixel saw nothing nearer, is passed through.
     ///
-    /// Rays share the work of clearing by distance: near the camera a
-    /// sparse lattice of rays already passes through every cell. A pixel
-    /// whose coordinates are both multiples of 2^k (k largest) clears only
-    /// from the depth where the lattice of spacing 2^(k+1) pixels grows
-    /// wider than a cell, r = resolution / (2^(k+1) α) with α the angle of
-    /// one pixel; the coarsest lattice clears from the camera. Every cell
-    /// a ray of the full image would clear is then crossed by some ray
-    /// within a cell of it, at a fraction of the walking.
+    /// Free space is found by projecting cells into the image rather than
+    /// by walking rays (the result a ray through every cell centre would
+    /// give): brick by brick, a brick wholly in view and nearer than the
+    /// nearest depth its image footprint holds is cleared at once, one
+    /// wholly behind the farthest is skipped, and only bricks at surfaces
+    /// and at the view's edges are projected cell by cell.
     pub fn integrate(
         &mut self,
         camera: &Pinhole,
@@ -224,127 +229,81 @@ impl OccupancyGrid {
         depth: &[f32],
         range: f64,
     ) {
-        let origin = pose.translation.vector;
-        let focal = camera.focal();
-        let alpha = 1.0 / focal;
-        let coarsest = camera.width.min(camera.height).max(1).ilog2();
-        for v in 0..camera.height {
-            for u in 0..camera.width {
-                let d = f64::from(depth[v * camera.width + u]);
-                let seen = d.is_finite() && d <= range;
-                let ray = pose.rotation * camera.direction_at(focal, u, v);
-                let end = origin + ray * if seen { d } else { range };
-                let end_cell = self.index(&end);
-                // Compared as a flat index (an array compare per cell stalls).
-                let end_flat = match (seen, end_cell) {
-                    (true, Some(c)) => self.flat(c),
-                    _ => usize::MAX,
-                };
-                let level = (u | v).trailing_zeros().min(coarsest);
-                let from = if level == coarsest {
-                    0.0
-                } else {
-                    self.resolution / (f64::from(2u32 << level) * alpha)
-                };
-                if from < if seen { d } else { range } {
-                    self.walk(&(origin + ray * from), &end, |grid, c| {
-                        let i = grid.flat(c);
-                        if i != end_flat {
-                            grid.update_flat(i, MISS);
-                        }
-                    });
-                }
-                if end_flat != usize::MAX {
-                    self.update_flat(end_flat, HIT);
-                }
-            }
-        }
-    }
-
-    /// Calls `visit` with every cell the segment `a`–`b` crosses inside the
-    /// grid, in order from `a` (3D DDA).
-    fn walk(
-        &mut self,
-        a: &Vector3<f64>,
-        b: &Vector3<f64>,
-        mut visit: impl FnMut(&mut Self, [usize; 3]),
-    ) {
-        // Clip the segment to the grid box (slabs).
-        let max = self.min
-            + Vector3::new(
-                self.dims[0] as f64,
-                self.dims[1] as f64,
-                self.dims[2] as f64,
-            ) * self.resolution;
-        let d = b - a;
-        let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
-        for k in 0..3 {
-            if d[k].abs() < 1e-15 {
-                if a[k] < self.min[k] || a[k] >= max[k] {
-                    return;
-                }
-                continue;
-            }
-            let (ta, tb) = ((self.min[k] - a[k]) / d[k], (max[k] - a[k]) / d[k]);
-            t0 = t0.max(ta.min(tb));
-            t1 = t1.min(ta.max(tb));
-        }
-        if t0 > t1 {
+        let view = View::new(camera, pose, depth, range, &mut self.scratch);
+        let Some((lo, hi)) = self.bricks_in_view(&view) else {
             return;
-        }
-        let start = a + d * t0;
-        let h = self.resolution;
-        let mut cell = [0i64; 3];
-        let mut step = [0i64; 3];
-        let mut t_max = [f64::INFINITY; 3];
-        let mut t_delta = [f64::INFINITY; 3];
-        for k in 0..3 {
-            let c = ((start[k] - self.min[k]) / h).floor() as i64;
-            cell[k] = c.clamp(0, self.dims[k] as i64 - 1);
-            if d[k] > 0.0 {
-                step[k] = 1;
-                let boundary = self.min[k] + (cell[k] + 1) as f64 * h;
-                t_max[k] = (boundary - a[k]) / d[k];
-                t_delta[k] = h / d[k];
-            } else if d[k] < 0.0 {
-                step[k] = -1;
-                let boundary = self.min[k] + cell[k] as f64 * h;
-                t_max[k] = (boundary - a[k]) / d[k];
-                t_delta[k] = -h / d[k];
+        };
+        // Brick layers (one z index each) are contiguous: split among the
+        // cores, each writes its own (the result does not depend on how).
+        let layer = self.bricks[0] * self.bricks[1] * BRICK * BRICK * BRICK;
+        let layers = hi[2] + 1 - lo[2];
+        let threads = std::thread::available_parallelism()
+            .map_or(1, usize::from)
+            .min(layers);
+        let per_thread = layers.div_ceil(threads);
+        let lattice = Lattice {
+            min: self.min,
+            resolution: self.resolution,
+            bricks: self.bricks,
+            lo,
+            hi,
+        };
+        let (view, scratch) = (&view, &self.scratch);
+        let cells = &mut self.cells[lo[2] * layer..(hi[2] + 1) * layer];
+        std::thread::scope(|scope| {
+            for (k, chunk) in cells.chunks_mut(per_thread * layer).enumerate() {
+                let first = lo[2] + k * per_thread;
+                if k + 1 == threads {
+                    lattice.pass_through(view, scratch, chunk, first);
+                } else {
+                    scope.spawn(move || lattice.pass_through(view, scratch, chunk, first));
+                }
             }
-        }
-        // In scalars, one branch per axis: indexing the arrays by a
-        // computed axis keeps them in memory and stalls every step.
-        let [mut x, mut y, mut z] = cell;
-        let [mut tx, mut ty, mut tz] = t_max;
-        let [sx, sy, sz] = step;
-        let [dx, dy, dz] = t_delta;
-        let [nx, ny, nz] = self.dims.map(|n| n as i64);
-        loop {
-            visit(self, [x as usize, y as usize, z as usize]);
-            // Across the boundary that comes first.
-            if tx < ty && tx < tz {
-                x += sx;
-                if tx > t1 || !(0..nx).contains(&x) {
-                    return;
+        });
+        // Hits after passes: a cell both seen and seen through in one image
+        // (a grazing surface) ends up occupied.
+        let focal = camera.focal();
+        let origin = pose.translation.vector;
+        let rotation = pose.rotation.to_rotation_matrix();
+        let across = rotation * Vector3::x() / focal;
+        for v in 0..camera.height {
+            // Pixel (0, v)'s ray in the world, then a pixel's step across.
+            let mut ray = rotation * camera.direction_at(focal, 0, v);
+            for &d in &depth[v * camera.width..(v + 1) * camera.width] {
+                let d = f64::from(d);
+                if d.is_finite()
+                    && d <= range
+                    && let Some(c) = self.index(&(origin + ray * d))
+                {
+                    self.update_flat(self.flat(c), HIT);
                 }
-                tx += dx;
-            } else if ty < tz {
-                y += sy;
-                if ty > t1 || !(0..ny).contains(&y) {
-                    return;
-                }
-                ty += dy;
-            } else {
-                z += sz;
-                if tz > t1 || !(0..nz).contains(&z) {
-                    return;
-                }
-                tz += dz;
+                ray += across;
             }
         }
     }
 
+    /// The range of bricks (lowest, highest, inclusive) that the view's
+    /// frustum (out to its range) may reach; `None` when it misses the
+    /// grid.
+    fn bricks_in_view(&self, view: &View) -> Option<([usize; 3], [usize; 3])> {
+        let (mut lo, mut hi) = (view.origin, view.origin);
+        for corner in &view.far_corners {
+            lo = lo.inf(corner);
+            hi = hi.sup(corner);
+        }
+        let edge = self.resolution * BRICK as f64;
+        let mut range = ([0; 3], [0; 3]);
+        for a in 0..3 {
+            let (l, h) = ((lo[a] - self.min[a]) / edge, (hi[a] - self.min[a]) / edge);
+            let last = self.bricks[a] as f64 - 1.0;
+            if h < 0.0 || l.floor() > last {
+                return None;
+            }
+            range.0[a] = l.floor().clamp(0.0, last) as usize;
+            range.1[a] = h.floor().clamp(0.0, last) as usize;
+        }
+        Some(range)
+    }
     /// Whether every cell within `radius` of `p` is free (the cells whose
     /// centres lie within `radius` plus half a cell diagonal).
     pub fn is_free_around(&self, p: &Vector3<f64>, radius: f64) -> bool {
@@ -365,6 +324,308 @@ impl OccupancyGrid {
             }
         }
         true
+    }
+}
+
+/// Log-odds `v` (in steps, or [`UNKNOWN`]) after adding `delta`.
+fn updated(v: i8, delta: i8) -> i8 {
+    let v = if v == UNKNOWN { 0 } else { v };
+    v.saturating_add(delta).clamp(CLAMP.0, CLAMP.1)
+}
+
+/// The grid's bricks in view, for passing through them apart from the
+/// grid (a share of the layers on each core).
+#[derive(Debug, Clone, Copy)]
+struct Lattice {
+    min: Vector3<f64>,
+    resolution: f64,
+    bricks: [usize; 3],
+    /// The bricks in view, lowest and highest (inclusive).
+    lo: [usize; 3],
+    hi: [usize; 3],
+}
+
+impl Lattice {
+    /// Passes the rays of `view` through the cells of brick layers
+    /// `first`… held in `cells` (whole layers, brick layout).
+    fn pass_through(&self, view: &View, scratch: &Scratch, cells: &mut [i8], first: usize) {
+        let margin = self.resolution * HALF_DIAGONAL;
+        let edge = self.resolution * BRICK as f64;
+        let size = BRICK * BRICK * BRICK;
+        let layers = cells.len() / (self.bricks[0] * self.bricks[1] * size);
+        for bz in first..first + layers {
+            for by in self.lo[1]..=self.hi[1] {
+                for bx in self.lo[0]..=self.hi[0] {
+                    let corner = self.min + Vector3::new(bx as f64, by as f64, bz as f64) * edge;
+                    let brick = bx + self.bricks[0] * (by + self.bricks[1] * (bz - first));
+                    let cells = &mut cells[brick * size..(brick + 1) * size];
+                    match view.classify(&corner, edge, margin, scratch) {
+                        Brick::Behind => {}
+                        Brick::Free => cells.iter_mut().for_each(pass),
+                        Brick::Mixed => {
+                            // Octant by octant, then cell by cell.
+                            for octant in 0..8 {
+                                let at = [octant & 1, (octant >> 1) & 1, octant >> 2]
+                                    .map(|k| k * BRICK / 2);
+                                let low = corner
+                                    + Vector3::new(at[0] as f64, at[1] as f64, at[2] as f64)
+                                        * self.resolution;
+                                let class = view.classify(&low, edge / 2.0, margin, scratch);
+                                if class != Brick::Behind {
+                                    view.pass_through(
+                                        cells,
+                                        at,
+                                        &low,
+                                        self.resolution,
+                                        class == Brick::Free,
+                                        scratch,
+                                    );
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A ray passes through `cell`: [`updated`] by [`MISS`], written so that
+/// whole bricks vectorise.
+fn pass(cell: &mut i8) {
+    let v = if *cell == UNKNOWN { 0 } else { *cell };
+    // No overflow: v is within the clamp, MISS small and negative.
+    *cell = v.wrapping_add(MISS).max(CLAMP.0);
+}
+
+/// Per-image buffers of [`OccupancyGrid::integrate`].
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    /// Per pixel: the depth up to which its ray is free, m (what it saw,
+    /// or the range where it saw nothing nearer).
+    free: Vec<f32>,
+    /// Per tile of [`TILE`]² pixels: the least `free`.
+    tile_min: Vec<f32>,
+    /// Per tile: the greatest `free`.
+    tile_max: Vec<f32>,
+}
+
+/// What one image can say of a brick's cells.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Brick {
+    /// No cell is passed through (out of view, or behind what was seen).
+    Behind,
+    /// Every cell is passed through.
+    Free,
+    /// To be decided cell by cell.
+    Mixed,
+}
+
+/// A camera in the world, for one image.
+struct View {
+    origin: Vector3<f64>,
+    to_camera: nalgebra::UnitQuaternion<f64>,
+    /// The world's x, y and z axes in the camera frame.
+    axes: [Vector3<f64>; 3],
+    focal: f64,
+    width: usize,
+    height: usize,
+    /// Tiles per image row.
+    tiles_across: usize,
+    range: f64,
+    /// The four corners of the image at the range, world frame.
+    far_corners: [Vector3<f64>; 4],
+    /// The view's side planes |x| = k z and |y| = k z, camera frame: k and
+    /// 1/√(1 + k²) (from the plane's equation to distances).
+    slopes: [(f64, f64); 2],
+}
+
+impl View {
+    /// The view of `camera` at `pose`, its per-pixel free depths and their
+    /// per-tile bounds written to `scratch`.
+    fn new(
+        camera: &Pinhole,
+        pose: &Isometry3<f64>,
+        depth: &[f32],
+        range: f64,
+        scratch: &mut Scratch,
+    ) -> Self {
+        let (w, h) = (camera.width, camera.height);
+        let range32 = range as f32;
+        scratch.free.clear();
+        scratch.free.extend(
+            depth[..w * h]
+                .iter()
+                .map(|&d| if d.is_nan() { 0.0 } else { d.min(range32) }),
+        );
+        let (across, down) = (w.div_ceil(TILE), h.div_ceil(TILE));
+        scratch.tile_min.clear();
+        scratch.tile_min.resize(across * down, f32::INFINITY);
+        scratch.tile_max.clear();
+        scratch.tile_max.resize(across * down, f32::NEG_INFINITY);
+        for v in 0..h {
+            for u in 0..w {
+                let (t, d) = ((v / TILE) * across + u / TILE, scratch.free[v * w + u]);
+                scratch.tile_min[t] = scratch.tile_min[t].min(d);
+                scratch.tile_max[t] = scratch.tile_max[t].max(d);
+            }
+        }
+        let to_camera = pose.rotation.inverse();
+        let focal = camera.focal();
+        let far_corners = [(0, 0), (w, 0), (0, h), (w, h)].map(|(u, v)| {
+            let x = (u as f64 - w as f64 / 2.0) / focal;
+            let y = (v as f64 - h as f64 / 2.0) / focal;
+            pose.translation.vector + pose.rotation * Vector3::new(x, y, 1.0) * range
+        });
+        View {
+            origin: pose.translation.vector,
+            to_camera,
+            axes: [Vector3::x(), Vector3::y(), Vector3::z()].map(|a| to_camera * a),
+            focal,
+            width: w,
+            height: h,
+            tiles_across: across,
+            range,
+            far_corners,
+            slopes: [w, h].map(|n| {
+                let k = n as f64 / 2.0 / focal;
+                (k, 1.0 / (1.0 + k * k).sqrt())
+            }),
+        }
+    }
+
+    /// World point `p` in the camera frame.
+    fn to_camera(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        self.to_camera * (p - self.origin)
+    }
+
+    /// The image point (u, v) of camera-frame point `p` (z > 0).
+    fn project(&self, p: &Vector3<f64>) -> (f64, f64) {
+        (
+            self.focal * p.x / p.z + self.width as f64 / 2.0,
+            self.focal * p.y / p.z + self.height as f64 / 2.0,
+        )
+    }
+
+    /// The free depth of the pixel camera-frame point `p` projects to;
+    /// `None` out of view.
+    fn free_depth(&self, p: &Vector3<f64>, scratch: &Scratch) -> Option<f64> {
+        if p.z <= 1e-9 {
+            return None;
+        }
+        let (u, v) = self.project(p);
+        let inside =
+            (0.0..self.width as f64).contains(&u) && (0.0..self.height as f64).contains(&v);
+        inside.then(|| f64::from(scratch.free[v as usize * self.width + u as usize]))
+    }
+
+    /// Passes through the cells of the octant of a brick (`cells`, brick
+    /// layout) whose first cell is `at` and lowest corner `low` (world):
+    /// all of them when `all`, else those whose centre lies more than half
+    /// a cell diagonal (of `resolution`) in front of their pixel's free
+    /// depth.
+    fn pass_through(
+        &self,
+        cells: &mut [i8],
+        at: [usize; 3],
+        low: &Vector3<f64>,
+        resolution: f64,
+        all: bool,
+        scratch: &Scratch,
+    ) {
+        let margin = resolution * HALF_DIAGONAL;
+        let first = self.to_camera(&(low + Vector3::repeat(resolution / 2.0)));
+        let [sx, sy, sz] = self.axes.map(|a| a * resolution);
+        for z in 0..BRICK / 2 {
+            for y in 0..BRICK / 2 {
+                let row = first + sy * y as f64 + sz * z as f64;
+                let start = at[0] + BRICK * (at[1] + y + BRICK * (at[2] + z));
+                let run = &mut cells[start..start + BRICK / 2];
+                if all {
+                    run.iter_mut().for_each(pass);
+                    continue;
+                }
+                for (x, cell) in run.iter_mut().enumerate() {
+                    let p = row + sx * x as f64;
+                    if self
+                        .free_depth(&p, scratch)
+                        .is_some_and(|e| p.z + margin < e)
+                    {
+                        pass(cell);
+                    }
+                }
+            }
+        }
+    }
+
+    /// What this image says of the cells of the cube with lowest corner
+    /// `corner` (world) and edge `edge`, a cell passed through when its
+    /// centre lies more than `margin` in front of its pixel's free depth.
+    fn classify(&self, corner: &Vector3<f64>, edge: f64, margin: f64, scratch: &Scratch) -> Brick {
+        let base = self.to_camera(corner);
+        let [ax, ay, az] = self.axes.map(|a| a * edge);
+        // Wholly outside one of the view's side planes (its bounding
+        // sphere is).
+        let centre = base + (ax + ay + az) / 2.0;
+        let radius = edge * HALF_DIAGONAL;
+        let [(kx, nx), (ky, ny)] = self.slopes;
+        if (centre.z * kx - centre.x.abs()) * nx < -radius
+            || (centre.z * ky - centre.y.abs()) * ny < -radius
+        {
+            return Brick::Behind;
+        }
+        let corners = [
+            base,
+            base + ax,
+            base + ay,
+            base + ax + ay,
+            base + az,
+            base + ax + az,
+            base + ay + az,
+            base + ax + ay + az,
+        ];
+        let (mut z0, mut z1) = (f64::INFINITY, f64::NEG_INFINITY);
+        for c in &corners {
+            (z0, z1) = (z0.min(c.z), z1.max(c.z));
+        }
+        if z1 <= 0.0 || z0 + margin >= self.range {
+            return Brick::Behind;
+        }
+        if z0 <= 1e-9 {
+            return Brick::Mixed;
+        }
+        // The projections of the corners bound those of every point inside.
+        let (mut u0, mut u1, mut v0, mut v1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for c in &corners {
+            let (u, v) = self.project(c);
+            (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
+        }
+        let (w, h) = (self.width as f64, self.height as f64);
+        if u1 < 0.0 || v1 < 0.0 || u0 >= w || v0 >= h {
+            return Brick::Behind;
+        }
+        let tile = |x: f64, n: f64| (x.clamp(0.0, n - 1.0) as usize) / TILE;
+        let (mut least, mut most) = (f32::INFINITY, f32::NEG_INFINITY);
+        for tv in tile(v0, h)..=tile(v1, h) {
+            for tu in tile(u0, w)..=tile(u1, w) {
+                let t = tv * self.tiles_across + tu;
+                least = least.min(scratch.tile_min[t]);
+                most = most.max(scratch.tile_max[t]);
+            }
+        }
+        let in_view = u0 >= 0.0 && v0 >= 0.0 && u1 < w && v1 < h;
+        if z0 + margin >= f64::from(most) {
+            Brick::Behind
+        } else if in_view && z1 + margin < f64::from(least) {
+            Brick::Free
+        } else {
+            Brick::Mixed
+        }
     }
 }
 
@@ -457,26 +718,6 @@ mod tests {
     }
 
     #[test]
-    fn a_ray_visits_every_cell_it_crosses_once_in_order() {
-        // A diagonal in the plane z = const crosses as many cells as the x
-        // and y boundaries it passes, plus one.
-        let mut map = OccupancyGrid::new(Vector3::zeros(), Vector3::new(1.0, 1.0, 1.0), 0.1);
-        let (a, b) = (
-            Vector3::new(0.05, 0.05, 0.55),
-            Vector3::new(0.95, 0.45, 0.55),
-        );
-        let mut cells = Vec::new();
-        map.walk(&a, &b, |_, c| cells.push(c));
-        assert_eq!(cells.first(), Some(&[0, 0, 5]));
-        assert_eq!(cells.last(), Some(&[9, 4, 5]));
-        assert_eq!(cells.len(), 1 + 9 + 4);
-        for w in cells.windows(2) {
-            let moved: usize = (0..3).map(|k| w[0][k].abs_diff(w[1][k])).sum();
-            assert_eq!(moved, 1, "{w:?}");
-        }
-    }
-
-    #[test]
     fn free_space_around_a_point_needs_every_nearby_cell_seen_free() {
         let mut map = grid();
         let depth = vec![1.5_f32; CAMERA.width * CAMERA.height];
@@ -493,50 +734,60 @@ mod tests {
     }
 
     #[test]
-    fn rays_sharing_the_clearing_reach_every_cell_all_rays_would() {
-        // The reference clears along every pixel's ray from the camera.
-        // Every cell it frees is free in the shared-work map too, or lies
-        // next to a cell that is (the lattices' rays pass within a cell).
-        let pose = looking_along_x();
-        let depth = vec![2.01_f32; CAMERA.width * CAMERA.height];
-        let mut shared = grid();
-        shared.integrate(&CAMERA, &pose, &depth, 3.0);
-        let mut reference = grid();
-        let origin = pose.translation.vector;
-        for v in 0..CAMERA.height {
-            for u in 0..CAMERA.width {
-                let end = origin + pose.rotation * CAMERA.direction(u, v) * 2.01;
-                let end_cell = reference.index(&end);
-                reference.walk(&origin, &end, |g, c| {
-                    if Some(c) != end_cell {
-                        g.update_flat(g.flat(c), MISS);
-                    }
-                });
+    fn bricks_decided_at_once_agree_with_every_cell_projected_by_hand() {
+        // The reference projects every cell centre into the image by the
+        // pinhole formula and frees it when it lies more than half a cell
+        // diagonal in front of its pixel's depth (or of the range).
+        // A tilted camera over a floor, a box and open sky exercises
+        // bricks cleared whole, skipped and mixed.
+        let tilt = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 0.3);
+        let pose = Isometry3::from_parts(
+            looking_along_x().translation,
+            tilt * looking_along_x().rotation,
+        );
+        let (w, h) = (CAMERA.width, CAMERA.height);
+        let mut depth = vec![f32::INFINITY; w * h];
+        for v in 0..h {
+            for u in 0..w {
+                depth[v * w + u] = match (u, v) {
+                    (20..40, 10..30) => 0.9,
+                    (_, 30..) => 1.2 + (48 - v) as f32 * 0.02,
+                    _ => f32::INFINITY,
+                };
             }
         }
-        let [nx, ny, nz] = reference.dims();
-        let (mut freed, mut missed) = (0, 0);
+        let range = 1.8;
+        let mut map = grid();
+        map.integrate(&CAMERA, &pose, &depth, range);
+        let f = (h as f64 / 2.0) / (CAMERA.fov_y / 2.0).tan();
+        let inverse = pose.inverse();
+        let [nx, ny, nz] = map.dims();
+        let (mut freed, mut wrong) = (0, 0);
         for z in 0..nz {
             for y in 0..ny {
                 for x in 0..nx {
-                    if reference.cell([x, y, z]) != Cell::Free {
-                        continue;
+                    let c = [x, y, z];
+                    let p = inverse * nalgebra::Point3::from(map.center(c));
+                    let (u, v) = (
+                        f * p.x / p.z + w as f64 / 2.0,
+                        f * p.y / p.z + h as f64 / 2.0,
+                    );
+                    let seen = p.z > 0.0 && u >= 0.0 && v >= 0.0 && u < w as f64 && v < h as f64;
+                    let free = seen && {
+                        let d = f64::from(depth[v as usize * w + u as usize]).min(range);
+                        p.z + 0.02 * 0.87 < d
+                    };
+                    let occupied = map.cell(c) == Cell::Occupied;
+                    // Hits are applied after passes: a hit cell is occupied
+                    // whatever the passes said.
+                    if !occupied {
+                        freed += usize::from(free);
+                        wrong += usize::from(free != (map.cell(c) == Cell::Free));
                     }
-                    freed += 1;
-                    let near = (-1i64..=1).any(|dz| {
-                        (-1i64..=1).any(|dy| {
-                            (-1i64..=1).any(|dx| {
-                                let c = [x as i64 + dx, y as i64 + dy, z as i64 + dz];
-                                (0..3).all(|a| c[a] >= 0 && (c[a] as usize) < [nx, ny, nz][a])
-                                    && shared.cell(c.map(|v| v as usize)) == Cell::Free
-                            })
-                        })
-                    });
-                    missed += usize::from(!near);
                 }
             }
         }
-        assert!(freed > 10_000, "{freed}");
-        assert_eq!(missed, 0, "{missed} of {freed} cells");
+        assert!(freed > 50_000, "{freed}");
+        assert_eq!(wrong, 0, "{wrong} of {freed} cells");
     }
 }
