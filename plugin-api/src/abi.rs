@@ -599,6 +599,17 @@ pub trait HostApi {
 
     /// [`Host::center_of_pressure`](crate::sdk::Host::center_of_pressure), across the boundary.
     fn center_of_pressure(&mut self, robot: RobotId) -> RResult<ROption<[f64; 3]>, HostError>;
+
+    /// [`Host::depth_camera`](crate::sdk::Host::depth_camera), across the boundary.
+    fn depth_camera(&mut self, sensor: RStr<'_>) -> RResult<DepthCameraInfo, HostError>;
+
+    /// [`Host::collision_spheres`](crate::sdk::Host::collision_spheres), across the boundary.
+    fn collision_spheres(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        out: &mut RVec<f64>,
+    ) -> RResult<u32, HostError>;
 }
 
 /// A colour, each channel from 0 to 1.
@@ -621,6 +632,29 @@ pub struct Wrench {
     pub force: [f64; 3],
     /// Torque about the sensor origin.
     pub torque: [f64; 3],
+}
+
+/// A depth camera as it is now: where it is and how it images.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq)]
+pub struct DepthCameraInfo {
+    /// The camera's optical frame in the world (+z forward, x right, y
+    /// down).
+    pub pose: Pose,
+    /// Image columns.
+    pub width: u32,
+    /// Image rows.
+    pub height: u32,
+    /// Vertical field of view of a perspective camera, rad (0 for an
+    /// orthographic one).
+    pub fov_y: f64,
+    /// Height of the area an orthographic camera images, m (0 for a
+    /// perspective one).
+    pub ortho_height: f64,
+    /// Nearest depth seen, m.
+    pub near: f64,
+    /// Farthest depth seen, m.
+    pub far: f64,
 }
 
 /// The size of a depth image, pixels.

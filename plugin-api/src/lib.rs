@@ -58,9 +58,10 @@ pub mod prelude {
     };
     pub use crate::rng::SplitMix64;
     pub use crate::sdk::{
-        CenterOfMass, CreateContext, Detection, Host, HostError, IkOptions, IkSolution, ImageSize,
-        Manifest, MotionPlan, MotionPlanOptions, Outcome, Parameters, Plugin, PluginError,
-        Proximity, Report, Wrench, isometry_to_pose, pose_to_isometry, report, robot_object,
+        CenterOfMass, CreateContext, DepthCamera, Detection, Host, HostError, IkOptions,
+        IkSolution, ImageSize, Manifest, MotionPlan, MotionPlanOptions, Outcome, Parameters,
+        Plugin, PluginError, Proximity, Report, Wrench, isometry_to_pose, pose_to_isometry, report,
+        robot_object,
     };
     pub use crate::settings::{SettingValue, Settings, Value};
     pub use crate::termination::{Caller, Stop, Termination};

@@ -922,6 +922,45 @@ impl<'a, 'h> Host<'a, 'h> {
         Ok(p.into_option().map(Vector3::from))
     }
 
+    /// Depth camera `sensor` as it is now: its optical frame in the world
+    /// and its intrinsics — what turns a [`Host::depth_image`] taken this
+    /// step into world points.
+    pub fn depth_camera(&mut self, sensor: &str) -> Result<DepthCamera, HostError> {
+        let c = self
+            .api
+            .depth_camera(RStr::from_str(sensor))
+            .into_result()?;
+        Ok(DepthCamera {
+            pose: pose_to_isometry(c.pose),
+            width: c.width as usize,
+            height: c.height as usize,
+            fov_y: c.fov_y,
+            ortho_height: c.ortho_height,
+            near: c.near,
+            far: c.far,
+        })
+    }
+
+    /// Spheres that together hold every collision shape of `robot` at
+    /// configuration `q` (a few per shape, from its bounding box), written
+    /// to `out` as `[x, y, z, radius]` per sphere (world frame, m; `out`'s
+    /// allocation is reused); returns how many. For checking a robot
+    /// against geometry the host does not have, such as an occupancy map.
+    pub fn collision_spheres(
+        &mut self,
+        robot: RobotId,
+        q: &[f64],
+        out: &mut Vec<f64>,
+    ) -> Result<usize, HostError> {
+        let mut buffer = RVec::from(std::mem::take(out));
+        let count = self
+            .api
+            .collision_spheres(robot, RSlice::from_slice(q), &mut buffer)
+            .into_result();
+        *out = buffer.into_vec();
+        Ok(count? as usize)
+    }
+
     /// Draws (or redraws) the replay viewer's overlay `name` from this step
     /// on: line segments as pairs of world points, in colour `rgb` (0 to
     /// 1); none clears it. For planned trees and paths.
@@ -1090,6 +1129,27 @@ pub struct CenterOfMass {
     pub mass: f64,
     /// World position, m.
     pub position: Vector3<f64>,
+}
+
+/// A depth camera's pose and intrinsics, from [`Host::depth_camera`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DepthCamera {
+    /// The optical frame in the world (+z forward, x right, y down).
+    pub pose: Isometry3<f64>,
+    /// Image columns.
+    pub width: usize,
+    /// Image rows.
+    pub height: usize,
+    /// Vertical field of view of a perspective camera, rad (0 for an
+    /// orthographic one).
+    pub fov_y: f64,
+    /// Height of the area an orthographic camera images, m (0 for a
+    /// perspective one).
+    pub ortho_height: f64,
+    /// Nearest depth seen, m.
+    pub near: f64,
+    /// Farthest depth seen, m.
+    pub far: f64,
 }
 
 /// The size of an image from [`Host::depth_image`], pixels.

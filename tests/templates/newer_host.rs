@@ -10,7 +10,7 @@ use abi_stable::sabi_trait::TD_Opaque;
 use abi_stable::sabi_types::RMut;
 use abi_stable::std_types::{RErr, RNone, ROption, RResult, RSlice, RSliceMut, RStr, RString, RVec};
 use gantry_plugin_api::abi::{
-    Budget, CenterOfMass, FrameId, HostApi, HostApi_TO, HostError, HostErrorKind, InstanceConfig, JointLimits, ObjectRef,
+    Budget, CenterOfMass, DepthCameraInfo, FrameId, HostApi, HostApi_TO, HostError, HostErrorKind, InstanceConfig, JointLimits, ObjectRef,
     IkReply, IkRequest, ImageSize, LimitedPlan, MotionPlanSettings, Param, PlannedPath, Pose, Proximity, Rgb, RobotId, SensorDetection, Wrench,
 };
 
@@ -172,6 +172,12 @@ impl HostApi for EmptyHost {
         none()
     }
     fn center_of_pressure(&mut self, _: RobotId) -> RResult<ROption<[f64; 3]>, HostError> {
+        none()
+    }
+    fn depth_camera(&mut self, _: RStr<'_>) -> RResult<DepthCameraInfo, HostError> {
+        none()
+    }
+    fn collision_spheres(&mut self, _: RobotId, _: RSlice<'_, f64>, _: &mut RVec<f64>) -> RResult<u32, HostError> {
         none()
     }
     fn added_later(&self) -> u32 {

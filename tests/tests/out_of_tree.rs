@@ -318,8 +318,8 @@ fn a_plugin_built_against_an_extended_api_still_loads() {
 fn an_older_plugin_loaded_first_does_not_keep_newer_ones_out() {
     // A plugin built against plugin-api as it was before the host calls
     // appended since 0.1.0 (`plan_motion_limited`, then `motion_clear`,
-    // `set_joint_trajectory_point`, `contact_wrench` and
-    // `center_of_pressure`), named to be found first, beside the
+    // `set_joint_trajectory_point`, `contact_wrench`, `center_of_pressure`,
+    // `depth_camera` and `collision_spheres`), named to be found first, beside the
     // workspace's current `sine`: abi_stable records the first layout it
     // checks process-wide, so the host must initialise the older one last,
     // or `sine` is refused ("too many fields"). The scaffold calls none of

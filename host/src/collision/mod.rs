@@ -367,6 +367,55 @@ pub struct RobotCollision {
     /// Per joint, how far a link shape point it moves can be from its axis
     /// ([`RobotCollision::sweep_bounds`]).
     sweep_bounds: Vec<f64>,
+    /// Spheres holding the link shapes ([`RobotCollision::spheres`]).
+    spheres: Vec<LinkSphere>,
+}
+
+/// A sphere fixed to a link, one of those holding its collision shapes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkSphere {
+    /// The link's body index.
+    pub body: usize,
+    /// Centre in the link frame, m.
+    pub center: Vector3<f64>,
+    /// Radius, m.
+    pub radius: f64,
+}
+
+/// Spheres that together hold a shape of box `mins`–`maxs` (its own
+/// frame), placed at `local` in its link `body`: the box is cut into
+/// near-cubic pieces, each held by the sphere through its corners. Pieces
+/// are no smaller than the box's thinnest side, an eighth of its longest,
+/// or 1 cm (so a shape needs at most 512).
+fn spheres_holding(
+    body: usize,
+    local: &Isometry3<f64>,
+    mins: Vector3<f64>,
+    maxs: Vector3<f64>,
+) -> impl Iterator<Item = LinkSphere> {
+    let size = maxs - mins;
+    let piece = size.min().max(size.max() / 8.0).max(0.01);
+    let n = size.map(|e| ((e / piece).ceil() as usize).max(1));
+    let step = size.component_div(&n.map(|k| k as f64));
+    let radius = step.norm() / 2.0;
+    let local = *local;
+    (0..n.z).flat_map(move |k| {
+        (0..n.y).flat_map(move |j| {
+            (0..n.x).map(move |i| {
+                let at = mins
+                    + step.component_mul(&Vector3::new(
+                        i as f64 + 0.5,
+                        j as f64 + 0.5,
+                        k as f64 + 0.5,
+                    ));
+                LinkSphere {
+                    body,
+                    center: local * at,
+                    radius,
+                }
+            })
+        })
+    })
 }
 
 /// One colliding pair, by name.
@@ -799,6 +848,16 @@ impl RobotCollision {
         }
         let placed = RefCell::new(Vec::with_capacity(links.len()));
         let sweep_bounds = sweep_bounds(model, &links);
+        let spheres = links
+            .iter()
+            .flat_map(|(body, _, shape)| {
+                let aabb = shape.shape.compute_local_aabb();
+                let v = |p: parry3d::math::Vector| {
+                    Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z))
+                };
+                spheres_holding(*body, &shape.local, v(aabb.mins), v(aabb.maxs))
+            })
+            .collect();
         Ok(RobotCollision {
             owner: None,
             links,
@@ -806,6 +865,7 @@ impl RobotCollision {
             placed,
             candidates: RefCell::new(Vec::new()),
             sweep_bounds,
+            spheres,
         })
     }
 
@@ -816,6 +876,13 @@ impl RobotCollision {
     /// ones; a screw adds its pitch). Worked out once, with the shapes.
     pub fn sweep_bounds(&self) -> &[f64] {
         &self.sweep_bounds
+    }
+
+    /// Spheres fixed to the links that together hold every link shape
+    /// (a few per shape, from its bounding box; worked out once): for
+    /// checking the robot against geometry held as points or cells.
+    pub fn spheres(&self) -> &[LinkSphere] {
+        &self.spheres
     }
 
     /// Calls `visit(body, key, point)` with the world points of the link

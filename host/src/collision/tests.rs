@@ -484,3 +484,38 @@ fn mesh_box_distance_matches_an_exhaustive_search_over_every_triangle() {
     eprintln!("{over_a_face} of 100 nearest points inside a box face");
     assert!((10..90).contains(&over_a_face), "{over_a_face}");
 }
+
+#[test]
+fn spheres_hold_a_sole_sized_box_in_pieces_of_its_thinnest_side() {
+    // A 16 × 8 × 1.5 cm box turned and moved in its link: pieces of
+    // max(1.5 cm, 16/8 cm, 1 cm) = 2 cm, so 8 × 4 × 1 spheres of radius
+    // |(2, 2, 1.5)| / 2 cm, and every point of the box in one of them.
+    let (mins, maxs) = (
+        Vector3::new(-0.08, -0.04, -0.0075),
+        Vector3::new(0.08, 0.04, 0.0075),
+    );
+    let local = Isometry3::new(Vector3::new(0.01, 0.0, -0.03), Vector3::new(0.0, 0.0, 0.4));
+    let spheres: Vec<_> = super::spheres_holding(3, &local, mins, maxs).collect();
+    assert_eq!(spheres.len(), 32);
+    let radius = (0.02f64.powi(2) * 2.0 + 0.015f64.powi(2)).sqrt() / 2.0;
+    for s in &spheres {
+        assert_eq!(s.body, 3);
+        assert!((s.radius - radius).abs() < 1e-12, "{}", s.radius);
+    }
+    let mut rng = crate::rng::SplitMix64::new(7);
+    for k in 0..2000 {
+        // The corners first, then points throughout.
+        let t = if k < 8 {
+            Vector3::new((k & 1) as f64, ((k >> 1) & 1) as f64, (k >> 2) as f64)
+        } else {
+            Vector3::new(rng.unit(), rng.unit(), rng.unit())
+        };
+        let p = local * (mins + (maxs - mins).component_mul(&t));
+        assert!(
+            spheres
+                .iter()
+                .any(|s| (p - s.center).norm() <= s.radius + 1e-12),
+            "{p:?} is in no sphere"
+        );
+    }
+}

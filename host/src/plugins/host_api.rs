@@ -18,6 +18,7 @@ use crate::kinematics::ik::{IkGoal, IkOptions, IkStatus, IkTask, MAX_RESTARTS, u
 use crate::planning::{Checker, PlanResult, PlanStatus, Planner, PlannerSettings};
 use crate::scene::geometry::{MAX_EXTENT, representable_coordinate};
 use crate::scene::keyframes::JointPath;
+use crate::scene::sensors::Projection;
 use crate::world::{self, World};
 
 /// Targets a plugin tried to set and the host refused.
@@ -585,6 +586,50 @@ impl HostApi for HostContext<'_> {
                     .map(|p| ROption::from(p.map(|p| [p.x, p.y, p.z])))
                     .map_err(HostError::from),
             )
+        })
+    }
+
+    fn depth_camera(&mut self, sensor: RStr<'_>) -> RResult<abi::DepthCameraInfo, abi::HostError> {
+        self.guard_mut("depth_camera", |this| {
+            to_abi(
+                this.world
+                    .depth_camera(sensor.as_str())
+                    .map(|(camera, pose)| {
+                        let (fov_y, ortho_height) = match camera.projection {
+                            Projection::Perspective { fov_y } => (fov_y, 0.0),
+                            Projection::Orthographic { height } => (0.0, height),
+                        };
+                        abi::DepthCameraInfo {
+                            pose: isometry_to_pose(&pose),
+                            width: camera.width as u32,
+                            height: camera.height as u32,
+                            fov_y,
+                            ortho_height,
+                            near: camera.near,
+                            far: camera.far,
+                        }
+                    }),
+            )
+        })
+    }
+
+    fn collision_spheres(
+        &mut self,
+        robot: RobotId,
+        q: RSlice<'_, f64>,
+        out: &mut RVec<f64>,
+    ) -> RResult<u32, abi::HostError> {
+        self.guard_mut("collision_spheres", |this| {
+            this.budget.charge(Work::Kinematics);
+            to_abi(this.world.collision_at(robot, &q).map(|view| {
+                out.clear();
+                let spheres = view.robot.spheres();
+                for s in spheres {
+                    let c = view.buffers.workspace.pose(s.body) * nalgebra::Point3::from(s.center);
+                    out.extend_from_slice(&[c.x, c.y, c.z, s.radius]);
+                }
+                spheres.len() as u32
+            }))
         })
     }
 

@@ -70,6 +70,17 @@ impl World {
         Ok(&self.ray_scene.as_ref().expect("built above").1)
     }
 
+    /// Depth camera `name` and its world pose now.
+    pub fn depth_camera(&mut self, name: &str) -> Result<(DepthCamera, Isometry3<f64>), Error> {
+        let k = self.sensor(name)?;
+        let SensorKind::DepthCamera(camera) = self.scene.sensors[k].kind else {
+            return Err(Error::InvalidValue(format!(
+                "sensor `{name}` is not a depth camera"
+            )));
+        };
+        Ok((camera, self.sensor_pose(k)))
+    }
+
     /// Renders depth camera `name` into `out` (on every core); returns the
     /// camera and its world pose.
     pub fn depth_image(
@@ -77,13 +88,7 @@ impl World {
         name: &str,
         out: &mut DepthImage,
     ) -> Result<(DepthCamera, Isometry3<f64>), Error> {
-        let k = self.sensor(name)?;
-        let SensorKind::DepthCamera(camera) = self.scene.sensors[k].kind else {
-            return Err(Error::InvalidValue(format!(
-                "sensor `{name}` is not a depth camera"
-            )));
-        };
-        let pose = self.sensor_pose(k);
+        let (camera, pose) = self.depth_camera(name)?;
         let threads = std::thread::available_parallelism().map_or(1, usize::from);
         camera.render(&pose, self.ray_scene()?, threads, out);
         Ok((camera, pose))

@@ -8,9 +8,9 @@
 
 use abi_stable::std_types::{ROption, RResult, RSlice, RSliceMut, RStr, RString, RVec};
 use gantry_plugin_api::abi::{
-    CenterOfMass, FrameId, HostApi, HostError, IkReply, IkRequest, ImageSize, JointLimits,
-    LimitedPlan, MotionPlanSettings, ObjectRef, PlannedPath, Pose, Proximity, Rgb, RobotId,
-    SensorDetection, Wrench,
+    CenterOfMass, DepthCameraInfo, FrameId, HostApi, HostError, IkReply, IkRequest, ImageSize,
+    JointLimits, LimitedPlan, MotionPlanSettings, ObjectRef, PlannedPath, Pose, Proximity, Rgb,
+    RobotId, SensorDetection, Wrench,
 };
 
 use super::child::ProxyHost;
@@ -236,6 +236,8 @@ host_calls! {
     SetJointTrajectoryPoint => mut set_joint_trajectory_point(robot: [plain RobotId], q: [slice], qd: [slice], tau: [slice]) -> RResult<(), HostError>;
     ContactWrench => mut contact_wrench(robot: [plain RobotId], frame: [plain FrameId]) -> RResult<Wrench, HostError>;
     CenterOfPressure => mut center_of_pressure(robot: [plain RobotId]) -> RResult<ROption<[f64; 3]>, HostError>;
+    DepthCameraOf => mut depth_camera(sensor: [text]) -> RResult<DepthCameraInfo, HostError>;
+    CollisionSpheres => mut collision_spheres(robot: [plain RobotId], q: [slice], out: [grow f64]) -> RResult<u32, HostError>;
 }
 
 /// A buffer of the length the plugin's slice has, for the host to fill

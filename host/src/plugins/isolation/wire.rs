@@ -5,8 +5,9 @@
 
 use abi_stable::std_types::{RErr, ROk, ROption, RResult, RString, RVec};
 use gantry_plugin_api::abi::{
-    self, CenterOfMass, FrameId, IkReply, ImageSize, JointLimits, LimitedPlan, MotionPlanSettings,
-    ObjectRef, PlannedPath, Pose, Proximity, Rgb, RobotId, SensorDetection, Wrench,
+    self, CenterOfMass, DepthCameraInfo, FrameId, IkReply, ImageSize, JointLimits, LimitedPlan,
+    MotionPlanSettings, ObjectRef, PlannedPath, Pose, Proximity, Rgb, RobotId, SensorDetection,
+    Wrench,
 };
 
 /// A message that does not decode: a bug in Gantry, or a child that died
@@ -133,7 +134,8 @@ plain!(
     CenterOfMass,
     Rgb,
     Wrench,
-    ImageSize
+    ImageSize,
+    DepthCameraInfo
 );
 
 /// `#[repr(u8)]` enums as their discriminant, checked when read (the other
