@@ -102,6 +102,9 @@ pub struct TaskCheckSpec {
     pub circle: Option<CircleSpec>,
     /// Or a `[[path]]` by name, followed from its start to its end.
     pub path: Option<Spanned<String>>,
+    /// Or a point `[x, y, z]` to reach: the link within `tolerance` of it
+    /// at the end of the run.
+    pub point: Option<[f64; 3]>,
     /// Largest distance from the circle or path, m.
     #[serde(default = "default_task_tolerance")]
     pub tolerance: f64,

@@ -369,6 +369,8 @@ pub enum TaskCurve {
         /// Unit normal of its plane.
         normal: Vector3<f64>,
     },
+    /// A point to be at when the run ends (reached, and stayed at).
+    Point(Vector3<f64>),
     /// Scene path `index`, start to end, as a polyline of its samples.
     Path {
         /// Index into `Scene::paths`.
@@ -822,8 +824,9 @@ impl Ctx<'_> {
                 format!("`tolerance` must be positive, not {}", c.tolerance),
             ));
         }
-        let curve = match (&c.circle, &c.path) {
-            (Some(circle), None) => {
+        let curve = match (&c.circle, &c.path, c.point) {
+            (None, None, Some(point)) => TaskCurve::Point(Vector3::from(point)),
+            (Some(circle), None, None) => {
                 let normal = Vector3::from(circle.normal);
                 if !(circle.radius > 0.0 && normal.norm() > 1e-9) {
                     return Err(self.error(
@@ -837,7 +840,7 @@ impl Ctx<'_> {
                     normal: normal.normalize(),
                 }
             }
-            (None, Some(name)) => {
+            (None, Some(name), None) => {
                 let Some(index) = paths.iter().position(|p| &p.name == name.get_ref()) else {
                     return Err(self.error(
                         name.span(),
@@ -858,7 +861,7 @@ impl Ctx<'_> {
             _ => {
                 return Err(self.error(
                     spec.span(),
-                    "a `task_check` has either a `circle` or a `path`".to_owned(),
+                    "a `task_check` has one of a `circle`, a `path` or a `point`".to_owned(),
                 ));
             }
         };

@@ -13,7 +13,8 @@ pub struct TaskVerdict {
     pub label: String,
     /// The robots it checks, by scene index.
     pub robots: Vec<usize>,
-    /// The largest distance from the curve, m.
+    /// The largest distance from the curve, m (for a point to reach: the
+    /// distance from it at the last instant).
     pub max_error: f64,
     /// The tolerance, m.
     pub tolerance: f64,
@@ -32,6 +33,8 @@ pub struct TaskVerdict {
     end_distance: f64,
     /// When the task point first strayed past the tolerance, s.
     pub first_off: Option<f64>,
+    /// Whether the task is a point to reach (no curve to stay on).
+    point: bool,
     /// The last instant observed, s.
     pub last_time: f64,
 }
@@ -46,6 +49,9 @@ impl TaskVerdict {
     /// Whether the task point stayed within the tolerance: per axis, or
     /// within the distance.
     fn within(&self) -> bool {
+        if self.point {
+            return true;
+        }
         match self.max_axis_ratio {
             Some(ratio) => ratio <= 1.0,
             None => self.max_error <= self.tolerance,
@@ -65,6 +71,7 @@ impl TaskVerdict {
             end_distance: f64::INFINITY,
             first_off: None,
             last_time: 0.0,
+            point: matches!(check.curve, TaskCurve::Point(_)),
         }
     }
 
@@ -116,6 +123,11 @@ impl TaskVerdict {
                 }
                 self.last_angle = Some(angle);
                 self.progress = self.turned.abs() / std::f64::consts::TAU;
+            }
+            TaskCurve::Point(at) => {
+                self.end_distance = (p - at).norm();
+                self.max_error = self.end_distance;
+                self.progress = f64::from(u8::from(self.end_distance <= self.tolerance));
             }
             TaskCurve::Path { points, .. } => {
                 let nearest = nearest_on_polyline(points, &p);

@@ -14,6 +14,7 @@
 //! host's inverse dynamics needs at the free base for the finite-difference
 //! velocities and accelerations — and must lie in the support polygon.
 
+use gantry_planning_kit::occupancy::Unknown;
 use gantry_planning_kit::step::{damped_pseudoinverse, task_step};
 use gantry_plugin_api::prelude::nalgebra;
 use gantry_plugin_api::prelude::nalgebra::{
@@ -23,6 +24,7 @@ use gantry_plugin_api::prelude::nalgebra::{
 use gantry_plugin_api::prelude::*;
 
 use crate::primitives::{Gait, LEFT, Polygons, RIGHT, Realised, margin_inside};
+use crate::sensing::Sensing;
 
 /// Damping of the soles' (first-priority) pseudoinverse: as good as none.
 const FEET_DAMPING: f64 = 1e-6;
@@ -57,6 +59,9 @@ pub struct Body {
     /// (arms and head), so the CoM moves with the legs, not by swinging
     /// the arms.
     pub scale: DVector<f64>,
+    /// The camera and the occupancy map, when planning from what the robot
+    /// sees (else the host's known obstacles only).
+    pub sensing: Option<Sensing>,
     six: Matrix6xX<f64>,
     three: Matrix3xX<f64>,
 }
@@ -165,6 +170,7 @@ impl Body {
             margin,
             zmp_margin,
             scale: DVector::from_element(nv, 1.0),
+            sensing: None,
             six: Matrix6xX::zeros(nv),
             three: Matrix3xX::zeros(nv),
         }
@@ -189,6 +195,34 @@ impl Body {
             self.scale[c] = if *flag { 1.0 } else { upper_scale };
         }
         Ok(())
+    }
+
+    /// How far the robot at `q` is from what it must not touch, as the
+    /// planner knows it: 0 in collision with itself or a known obstacle
+    /// (as placed at `seen`), else the distance to the nearest known
+    /// obstacle, and with sensing no more than the map's clearance (unknown
+    /// cells as `unknown` says, measured no further than `cap`; infinite
+    /// with nothing to measure to).
+    pub fn clearance(
+        &mut self,
+        host: &mut Host<'_, '_>,
+        q: &[f64],
+        seen: f64,
+        unknown: Unknown,
+        cap: f64,
+    ) -> Result<f64, PluginError> {
+        if host.in_collision(self.robot, q, seen)? {
+            return Ok(0.0);
+        }
+        let known = host
+            .min_distance(self.robot, q, seen)?
+            .map_or(f64::INFINITY, |p| p.distance);
+        Ok(match &mut self.sensing {
+            Some(sensing) if known > 0.0 => {
+                known.min(sensing.clearance(host, self.robot, q, unknown, cap)?)
+            }
+            _ => known,
+        })
     }
 
     /// Realises `r` from `start` at simulation time `t0`: the hand follows
@@ -221,9 +255,10 @@ impl Body {
             clearance: f64::INFINITY,
             zmp_margin: f64::INFINITY,
         };
-        let start_clearance = host
-            .min_distance(self.robot, &start.q, seen)?
-            .map_or(f64::INFINITY, |p| p.distance);
+        // The map is measured out to twice the margin (known obstacles
+        // exactly).
+        let cap = 2.0 * self.margin;
+        let start_clearance = self.clearance(host, &start.q, seen, Unknown::Blocks, cap)?;
         let polygons = Polygons::new(gait, r);
         let mut scale = self.scale.clone();
         let rows_max = 21;
@@ -291,17 +326,13 @@ impl Body {
                 }
             }
             state = state.integrate(&v, dt);
-            if host.in_collision(self.robot, &state.q, seen)? {
+            let clearance = self.clearance(host, &state.q, seen, Unknown::Blocks, cap)?;
+            // Within the margin only while moving away from where it
+            // started (a robot that stands too close can leave).
+            if clearance <= 0.0 || clearance < self.margin.min(start_clearance - 1e-4) {
                 return Ok(Err(Refusal::Collision));
             }
-            if let Some(p) = host.min_distance(self.robot, &state.q, seen)? {
-                // Within the margin only while moving away from where it
-                // started (a robot that stands too close can leave).
-                if p.distance < self.margin.min(start_clearance - 1e-4) {
-                    return Ok(Err(Refusal::Collision));
-                }
-                motion.clearance = motion.clearance.min(p.distance);
-            }
+            motion.clearance = motion.clearance.min(clearance);
             hand_now = host
                 .frame_pose(self.robot, self.hand, &state.q)?
                 .translation

@@ -17,12 +17,14 @@ pub mod body;
 pub mod guide;
 pub mod planner;
 pub mod primitives;
+pub mod sensing;
 pub mod stabiliser;
 pub mod task;
 
 mod settings;
 
 use gantry_planning_kit::SplitMix64;
+use gantry_planning_kit::occupancy::Unknown;
 use gantry_planning_kit::playback::position_at;
 use gantry_planning_kit::task::TaskPath;
 use gantry_plugin_api::prelude::nalgebra::{UnitQuaternion, Vector2, Vector3};
@@ -35,6 +37,7 @@ use planner::{
     stop_motion,
 };
 use primitives::{ComState, Foot, Gait, Kind, LEFT, RIGHT, Sole, Stance};
+use sensing::{MapSettings, Sensing};
 use settings::HumanoidSettings;
 use stabiliser::Stabiliser;
 use task::{Progress, Task, TaskKind};
@@ -88,6 +91,8 @@ struct Params {
     damping: f64,
     margin: f64,
     planner: PlannerSettings,
+    /// Sensor-based planning: the camera and the map.
+    sensing: Option<MapSettings>,
 }
 
 /// What happened, for the report and the replay.
@@ -112,6 +117,11 @@ struct History {
     footholds: Vec<(Foot, usize)>,
     com: Vec<Vector3<f64>>,
     zmp: Vec<Vector2<f64>>,
+    /// Running plans cut short where a newly seen obstacle blocked them.
+    cut: u64,
+    /// Newly seen obstacles that blocked the running primitive itself
+    /// (too late to stop before them).
+    too_late: u64,
 }
 
 impl Plugin for Humanoid {
@@ -194,6 +204,15 @@ impl Plugin for Humanoid {
                 guide_margin: p.guide_margin,
                 guide_resolution: p.guide_resolution,
             },
+            sensing: (!p.camera.is_empty()).then_some(MapSettings {
+                camera: p.camera,
+                period: p.camera_period,
+                range: p.camera_range,
+                min: p.map_min,
+                max: p.map_max,
+                resolution: p.map_resolution,
+                start_free: p.start_free,
+            }),
             hand: p.hand,
             task: p.task,
             path: p.path,
@@ -217,6 +236,11 @@ impl Plugin for Humanoid {
 
     fn start(&mut self, host: &mut Host<'_, '_>) -> Result<Outcome, PluginError> {
         let (mut ctx, from) = self.build(host)?;
+        if let Some(settings) = self.setup.params.sensing.clone() {
+            let sensing = Sensing::new(host, settings, &from.body.q)?;
+            ctx.body.sensing = Some(sensing);
+            observe(host, &mut ctx, &from.body.q, true)?;
+        }
         // A robot the dynamics move answers for its contact forces.
         if host.center_of_pressure(ctx.body.robot).is_ok() {
             self.stabiliser = Some(Stabiliser::new(host, &ctx.body, &from.body.q)?);
@@ -253,6 +277,10 @@ impl Plugin for Humanoid {
     fn step(&mut self, host: &mut Host<'_, '_>) -> Result<(), PluginError> {
         let (t, dt) = (host.time(), host.dt());
         let t_next = t + dt;
+        if self.current.is_none() {
+            return Ok(());
+        }
+        self.sense(host)?;
         let Some(current) = &self.current else {
             return Ok(());
         };
@@ -308,6 +336,11 @@ impl Plugin for Humanoid {
     fn end(&mut self, _host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
         let h = &self.history;
         let budget = self.setup.params.planner.budget;
+        let mapping = self
+            .context
+            .as_ref()
+            .and_then(|c| c.body.sensing.as_ref())
+            .map(|s| &s.stats);
         report(&RunReport {
             reached: h.reached_at.is_some(),
             task_error_m: h.final_error,
@@ -320,7 +353,13 @@ impl Plugin for Humanoid {
                 budget_s: budget,
                 plans_within_budget: h.planning_s.iter().filter(|s| **s <= budget).count(),
                 max_budget_used_s: h.budget_used.iter().copied().fold(0.0, f64::max),
+                mapping_s: mapping.map(|m| m.seconds.clone()),
             },
+            sensing: mapping.map(|m| SensingReport {
+                images: m.images,
+                cut_plans: h.cut,
+                blocked_too_late: h.too_late,
+            }),
             budget_cuts: h.capped,
             steps: h.steps,
             stops: h.stops,
@@ -347,6 +386,20 @@ struct PlanningTiming {
     /// The most budget a local plan used, s, as the host counts it
     /// (wall-clock, or work with `budget = "work"`).
     max_budget_used_s: f64,
+    /// Sensor-based planning: the time each depth image took to map, s.
+    mapping_s: Option<Vec<f64>>,
+}
+
+/// What sensor-based planning did in a run.
+#[derive(serde::Serialize)]
+struct SensingReport {
+    /// Depth images mapped.
+    images: u64,
+    /// Running plans cut short at a primitive's end because a newly seen
+    /// obstacle blocked what followed.
+    cut_plans: u64,
+    /// Times a newly seen obstacle blocked the running primitive itself.
+    blocked_too_late: u64,
 }
 
 /// What a `humanoid` controller reports about its run.
@@ -373,6 +426,8 @@ struct RunReport {
     max_tree_size: usize,
     /// Edge generations refused, by reason.
     refusals: std::collections::BTreeMap<&'static str, u64>,
+    /// Sensor-based planning (with a `camera`).
+    sensing: Option<SensingReport>,
 }
 
 fn finite_or_null(x: f64) -> Option<f64> {
@@ -390,13 +445,13 @@ impl Humanoid {
         let hand = frame(host, &p.hand)?;
         let limits = host.joint_limits(robot)?;
         let n = limits.len();
-        let mut joints = vec![0.0; n];
-        host.joint_positions(robot, &mut joints)?;
-        let base = host.object_pose(gantry_plugin_api::sdk::robot_object(robot), 0.0)?;
-        let mut q = Vec::with_capacity(7 + n);
-        q.extend_from_slice(base.translation.vector.as_slice());
-        q.extend_from_slice(base.rotation.coords.as_slice());
-        q.extend_from_slice(&joints);
+        let q = state_now(host, robot)?;
+        let joints = q[7..].to_vec();
+        let base = BodyState {
+            q: q.clone(),
+            v: Vec::new(),
+        }
+        .base();
         let mut feet = [Foot {
             at: Vector2::zeros(),
             yaw: 0.0,
@@ -581,12 +636,12 @@ impl Humanoid {
             None => None,
         };
         // The plan is re-checked, and the stop it ends with.
-        let ctx = self.context.as_ref().expect("started");
+        let ctx = self.context.as_mut().expect("started");
         let free = match &result {
             Some(plan) => {
-                still_free(ctx, host, plan, now)?
+                still_free(&mut ctx.body, host, plan, now)?
                     && match &plan.stop {
-                        Some(stop) => still_free(ctx, host, stop, now)?,
+                        Some(stop) => still_free(&mut ctx.body, host, stop, now)?,
                         None => true,
                     }
             }
@@ -621,7 +676,7 @@ impl Humanoid {
         let stored = self.current.as_mut().and_then(|c| c.stop.take());
         if let Some(stop) = stored {
             let stop = *stop;
-            if still_free(ctx, host, &stop, now)? {
+            if still_free(&mut ctx.body, host, &stop, now)? {
                 return Ok(stop);
             }
         }
@@ -647,20 +702,147 @@ impl Humanoid {
             hand_error: 0.0,
             clearance: f64::INFINITY,
             zmp_margin: f64::INFINITY,
+            ends: Vec::new(),
         })
     }
 }
 
+impl Humanoid {
+    /// Sensor-based planning, at every step: every camera period an image
+    /// goes into the map, and what runs and what is planned is re-checked
+    /// against it. A next plan that is no longer clear is dropped (and
+    /// planned again from the running plan's end); a running plan that is
+    /// no longer clear is cut short at the end of its last primitive before
+    /// the blocked part, where the robot stops and replans.
+    fn sense(&mut self, host: &mut Host<'_, '_>) -> Result<(), PluginError> {
+        let ctx = self.context.as_mut().expect("started");
+        let Some(sensing) = &ctx.body.sensing else {
+            return Ok(());
+        };
+        let every = (sensing.period() / host.dt()).round().max(1.0) as u64;
+        if !host.step_index().is_multiple_of(every) {
+            return Ok(());
+        }
+        let now = host.time();
+        let q = state_now(host, ctx.body.robot)?;
+        let draw_map = host.step_index().is_multiple_of(every * MAP_DRAWN_EVERY);
+        observe(host, ctx, &q, draw_map)?;
+        // The next plan, once planned.
+        let stale = match self.next.as_ref().and_then(|p| p.result.as_ref()) {
+            Some(Some(plan)) => {
+                !still_free(&mut ctx.body, host, plan, now)?
+                    || match &plan.stop {
+                        Some(stop) => !still_free(&mut ctx.body, host, stop, now)?,
+                        None => false,
+                    }
+            }
+            _ => false,
+        };
+        let current = self.current.as_mut().expect("running");
+        if stale {
+            self.history.invalidated += 1;
+            let mut planner = LocalPlanner::new(ctx, &current.end, now, 1.0);
+            refresh_guide(ctx, host, &mut planner, now)?;
+            self.next = Some(planner);
+        }
+        // The running plan, from now on.
+        let mut blocked = None;
+        for (t, q) in current.samples.iter().filter(|(t, _)| *t > now) {
+            if ctx.body.clearance(host, q, now, Unknown::Blocks, 1e-3)? <= 0.0 {
+                blocked = Some(*t);
+                break;
+            }
+        }
+        if blocked.is_none()
+            && let Some(stop) = &current.stop
+            && !still_free(&mut ctx.body, host, stop, now)?
+        {
+            current.stop = None;
+        }
+        let Some(blocked) = blocked else {
+            return Ok(());
+        };
+        let last_clear = current
+            .ends
+            .iter()
+            .rposition(|(end, _)| end.t > now + 1e-9 && end.t < blocked);
+        let h = &mut self.history;
+        match last_clear {
+            Some(k) => {
+                let (steps, footholds, traces) = current.cut(k + 1);
+                h.steps -= steps as u64;
+                h.footholds.truncate(h.footholds.len() - footholds);
+                h.com.truncate(h.com.len() - traces);
+                h.zmp.truncate(h.zmp.len() - traces);
+                h.cut += 1;
+                h.invalidated += 1;
+                // Nothing planned from the old end can follow.
+                self.next = None;
+            }
+            None => {
+                if h.too_late == 0 {
+                    warn!(
+                        "a newly seen obstacle blocks the running primitive at t = {blocked:.2} s: too late to stop"
+                    );
+                }
+                h.too_late += 1;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The map is drawn every this many images.
+const MAP_DRAWN_EVERY: u64 = 10;
+
+/// Cells per side of the boxes the map is drawn in.
+const MAP_BOX_CELLS: usize = 2;
+
+/// The robot's configuration now (base pose, then joints), from the host.
+fn state_now(host: &Host<'_, '_>, robot: RobotId) -> Result<Vec<f64>, PluginError> {
+    let n = host.joint_names(robot)?.len();
+    let mut joints = vec![0.0; n];
+    host.joint_positions(robot, &mut joints)?;
+    let base = host.object_pose(gantry_plugin_api::sdk::robot_object(robot), host.time())?;
+    let mut q = Vec::with_capacity(7 + n);
+    q.extend_from_slice(base.translation.vector.as_slice());
+    q.extend_from_slice(base.rotation.coords.as_slice());
+    q.extend_from_slice(&joints);
+    Ok(q)
+}
+
+/// Takes a camera image with the robot at `q` into the map, and draws the
+/// camera's frustum (and the map, when `draw_map`).
+fn observe(
+    host: &mut Host<'_, '_>,
+    ctx: &mut Context,
+    q: &[f64],
+    draw_map: bool,
+) -> Result<(), PluginError> {
+    let sensing = ctx.body.sensing.as_mut().expect("sensing");
+    let pose = sensing.observe(host, ctx.body.robot, q)?;
+    host.draw_lines("camera", &sensing.frustum(&pose), [0.6, 0.6, 0.95])?;
+    if draw_map {
+        host.draw_lines(
+            "map",
+            &sensing.occupied_boxes(MAP_BOX_CELLS),
+            [0.85, 0.45, 0.2],
+        )?;
+    }
+    Ok(())
+}
+
 /// Whether `plan` is still collision-free with the obstacles as they are
-/// at `now` (its margins were checked when it was validated).
+/// at `now` and clear of what the map now holds unknown or occupied (its
+/// margins were checked when it was validated).
 fn still_free(
-    ctx: &Context,
+    body: &mut Body,
     host: &mut Host<'_, '_>,
     plan: &LocalPlan,
     now: f64,
 ) -> Result<bool, PluginError> {
     for (_, q) in &plan.samples {
-        if host.in_collision(ctx.body.robot, q, now)? {
+        if body.clearance(host, q, now, Unknown::Blocks, 1e-3)? <= 0.0 {
             return Ok(false);
         }
     }
@@ -695,9 +877,14 @@ fn refresh_guide(
         high,
         resolution,
         |p| {
+            // Unknown space is taken to be passable: the guide only points
+            // the way; plans keep to space seen free.
             let q = nominal_at(ctx, p, 0.0);
-            match host.min_distance(ctx.body.robot, &q, seen) {
-                Ok(found) => found.is_none_or(|d| d.distance >= clearance),
+            match ctx
+                .body
+                .clearance(host, &q, seen, Unknown::Passes, clearance)
+            {
+                Ok(found) => found >= clearance,
                 Err(e) => {
                     failure.get_or_insert(e);
                     false
@@ -707,7 +894,7 @@ fn refresh_guide(
         |p| (p - goal).norm() <= engage,
     );
     if let Some(e) = failure {
-        return Err(e.into());
+        return Err(e);
     }
     ctx.guide = Some(guide);
     planner.effort.seconds += started.elapsed().as_secs_f64();

@@ -29,6 +29,7 @@
 //! same on any machine, idle or busy.
 
 use gantry_planning_kit::SplitMix64;
+use gantry_planning_kit::occupancy::Unknown;
 use gantry_plugin_api::prelude::nalgebra::{
     Isometry3, Translation3, UnitQuaternion, Vector2, Vector3,
 };
@@ -169,6 +170,36 @@ pub struct LocalPlan {
     /// A validated stop in double support from its end, for when no next
     /// plan is ready.
     pub stop: Option<Box<LocalPlan>>,
+    /// After each primitive: where the robot is, and how many footholds
+    /// it has taken by then (a plan can be cut short there).
+    pub ends: Vec<(Frontier, usize)>,
+}
+
+impl LocalPlan {
+    /// Keeps only the first `k` primitives (at least one), the plan
+    /// ending where the k-th does; its stop goes (it was made for the old
+    /// end). Returns what was dropped: (stepping primitives, footholds,
+    /// traces).
+    pub fn cut(&mut self, k: usize) -> (usize, usize, usize) {
+        let (end, footholds) = self.ends[k - 1].clone();
+        let stepping = |p: &[Primitive]| {
+            p.iter()
+                .filter(|p| !matches!(p.kind, Kind::Free { .. }))
+                .count()
+        };
+        let dropped_steps = stepping(&self.primitives[k..]);
+        let dropped_footholds = self.footholds.len() - footholds;
+        let kept_traces = self.traces.partition_point(|(t, _, _)| *t <= end.t + 1e-9);
+        let dropped_traces = self.traces.len() - kept_traces;
+        self.samples.retain(|(t, _)| *t <= end.t + 1e-9);
+        self.traces.truncate(kept_traces);
+        self.primitives.truncate(k);
+        self.footholds.truncate(footholds);
+        self.ends.truncate(k);
+        self.end = end;
+        self.stop = None;
+        (dropped_steps, dropped_footholds, dropped_traces)
+    }
 }
 
 /// Where a local plan ends (and the next one starts).
@@ -451,10 +482,11 @@ impl LocalPlanner {
         stance: &Stance,
     ) -> Result<bool, PluginError> {
         let q = nominal_at(ctx, stance.middle(&ctx.gait.sole), stance.heading());
-        Ok(match host.min_distance(ctx.body.robot, &q, self.seen)? {
-            Some(p) => p.distance >= ctx.settings.lazy_margin,
-            None => true,
-        })
+        let need = ctx.settings.lazy_margin;
+        Ok(ctx
+            .body
+            .clearance(host, &q, self.seen, Unknown::Blocks, need)?
+            >= need)
     }
 
     /// The live vertex with the least cost to go (the root excluded).
@@ -622,6 +654,7 @@ impl LocalPlanner {
             clearance: f64::INFINITY,
             zmp_margin: f64::INFINITY,
             stop: self.vertices[end].stop.clone(),
+            ends: Vec::new(),
         };
         for &i in &branch[1..] {
             let v = &self.vertices[i];
@@ -633,6 +666,7 @@ impl LocalPlanner {
             if let Some(s) = &realised.swing {
                 plan.footholds.push((s.to, s.side));
             }
+            plan.ends.push((self.frontier(i), plan.footholds.len()));
             if v.progress.s.is_some() || v.progress.reached {
                 plan.hand_error = plan.hand_error.max(motion.hand_error);
             }
@@ -813,14 +847,16 @@ pub fn stop_motion(
     let Ok(motion) = generated else {
         return Ok(None);
     };
+    let end = Frontier {
+        stance: realised.after,
+        com: realised.end_state(ctx.gait.omega()),
+        body: motion.end.clone(),
+        t: from.t + duration,
+        progress: from.progress,
+    };
     Ok(Some(LocalPlan {
-        end: Frontier {
-            stance: realised.after,
-            com: realised.end_state(ctx.gait.omega()),
-            body: motion.end.clone(),
-            t: from.t + duration,
-            progress: from.progress,
-        },
+        ends: vec![(end.clone(), 0)],
+        end,
         samples: motion.samples,
         traces: motion.traces,
         primitives: vec![primitive],

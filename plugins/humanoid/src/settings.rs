@@ -112,5 +112,24 @@ settings! {
         greedy: f64 = 0.3, range(0.0, 1.0);
         /// Path task: the largest advance in s of one primitive.
         ds_max: f64 = 0.1, range(1e-4, 1.0);
+        /// Sensor-based planning: the depth camera whose images are mapped
+        /// and planned against (the obstacles the scene marks `known =
+        /// false` are seen only through it); empty: the known obstacles only.
+        camera: String = String::new();
+        /// Time between camera images, s.
+        camera_period: f64 = 0.1, range(1e-3, 100.0);
+        /// Depth beyond which images are not mapped, m.
+        camera_range: f64 = 3.0, range(0.05, 100.0);
+        /// The occupancy map's lowest corner, m; its floor is the ground's
+        /// clearance (below it the ground is known flat).
+        map_min: Vector3<f64> = Vector3::new(-2.0, -3.0, 0.03), range(-1e3, 1e3);
+        /// The occupancy map's highest corner, m.
+        map_max: Vector3<f64> = Vector3::new(6.0, 3.0, 1.0), range(-1e3, 1e3);
+        /// Occupancy map cell edge, m.
+        map_resolution: f64 = 0.02, range(0.005, 1.0);
+        /// Radius of the cylinder round the standing robot (as high as the
+        /// map) known free at the start: the camera sees neither the
+        /// robot's feet nor over its head, m.
+        start_free: f64 = 0.3, range(0.0, 10.0);
     }
 }

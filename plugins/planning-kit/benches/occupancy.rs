@@ -35,7 +35,7 @@ fn occupancy(c: &mut Criterion) {
         0.02,
     );
     c.bench_function("integrate a 320x240 depth image into a 2 cm grid", |b| {
-        b.iter(|| map.integrate(&camera, &pose, black_box(&depth), 4.0))
+        b.iter(|| map.integrate(&camera, &pose, black_box(&depth), 4.0, |_| true))
     });
 }
 

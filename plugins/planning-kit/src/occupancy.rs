@@ -48,6 +48,15 @@ pub enum Cell {
     Occupied,
 }
 
+/// How a query treats the cells no ray has reached yet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Unknown {
+    /// As blocking (what a plan must keep out of).
+    Blocks,
+    /// As passable (an optimistic guide).
+    Passes,
+}
+
 /// A perspective depth camera: image size and vertical field of view.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pinhole {
@@ -91,16 +100,24 @@ pub struct OccupancyGrid {
     /// Log-odds per cell in steps ([`UNKNOWN`]: none yet), brick by brick,
     /// x fastest within and across bricks.
     cells: Vec<i8>,
+    /// Per brick, what its cells are at most ([`Summary`]: queries pass
+    /// over bricks with nothing they look for at once).
+    summaries: Vec<Summary>,
     /// Per-image buffers, kept to integrate without allocating.
     scratch: Scratch,
 }
 
 impl OccupancyGrid {
-    /// An unknown grid over the box `min`–`max` with cells of `resolution`
-    /// m (at least one cell per axis).
+    /// An unknown grid from `min` over the box `min`–`max` with cells of
+    /// `resolution` m, the box grown on each axis to whole bricks of 8
+    /// cells.
     pub fn new(min: Vector3<f64>, max: Vector3<f64>, resolution: f64) -> Self {
-        let dims = [0, 1, 2].map(|a| (((max[a] - min[a]) / resolution).ceil() as usize).max(1));
-        let bricks = dims.map(|d| d.div_ceil(BRICK));
+        let bricks = [0, 1, 2].map(|a| {
+            (((max[a] - min[a]) / resolution).ceil() as usize)
+                .div_ceil(BRICK)
+                .max(1)
+        });
+        let dims = bricks.map(|b| b * BRICK);
         let n = bricks[0] * bricks[1] * bricks[2] * BRICK * BRICK * BRICK;
         OccupancyGrid {
             min,
@@ -108,6 +125,7 @@ impl OccupancyGrid {
             dims,
             bricks,
             cells: vec![UNKNOWN; n],
+            summaries: vec![Summary::UNKNOWN; bricks[0] * bricks[1] * bricks[2]],
             scratch: Scratch::default(),
         }
     }
@@ -183,23 +201,16 @@ impl OccupancyGrid {
         }
     }
 
-    /// The cells inside the grid (bricks pad it to whole bricks), by flat
-    /// index.
-    fn inside(&self) -> impl Iterator<Item = usize> + '_ {
-        (0..self.cells.len()).filter(|&i| {
-            let c = self.unflat(i);
-            (0..3).all(|a| c[a] < self.dims[a])
-        })
-    }
-
     /// How many cells the map says are `state`.
     pub fn count(&self, state: Cell) -> usize {
-        self.inside().filter(|&i| self.state(i) == state).count()
+        (0..self.cells.len())
+            .filter(|&i| self.state(i) == state)
+            .count()
     }
 
     /// The occupied cells, as centres (for drawing the map).
     pub fn occupied(&self) -> impl Iterator<Item = Vector3<f64>> + '_ {
-        self.inside()
+        (0..self.cells.len())
             .filter(|&i| self.state(i) == Cell::Occupied)
             .map(|i| self.center(self.unflat(i)))
     }
@@ -215,6 +226,8 @@ impl OccupancyGrid {
     /// of what its pixel saw (by more than half a cell diagonal, so the
     /// surface's own cell is not cleared), or nearer than `range` m along
     /// the axis where the pixel saw nothing nearer, is passed through.
+    /// Surface points `keep` refuses (the robot's own body, say) are not
+    /// hits; their rays still pass through the cells before them.
     ///
     /// Free space is found by projecting cells into the image rather than
     /// by walking rays (the result a ray through every cell centre would
@@ -228,6 +241,7 @@ impl OccupancyGrid {
         pose: &Isometry3<f64>,
         depth: &[f32],
         range: f64,
+        keep: impl Fn(&Vector3<f64>) -> bool,
     ) {
         let view = View::new(camera, pose, depth, range, &mut self.scratch);
         let Some((lo, hi)) = self.bricks_in_view(&view) else {
@@ -250,14 +264,15 @@ impl OccupancyGrid {
         };
         let (view, scratch) = (&view, &self.scratch);
         let cells = &mut self.cells[lo[2] * layer..(hi[2] + 1) * layer];
+        let bricks_per_layer = self.bricks[0] * self.bricks[1];
+        let free = &mut self.summaries[lo[2] * bricks_per_layer..(hi[2] + 1) * bricks_per_layer];
         std::thread::scope(|scope| {
-            for (k, chunk) in cells.chunks_mut(per_thread * layer).enumerate() {
+            let chunks = cells
+                .chunks_mut(per_thread * layer)
+                .zip(free.chunks_mut(per_thread * bricks_per_layer));
+            for (k, (cells, free)) in chunks.enumerate() {
                 let first = lo[2] + k * per_thread;
-                if k + 1 == threads {
-                    lattice.pass_through(view, scratch, chunk, first);
-                } else {
-                    scope.spawn(move || lattice.pass_through(view, scratch, chunk, first));
-                }
+                scope.spawn(move || lattice.pass_through(view, scratch, cells, free, first));
             }
         });
         // Hits after passes: a cell both seen and seen through in one image
@@ -271,11 +286,15 @@ impl OccupancyGrid {
             let mut ray = rotation * camera.direction_at(focal, 0, v);
             for &d in &depth[v * camera.width..(v + 1) * camera.width] {
                 let d = f64::from(d);
+                let point = origin + ray * d;
                 if d.is_finite()
                     && d <= range
-                    && let Some(c) = self.index(&(origin + ray * d))
+                    && let Some(c) = self.index(&point)
+                    && keep(&point)
                 {
                     self.update_flat(self.flat(c), HIT);
+                    let brick = self.brick_index(c.map(|x| x / BRICK));
+                    self.summaries[brick] = Summary::MIXED;
                 }
                 ray += across;
             }
@@ -304,26 +323,97 @@ impl OccupancyGrid {
         }
         Some(range)
     }
-    /// Whether every cell within `radius` of `p` is free (the cells whose
-    /// centres lie within `radius` plus half a cell diagonal).
-    pub fn is_free_around(&self, p: &Vector3<f64>, radius: f64) -> bool {
-        let reach = radius + self.resolution * 0.87;
-        let lo = p - Vector3::repeat(reach);
-        let hi = p + Vector3::repeat(reach);
-        let (Some(a), Some(b)) = (self.index(&lo), self.index(&hi)) else {
-            return false;
-        };
-        for z in a[2]..=b[2] {
-            for y in a[1]..=b[1] {
-                for x in a[0]..=b[0] {
-                    let c = [x, y, z];
-                    if (self.center(c) - p).norm() <= reach && self.cell(c) != Cell::Free {
-                        return false;
+    /// How far a ball of `radius` at `p` is from the nearest cell the
+    /// map does not hold free, m (0 when it reaches one), looking no
+    /// further than `cap`: a lower bound, to the cell's bounding sphere.
+    /// Unknown cells, and the space beyond the grid's sides and top, count
+    /// as blocking when `unknown` is [`Unknown::Blocks`] (and are passed
+    /// over otherwise); the space below the grid is the ground's, not the
+    /// map's.
+    pub fn clearance(&self, p: &Vector3<f64>, radius: f64, cap: f64, unknown: Unknown) -> f64 {
+        let h = self.resolution;
+        let pad = h * HALF_DIAGONAL;
+        let reach = radius + cap + pad;
+        let brick_edge = h * BRICK as f64;
+        let brick_of = |x: f64, a: usize| ((x - self.min[a]) / brick_edge).floor() as i64;
+        let lo = [0, 1, 2].map(|a| brick_of(p[a] - reach, a));
+        let hi = [0, 1, 2].map(|a| brick_of(p[a] + reach, a));
+        let blocks_unknown = unknown == Unknown::Blocks;
+        // Distances from p are compared before the cell's pad and the ball.
+        let mut best = cap;
+        for bz in lo[2].max(0)..=hi[2] {
+            for by in lo[1]..=hi[1] {
+                for bx in lo[0]..=hi[0] {
+                    let b = [bx, by, bz];
+                    let inside = (0..3).all(|a| b[a] >= 0 && (b[a] as usize) < self.bricks[a]);
+                    if !inside && !blocks_unknown {
+                        continue;
+                    }
+                    // No cell of the brick can be nearer than its box.
+                    let low = self.min + Vector3::new(bx as f64, by as f64, bz as f64) * brick_edge;
+                    let outside = (low - p).sup(&(p - low - Vector3::repeat(brick_edge)));
+                    let gap = outside.sup(&Vector3::zeros()).norm();
+                    if gap - radius >= best {
+                        continue;
+                    }
+                    if inside {
+                        let index = self.brick_index(b.map(|v| v as usize));
+                        if self.summaries[index].passable(unknown) {
+                            continue;
+                        }
+                        let size = BRICK * BRICK * BRICK;
+                        let cells = &self.cells[index * size..(index + 1) * size];
+                        for (i, &v) in cells.iter().enumerate() {
+                            let blocking = match v {
+                                UNKNOWN => blocks_unknown,
+                                v => v > 0,
+                            };
+                            if !blocking {
+                                continue;
+                            }
+                            let local = [i % BRICK, (i / BRICK) % BRICK, i / (BRICK * BRICK)];
+                            let c = [0, 1, 2].map(|a| b[a] as usize * BRICK + local[a]);
+                            let gap = (self.center(c) - p).norm() - pad - radius;
+                            best = best.min(gap.max(0.0));
+                        }
+                    } else {
+                        // Beyond the grid's sides or top: unknown, as near
+                        // as the brick's box (less the pad the cells would
+                        // have had).
+                        best = best.min((gap - radius).max(0.0));
+                    }
+                    if best <= 0.0 {
+                        return 0.0;
                     }
                 }
             }
         }
-        true
+        best
+    }
+
+    /// Marks every cell whose centre `inside` holds as free (what the robot
+    /// knows without seeing it, such as the ground it stands on at the
+    /// start).
+    pub fn set_free_where(&mut self, inside: impl Fn(&Vector3<f64>) -> bool) {
+        for i in 0..self.cells.len() {
+            if inside(&self.center(self.unflat(i))) {
+                self.cells[i] = CLAMP.0;
+            }
+        }
+        self.refresh_bricks(0..self.summaries.len());
+    }
+
+    /// The index of brick `b` (brick coordinates).
+    fn brick_index(&self, b: [usize; 3]) -> usize {
+        b[0] + self.bricks[0] * (b[1] + self.bricks[1] * b[2])
+    }
+
+    /// Works out again what each brick of `bricks` holds.
+    fn refresh_bricks(&mut self, bricks: std::ops::Range<usize>) {
+        let size = BRICK * BRICK * BRICK;
+        for b in bricks {
+            self.summaries[b] = Summary::of(&self.cells[b * size..(b + 1) * size]);
+        }
     }
 }
 
@@ -347,8 +437,16 @@ struct Lattice {
 
 impl Lattice {
     /// Passes the rays of `view` through the cells of brick layers
-    /// `first`… held in `cells` (whole layers, brick layout).
-    fn pass_through(&self, view: &View, scratch: &Scratch, cells: &mut [i8], first: usize) {
+    /// `first`… held in `cells` (whole layers, brick layout), and sums up
+    /// in `free` (one per brick of those layers) the bricks it changed.
+    fn pass_through(
+        &self,
+        view: &View,
+        scratch: &Scratch,
+        cells: &mut [i8],
+        free: &mut [Summary],
+        first: usize,
+    ) {
         let margin = self.resolution * HALF_DIAGONAL;
         let edge = self.resolution * BRICK as f64;
         let size = BRICK * BRICK * BRICK;
@@ -360,7 +458,7 @@ impl Lattice {
                     let brick = bx + self.bricks[0] * (by + self.bricks[1] * (bz - first));
                     let cells = &mut cells[brick * size..(brick + 1) * size];
                     match view.classify(&corner, edge, margin, scratch) {
-                        Brick::Behind => {}
+                        Brick::Behind => continue,
                         Brick::Free => cells.iter_mut().for_each(pass),
                         Brick::Mixed => {
                             // Octant by octant, then cell by cell.
@@ -384,6 +482,7 @@ impl Lattice {
                             }
                         }
                     }
+                    free[brick] = Summary::of(cells);
                 }
             }
         }
@@ -396,6 +495,46 @@ fn pass(cell: &mut i8) {
     let v = if *cell == UNKNOWN { 0 } else { *cell };
     // No overflow: v is within the clamp, MISS small and negative.
     *cell = v.wrapping_add(MISS).max(CLAMP.0);
+}
+
+/// What a brick's cells are at most.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Summary {
+    /// Every cell is free.
+    all_free: bool,
+    /// Some cell may be occupied.
+    any_occupied: bool,
+}
+
+impl Summary {
+    /// Nothing seen yet.
+    const UNKNOWN: Summary = Summary {
+        all_free: false,
+        any_occupied: false,
+    };
+    /// Anything may be there.
+    const MIXED: Summary = Summary {
+        all_free: false,
+        any_occupied: true,
+    };
+
+    /// The summary of a brick's `cells`.
+    fn of(cells: &[i8]) -> Self {
+        // Unknown is i8::MIN: free cells are those in CLAMP.0..=0.
+        Summary {
+            all_free: cells.iter().all(|&v| (CLAMP.0..=0).contains(&v)),
+            any_occupied: cells.iter().any(|&v| v > 0),
+        }
+    }
+
+    /// Whether a query treating unknown cells as `unknown` can pass over
+    /// the brick: nothing in it blocks.
+    fn passable(self, unknown: Unknown) -> bool {
+        match unknown {
+            Unknown::Blocks => self.all_free,
+            Unknown::Passes => !self.any_occupied,
+        }
+    }
 }
 
 /// Per-image buffers of [`OccupancyGrid::integrate`].
@@ -667,7 +806,7 @@ mod tests {
         // A wall 1.51 m ahead (mid-cell), square to the optical axis.
         let mut map = grid();
         let depth = vec![1.51_f32; CAMERA.width * CAMERA.height];
-        map.integrate(&CAMERA, &looking_along_x(), &depth, 3.0);
+        map.integrate(&CAMERA, &looking_along_x(), &depth, 3.0, |_| true);
         let on_axis = |x: f64| map.cell_at(&Vector3::new(x, 0.0, 0.5));
         assert_eq!(on_axis(1.51), Cell::Occupied);
         for x in [0.1, 0.5, 1.0, 1.45] {
@@ -704,32 +843,52 @@ mod tests {
         let mut map = grid();
         let pose = looking_along_x();
         let wall = vec![1.5_f32; CAMERA.width * CAMERA.height];
-        map.integrate(&CAMERA, &pose, &wall, 3.0);
+        map.integrate(&CAMERA, &pose, &wall, 3.0, |_| true);
         let at = Vector3::new(1.51, 0.0, 0.5);
         assert_eq!(map.cell_at(&at), Cell::Occupied);
         // Then nothing within 2 m: each image clears the rays to 2 m. The
         // hit's log-odds 0.85 falls to 0 or below after three misses of 0.4.
         let nothing = vec![f32::INFINITY; CAMERA.width * CAMERA.height];
         for k in 1..=3 {
-            map.integrate(&CAMERA, &pose, &nothing, 2.0);
+            map.integrate(&CAMERA, &pose, &nothing, 2.0, |_| true);
             let expected = if k < 3 { Cell::Occupied } else { Cell::Free };
             assert_eq!(map.cell_at(&at), expected, "after {k} empty images");
         }
     }
 
     #[test]
-    fn free_space_around_a_point_needs_every_nearby_cell_seen_free() {
+    fn clearance_is_to_the_nearest_cell_not_seen_free() {
         let mut map = grid();
-        let depth = vec![1.5_f32; CAMERA.width * CAMERA.height];
-        map.integrate(&CAMERA, &looking_along_x(), &depth, 3.0);
-        assert!(map.is_free_around(&Vector3::new(0.8, 0.0, 0.5), 0.05));
+        let depth = vec![1.51_f32; CAMERA.width * CAMERA.height];
+        map.integrate(&CAMERA, &looking_along_x(), &depth, 3.0, |_| true);
+        let clearance = |x: f64, radius: f64, unknown| {
+            map.clearance(&Vector3::new(x, 0.0, 0.5), radius, 0.2, unknown)
+        };
+        // The nearest wall cells (centres at x = 1.51, y = ±0.01, z =
+        // 0.5 ± 0.01) are |(0.71, 0.01, 0.01)| − 0.05 − half a cell diagonal
+        // (0.0174) from a 5 cm ball at (0.8, 0, 0.5) (the unknown above and
+        // below the view is nearer).
+        let expected = (0.71f64.powi(2) + 2.0 * 0.01f64.powi(2)).sqrt() - 0.05 - 0.02 * 0.87;
         assert!(
-            !map.is_free_around(&Vector3::new(1.45, 0.0, 0.5), 0.1),
+            (clearance(0.8, 0.05, Unknown::Blocks) - 0.2).abs() < 1e-12,
+            "capped"
+        );
+        let far = map.clearance(&Vector3::new(0.8, 0.0, 0.5), 0.05, 1.0, Unknown::Passes);
+        assert!((far - expected).abs() < 1e-9, "{far} vs {expected}");
+        assert_eq!(
+            clearance(1.45, 0.1, Unknown::Blocks),
+            0.0,
             "the wall is near"
         );
+        assert_eq!(clearance(2.0, 0.05, Unknown::Blocks), 0.0, "unknown");
+        assert_eq!(
+            clearance(1.56, 0.05, Unknown::Passes),
+            0.0,
+            "at the wall's back"
+        );
         assert!(
-            !map.is_free_around(&Vector3::new(2.0, 0.0, 0.5), 0.05),
-            "unknown"
+            clearance(2.2, 0.05, Unknown::Passes) > 0.1,
+            "unknown passed over"
         );
     }
 
@@ -758,7 +917,7 @@ mod tests {
         }
         let range = 1.8;
         let mut map = grid();
-        map.integrate(&CAMERA, &pose, &depth, range);
+        map.integrate(&CAMERA, &pose, &depth, range, |_| true);
         let f = (h as f64 / 2.0) / (CAMERA.fov_y / 2.0).tan();
         let inverse = pose.inverse();
         let [nx, ny, nz] = map.dims();
