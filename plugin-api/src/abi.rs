@@ -610,6 +610,15 @@ pub trait HostApi {
         q: RSlice<'_, f64>,
         out: &mut RVec<f64>,
     ) -> RResult<u32, HostError>;
+
+    /// [`Host::draw_voxels`](crate::sdk::Host::draw_voxels), across the boundary.
+    fn draw_voxels(
+        &mut self,
+        name: RStr<'_>,
+        centres: RSlice<'_, f64>,
+        size: f64,
+        color: Rgb,
+    ) -> RResult<(), HostError>;
 }
 
 /// A colour, each channel from 0 to 1.

@@ -961,6 +961,33 @@ impl<'a, 'h> Host<'a, 'h> {
         Ok(count? as usize)
     }
 
+    /// Shows voxels in the replay viewer as overlay `name` (drawn or
+    /// redrawn from this step on): axis-aligned cubes of edge `size` (m)
+    /// centred at `centres` (world frame), in colour `rgb` (0 to 1); none
+    /// clears it. For occupancy maps.
+    pub fn draw_voxels(
+        &mut self,
+        name: &str,
+        centres: &[Vector3<f64>],
+        size: f64,
+        rgb: [f32; 3],
+    ) -> Result<(), HostError> {
+        let flat: Vec<f64> = centres.iter().flat_map(|c| [c.x, c.y, c.z]).collect();
+        Ok(self
+            .api
+            .draw_voxels(
+                RStr::from_str(name),
+                RSlice::from_slice(&flat),
+                size,
+                abi::Rgb {
+                    r: rgb[0],
+                    g: rgb[1],
+                    b: rgb[2],
+                },
+            )
+            .into_result()?)
+    }
+
     /// Draws (or redraws) the replay viewer's overlay `name` from this step
     /// on: line segments as pairs of world points, in colour `rgb` (0 to
     /// 1); none clears it. For planned trees and paths.

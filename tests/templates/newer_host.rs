@@ -180,6 +180,9 @@ impl HostApi for EmptyHost {
     fn collision_spheres(&mut self, _: RobotId, _: RSlice<'_, f64>, _: &mut RVec<f64>) -> RResult<u32, HostError> {
         none()
     }
+    fn draw_voxels(&mut self, _: RStr<'_>, _: RSlice<'_, f64>, _: f64, _: Rgb) -> RResult<(), HostError> {
+        none()
+    }
     fn added_later(&self) -> u32 {
         7
     }

@@ -660,6 +660,36 @@ impl HostApi for HostContext<'_> {
         })
     }
 
+    fn draw_voxels(
+        &mut self,
+        name: RStr<'_>,
+        centres: RSlice<'_, f64>,
+        size: f64,
+        color: abi::Rgb,
+    ) -> RResult<(), abi::HostError> {
+        self.guard_mut("draw_voxels", |this| {
+            let rgb = [color.r, color.g, color.b];
+            let valid = !name.trim().is_empty()
+                && centres.len().is_multiple_of(3)
+                && centres.iter().all(|x| x.is_finite())
+                && size.is_finite()
+                && size > 0.0
+                && rgb.iter().all(|c| (0.0..=1.0).contains(c));
+            if !valid {
+                return to_abi(Err(HostError {
+                    kind: HostErrorKind::InvalidValue,
+                    message: format!(
+                        "draw_voxels `{name}`: needs a name, three finite numbers per voxel ({} given), a positive size ({size}) and a colour within 0..1",
+                        centres.len()
+                    ),
+                }));
+            }
+            let overlay = format!("{}/{}", this.instance, name.as_str());
+            this.world.draw_voxels(&overlay, &centres, size, rgb);
+            ROk(())
+        })
+    }
+
     fn set_base_pose(&mut self, robot: RobotId, pose: Pose) -> RResult<(), abi::HostError> {
         self.guard_mut("set_base_pose", |this| {
             match checked_pose(pose, "set_base_pose") {

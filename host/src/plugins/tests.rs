@@ -147,6 +147,9 @@ fn no_host_call_panics_whatever_its_arguments() {
                             b: 0.5,
                         };
                         let _ = host.draw_lines("lines".into(), v.as_slice().into(), color);
+                        let _ = host.draw_voxels("map".into(), v.as_slice().into(), x, color);
+                        let _ =
+                            host.collision_spheres(robot, v.as_slice().into(), &mut RVec::new());
                     });
                 }
             }
@@ -179,8 +182,42 @@ fn no_host_call_panics_whatever_its_arguments() {
             let _ = host.point_cloud(sensor.into(), &mut cloud);
             let _ = host.proximity(sensor.into());
             let _ = host.force_torque(sensor.into());
+            let _ = host.depth_camera(sensor.into());
         }
     });
+}
+
+#[test]
+fn the_collision_spheres_hold_the_robot_where_its_links_are() {
+    // Through the host call: a sphere per piece of each link shape (how
+    // they hold the shapes is checked in `collision::tests`), finite and
+    // placed by the joints; a wrong-sized q is refused by name.
+    let mut world = physics_world();
+    let q0 = world.robots[0].positions.clone();
+    let mut q1 = q0.clone();
+    q1.iter_mut().for_each(|x| *x += 0.3);
+    let mut spheres = [RVec::new(), RVec::new()];
+    with_host(&mut world, "spheres", |host| {
+        for (q, out) in [&q0, &q1].into_iter().zip(&mut spheres) {
+            let n = host
+                .collision_spheres(RobotId(0), q.as_slice().into(), out)
+                .into_result()
+                .expect("answers");
+            assert_eq!(out.len(), 4 * n as usize);
+            assert!(n > 0);
+            assert!(
+                out.chunks(4)
+                    .all(|s| s.iter().all(|x| x.is_finite()) && s[3] > 0.0)
+            );
+        }
+        let error = host
+            .collision_spheres(RobotId(0), [0.0].as_slice().into(), &mut RVec::new())
+            .into_result()
+            .expect_err("wrong size");
+        assert!(error.message.contains("7 needed"), "{}", error.message);
+    });
+    assert_eq!(spheres[0].len(), spheres[1].len());
+    assert_ne!(spheres[0], spheres[1], "the joints moved the spheres");
 }
 
 #[test]

@@ -32,7 +32,9 @@
 //! of pressure (the measured ZMP). `objects` holds the moving obstacles and free bodies only
 //! (the others stay at their header pose); `graphs` the streams written
 //! during that step; `overlays`, when a plugin drew some that step,
-//! `{"name": {"color": [r, g, b], "segments": [x, y, z, x, y, z, …]}}`.
+//! `{"name": {"color": [r, g, b], "segments": [x, y, z, x, y, z, …]}}`,
+//! or for voxels `{"color": …, "segments": [], "voxels": [x, y, z, …],
+//! "voxel_size": edge}` (cube centres).
 //! Poses are x, y, z (m) then the unit quaternion qx, qy,
 //! qz, qw. Positions are in the world frame, z up.
 //!

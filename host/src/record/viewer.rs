@@ -115,6 +115,10 @@ struct ViewOverlay {
     color: [f32; 3],
     /// Segment end points, x, y, z each.
     segments: Vec<f32>,
+    /// Voxel centres, x, y, z each.
+    voxels: Vec<f32>,
+    /// The voxels' edge, m.
+    voxel_size: f32,
 }
 
 /// Colours for robots (cycled) and obstacles.
@@ -370,6 +374,8 @@ fn overlays(record: &Record, frames: &[usize]) -> Vec<ViewOverlay> {
                 from_frame,
                 color: overlay.color,
                 segments: overlay.segments.iter().map(|&x| x as f32).collect(),
+                voxels: overlay.voxels.iter().map(|&x| x as f32).collect(),
+                voxel_size: overlay.voxel_size as f32,
             });
         }
     }

@@ -30,13 +30,25 @@ use crate::sensors::raycast::RayScene;
 pub use error::Error;
 pub use queries::CollisionView;
 
-/// Line segments a plugin drew for the replay viewer.
+/// Line segments or voxels a plugin drew for the replay viewer.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Overlay {
     /// Colour, RGB from 0 to 1.
     pub color: [f32; 3],
     /// x, y, z of both ends of each segment, world frame, m.
     pub segments: Vec<f64>,
+    /// x, y, z of the centre of each voxel (an axis-aligned cube of
+    /// `voxel_size`), world frame, m.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub voxels: Vec<f64>,
+    /// The voxels' edge, m.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub voxel_size: f64,
+}
+
+/// For serde: whether a size is left out.
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// A robot's kinematics workspace and output matrices, reused by every

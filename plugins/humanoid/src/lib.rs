@@ -793,10 +793,10 @@ impl Humanoid {
 }
 
 /// The map is drawn every this many images.
-const MAP_DRAWN_EVERY: u64 = 10;
+const MAP_DRAWN_EVERY: u64 = 20;
 
-/// Cells per side of the boxes the map is drawn in.
-const MAP_BOX_CELLS: usize = 2;
+/// Cells per side of the voxels the map is drawn in.
+const MAP_VOXEL_CELLS: usize = 2;
 
 /// The robot's configuration now (base pose, then joints), from the host.
 fn state_now(host: &Host<'_, '_>, robot: RobotId) -> Result<Vec<f64>, PluginError> {
@@ -823,11 +823,8 @@ fn observe(
     let pose = sensing.observe(host, ctx.body.robot, q)?;
     host.draw_lines("camera", &sensing.frustum(&pose), [0.6, 0.6, 0.95])?;
     if draw_map {
-        host.draw_lines(
-            "map",
-            &sensing.occupied_boxes(MAP_BOX_CELLS),
-            [0.85, 0.45, 0.2],
-        )?;
+        let (voxels, size) = sensing.occupied_voxels(MAP_VOXEL_CELLS);
+        host.draw_voxels("map", &voxels, size, [0.85, 0.45, 0.2])?;
     }
     Ok(())
 }

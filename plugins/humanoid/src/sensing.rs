@@ -192,44 +192,21 @@ impl Sensing {
         lines
     }
 
-    /// The map's occupied space as boxes of `block` cells a side (a box
-    /// where any of its cells is occupied), each as its 12 edges.
-    pub fn occupied_boxes(&self, block: usize) -> Vec<(Vector3<f64>, Vector3<f64>)> {
-        let h = self.map.resolution();
-        let edge = h * block as f64;
+    /// The map's occupied space as voxels of `block` cells a side (one
+    /// where any of its cells is occupied): their centres and edge.
+    pub fn occupied_voxels(&self, block: usize) -> (Vec<Vector3<f64>>, f64) {
+        let edge = self.map.resolution() * block as f64;
         let min = self.settings.min;
-        let mut boxes = std::collections::BTreeSet::new();
+        let mut voxels = std::collections::BTreeSet::new();
         for p in self.map.occupied() {
-            let k = [0, 1, 2].map(|a| ((p[a] - min[a]) / edge).floor() as i64);
-            boxes.insert(k);
+            voxels.insert([0, 1, 2].map(|a| ((p[a] - min[a]) / edge).floor() as i64));
         }
-        let mut lines = Vec::with_capacity(boxes.len() * 12);
-        for k in boxes {
-            let low = min + Vector3::new(k[0] as f64, k[1] as f64, k[2] as f64) * edge;
-            let corner = |i: usize| {
-                low + Vector3::new((i & 1) as f64, ((i >> 1) & 1) as f64, (i >> 2) as f64) * edge
-            };
-            for (a, b) in BOX_EDGES {
-                lines.push((corner(a), corner(b)));
-            }
-        }
-        lines
+        let centres = voxels
+            .into_iter()
+            .map(|k| {
+                min + Vector3::new(k[0] as f64 + 0.5, k[1] as f64 + 0.5, k[2] as f64 + 0.5) * edge
+            })
+            .collect();
+        (centres, edge)
     }
 }
-
-/// A box's 12 edges, as pairs of corner indices (bit k: the far side on
-/// axis k).
-const BOX_EDGES: [(usize, usize); 12] = [
-    (0, 1),
-    (2, 3),
-    (4, 5),
-    (6, 7),
-    (0, 2),
-    (1, 3),
-    (4, 6),
-    (5, 7),
-    (0, 4),
-    (1, 5),
-    (2, 6),
-    (3, 7),
-];
