@@ -417,3 +417,78 @@ fn under_physics_the_stabiliser_walks_the_robot_without_a_fall() {
         }
     }
 }
+
+/// The robot's closest approach to the obstacles over a recorded run, from
+/// the host's query (the true geometry, every obstacle known to it).
+fn min_distance(scene: &std::path::Path, lines: &[Value]) -> f64 {
+    let joints: Vec<String> =
+        serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
+    let requests: Vec<String> = lines[1..]
+        .iter()
+        .map(|sample| {
+            let robot = &sample["robots"][0];
+            let (q, base) = (named_q(&joints, robot), robot["base"].clone());
+            json!({"op": "distance", "robot": "nao", "q": q, "base": base, "t": sample["t"]})
+                .to_string()
+        })
+        .collect();
+    query(&[scene.to_str().unwrap()], &requests)
+        .iter()
+        .map(|a| a["distance"].as_f64().unwrap_or(f64::INFINITY))
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn seeing_only_through_its_camera_the_robot_replans_round_a_box_that_slides_into_its_way() {
+    // The moved scene, seed 1, its first 40 s: the box slides in at
+    // 2-4 s through space the camera has seen free and the running plan
+    // goes through; the plan is cut short where the robot can stop, and
+    // the robot walks on round it. The planner's queries never see the
+    // obstacles (`known = false`): only the map does.
+    let (lines, report, printed, scene) = run_edited("unknown-moved", 40.0, 1, &|t| t.to_owned());
+    let r = &report["report"];
+    assert!(r["invalidated_plans"].as_u64().unwrap() >= 1, "{r}");
+    assert_eq!(
+        r["sensing"]["images"],
+        json!(401),
+        "an image every 0.1 s: {r}"
+    );
+    assert!(
+        r["sensing"]["cut_plans"].as_u64().unwrap() + r["stops"].as_u64().unwrap() >= 1,
+        "{r}"
+    );
+    assert_eq!(r["sensing"]["blocked_too_late"], json!(0), "{r}");
+    // Nothing touched, by the true geometry at every recorded instant.
+    let clearance = min_distance(&scene, &lines);
+    assert!(
+        clearance > 0.005,
+        "came within {clearance} m of an obstacle"
+    );
+    let seen = observe(&scene, &lines);
+    let (first, last) = (seen[0].1, seen[seen.len() - 1].1);
+    assert!(
+        last[0] - first[0] > 0.3,
+        "it walked on: {first:?} to {last:?}"
+    );
+    // Balance and no collision by the host's own checks (the task is not
+    // done in 40 s: only its check may fail).
+    assert!(printed.contains(" 0 in collision"), "{printed}");
+    let balance = printed
+        .lines()
+        .find(|l| l.trim_start().starts_with("balance check nao"))
+        .unwrap_or_else(|| panic!("no balance check: {printed}"));
+    assert!(balance.ends_with("passed"), "{balance}");
+}
+
+#[test]
+fn without_its_camera_the_robot_walks_into_the_room_it_has_not_seen() {
+    // The naive baseline the unknown room defeats: the same planner with
+    // no camera plans as if the room were empty (its obstacles are
+    // `known = false`) and walks into the box in the middle.
+    let blind = |text: &str| text.replace("camera = \"head_camera\"\n", "");
+    let (lines, report, printed, scene) = run_edited("unknown-room", 60.0, 1, &blind);
+    assert!(report["report"]["sensing"].is_null(), "{report}");
+    assert!(printed.contains("FAILED"), "{printed}");
+    assert!(printed.contains("touches `box`"), "{printed}");
+    assert_eq!(min_distance(&scene, &lines), 0.0);
+}

@@ -134,3 +134,35 @@ fn a_failed_task_check_fails_the_run() {
     assert_eq!(first["kind"], "task", "{first}");
     assert_eq!(first["time"], 0.0, "{first}");
 }
+
+#[test]
+fn a_point_task_passes_where_the_link_ends_and_fails_where_it_only_passed() {
+    // Arm a alone swings its shoulder from 1.2 to −1.2 rad: the tool tip
+    // (0.9 m from the shoulder, 0.1 m up, base at x = −0.5) ends at
+    // (−0.5 + 0.9 cos 1.2, −0.9 sin 1.2, 0.1) and starts mirrored in y.
+    let (c, s) = (0.9 * 1.2f64.cos(), 0.9 * 1.2f64.sin());
+    for (y, passes) in [(-s, true), (s, false)] {
+        let dir = scratch_dir(&format!("verify-point-{passes}"));
+        let text = CROSSING
+            .split("[[robot]]\nname = \"b\"")
+            .next()
+            .unwrap()
+            .to_owned()
+            + &format!(
+                "[[task_check]]\nrobots = [\"a\"]\nlink = \"tool_tip\"\npoint = [{}, {y}, 0.1]\ntolerance = 0.001\n",
+                -0.5 + c
+            );
+        let scene = write_scene(&dir, "point.toml", &text);
+        let (run, report) = run_scene(&scene, &[]);
+        let v = &report["verification"];
+        assert_eq!(v["tasks"][0]["passed"], passes, "{v}");
+        if passes {
+            assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+        } else {
+            // Where it started, not where it ended: failed at the end.
+            assert_eq!(run.code, 3, "{}", run.stdout);
+            assert_eq!(v["first_failure"]["kind"], "task", "{v}");
+            assert_eq!(v["first_failure"]["time"], 2.0, "{v}");
+        }
+    }
+}

@@ -53,7 +53,8 @@ pub struct BenchArgs {
     seeds: u64,
     /// With `--planners`: override a controller parameter,
     /// `CONTROLLER.KEY=VALUE` (VALUE in TOML: `false`, `3`, `[0.1, 0.5]`),
-    /// or its `priority` (`CONTROLLER.priority=2`); repeatable. For
+    /// or its `priority` (`CONTROLLER.priority=2`); `obstacles.known=true`
+    /// makes every obstacle known to the controllers; repeatable. For
     /// ablations.
     #[arg(long = "set", value_name = "CONTROLLER.KEY=VALUE")]
     overrides: Vec<String>,
@@ -276,7 +277,8 @@ fn percentile(values: &mut [f64], p: f64) -> f64 {
     values[rank - 1]
 }
 
-/// Parses `CONTROLLER.KEY=VALUE` (VALUE in TOML) and sets it in `scene`.
+/// Parses `CONTROLLER.KEY=VALUE` (VALUE in TOML) and sets it in `scene`
+/// (or `obstacles.known=BOOL`, for every obstacle).
 fn apply_override(scene: &mut Scene, set: &str) -> anyhow::Result<()> {
     let parsed = set.split_once('=').and_then(|(path, value)| {
         let (controller, key) = path.trim().split_once('.')?;
@@ -286,6 +288,15 @@ fn apply_override(scene: &mut Scene, set: &str) -> anyhow::Result<()> {
     let Some((controller, key, value)) = parsed else {
         bail!("`{set}`: expected CONTROLLER.KEY=VALUE with a TOML value");
     };
+    // `obstacles.known`: every obstacle known to the controllers, or
+    // none (a sensor-based scene against the same scene known in advance).
+    if (controller, key) == ("obstacles", "known") {
+        let Some(known) = value.as_bool() else {
+            bail!("`{set}`: `obstacles.known` is true or false");
+        };
+        scene.obstacles.iter_mut().for_each(|o| o.known = known);
+        return Ok(());
+    }
     let Some(c) = scene.controllers.iter_mut().find(|c| c.name == controller) else {
         bail!("`{set}`: the scene has no controller `{controller}`");
     };
@@ -409,6 +420,23 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
                         100.0 * f.within_budget as f64 / f.local_plans as f64,
                     );
                 }
+                if !f.mapping.is_empty() {
+                    let median = |v: &mut Vec<f64>| {
+                        if v.is_empty() { f64::NAN } else { percentile(v, 0.5) }
+                    };
+                    println!(
+                        "  {:<30} {:<12} sensing: per run, median {:.0} local plans, {:.0} dropped ({:.0} running plans cut short); mapping a depth image median {:.2} ms, p90 {:.2} ms, max {:.2} ms ({} images)",
+                        "",
+                        "",
+                        median(&mut f.plans_per_run),
+                        median(&mut f.invalidated),
+                        median(&mut f.cut),
+                        1e3 * percentile(&mut f.mapping, 0.5),
+                        1e3 * percentile(&mut f.mapping, 0.9),
+                        1e3 * f.mapping.iter().copied().fold(0.0, f64::max),
+                        f.mapping.len(),
+                    );
+                }
             }
         });
         if let Some((same, differing)) = same {
@@ -525,6 +553,21 @@ fn planner_figures(
                     }
                 }
                 None => figure.times.push(t.start_s),
+            }
+            if let Some(images) = timed("mapping_s")
+                .as_ref()
+                .and_then(serde_json::Value::as_array)
+            {
+                figure
+                    .mapping
+                    .extend(images.iter().filter_map(serde_json::Value::as_f64));
+                figure.plans_per_run.extend(entry("local_plans"));
+                figure.invalidated.extend(entry("invalidated_plans"));
+                let sensing = c.report.get("sensing");
+                let cut = sensing
+                    .and_then(|s| s.get("cut_plans"))
+                    .and_then(serde_json::Value::as_f64);
+                figure.cut.extend(cut);
             }
             if solved {
                 figure.complete.extend(entry("time_to_complete_s"));
@@ -653,4 +696,15 @@ struct PlannerFigures {
     budget: f64,
     /// Anytime planners: the time to complete of each solved seed, s.
     complete: Vec<f64>,
+    /// Anytime planners: local plans made in each run.
+    plans_per_run: Vec<f64>,
+    /// Anytime planners: plans dropped in each run (a `invalidated_plans`
+    /// report entry).
+    invalidated: Vec<f64>,
+    /// Sensor-based planners: running plans cut short in each run (the
+    /// `sensing.cut_plans` entry).
+    cut: Vec<f64>,
+    /// Sensor-based planners: the time to map each depth image, s (the
+    /// `mapping_s` of the report's timing).
+    mapping: Vec<f64>,
 }

@@ -119,8 +119,8 @@ struct History {
     zmp: Vec<Vector2<f64>>,
     /// Running plans cut short where a newly seen obstacle blocked them.
     cut: u64,
-    /// Newly seen obstacles that blocked the running primitive itself
-    /// (too late to stop before them).
+    /// Newly seen obstacles that blocked the running plan with no
+    /// primitive end before them to stop at (too late to stop).
     too_late: u64,
 }
 
@@ -398,7 +398,8 @@ struct SensingReport {
     /// Running plans cut short at a primitive's end because a newly seen
     /// obstacle blocked what followed.
     cut_plans: u64,
-    /// Times a newly seen obstacle blocked the running primitive itself.
+    /// Times a newly seen obstacle blocked the running plan with no
+    /// primitive end before it to stop at.
     blocked_too_late: u64,
 }
 
@@ -712,8 +713,9 @@ impl Humanoid {
     /// goes into the map, and what runs and what is planned is re-checked
     /// against it. A next plan that is no longer clear is dropped (and
     /// planned again from the running plan's end); a running plan that is
-    /// no longer clear is cut short at the end of its last primitive before
-    /// the blocked part, where the robot stops and replans.
+    /// no longer clear is cut short at the latest end of a primitive before
+    /// the blocked part from which a stop is clear, and stops there (then
+    /// replans).
     fn sense(&mut self, host: &mut Host<'_, '_>) -> Result<(), PluginError> {
         let ctx = self.context.as_mut().expect("started");
         let Some(sensing) = &ctx.body.sensing else {
@@ -762,14 +764,24 @@ impl Humanoid {
         let Some(blocked) = blocked else {
             return Ok(());
         };
-        let last_clear = current
-            .ends
-            .iter()
-            .rposition(|(end, _)| end.t > now + 1e-9 && end.t < blocked);
+        // The latest primitive end before the blocked part from which the
+        // robot can stop (a stop validated against the map now).
+        let mut stop_at = None;
+        for k in (0..current.ends.len()).rev() {
+            let end = &current.ends[k].0;
+            if end.t <= now + 1e-9 || end.t >= blocked {
+                continue;
+            }
+            if let Some(stop) = stop_motion(ctx, host, end, now)? {
+                stop_at = Some((k, stop));
+                break;
+            }
+        }
         let h = &mut self.history;
-        match last_clear {
-            Some(k) => {
+        match stop_at {
+            Some((k, stop)) => {
                 let (steps, footholds, traces) = current.cut(k + 1);
+                current.stop = Some(Box::new(stop));
                 h.steps -= steps as u64;
                 h.footholds.truncate(h.footholds.len() - footholds);
                 h.com.truncate(h.com.len() - traces);
@@ -782,7 +794,7 @@ impl Humanoid {
             None => {
                 if h.too_late == 0 {
                     warn!(
-                        "a newly seen obstacle blocks the running primitive at t = {blocked:.2} s: too late to stop"
+                        "a newly seen obstacle blocks the running plan at t = {blocked:.2} s, and it has no primitive end before it to stop at"
                     );
                 }
                 h.too_late += 1;
