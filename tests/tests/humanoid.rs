@@ -67,30 +67,42 @@ fn named_q(joints: &[String], robot: &Value) -> Map<String, Value> {
         .collect()
 }
 
-/// The right hand's position at every recorded sample (the host's FK at
-/// the recorded base), with the sample's time.
-fn hand(name: &str, lines: &[Value]) -> Vec<(f64, [f64; 3])> {
+/// Asks `gantry query` on `scene` one request per recorded sample (after
+/// the header), made by `request` from the robot's named joints, its
+/// recorded base and the sample: the answers, in sample order.
+fn query_samples(
+    scene: &std::path::Path,
+    lines: &[Value],
+    request: impl Fn(Map<String, Value>, &Value, &Value) -> Value,
+) -> Vec<Value> {
     let joints: Vec<String> =
         serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
     let requests: Vec<String> = lines[1..]
         .iter()
         .map(|sample| {
             let robot = &sample["robots"][0];
-            json!({"op": "fk", "robot": "nao", "frame": "r_gripper", "q": named_q(&joints, robot), "base": robot["base"]})
-                .to_string()
+            request(named_q(&joints, robot), &robot["base"], sample).to_string()
         })
         .collect();
-    let scene = repo_root().join(format!("scenes/humanoid-{name}.toml"));
     query(&[scene.to_str().unwrap()], &requests)
-        .iter()
-        .zip(&lines[1..])
-        .map(|(a, s)| {
-            (
-                s["t"].as_f64().unwrap(),
-                serde_json::from_value(a["position"].clone()).unwrap(),
-            )
-        })
-        .collect()
+}
+
+/// The right hand's position at every recorded sample (the host's FK at
+/// the recorded base), with the sample's time.
+fn hand(name: &str, lines: &[Value]) -> Vec<(f64, [f64; 3])> {
+    let scene = repo_root().join(format!("scenes/humanoid-{name}.toml"));
+    query_samples(&scene, lines, |q, base, _| {
+        json!({"op": "fk", "robot": "nao", "frame": "r_gripper", "q": q, "base": base})
+    })
+    .iter()
+    .zip(&lines[1..])
+    .map(|(a, s)| {
+        (
+            s["t"].as_f64().unwrap(),
+            serde_json::from_value(a["position"].clone()).unwrap(),
+        )
+    })
+    .collect()
 }
 
 /// The rail of the path and trajectory scenes: start and end.
@@ -421,21 +433,12 @@ fn under_physics_the_stabiliser_walks_the_robot_without_a_fall() {
 /// The robot's closest approach to the obstacles over a recorded run, from
 /// the host's query (the true geometry, every obstacle known to it).
 fn min_distance(scene: &std::path::Path, lines: &[Value]) -> f64 {
-    let joints: Vec<String> =
-        serde_json::from_value(lines[0]["robots"][0]["joints"].clone()).unwrap();
-    let requests: Vec<String> = lines[1..]
-        .iter()
-        .map(|sample| {
-            let robot = &sample["robots"][0];
-            let (q, base) = (named_q(&joints, robot), robot["base"].clone());
-            json!({"op": "distance", "robot": "nao", "q": q, "base": base, "t": sample["t"]})
-                .to_string()
-        })
-        .collect();
-    query(&[scene.to_str().unwrap()], &requests)
-        .iter()
-        .map(|a| a["distance"].as_f64().unwrap_or(f64::INFINITY))
-        .fold(f64::INFINITY, f64::min)
+    query_samples(scene, lines, |q, base, sample| {
+        json!({"op": "distance", "robot": "nao", "q": q, "base": base, "t": sample["t"]})
+    })
+    .iter()
+    .map(|a| a["distance"].as_f64().unwrap_or(f64::INFINITY))
+    .fold(f64::INFINITY, f64::min)
 }
 
 #[test]

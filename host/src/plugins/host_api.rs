@@ -19,7 +19,7 @@ use crate::planning::{Checker, PlanResult, PlanStatus, Planner, PlannerSettings}
 use crate::scene::geometry::{MAX_EXTENT, representable_coordinate};
 use crate::scene::keyframes::JointPath;
 use crate::scene::sensors::Projection;
-use crate::world::{self, World};
+use crate::world::{self, Overlay, World};
 
 /// Targets a plugin tried to set and the host refused.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -187,6 +187,54 @@ impl HostContext<'_> {
     fn model(&self, robot: RobotId) -> Result<&crate::scene::RobotModel, HostError> {
         self.world.robot(robot)?;
         Ok(&self.world.scene.robots[robot.0 as usize].model)
+    }
+
+    /// A viewer overlay (`draw_lines`: `per_item` 6 numbers a segment;
+    /// `draw_voxels`: 3 a centre, with a `voxel` size), checked — a name,
+    /// finite numbers in whole items, a positive size, a colour within 0..1
+    /// — and drawn under the instance's name.
+    fn draw_overlay(
+        &mut self,
+        call: &'static str,
+        name: RStr<'_>,
+        numbers: &[f64],
+        per_item: usize,
+        voxel: Option<f64>,
+        color: abi::Rgb,
+    ) -> RResult<(), abi::HostError> {
+        self.guard_mut(call, |this| {
+            let rgb = [color.r, color.g, color.b];
+            let valid = !name.trim().is_empty()
+                && numbers.len().is_multiple_of(per_item)
+                && numbers.iter().all(|x| x.is_finite())
+                && voxel.is_none_or(|size| size.is_finite() && size > 0.0)
+                && rgb.iter().all(|c| (0.0..=1.0).contains(c));
+            if !valid {
+                let size = voxel.map_or(String::new(), |s| format!(", a positive size ({s})"));
+                return to_abi(Err(HostError {
+                    kind: HostErrorKind::InvalidValue,
+                    message: format!(
+                        "{call} `{name}`: needs a name, {per_item} finite numbers per item ({} given){size} and a colour within 0..1",
+                        numbers.len()
+                    ),
+                }));
+            }
+            let overlay = format!("{}/{}", this.instance, name.as_str());
+            let (segments, voxels) = match voxel {
+                Some(_) => (Vec::new(), numbers.to_vec()),
+                None => (numbers.to_vec(), Vec::new()),
+            };
+            this.world.draw(
+                &overlay,
+                Overlay {
+                    color: rgb,
+                    segments,
+                    voxels,
+                    voxel_size: voxel.unwrap_or(0.0),
+                },
+            );
+            ROk(())
+        })
     }
 }
 
@@ -639,25 +687,7 @@ impl HostApi for HostContext<'_> {
         segments: RSlice<'_, f64>,
         color: abi::Rgb,
     ) -> RResult<(), abi::HostError> {
-        self.guard_mut("draw_lines", |this| {
-            let rgb = [color.r, color.g, color.b];
-            let valid = !name.trim().is_empty()
-                && segments.len().is_multiple_of(6)
-                && segments.iter().all(|x| x.is_finite())
-                && rgb.iter().all(|c| (0.0..=1.0).contains(c));
-            if !valid {
-                return to_abi(Err(HostError {
-                    kind: HostErrorKind::InvalidValue,
-                    message: format!(
-                        "draw_lines `{name}`: needs a name, six finite numbers per segment ({} given) and a colour within 0..1",
-                        segments.len()
-                    ),
-                }));
-            }
-            let overlay = format!("{}/{}", this.instance, name.as_str());
-            this.world.draw_lines(&overlay, &segments, rgb);
-            ROk(())
-        })
+        self.draw_overlay("draw_lines", name, &segments, 6, None, color)
     }
 
     fn draw_voxels(
@@ -667,27 +697,7 @@ impl HostApi for HostContext<'_> {
         size: f64,
         color: abi::Rgb,
     ) -> RResult<(), abi::HostError> {
-        self.guard_mut("draw_voxels", |this| {
-            let rgb = [color.r, color.g, color.b];
-            let valid = !name.trim().is_empty()
-                && centres.len().is_multiple_of(3)
-                && centres.iter().all(|x| x.is_finite())
-                && size.is_finite()
-                && size > 0.0
-                && rgb.iter().all(|c| (0.0..=1.0).contains(c));
-            if !valid {
-                return to_abi(Err(HostError {
-                    kind: HostErrorKind::InvalidValue,
-                    message: format!(
-                        "draw_voxels `{name}`: needs a name, three finite numbers per voxel ({} given), a positive size ({size}) and a colour within 0..1",
-                        centres.len()
-                    ),
-                }));
-            }
-            let overlay = format!("{}/{}", this.instance, name.as_str());
-            this.world.draw_voxels(&overlay, &centres, size, rgb);
-            ROk(())
-        })
+        self.draw_overlay("draw_voxels", name, &centres, 3, Some(size), color)
     }
 
     fn set_base_pose(&mut self, robot: RobotId, pose: Pose) -> RResult<(), abi::HostError> {

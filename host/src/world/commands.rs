@@ -173,30 +173,8 @@ impl World {
     }
 
     /// Draws (or redraws) the viewer overlay `name` from this step on.
-    pub fn draw_lines(&mut self, name: &str, segments: &[f64], rgb: [f32; 3]) {
-        self.overlays.insert(
-            name.to_owned(),
-            Overlay {
-                color: rgb,
-                segments: segments.to_vec(),
-                voxels: Vec::new(),
-                voxel_size: 0.0,
-            },
-        );
-    }
-
-    /// Draws (or redraws) the viewer overlay `name` from this step on as
-    /// voxels: cubes of edge `size` at `centres` (x, y, z each).
-    pub fn draw_voxels(&mut self, name: &str, centres: &[f64], size: f64, rgb: [f32; 3]) {
-        self.overlays.insert(
-            name.to_owned(),
-            Overlay {
-                color: rgb,
-                segments: Vec::new(),
-                voxels: centres.to_vec(),
-                voxel_size: size,
-            },
-        );
+    pub fn draw(&mut self, name: &str, overlay: Overlay) {
+        self.overlays.insert(name.to_owned(), overlay);
     }
 
     /// Records `value` in the graph stream `name` for the current step
