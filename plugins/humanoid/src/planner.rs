@@ -867,3 +867,91 @@ pub fn stop_motion(
         stop: None,
     }))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::primitives::RIGHT;
+
+    /// A frontier at time `t` (only the time matters to a cut).
+    fn at(t: f64) -> Frontier {
+        let foot = Foot {
+            at: Vector2::zeros(),
+            yaw: 0.0,
+        };
+        Frontier {
+            stance: Stance { feet: [foot; 2] },
+            com: ComState {
+                p: Vector2::new(t, 0.0),
+                v: Vector2::zeros(),
+            },
+            body: BodyState {
+                q: vec![t],
+                v: vec![0.0],
+            },
+            t,
+            progress: Progress {
+                s: None,
+                reached: false,
+            },
+        }
+    }
+
+    #[test]
+    fn a_plan_cut_after_its_first_two_primitives_ends_where_the_second_does() {
+        // Three primitives of 1 s from t = 0 (a step, a free CoM, a step),
+        // sampled and traced every 0.25 s, a foothold per step.
+        let step = |kind| Primitive {
+            kind,
+            swing: LEFT,
+            length: 0.02,
+            turn: 0.0,
+        };
+        let foot = Foot {
+            at: Vector2::zeros(),
+            yaw: 0.0,
+        };
+        let times: Vec<f64> = (1..=12).map(|k| k as f64 * 0.25).collect();
+        let mut plan = LocalPlan {
+            samples: times.iter().map(|&t| (t, vec![t])).collect(),
+            traces: times
+                .iter()
+                .map(|&t| (t, Vector3::zeros(), Vector2::zeros()))
+                .collect(),
+            primitives: vec![
+                step(Kind::Dynamic),
+                step(Kind::Free { toward: 0.0 }),
+                step(Kind::Static),
+            ],
+            footholds: vec![(foot, LEFT), (foot, RIGHT)],
+            end: at(3.0),
+            hand_error: 0.0,
+            clearance: f64::INFINITY,
+            zmp_margin: f64::INFINITY,
+            stop: Some(Box::new(LocalPlan {
+                samples: Vec::new(),
+                traces: Vec::new(),
+                primitives: Vec::new(),
+                footholds: Vec::new(),
+                end: at(4.0),
+                hand_error: 0.0,
+                clearance: f64::INFINITY,
+                zmp_margin: f64::INFINITY,
+                stop: None,
+                ends: Vec::new(),
+            })),
+            ends: vec![(at(1.0), 1), (at(2.0), 1), (at(3.0), 2)],
+        };
+        let dropped = plan.cut(2);
+        // The third primitive went: one step, its foothold, its 4 traces.
+        assert_eq!(dropped, (1, 1, 4));
+        assert_eq!(plan.primitives.len(), 2);
+        assert_eq!(plan.end.t, 2.0);
+        assert_eq!(plan.samples.last().map(|s| s.0), Some(2.0));
+        assert_eq!(plan.samples.len(), 8);
+        assert_eq!(plan.traces.len(), 8);
+        assert_eq!(plan.footholds.len(), 1);
+        assert_eq!(plan.ends.len(), 2);
+        assert!(plan.stop.is_none(), "the stop was made for the old end");
+    }
+}
