@@ -187,6 +187,11 @@ pub struct RecordedRun {
 
 /// Runs `scene` with `seed`, recording into `dir`, and asserts it exits 0.
 pub fn record_run(scene: &Path, seed: u64, dir: &Path) -> RecordedRun {
+    record_run_exiting(scene, seed, dir, 0)
+}
+
+/// [`record_run`], asserting exit code `code` instead (3: a check failed).
+pub fn record_run_exiting(scene: &Path, seed: u64, dir: &Path, code: i32) -> RecordedRun {
     let record = dir.join(format!("seed{seed}.rec"));
     let report = dir.join(format!("seed{seed}.json"));
     let run = gantry(&[
@@ -200,7 +205,11 @@ pub fn record_run(scene: &Path, seed: u64, dir: &Path) -> RecordedRun {
         "--report",
         report.to_str().expect("scratch paths are UTF-8"),
     ]);
-    assert_eq!(run.code, 0, "seed {seed}: {}\n{}", run.stdout, run.stderr);
+    assert_eq!(
+        run.code, code,
+        "seed {seed}: {}\n{}",
+        run.stdout, run.stderr
+    );
     let text = std::fs::read_to_string(&record).expect("the run wrote its record");
     let lines = text
         .lines()

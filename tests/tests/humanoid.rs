@@ -6,7 +6,9 @@
 //! differences here) stays in the support polygon; and the same seed
 //! gives the same run.
 
-use gantry_tests::{gantry, query, record_run, repo_root, scratch_dir, while_every_core_is_busy};
+use gantry_tests::{
+    gantry, query, record_run_exiting, repo_root, scratch_dir, while_every_core_is_busy,
+};
 use serde_json::{Map, Value, json};
 
 /// Runs scene `humanoid-NAME.toml` for `duration` s with `seed`: the
@@ -24,6 +26,17 @@ fn run_edited(
     seed: u64,
     edit: &dyn Fn(&str) -> String,
 ) -> (Vec<Value>, Value, String, std::path::PathBuf) {
+    run_edited_exiting(name, duration, seed, edit, 0)
+}
+
+/// [`run_edited`] for a run that exits with `code` (3: a check failed).
+fn run_edited_exiting(
+    name: &str,
+    duration: f64,
+    seed: u64,
+    edit: &dyn Fn(&str) -> String,
+    code: i32,
+) -> (Vec<Value>, Value, String, std::path::PathBuf) {
     let dir = scratch_dir(&format!("humanoid-{name}-{duration}-{seed}"));
     let robots = repo_root().join("scenes").join("robots");
     let text =
@@ -35,7 +48,7 @@ fn run_edited(
         .replace("\"robots/", &format!("\"{}/", robots.display()));
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, text).unwrap();
-    let run = record_run(&scene, seed, &dir);
+    let run = record_run_exiting(&scene, seed, &dir, code);
     (
         run.lines,
         run.report["controllers"][0].clone(),
@@ -448,7 +461,8 @@ fn seeing_only_through_its_camera_the_robot_replans_round_a_box_that_slides_into
     // goes through; the plan is cut short where the robot can stop, and
     // the robot walks on round it. The planner's queries never see the
     // obstacles (`known = false`): only the map does.
-    let (lines, report, printed, scene) = run_edited("unknown-moved", 40.0, 1, &|t| t.to_owned());
+    let (lines, report, printed, scene) =
+        run_edited_exiting("unknown-moved", 40.0, 1, &|t| t.to_owned(), 3);
     let r = &report["report"];
     assert!(r["invalidated_plans"].as_u64().unwrap() >= 1, "{r}");
     assert_eq!(
@@ -489,7 +503,7 @@ fn without_its_camera_the_robot_walks_into_the_room_it_has_not_seen() {
     // no camera plans as if the room were empty (its obstacles are
     // `known = false`) and walks into the box in the middle.
     let blind = |text: &str| text.replace("camera = \"head_camera\"\n", "");
-    let (lines, report, printed, scene) = run_edited("unknown-room", 60.0, 1, &blind);
+    let (lines, report, printed, scene) = run_edited_exiting("unknown-room", 60.0, 1, &blind, 3);
     assert!(report["report"]["sensing"].is_null(), "{report}");
     assert!(printed.contains("FAILED"), "{printed}");
     assert!(printed.contains("touches `box`"), "{printed}");
