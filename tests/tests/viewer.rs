@@ -180,3 +180,54 @@ fn the_replay_of_a_failed_run_shows_the_collision_in_red_and_the_first_failure()
         .count();
     assert!(red > 1000, "{red} red pixels ({})", shot.display());
 }
+
+/// A sensor-based run: the replay draws the robot's occupancy map as
+/// voxels and its camera's frustum.
+#[test]
+fn the_replay_of_a_sensor_based_run_shows_the_map_as_voxels_and_the_camera_frustum() {
+    let dir = scratch_dir("viewer-map");
+    let html = dir.join("room.html");
+    let scene = repo_root().join("scenes/humanoid-unknown-room.toml");
+    // 4.05 s: the map is drawn at 0, 2 and 4 s.
+    let run = gantry(&[
+        "-q",
+        "run",
+        scene.to_str().unwrap(),
+        "--duration",
+        "4.05",
+        "--no-verify",
+        "--html",
+        html.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(
+        page.contains(r#""voxel_size":0.04"#),
+        "the map is embedded as voxels"
+    );
+    let Some(browser) = chromium() else { return };
+    let url = format!("file://{}#t=4", html.display());
+    let profile = dir.join("profile");
+    let (dom, log) = headless(&browser, &profile, &url, &["--dump-dom"]);
+    assert!(dom.contains(r#"data-state="ready""#), "not ready: {log}");
+    assert!(!log.contains("Uncaught"), "console errors:\n{log}");
+    let shot = dir.join("shot.png");
+    let (pixels, info) = screenshot(&browser, &profile, &url, &shot);
+    let channels = info.color_type.samples();
+    // Overlays are drawn unlit, in their own colours: the map's voxels
+    // (0.85, 0.45, 0.2) and the frustum (0.6, 0.6, 0.95).
+    let count = |rgb: [f32; 3]| {
+        pixels[..info.buffer_size()]
+            .chunks(channels)
+            .filter(|p| (0..3).all(|c| (f32::from(p[c]) - rgb[c] * 255.0).abs() < 8.0))
+            .count()
+    };
+    let (voxels, frustum) = (count([0.85, 0.45, 0.2]), count([0.6, 0.6, 0.95]));
+    eprintln!("map pixels {voxels}, frustum pixels {frustum}");
+    assert!(voxels > 200, "{voxels} map pixels ({})", shot.display());
+    assert!(
+        frustum > 50,
+        "{frustum} frustum pixels ({})",
+        shot.display()
+    );
+}

@@ -346,6 +346,7 @@ pub fn check_samples(
             .map(|(s, robot)| (s.base.map_or(robot.base, |b| isometry(&b)), s.q.clone()))
             .collect();
         let distances = verifier.check(scene, sample.t, &states);
+        verifier.observe_balance(scene, sample.t, &states);
         each(k, &verifier, distances);
     }
     Ok(verifier)

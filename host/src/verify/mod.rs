@@ -273,10 +273,7 @@ impl Verifier {
             }
         }
         self.check(scene, t, &now);
-        for (check, verdict) in scene.balance_checks.iter().zip(&mut self.balance) {
-            let state = &robots[check.robot];
-            verdict.observe(scene, check, t, state.base, &state.positions);
-        }
+        self.observe_balance(scene, t, &now);
         for verdict in &mut self.torques {
             verdict.observe(scene, t, &robots[verdict.robot]);
         }
@@ -288,6 +285,20 @@ impl Verifier {
             }
         }
         self.previous = Some((t, now));
+    }
+
+    /// Takes the robots' states at step time `t` (base pose and joints,
+    /// by scene robot) into the balance checks.
+    pub fn observe_balance(
+        &mut self,
+        scene: &Scene,
+        t: f64,
+        states: &[(Isometry3<f64>, Vec<f64>)],
+    ) {
+        for (check, verdict) in scene.balance_checks.iter().zip(&mut self.balance) {
+            let (base, q) = &states[check.robot];
+            verdict.observe(scene, check, t, *base, q);
+        }
     }
 
     /// The first failure in time among the checks of `robots` (scene
