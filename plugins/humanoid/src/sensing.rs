@@ -106,11 +106,6 @@ impl Sensing {
         self.settings.period
     }
 
-    /// The map.
-    pub fn map(&self) -> &OccupancyGrid {
-        &self.map
-    }
-
     /// Takes an image with the robot at `q` (its state now) and integrates
     /// it; returns the camera pose it was taken from.
     pub fn observe(
