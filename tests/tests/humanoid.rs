@@ -169,7 +169,8 @@ fn observe(scene: &std::path::Path, lines: &[Value]) -> Vec<([[f64; 3]; 2], [f64
 
 #[test]
 fn the_humanoid_walks_without_sliding_touching_or_losing_balance() {
-    let (lines, report, printed) = run("reach", 20.0, 1);
+    // 20 s: the point is not reached yet (its task check fails, exit 3).
+    let (lines, report, printed, _) = run_edited_exiting("reach", 20.0, 1, &|t| t.to_owned(), 3);
     let seen = observe(&repo_root().join("scenes/humanoid-reach.toml"), &lines);
     let dt = lines[0]["dt"].as_f64().unwrap();
     // It walks: the CoM goes forward, soles leave the ground.
@@ -314,8 +315,9 @@ fn the_hand_keeps_to_the_clock_on_the_rail() {
 
 #[test]
 fn the_same_seed_gives_the_same_run_bit_for_bit() {
-    let (a, _, _) = run("reach", 6.0, 4);
-    let (b, _, _) = run("reach", 6.0, 4);
+    let unfinished = |t: &str| t.to_owned();
+    let (a, _, _, _) = run_edited_exiting("reach", 6.0, 4, &unfinished, 3);
+    let (b, _, _, _) = run_edited_exiting("reach", 6.0, 4, &unfinished, 3);
     assert!(a == b, "two runs of seed 4 differ");
 }
 

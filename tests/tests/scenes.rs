@@ -148,7 +148,7 @@ fn inconsistent_scenes_name_the_culprit() {
         (
             "task-check-curve.toml",
             format!("{ROBOT}\n[[task_check]]\nrobots = [\"arm\"]\nlink = \"tool_tip\"\n"),
-            vec!["task-check-curve.toml:5:1", "either a `circle` or a `path`"],
+            vec!["task-check-curve.toml:5:1", "one of a `circle`, a `path` or a `point`"],
         ),
         (
             "balance-fixed.toml",
