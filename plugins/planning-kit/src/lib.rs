@@ -10,7 +10,9 @@
 //! - [`SplitMix64`]: the seeded, reproducible generator of the plugin API;
 //! - [`playback`]: a timed joint path's positions at any time;
 //! - [`occupancy`]: a 3D occupancy grid integrating depth images (the
-//!   mapping module of sensor-based planning).
+//!   mapping module of sensor-based planning);
+//! - [`elevation`]: a 2.5-D elevation map integrating depth images and its
+//!   horizontal patches (the mapping module of walking on stairs).
 //!
 //! Their searches stop with the plugin API's
 //! [`Termination`](gantry_plugin_api::termination::Termination), as the
@@ -21,6 +23,7 @@
 
 #![warn(missing_docs)]
 
+pub mod elevation;
 pub mod occupancy;
 pub mod playback;
 pub mod step;

@@ -70,7 +70,7 @@ pub struct Pinhole {
 
 impl Pinhole {
     /// Focal length, pixels.
-    fn focal(&self) -> f64 {
+    pub(crate) fn focal(&self) -> f64 {
         self.height as f64 / 2.0 / (self.fov_y / 2.0).tan()
     }
 
@@ -80,7 +80,7 @@ impl Pinhole {
     }
 
     /// [`Pinhole::direction`] with the focal length `f` worked out once.
-    fn direction_at(&self, f: f64, u: usize, v: usize) -> Vector3<f64> {
+    pub(crate) fn direction_at(&self, f: f64, u: usize, v: usize) -> Vector3<f64> {
         let x = u as f64 + 0.5 - self.width as f64 / 2.0;
         let y = v as f64 + 0.5 - self.height as f64 / 2.0;
         Vector3::new(x / f, y / f, 1.0)
