@@ -335,6 +335,7 @@ impl ElevationMap {
             min: self.min,
             resolution: self.resolution,
             dims: self.dims,
+            heights,
             labels,
             patches,
         }
@@ -479,6 +480,8 @@ pub struct Patches {
     min: Vector2<f64>,
     resolution: f64,
     dims: [usize; 2],
+    /// The map's heights, single-cell gaps filled (NaN: unseen), x fastest.
+    heights: Vec<f32>,
     /// Patch index per cell ([`NO_PATCH`]: none), x fastest.
     labels: Vec<u32>,
     /// The patches.
@@ -486,6 +489,11 @@ pub struct Patches {
 }
 
 impl Patches {
+    /// The map's cell edge, m.
+    pub fn resolution(&self) -> f64 {
+        self.resolution
+    }
+
     /// The patch holding the ground point (x, y), if any.
     pub fn at(&self, p: &Vector2<f64>) -> Option<usize> {
         let c = [0, 1].map(|a| ((p[a] - self.min[a]) / self.resolution).floor());
@@ -534,6 +542,29 @@ impl Patches {
             }
         }
         found.map(|l| l as usize)
+    }
+
+    /// The highest terrain over the rectangle `lo`–`hi` (every cell it
+    /// touches), or `None` when part of it is unseen or off the map (what
+    /// is not seen may be anything).
+    pub fn max_height_in(&self, lo: &Vector2<f64>, hi: &Vector2<f64>) -> Option<f64> {
+        let r = self.resolution;
+        let cell = |x: f64, a: usize| ((x - self.min[a]) / r).floor() as i64;
+        let (i0, i1, j0, j1) = (cell(lo.x, 0), cell(hi.x, 0), cell(lo.y, 1), cell(hi.y, 1));
+        if i0 < 0 || j0 < 0 || i1 >= self.dims[0] as i64 || j1 >= self.dims[1] as i64 {
+            return None;
+        }
+        let mut top = f32::NEG_INFINITY;
+        for j in j0..=j1 {
+            let row = &self.heights[j as usize * self.dims[0]..][i0 as usize..=i1 as usize];
+            for &h in row {
+                if h.is_nan() {
+                    return None;
+                }
+                top = top.max(h);
+            }
+        }
+        Some(top as f64)
     }
 
     /// The centres of the cells on each patch's border (a cell of it with
@@ -592,66 +623,7 @@ fn convex_overlap(a: &[Vector2<f64>], b: &[Vector2<f64>]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{Rotation3, Translation3, UnitQuaternion};
-
-    /// An axis-aligned box standing on the ground (z from 0 to `top`).
-    struct Block {
-        min: Vector2<f64>,
-        max: Vector2<f64>,
-        top: f64,
-    }
-
-    /// The depth along the optical axis of the first surface the ray from
-    /// `o` along `d` meets: the ground z = 0 or a block (slab method).
-    fn ray_depth(o: Vector3<f64>, d: Vector3<f64>, blocks: &[Block]) -> f64 {
-        let mut t_best = if d.z < 0.0 { -o.z / d.z } else { f64::INFINITY };
-        for b in blocks {
-            let lo = Vector3::new(b.min.x, b.min.y, 0.0);
-            let hi = Vector3::new(b.max.x, b.max.y, b.top);
-            let (mut t0, mut t1) = (0.0_f64, f64::INFINITY);
-            for a in 0..3 {
-                let (ta, tb) = ((lo[a] - o[a]) / d[a], (hi[a] - o[a]) / d[a]);
-                t0 = t0.max(ta.min(tb));
-                t1 = t1.min(ta.max(tb));
-            }
-            if t0 <= t1 && t0 < t_best {
-                t_best = t0;
-            }
-        }
-        t_best
-    }
-
-    /// The image a camera at `pose` takes of the ground and `blocks`
-    /// (ray casting in closed form; `d` has z = 1 in the camera frame, so
-    /// the ray parameter is the depth).
-    fn render(camera: &Pinhole, pose: &Isometry3<f64>, blocks: &[Block]) -> Vec<f32> {
-        let mut depth = Vec::with_capacity(camera.width * camera.height);
-        for v in 0..camera.height {
-            for u in 0..camera.width {
-                let d = pose.rotation * camera.direction(u, v);
-                depth.push(ray_depth(pose.translation.vector, d, blocks) as f32);
-            }
-        }
-        depth
-    }
-
-    /// A camera 1.2 m up at the origin, looking along +x and `pitch` down.
-    fn head(pitch: f64) -> Isometry3<f64> {
-        let look = Rotation3::from_basis_unchecked(&[-Vector3::y(), -Vector3::z(), Vector3::x()]);
-        let down = Rotation3::from_axis_angle(&Vector3::y_axis(), pitch);
-        Isometry3::from_parts(
-            Translation3::new(0.0, 0.0, 1.2),
-            UnitQuaternion::from_rotation_matrix(&(down * look)),
-        )
-    }
-
-    fn camera() -> Pinhole {
-        Pinhole {
-            width: 320,
-            height: 240,
-            fov_y: 60f64.to_radians(),
-        }
-    }
+    use crate::test_terrain::{Block, camera, head, render};
 
     /// Two steps up: 0.05 m from x = 1.0 to 1.3, 0.10 m from 1.3 to 1.6.
     fn stairs() -> Vec<Block> {

@@ -12,7 +12,8 @@
 //! - [`occupancy`]: a 3D occupancy grid integrating depth images (the
 //!   mapping module of sensor-based planning);
 //! - [`elevation`]: a 2.5-D elevation map integrating depth images and its
-//!   horizontal patches (the mapping module of walking on stairs).
+//!   horizontal patches (the mapping module of walking on stairs);
+//! - [`footsteps`]: RRT* footstep planning on those patches (R1–R3).
 //!
 //! Their searches stop with the plugin API's
 //! [`Termination`](gantry_plugin_api::termination::Termination), as the
@@ -24,10 +25,13 @@
 #![warn(missing_docs)]
 
 pub mod elevation;
+pub mod footsteps;
 pub mod occupancy;
 pub mod playback;
 pub mod step;
 pub mod task;
+#[cfg(test)]
+mod test_terrain;
 pub mod tree;
 
 pub use gantry_plugin_api::rng::SplitMix64;

@@ -1,0 +1,759 @@
+//! Footstep planning on horizontal patches (Cipriano, Ferrari, Scianca,
+//! Lanari, Oriolo, "Humanoid motion generation in a world of stairs", RAS
+//! 2023): an RRT* over footsteps, grown from the current stance on the map
+//! as it is, every footstep satisfying
+//!
+//! - **R1**: the sole wholly on one horizontal patch (every map cell under
+//!   it in the patch, [`Patches::under`]), at the patch's height;
+//! - **R2**: stance feasibility — the foot placed, relative to the support
+//!   foot, within the kinematic ranges (forward, lateral, turn, height);
+//! - **R3**: step feasibility — the swing foot's height change within the
+//!   limit, and its path (lifted, carried straight, put down) clearing
+//!   the terrain under it by the clearance at an apex no higher than the
+//!   swing height above the higher end; unseen terrain is not crossed.
+//!
+//! Each footstep's cost is one step plus what the [`Objective`] adds. The
+//! tree is grown by [`FootstepPlanner::grow`] as long as the caller likes
+//! (anytime); [`FootstepPlanner::plan`] gives the cheapest plan to the goal
+//! region or, while the goal cannot be reached on what is seen, the plan to
+//! the footstep nearest the goal.
+
+use nalgebra::{Rotation2, Vector2, Vector3};
+
+use crate::SplitMix64;
+use crate::elevation::Patches;
+
+/// Which foot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// The left foot.
+    Left,
+    /// The right foot.
+    Right,
+}
+
+impl Side {
+    /// The other foot.
+    pub fn other(self) -> Side {
+        match self {
+            Side::Left => Side::Right,
+            Side::Right => Side::Left,
+        }
+    }
+
+    /// +1 for the left foot, −1 for the right: the sign of the lateral
+    /// offset from the other foot.
+    pub fn sign(self) -> f64 {
+        match self {
+            Side::Left => 1.0,
+            Side::Right => -1.0,
+        }
+    }
+}
+
+/// A footstep: where a sole's centre stands, heading where, on which patch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footstep {
+    /// The sole's centre, m (z: the patch's height).
+    pub position: Vector3<f64>,
+    /// Heading about the vertical, rad.
+    pub heading: f64,
+    /// Which foot.
+    pub side: Side,
+    /// The patch it stands on (index into [`Patches::patches`]).
+    pub patch: usize,
+    /// Height of the swing foot's path to this footstep, m (for the
+    /// start's footsteps, their own height).
+    pub apex: f64,
+}
+
+impl Footstep {
+    /// The sole's corners (length × width, grown by `grow` on every side),
+    /// in order round it.
+    pub fn corners(&self, sole: [f64; 2], grow: f64) -> [Vector2<f64>; 4] {
+        let (hx, hy) = (sole[0] / 2.0 + grow, sole[1] / 2.0 + grow);
+        let r = Rotation2::new(self.heading);
+        let c = self.position.xy();
+        [(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)].map(|(x, y)| c + r * Vector2::new(x, y))
+    }
+
+    /// Where `other` stands in this foot's frame: forward, outward (to
+    /// `other`'s side), turn, and rise.
+    pub fn relative(&self, other: &Footstep) -> [f64; 4] {
+        let d = Rotation2::new(-self.heading) * (other.position.xy() - self.position.xy());
+        [
+            d.x,
+            d.y * other.side.sign(),
+            wrap(other.heading - self.heading),
+            other.position.z - self.position.z,
+        ]
+    }
+}
+
+/// The angle `a` in (−π, π].
+fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    a - t * ((a + std::f64::consts::PI) / t).floor()
+}
+
+/// What a plan minimises besides its number of steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Objective {
+    /// Only the number of steps.
+    Steps,
+    /// Plus the height each step climbs or descends (a step per centimetre).
+    HeightVariation,
+    /// Plus how close each sole comes to its patch's border (a step for a
+    /// sole at the border, nothing from [`CLEARANCE_FULL`] in).
+    Clearance,
+}
+
+/// A sole this far inside its patch's border counts as fully clear, m.
+pub const CLEARANCE_FULL: f64 = 0.05;
+
+/// Height change worth one step under [`Objective::HeightVariation`], m.
+const HEIGHT_PER_STEP: f64 = 0.01;
+
+/// Candidate placements tried toward each sample.
+const CANDIDATES: usize = 8;
+
+/// The walking robot's footstep ranges and the planner's settings.
+#[derive(Debug, Clone)]
+pub struct FootstepSettings {
+    /// Sole length (along the heading) and width, m.
+    pub sole: [f64; 2],
+    /// Range of the swing foot's forward placement in the support foot's
+    /// frame, m.
+    pub forward: [f64; 2],
+    /// Range of its outward placement (centre to centre), m.
+    pub lateral: [f64; 2],
+    /// Greatest turn between the two feet, rad.
+    pub turn: f64,
+    /// Greatest height change between the feet, and of a swing, m.
+    pub step_height: f64,
+    /// Greatest apex of a swing over the higher of its two ends, m.
+    pub swing_height: f64,
+    /// Least height of the swing sole over the terrain it passes, m.
+    pub clearance: f64,
+    /// What the plan minimises besides its steps.
+    pub objective: Objective,
+    /// Share of samples drawn at the goal.
+    pub goal_bias: f64,
+    /// A footstep this close to the goal (x, y) reaches it, m.
+    pub goal_radius: f64,
+    /// Radius of the footsteps considered as parents and rewired, m.
+    pub neighbourhood: f64,
+}
+
+impl Default for FootstepSettings {
+    /// A NAO-sized robot's ranges (sole 16 × 9 cm), with the long forward
+    /// reach it needs to climb treads longer than its sole.
+    fn default() -> Self {
+        FootstepSettings {
+            sole: [0.16, 0.09],
+            forward: [-0.06, 0.2],
+            lateral: [0.10, 0.16],
+            turn: 0.3,
+            step_height: 0.04,
+            swing_height: 0.06,
+            clearance: 0.015,
+            objective: Objective::Steps,
+            goal_bias: 0.1,
+            goal_radius: 0.1,
+            neighbourhood: 0.3,
+        }
+    }
+}
+
+/// A tree node: a footstep, its parent, the plan's cost to it.
+#[derive(Debug, Clone)]
+struct Node {
+    step: Footstep,
+    parent: Option<usize>,
+    cost: f64,
+}
+
+/// Why a footstep plan cannot start.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StartError {
+    /// A start foot is not wholly on one patch.
+    #[error("the {0:?} foot does not stand wholly on one horizontal patch of the map")]
+    OffPatch(Side),
+    /// The two start feet are the same foot.
+    #[error("the support and swing feet are both the {0:?} foot")]
+    SameSide(Side),
+}
+
+/// The footstep tree, grown from one stance.
+#[derive(Debug, Clone)]
+pub struct FootstepPlanner {
+    settings: FootstepSettings,
+    /// Where the first swing foot starts from.
+    swing_start: Footstep,
+    /// Node 0: the support foot.
+    nodes: Vec<Node>,
+    /// Samples drawn.
+    iterations: u64,
+}
+
+impl FootstepPlanner {
+    /// A tree rooted at the stance: `support` stays, `swing` moves first.
+    /// The feet are put on the patches they stand on (their heights taken
+    /// from the patches); errors when one is not wholly on a patch.
+    pub fn new(
+        settings: FootstepSettings,
+        patches: &Patches,
+        support: Footstep,
+        swing: Footstep,
+    ) -> Result<Self, StartError> {
+        if support.side == swing.side {
+            return Err(StartError::SameSide(support.side));
+        }
+        let land = |mut f: Footstep| {
+            let patch = patches
+                .under(&f.corners(settings.sole, 0.0))
+                .ok_or(StartError::OffPatch(f.side))?;
+            f.patch = patch;
+            f.position.z = patches.patches[patch].height;
+            f.apex = f.position.z;
+            Ok(f)
+        };
+        let (support, swing) = (land(support)?, land(swing)?);
+        Ok(FootstepPlanner {
+            settings,
+            swing_start: swing,
+            nodes: vec![Node {
+                step: support,
+                parent: None,
+                cost: 0.0,
+            }],
+            iterations: 0,
+        })
+    }
+
+    /// The settings the tree is grown with.
+    pub fn settings(&self) -> &FootstepSettings {
+        &self.settings
+    }
+
+    /// Footsteps in the tree (the support foot included).
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Whether the tree holds only the support foot.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.len() == 1
+    }
+
+    /// Samples drawn so far.
+    pub fn iterations(&self) -> u64 {
+        self.iterations
+    }
+
+    /// Grows the tree by `iterations` samples toward `goal` (x, y), drawn
+    /// over the map's patches' bounds, on the map's `patches`.
+    pub fn grow(
+        &mut self,
+        patches: &Patches,
+        goal: &Vector2<f64>,
+        iterations: u64,
+        rng: &mut SplitMix64,
+    ) {
+        let Some((lo, hi)) = bounds(patches) else {
+            return;
+        };
+        for _ in 0..iterations {
+            self.iterations += 1;
+            let sample = if rng.unit() < self.settings.goal_bias {
+                *goal
+            } else {
+                Vector2::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y))
+            };
+            self.extend(patches, &sample, rng);
+        }
+    }
+
+    /// One RRT* extension toward `sample`: the nearest footstep's best
+    /// candidate placement toward it, joined to the cheapest feasible
+    /// parent nearby, then the footsteps nearby rewired through it.
+    fn extend(&mut self, patches: &Patches, sample: &Vector2<f64>, rng: &mut SplitMix64) {
+        let nearest = (0..self.nodes.len())
+            .min_by(|&a, &b| {
+                let d = |k: usize| (self.nodes[k].step.position.xy() - sample).norm_squared();
+                d(a).total_cmp(&d(b))
+            })
+            .expect("the tree holds its root");
+        let support = self.nodes[nearest].step;
+        let s = &self.settings;
+        let side = support.side.other();
+        // Candidates turned toward the sample (within the turn limit), by
+        // a random share of the turn.
+        let toward = sample - support.position.xy();
+        let wanted = wrap(toward.y.atan2(toward.x) - support.heading).clamp(-s.turn, s.turn);
+        let mut best: Option<(f64, Footstep)> = None;
+        for _ in 0..CANDIDATES {
+            let dx = rng.range(s.forward[0], s.forward[1]);
+            let dy = rng.range(s.lateral[0], s.lateral[1]) * side.sign();
+            let heading = support.heading + wanted * rng.unit();
+            let xy = support.position.xy() + Rotation2::new(support.heading) * Vector2::new(dx, dy);
+            let d = (xy - sample).norm_squared();
+            if best.is_none_or(|(b, _)| d < b) {
+                let step = Footstep {
+                    position: Vector3::new(xy.x, xy.y, 0.0),
+                    heading,
+                    side,
+                    patch: 0,
+                    apex: 0.0,
+                };
+                best = Some((d, step));
+            }
+        }
+        let Some((_, mut step)) = best else {
+            return;
+        };
+        // R1: on one patch, at its height.
+        let Some(patch) = patches.under(&step.corners(s.sole, 0.0)) else {
+            return;
+        };
+        step.patch = patch;
+        step.position.z = patches.patches[patch].height;
+        let placement = self.placement_cost(patches, &step);
+        // The cheapest parent nearby (R2 and R3 from it).
+        let r2 = s.neighbourhood * s.neighbourhood;
+        let mut parent: Option<(usize, f64, f64)> = None;
+        for k in 0..self.nodes.len() {
+            let n = &self.nodes[k];
+            if n.step.side == side
+                || (n.step.position.xy() - step.position.xy()).norm_squared() > r2 && k != nearest
+            {
+                continue;
+            }
+            let Some(apex) = self.feasible(patches, k, &step) else {
+                continue;
+            };
+            let cost = n.cost + self.edge_cost(&n.step, &step, placement);
+            if parent.is_none_or(|(_, c, _)| cost < c) {
+                parent = Some((k, cost, apex));
+            }
+        }
+        let Some((p, cost, apex)) = parent else {
+            return;
+        };
+        step.apex = apex;
+        let new = self.nodes.len();
+        self.nodes.push(Node {
+            step,
+            parent: Some(p),
+            cost,
+        });
+        self.rewire(patches, new);
+    }
+
+    /// Makes `new` the parent of the footsteps nearby that get cheaper
+    /// through it, where they and their own children stay feasible.
+    fn rewire(&mut self, patches: &Patches, new: usize) {
+        let r2 = self.settings.neighbourhood * self.settings.neighbourhood;
+        let here = self.nodes[new].step;
+        for m in 1..new {
+            let step = self.nodes[m].step;
+            if step.side == here.side
+                || (step.position.xy() - here.position.xy()).norm_squared() > r2
+            {
+                continue;
+            }
+            let placement = self.placement_cost(patches, &step);
+            let cost = self.nodes[new].cost + self.edge_cost(&here, &step, placement);
+            if cost >= self.nodes[m].cost - 1e-12 {
+                continue;
+            }
+            let Some(apex) = self.feasible(patches, new, &step) else {
+                continue;
+            };
+            // Its children's swings would start from `new` instead.
+            let children: Vec<usize> = (1..self.nodes.len())
+                .filter(|&c| self.nodes[c].parent == Some(m))
+                .collect();
+            let swings: Option<Vec<f64>> = children
+                .iter()
+                .map(|&c| self.swing(patches, &here, &self.nodes[c].step))
+                .collect();
+            let Some(swings) = swings else {
+                continue;
+            };
+            for (&c, apex) in children.iter().zip(swings) {
+                self.nodes[c].step.apex = apex;
+            }
+            let delta = cost - self.nodes[m].cost;
+            self.nodes[m].parent = Some(new);
+            self.nodes[m].step.apex = apex;
+            self.shift_costs(m, delta);
+        }
+    }
+
+    /// Adds `delta` to the cost of `root` and of every footstep after it.
+    fn shift_costs(&mut self, root: usize, delta: f64) {
+        let mut stack = vec![root];
+        while let Some(k) = stack.pop() {
+            self.nodes[k].cost += delta;
+            stack.extend((1..self.nodes.len()).filter(|&c| self.nodes[c].parent == Some(k)));
+        }
+    }
+
+    /// R2 and R3 for `step` after the footstep of node `support`: the
+    /// swing's apex when feasible.
+    fn feasible(&self, patches: &Patches, support: usize, step: &Footstep) -> Option<f64> {
+        let s = &self.settings;
+        let n = &self.nodes[support];
+        let [forward, outward, turn, rise] = n.step.relative(step);
+        let stance = (s.forward[0]..=s.forward[1]).contains(&forward)
+            && (s.lateral[0]..=s.lateral[1]).contains(&outward)
+            && turn.abs() <= s.turn
+            && rise.abs() <= s.step_height;
+        if !stance {
+            return None;
+        }
+        let from = match n.parent {
+            Some(p) => &self.nodes[p].step,
+            None => &self.swing_start,
+        };
+        self.swing(patches, from, step)
+    }
+
+    /// R3: the apex of the swing from `from` to `to` (lifted, carried in
+    /// a straight line, put down) that clears the terrain under the sole
+    /// by the clearance, if within the swing height and the step height.
+    fn swing(&self, patches: &Patches, from: &Footstep, to: &Footstep) -> Option<f64> {
+        let s = &self.settings;
+        if (to.position.z - from.position.z).abs() > s.step_height {
+            return None;
+        }
+        // The sole's reach about its centre at any heading.
+        let reach = Vector2::repeat(s.sole[0].hypot(s.sole[1]) / 2.0);
+        let (a, b) = (from.position.xy(), to.position.xy());
+        let samples = ((b - a).norm() / patches.resolution()).ceil().max(1.0) as usize;
+        let mut top = f64::NEG_INFINITY;
+        for k in 0..=samples {
+            let c = a + (b - a) * (k as f64 / samples as f64);
+            top = top.max(patches.max_height_in(&(c - reach), &(c + reach))?);
+        }
+        let apex = top + s.clearance;
+        let highest_end = from.position.z.max(to.position.z);
+        (apex <= highest_end + s.swing_height).then_some(apex.max(highest_end))
+    }
+
+    /// What the objective adds for standing at `step`.
+    fn placement_cost(&self, patches: &Patches, step: &Footstep) -> f64 {
+        if self.settings.objective != Objective::Clearance {
+            return 0.0;
+        }
+        let sole = self.settings.sole;
+        let cells = (CLEARANCE_FULL / patches.resolution()).round().max(1.0) as usize;
+        let inside = (1..=cells)
+            .take_while(|&k| {
+                let grow = k as f64 * patches.resolution();
+                patches.under(&step.corners(sole, grow)) == Some(step.patch)
+            })
+            .count();
+        1.0 - inside as f64 / cells as f64
+    }
+
+    /// The cost of the step from `from` to `to`: one, plus the objective's.
+    fn edge_cost(&self, from: &Footstep, to: &Footstep, placement: f64) -> f64 {
+        let height = match self.settings.objective {
+            Objective::HeightVariation => (to.position.z - from.position.z).abs() / HEIGHT_PER_STEP,
+            _ => 0.0,
+        };
+        1.0 + height + placement
+    }
+
+    /// The cheapest footstep within the goal radius, if any.
+    fn at_goal(&self, goal: &Vector2<f64>) -> Option<usize> {
+        (1..self.nodes.len())
+            .filter(|&k| {
+                (self.nodes[k].step.position.xy() - goal).norm() <= self.settings.goal_radius
+            })
+            .min_by(|&a, &b| self.nodes[a].cost.total_cmp(&self.nodes[b].cost))
+    }
+
+    /// The plan from the stance: the cheapest to a footstep within the goal
+    /// radius, or, when none is, the one to the footstep nearest the goal
+    /// (toward what is not seen yet). Empty when the tree has no footstep.
+    pub fn plan(&self, goal: &Vector2<f64>) -> Vec<Footstep> {
+        let distance = |k: usize| (self.nodes[k].step.position.xy() - goal).norm();
+        let end = self.at_goal(goal).or_else(|| {
+            (1..self.nodes.len()).min_by(|&a, &b| {
+                distance(a)
+                    .total_cmp(&distance(b))
+                    .then(self.nodes[a].cost.total_cmp(&self.nodes[b].cost))
+            })
+        });
+        let mut plan = Vec::new();
+        let mut k = end;
+        while let Some(n) = k.filter(|&n| n != 0) {
+            plan.push(self.nodes[n].step);
+            k = self.nodes[n].parent;
+        }
+        plan.reverse();
+        plan
+    }
+
+    /// The cost of the cheapest plan reaching the goal, if one does.
+    pub fn cost(&self, goal: &Vector2<f64>) -> Option<f64> {
+        self.at_goal(goal).map(|k| self.nodes[k].cost)
+    }
+
+    /// Whether the plan's last footstep reaches the goal.
+    pub fn reaches(&self, plan: &[Footstep], goal: &Vector2<f64>) -> bool {
+        plan.last()
+            .is_some_and(|f| (f.position.xy() - goal).norm() <= self.settings.goal_radius)
+    }
+}
+
+/// The rectangle holding every patch, if any.
+fn bounds(patches: &Patches) -> Option<(Vector2<f64>, Vector2<f64>)> {
+    patches.patches.iter().fold(None, |acc, p| {
+        Some(match acc {
+            None => (p.min, p.max),
+            Some((lo, hi)) => (p.min.inf(&lo), p.max.sup(&hi)),
+        })
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::elevation::{ElevationMap, PatchSettings};
+    use crate::test_terrain::Block;
+
+    /// A map seen everywhere: the ground at 0 and the blocks' tops.
+    fn known(blocks: &[Block]) -> Patches {
+        let mut map = ElevationMap::new(
+            Vector2::new(-0.5, -1.0),
+            Vector2::new(2.5, 1.0),
+            0.01,
+            [-0.1, 1.0],
+        );
+        map.set_height_where(0.0, |_| true);
+        for b in blocks {
+            map.set_height_where(b.top, |p| {
+                p.x >= b.min.x && p.x <= b.max.x && p.y >= b.min.y && p.y <= b.max.y
+            });
+        }
+        map.patches(&PatchSettings::default())
+    }
+
+    fn block(x: [f64; 2], y: [f64; 2], top: f64) -> Block {
+        Block {
+            min: Vector2::new(x[0], y[0]),
+            max: Vector2::new(x[1], y[1]),
+            top,
+        }
+    }
+
+    /// Three steps up of 4 cm (treads 0.3 m deep from x = 0.5), a landing.
+    fn stairs() -> Vec<Block> {
+        vec![
+            block([0.5, 2.5], [-1.0, 1.0], 0.04),
+            block([0.8, 2.5], [-1.0, 1.0], 0.08),
+            block([1.1, 2.5], [-1.0, 1.0], 0.12),
+        ]
+    }
+
+    /// The feet side by side at x = 0, facing +x.
+    fn stance() -> (Footstep, Footstep) {
+        let foot = |y: f64, side: Side| Footstep {
+            position: Vector3::new(0.0, y, 0.0),
+            heading: 0.0,
+            side,
+            patch: 0,
+            apex: 0.0,
+        };
+        (foot(0.06, Side::Left), foot(-0.06, Side::Right))
+    }
+
+    /// The true height under every corner of the sole, if all the same:
+    /// the highest block holding the point, or the ground.
+    fn true_height(blocks: &[Block], p: &Vector2<f64>) -> f64 {
+        blocks
+            .iter()
+            .filter(|b| p.x > b.min.x && p.x < b.max.x && p.y > b.min.y && p.y < b.max.y)
+            .map(|b| b.top)
+            .fold(0.0, f64::max)
+    }
+
+    /// Checks a plan against the true terrain and the ranges.
+    fn check(
+        plan: &[Footstep],
+        start: (Footstep, Footstep),
+        blocks: &[Block],
+        s: &FootstepSettings,
+    ) {
+        let mut stance = [start.1, start.0];
+        for f in plan {
+            // R1: every corner on the same true surface, at its height.
+            for c in f.corners(s.sole, 0.0) {
+                let h = true_height(blocks, &c);
+                assert!(
+                    (h - f.position.z).abs() < 1e-6,
+                    "{f:?}: corner {c:?} on {h}"
+                );
+            }
+            // R2 in the support foot's frame.
+            let support = stance[1];
+            assert_eq!(support.side, f.side.other());
+            let [fwd, out, turn, rise] = support.relative(f);
+            assert!(
+                fwd >= s.forward[0] - 1e-9 && fwd <= s.forward[1] + 1e-9,
+                "{fwd}"
+            );
+            assert!(
+                out >= s.lateral[0] - 1e-9 && out <= s.lateral[1] + 1e-9,
+                "{out}"
+            );
+            assert!(turn.abs() <= s.turn + 1e-9 && rise.abs() <= s.step_height + 1e-6);
+            // R3: the swing's height change, and its apex clear of the
+            // true terrain along the way.
+            let from = stance[0];
+            assert!((f.position.z - from.position.z).abs() <= s.step_height + 1e-6);
+            for k in 0..=50 {
+                let c =
+                    from.position.xy() + (f.position.xy() - from.position.xy()) * (k as f64 / 50.0);
+                let under = f.corners(s.sole, 0.0).map(|p| p - f.position.xy() + c);
+                for p in under {
+                    assert!(
+                        f.apex >= true_height(blocks, &p) + s.clearance - 1e-6,
+                        "{f:?}"
+                    );
+                }
+            }
+            stance = [support, *f];
+        }
+    }
+
+    fn plan_on(
+        blocks: &[Block],
+        goal: Vector2<f64>,
+        s: FootstepSettings,
+        iterations: u64,
+    ) -> (FootstepPlanner, Vec<Footstep>) {
+        let patches = known(blocks);
+        let (left, right) = stance();
+        let mut planner =
+            FootstepPlanner::new(s, &patches, left, right).expect("the start stands on the ground");
+        planner.grow(&patches, &goal, iterations, &mut SplitMix64::new(7));
+        let plan = planner.plan(&goal);
+        (planner, plan)
+    }
+
+    #[test]
+    fn the_plan_climbs_the_stairs_one_tread_at_a_time() {
+        let blocks = stairs();
+        let goal = Vector2::new(1.6, 0.0);
+        let s = FootstepSettings::default();
+        let (planner, plan) = plan_on(&blocks, goal, s.clone(), 3000);
+        assert!(
+            planner.reaches(&plan, &goal),
+            "{} footsteps, ends at {:?}",
+            planner.len(),
+            plan.last()
+        );
+        check(&plan, stance(), &blocks, &s);
+        assert!((plan.last().unwrap().position.z - 0.12).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_step_higher_than_the_limit_is_not_climbed() {
+        let blocks = vec![block([0.5, 2.5], [-1.0, 1.0], 0.06)];
+        let goal = Vector2::new(1.2, 0.0);
+        let s = FootstepSettings::default();
+        let (planner, plan) = plan_on(&blocks, goal, s.clone(), 1500);
+        assert!(!planner.reaches(&plan, &goal));
+        check(&plan, stance(), &blocks, &s);
+        assert!(plan.iter().all(|f| f.position.z == 0.0));
+        // It gets as near as the ground allows: to the riser's foot.
+        let last = plan.last().expect("a plan toward the goal");
+        assert!(last.position.x > 0.3, "{last:?}");
+    }
+
+    #[test]
+    fn a_stepping_stone_too_small_for_a_sole_and_a_gap_are_stepped_round() {
+        // A floor at 10 cm with a trench 12 cm wide (down to the ground)
+        // across the straight way, a bridge over it at y > 0.3, and a
+        // 6 × 6 cm stone 3 cm up on the way.
+        let terrain = vec![
+            block([-0.5, 0.6], [-1.0, 1.0], 0.1),
+            block([0.72, 2.5], [-1.0, 1.0], 0.1),
+            block([0.6, 0.72], [0.3, 1.0], 0.1),
+            block([0.3, 0.36], [-0.03, 0.03], 0.13),
+        ];
+        let goal = Vector2::new(1.2, 0.0);
+        let s = FootstepSettings::default();
+        let patches = known(&terrain);
+        let (left, right) = stance();
+        let lift = |mut f: Footstep| {
+            f.position.z = 0.1;
+            f
+        };
+        let mut planner =
+            FootstepPlanner::new(s.clone(), &patches, lift(left), lift(right)).unwrap();
+        planner.grow(&patches, &goal, 12000, &mut SplitMix64::new(3));
+        let plan = planner.plan(&goal);
+        assert!(
+            planner.reaches(&plan, &goal),
+            "{} {:?}",
+            planner.len(),
+            plan.last()
+        );
+        check(&plan, (lift(left), lift(right)), &terrain, &s);
+        // Round the trench: over the bridge at y > 0.3.
+        assert!(plan.iter().all(|f| (f.position.z - 0.1).abs() < 1e-6));
+        assert!(plan.iter().any(|f| f.position.y > 0.3));
+    }
+
+    #[test]
+    fn growing_the_tree_longer_never_makes_the_plan_dearer() {
+        // A 4 cm platform 0.3 m square in the way, ground round it; the
+        // height objective weighs going over it against going round.
+        let blocks = vec![block([0.3, 0.6], [-0.15, 0.15], 0.04)];
+        let goal = Vector2::new(0.9, 0.0);
+        let s = FootstepSettings {
+            objective: Objective::HeightVariation,
+            ..FootstepSettings::default()
+        };
+        let patches = known(&blocks);
+        let (left, right) = stance();
+        let mut planner = FootstepPlanner::new(s.clone(), &patches, left, right).unwrap();
+        let mut rng = SplitMix64::new(5);
+        let mut costs = Vec::new();
+        for _ in 0..6 {
+            planner.grow(&patches, &goal, 500, &mut rng);
+            costs.push(planner.cost(&goal));
+        }
+        assert!(costs.iter().all(Option::is_some), "{costs:?}");
+        assert!(costs.windows(2).all(|w| w[1] <= w[0]), "{costs:?}");
+        // The cost is what the objective says of the plan.
+        let plan = planner.plan(&goal);
+        check(&plan, stance(), &blocks, &s);
+        let mut support = left;
+        let mut expected = 0.0;
+        for f in &plan {
+            expected += 1.0 + (f.position.z - support.position.z).abs() / HEIGHT_PER_STEP;
+            support = *f;
+        }
+        assert!(
+            (costs[5].unwrap() - expected).abs() < 1e-6,
+            "{costs:?} vs {expected}"
+        );
+    }
+
+    #[test]
+    fn a_start_foot_off_the_patches_is_refused() {
+        let patches = known(&stairs());
+        let (mut left, right) = stance();
+        left.position.x = 0.5; // across the first riser
+        let e =
+            FootstepPlanner::new(FootstepSettings::default(), &patches, left, right).unwrap_err();
+        assert_eq!(e, StartError::OffPatch(Side::Left));
+    }
+}
