@@ -91,7 +91,7 @@ impl Footstep {
 }
 
 /// The angle `a` in (−π, π].
-fn wrap(a: f64) -> f64 {
+pub(crate) fn wrap(a: f64) -> f64 {
     let t = std::f64::consts::TAU;
     a - t * ((a + std::f64::consts::PI) / t).floor()
 }

@@ -13,7 +13,9 @@
 //!   mapping module of sensor-based planning);
 //! - [`elevation`]: a 2.5-D elevation map integrating depth images and its
 //!   horizontal patches (the mapping module of walking on stairs);
-//! - [`footsteps`]: RRT* footstep planning on those patches (R1–R3).
+//! - [`footsteps`]: RRT* footstep planning on those patches (R1–R3);
+//! - [`ismpc`]: IS-MPC gait generation with the 3D motion model (a QP per
+//!   control step, by Clarabel).
 //!
 //! Their searches stop with the plugin API's
 //! [`Termination`](gantry_plugin_api::termination::Termination), as the
@@ -26,6 +28,7 @@
 
 pub mod elevation;
 pub mod footsteps;
+pub mod ismpc;
 pub mod occupancy;
 pub mod playback;
 pub mod step;

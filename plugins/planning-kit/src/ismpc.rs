@@ -1,0 +1,573 @@
+//! IS-MPC gait generation with the 3D motion model (Scianca, De Simone,
+//! Lanari, Oriolo, "MPC for humanoid gait generation: stability and
+//! feasibility", T-RO 2020; its 3D extension in Cipriano et al., RAS 2023).
+//!
+//! The CoM p_c moves so that (z̈_c + g)/(z_c − z_z) = η² stays constant,
+//! which keeps the dynamics linear on every axis:
+//!
+//! p̈_c = η² (p_c − p_z) − g,   g = (0, 0, g),
+//!
+//! so with z̃_c = z_c − g/η² the vertical axis is a linear inverted
+//! pendulum like x and y. The input is the ZMP velocity ṗ_z, constant over
+//! each of the C steps of δ s of the preview. Each control step solves one
+//! QP (Clarabel, its structure kept from step to step, only the data
+//! updated):
+//!
+//! - minimise Σ ‖ṗ_z‖² + β Σ ‖p_z − p_mc‖² (p_mc: the moving constraint's
+//!   centre);
+//! - subject to the ZMP inside the moving box at every step — the stance
+//!   sole's rectangle (shrunk by a margin) in single support, the box
+//!   carried from one sole to the next in double support; vertically, the
+//!   ZMP within a band round the stance sole's height (its patch);
+//! - and IS-MPC's stability constraint on each axis, with the anticipative
+//!   tail (the ZMP following the footstep plan after the preview):
+//!   Σ_{i≥0} e^{−iηδ} (1 − e^{−ηδ})/η · ṗ_z,i = p_u − p_z,0, where
+//!   p_u = p_c + ṗ_c/η is the divergent component of motion.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
+    ZeroConeT,
+};
+use nalgebra::{Rotation2, Vector3};
+
+use crate::footsteps::{Footstep, Side};
+
+/// A sole's pose: the centre of its rectangle and its heading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolePose {
+    /// Centre, m (z: the surface it stands on).
+    pub position: Vector3<f64>,
+    /// Heading about the vertical, rad.
+    pub heading: f64,
+}
+
+impl From<&Footstep> for SolePose {
+    fn from(f: &Footstep) -> Self {
+        SolePose {
+            position: f.position,
+            heading: f.heading,
+        }
+    }
+}
+
+/// One phase of the gait: the ZMP's box carried from `from` to `to`
+/// between `start` and `end` (single support: the same sole twice).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Phase {
+    /// Start, s.
+    pub start: f64,
+    /// End, s.
+    pub end: f64,
+    /// Where the box starts.
+    pub from: SolePose,
+    /// Where it ends.
+    pub to: SolePose,
+    /// The foot in the air (single support), with where it swings from
+    /// and to.
+    pub swing: Option<(Side, SolePose, SolePose)>,
+}
+
+/// How long the phases of a walk last.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    /// Single support (a swing), s.
+    pub single: f64,
+    /// Double support between two swings, s.
+    pub double: f64,
+    /// The first double support, shifting the weight from both feet onto
+    /// the support foot, s.
+    pub shift: f64,
+}
+
+impl Default for Timing {
+    fn default() -> Self {
+        Timing {
+            single: 0.5,
+            double: 0.2,
+            shift: 0.8,
+        }
+    }
+}
+
+/// The timed gait of a footstep plan: the moving box at every instant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Schedule {
+    /// The phases, in time order, back to back.
+    pub phases: Vec<Phase>,
+}
+
+impl Schedule {
+    /// The gait that walks `plan` from the stance (`support` stays first,
+    /// `swing` moves first), from time `start`: a double support moving
+    /// the box from between the feet to the support sole (`timing.shift`
+    /// s), then for every footstep a single support while it swings and a
+    /// double support to it; at the end the box moves to between the last
+    /// two soles and stays.
+    pub fn walk(
+        support: &Footstep,
+        swing: &Footstep,
+        plan: &[Footstep],
+        start: f64,
+        timing: &Timing,
+    ) -> Self {
+        let (single, double) = (timing.single, timing.double);
+        let middle = |a: &Footstep, b: &Footstep| SolePose {
+            position: (a.position + b.position) / 2.0,
+            heading: a.heading + crate::footsteps::wrap(b.heading - a.heading) / 2.0,
+        };
+        let mut phases = Vec::new();
+        let mut t = start;
+        let mut push = |from: SolePose, to: SolePose, d: f64, swing| {
+            phases.push(Phase {
+                start: t,
+                end: t + d,
+                from,
+                to,
+                swing,
+            });
+            t += d;
+        };
+        push(middle(support, swing), support.into(), timing.shift, None);
+        let (mut stance, mut behind) = (*support, *swing);
+        for f in plan {
+            let s = SolePose::from(&stance);
+            push(s, s, single, Some((f.side, (&behind).into(), f.into())));
+            push(s, f.into(), double, None);
+            behind = stance;
+            stance = *f;
+        }
+        push((&stance).into(), middle(&stance, &behind), double, None);
+        Schedule { phases }
+    }
+
+    /// When the last phase ends (the box stays after), s.
+    pub fn end(&self) -> f64 {
+        self.phases.last().map_or(0.0, |p| p.end)
+    }
+
+    /// The phase at time `t` (the last after the end, the first before
+    /// the start).
+    pub fn phase(&self, t: f64) -> &Phase {
+        let k = self.phases.partition_point(|p| p.end <= t);
+        &self.phases[k.min(self.phases.len() - 1)]
+    }
+
+    /// The moving box's centre and heading at time `t`.
+    pub fn box_at(&self, t: f64) -> SolePose {
+        let p = self.phase(t);
+        let s = ((t - p.start) / (p.end - p.start)).clamp(0.0, 1.0);
+        SolePose {
+            position: p.from.position + (p.to.position - p.from.position) * s,
+            heading: p.from.heading + crate::footsteps::wrap(p.to.heading - p.from.heading) * s,
+        }
+    }
+}
+
+/// The gait generator's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MpcSettings {
+    /// η, 1/s (√(g/h) for a CoM h above the ZMP).
+    pub eta: f64,
+    /// Gravity, m/s².
+    pub gravity: f64,
+    /// Control period δ, s.
+    pub delta: f64,
+    /// Preview steps C.
+    pub horizon: usize,
+    /// Half-sizes of the ZMP box (along and across the sole), m.
+    pub half_box: [f64; 2],
+    /// Half-height of the vertical ZMP band about the sole's height, m.
+    pub half_band: f64,
+    /// Weight β of the ZMP's distance from the box centre.
+    pub beta: f64,
+}
+
+impl Default for MpcSettings {
+    /// A NAO-sized robot (CoM 0.26 m over the soles, 16 × 9 cm soles with
+    /// 2 cm margins), at 100 Hz with a 1 s preview.
+    fn default() -> Self {
+        MpcSettings {
+            eta: (9.81f64 / 0.26).sqrt(),
+            gravity: 9.81,
+            delta: 0.01,
+            horizon: 100,
+            half_box: [0.06, 0.025],
+            half_band: 0.04,
+            beta: 100.0,
+        }
+    }
+}
+
+/// The CoM and ZMP state: per axis (x, y, z), position, velocity, ZMP.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GaitState {
+    /// CoM position, m.
+    pub com: Vector3<f64>,
+    /// CoM velocity, m/s.
+    pub velocity: Vector3<f64>,
+    /// ZMP, m.
+    pub zmp: Vector3<f64>,
+}
+
+impl GaitState {
+    /// The state `dt` s later with the ZMP moving at `zmp_velocity`, in
+    /// closed form (on each axis, e = p_c − p_z obeys ë = η² e).
+    pub fn advance(&self, zmp_velocity: &Vector3<f64>, dt: f64, s: &MpcSettings) -> GaitState {
+        let (ch, sh) = ((s.eta * dt).cosh(), (s.eta * dt).sinh());
+        let mut next = *self;
+        for a in 0..3 {
+            // The vertical axis's pendulum is about z̃_c = z_c − g/η².
+            let offset = if a == 2 {
+                s.gravity / (s.eta * s.eta)
+            } else {
+                0.0
+            };
+            let e0 = self.com[a] - offset - self.zmp[a];
+            let de0 = self.velocity[a] - zmp_velocity[a];
+            let e = e0 * ch + de0 / s.eta * sh;
+            next.zmp[a] = self.zmp[a] + zmp_velocity[a] * dt;
+            next.com[a] = e + next.zmp[a] + offset;
+            next.velocity[a] = e0 * s.eta * sh + de0 * ch + zmp_velocity[a];
+        }
+        next
+    }
+
+    /// The divergent component of motion p_u = p̃_c + ṗ_c/η.
+    pub fn dcm(&self, s: &MpcSettings) -> Vector3<f64> {
+        let mut u = self.com + self.velocity / s.eta;
+        u.z -= s.gravity / (s.eta * s.eta);
+        u
+    }
+}
+
+/// Why a control step found no input.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MpcError {
+    /// The QP has no solution: the gait is not feasible from the state.
+    #[error("the IS-MPC QP is infeasible at t = {time:.2} s ({status})")]
+    Infeasible {
+        /// When, s.
+        time: f64,
+        /// The solver's status.
+        status: String,
+    },
+}
+
+/// The gait generator: one QP per control step.
+pub struct IsMpc {
+    settings: MpcSettings,
+    solver: DefaultSolver<f64>,
+    /// Stability-row weights a_i = e^{−iηδ}(1 − e^{−ηδ})/η.
+    weights: Vec<f64>,
+    /// A's values, in its fixed sparsity pattern.
+    a_values: Vec<f64>,
+    q: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl IsMpc {
+    /// The generator with its QP's structure set up.
+    pub fn new(settings: MpcSettings) -> Self {
+        let c = settings.horizon;
+        let decay = (-settings.eta * settings.delta).exp();
+        let weights: Vec<f64> = (0..c)
+            .map(|i| decay.powi(i as i32) * (1.0 - decay) / settings.eta)
+            .collect();
+        let p = hessian(&settings);
+        let (a, cones) = constraint_pattern(c);
+        let n = 3 * c;
+        let solver_settings = DefaultSettings {
+            verbose: false,
+            presolve_enable: false,
+            input_sparse_dropzeros: false,
+            // Millimetre-level answers: far below what the sole margins
+            // and the control period resolve.
+            tol_gap_abs: 1e-6,
+            tol_gap_rel: 1e-6,
+            tol_feas: 1e-6,
+            ..DefaultSettings::default()
+        };
+        let q = vec![0.0; n];
+        let b = vec![0.0; a.m];
+        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, solver_settings)
+            .expect("the IS-MPC QP is well formed");
+        IsMpc {
+            settings,
+            solver,
+            weights,
+            a_values: a.nzval.clone(),
+            q,
+            b,
+        }
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// The ZMP velocity for the next δ from `state` at time `t` along
+    /// `schedule`, and the preview's ZMP (C points, the first δ ahead).
+    pub fn step(
+        &mut self,
+        state: &GaitState,
+        t: f64,
+        schedule: &Schedule,
+    ) -> Result<(Vector3<f64>, Vec<Vector3<f64>>), MpcError> {
+        let s = self.settings;
+        let c = s.horizon;
+        let dt = s.delta;
+        let k2 = 2.0 / (dt * dt);
+        // Cost: the linear terms.
+        for i in 0..c {
+            let centre = schedule.box_at(t + (i + 1) as f64 * dt);
+            for a in 0..3 {
+                let mut q = -2.0 * s.beta * centre.position[a];
+                if i == 0 {
+                    q -= k2 * state.zmp[a];
+                }
+                self.q[a * c + i] = q;
+            }
+        }
+        // Stability: Σ coefficient_j V_j = p_u − p_z0 − tail + a_0 p_z0/δ.
+        let tail = self.tail(t, schedule);
+        let u = state.dcm(&s);
+        for a in 0..3 {
+            self.b[a] = u[a] - state.zmp[a] - tail[a] + self.weights[0] * state.zmp[a] / dt;
+        }
+        // The moving boxes, row by row (see `constraint_pattern`).
+        let mut v = 0;
+        for a in 0..3 {
+            for j in 0..c {
+                let next = self.weights.get(j + 1).copied().unwrap_or(0.0);
+                self.a_values[v] = (self.weights[j] - next) / dt;
+                v += 1;
+                let b = schedule.box_at(t + (j + 1) as f64 * dt);
+                let (cos, sin) = (b.heading.cos(), b.heading.sin());
+                let coefficients: &[f64] = match a {
+                    0 => &[cos, -cos, -sin, sin],
+                    1 => &[sin, -sin, cos, -cos],
+                    _ => &[1.0, -1.0],
+                };
+                for &x in coefficients {
+                    self.a_values[v] = x;
+                    v += 1;
+                }
+            }
+        }
+        for j in 0..c {
+            let b = schedule.box_at(t + (j + 1) as f64 * dt);
+            let local = Rotation2::new(-b.heading) * b.position.xy();
+            let row = 3 + 6 * j;
+            let [hx, hy] = s.half_box;
+            self.b[row] = local.x + hx;
+            self.b[row + 1] = -(local.x - hx);
+            self.b[row + 2] = local.y + hy;
+            self.b[row + 3] = -(local.y - hy);
+            self.b[row + 4] = b.position.z + s.half_band;
+            self.b[row + 5] = -(b.position.z - s.half_band);
+        }
+        let updated = self.solver.update_q(&self.q).and_then(|_| {
+            self.solver.update_A(&self.a_values)?;
+            self.solver.update_b(&self.b)
+        });
+        updated.expect("the QP's structure is kept from step to step");
+        self.solver.solve();
+        let status = self.solver.solution.status;
+        if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+            return Err(MpcError::Infeasible {
+                time: t,
+                status: format!("{status:?}"),
+            });
+        }
+        let x = &self.solver.solution.x;
+        let preview: Vec<Vector3<f64>> = (0..c)
+            .map(|i| Vector3::new(x[i], x[c + i], x[2 * c + i]))
+            .collect();
+        Ok(((preview[0] - state.zmp) / dt, preview))
+    }
+
+    /// The anticipative tail: Σ_{i≥C} a_i ṗ_mc,i, the ZMP following the
+    /// moving box's centre after the preview, to the schedule's end.
+    fn tail(&self, t: f64, schedule: &Schedule) -> Vector3<f64> {
+        let s = &self.settings;
+        let decay = (-s.eta * s.delta).exp();
+        let mut sum = Vector3::zeros();
+        let mut i = s.horizon;
+        let mut weight = decay.powi(i as i32) * (1.0 - decay) / s.eta;
+        while t + i as f64 * s.delta < schedule.end() && weight > 1e-12 {
+            let at = |k: usize| schedule.box_at(t + k as f64 * s.delta).position;
+            sum += (at(i + 1) - at(i)) / s.delta * weight;
+            weight *= decay;
+            i += 1;
+        }
+        sum
+    }
+}
+
+/// P (upper triangle) of Σ ((V_{i+1} − V_i)/δ)² + β Σ (V_i − m_i)² on
+/// each axis: tridiagonal.
+fn hessian(s: &MpcSettings) -> CscMatrix<f64> {
+    let c = s.horizon;
+    let k = 2.0 / (s.delta * s.delta);
+    let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
+    for a in 0..3 {
+        for j in 0..c {
+            if j > 0 {
+                rowval.push(a * c + j - 1);
+                nzval.push(-k);
+            }
+            rowval.push(a * c + j);
+            nzval.push(if j + 1 < c { 2.0 * k } else { k } + 2.0 * s.beta);
+            colptr.push(rowval.len());
+        }
+    }
+    CscMatrix::new(3 * c, 3 * c, colptr, rowval, nzval)
+}
+
+/// A's sparsity pattern (values zero) and the cones: rows 0–2 the
+/// stability equalities of x, y, z; then per preview step j six rows
+/// (3 + 6j …): the ZMP along the box's heading below its upper and above
+/// its lower bound, across it the same, and vertically the same.
+/// Columns: x's C ZMP values, then y's, then z's.
+fn constraint_pattern(c: usize) -> (CscMatrix<f64>, Vec<SupportedConeT<f64>>) {
+    let (mut colptr, mut rowval) = (vec![0], Vec::new());
+    for a in 0..3 {
+        for j in 0..c {
+            rowval.push(a);
+            let row = 3 + 6 * j;
+            if a < 2 {
+                rowval.extend([row, row + 1, row + 2, row + 3]);
+            } else {
+                rowval.extend([row + 4, row + 5]);
+            }
+            colptr.push(rowval.len());
+        }
+    }
+    let nz = rowval.len();
+    let a = CscMatrix::new(3 + 6 * c, 3 * c, colptr, rowval, vec![0.0; nz]);
+    (a, vec![ZeroConeT(3), NonnegativeConeT(6 * c)])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn foot(x: f64, y: f64, z: f64, side: Side) -> Footstep {
+        Footstep {
+            position: Vector3::new(x, y, z),
+            heading: 0.0,
+            side,
+            patch: 0,
+            apex: z,
+        }
+    }
+
+    /// The pendulum integrated by RK4 in small steps: p̈ = η²(p − p_z) − g
+    /// with the ZMP moving at a constant velocity.
+    fn rk4(state: &GaitState, v: &Vector3<f64>, dt: f64, s: &MpcSettings) -> GaitState {
+        let g = Vector3::new(0.0, 0.0, s.gravity);
+        let f =
+            |p: Vector3<f64>, dp: Vector3<f64>, z: Vector3<f64>| (dp, (p - z) * s.eta * s.eta - g);
+        let (mut p, mut dp, mut z) = (state.com, state.velocity, state.zmp);
+        let h = dt / 100.0;
+        for _ in 0..100 {
+            let (k1p, k1v) = f(p, dp, z);
+            let (k2p, k2v) = f(p + k1p * h / 2.0, dp + k1v * h / 2.0, z + v * h / 2.0);
+            let (k3p, k3v) = f(p + k2p * h / 2.0, dp + k2v * h / 2.0, z + v * h / 2.0);
+            let (k4p, k4v) = f(p + k3p * h, dp + k3v * h, z + v * h);
+            p += (k1p + k2p * 2.0 + k3p * 2.0 + k4p) * h / 6.0;
+            dp += (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * h / 6.0;
+            z += v * h;
+        }
+        GaitState {
+            com: p,
+            velocity: dp,
+            zmp: z,
+        }
+    }
+
+    #[test]
+    fn the_closed_form_step_is_the_pendulum_integrated() {
+        let s = MpcSettings::default();
+        let state = GaitState {
+            com: Vector3::new(0.01, -0.02, 0.29),
+            velocity: Vector3::new(0.1, 0.05, -0.02),
+            zmp: Vector3::new(0.0, 0.0, 0.01),
+        };
+        let v = Vector3::new(0.3, -0.2, 0.05);
+        let a = state.advance(&v, 0.05, &s);
+        let b = rk4(&state, &v, 0.05, &s);
+        assert!(
+            (a.com - b.com).norm() < 1e-9 && (a.velocity - b.velocity).norm() < 1e-8,
+            "{a:?} {b:?}"
+        );
+    }
+
+    /// Walks up two 3 cm steps (footsteps 0.2 m apart) and checks the
+    /// ZMP, the 3D model and the end state.
+    #[test]
+    fn the_gait_walks_up_steps_with_the_zmp_in_the_moving_box() {
+        let s = MpcSettings::default();
+        let (left, right) = (
+            foot(0.0, 0.06, 0.0, Side::Left),
+            foot(0.0, -0.06, 0.0, Side::Right),
+        );
+        let plan = [
+            foot(0.2, -0.06, 0.03, Side::Right),
+            foot(0.4, 0.06, 0.06, Side::Left),
+            foot(0.4, -0.06, 0.06, Side::Right),
+        ];
+        let schedule = Schedule::walk(&left, &right, &plan, 0.0, &Timing::default());
+        let h = s.gravity / (s.eta * s.eta);
+        let mut state = GaitState {
+            com: Vector3::new(0.0, 0.0, h),
+            velocity: Vector3::zeros(),
+            zmp: Vector3::zeros(),
+        };
+        let mut mpc = IsMpc::new(s);
+        let steps = ((schedule.end() + 1.0) / s.delta) as usize;
+        let mut heights = Vec::new();
+        for k in 0..steps {
+            let t = k as f64 * s.delta;
+            let (v, _) = mpc.step(&state, t, &schedule).expect("a feasible gait");
+            state = state.advance(&v, s.delta, &s);
+            // The ZMP in the box (its rectangle about the moving centre).
+            let b = schedule.box_at(t + s.delta);
+            let local = Rotation2::new(-b.heading) * (state.zmp.xy() - b.position.xy());
+            assert!(
+                local.x.abs() <= s.half_box[0] + 1e-6 && local.y.abs() <= s.half_box[1] + 1e-6,
+                "t = {t}: {local:?}"
+            );
+            assert!((state.zmp.z - b.position.z).abs() <= s.half_band + 1e-6);
+            heights.push(state.com.z - state.zmp.z);
+        }
+        // The CoM ends over the last two soles' middle, at rest, up the steps.
+        let end = Vector3::new(0.4, 0.0, 0.06 + h);
+        assert!((state.com - end).norm() < 0.01, "{:?}", state.com);
+        assert!(state.velocity.norm() < 0.05, "{:?}", state.velocity);
+        // It climbed the 6 cm with the CoM's height over the ZMP near h.
+        assert!(heights.iter().all(|d| (d - h).abs() < 0.03), "{heights:?}");
+    }
+
+    #[test]
+    fn the_schedule_carries_the_box_from_sole_to_sole() {
+        let (left, right) = (
+            foot(0.0, 0.06, 0.0, Side::Left),
+            foot(0.0, -0.06, 0.0, Side::Right),
+        );
+        let plan = [foot(0.2, -0.06, 0.03, Side::Right)];
+        let schedule = Schedule::walk(&left, &right, &plan, 1.0, &Timing::default());
+        // Between the feet, over the left (support) sole, to the new right sole, between the last two.
+        assert_eq!(schedule.box_at(1.0).position, Vector3::new(0.0, 0.0, 0.0));
+        assert_eq!(schedule.box_at(1.8).position, left.position);
+        assert!(schedule.phase(2.0).swing.is_some_and(|(side, _, to)| side == Side::Right && to.position == plan[0].position));
+        assert_eq!(schedule.box_at(2.5).position, plan[0].position);
+        assert!((schedule.end() - 2.7).abs() < 1e-12);
+        assert_eq!(
+            schedule.box_at(5.0).position,
+            (left.position + plan[0].position) / 2.0
+        );
+    }
+}
