@@ -650,19 +650,19 @@ mod tests {
         )
     }
 
-    #[test]
-    fn heights_are_the_surfaces_the_camera_sees() {
+    /// The map after one image of the stairs from 1.2 m up, 0.6 rad down.
+    fn seen_stairs() -> ElevationMap {
         let camera = camera();
         let pose = head(0.6);
-        let blocks = stairs();
         let mut map = map();
-        map.integrate(
-            &camera,
-            &pose,
-            &render(&camera, &pose, &blocks),
-            4.0,
-            |_| true,
-        );
+        let depth = render(&camera, &pose, &stairs());
+        map.integrate(&camera, &pose, &depth, 4.0, |_| true);
+        map
+    }
+
+    #[test]
+    fn heights_are_the_surfaces_the_camera_sees() {
+        let map = seen_stairs();
         // Well inside each surface, every seen cell holds its true height.
         for (lo, hi, top) in [(0.7, 0.95, 0.0), (1.05, 1.25, 0.05), (1.35, 1.55, 0.10)] {
             let mut checked = 0;
@@ -681,17 +681,7 @@ mod tests {
 
     #[test]
     fn the_stairs_split_into_one_patch_per_tread() {
-        let camera = camera();
-        let pose = head(0.6);
-        let blocks = stairs();
-        let mut map = map();
-        map.integrate(
-            &camera,
-            &pose,
-            &render(&camera, &pose, &blocks),
-            4.0,
-            |_| true,
-        );
+        let map = seen_stairs();
         let patches = map.patches(&PatchSettings::default());
         for (x, top) in [(1.15, 0.05), (1.45, 0.10)] {
             let k = patches
@@ -724,17 +714,8 @@ mod tests {
 
     #[test]
     fn a_block_that_vanishes_is_cleared_by_the_rays_that_pass_where_it_was() {
-        let camera = camera();
-        let pose = head(0.6);
-        let mut map = map();
-        let blocks = stairs();
-        map.integrate(
-            &camera,
-            &pose,
-            &render(&camera, &pose, &blocks),
-            4.0,
-            |_| true,
-        );
+        let mut map = seen_stairs();
+        let (camera, pose) = (camera(), head(0.6));
         let on_first = Vector2::new(1.15, 0.0);
         assert!((map.height_at(&on_first).unwrap() - 0.05).abs() < 1e-4);
         // The blocks gone, the ground shows where they stood.
