@@ -166,3 +166,66 @@ fn a_point_task_passes_where_the_link_ends_and_fails_where_it_only_passed() {
         }
     }
 }
+
+/// The NAO-sized humanoid standing still (no controller, no physics) with
+/// its soles 0.5 mm over `height`, above a 5 cm platform whose near edge
+/// lies at x = `edge` (the soles span about x = −0.07 to 0.09).
+fn standing_over_a_platform(height: f64, edge: f64) -> String {
+    format!(
+        r#"
+[simulation]
+dt = 0.01
+duration = 0.5
+
+[[robot]]
+name = "nao"
+urdf = "@ROBOTS@/nao_like.urdf"
+floating_base = true
+position = [0.00152, 0.0, {z}]
+initial = {{ LHipPitch = -0.55, LKneePitch = 1.1, LAnklePitch = -0.55, RHipPitch = -0.55, RKneePitch = 1.1, RAnklePitch = -0.55, LShoulderPitch = 1.45, RShoulderPitch = 1.45 }}
+
+[[obstacle]]
+name = "platform"
+shape = {{ type = "box", size = [0.6, 0.6, 0.05] }}
+position = [{x}, 0.0, 0.025]
+
+[[balance_check]]
+robot = "nao"
+feet = ["l_foot", "r_foot"]
+"#,
+        z = 0.30317 + height + 0.0005,
+        x = edge + 0.3,
+    )
+}
+
+#[test]
+fn soles_stand_on_a_box_top_as_on_the_ground_and_not_across_its_edge() {
+    // On the platform: balanced, every sole wholly on its top face.
+    let dir = scratch_dir("verify-platform");
+    let scene = write_scene(&dir, "on.toml", &standing_over_a_platform(0.05, -0.2));
+    let (run, report) = run_scene(&scene, &[]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    let b = &report["verification"]["balance"][0];
+    assert_eq!(b["passed"], true, "{b}");
+    assert_eq!(b["off_surface"], 0, "{b}");
+    assert_eq!(b["airborne"], 0, "{b}");
+    // Over the platform's edge (its toes on it, heels in the air): the
+    // soles are not wholly on one surface.
+    let scene = write_scene(&dir, "edge.toml", &standing_over_a_platform(0.05, 0.0));
+    let (run, report) = run_scene(&scene, &[]);
+    assert_eq!(run.code, 3, "{}\n{}", run.stdout, run.stderr);
+    let b = &report["verification"]["balance"][0];
+    assert_eq!(b["passed"], false, "{b}");
+    assert!(b["off_surface"].as_u64().unwrap() > 0, "{b}");
+    assert!(
+        run.stdout.contains("not wholly on one surface"),
+        "{}",
+        run.stdout
+    );
+    // 5 cm up with the platform away: nothing under the soles.
+    let scene = write_scene(&dir, "air.toml", &standing_over_a_platform(0.05, 1.0));
+    let (run, report) = run_scene(&scene, &[]);
+    assert_eq!(run.code, 3, "{}\n{}", run.stdout, run.stderr);
+    let b = &report["verification"]["balance"][0];
+    assert!(b["airborne"].as_u64().unwrap() > 0, "{b}");
+}

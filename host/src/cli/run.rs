@@ -266,7 +266,8 @@ fn print_verification(v: &VerificationReport) {
     for b in &v.balance {
         println!(
             "  balance check {}: ZMP inside the support polygon at {}/{} steps (least margin {}), \
-             {} steps airborne, soles on the ground slid at most {:.3} mm per step: {}",
+             {} steps airborne, soles on the ground slid at most {:.3} mm per step, \
+             {} steps with a sole not wholly on one surface: {}",
             b.label,
             b.steps - b.outside - b.airborne,
             b.steps,
@@ -277,6 +278,7 @@ fn print_verification(v: &VerificationReport) {
             )),
             b.airborne,
             b.max_slide_m * 1e3,
+            b.off_surface,
             if b.passed { "passed" } else { "FAILED" }
         );
     }

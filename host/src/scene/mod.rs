@@ -7,7 +7,7 @@ pub mod load;
 pub mod sensors;
 pub mod urdf;
 
-pub use format::BudgetClock;
+pub use format::{BudgetClock, ShapeSpec};
 pub use geometry::{LinkGeometry, PackagePath, Shape};
 pub use load::{
     BalanceCheck, CollisionOptions, Drive, FreeBody, Location, MotorSettings, Scene,

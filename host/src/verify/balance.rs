@@ -2,12 +2,80 @@
 //! recorded motion — the ground wrench the robot's inverse dynamics needs
 //! at its free base, for the central-difference velocities and
 //! accelerations of three consecutive steps — inside the support polygon
-//! of the sole corners on the ground, and no corner on the ground sliding.
+//! of the sole corners on the ground, no corner on the ground sliding, and
+//! every sole that touches down wholly on one surface.
+//!
+//! The surfaces a sole may stand on are the ground (z = 0) and the top
+//! faces of the static, upright boxes of the scene (steps, landings,
+//! platforms: horizontal patches). With corners down at different heights
+//! (a foot on a step, the other below), the ZMP is taken on the plane at
+//! their mean height.
 
 use nalgebra::{Isometry3, Vector2, Vector3};
 
 use crate::kinematics::Workspace;
-use crate::scene::{BalanceCheck, Scene};
+use crate::scene::{BalanceCheck, Scene, ShapeSpec};
+
+/// A horizontal face a sole may stand on.
+#[derive(Debug, Clone)]
+struct Surface {
+    /// World to the face's frame (its centre, axes along the box's).
+    to_local: Isometry3<f64>,
+    /// Half sizes along the box's x and y, m.
+    half: Vector2<f64>,
+    /// Height, m.
+    height: f64,
+}
+
+impl Surface {
+    /// The top faces of the scene's static boxes that stand upright
+    /// (turned about the vertical only).
+    fn of(scene: &Scene) -> Vec<Surface> {
+        scene
+            .obstacles
+            .iter()
+            .filter(|o| !o.moving && o.free.is_none() && o.collidable)
+            .filter_map(|o| {
+                let ShapeSpec::Box { size } = o.shape else {
+                    return None;
+                };
+                let pose = o.motion.sample(0.0);
+                let up = pose.rotation * Vector3::z();
+                (up.z > 1.0 - 1e-9).then(|| Surface {
+                    to_local: pose.inverse(),
+                    half: Vector2::new(size[0], size[1]) / 2.0,
+                    height: pose.translation.vector.z + size[2] / 2.0,
+                })
+            })
+            .collect()
+    }
+
+    /// Whether the point lies over the face (x, y within it).
+    fn holds(&self, p: &Vector3<f64>) -> bool {
+        let local = self.to_local * nalgebra::Point3::from(*p);
+        local.x.abs() <= self.half.x && local.y.abs() <= self.half.y
+    }
+}
+
+/// How deep into a box's top face a corner may be pressed (under physics)
+/// and still rest on it, m: deeper, it is in the box, not on it.
+const PRESSED_IN: f64 = 0.01;
+
+/// The surface a corner rests on: the highest of the faces under it that
+/// it is at most `contact` above (or pressed into), else the ground
+/// (`None` inside) when it is at most `contact` above that.
+fn resting_on(surfaces: &[Surface], p: &Vector3<f64>, contact: f64) -> Option<Option<usize>> {
+    let face = surfaces
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| {
+            let above = p.z - s.height;
+            above <= contact && above > -PRESSED_IN.max(contact) && s.holds(p)
+        })
+        .max_by(|a, b| a.1.height.total_cmp(&b.1.height))
+        .map(|(k, _)| Some(k));
+    face.or_else(|| (p.z <= contact).then_some(None))
+}
 
 /// What the checks found for one `[[balance_check]]`.
 #[derive(Debug, Clone)]
@@ -31,7 +99,11 @@ pub struct BalanceVerdict {
     pub max_slide: f64,
     /// Steps on which a sole on the ground moved more than the tolerance.
     pub slides: u64,
-    /// The first step that failed (ZMP outside, airborne or sliding), s.
+    /// Steps on which a sole touching down was not wholly on one surface
+    /// (its corners on different ones, or one over no part of it).
+    pub off_surface: u64,
+    /// The first step that failed (ZMP outside, airborne, sliding or off
+    /// its surface), s.
     pub first_failure: Option<f64>,
     /// The tolerance, m.
     slide_tolerance: f64,
@@ -40,14 +112,22 @@ pub struct BalanceVerdict {
     /// Each foot's sole corners at the last evaluated step, those on the
     /// ground.
     soles: Vec<[Option<Vector3<f64>>; 4]>,
+    /// The faces soles may stand on besides the ground.
+    surfaces: Vec<Surface>,
     workspace: Workspace,
 }
 
 impl BalanceVerdict {
     /// Whether the robot kept its balance: the ZMP always inside, never
-    /// airborne, no sole sliding (and something was checked).
+    /// airborne, no sole sliding or off its surface (and something was
+    /// checked).
     pub fn passed(&self) -> bool {
-        self.steps > 0 && self.outside == 0 && self.airborne == 0 && self.slides == 0
+        self.steps > 0 && self.failures() == 0
+    }
+
+    /// Failed steps, by every count.
+    fn failures(&self) -> u64 {
+        self.outside + self.airborne + self.slides + self.off_surface
     }
 
     pub(super) fn new(scene: &Scene, check: &BalanceCheck) -> Self {
@@ -62,10 +142,12 @@ impl BalanceVerdict {
             airborne: 0,
             max_slide: 0.0,
             slides: 0,
+            off_surface: 0,
             first_failure: None,
             slide_tolerance: check.slide_tolerance,
             window: Vec::with_capacity(3),
             soles: vec![[None; 4]; check.feet.len()],
+            surfaces: Surface::of(scene),
             workspace: Workspace::new(&robot.model),
         }
     }
@@ -80,10 +162,10 @@ impl BalanceVerdict {
         base: Isometry3<f64>,
         q: &[f64],
     ) {
-        let failing = self.outside + self.airborne + self.slides;
+        let failing = self.failures();
         self.evaluate(scene, check, t, base, q);
         // The step just evaluated is the window's middle one.
-        if self.first_failure.is_none() && self.outside + self.airborne + self.slides > failing {
+        if self.first_failure.is_none() && self.failures() > failing {
             self.first_failure = self.window.get(1).map(|w| w.0);
         }
     }
@@ -139,19 +221,27 @@ impl BalanceVerdict {
             return;
         }
         self.steps += 1;
-        // The sole corners on the ground (z = 0) and their polygon: a
+        // The sole corners on the ground or a step and their polygon: a
         // sole flat on the ground gives four, one rolling over an edge (or
         // touching down on it) two.
         let mut corners = Vec::new();
+        let mut heights = 0.0;
         let mut slid = false;
+        let mut off = false;
         for (k, (body, sole)) in check.feet.iter().enumerate() {
             let frame = ws.frames[*body];
             let world = sole
                 .map(|c| frame * nalgebra::Point3::from(c))
                 .map(|p| p.coords);
-            // Under the ground (a sole pressed in under physics) or at
+            // Under the surface (a sole pressed in under physics) or at
             // most `contact_height` above it.
-            let down = world.map(|c| c.z <= check.contact_height);
+            let on = world.map(|c| resting_on(&self.surfaces, &c, check.contact_height));
+            let down = on.map(|s| s.is_some());
+            // A sole down is wholly on one surface: every corner over it.
+            if let Some(surface) = on.iter().flatten().next() {
+                off |= on.iter().flatten().any(|s| s != surface)
+                    || surface.is_some_and(|s| !world.iter().all(|c| self.surfaces[s].holds(c)));
+            }
             for (c, corner) in world.iter().enumerate() {
                 if !down[c] {
                     continue;
@@ -162,9 +252,14 @@ impl BalanceVerdict {
                     slid |= slide > self.slide_tolerance;
                 }
                 corners.push(corner.xy());
+                heights += match on[c] {
+                    Some(Some(s)) => self.surfaces[s].height,
+                    _ => 0.0,
+                };
             }
             self.soles[k] = [0, 1, 2, 3].map(|c| down[c].then_some(world[c]));
         }
+        self.off_surface += u64::from(off);
         self.slides += u64::from(slid);
         let (force, moment) = (
             Vector3::new(tau[0], tau[1], tau[2]),
@@ -174,12 +269,13 @@ impl BalanceVerdict {
             self.airborne += 1;
             return;
         }
-        // The point on the ground about which the wrench has no horizontal
-        // moment.
+        // The point on the contacts' plane (their mean height) about which
+        // the wrench has no horizontal moment.
         let o = p1;
+        let dz = o.z - heights / corners.len() as f64;
         let zmp = Vector2::new(
-            o.x - (moment.y + o.z * force.x) / force.z,
-            o.y + (moment.x - o.z * force.y) / force.z,
+            o.x - (moment.y + dz * force.x) / force.z,
+            o.y + (moment.x - dz * force.y) / force.z,
         );
         let margin = margin_in_hull(&corners, &zmp);
         if margin < self.min_margin {

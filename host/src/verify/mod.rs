@@ -354,6 +354,7 @@ impl Verifier {
                     outside: b.outside,
                     airborne: b.airborne,
                     slides: b.slides,
+                    off_surface: b.off_surface,
                 },
             });
         }

@@ -83,6 +83,8 @@ pub enum FailureKind {
         airborne: u64,
         /// Steps with a sole on the ground sliding.
         slides: u64,
+        /// Steps with a sole down but not wholly on one surface.
+        off_surface: u64,
     },
 }
 
@@ -152,10 +154,12 @@ impl fmt::Display for Failure {
                 outside,
                 airborne,
                 slides,
+                off_surface,
             } => write!(
                 f,
                 "t = {t:.3} s: `{robot}` loses balance: ZMP outside the support polygon at {outside} steps, \
-                 {airborne} steps airborne, {slides} steps with a sliding sole"
+                 {airborne} steps airborne, {slides} steps with a sliding sole, \
+                 {off_surface} steps with a sole not wholly on one surface"
             ),
         }
     }
@@ -221,6 +225,9 @@ pub struct BalanceChecks {
     pub airborne: u64,
     /// The largest slide of a sole on the ground between two steps, m.
     pub max_slide_m: f64,
+    /// Steps with a sole down but not wholly on one surface (the ground
+    /// or a box's top face).
+    pub off_surface: u64,
 }
 
 /// One `[[torque_check]]`'s figures.
@@ -320,6 +327,7 @@ impl VerificationReport {
                     worst_at: b.worst_at,
                     airborne: b.airborne,
                     max_slide_m: b.max_slide,
+                    off_surface: b.off_surface,
                 })
                 .collect(),
             torques: verifier

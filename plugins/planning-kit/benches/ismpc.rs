@@ -46,20 +46,23 @@ fn ismpc(c: &mut Criterion) {
     let steps = ((schedule.end() + 0.5) / s.delta) as usize;
     let mut walk = Vec::with_capacity(steps);
     let mut seconds = Vec::with_capacity(steps);
+    let mut iterations = 0;
     for k in 0..steps {
         let t = k as f64 * s.delta;
         walk.push((state, t));
         let started = Instant::now();
         let (v, _) = mpc.step(&state, t, &schedule).expect("a feasible gait");
         seconds.push(started.elapsed().as_secs_f64());
+        iterations += mpc.iterations();
         state = state.advance(&v, s.delta, &s);
     }
     seconds.sort_by(f64::total_cmp);
     let at = |q: f64| seconds[((seconds.len() - 1) as f64 * q).round() as usize] * 1e3;
     println!(
-        "IS-MPC over a walk of {} control steps (ends at {:.2?}): median {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+        "IS-MPC over a walk of {} control steps (ends at {:.2?}; {:.1} interior-point iterations per solve): median {:.3} ms, p99 {:.3} ms, max {:.3} ms",
         steps,
         state.com.as_slice(),
+        iterations as f64 / steps as f64,
         at(0.5),
         at(0.99),
         at(1.0)

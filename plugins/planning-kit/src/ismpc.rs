@@ -302,6 +302,11 @@ impl IsMpc {
         }
     }
 
+    /// Interior-point iterations of the last solve.
+    pub fn iterations(&self) -> u32 {
+        self.solver.info.iterations
+    }
+
     /// The settings.
     pub fn settings(&self) -> &MpcSettings {
         &self.settings
