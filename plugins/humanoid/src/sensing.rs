@@ -11,7 +11,7 @@
 //! robot, as high as the map, is known free at the start (the camera
 //! cannot see its own feet, nor over its head).
 
-use gantry_planning_kit::occupancy::{OccupancyGrid, Pinhole, Unknown};
+use gantry_planning_kit::occupancy::{OccupancyGrid, Pinhole, Unknown, own_body};
 use gantry_plugin_api::prelude::nalgebra::{Isometry3, Vector3};
 use gantry_plugin_api::prelude::*;
 
@@ -117,22 +117,7 @@ impl Sensing {
         let camera = host.depth_camera(&self.settings.camera)?;
         host.depth_image(&self.settings.camera, &mut self.depth)?;
         host.collision_spheres(robot, q, &mut self.spheres)?;
-        let spheres = &self.spheres;
-        let centre_of = |s: &[f64]| Vector3::new(s[0], s[1], s[2]);
-        // A sphere round them all first: most points are far from the robot.
-        let count = (spheres.len() / 4).max(1) as f64;
-        let middle = spheres.chunks(4).map(centre_of).sum::<Vector3<f64>>() / count;
-        let bound = spheres
-            .chunks(4)
-            .map(|s| (centre_of(s) - middle).norm() + s[3])
-            .fold(0.0, f64::max)
-            + SELF_PAD;
-        let own = |p: &Vector3<f64>| {
-            (p - middle).norm() <= bound
-                && spheres
-                    .chunks(4)
-                    .any(|s| (p - centre_of(s)).norm() <= s[3] + SELF_PAD)
-        };
+        let own = own_body(&self.spheres, SELF_PAD);
         let started = std::time::Instant::now();
         self.map.integrate(
             &self.camera,
@@ -172,19 +157,7 @@ impl Sensing {
     /// The camera's frustum out to the range, as line segments from pose
     /// `pose`: four edges from the centre and the far rectangle.
     pub fn frustum(&self, pose: &Isometry3<f64>) -> Vec<(Vector3<f64>, Vector3<f64>)> {
-        let c = &self.camera;
-        let (w, h) = (c.width as f64, c.height as f64);
-        let focal = h / 2.0 / (c.fov_y / 2.0).tan();
-        let corners = [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)].map(|(u, v)| {
-            let ray = Vector3::new((u - w / 2.0) / focal, (v - h / 2.0) / focal, 1.0);
-            pose.translation.vector + pose.rotation * ray * self.settings.range
-        });
-        let origin = pose.translation.vector;
-        let mut lines: Vec<_> = corners.iter().map(|&p| (origin, p)).collect();
-        for i in 0..4 {
-            lines.push((corners[i], corners[(i + 1) % 4]));
-        }
-        lines
+        self.camera.frustum(pose, self.settings.range)
     }
 
     /// The map's occupied space as voxels of `block` cells a side (one

@@ -68,6 +68,14 @@ pub struct Phase {
     pub swing: Option<(Side, SolePose, SolePose)>,
 }
 
+/// The pose between two soles.
+pub fn middle(a: &Footstep, b: &Footstep) -> SolePose {
+    SolePose {
+        position: (a.position + b.position) / 2.0,
+        heading: a.heading + crate::footsteps::wrap_angle(b.heading - a.heading) / 2.0,
+    }
+}
+
 /// How long the phases of a walk last.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Timing {
@@ -111,11 +119,24 @@ impl Schedule {
         start: f64,
         timing: &Timing,
     ) -> Self {
+        let middle = middle(support, swing);
+        Schedule::resume(middle, timing.shift, support, swing, plan, start, timing)
+    }
+
+    /// [`Schedule::walk`] from a box at `from` moved to the support sole
+    /// in `first` s: after a swing has landed on `support` (the box was
+    /// on `swing`'s sole, `first` the double support), the gait goes on
+    /// with no jump in the box.
+    pub fn resume(
+        from: SolePose,
+        first: f64,
+        support: &Footstep,
+        swing: &Footstep,
+        plan: &[Footstep],
+        start: f64,
+        timing: &Timing,
+    ) -> Self {
         let (single, double) = (timing.single, timing.double);
-        let middle = |a: &Footstep, b: &Footstep| SolePose {
-            position: (a.position + b.position) / 2.0,
-            heading: a.heading + crate::footsteps::wrap(b.heading - a.heading) / 2.0,
-        };
         let mut phases = Vec::new();
         let mut t = start;
         let mut push = |from: SolePose, to: SolePose, d: f64, swing| {
@@ -128,7 +149,7 @@ impl Schedule {
             });
             t += d;
         };
-        push(middle(support, swing), support.into(), timing.shift, None);
+        push(from, support.into(), first, None);
         let (mut stance, mut behind) = (*support, *swing);
         for f in plan {
             let s = SolePose::from(&stance);
@@ -159,7 +180,8 @@ impl Schedule {
         let s = ((t - p.start) / (p.end - p.start)).clamp(0.0, 1.0);
         SolePose {
             position: p.from.position + (p.to.position - p.from.position) * s,
-            heading: p.from.heading + crate::footsteps::wrap(p.to.heading - p.from.heading) * s,
+            heading: p.from.heading
+                + crate::footsteps::wrap_angle(p.to.heading - p.from.heading) * s,
         }
     }
 }

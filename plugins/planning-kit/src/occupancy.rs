@@ -79,11 +79,47 @@ impl Pinhole {
         self.direction_at(self.focal(), u, v)
     }
 
+    /// The frustum out to `range` seen from `pose` (the optical frame in
+    /// the world), as line segments: the four edges from the camera and
+    /// the far rectangle.
+    pub fn frustum(&self, pose: &Isometry3<f64>, range: f64) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+        let (w, h) = (self.width as f64 / 2.0, self.height as f64 / 2.0);
+        let f = self.focal();
+        let origin = pose.translation.vector;
+        let corners = [(-w, -h), (w, -h), (w, h), (-w, h)]
+            .map(|(x, y)| origin + pose.rotation * (Vector3::new(x / f, y / f, 1.0) * range));
+        let mut lines: Vec<_> = corners.iter().map(|&p| (origin, p)).collect();
+        lines.extend((0..4).map(|i| (corners[i], corners[(i + 1) % 4])));
+        lines
+    }
+
     /// [`Pinhole::direction`] with the focal length `f` worked out once.
     pub(crate) fn direction_at(&self, f: f64, u: usize, v: usize) -> Vector3<f64> {
         let x = u as f64 + 0.5 - self.width as f64 / 2.0;
         let y = v as f64 + 0.5 - self.height as f64 / 2.0;
         Vector3::new(x / f, y / f, 1.0)
+    }
+}
+
+/// Whether a point belongs to the robot's own body: within `pad` of one
+/// of its spheres (`[x, y, z, radius]` each, as
+/// `Host::collision_spheres` gives them), for keeping the camera's view of
+/// the robot out of a map.
+pub fn own_body(spheres: &[f64], pad: f64) -> impl Fn(&Vector3<f64>) -> bool + '_ {
+    let centre_of = |s: &[f64]| Vector3::new(s[0], s[1], s[2]);
+    // A sphere round them all first: most points are far from the robot.
+    let count = (spheres.len() / 4).max(1) as f64;
+    let middle = spheres.chunks(4).map(centre_of).sum::<Vector3<f64>>() / count;
+    let bound = spheres
+        .chunks(4)
+        .map(|s| (centre_of(s) - middle).norm() + s[3])
+        .fold(0.0, f64::max)
+        + pad;
+    move |p: &Vector3<f64>| {
+        (p - middle).norm() <= bound
+            && spheres
+                .chunks(4)
+                .any(|s| (p - centre_of(s)).norm() <= s[3] + pad)
     }
 }
 

@@ -1,0 +1,167 @@
+//! Whole-body motion from the gait: every control step, the robot's
+//! configuration (floating base and joints) is moved so that both soles
+//! reach their poses, the CoM its position and the base keeps its pitch
+//! and faces between the feet (its roll left free, for the legs to lean
+//! over the stance foot) — one damped least-squares correction of all
+//! the tasks at once, the posture pulled toward the start's in the null
+//! space, a few times per step.
+
+use gantry_plugin_api::prelude::nalgebra::{
+    DMatrix, DVector, Isometry3, Matrix3xX, Matrix6xX, Translation3, UnitQuaternion, Vector3,
+};
+use gantry_plugin_api::prelude::*;
+
+/// Task rows: two sole poses, the CoM, the base's orientation (pitch,
+/// yaw, and a row left empty for its roll).
+const ROWS: usize = 18;
+
+/// The robot and the buffers of its corrections.
+pub struct WholeBody {
+    /// The robot.
+    pub robot: RobotId,
+    /// The sole frames, left and right.
+    pub soles: [FrameId; 2],
+    /// Configuration: base position, quaternion (x, y, z, w), joints.
+    pub q: Vec<f64>,
+    limits: Vec<JointLimits>,
+    nominal: Vec<f64>,
+    damping: f64,
+    iterations: usize,
+    sole_jacobian: Matrix6xX<f64>,
+    com_jacobian: Matrix3xX<f64>,
+    jacobian: DMatrix<f64>,
+    error: DVector<f64>,
+}
+
+/// Where the whole body should be.
+pub struct Targets {
+    /// The sole frames' poses, left and right.
+    pub soles: [Isometry3<f64>; 2],
+    /// The CoM, m.
+    pub com: Vector3<f64>,
+    /// The base's heading, rad.
+    pub heading: f64,
+}
+
+impl WholeBody {
+    /// The robot as it stands at `q` (its posture kept as the nominal one).
+    pub fn new(
+        host: &Host<'_, '_>,
+        robot: RobotId,
+        soles: [FrameId; 2],
+        q: Vec<f64>,
+        damping: f64,
+        iterations: usize,
+    ) -> Result<Self, PluginError> {
+        let limits = host.joint_limits(robot)?;
+        let nv = 6 + limits.len();
+        Ok(WholeBody {
+            robot,
+            soles,
+            nominal: q[7..].to_vec(),
+            q,
+            limits,
+            damping,
+            iterations,
+            sole_jacobian: Matrix6xX::zeros(nv),
+            com_jacobian: Matrix3xX::zeros(nv),
+            jacobian: DMatrix::zeros(ROWS, nv),
+            error: DVector::zeros(ROWS),
+        })
+    }
+
+    /// The base pose.
+    pub fn base(&self) -> Isometry3<f64> {
+        let q = &self.q;
+        Isometry3::from_parts(
+            Translation3::new(q[0], q[1], q[2]),
+            UnitQuaternion::from_quaternion(gantry_plugin_api::prelude::nalgebra::Quaternion::new(
+                q[6], q[3], q[4], q[5],
+            )),
+        )
+    }
+
+    /// Moves the configuration toward `targets`; returns the largest task
+    /// error left (position, m, or orientation, rad).
+    pub fn track(
+        &mut self,
+        host: &mut Host<'_, '_>,
+        targets: &Targets,
+    ) -> Result<f64, PluginError> {
+        let n = self.limits.len();
+        let nv = 6 + n;
+        let upright = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), targets.heading);
+        let mut left = f64::INFINITY;
+        for _ in 0..=self.iterations {
+            for (side, target) in targets.soles.iter().enumerate() {
+                let now = host.frame_pose(self.robot, self.soles[side], &self.q)?;
+                host.frame_jacobian(
+                    self.robot,
+                    self.soles[side],
+                    &self.q,
+                    &mut self.sole_jacobian,
+                )?;
+                let p = target.translation.vector - now.translation.vector;
+                let r = (target.rotation * now.rotation.inverse()).scaled_axis();
+                for k in 0..3 {
+                    self.error[6 * side + k] = p[k];
+                    self.error[6 * side + 3 + k] = r[k];
+                }
+                self.jacobian
+                    .view_mut((6 * side, 0), (6, nv))
+                    .copy_from(&self.sole_jacobian);
+            }
+            let com = host.center_of_mass(self.robot, &self.q)?.position;
+            host.com_jacobian(self.robot, &self.q, &mut self.com_jacobian)?;
+            self.jacobian
+                .view_mut((12, 0), (3, nv))
+                .copy_from(&self.com_jacobian);
+            // The base's pitch and yaw held (in the heading's frame); its
+            // roll free, for the legs to lean over the stance foot.
+            let base_error = (upright * self.base().rotation.inverse()).scaled_axis();
+            let across = Vector3::new(-targets.heading.sin(), targets.heading.cos(), 0.0);
+            let axes = [across, Vector3::z(), Vector3::zeros()];
+            let mut base_rows = self.jacobian.view_mut((15, 0), (3, nv));
+            base_rows.fill(0.0);
+            for (k, axis) in axes.iter().enumerate() {
+                for a in 0..3 {
+                    base_rows[(k, 3 + a)] = axis[a];
+                }
+                self.error[15 + k] = axis.dot(&base_error);
+                self.error[12 + k] = targets.com[k] - com[k];
+            }
+            left = self.error.amax();
+            if left < 1e-7 {
+                break;
+            }
+            // Damped least squares, the posture in the null space.
+            let j = &self.jacobian;
+            let jjt = j * j.transpose() + DMatrix::identity(ROWS, ROWS) * self.damping;
+            let Some(solve) = jjt.cholesky() else {
+                return Err(PluginError::new("the whole-body tasks are singular"));
+            };
+            let mut dq = j.transpose() * solve.solve(&self.error);
+            let mut posture = DVector::zeros(nv);
+            for i in 0..n {
+                posture[6 + i] = 0.1 * (self.nominal[i] - self.q[7 + i]);
+            }
+            let projected = &posture - j.transpose() * solve.solve(&(j * &posture));
+            dq += projected;
+            self.apply(&dq);
+        }
+        Ok(left)
+    }
+
+    /// Moves the base by its twist and the joints, within their limits.
+    fn apply(&mut self, dq: &DVector<f64>) {
+        let mut base = self.base();
+        base.translation.vector += Vector3::new(dq[0], dq[1], dq[2]);
+        base.rotation =
+            UnitQuaternion::from_scaled_axis(Vector3::new(dq[3], dq[4], dq[5])) * base.rotation;
+        self.q[..3].copy_from_slice(base.translation.vector.as_slice());
+        self.q[3..7].copy_from_slice(base.rotation.coords.as_slice());
+        for (i, l) in self.limits.iter().enumerate() {
+            self.q[7 + i] = (self.q[7 + i] + dq[6 + i]).clamp(l.lower, l.upper);
+        }
+    }
+}

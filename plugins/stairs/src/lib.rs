@@ -1,0 +1,709 @@
+//! Humanoid motion generation in a world of stairs (Cipriano, Ferrari,
+//! Scianca, Lanari, Oriolo, RAS 2023; PLANNERS.md §5), as a Gantry plugin:
+//!
+//! - **mapping**: every `camera_period` the head camera's depth image goes
+//!   into an elevation map (the robot's own body left out), segmented into
+//!   horizontal patches;
+//! - **footstep planning**: at the start and at every landing, an RRT*
+//!   over footsteps on the patches (R1–R3) from the current stance toward
+//!   the goal, or toward the footstep nearest it while the goal is not
+//!   seen;
+//! - **gait generation**: IS-MPC with the 3D model, one QP per control
+//!   step, its moving box carried along the timed footsteps;
+//! - **whole-body motion**: both soles (the swing one lifted, carried and
+//!   put down on the footstep), the CoM and an upright base tracked by
+//!   damped least squares, executed kinematically.
+//!
+//! The robot is localised by its known base pose, and knows the ground
+//! round its start (the camera cannot see its own feet).
+
+mod body;
+
+use std::time::Instant;
+
+use gantry_planning_kit::SplitMix64;
+use gantry_planning_kit::elevation::{ElevationMap, PatchSettings, Patches};
+use gantry_planning_kit::footsteps::{
+    Footstep, FootstepPlanner, FootstepSettings, Objective, Side, wrap_angle,
+};
+use gantry_planning_kit::ismpc::{GaitState, IsMpc, MpcSettings, Schedule, SolePose, Timing};
+use gantry_planning_kit::occupancy::{Pinhole, own_body};
+use gantry_plugin_api::prelude::nalgebra::{
+    Isometry3, Rotation2, Translation3, UnitQuaternion, Vector2, Vector3,
+};
+use gantry_plugin_api::prelude::*;
+
+use body::{Targets, WholeBody};
+
+/// Gravity, m/s².
+const GRAVITY: f64 = 9.81;
+
+/// Camera points this close to the robot's own spheres are its body, m.
+const SELF_PAD: f64 = 0.03;
+
+/// The whole body's largest task error before the walk is stopped, m or
+/// rad: beyond it the executed motion is not the gait's.
+const TRACKING_LIMIT: f64 = 0.03;
+
+/// Height added to the planned swing apex, m.
+const SWING_MARGIN: f64 = 0.01;
+
+/// Cells round each sole on the ground held at its height in the map
+/// (the camera cannot see under the robot's feet, and a sole's own cells
+/// are flat only with flat neighbours).
+const KNOWN_ROUND_SOLES: f64 = 2.0;
+
+settings! {
+    /// What a `stairs` controller is tuned by (PLANNERS.md §5).
+    pub struct StairsSettings {
+        /// The head-mounted depth camera.
+        camera: String = "head_camera".into();
+        /// Time between images, s.
+        camera_period: f64 = 0.1, range(1e-3, 100.0);
+        /// Depth beyond which images are not mapped, m.
+        camera_range: f64 = 3.0, range(0.05, 100.0);
+        /// The goal (x, y), m.
+        goal: (f64, f64) = (1.0, 0.0), range(-1e3, 1e3);
+        /// A footstep this close to the goal reaches it, m.
+        goal_radius: f64 = 0.12, range(0.01, 10.0);
+        /// The left sole frame (its origin on the sole, z up).
+        left_sole: String = "l_sole".into();
+        /// The right sole frame.
+        right_sole: String = "r_sole".into();
+        /// Sole length and width, m.
+        sole: (f64, f64) = (0.16, 0.088), range(0.01, 1.0);
+        /// The sole rectangle's centre in the sole frame (x, y), m.
+        sole_center: (f64, f64) = (0.02, 0.0), range(-1.0, 1.0);
+        /// Height of the soles over the patches they stand on, m (the
+        /// map's heights are f32).
+        sole_lift: f64 = 0.0005, range(0.0, 0.01);
+        /// The elevation map's lowest corner (x, y), m.
+        map_min: (f64, f64) = (-1.0, -1.5), range(-1e3, 1e3);
+        /// Its highest corner (x, y), m.
+        map_max: (f64, f64) = (4.0, 1.5), range(-1e3, 1e3);
+        /// Heights the map holds (lowest, highest), m.
+        map_heights: (f64, f64) = (-0.1, 0.6), range(-1e3, 1e3);
+        /// Elevation map cell edge, m.
+        map_resolution: f64 = 0.01, range(0.002, 0.1);
+        /// Radius round the start whose ground the robot knows, m.
+        start_known: f64 = 0.35, range(0.0, 10.0);
+        /// Forward placement range of a foot from the other (min, max), m.
+        forward: (f64, f64) = (-0.05, 0.18), range(-1.0, 1.0);
+        /// Lateral placement range, centre to centre (min, max), m.
+        lateral: (f64, f64) = (0.1, 0.16), range(0.0, 1.0);
+        /// Greatest turn between the feet, rad.
+        turn: f64 = 0.25, range(0.0, 1.5);
+        /// Greatest height change of a step, m.
+        step_height: f64 = 0.03, range(0.0, 1.0);
+        /// Greatest swing apex over the higher end, m.
+        swing_height: f64 = 0.05, range(0.0, 1.0);
+        /// Least clearance of the swing sole over the terrain, m.
+        clearance: f64 = 0.015, range(0.0, 1.0);
+        /// What the footstep plan minimises besides steps: steps, height
+        /// or clearance.
+        objective: String = "steps".into();
+        /// Footstep RRT* samples per plan (work, not time).
+        iterations: u64 = 3000, range(1, 1u64 << 30);
+        /// Single support (a swing), s.
+        single: f64 = 0.7, range(0.05, 10.0);
+        /// Double support, s.
+        double: f64 = 0.3, range(0.02, 10.0);
+        /// The first weight shift, s.
+        shift: f64 = 1.0, range(0.05, 10.0);
+        /// IS-MPC's weight β on the ZMP's distance from the sole's centre
+        /// (low: the ZMP keeps to the inner side of the box, and the CoM
+        /// sways less).
+        zmp_tracking: f64 = 1.0, range(0.0, 1e6);
+        /// The ZMP box is the sole shrunk by this on every side, m.
+        zmp_margin: f64 = 0.02, range(0.0, 0.5);
+        /// Correction passes of the whole body per step.
+        ik_iterations: u64 = 3, range(1, 100);
+        /// Damping of the whole-body least squares.
+        damping: f64 = 1e-6, range(0.0, 1.0);
+    }
+}
+
+/// What a `stairs` controller reports.
+#[derive(serde::Serialize, Default)]
+struct StairsReport {
+    /// Whether the last footstep reached the goal and the robot stopped.
+    reached: bool,
+    /// Footsteps taken.
+    steps: u64,
+    /// Footstep plans made (the first, and at a landing where the rest of
+    /// the plan no longer holds or does not reach the goal).
+    plans: u64,
+    /// Landings where the rest of the plan still held on the new map.
+    kept_plans: u64,
+    /// Footstep planning time per plan: median and largest, s.
+    planning_s: [f64; 2],
+    /// Footsteps in the tree per plan, median.
+    tree_median: u64,
+    /// IS-MPC QP solve time: median, 99th percentile and largest, s.
+    qp_s: [f64; 3],
+    /// Depth images mapped.
+    images: u64,
+    /// Mapping time per image (integration and segmentation): median and
+    /// largest, s.
+    mapping_s: [f64; 2],
+    /// Patches in the last map.
+    patches: usize,
+    /// Heights of the patches in the last map, m.
+    patch_heights: Vec<f64>,
+    /// The highest footstep planned, m.
+    highest_planned: f64,
+    /// The largest whole-body task error left after a step, m or rad.
+    max_tracking_error: f64,
+    /// Why the walk stopped early, if it did.
+    stopped: Option<String>,
+}
+
+/// The walking robot and everything it carries.
+struct Walker {
+    body: WholeBody,
+    sole_center: Vector2<f64>,
+    sole_lift: f64,
+    camera: Pinhole,
+    camera_name: String,
+    range: f64,
+    depth: Vec<f32>,
+    spheres: Vec<f64>,
+    map: ElevationMap,
+    patches: Patches,
+    planner: FootstepSettings,
+    goal: Vector2<f64>,
+    iterations: u64,
+    rng: SplitMix64,
+    mpc: IsMpc,
+    timing: Timing,
+    schedule: Schedule,
+    state: GaitState,
+    /// The footsteps of the plan being walked.
+    plan: Vec<Footstep>,
+    /// The soles on the ground now (or last), left and right.
+    feet: [Footstep; 2],
+    /// The phase being walked.
+    phase: usize,
+    next_image: f64,
+    stopped: bool,
+}
+
+/// The plugin: settings until the start, then the walker.
+pub struct Stairs {
+    settings: StairsSettings,
+    seed: u64,
+    walker: Option<Walker>,
+    report: StairsReport,
+    planning: Vec<f64>,
+    trees: Vec<u64>,
+    qp: Vec<f64>,
+    mapping: Vec<f64>,
+}
+
+impl Plugin for Stairs {
+    fn manifest() -> Manifest {
+        Manifest::new("stairs")
+            .description("Humanoid walking in a world of stairs: elevation map, RRT* footsteps, IS-MPC (PLANNERS.md §5).")
+            .robots(1, 1)
+            .settings::<StairsSettings>()
+    }
+
+    fn create(context: &CreateContext) -> Result<Self, PluginError> {
+        let settings: StairsSettings = context.settings()?;
+        objective(&settings.objective)?;
+        Ok(Stairs {
+            settings,
+            seed: context.seed,
+            walker: None,
+            report: StairsReport::default(),
+            planning: Vec::new(),
+            trees: Vec::new(),
+            qp: Vec::new(),
+            mapping: Vec::new(),
+        })
+    }
+
+    fn start(&mut self, host: &mut Host<'_, '_>) -> Result<Outcome, PluginError> {
+        let mut walker = self.build(host)?;
+        self.observe(host, &mut walker)?;
+        let plan = self.plan(&mut walker, 0)?;
+        let message = format!("first footstep plan: {} footsteps", plan.len());
+        let (support, swing) = (walker.feet[0], walker.feet[1]);
+        walker.schedule = Schedule::walk(&support, &swing, &plan, 0.0, &walker.timing);
+        walker.plan = plan;
+        draw_plan(host, &walker)?;
+        self.walker = Some(walker);
+        Ok(Outcome::new(PlanStatus::ApproximateSolution, message))
+    }
+
+    fn step(&mut self, host: &mut Host<'_, '_>) -> Result<(), PluginError> {
+        let Some(mut walker) = self.walker.take() else {
+            return Ok(());
+        };
+        let result = self.walk(host, &mut walker);
+        self.walker = Some(walker);
+        result
+    }
+
+    fn end(&mut self, _host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
+        let r = &mut self.report;
+        r.planning_s = [median(&mut self.planning), max(&self.planning)];
+        let mut trees: Vec<f64> = self.trees.iter().map(|&t| t as f64).collect();
+        r.tree_median = median(&mut trees) as u64;
+        r.qp_s = [
+            median(&mut self.qp),
+            quantile(&self.qp, 0.99),
+            max(&self.qp),
+        ];
+        r.mapping_s = [median(&mut self.mapping), max(&self.mapping)];
+        if let Some(w) = &self.walker {
+            r.patches = w.patches.patches.len();
+            r.patch_heights = w.patches.patches.iter().map(|p| p.height).collect();
+        }
+        report(&*r)
+    }
+}
+
+impl Stairs {
+    /// The walker from the robot as it stands.
+    fn build(&self, host: &mut Host<'_, '_>) -> Result<Walker, PluginError> {
+        let s = &self.settings;
+        let robot = *host
+            .robots()
+            .first()
+            .ok_or_else(|| PluginError::new("a stairs controller drives one robot"))?;
+        let soles = [
+            host.find_frame(robot, &s.left_sole)?,
+            host.find_frame(robot, &s.right_sole)?,
+        ];
+        let q = state_now(host, robot)?;
+        let sole_center = Vector2::new(s.sole_center.0, s.sole_center.1);
+        let sole = [s.sole.0, s.sole.1];
+        let mut feet = [Side::Left, Side::Right].map(|side| Footstep {
+            position: Vector3::zeros(),
+            heading: 0.0,
+            side,
+            patch: 0,
+            apex: 0.0,
+        });
+        for (k, foot) in feet.iter_mut().enumerate() {
+            let pose = host.frame_pose(robot, soles[k], &q)?;
+            let heading = yaw(&pose.rotation);
+            let centre = pose
+                * gantry_plugin_api::prelude::nalgebra::Point3::new(
+                    sole_center.x,
+                    sole_center.y,
+                    0.0,
+                );
+            foot.position =
+                Vector3::new(centre.x, centre.y, pose.translation.vector.z - s.sole_lift);
+            foot.heading = heading;
+            foot.apex = foot.position.z;
+        }
+        let camera = host.depth_camera(&s.camera)?;
+        if camera.fov_y <= 0.0 {
+            return Err(PluginError::new(format!(
+                "camera `{}` is orthographic: mapping needs a perspective depth camera",
+                s.camera
+            )));
+        }
+        let mut map = ElevationMap::new(
+            Vector2::new(s.map_min.0, s.map_min.1),
+            Vector2::new(s.map_max.0, s.map_max.1),
+            s.map_resolution,
+            [s.map_heights.0, s.map_heights.1],
+        );
+        // The ground round the start is known (the camera does not see it).
+        let middle = (feet[0].position + feet[1].position) / 2.0;
+        map.set_height_where(middle.z, |p| (p - middle.xy()).norm() <= s.start_known);
+        let com = host.center_of_mass(robot, &q)?.position;
+        let height = com.z - middle.z;
+        if height <= 0.05 {
+            return Err(PluginError::new(format!(
+                "the CoM stands {height:.3} m over the soles: too low to walk"
+            )));
+        }
+        let [length, width] = sole;
+        let mpc_settings = MpcSettings {
+            eta: (GRAVITY / height).sqrt(),
+            gravity: GRAVITY,
+            half_box: [
+                (length / 2.0 - s.zmp_margin).max(0.005),
+                (width / 2.0 - s.zmp_margin).max(0.005),
+            ],
+            beta: s.zmp_tracking,
+            ..MpcSettings::default()
+        };
+        if (host.dt() - mpc_settings.delta).abs() > 1e-9 {
+            return Err(PluginError::new(format!(
+                "the gait runs at δ = {} s: the scene's dt is {} s",
+                mpc_settings.delta,
+                host.dt()
+            )));
+        }
+        let state = GaitState {
+            com,
+            velocity: Vector3::zeros(),
+            zmp: Vector3::new(com.x, com.y, middle.z),
+        };
+        let patch_settings = PatchSettings::default();
+        let patches = map.patches(&patch_settings);
+        Ok(Walker {
+            body: WholeBody::new(host, robot, soles, q, s.damping, s.ik_iterations as usize)?,
+            sole_center,
+            sole_lift: s.sole_lift,
+            camera: Pinhole {
+                width: camera.width,
+                height: camera.height,
+                fov_y: camera.fov_y,
+            },
+            camera_name: s.camera.clone(),
+            range: s.camera_range.min(camera.far),
+            depth: Vec::new(),
+            spheres: Vec::new(),
+            map,
+            patches,
+            planner: FootstepSettings {
+                sole,
+                forward: [s.forward.0, s.forward.1],
+                lateral: [s.lateral.0, s.lateral.1],
+                turn: s.turn,
+                step_height: s.step_height,
+                swing_height: s.swing_height,
+                clearance: s.clearance,
+                objective: objective(&s.objective)?,
+                goal_radius: s.goal_radius,
+                ..FootstepSettings::default()
+            },
+            goal: Vector2::new(s.goal.0, s.goal.1),
+            iterations: s.iterations,
+            rng: SplitMix64::new(self.seed),
+            mpc: IsMpc::new(mpc_settings),
+            timing: Timing {
+                single: s.single,
+                double: s.double,
+                shift: s.shift,
+            },
+            schedule: Schedule { phases: Vec::new() },
+            state,
+            plan: Vec::new(),
+            feet,
+            phase: 0,
+            next_image: 0.0,
+            stopped: false,
+        })
+    }
+
+    /// One control step: map when an image is due, replan at a landing,
+    /// the gait's next δ, the whole body after it.
+    fn walk(&mut self, host: &mut Host<'_, '_>, w: &mut Walker) -> Result<(), PluginError> {
+        if w.stopped {
+            return Ok(());
+        }
+        let t = host.time();
+        if t + 1e-9 >= w.next_image {
+            self.observe(host, w)?;
+        }
+        // A swing that has just ended: the foot is down, plan again.
+        let phase = w.schedule.phases.partition_point(|p| p.end <= t + 1e-9);
+        if phase != w.phase {
+            let ended = w.schedule.phases[w.phase];
+            w.phase = phase;
+            if let Some((side, _, to)) = ended.swing {
+                let k = side_index(side);
+                let landed = w.plan.remove(0);
+                debug_assert_eq!(landed.position, to.position);
+                w.feet[k] = landed;
+                self.report.steps += 1;
+                self.replan(host, w, t, &ended)?;
+            }
+        }
+        let started = Instant::now();
+        let v = match w.mpc.step(&w.state, t, &w.schedule) {
+            Ok((v, _)) => v,
+            Err(e) => return self.stop(w, e.to_string()),
+        };
+        self.qp.push(started.elapsed().as_secs_f64());
+        w.state = w.state.advance(&v, host.dt(), w.mpc.settings());
+        let next = t + host.dt();
+        let targets = self.targets(w, next);
+        let error = w.body.track(host, &targets)?;
+        self.report.max_tracking_error = self.report.max_tracking_error.max(error);
+        if error > TRACKING_LIMIT {
+            return self.stop(
+                w,
+                format!(
+                    "at t = {next:.2} s the body cannot follow the gait (a task {:.1} mm or mrad off): \
+                     a footstep beyond the legs' reach or a joint at its limit",
+                    error * 1e3
+                ),
+            );
+        }
+        host.set_base_pose(w.body.robot, &w.body.base())?;
+        host.set_joint_targets(w.body.robot, &w.body.q[7..])?;
+        if w.plan.is_empty() && next >= w.schedule.end() + 0.5 && w.state.velocity.norm() < 0.01 {
+            self.report.reached = w
+                .feet
+                .iter()
+                .any(|f| (f.position.xy() - w.goal).norm() <= w.planner.goal_radius);
+            w.stopped = true;
+            info!(
+                "stairs: the walk ended after {} footsteps (goal reached: {})",
+                self.report.steps, self.report.reached
+            );
+        }
+        Ok(())
+    }
+
+    /// Stops walking where the robot is, saying why.
+    fn stop(&mut self, w: &mut Walker, why: String) -> Result<(), PluginError> {
+        warn!("stairs: {why}; the robot stops");
+        self.report.stopped = Some(why);
+        w.stopped = true;
+        Ok(())
+    }
+
+    /// After a landing ending phase `ended` at `t`: a new plan from the
+    /// stance on the map as it is, the gait resumed with no jump.
+    fn replan(
+        &mut self,
+        host: &mut Host<'_, '_>,
+        w: &mut Walker,
+        t: f64,
+        ended: &gantry_planning_kit::ismpc::Phase,
+    ) -> Result<(), PluginError> {
+        let Some((side, _, _)) = ended.swing else {
+            return Ok(());
+        };
+        segment(w);
+        let support = w.feet[side_index(side)];
+        let other = w.feet[side_index(side.other())];
+        let reaches = |plan: &[Footstep]| {
+            plan.last()
+                .is_some_and(|f| (f.position.xy() - w.goal).norm() <= w.planner.goal_radius)
+        };
+        if (support.position.xy() - w.goal).norm() <= w.planner.goal_radius {
+            w.plan.clear();
+        } else {
+            // The rest of the plan is kept while it holds on the new map
+            // and reaches the goal; else a new one.
+            let mut rest = std::mem::take(&mut w.plan);
+            let holds = w
+                .planner
+                .revalidate(&w.patches, &support, &other, &mut rest);
+            w.plan = if holds && reaches(&rest) {
+                self.report.kept_plans += 1;
+                rest
+            } else {
+                self.plan(w, side_index(side))?
+            };
+        }
+        let from = SolePose::from(&other);
+        w.schedule = Schedule::resume(
+            from,
+            w.timing.double,
+            &support,
+            &other,
+            &w.plan,
+            t,
+            &w.timing,
+        );
+        w.phase = 0;
+        draw_plan(host, w)
+    }
+
+    /// A footstep plan from the stance (`support` stays, the other foot
+    /// swings first) on the current map.
+    fn plan(&mut self, w: &mut Walker, support: usize) -> Result<Vec<Footstep>, PluginError> {
+        let started = Instant::now();
+        let mut planner = FootstepPlanner::new(
+            w.planner.clone(),
+            &w.patches,
+            w.feet[support],
+            w.feet[1 - support],
+        )
+        .map_err(|e| PluginError::new(format!("footstep planning: {e}")))?;
+        planner.grow(&w.patches, &w.goal, w.iterations, &mut w.rng);
+        self.planning.push(started.elapsed().as_secs_f64());
+        self.trees.push(planner.len() as u64);
+        self.report.plans += 1;
+        let plan = planner.plan(&w.goal);
+        debug!(
+            "stairs: footstep plan from {:?}: {} footsteps ({} in the tree, {} patches)",
+            w.feet[support].position.as_slice(),
+            plan.len(),
+            planner.len(),
+            w.patches.patches.len()
+        );
+        self.report.highest_planned = plan
+            .iter()
+            .map(|f| f.position.z)
+            .fold(self.report.highest_planned, f64::max);
+        Ok(plan)
+    }
+
+    /// Takes an image into the map and segments it; draws the camera.
+    fn observe(&mut self, host: &mut Host<'_, '_>, w: &mut Walker) -> Result<(), PluginError> {
+        let camera = host.depth_camera(&w.camera_name)?;
+        host.depth_image(&w.camera_name, &mut w.depth)?;
+        host.collision_spheres(w.body.robot, &w.body.q, &mut w.spheres)?;
+        let started = Instant::now();
+        {
+            let own = own_body(&w.spheres, SELF_PAD);
+            w.map
+                .integrate(&w.camera, &camera.pose, &w.depth, w.range, |p| !own(p));
+        }
+        segment(w);
+        self.mapping.push(started.elapsed().as_secs_f64());
+        self.report.images += 1;
+        w.next_image += self.settings.camera_period;
+        host.draw_lines(
+            "camera",
+            &w.camera.frustum(&camera.pose, w.range),
+            [0.6, 0.6, 0.95],
+        )?;
+        Ok(())
+    }
+
+    /// Where the body should be at `t`: the soles (the swinging one on its
+    /// path), the gait's CoM, the base facing between the feet.
+    fn targets(&self, w: &Walker, t: f64) -> Targets {
+        let mut poses = w.feet.map(|f| SolePose::from(&f));
+        let phase = w.schedule.phase(t);
+        if let Some((side, from, to)) = phase.swing {
+            let s = ((t - phase.start) / (phase.end - phase.start)).clamp(0.0, 1.0);
+            let apex = w.plan.first().map_or(to.position.z, |f| f.apex) + SWING_MARGIN;
+            poses[side_index(side)] = swing_at(&from, &to, apex, s);
+        }
+        // Facing between the soles as they are now (no jump at a landing).
+        let heading = poses[0].heading + wrap_angle(poses[1].heading - poses[0].heading) / 2.0;
+        let soles = poses.map(|p| sole_frame(&p, w.sole_center, w.sole_lift));
+        Targets {
+            soles,
+            com: w.state.com,
+            heading,
+        }
+    }
+}
+
+/// The swing sole at phase `s` ∈ [0, 1] from `from` to `to`: lifted to
+/// `apex` in the first quarter, carried level, put down in the last.
+fn swing_at(from: &SolePose, to: &SolePose, apex: f64, s: f64) -> SolePose {
+    let smooth = |x: f64| {
+        let x = x.clamp(0.0, 1.0);
+        x * x * (3.0 - 2.0 * x)
+    };
+    let carry = smooth((s - 0.25) / 0.5);
+    let xy = from.position.xy() + (to.position.xy() - from.position.xy()) * carry;
+    let z = if s < 0.5 {
+        from.position.z + (apex - from.position.z) * smooth(s / 0.25)
+    } else {
+        to.position.z + (apex - to.position.z) * smooth((1.0 - s) / 0.25)
+    };
+    SolePose {
+        position: Vector3::new(xy.x, xy.y, z),
+        heading: from.heading + wrap_angle(to.heading - from.heading) * carry,
+    }
+}
+
+/// The sole frame's pose for a sole centred at `pose` (the frame sits
+/// `centre` behind the rectangle's centre, `lift` over the surface).
+fn sole_frame(pose: &SolePose, centre: Vector2<f64>, lift: f64) -> Isometry3<f64> {
+    let rotation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), pose.heading);
+    let offset = rotation * Vector3::new(centre.x, centre.y, 0.0);
+    let p = pose.position - offset + Vector3::new(0.0, 0.0, lift);
+    Isometry3::from_parts(Translation3::from(p), rotation)
+}
+
+/// The map's patches, the cells under and round the soles on the ground
+/// held at their heights first (the robot knows where it stands; the
+/// camera cannot see under its feet).
+fn segment(w: &mut Walker) {
+    for f in &w.feet {
+        let half = Vector2::new(w.planner.sole[0], w.planner.sole[1]) / 2.0
+            + Vector2::repeat(KNOWN_ROUND_SOLES * w.map.resolution());
+        let to_local = Rotation2::new(-f.heading);
+        w.map.set_height_where(f.position.z, |p| {
+            let local = to_local * (p - f.position.xy());
+            local.x.abs() <= half.x && local.y.abs() <= half.y
+        });
+    }
+    w.patches = w.map.patches(&PatchSettings::default());
+}
+
+/// Draws the footsteps planned ahead.
+fn draw_plan(host: &mut Host<'_, '_>, w: &Walker) -> Result<(), PluginError> {
+    let mut lines = Vec::new();
+    for f in &w.plan {
+        let c = f.corners(w.planner.sole, 0.0);
+        let z = f.position.z + 0.002;
+        for k in 0..4 {
+            let (a, b) = (c[k], c[(k + 1) % 4]);
+            lines.push((Vector3::new(a.x, a.y, z), Vector3::new(b.x, b.y, z)));
+        }
+    }
+    host.draw_lines("footsteps", &lines, [0.2, 0.7, 0.3])?;
+    Ok(())
+}
+
+/// The index of a side in `[left, right]`.
+fn side_index(side: Side) -> usize {
+    match side {
+        Side::Left => 0,
+        Side::Right => 1,
+    }
+}
+
+/// The objective named `name`.
+fn objective(name: &str) -> Result<Objective, PluginError> {
+    match name {
+        "steps" => Ok(Objective::Steps),
+        "height" => Ok(Objective::HeightVariation),
+        "clearance" => Ok(Objective::Clearance),
+        other => Err(PluginError::new(format!(
+            "`objective` is steps, height or clearance, not `{other}`"
+        ))),
+    }
+}
+
+/// The heading (rotation about the vertical) of a rotation.
+fn yaw(r: &UnitQuaternion<f64>) -> f64 {
+    let x = r * Vector3::x();
+    x.y.atan2(x.x)
+}
+
+/// The robot's configuration now: base pose, then joints.
+fn state_now(host: &Host<'_, '_>, robot: RobotId) -> Result<Vec<f64>, PluginError> {
+    let n = host.joint_names(robot)?.len();
+    let mut joints = vec![0.0; n];
+    host.joint_positions(robot, &mut joints)?;
+    let base = host.object_pose(gantry_plugin_api::sdk::robot_object(robot), host.time())?;
+    let mut q = Vec::with_capacity(7 + n);
+    q.extend_from_slice(base.translation.vector.as_slice());
+    q.extend_from_slice(base.rotation.coords.as_slice());
+    q.extend_from_slice(&joints);
+    Ok(q)
+}
+
+/// The median of `v` (sorts it), 0 when empty.
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    quantile(v, 0.5)
+}
+
+/// The `q` quantile of sorted `v`, 0 when empty.
+fn quantile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut sorted = v.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+/// The largest of `v`, 0 when empty.
+fn max(v: &[f64]) -> f64 {
+    v.iter().copied().fold(0.0, f64::max)
+}
+
+export_plugin!(Stairs);
