@@ -473,6 +473,20 @@ impl<'a, 'h> Host<'a, 'h> {
             .into_result()?)
     }
 
+    /// A floating-base robot's configuration now, as the kinematics calls
+    /// take it: base position, base quaternion (x, y, z, w), then the
+    /// joints.
+    pub fn floating_configuration(&self, robot: RobotId) -> Result<Vec<f64>, HostError> {
+        let n = self.joint_names(robot)?.len();
+        let base = self.object_pose(robot_object(robot), self.time())?;
+        let mut q = Vec::with_capacity(7 + n);
+        q.extend_from_slice(base.translation.vector.as_slice());
+        q.extend_from_slice(base.rotation.coords.as_slice());
+        q.resize(7 + n, 0.0);
+        self.joint_positions(robot, &mut q[7..])?;
+        Ok(q)
+    }
+
     /// Writes the current joint velocities into `out` (allocation-free).
     pub fn joint_velocities(&self, robot: RobotId, out: &mut [f64]) -> Result<(), HostError> {
         Ok(self

@@ -446,7 +446,7 @@ impl Humanoid {
         let hand = frame(host, &p.hand)?;
         let limits = host.joint_limits(robot)?;
         let n = limits.len();
-        let q = state_now(host, robot)?;
+        let q = host.floating_configuration(robot)?;
         let joints = q[7..].to_vec();
         let base = BodyState {
             q: q.clone(),
@@ -726,7 +726,7 @@ impl Humanoid {
             return Ok(());
         }
         let now = host.time();
-        let q = state_now(host, ctx.body.robot)?;
+        let q = host.floating_configuration(ctx.body.robot)?;
         let draw_map = host.step_index().is_multiple_of(every * MAP_DRAWN_EVERY);
         observe(host, ctx, &q, draw_map)?;
         // The next plan, once planned.
@@ -809,19 +809,6 @@ const MAP_DRAWN_EVERY: u64 = 20;
 
 /// Cells per side of the voxels the map is drawn in.
 const MAP_VOXEL_CELLS: usize = 2;
-
-/// The robot's configuration now (base pose, then joints), from the host.
-fn state_now(host: &Host<'_, '_>, robot: RobotId) -> Result<Vec<f64>, PluginError> {
-    let n = host.joint_names(robot)?.len();
-    let mut joints = vec![0.0; n];
-    host.joint_positions(robot, &mut joints)?;
-    let base = host.object_pose(gantry_plugin_api::sdk::robot_object(robot), host.time())?;
-    let mut q = Vec::with_capacity(7 + n);
-    q.extend_from_slice(base.translation.vector.as_slice());
-    q.extend_from_slice(base.rotation.coords.as_slice());
-    q.extend_from_slice(&joints);
-    Ok(q)
-}
 
 /// Takes a camera image with the robot at `q` into the map, and draws the
 /// camera's frustum (and the map, when `draw_map`).

@@ -276,7 +276,7 @@ impl Stairs {
             host.find_frame(robot, &s.left_sole)?,
             host.find_frame(robot, &s.right_sole)?,
         ];
-        let q = state_now(host, robot)?;
+        let q = host.floating_configuration(robot)?;
         let sole_center = Vector2::new(s.sole_center.0, s.sole_center.1);
         let sole = [s.sole.0, s.sole.1];
         let mut feet = [Side::Left, Side::Right].map(|side| Footstep {
@@ -670,19 +670,6 @@ fn objective(name: &str) -> Result<Objective, PluginError> {
 fn yaw(r: &UnitQuaternion<f64>) -> f64 {
     let x = r * Vector3::x();
     x.y.atan2(x.x)
-}
-
-/// The robot's configuration now: base pose, then joints.
-fn state_now(host: &Host<'_, '_>, robot: RobotId) -> Result<Vec<f64>, PluginError> {
-    let n = host.joint_names(robot)?.len();
-    let mut joints = vec![0.0; n];
-    host.joint_positions(robot, &mut joints)?;
-    let base = host.object_pose(gantry_plugin_api::sdk::robot_object(robot), host.time())?;
-    let mut q = Vec::with_capacity(7 + n);
-    q.extend_from_slice(base.translation.vector.as_slice());
-    q.extend_from_slice(base.rotation.coords.as_slice());
-    q.extend_from_slice(&joints);
-    Ok(q)
 }
 
 /// The median of `v` (sorts it), 0 when empty.
