@@ -308,6 +308,10 @@ impl IsMpc {
             tol_gap_abs: 1e-6,
             tol_gap_rel: 1e-6,
             tol_feas: 1e-6,
+            // The KKT solves refined over and over took half the time
+            // (1.9 → 1.0 ms per solve) for accuracy the tolerances above
+            // do not need.
+            iterative_refinement_enable: false,
             ..DefaultSettings::default()
         };
         let q = vec![0.0; n];
