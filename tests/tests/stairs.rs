@@ -24,13 +24,21 @@ fn the_unseen_steps_are_mapped_at_their_heights_and_planned_onto() {
         .iter()
         .map(|h| h.as_f64().unwrap())
         .collect();
-    for top in [0.0, 0.025, 0.05, 0.075] {
+    let tops = [0.0, 0.025, 0.05, 0.075];
+    for top in tops {
         assert!(
             heights.iter().any(|h| (h - top).abs() < 1e-3),
             "no patch at {top} m: {heights:?}"
         );
     }
-    assert!(heights.len() == 4, "{heights:?}");
+    // And no patch at a height that is not a true top (the floor may be
+    // in pieces where the robot's legs hide it).
+    assert!(
+        heights
+            .iter()
+            .all(|h| tops.iter().any(|t| (h - t).abs() < 1e-3)),
+        "{heights:?}"
+    );
     // The first plan climbs onto the unseen steps.
     assert!(
         controller["highest_planned"].as_f64().unwrap() > 0.025 - 1e-3,

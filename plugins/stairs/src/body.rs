@@ -1,8 +1,7 @@
 //! Whole-body motion from the gait: every control step, the robot's
 //! configuration (floating base and joints) is moved so that both soles
-//! reach their poses, the CoM its position and the base keeps its pitch
-//! and faces between the feet (its roll left free, for the legs to lean
-//! over the stance foot) — one damped least-squares correction of all
+//! reach their poses, the CoM its position and the base stays upright
+//! facing between the feet — one damped least-squares correction of all
 //! the tasks at once, the posture pulled toward the start's in the null
 //! space, a few times per step.
 
@@ -11,8 +10,7 @@ use gantry_plugin_api::prelude::nalgebra::{
 };
 use gantry_plugin_api::prelude::*;
 
-/// Task rows: two sole poses, the CoM, the base's orientation (pitch,
-/// yaw, and a row left empty for its roll).
+/// Task rows: two sole poses, the CoM, the base's orientation.
 const ROWS: usize = 18;
 
 /// The robot and the buffers of its corrections.
@@ -116,19 +114,13 @@ impl WholeBody {
             self.jacobian
                 .view_mut((12, 0), (3, nv))
                 .copy_from(&self.com_jacobian);
-            // The base's pitch and yaw held (in the heading's frame); its
-            // roll free, for the legs to lean over the stance foot.
             let base_error = (upright * self.base().rotation.inverse()).scaled_axis();
-            let across = Vector3::new(-targets.heading.sin(), targets.heading.cos(), 0.0);
-            let axes = [across, Vector3::z(), Vector3::zeros()];
             let mut base_rows = self.jacobian.view_mut((15, 0), (3, nv));
             base_rows.fill(0.0);
-            for (k, axis) in axes.iter().enumerate() {
-                for a in 0..3 {
-                    base_rows[(k, 3 + a)] = axis[a];
-                }
-                self.error[15 + k] = axis.dot(&base_error);
+            for k in 0..3 {
+                base_rows[(k, 3 + k)] = 1.0;
                 self.error[12 + k] = targets.com[k] - com[k];
+                self.error[15 + k] = base_error[k];
             }
             left = self.error.amax();
             if left < 1e-7 {
