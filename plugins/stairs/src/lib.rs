@@ -89,8 +89,10 @@ settings! {
         start_known: f64 = 0.35, range(0.0, 10.0);
         /// Forward placement range of a foot from the other (min, max), m.
         forward: (f64, f64) = (-0.05, 0.18), range(-1.0, 1.0);
-        /// Lateral placement range, centre to centre (min, max), m.
-        lateral: (f64, f64) = (0.1, 0.16), range(0.0, 1.0);
+        /// Lateral placement range, centre to centre (min, max), m (wider,
+        /// the NAO-sized swing leg's ankle roll reaches its limit while the
+        /// CoM is over the stance foot).
+        lateral: (f64, f64) = (0.095, 0.115), range(0.0, 1.0);
         /// Greatest turn between the feet, rad.
         turn: f64 = 0.25, range(0.0, 1.5);
         /// Greatest height change of a step, m.
