@@ -13,6 +13,16 @@ use gantry_plugin_api::prelude::*;
 /// Task rows: two sole poses, the CoM, the base's orientation.
 const ROWS: usize = 18;
 
+/// Weight of the joints outside the legs (arms, head) against the base
+/// and the legs': the CoM moves with the legs, not by swinging the arms.
+const UPPER_SCALE: f64 = 0.2;
+
+/// Joints closer than this to a limit move less, rad.
+const LIMIT_ZONE: f64 = 0.2;
+
+/// Share of the posture's offset from the start's taken back per pass.
+const POSTURE_GAIN: f64 = 0.1;
+
 /// The robot and the buffers of its corrections.
 pub struct WholeBody {
     /// The robot.
@@ -25,6 +35,9 @@ pub struct WholeBody {
     nominal: Vec<f64>,
     damping: f64,
     iterations: usize,
+    /// W^(-1/2) per velocity variable, and with the limits' weighting.
+    scale: DVector<f64>,
+    scaled: DVector<f64>,
     sole_jacobian: Matrix6xX<f64>,
     com_jacobian: Matrix3xX<f64>,
     jacobian: DMatrix<f64>,
@@ -44,7 +57,7 @@ pub struct Targets {
 impl WholeBody {
     /// The robot as it stands at `q` (its posture kept as the nominal one).
     pub fn new(
-        host: &Host<'_, '_>,
+        host: &mut Host<'_, '_>,
         robot: RobotId,
         soles: [FrameId; 2],
         q: Vec<f64>,
@@ -53,7 +66,20 @@ impl WholeBody {
     ) -> Result<Self, PluginError> {
         let limits = host.joint_limits(robot)?;
         let nv = 6 + limits.len();
+        // The legs: the columns either sole's Jacobian moves.
+        let mut sole_jacobian = Matrix6xX::zeros(nv);
+        let mut scale = DVector::from_element(nv, UPPER_SCALE);
+        for sole in soles {
+            host.frame_jacobian(robot, sole, &q, &mut sole_jacobian)?;
+            for c in 0..nv {
+                if c < 6 || sole_jacobian.column(c).norm() > 1e-9 {
+                    scale[c] = 1.0;
+                }
+            }
+        }
         Ok(WholeBody {
+            scaled: scale.clone(),
+            scale,
             robot,
             soles,
             nominal: q[7..].to_vec(),
@@ -61,7 +87,7 @@ impl WholeBody {
             limits,
             damping,
             iterations,
-            sole_jacobian: Matrix6xX::zeros(nv),
+            sole_jacobian,
             com_jacobian: Matrix3xX::zeros(nv),
             jacobian: DMatrix::zeros(ROWS, nv),
             error: DVector::zeros(ROWS),
@@ -126,19 +152,29 @@ impl WholeBody {
             if left < 1e-7 {
                 break;
             }
-            // Damped least squares, the posture in the null space.
-            let j = &self.jacobian;
-            let jjt = j * j.transpose() + DMatrix::identity(ROWS, ROWS) * self.damping;
+            // Weighted damped least squares (columns scaled by W^(-1/2):
+            // the base and the legs 1, the rest `UPPER_SCALE`, a joint near
+            // a limit less), the posture in the null space.
+            for (i, l) in self.limits.iter().enumerate() {
+                let room = (self.q[7 + i] - l.lower).min(l.upper - self.q[7 + i]);
+                self.scaled[6 + i] = self.scale[6 + i] * (room / LIMIT_ZONE).clamp(0.05, 1.0);
+            }
+            let mut j = self.jacobian.clone();
+            for (c, w) in self.scaled.iter().enumerate() {
+                j.column_mut(c).scale_mut(*w);
+            }
+            let jjt = &j * j.transpose() + DMatrix::identity(ROWS, ROWS) * self.damping;
             let Some(solve) = jjt.cholesky() else {
                 return Err(PluginError::new("the whole-body tasks are singular"));
             };
-            let mut dq = j.transpose() * solve.solve(&self.error);
             let mut posture = DVector::zeros(nv);
             for i in 0..n {
-                posture[6 + i] = 0.1 * (self.nominal[i] - self.q[7 + i]);
+                posture[6 + i] =
+                    POSTURE_GAIN * (self.nominal[i] - self.q[7 + i]) / self.scaled[6 + i];
             }
-            let projected = &posture - j.transpose() * solve.solve(&(j * &posture));
-            dq += projected;
+            let projected = &posture - j.transpose() * solve.solve(&(&j * &posture));
+            let mut dq = j.transpose() * solve.solve(&self.error) + projected;
+            dq.component_mul_assign(&self.scaled);
             self.apply(&dq);
         }
         Ok(left)

@@ -406,8 +406,10 @@ impl Stairs {
         if t + 1e-9 >= w.next_image {
             self.observe(host, w)?;
         }
-        // A swing that has just ended: the foot is down, plan again.
-        let phase = w.schedule.phases.partition_point(|p| p.end <= t + 1e-9);
+        // A swing that ends by the time this step's targets are for: the
+        // foot is down, plan again (the schedule goes on from the landing).
+        let next = t + host.dt();
+        let phase = w.schedule.phases.partition_point(|p| p.end <= next + 1e-9);
         if phase != w.phase {
             let ended = w.schedule.phases[w.phase];
             w.phase = phase;
@@ -417,7 +419,7 @@ impl Stairs {
                 debug_assert_eq!(landed.position, to.position);
                 w.feet[k] = landed;
                 self.report.steps += 1;
-                self.replan(host, w, t, &ended)?;
+                self.replan(host, w, &ended)?;
             }
         }
         let started = Instant::now();
@@ -427,7 +429,6 @@ impl Stairs {
         };
         self.qp.push(started.elapsed().as_secs_f64());
         w.state = w.state.advance(&v, host.dt(), w.mpc.settings());
-        let next = t + host.dt();
         let targets = self.targets(w, next);
         let error = w.body.track(host, &targets)?;
         self.report.max_tracking_error = self.report.max_tracking_error.max(error);
@@ -465,13 +466,12 @@ impl Stairs {
         Ok(())
     }
 
-    /// After a landing ending phase `ended` at `t`: a new plan from the
-    /// stance on the map as it is, the gait resumed with no jump.
+    /// After a landing ending phase `ended`: a new plan from the stance on
+    /// the map as it is, the gait resumed from the landing with no jump.
     fn replan(
         &mut self,
         host: &mut Host<'_, '_>,
         w: &mut Walker,
-        t: f64,
         ended: &gantry_planning_kit::ismpc::Phase,
     ) -> Result<(), PluginError> {
         let Some((side, _, _)) = ended.swing else {
@@ -480,24 +480,35 @@ impl Stairs {
         segment(w);
         let support = w.feet[side_index(side)];
         let other = w.feet[side_index(side.other())];
+        let (goal, radius) = (w.goal, w.planner.goal_radius);
         let reaches = |plan: &[Footstep]| {
             plan.last()
-                .is_some_and(|f| (f.position.xy() - w.goal).norm() <= w.planner.goal_radius)
+                .is_some_and(|f| (f.position.xy() - goal).norm() <= radius)
         };
         if (support.position.xy() - w.goal).norm() <= w.planner.goal_radius {
             w.plan.clear();
         } else {
-            // The rest of the plan is kept while it holds on the new map
-            // and reaches the goal; else a new one.
+            // The rest of the plan is kept while it holds on the new map,
+            // unless a new one reaches the goal or ends nearer it.
             let mut rest = std::mem::take(&mut w.plan);
             let holds = w
                 .planner
                 .revalidate(&w.patches, &support, &other, &mut rest);
-            w.plan = if holds && reaches(&rest) {
-                self.report.kept_plans += 1;
-                rest
+            let fresh = if holds && reaches(&rest) {
+                None
             } else {
-                self.plan(w, side_index(side))?
+                Some(self.plan(w, side_index(side))?)
+            };
+            let gap = |plan: &[Footstep]| {
+                plan.last()
+                    .map_or(f64::INFINITY, |f| (f.position.xy() - goal).norm())
+            };
+            w.plan = match fresh {
+                Some(new) if !holds || reaches(&new) || gap(&new) < gap(&rest) => new,
+                _ => {
+                    self.report.kept_plans += 1;
+                    rest
+                }
             };
         }
         let from = SolePose::from(&other);
@@ -507,7 +518,7 @@ impl Stairs {
             &support,
             &other,
             &w.plan,
-            t,
+            ended.end,
             &w.timing,
         );
         w.phase = 0;
