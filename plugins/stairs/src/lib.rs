@@ -45,6 +45,9 @@ const SELF_PAD: f64 = 0.03;
 /// rad: beyond it the executed motion is not the gait's.
 const TRACKING_LIMIT: f64 = 0.03;
 
+/// The patches are drawn every this many images.
+const PATCH_DRAW_IMAGES: u64 = 10;
+
 /// Height added to the planned swing apex, m.
 const SWING_MARGIN: f64 = 0.01;
 
@@ -570,6 +573,9 @@ impl Stairs {
         self.mapping.push(started.elapsed().as_secs_f64());
         self.report.images += 1;
         w.next_image += self.settings.camera_period;
+        if self.report.images % PATCH_DRAW_IMAGES == 1 {
+            draw_patches(host, w)?;
+        }
         host.draw_lines(
             "camera",
             &w.camera.frustum(&camera.pose, w.range),
@@ -642,6 +648,24 @@ fn segment(w: &mut Walker) {
         });
     }
     w.patches = w.map.patches(&PatchSettings::default());
+}
+
+/// Draws the map's patches: a short segment at every border cell, at the
+/// patch's height.
+fn draw_patches(host: &mut Host<'_, '_>, w: &Walker) -> Result<(), PluginError> {
+    let half = w.map.resolution() / 2.0;
+    let mut lines = Vec::new();
+    for (k, patch) in w.patches.patches.iter().enumerate() {
+        let z = patch.height + 0.001;
+        for c in w.patches.outline(k) {
+            lines.push((
+                Vector3::new(c.x - half, c.y, z),
+                Vector3::new(c.x + half, c.y, z),
+            ));
+        }
+    }
+    host.draw_lines("patches", &lines, [0.9, 0.6, 0.1])?;
+    Ok(())
 }
 
 /// Draws the footsteps planned ahead.
