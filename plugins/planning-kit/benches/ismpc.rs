@@ -51,7 +51,7 @@ fn ismpc(c: &mut Criterion) {
         let t = k as f64 * s.delta;
         walk.push((state, t));
         let started = Instant::now();
-        let (v, _) = mpc.step(&state, t, &schedule).expect("a feasible gait");
+        let v = mpc.step(&state, t, &schedule).expect("a feasible gait");
         seconds.push(started.elapsed().as_secs_f64());
         iterations += mpc.iterations();
         state = state.advance(&v, s.delta, &s);

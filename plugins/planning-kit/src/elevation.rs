@@ -127,9 +127,30 @@ impl ElevationMap {
     /// Sets the height of every cell whose centre `inside` holds (what the
     /// robot knows without seeing it: the ground under its own feet).
     pub fn set_height_where(&mut self, height: f64, inside: impl Fn(&Vector2<f64>) -> bool) {
-        for i in 0..self.heights.len() {
-            if inside(&self.center([i % self.dims[0], i / self.dims[0]])) {
-                self.heights[i] = height as f32;
+        let (lo, hi) = (
+            self.center([0, 0]),
+            self.center([self.dims[0] - 1, self.dims[1] - 1]),
+        );
+        self.set_height_over(&lo, &hi, height, inside);
+    }
+
+    /// [`ElevationMap::set_height_where`] for the cells the rectangle
+    /// `lo`–`hi` touches only (the part on the map).
+    pub fn set_height_over(
+        &mut self,
+        lo: &Vector2<f64>,
+        hi: &Vector2<f64>,
+        height: f64,
+        inside: impl Fn(&Vector2<f64>) -> bool,
+    ) {
+        let [i0, i1, j0, j1] = touched(self.min, self.resolution, lo, hi);
+        let last = [self.dims[0] as i64 - 1, self.dims[1] as i64 - 1];
+        for j in j0.max(0)..=j1.min(last[1]) {
+            for i in i0.max(0)..=i1.min(last[0]) {
+                let c = [i as usize, j as usize];
+                if inside(&self.center(c)) {
+                    self.heights[c[1] * self.dims[0] + c[0]] = height as f32;
+                }
             }
         }
     }
@@ -407,6 +428,20 @@ impl ElevationMap {
     }
 }
 
+/// The cells of a grid from `min` with cells of `resolution` that the
+/// rectangle `lo`–`hi` touches: first and last along x, then along y
+/// (unclipped: they may lie off the grid).
+fn touched(min: Vector2<f64>, resolution: f64, lo: &Vector2<f64>, hi: &Vector2<f64>) -> [i64; 4] {
+    let cell = |x: f64, a: usize| ((x - min[a]) / resolution).floor() as i64;
+    [cell(lo.x, 0), cell(hi.x, 0), cell(lo.y, 1), cell(hi.y, 1)]
+}
+
+/// `span` ([`touched`]) when wholly on a grid of `dims` cells.
+fn within(span: [i64; 4], dims: [usize; 2]) -> Option<[i64; 4]> {
+    let [i0, i1, j0, j1] = span;
+    (i0 >= 0 && j0 >= 0 && i1 < dims[0] as i64 && j1 < dims[1] as i64).then_some(span)
+}
+
 /// The 4 edge neighbours of a cell, then the 4 corner ones, each beside
 /// its opposite.
 const NEIGHBOURS: [(i64, i64); 8] = [
@@ -515,12 +550,8 @@ impl Patches {
             lo = lo.inf(c);
             hi = hi.sup(c);
         }
+        let [i0, i1, j0, j1] = within(touched(self.min, self.resolution, &lo, &hi), self.dims)?;
         let r = self.resolution;
-        let cell = |x: f64, a: usize| ((x - self.min[a]) / r).floor() as i64;
-        let (i0, i1, j0, j1) = (cell(lo.x, 0), cell(hi.x, 0), cell(lo.y, 1), cell(hi.y, 1));
-        if i0 < 0 || j0 < 0 || i1 >= self.dims[0] as i64 || j1 >= self.dims[1] as i64 {
-            return None;
-        }
         let mut found = None;
         for j in j0..=j1 {
             for i in i0..=i1 {
@@ -548,12 +579,7 @@ impl Patches {
     /// touches), or `None` when part of it is unseen or off the map (what
     /// is not seen may be anything).
     pub fn max_height_in(&self, lo: &Vector2<f64>, hi: &Vector2<f64>) -> Option<f64> {
-        let r = self.resolution;
-        let cell = |x: f64, a: usize| ((x - self.min[a]) / r).floor() as i64;
-        let (i0, i1, j0, j1) = (cell(lo.x, 0), cell(hi.x, 0), cell(lo.y, 1), cell(hi.y, 1));
-        if i0 < 0 || j0 < 0 || i1 >= self.dims[0] as i64 || j1 >= self.dims[1] as i64 {
-            return None;
-        }
+        let [i0, i1, j0, j1] = within(touched(self.min, self.resolution, lo, hi), self.dims)?;
         let mut top = f32::NEG_INFINITY;
         for j in j0..=j1 {
             let row = &self.heights[j as usize * self.dims[0]..][i0 as usize..=i1 as usize];

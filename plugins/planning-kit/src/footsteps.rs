@@ -146,6 +146,15 @@ pub struct FootstepSettings {
 }
 
 impl FootstepSettings {
+    /// R1: `step` put on the one patch under its whole sole, at the
+    /// patch's height, if there is one.
+    pub fn place(&self, patches: &Patches, mut step: Footstep) -> Option<Footstep> {
+        let patch = patches.under(&step.corners(self.sole, 0.0))?;
+        step.patch = patch;
+        step.position.z = patches.patches[patch].height;
+        Some(step)
+    }
+
     /// R2: `step` placed within the ranges from the `support` foot.
     pub fn stance_feasible(&self, support: &Footstep, step: &Footstep) -> bool {
         let [forward, outward, turn, rise] = support.relative(step);
@@ -211,11 +220,10 @@ impl FootstepSettings {
     ) -> bool {
         let (mut behind, mut stance) = (*swing, *support);
         for f in plan.iter_mut() {
-            let Some(patch) = patches.under(&f.corners(self.sole, 0.0)) else {
+            let Some(placed) = self.place(patches, *f) else {
                 return false;
             };
-            f.patch = patch;
-            f.position.z = patches.patches[patch].height;
+            *f = placed;
             let Some(apex) = self.step_apex(patches, &behind, &stance, f) else {
                 return false;
             };
@@ -291,12 +299,10 @@ impl FootstepPlanner {
         if support.side == swing.side {
             return Err(StartError::SameSide(support.side));
         }
-        let land = |mut f: Footstep| {
-            let patch = patches
-                .under(&f.corners(settings.sole, 0.0))
+        let land = |f: Footstep| {
+            let mut f = settings
+                .place(patches, f)
                 .ok_or(StartError::OffPatch(f.side))?;
-            f.patch = patch;
-            f.position.z = patches.patches[patch].height;
             f.apex = f.position.z;
             Ok(f)
         };
@@ -415,9 +421,7 @@ impl FootstepPlanner {
         mut step: Footstep,
     ) -> Option<(Footstep, usize, f64, f64)> {
         let s = &self.settings;
-        let patch = patches.under(&step.corners(s.sole, 0.0))?;
-        step.patch = patch;
-        step.position.z = patches.patches[patch].height;
+        step = s.place(patches, step)?;
         let placement = self.placement_cost(patches, &step);
         let r2 = s.neighbourhood * s.neighbourhood;
         let mut parent: Option<(usize, f64, f64)> = None;

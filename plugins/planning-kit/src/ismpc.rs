@@ -286,6 +286,8 @@ pub struct IsMpc {
     a_values: Vec<f64>,
     q: Vec<f64>,
     b: Vec<f64>,
+    /// The moving box at each preview step, refilled every control step.
+    boxes: Vec<SolePose>,
 }
 
 impl IsMpc {
@@ -325,6 +327,7 @@ impl IsMpc {
             a_values: a.nzval.clone(),
             q,
             b,
+            boxes: Vec::with_capacity(c),
         }
     }
 
@@ -339,20 +342,22 @@ impl IsMpc {
     }
 
     /// The ZMP velocity for the next δ from `state` at time `t` along
-    /// `schedule`, and the preview's ZMP (C points, the first δ ahead).
+    /// `schedule`.
     pub fn step(
         &mut self,
         state: &GaitState,
         t: f64,
         schedule: &Schedule,
-    ) -> Result<(Vector3<f64>, Vec<Vector3<f64>>), MpcError> {
+    ) -> Result<Vector3<f64>, MpcError> {
         let s = self.settings;
         let c = s.horizon;
         let dt = s.delta;
         let k2 = 2.0 / (dt * dt);
+        self.boxes.clear();
+        self.boxes
+            .extend((1..=c).map(|i| schedule.box_at(t + i as f64 * dt)));
         // Cost: the linear terms.
-        for i in 0..c {
-            let centre = schedule.box_at(t + (i + 1) as f64 * dt);
+        for (i, centre) in self.boxes.iter().enumerate() {
             for a in 0..3 {
                 let mut q = -2.0 * s.beta * centre.position[a];
                 if i == 0 {
@@ -374,8 +379,7 @@ impl IsMpc {
                 let next = self.weights.get(j + 1).copied().unwrap_or(0.0);
                 self.a_values[v] = (self.weights[j] - next) / dt;
                 v += 1;
-                let b = schedule.box_at(t + (j + 1) as f64 * dt);
-                let (cos, sin) = (b.heading.cos(), b.heading.sin());
+                let (sin, cos) = self.boxes[j].heading.sin_cos();
                 let coefficients: &[f64] = match a {
                     0 => &[cos, -cos, -sin, sin],
                     1 => &[sin, -sin, cos, -cos],
@@ -387,8 +391,7 @@ impl IsMpc {
                 }
             }
         }
-        for j in 0..c {
-            let b = schedule.box_at(t + (j + 1) as f64 * dt);
+        for (j, b) in self.boxes.iter().enumerate() {
             let local = Rotation2::new(-b.heading) * b.position.xy();
             let row = 3 + 6 * j;
             let [hx, hy] = s.half_box;
@@ -413,10 +416,7 @@ impl IsMpc {
             });
         }
         let x = &self.solver.solution.x;
-        let preview: Vec<Vector3<f64>> = (0..c)
-            .map(|i| Vector3::new(x[i], x[c + i], x[2 * c + i]))
-            .collect();
-        Ok(((preview[0] - state.zmp) / dt, preview))
+        Ok((Vector3::new(x[0], x[c], x[2 * c]) - state.zmp) / dt)
     }
 
     /// The anticipative tail: Σ_{i≥C} a_i ṗ_mc,i, the ZMP following the
@@ -427,9 +427,12 @@ impl IsMpc {
         let mut sum = Vector3::zeros();
         let mut i = s.horizon;
         let mut weight = decay.powi(i as i32) * (1.0 - decay) / s.eta;
+        let at = |k: usize| schedule.box_at(t + k as f64 * s.delta).position;
+        let mut here = at(i);
         while t + i as f64 * s.delta < schedule.end() && weight > 1e-12 {
-            let at = |k: usize| schedule.box_at(t + k as f64 * s.delta).position;
-            sum += (at(i + 1) - at(i)) / s.delta * weight;
+            let next = at(i + 1);
+            sum += (next - here) / s.delta * weight;
+            here = next;
             weight *= decay;
             i += 1;
         }
@@ -562,7 +565,7 @@ mod tests {
         let mut heights = Vec::new();
         for k in 0..steps {
             let t = k as f64 * s.delta;
-            let (v, _) = mpc.step(&state, t, &schedule).expect("a feasible gait");
+            let v = mpc.step(&state, t, &schedule).expect("a feasible gait");
             state = state.advance(&v, s.delta, &s);
             // The ZMP in the box (its rectangle about the moving centre).
             let b = schedule.box_at(t + s.delta);

@@ -252,15 +252,21 @@ impl Plugin for Stairs {
 
     fn end(&mut self, _host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
         let r = &mut self.report;
-        r.planning_s = [median(&mut self.planning), max(&self.planning)];
-        let mut trees: Vec<f64> = self.trees.iter().map(|&t| t as f64).collect();
-        r.tree_median = median(&mut trees) as u64;
-        r.qp_s = [
-            median(&mut self.qp),
-            quantile(&self.qp, 0.99),
-            max(&self.qp),
+        r.planning_s = [
+            quantile(&mut self.planning, 0.5),
+            quantile(&mut self.planning, 1.0),
         ];
-        r.mapping_s = [median(&mut self.mapping), max(&self.mapping)];
+        let mut trees: Vec<f64> = self.trees.iter().map(|&t| t as f64).collect();
+        r.tree_median = quantile(&mut trees, 0.5) as u64;
+        r.qp_s = [
+            quantile(&mut self.qp, 0.5),
+            quantile(&mut self.qp, 0.99),
+            quantile(&mut self.qp, 1.0),
+        ];
+        r.mapping_s = [
+            quantile(&mut self.mapping, 0.5),
+            quantile(&mut self.mapping, 1.0),
+        ];
         if let Some(w) = &self.walker {
             r.patches = w.patches.patches.len();
             r.patch_heights = w.patches.patches.iter().map(|p| p.height).collect();
@@ -427,7 +433,7 @@ impl Stairs {
         }
         let started = Instant::now();
         let v = match w.mpc.step(&w.state, t, &w.schedule) {
-            Ok((v, _)) => v,
+            Ok(v) => v,
             Err(e) => return self.stop(w, e.to_string()),
         };
         self.qp.push(started.elapsed().as_secs_f64());
@@ -638,11 +644,14 @@ fn sole_frame(pose: &SolePose, centre: Vector2<f64>, lift: f64) -> Isometry3<f64
 /// held at their heights first (the robot knows where it stands; the
 /// camera cannot see under its feet).
 fn segment(w: &mut Walker) {
+    let grow = KNOWN_ROUND_SOLES * w.map.resolution();
+    let half = Vector2::new(w.planner.sole[0], w.planner.sole[1]) / 2.0 + Vector2::repeat(grow);
     for f in &w.feet {
-        let half = Vector2::new(w.planner.sole[0], w.planner.sole[1]) / 2.0
-            + Vector2::repeat(KNOWN_ROUND_SOLES * w.map.resolution());
+        let corners = f.corners(w.planner.sole, grow);
+        let lo = corners.iter().fold(corners[0], |m, c| m.inf(c));
+        let hi = corners.iter().fold(corners[0], |m, c| m.sup(c));
         let to_local = Rotation2::new(-f.heading);
-        w.map.set_height_where(f.position.z, |p| {
+        w.map.set_height_over(&lo, &hi, f.position.z, |p| {
             let local = to_local * (p - f.position.xy());
             local.x.abs() <= half.x && local.y.abs() <= half.y
         });
@@ -709,25 +718,14 @@ fn yaw(r: &UnitQuaternion<f64>) -> f64 {
     x.y.atan2(x.x)
 }
 
-/// The median of `v` (sorts it), 0 when empty.
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    quantile(v, 0.5)
-}
-
-/// The `q` quantile of sorted `v`, 0 when empty.
-fn quantile(v: &[f64], q: f64) -> f64 {
+/// The `q` quantile of `v` (sorting it; 0.5 the median, 1 the largest),
+/// 0 when empty.
+fn quantile(v: &mut [f64], q: f64) -> f64 {
     if v.is_empty() {
         return 0.0;
     }
-    let mut sorted = v.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
-}
-
-/// The largest of `v`, 0 when empty.
-fn max(v: &[f64]) -> f64 {
-    v.iter().copied().fold(0.0, f64::max)
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
 export_plugin!(Stairs);
