@@ -23,7 +23,7 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use parry3d::bounding_volume::{Aabb, BoundingVolume};
 use parry3d::query::{self, ClosestPoints};
 use parry3d::shape::{Segment, SharedShape};
@@ -410,7 +410,7 @@ fn spheres_holding(
                     ));
                 LinkSphere {
                     body,
-                    center: local * at,
+                    center: (local * Point3::from(at)).coords,
                     radius,
                 }
             })

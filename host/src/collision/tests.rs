@@ -510,7 +510,11 @@ fn spheres_hold_a_sole_sized_box_in_pieces_of_its_thinnest_side() {
         } else {
             Vector3::new(rng.unit(), rng.unit(), rng.unit())
         };
-        let p = local * (mins + (maxs - mins).component_mul(&t));
+        // The point in the link frame, by hand: turned 0.4 rad about z,
+        // then moved by the offset.
+        let b = mins + (maxs - mins).component_mul(&t);
+        let (sin, cos) = 0.4f64.sin_cos();
+        let p = Vector3::new(cos * b.x - sin * b.y + 0.01, sin * b.x + cos * b.y, b.z - 0.03);
         assert!(
             spheres
                 .iter()
