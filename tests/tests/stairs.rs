@@ -1,22 +1,19 @@
 //! The `stairs` plugin on its scene: from the head camera alone, the
 //! elevation map finds the floor, the three unseen steps and the landing
-//! at their true heights (the scene's boxes), and the footstep plan puts
-//! soles on the steps. (Walking them is not done yet: the whole body
-//! cannot follow the gait past the first step, and the run fails its
-//! checks — the scene's header says why.)
+//! at their true heights (the scene's boxes), and the robot walks up onto
+//! the landing — every sole wholly on one surface, the ZMP of the recorded
+//! motion inside the soles, nothing touched, the pelvis over the goal, as
+//! the host's checks find from the record.
 
 use gantry_tests::{repo_root, run_scene};
 
 #[test]
-fn the_unseen_steps_are_mapped_at_their_heights_and_planned_onto() {
+fn the_unseen_steps_are_mapped_at_their_heights_and_climbed() {
     let scene = repo_root().join("scenes/stairs-up.toml");
-    let (run, report) = run_scene(&scene, &["--duration", "1.5"]);
+    let (run, report) = run_scene(&scene, &[]);
     let controller = &report["controllers"][0]["report"];
-    assert!(
-        controller["images"].as_u64().unwrap() >= 10,
-        "{controller}\n{}",
-        run.stderr
-    );
+    let context = format!("{controller}\n{}", run.stderr);
+    assert!(controller["images"].as_u64().unwrap() >= 100, "{context}");
     // The true tops: floor, step 1, step 2, landing.
     let heights: Vec<f64> = controller["patch_heights"]
         .as_array()
@@ -24,7 +21,7 @@ fn the_unseen_steps_are_mapped_at_their_heights_and_planned_onto() {
         .iter()
         .map(|h| h.as_f64().unwrap())
         .collect();
-    let tops = [0.0, 0.025, 0.05, 0.075];
+    let tops = [0.0, 0.08, 0.16, 0.24];
     for top in tops {
         assert!(
             heights.iter().any(|h| (h - top).abs() < 1e-3),
@@ -39,10 +36,19 @@ fn the_unseen_steps_are_mapped_at_their_heights_and_planned_onto() {
             .all(|h| tops.iter().any(|t| (h - t).abs() < 1e-3)),
         "{heights:?}"
     );
-    // The first plan climbs onto the unseen steps.
+    // The walk reached the goal on the landing, and the host's checks of
+    // the executed motion passed: balance (soles on one surface each, ZMP
+    // inside), collisions, limits, the pelvis over the goal.
+    assert_eq!(controller["reached"], true, "{context}");
+    assert!(controller["stopped"].is_null(), "{context}");
     assert!(
-        controller["highest_planned"].as_f64().unwrap() > 0.025 - 1e-3,
-        "{controller}"
+        (controller["highest_planned"].as_f64().unwrap() - 0.24).abs() < 1e-3,
+        "{context}"
     );
-    assert!(controller["plans"].as_u64().unwrap() >= 1);
+    let verification = &report["verification"];
+    assert_eq!(verification["passed"], true, "{verification}\n{context}");
+    let balance = &verification["balance"][0];
+    assert_eq!(balance["outside"], 0, "{balance}");
+    assert_eq!(balance["off_surface"], 0, "{balance}");
+    assert_eq!(report["outcome"], "success", "{context}");
 }

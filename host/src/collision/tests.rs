@@ -514,7 +514,11 @@ fn spheres_hold_a_sole_sized_box_in_pieces_of_its_thinnest_side() {
         // then moved by the offset.
         let b = mins + (maxs - mins).component_mul(&t);
         let (sin, cos) = 0.4f64.sin_cos();
-        let p = Vector3::new(cos * b.x - sin * b.y + 0.01, sin * b.x + cos * b.y, b.z - 0.03);
+        let p = Vector3::new(
+            cos * b.x - sin * b.y + 0.01,
+            sin * b.x + cos * b.y,
+            b.z - 0.03,
+        );
         assert!(
             spheres
                 .iter()

@@ -1,7 +1,8 @@
 //! Figures of a record (`gantry plot RECORD --out DIR`), as SVG files
 //! (plotters, no system font libraries): per robot its joint positions and
 //! velocities over time against their limits, the motor efforts of dynamic
-//! robots and its minimum distance to the obstacles over time; one figure
+//! robots, its minimum distance to the obstacles over time and, for a
+//! balance-checked robot, the ZMP's margin in the support polygon; one figure
 //! per graph stream (task errors and the like); and an `index.html` that
 //! shows them all.
 
@@ -135,19 +136,34 @@ fn figure(file: &Path, title: &str, y_label: &str, series: &[Series]) -> Result<
 /// Each robot's distance to the nearest obstacle or other robot at every
 /// recorded sample (the other robots where the record has them), recomputed
 /// from the scene; empty for a robot with nothing to measure to.
-fn clearances(
-    record: &Record,
-    scene: &Scene,
-    meshes: &mut MeshCache,
-) -> Result<Vec<Vec<(f64, f64)>>, String> {
-    let mut out = vec![Vec::new(); scene.robots.len()];
-    check_samples(record, scene, meshes, |k, _, distances| {
+fn clearances(record: &Record, scene: &Scene, meshes: &mut MeshCache) -> Result<Checked, String> {
+    let mut out = Checked {
+        clearances: vec![Vec::new(); scene.robots.len()],
+        zmp_margins: vec![Vec::new(); scene.balance_checks.len()],
+    };
+    check_samples(record, scene, meshes, |k, verifier, distances| {
         let t = record.samples[k].t;
         for (r, distance) in distances.into_iter().enumerate() {
-            out[r].extend(distance.map(|d| (t, d)));
+            out.clearances[r].extend(distance.map(|d| (t, d)));
+        }
+        for (margins, verdict) in out.zmp_margins.iter_mut().zip(&verifier.balance) {
+            // Each step's ZMP is found once the step after it is in.
+            if let Some(m) = verdict.last_margin
+                && margins.last().is_none_or(|l: &(f64, f64)| l.0 < m.0)
+            {
+                margins.push(m);
+            }
         }
     })?;
     Ok(out)
+}
+
+/// What the checks of a record's samples measured, over time.
+struct Checked {
+    /// By robot: the distance to the nearest obstacle or other robot.
+    clearances: Vec<Vec<(f64, f64)>>,
+    /// By balance check: the ZMP's distance inside the support polygon.
+    zmp_margins: Vec<Vec<(f64, f64)>>,
 }
 
 /// Writes every figure of `record` (made from `scene`) into `dir`; returns
@@ -169,7 +185,8 @@ pub fn write_plots(
         ));
     }
     let mut written = Vec::new();
-    let mut clearances = clearances(record, scene, meshes)?.into_iter();
+    let checked = clearances(record, scene, meshes)?;
+    let mut clearances = checked.clearances.into_iter();
     for (r, robot) in scene.robots.iter().enumerate() {
         let model = &robot.model;
         let joint_series = |pick: fn(&super::recording::RobotSample) -> &Vec<f64>,
@@ -249,6 +266,25 @@ pub fn write_plots(
             )?;
             written.push(file);
         }
+    }
+    for (check, points) in scene.balance_checks.iter().zip(checked.zmp_margins) {
+        if points.is_empty() {
+            continue;
+        }
+        let robot = &scene.robots[check.robot].name;
+        let file = dir.join(format!("{}-zmp-margin.svg", file_stem(robot)));
+        let series = [Series {
+            name: "ZMP inside the support polygon (negative: outside)".to_owned(),
+            points,
+            limits: Some((0.0, f64::NAN)),
+        }];
+        figure(
+            &file,
+            &format!("{robot}: ZMP margin"),
+            "distance (m)",
+            &series,
+        )?;
+        written.push(file);
     }
     let mut streams: std::collections::BTreeMap<&str, Vec<(f64, f64)>> = Default::default();
     for sample in &record.samples {

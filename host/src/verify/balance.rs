@@ -105,6 +105,9 @@ pub struct BalanceVerdict {
     /// The first step that failed (ZMP outside, airborne, sliding or off
     /// its surface), s.
     pub first_failure: Option<f64>,
+    /// The last step whose ZMP was found: its time, s, and the ZMP's
+    /// distance inside the support polygon, m (negative: outside).
+    pub last_margin: Option<(f64, f64)>,
     /// The tolerance, m.
     slide_tolerance: f64,
     /// The last three observations: time, base, q.
@@ -144,6 +147,7 @@ impl BalanceVerdict {
             slides: 0,
             off_surface: 0,
             first_failure: None,
+            last_margin: None,
             slide_tolerance: check.slide_tolerance,
             window: Vec::with_capacity(3),
             soles: vec![[None; 4]; check.feet.len()],
@@ -278,6 +282,7 @@ impl BalanceVerdict {
             o.y + (moment.x - dz * force.y) / force.z,
         );
         let margin = margin_in_hull(&corners, &zmp);
+        self.last_margin = Some((*t1, margin));
         if margin < self.min_margin {
             self.min_margin = margin;
             self.worst_at = *t1;

@@ -33,6 +33,11 @@ const UNDER_TOP: f64 = 1.0;
 /// in cells (rays that graze the top do not clear it).
 const PAST_POINT: f64 = 1.5;
 
+/// Seen neighbours (of eight) an unseen cell at a step's edge needs to
+/// take their highest height (two unseen cells side by side each have
+/// seven).
+const EDGE_GAP_SEEN: usize = 6;
+
 /// An elevation grid over an axis-aligned rectangle of the ground.
 #[derive(Debug, Clone)]
 pub struct ElevationMap {
@@ -365,7 +370,10 @@ impl ElevationMap {
     /// The heights with single-cell gaps filled: an unseen cell between
     /// two seen opposite neighbours within `step` of each other takes their
     /// mean (far from the camera, the pixels' footprints on the ground
-    /// leave such gaps between them).
+    /// leave such gaps between them); one with at least [`EDGE_GAP_SEEN`]
+    /// of its eight neighbours seen but not flat (at a step's edge, where a
+    /// pixel can see past the edge) takes the highest of them, so no swing
+    /// passes lower over it.
     fn filled(&self, step: f32) -> Vec<f32> {
         let [nx, ny] = self.dims;
         let mut heights = self.heights.clone();
@@ -379,13 +387,20 @@ impl ElevationMap {
                     self.heights[(j as i64 + dj) as usize * nx + (i as i64 + di) as usize]
                 };
                 // Opposite pairs: NEIGHBOURS holds them side by side.
-                for pair in NEIGHBOURS.chunks(2) {
+                let flat = NEIGHBOURS.chunks(2).find_map(|pair| {
                     let (a, b) = (at(pair[0]), at(pair[1]));
-                    if (a - b).abs() <= step {
-                        heights[k] = (a + b) / 2.0;
-                        break;
+                    ((a - b).abs() <= step).then_some((a + b) / 2.0)
+                });
+                heights[k] = flat.unwrap_or_else(|| {
+                    let seen = NEIGHBOURS.iter().map(|&n| at(n)).filter(|h| !h.is_nan());
+                    let (count, top) =
+                        seen.fold((0, f32::NEG_INFINITY), |(c, m), h| (c + 1, m.max(h)));
+                    if count >= EDGE_GAP_SEEN {
+                        top
+                    } else {
+                        f32::NAN
                     }
-                }
+                });
             }
         }
         heights

@@ -207,6 +207,36 @@ impl FootstepSettings {
         (apex <= highest_end + self.swing_height).then_some(apex.max(highest_end))
     }
 
+    /// Whether `plan` ends at `goal`: its last footstep, or the one before
+    /// the feet were set side by side, within the goal radius.
+    pub fn reaches(&self, plan: &[Footstep], goal: &Vector2<f64>) -> bool {
+        plan.iter()
+            .rev()
+            .take(2)
+            .any(|f| (f.position.xy() - goal).norm() <= self.goal_radius)
+    }
+
+    /// The footstep that sets the foot at `behind` beside `last` (its
+    /// heading, the middle of the lateral range), if it can go there
+    /// (R1–R3): where a plan ends, the feet side by side.
+    pub fn closing(
+        &self,
+        patches: &Patches,
+        behind: &Footstep,
+        last: &Footstep,
+    ) -> Option<Footstep> {
+        let outward = (self.lateral[0] + self.lateral[1]) / 2.0 * behind.side.sign();
+        let xy = last.position.xy() + Rotation2::new(last.heading) * Vector2::new(0.0, outward);
+        let step = Footstep {
+            position: Vector3::new(xy.x, xy.y, 0.0),
+            heading: last.heading,
+            ..*behind
+        };
+        let mut step = self.place(patches, step)?;
+        step.apex = self.step_apex(patches, behind, last, &step)?;
+        Some(step)
+    }
+
     /// Re-checks `plan` walked from the stance (`support` stays, `swing`
     /// moves first) on newer `patches`: every footstep put on the patch
     /// now under it (R1, at its height) and R2 and R3 again, the apexes
@@ -540,11 +570,14 @@ impl FootstepPlanner {
     }
 
     /// The plan from the stance: the cheapest to a footstep within the goal
-    /// radius, or, when none is, the one to the footstep nearest the goal
-    /// (toward what is not seen yet). Empty when the tree has no footstep.
-    pub fn plan(&self, goal: &Vector2<f64>) -> Vec<Footstep> {
+    /// radius, the other foot then set beside it where it can be (R1–R3),
+    /// or, when no footstep reaches the goal, the one to the footstep
+    /// nearest it (toward what is not seen yet). Empty when the tree has no
+    /// footstep.
+    pub fn plan(&self, patches: &Patches, goal: &Vector2<f64>) -> Vec<Footstep> {
         let distance = |k: usize| (self.nodes[k].step.position.xy() - goal).norm();
-        let end = self.at_goal(goal).or_else(|| {
+        let reached = self.at_goal(goal);
+        let end = reached.or_else(|| {
             (1..self.nodes.len()).min_by(|&a, &b| {
                 distance(a)
                     .total_cmp(&distance(b))
@@ -558,6 +591,16 @@ impl FootstepPlanner {
             k = self.nodes[n].parent;
         }
         plan.reverse();
+        if reached.is_some() {
+            let behind = match plan.len() {
+                0 => None,
+                1 => Some(self.nodes[0].step),
+                n => Some(plan[n - 2]),
+            };
+            if let (Some(behind), Some(last)) = (behind, plan.last()) {
+                plan.extend(self.settings.closing(patches, &behind, last));
+            }
+        }
         plan
     }
 
@@ -566,10 +609,10 @@ impl FootstepPlanner {
         self.at_goal(goal).map(|k| self.nodes[k].cost)
     }
 
-    /// Whether the plan's last footstep reaches the goal.
+    /// Whether the plan ends at the goal: its last footstep, or the one
+    /// before the feet were set side by side, within the goal radius.
     pub fn reaches(&self, plan: &[Footstep], goal: &Vector2<f64>) -> bool {
-        plan.last()
-            .is_some_and(|f| (f.position.xy() - goal).norm() <= self.settings.goal_radius)
+        self.settings.reaches(plan, goal)
     }
 }
 
@@ -709,7 +752,7 @@ mod tests {
         let mut planner =
             FootstepPlanner::new(s, &patches, left, right).expect("the start stands on the ground");
         planner.grow(&patches, &goal, iterations, &mut SplitMix64::new(7));
-        let plan = planner.plan(&goal);
+        let plan = planner.plan(&patches, &goal);
         (planner, plan)
     }
 
@@ -765,7 +808,7 @@ mod tests {
         let mut planner =
             FootstepPlanner::new(s.clone(), &patches, lift(left), lift(right)).unwrap();
         planner.grow(&patches, &goal, 5000, &mut SplitMix64::new(3));
-        let plan = planner.plan(&goal);
+        let plan = planner.plan(&patches, &goal);
         assert!(
             planner.reaches(&plan, &goal),
             "{} {:?}",
@@ -801,11 +844,17 @@ mod tests {
         assert!(costs.iter().all(Option::is_some), "{costs:?}");
         assert!(costs.windows(2).all(|w| w[1] <= w[0]), "{costs:?}");
         // The cost is what the objective says of the plan.
-        let plan = planner.plan(&goal);
+        let plan = planner.plan(&patches, &goal);
         check(&plan, stance(), &blocks, &s);
         let mut support = left;
         let mut expected = 0.0;
-        for f in &plan {
+        // Up to the footstep at the goal (the other foot is set beside it
+        // after).
+        let at_goal = plan
+            .iter()
+            .position(|f| (f.position.xy() - goal).norm() <= s.goal_radius)
+            .expect("the plan reaches the goal");
+        for f in &plan[..=at_goal] {
             expected += 1.0 + (f.position.z - support.position.z).abs() / HEIGHT_PER_STEP;
             support = *f;
         }

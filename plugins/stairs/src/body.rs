@@ -32,6 +32,7 @@ pub struct WholeBody {
     /// Configuration: base position, quaternion (x, y, z, w), joints.
     pub q: Vec<f64>,
     limits: Vec<JointLimits>,
+    names: Vec<String>,
     nominal: Vec<f64>,
     damping: f64,
     iterations: usize,
@@ -65,6 +66,7 @@ impl WholeBody {
         iterations: usize,
     ) -> Result<Self, PluginError> {
         let limits = host.joint_limits(robot)?;
+        let names = host.joint_names(robot)?;
         let nv = 6 + limits.len();
         // The legs: the columns either sole's Jacobian moves.
         let mut sole_jacobian = Matrix6xX::zeros(nv);
@@ -85,6 +87,7 @@ impl WholeBody {
             nominal: q[7..].to_vec(),
             q,
             limits,
+            names,
             damping,
             iterations,
             sole_jacobian,
@@ -178,6 +181,45 @@ impl WholeBody {
             self.apply(&dq);
         }
         Ok(left)
+    }
+
+    /// What the last correction left furthest off: the task and its error,
+    /// and the joints at a limit.
+    pub fn diagnosis(&self) -> String {
+        const TASKS: [&str; 6] = [
+            "left sole position",
+            "left sole orientation",
+            "right sole position",
+            "right sole orientation",
+            "CoM",
+            "base orientation",
+        ];
+        let (worst, _) = (0..TASKS.len())
+            .map(|t| (t, self.error.rows(3 * t, 3).norm()))
+            .fold((0, -1.0), |a, b| if b.1 > a.1 { b } else { a });
+        let e = self.error.rows(3 * worst, 3);
+        let at_limit: Vec<&str> = self
+            .limits
+            .iter()
+            .enumerate()
+            .filter(|(i, l)| {
+                let q = self.q[7 + i];
+                q - l.lower < 1e-6 || l.upper - q < 1e-6
+            })
+            .map(|(i, _)| self.names[i].as_str())
+            .collect();
+        format!(
+            "{} off by ({:.1}, {:.1}, {:.1}) mm or mrad; joints at a limit: {}",
+            TASKS[worst],
+            e[0] * 1e3,
+            e[1] * 1e3,
+            e[2] * 1e3,
+            if at_limit.is_empty() {
+                "none".to_string()
+            } else {
+                at_limit.join(", ")
+            }
+        )
     }
 
     /// Moves the base by its twist and the joints, within their limits.

@@ -68,13 +68,14 @@ settings! {
         /// The goal (x, y), m.
         goal: (f64, f64) = (1.0, 0.0), range(-1e3, 1e3);
         /// A footstep this close to the goal reaches it, m.
-        goal_radius: f64 = 0.12, range(0.01, 10.0);
+        goal_radius: f64 = 0.15, range(0.01, 10.0);
         /// The left sole frame (its origin on the sole, z up).
         left_sole: String = "l_sole".into();
         /// The right sole frame.
         right_sole: String = "r_sole".into();
-        /// Sole length and width, m.
-        sole: (f64, f64) = (0.16, 0.088), range(0.01, 1.0);
+        /// Sole length and width, m (the defaults are those of
+        /// `scenes/robots/hrp4_like.urdf`).
+        sole: (f64, f64) = (0.23, 0.13), range(0.01, 1.0);
         /// The sole rectangle's centre in the sole frame (x, y), m.
         sole_center: (f64, f64) = (0.02, 0.0), range(-1.0, 1.0);
         /// Height of the soles over the patches they stand on, m (the
@@ -90,29 +91,30 @@ settings! {
         map_resolution: f64 = 0.01, range(0.002, 0.1);
         /// Radius round the start whose ground the robot knows, m.
         start_known: f64 = 0.35, range(0.0, 10.0);
-        /// Forward placement range of a foot from the other (min, max), m.
-        forward: (f64, f64) = (-0.05, 0.18), range(-1.0, 1.0);
-        /// Lateral placement range, centre to centre (min, max), m (wider,
-        /// the NAO-sized swing leg's ankle roll reaches its limit while the
-        /// CoM is over the stance foot).
-        lateral: (f64, f64) = (0.095, 0.115), range(0.0, 1.0);
+        /// Forward placement range of a foot from the other (min, max), m
+        /// (longer, the rear leg cannot reach its sole while the CoM rises
+        /// over the front one up a step).
+        forward: (f64, f64) = (-0.1, 0.27), range(-1.0, 1.0);
+        /// Lateral placement range, centre to centre (min, max), m.
+        lateral: (f64, f64) = (0.16, 0.24), range(0.0, 1.0);
         /// Greatest turn between the feet, rad.
         turn: f64 = 0.25, range(0.0, 1.5);
         /// Greatest height change of a step, m.
-        step_height: f64 = 0.03, range(0.0, 1.0);
+        step_height: f64 = 0.1, range(0.0, 1.0);
         /// Greatest swing apex over the higher end, m.
-        swing_height: f64 = 0.05, range(0.0, 1.0);
+        swing_height: f64 = 0.08, range(0.0, 1.0);
         /// Least clearance of the swing sole over the terrain, m.
-        clearance: f64 = 0.015, range(0.0, 1.0);
+        clearance: f64 = 0.03, range(0.0, 1.0);
         /// What the footstep plan minimises besides steps: steps, height
         /// or clearance.
         objective: String = "steps".into();
         /// Footstep RRT* samples per plan (work, not time).
         iterations: u64 = 3000, range(1, 1u64 << 30);
-        /// Single support (a swing), s.
-        single: f64 = 0.7, range(0.05, 10.0);
+        /// Single support (a swing), s (faster swings of the heavy legs
+        /// move the ZMP of the whole body off the gait's).
+        single: f64 = 1.0, range(0.05, 10.0);
         /// Double support, s.
-        double: f64 = 0.3, range(0.02, 10.0);
+        double: f64 = 0.4, range(0.02, 10.0);
         /// The first weight shift, s.
         shift: f64 = 1.0, range(0.05, 10.0);
         /// IS-MPC's weight β on the ZMP's distance from the sole's centre
@@ -120,7 +122,7 @@ settings! {
         /// sways less).
         zmp_tracking: f64 = 1.0, range(0.0, 1e6);
         /// The ZMP box is the sole shrunk by this on every side, m.
-        zmp_margin: f64 = 0.02, range(0.0, 0.5);
+        zmp_margin: f64 = 0.035, range(0.0, 0.5);
         /// Correction passes of the whole body per step.
         ik_iterations: u64 = 3, range(1, 100);
         /// Damping of the whole-body least squares.
@@ -445,9 +447,8 @@ impl Stairs {
             return self.stop(
                 w,
                 format!(
-                    "at t = {next:.2} s the body cannot follow the gait (a task {:.1} mm or mrad off): \
-                     a footstep beyond the legs' reach or a joint at its limit",
-                    error * 1e3
+                    "at t = {next:.2} s the body cannot follow the gait: {}",
+                    w.body.diagnosis()
                 ),
             );
         }
@@ -489,13 +490,17 @@ impl Stairs {
         segment(w);
         let support = w.feet[side_index(side)];
         let other = w.feet[side_index(side.other())];
-        let (goal, radius) = (w.goal, w.planner.goal_radius);
-        let reaches = |plan: &[Footstep]| {
-            plan.last()
-                .is_some_and(|f| (f.position.xy() - goal).norm() <= radius)
-        };
+        let goal = w.goal;
+        let settings = w.planner.clone();
+        let reaches = |plan: &[Footstep]| settings.reaches(plan, &goal);
         if (support.position.xy() - w.goal).norm() <= w.planner.goal_radius {
-            w.plan.clear();
+            // At the goal: only the other foot set beside, if it still can be.
+            let holds = w
+                .planner
+                .revalidate(&w.patches, &support, &other, &mut w.plan);
+            if !holds {
+                w.plan.clear();
+            }
         } else {
             // The rest of the plan is kept while it holds on the new map,
             // unless a new one reaches the goal or ends nearer it.
@@ -549,7 +554,7 @@ impl Stairs {
         self.planning.push(started.elapsed().as_secs_f64());
         self.trees.push(planner.len() as u64);
         self.report.plans += 1;
-        let plan = planner.plan(&w.goal);
+        let plan = planner.plan(&w.patches, &w.goal);
         debug!(
             "stairs: footstep plan from {:?}: {} footsteps ({} in the tree, {} patches)",
             w.feet[support].position.as_slice(),
@@ -568,7 +573,9 @@ impl Stairs {
     fn observe(&mut self, host: &mut Host<'_, '_>, w: &mut Walker) -> Result<(), PluginError> {
         let camera = host.depth_camera(&w.camera_name)?;
         host.depth_image(&w.camera_name, &mut w.depth)?;
-        host.collision_spheres(w.body.robot, &w.body.q, &mut w.spheres)?;
+        // The body as the camera sees it (as executed, not as commanded).
+        let seen = host.floating_configuration(w.body.robot)?;
+        host.collision_spheres(w.body.robot, &seen, &mut w.spheres)?;
         let started = Instant::now();
         {
             let own = own_body(&w.spheres, SELF_PAD);
@@ -612,11 +619,13 @@ impl Stairs {
 }
 
 /// The swing sole at phase `s` ∈ [0, 1] from `from` to `to`: lifted to
-/// `apex` in the first quarter, carried level, put down in the last.
+/// `apex` in the first quarter, carried level, put down in the last, each
+/// by a minimum-jerk profile (no jump in acceleration, which the ZMP
+/// would show).
 fn swing_at(from: &SolePose, to: &SolePose, apex: f64, s: f64) -> SolePose {
     let smooth = |x: f64| {
         let x = x.clamp(0.0, 1.0);
-        x * x * (3.0 - 2.0 * x)
+        x * x * x * (10.0 + x * (6.0 * x - 15.0))
     };
     let carry = smooth((s - 0.25) / 0.5);
     let xy = from.position.xy() + (to.position.xy() - from.position.xy()) * carry;
