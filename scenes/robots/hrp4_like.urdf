@@ -22,8 +22,8 @@
       <inertia ixx="3.6633e-02" ixy="0" ixz="0" iyy="2.3333e-02" iyz="0" izz="4.3167e-02"/>
     </inertial>
     <collision>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><box size="0.12 0.2 0.12"/></geometry>
+      <origin xyz="0 0 0.01" rpy="0 0 0"/>
+      <geometry><box size="0.1 0.2 0.1"/></geometry>
     </collision>
   </link>
   <joint name="torso_joint" type="fixed">
@@ -180,8 +180,8 @@
       <inertia ixx="2.9400e-02" ixy="0" ixz="0" iyy="2.9400e-02" iyz="0" izz="6.3000e-03"/>
     </inertial>
     <collision>
-      <origin xyz="0 0 -0.165" rpy="0 0 0"/>
-      <geometry><capsule radius="0.055" length="0.11"/></geometry>
+      <origin xyz="0 0 -0.17" rpy="0 0 0"/>
+      <geometry><capsule radius="0.055" length="0.1"/></geometry>
     </collision>
   </link>
   <joint name="LKneePitch" type="revolute">
@@ -340,8 +340,8 @@
       <inertia ixx="2.9400e-02" ixy="0" ixz="0" iyy="2.9400e-02" iyz="0" izz="6.3000e-03"/>
     </inertial>
     <collision>
-      <origin xyz="0 0 -0.165" rpy="0 0 0"/>
-      <geometry><capsule radius="0.055" length="0.11"/></geometry>
+      <origin xyz="0 0 -0.17" rpy="0 0 0"/>
+      <geometry><capsule radius="0.055" length="0.1"/></geometry>
     </collision>
   </link>
   <joint name="RKneePitch" type="revolute">

@@ -139,7 +139,8 @@ pub struct FootstepSettings {
     pub objective: Objective,
     /// Share of samples drawn at the goal.
     pub goal_bias: f64,
-    /// A footstep this close to the goal (x, y) reaches it, m.
+    /// The robot stands at the goal (x, y) with the point between its
+    /// soles this close to it, m.
     pub goal_radius: f64,
     /// Radius of the footsteps considered as parents and rewired, m.
     pub neighbourhood: f64,
@@ -207,13 +208,24 @@ impl FootstepSettings {
         (apex <= highest_end + self.swing_height).then_some(apex.max(highest_end))
     }
 
-    /// Whether `plan` ends at `goal`: its last footstep, or the one before
-    /// the feet were set side by side, within the goal radius.
+    /// Where the robot stands with the other foot set beside `step` (its
+    /// heading, the middle of the lateral range): the point between the
+    /// soles.
+    pub fn stance_centre(&self, step: &Footstep) -> Vector2<f64> {
+        let inward = -(self.lateral[0] + self.lateral[1]) / 4.0 * step.side.sign();
+        step.position.xy() + Rotation2::new(step.heading) * Vector2::new(0.0, inward)
+    }
+
+    /// Whether the robot, the other foot set beside `step`, stands within
+    /// the goal radius of `goal`.
+    pub fn stands_at(&self, step: &Footstep, goal: &Vector2<f64>) -> bool {
+        (self.stance_centre(step) - goal).norm() <= self.goal_radius
+    }
+
+    /// Whether `plan` ends at `goal`: the robot stands there at its last
+    /// footstep, or at the one before the feet were set side by side.
     pub fn reaches(&self, plan: &[Footstep], goal: &Vector2<f64>) -> bool {
-        plan.iter()
-            .rev()
-            .take(2)
-            .any(|f| (f.position.xy() - goal).norm() <= self.goal_radius)
+        plan.iter().rev().take(2).any(|f| self.stands_at(f, goal))
     }
 
     /// The footstep that sets the foot at `behind` beside `last` (its
@@ -563,14 +575,13 @@ impl FootstepPlanner {
     /// The cheapest footstep within the goal radius, if any.
     fn at_goal(&self, goal: &Vector2<f64>) -> Option<usize> {
         (1..self.nodes.len())
-            .filter(|&k| {
-                (self.nodes[k].step.position.xy() - goal).norm() <= self.settings.goal_radius
-            })
+            .filter(|&k| self.settings.stands_at(&self.nodes[k].step, goal))
             .min_by(|&a, &b| self.nodes[a].cost.total_cmp(&self.nodes[b].cost))
     }
 
-    /// The plan from the stance: the cheapest to a footstep within the goal
-    /// radius, the other foot then set beside it where it can be (R1–R3),
+    /// The plan from the stance: the cheapest to a footstep where the robot
+    /// stands at the goal ([`FootstepSettings::stands_at`]), the other foot
+    /// then set beside it where it can be (R1–R3),
     /// or, when no footstep reaches the goal, the one to the footstep
     /// nearest it (toward what is not seen yet). Empty when the tree has no
     /// footstep.
@@ -852,7 +863,7 @@ mod tests {
         // after).
         let at_goal = plan
             .iter()
-            .position(|f| (f.position.xy() - goal).norm() <= s.goal_radius)
+            .position(|f| s.stands_at(f, &goal))
             .expect("the plan reaches the goal");
         for f in &plan[..=at_goal] {
             expected += 1.0 + (f.position.z - support.position.z).abs() / HEIGHT_PER_STEP;

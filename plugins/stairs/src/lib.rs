@@ -48,6 +48,11 @@ const TRACKING_LIMIT: f64 = 0.03;
 /// The patches are drawn every this many images.
 const PATCH_DRAW_IMAGES: u64 = 10;
 
+/// Share of a swing spent lifting the sole (and as much putting it down):
+/// the less, the slower the carry between, whose accelerations of the
+/// heavy leg move the ZMP the most.
+const LIFT_SHARE: f64 = 0.2;
+
 /// Height added to the planned swing apex, m.
 const SWING_MARGIN: f64 = 0.01;
 
@@ -67,7 +72,8 @@ settings! {
         camera_range: f64 = 3.0, range(0.05, 100.0);
         /// The goal (x, y), m.
         goal: (f64, f64) = (1.0, 0.0), range(-1e3, 1e3);
-        /// A footstep this close to the goal reaches it, m.
+        /// The robot stands at the goal with the point between its soles
+        /// this close to it, m.
         goal_radius: f64 = 0.15, range(0.01, 10.0);
         /// The left sole frame (its origin on the sole, z up).
         left_sole: String = "l_sole".into();
@@ -133,7 +139,8 @@ settings! {
 /// What a `stairs` controller reports.
 #[derive(serde::Serialize, Default)]
 struct StairsReport {
-    /// Whether the last footstep reached the goal and the robot stopped.
+    /// Whether the robot stopped with the point between its soles within
+    /// the goal radius.
     reached: bool,
     /// Footsteps taken.
     steps: u64,
@@ -455,10 +462,8 @@ impl Stairs {
         host.set_base_pose(w.body.robot, &w.body.base())?;
         host.set_joint_targets(w.body.robot, &w.body.q[7..])?;
         if w.plan.is_empty() && next >= w.schedule.end() + 0.5 && w.state.velocity.norm() < 0.01 {
-            self.report.reached = w
-                .feet
-                .iter()
-                .any(|f| (f.position.xy() - w.goal).norm() <= w.planner.goal_radius);
+            let between = (w.feet[0].position.xy() + w.feet[1].position.xy()) / 2.0;
+            self.report.reached = (between - w.goal).norm() <= w.planner.goal_radius;
             w.stopped = true;
             info!(
                 "stairs: the walk ended after {} footsteps (goal reached: {})",
@@ -493,8 +498,10 @@ impl Stairs {
         let goal = w.goal;
         let settings = w.planner.clone();
         let reaches = |plan: &[Footstep]| settings.reaches(plan, &goal);
-        if (support.position.xy() - w.goal).norm() <= w.planner.goal_radius {
-            // At the goal: only the other foot set beside, if it still can be.
+        let at_goal = |f: &Footstep| settings.stands_at(f, &goal);
+        if at_goal(&support) || (at_goal(&other) && w.plan.is_empty()) {
+            // At the goal: only the other foot set beside, if it still can
+            // be (or it just was).
             let holds = w
                 .planner
                 .revalidate(&w.patches, &support, &other, &mut w.plan);
@@ -619,20 +626,20 @@ impl Stairs {
 }
 
 /// The swing sole at phase `s` ∈ [0, 1] from `from` to `to`: lifted to
-/// `apex` in the first quarter, carried level, put down in the last, each
-/// by a minimum-jerk profile (no jump in acceleration, which the ZMP
+/// `apex` in its first [`LIFT_SHARE`], carried level, put down in the last,
+/// each by a minimum-jerk profile (no jump in acceleration, which the ZMP
 /// would show).
 fn swing_at(from: &SolePose, to: &SolePose, apex: f64, s: f64) -> SolePose {
     let smooth = |x: f64| {
         let x = x.clamp(0.0, 1.0);
         x * x * x * (10.0 + x * (6.0 * x - 15.0))
     };
-    let carry = smooth((s - 0.25) / 0.5);
+    let carry = smooth((s - LIFT_SHARE) / (1.0 - 2.0 * LIFT_SHARE));
     let xy = from.position.xy() + (to.position.xy() - from.position.xy()) * carry;
     let z = if s < 0.5 {
-        from.position.z + (apex - from.position.z) * smooth(s / 0.25)
+        from.position.z + (apex - from.position.z) * smooth(s / LIFT_SHARE)
     } else {
-        to.position.z + (apex - to.position.z) * smooth((1.0 - s) / 0.25)
+        to.position.z + (apex - to.position.z) * smooth((1.0 - s) / LIFT_SHARE)
     };
     SolePose {
         position: Vector3::new(xy.x, xy.y, z),
