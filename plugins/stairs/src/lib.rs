@@ -127,8 +127,10 @@ settings! {
         /// (low: the ZMP keeps to the inner side of the box, and the CoM
         /// sways less).
         zmp_tracking: f64 = 1.0, range(0.0, 1e6);
-        /// The ZMP box is the sole shrunk by this on every side, m.
-        zmp_margin: f64 = 0.035, range(0.0, 0.5);
+        /// The ZMP box is the sole shrunk by this along and across it, m
+        /// (more along: the swing leg's carry moves the whole body's ZMP
+        /// forward and back).
+        zmp_margin: (f64, f64) = (0.04, 0.03), range(0.0, 0.5);
         /// Correction passes of the whole body per step.
         ik_iterations: u64 = 3, range(1, 100);
         /// Damping of the whole-body least squares.
@@ -348,8 +350,8 @@ impl Stairs {
             eta: (GRAVITY / height).sqrt(),
             gravity: GRAVITY,
             half_box: [
-                (length / 2.0 - s.zmp_margin).max(0.005),
-                (width / 2.0 - s.zmp_margin).max(0.005),
+                (length / 2.0 - s.zmp_margin.0).max(0.005),
+                (width / 2.0 - s.zmp_margin.1).max(0.005),
             ],
             beta: s.zmp_tracking,
             ..MpcSettings::default()
@@ -569,6 +571,12 @@ impl Stairs {
             planner.len(),
             w.patches.patches.len()
         );
+        for f in &plan {
+            trace!(
+                "stairs:   {:?} at ({:.3}, {:.3}, {:.3}), heading {:.3}",
+                f.side, f.position.x, f.position.y, f.position.z, f.heading
+            );
+        }
         self.report.highest_planned = plan
             .iter()
             .map(|f| f.position.z)
