@@ -8,7 +8,11 @@
 //!   verdicts against a box, minimum distances to it and self-collision
 //!   pairs with coal (hpp-fcl) on 6 published robots with mesh collision
 //!   geometry and Gantry's 15k-triangle LWR4, on thousands of random
-//!   configurations.
+//!   configurations;
+//! - `tests/reference/stairs_recheck.py` re-checks the recorded walks of
+//!   the stairs scenes with Pinocchio and the scenes' true boxes: every
+//!   stance sole wholly on one surface, the ZMP inside the soles, the
+//!   pelvis at the goal.
 //!
 //! They need Python with `pin` and `example-robot-data` (`.ci/run` installs
 //! them). Without them each test says so and passes, unless
@@ -87,4 +91,29 @@ fn collision_verdicts_agree_with_coal_on_published_meshes() {
         "{summary}"
     );
     assert_eq!(summary["disagree"], serde_json::json!([]), "{summary}");
+}
+
+#[test]
+fn stairs_walks_pass_an_independent_recheck_with_pinocchio() {
+    // Each stairs scene's recorded walk (seed 1), re-checked outside
+    // Gantry: Pinocchio's FK for the soles on the scene's true boxes, its
+    // RNEA for the ZMP, the pelvis at the goal.
+    for scene in ["stairs-up", "stairs-up-down", "stairs-turn"] {
+        let path = repo_root().join(format!("scenes/{scene}.toml"));
+        let Some(summary) = reference(
+            "stairs_recheck.py",
+            &[path.to_str().expect("utf-8 path"), "--seed", "1"],
+        ) else {
+            return;
+        };
+        assert_eq!(summary["passed"], true, "{scene}: {summary}");
+        assert!(
+            summary["steps"].as_u64().unwrap() > 1000,
+            "{scene}: {summary}"
+        );
+        assert!(
+            summary["min_zmp_margin_m"].as_f64().unwrap() >= 0.0,
+            "{scene}: {summary}"
+        );
+    }
 }

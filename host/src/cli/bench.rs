@@ -420,17 +420,42 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
                         100.0 * f.within_budget as f64 / f.local_plans as f64,
                     );
                 }
+                let median = |v: &mut Vec<f64>| {
+                    if v.is_empty() { f64::NAN } else { percentile(v, 0.5) }
+                };
+                let g = &mut f.gait;
+                if !g.footsteps.is_empty() {
+                    let max = |v: &[f64]| 1e3 * v.iter().copied().fold(0.0, f64::max);
+                    println!(
+                        "  {:<30} {:<12} gait: per run, median {:.0} footsteps, {:.0} footstep plans ({:.0} kept at landings); a footstep plan median {:.1} ms, max {:.1} ms; IS-MPC QP median {:.3} ms, p99 {:.3} ms, max {:.3} ms ({} solves)",
+                        "",
+                        "",
+                        median(&mut g.footsteps),
+                        median(&mut g.plans),
+                        median(&mut g.kept),
+                        1e3 * median(&mut g.planning),
+                        max(&g.planning),
+                        1e3 * median(&mut g.qp),
+                        1e3 * if g.qp.is_empty() { f64::NAN } else { percentile(&mut g.qp, 0.99) },
+                        max(&g.qp),
+                        g.qp.len(),
+                    );
+                }
                 if !f.mapping.is_empty() {
-                    let median = |v: &mut Vec<f64>| {
-                        if v.is_empty() { f64::NAN } else { percentile(v, 0.5) }
+                    let plans = if f.plans_per_run.is_empty() {
+                        String::new()
+                    } else {
+                        format!(
+                            "per run, median {:.0} local plans, {:.0} dropped ({:.0} running plans cut short); ",
+                            median(&mut f.plans_per_run),
+                            median(&mut f.invalidated),
+                            median(&mut f.cut),
+                        )
                     };
                     println!(
-                        "  {:<30} {:<12} sensing: per run, median {:.0} local plans, {:.0} dropped ({:.0} running plans cut short); mapping a depth image median {:.2} ms, p90 {:.2} ms, max {:.2} ms ({} images)",
+                        "  {:<30} {:<12} sensing: {plans}mapping a depth image median {:.2} ms, p90 {:.2} ms, max {:.2} ms ({} images)",
                         "",
                         "",
-                        median(&mut f.plans_per_run),
-                        median(&mut f.invalidated),
-                        median(&mut f.cut),
                         1e3 * percentile(&mut f.mapping, 0.5),
                         1e3 * percentile(&mut f.mapping, 0.9),
                         1e3 * f.mapping.iter().copied().fold(0.0, f64::max),
@@ -568,6 +593,21 @@ fn planner_figures(
                     .and_then(|s| s.get("cut_plans"))
                     .and_then(serde_json::Value::as_f64);
                 figure.cut.extend(cut);
+            }
+            if let Some(taken) = entry("footsteps_taken") {
+                let gait = &mut figure.gait;
+                gait.footsteps.push(taken);
+                gait.plans.extend(entry("footstep_plans"));
+                gait.kept.extend(entry("kept_plans"));
+                for (key, into) in [
+                    ("footstep_planning_s", &mut gait.planning),
+                    ("qp_s", &mut gait.qp),
+                ] {
+                    if let Some(values) = timed(key).as_ref().and_then(serde_json::Value::as_array)
+                    {
+                        into.extend(values.iter().filter_map(serde_json::Value::as_f64));
+                    }
+                }
             }
             if solved {
                 figure.complete.extend(entry("time_to_complete_s"));
@@ -707,4 +747,22 @@ struct PlannerFigures {
     /// Sensor-based planners: the time to map each depth image, s (the
     /// `mapping_s` of the report's timing).
     mapping: Vec<f64>,
+    /// Footstep planners: the gait's figures.
+    gait: GaitFigures,
+}
+
+/// A footstep planner's figures over the seeds (the `stairs` plugin's
+/// report entries and timing).
+#[derive(Debug, Default)]
+struct GaitFigures {
+    /// Footsteps taken in each run (`footsteps_taken`).
+    footsteps: Vec<f64>,
+    /// Footstep plans made in each run (`footstep_plans`).
+    plans: Vec<f64>,
+    /// Of them, landings where the rest of the plan held (`kept_plans`).
+    kept: Vec<f64>,
+    /// Each footstep plan's time, s (`footstep_planning_s` of the timing).
+    planning: Vec<f64>,
+    /// Each IS-MPC QP solve, s (`qp_s` of the timing).
+    qp: Vec<f64>,
 }

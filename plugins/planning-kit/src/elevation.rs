@@ -33,6 +33,10 @@ const UNDER_TOP: f64 = 1.0;
 /// in cells (rays that graze the top do not clear it).
 const PAST_POINT: f64 = 1.5;
 
+/// The greatest share of unseen cells in a rectangle whose highest
+/// terrain [`Patches::max_height_in`] still gives.
+const UNSEEN_SHARE: f64 = 0.5;
+
 /// Seen neighbours (of eight) an unseen cell at a step's edge needs to
 /// take their highest height (two unseen cells side by side each have
 /// seven).
@@ -591,21 +595,27 @@ impl Patches {
     }
 
     /// The highest terrain over the rectangle `lo`–`hi` (every cell it
-    /// touches), or `None` when part of it is unseen or off the map (what
-    /// is not seen may be anything).
+    /// touches), or `None` when more than [`UNSEEN_SHARE`] of it is unseen
+    /// or part of it is off the map. Unseen cells among seen ones (a gap
+    /// the camera sees into only partly, the shadow of a step's edge) are
+    /// taken to be no higher than the highest seen one: from the head's
+    /// height, anything higher would have been seen.
     pub fn max_height_in(&self, lo: &Vector2<f64>, hi: &Vector2<f64>) -> Option<f64> {
         let [i0, i1, j0, j1] = within(touched(self.min, self.resolution, lo, hi), self.dims)?;
         let mut top = f32::NEG_INFINITY;
+        let mut unseen = 0usize;
         for j in j0..=j1 {
             let row = &self.heights[j as usize * self.dims[0]..][i0 as usize..=i1 as usize];
             for &h in row {
                 if h.is_nan() {
-                    return None;
+                    unseen += 1;
+                } else {
+                    top = top.max(h);
                 }
-                top = top.max(h);
             }
         }
-        Some(top as f64)
+        let cells = ((i1 - i0 + 1) * (j1 - j0 + 1)) as usize;
+        (unseen as f64 <= UNSEEN_SHARE * cells as f64 && top.is_finite()).then_some(top as f64)
     }
 
     /// The centres of the cells on each patch's border (a cell of it with

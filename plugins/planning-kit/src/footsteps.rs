@@ -123,8 +123,13 @@ pub struct FootstepSettings {
     /// Sole length (along the heading) and width, m.
     pub sole: [f64; 2],
     /// Range of the swing foot's forward placement in the support foot's
-    /// frame, m.
+    /// frame, m, on level ground.
     pub forward: [f64; 2],
+    /// Greatest forward placement with the feet `step_height` apart in
+    /// height, m (between, it shrinks linearly from `forward[1]`: up a
+    /// step, the rear leg must still reach its sole under a CoM raised
+    /// over the front one).
+    pub forward_at_step_height: f64,
     /// Range of its outward placement (centre to centre), m.
     pub lateral: [f64; 2],
     /// Greatest turn between the two feet, rad.
@@ -159,10 +164,21 @@ impl FootstepSettings {
     /// R2: `step` placed within the ranges from the `support` foot.
     pub fn stance_feasible(&self, support: &Footstep, step: &Footstep) -> bool {
         let [forward, outward, turn, rise] = support.relative(step);
-        (self.forward[0]..=self.forward[1]).contains(&forward)
+        (self.forward[0]..=self.forward_max(rise)).contains(&forward)
             && (self.lateral[0]..=self.lateral[1]).contains(&outward)
             && turn.abs() <= self.turn
             && rise.abs() <= self.step_height
+    }
+
+    /// The greatest forward placement with the feet `rise` apart in
+    /// height.
+    pub fn forward_max(&self, rise: f64) -> f64 {
+        let share = if self.step_height > 0.0 {
+            (rise.abs() / self.step_height).min(1.0)
+        } else {
+            0.0
+        };
+        self.forward[1] + (self.forward_at_step_height - self.forward[1]) * share
     }
 
     /// R2 and R3 for the foot swinging from `from` to `to` past the
@@ -284,6 +300,7 @@ impl Default for FootstepSettings {
         FootstepSettings {
             sole: [0.16, 0.09],
             forward: [-0.06, 0.2],
+            forward_at_step_height: 0.2,
             lateral: [0.10, 0.16],
             turn: 0.3,
             step_height: 0.04,
@@ -721,7 +738,7 @@ mod tests {
             assert_eq!(support.side, f.side.other());
             let [fwd, out, turn, rise] = support.relative(f);
             assert!(
-                fwd >= s.forward[0] - 1e-9 && fwd <= s.forward[1] + 1e-9,
+                fwd >= s.forward[0] - 1e-9 && fwd <= s.forward_max(rise) + 1e-9,
                 "{fwd}"
             );
             assert!(

@@ -86,6 +86,17 @@ pub struct Timing {
     /// The first double support, shifting the weight from both feet onto
     /// the support foot, s.
     pub shift: f64,
+    /// The swing foot's greatest mean speed over its travel, m/s: a
+    /// longer swing gets a longer single support (fast swings of heavy
+    /// legs move the whole body's ZMP off the gait's).
+    pub swing_speed: f64,
+}
+
+impl Timing {
+    /// The single support of a swing travelling `travel` m.
+    pub fn single_for(&self, travel: f64) -> f64 {
+        self.single.max(travel / self.swing_speed)
+    }
 }
 
 impl Default for Timing {
@@ -94,6 +105,7 @@ impl Default for Timing {
             single: 0.5,
             double: 0.2,
             shift: 0.8,
+            swing_speed: f64::INFINITY,
         }
     }
 }
@@ -136,7 +148,7 @@ impl Schedule {
         start: f64,
         timing: &Timing,
     ) -> Self {
-        let (single, double) = (timing.single, timing.double);
+        let double = timing.double;
         let mut phases = Vec::new();
         let mut t = start;
         let mut push = |from: SolePose, to: SolePose, d: f64, swing| {
@@ -153,7 +165,13 @@ impl Schedule {
         let (mut stance, mut behind) = (*support, *swing);
         for f in plan {
             let s = SolePose::from(&stance);
-            push(s, s, single, Some((f.side, (&behind).into(), f.into())));
+            let travel = (f.position.xy() - behind.position.xy()).norm();
+            push(
+                s,
+                s,
+                timing.single_for(travel),
+                Some((f.side, (&behind).into(), f.into())),
+            );
             push(s, f.into(), double, None);
             behind = stance;
             stance = *f;

@@ -45,8 +45,12 @@ const SELF_PAD: f64 = 0.03;
 /// rad: beyond it the executed motion is not the gait's.
 const TRACKING_LIMIT: f64 = 0.03;
 
+/// The gait's CoM and ZMP paths keep a point every this many control
+/// steps (drawn at every landing).
+const PATH_STEPS: u64 = 10;
+
 /// The patches are drawn every this many images.
-const PATCH_DRAW_IMAGES: u64 = 10;
+const PATCH_DRAW_IMAGES: u64 = 30;
 
 /// Share of a swing spent lifting the sole (and as much putting it down):
 /// the less, the slower the carry between, whose accelerations of the
@@ -97,10 +101,13 @@ settings! {
         map_resolution: f64 = 0.01, range(0.002, 0.1);
         /// Radius round the start whose ground the robot knows, m.
         start_known: f64 = 0.35, range(0.0, 10.0);
-        /// Forward placement range of a foot from the other (min, max), m
-        /// (longer, the rear leg cannot reach its sole while the CoM rises
-        /// over the front one up a step).
-        forward: (f64, f64) = (-0.1, 0.27), range(-1.0, 1.0);
+        /// Forward placement range of a foot from the other on level
+        /// ground (min, max), m.
+        forward: (f64, f64) = (-0.1, 0.35), range(-1.0, 1.0);
+        /// Greatest forward placement with the feet `step_height` apart in
+        /// height (between, it shrinks linearly), m: up a step, the rear leg
+        /// must still reach its sole with the CoM raised over the front one.
+        forward_at_step_height: f64 = 0.27, range(-1.0, 1.0);
         /// Lateral placement range, centre to centre (min, max), m.
         lateral: (f64, f64) = (0.16, 0.24), range(0.0, 1.0);
         /// Greatest turn between the feet, rad.
@@ -121,6 +128,9 @@ settings! {
         single: f64 = 1.0, range(0.05, 10.0);
         /// Double support, s.
         double: f64 = 0.4, range(0.02, 10.0);
+        /// The swing foot's greatest mean speed over its travel, m/s: a
+        /// longer swing gets a longer single support than `single`.
+        swing_speed: f64 = 0.55, range(0.01, 100.0);
         /// The first weight shift, s.
         shift: f64 = 1.0, range(0.05, 10.0);
         /// IS-MPC's weight β on the ZMP's distance from the sole's centre
@@ -145,23 +155,18 @@ struct StairsReport {
     /// the goal radius.
     reached: bool,
     /// Footsteps taken.
-    steps: u64,
-    /// Footstep plans made (the first, and at a landing where the rest of
-    /// the plan no longer holds or does not reach the goal).
-    plans: u64,
-    /// Landings where the rest of the plan still held on the new map.
+    footsteps_taken: u64,
+    /// Footstep plans made: the first, one grown during each swing (from
+    /// the footstep swung to), and one at a landing where neither that
+    /// nor the rest of the plan holds or reaches the goal.
+    footstep_plans: u64,
+    /// Landings where the rest of the plan held on the new map and was
+    /// kept (no fresh plan was better).
     kept_plans: u64,
-    /// Footstep planning time per plan: median and largest, s.
-    planning_s: [f64; 2],
     /// Footsteps in the tree per plan, median.
     tree_median: u64,
-    /// IS-MPC QP solve time: median, 99th percentile and largest, s.
-    qp_s: [f64; 3],
     /// Depth images mapped.
     images: u64,
-    /// Mapping time per image (integration and segmentation): median and
-    /// largest, s.
-    mapping_s: [f64; 2],
     /// Patches in the last map.
     patches: usize,
     /// Heights of the patches in the last map, m.
@@ -172,6 +177,20 @@ struct StairsReport {
     max_tracking_error: f64,
     /// Why the walk stopped early, if it did.
     stopped: Option<String>,
+    /// Wall-clock figures, which the host keeps apart from the
+    /// deterministic report (`gantry run --timing`, `gantry bench`).
+    timing: StairsTiming,
+}
+
+/// The wall-clock side of a `stairs` run.
+#[derive(serde::Serialize, Default)]
+struct StairsTiming {
+    /// Each footstep plan's time, s.
+    footstep_planning_s: Vec<f64>,
+    /// Each control step's IS-MPC QP solve, s.
+    qp_s: Vec<f64>,
+    /// Each depth image's mapping (integration and segmentation), s.
+    mapping_s: Vec<f64>,
 }
 
 /// The walking robot and everything it carries.
@@ -200,6 +219,16 @@ struct Walker {
     feet: [Footstep; 2],
     /// The phase being walked.
     phase: usize,
+    /// The tree grown during the swing, rooted at the footstep being
+    /// swung to: at the landing, its plan is the fresh one (anytime).
+    growing: Option<FootstepPlanner>,
+    /// Wall-clock time spent growing it, s.
+    growing_s: f64,
+    /// The soles where they landed, the start's first.
+    walked: Vec<Footstep>,
+    /// The gait's CoM and ZMP every [`PATH_STEPS`] control steps.
+    com_path: Vec<Vector3<f64>>,
+    zmp_path: Vec<Vector3<f64>>,
     next_image: f64,
     stopped: bool,
 }
@@ -210,10 +239,7 @@ pub struct Stairs {
     seed: u64,
     walker: Option<Walker>,
     report: StairsReport,
-    planning: Vec<f64>,
     trees: Vec<u64>,
-    qp: Vec<f64>,
-    mapping: Vec<f64>,
 }
 
 impl Plugin for Stairs {
@@ -232,10 +258,7 @@ impl Plugin for Stairs {
             seed: context.seed,
             walker: None,
             report: StairsReport::default(),
-            planning: Vec::new(),
             trees: Vec::new(),
-            qp: Vec::new(),
-            mapping: Vec::new(),
         })
     }
 
@@ -263,21 +286,8 @@ impl Plugin for Stairs {
 
     fn end(&mut self, _host: &mut Host<'_, '_>) -> Result<Report, PluginError> {
         let r = &mut self.report;
-        r.planning_s = [
-            quantile(&mut self.planning, 0.5),
-            quantile(&mut self.planning, 1.0),
-        ];
         let mut trees: Vec<f64> = self.trees.iter().map(|&t| t as f64).collect();
         r.tree_median = quantile(&mut trees, 0.5) as u64;
-        r.qp_s = [
-            quantile(&mut self.qp, 0.5),
-            quantile(&mut self.qp, 0.99),
-            quantile(&mut self.qp, 1.0),
-        ];
-        r.mapping_s = [
-            quantile(&mut self.mapping, 0.5),
-            quantile(&mut self.mapping, 1.0),
-        ];
         if let Some(w) = &self.walker {
             r.patches = w.patches.patches.len();
             r.patch_heights = w.patches.patches.iter().map(|p| p.height).collect();
@@ -388,6 +398,7 @@ impl Stairs {
             planner: FootstepSettings {
                 sole,
                 forward: [s.forward.0, s.forward.1],
+                forward_at_step_height: s.forward_at_step_height,
                 lateral: [s.lateral.0, s.lateral.1],
                 turn: s.turn,
                 step_height: s.step_height,
@@ -405,12 +416,18 @@ impl Stairs {
                 single: s.single,
                 double: s.double,
                 shift: s.shift,
+                swing_speed: s.swing_speed,
             },
             schedule: Schedule { phases: Vec::new() },
             state,
             plan: Vec::new(),
             feet,
             phase: 0,
+            growing: None,
+            growing_s: 0.0,
+            walked: feet.to_vec(),
+            com_path: Vec::new(),
+            zmp_path: Vec::new(),
             next_image: 0.0,
             stopped: false,
         })
@@ -438,22 +455,33 @@ impl Stairs {
                 let landed = w.plan.remove(0);
                 debug_assert_eq!(landed.position, to.position);
                 w.feet[k] = landed;
-                self.report.steps += 1;
+                w.walked.push(landed);
+                self.report.footsteps_taken += 1;
                 self.replan(host, w, &ended)?;
+                draw_walked(host, w)?;
             }
         }
+        self.grow_next_plan(w, host.dt());
         let started = Instant::now();
         let v = match w.mpc.step(&w.state, t, &w.schedule) {
             Ok(v) => v,
-            Err(e) => return self.stop(w, e.to_string()),
+            Err(e) => return self.stop(host, w, e.to_string()),
         };
-        self.qp.push(started.elapsed().as_secs_f64());
+        self.report
+            .timing
+            .qp_s
+            .push(started.elapsed().as_secs_f64());
         w.state = w.state.advance(&v, host.dt(), w.mpc.settings());
+        if host.step_index().is_multiple_of(PATH_STEPS) {
+            w.com_path.push(w.state.com);
+            w.zmp_path.push(w.state.zmp);
+        }
         let targets = self.targets(w, next);
         let error = w.body.track(host, &targets)?;
         self.report.max_tracking_error = self.report.max_tracking_error.max(error);
         if error > TRACKING_LIMIT {
             return self.stop(
+                host,
                 w,
                 format!(
                     "at t = {next:.2} s the body cannot follow the gait: {}",
@@ -467,20 +495,26 @@ impl Stairs {
             let between = (w.feet[0].position.xy() + w.feet[1].position.xy()) / 2.0;
             self.report.reached = (between - w.goal).norm() <= w.planner.goal_radius;
             w.stopped = true;
+            draw_walked(host, w)?;
             info!(
                 "stairs: the walk ended after {} footsteps (goal reached: {})",
-                self.report.steps, self.report.reached
+                self.report.footsteps_taken, self.report.reached
             );
         }
         Ok(())
     }
 
     /// Stops walking where the robot is, saying why.
-    fn stop(&mut self, w: &mut Walker, why: String) -> Result<(), PluginError> {
+    fn stop(
+        &mut self,
+        host: &mut Host<'_, '_>,
+        w: &mut Walker,
+        why: String,
+    ) -> Result<(), PluginError> {
         warn!("stairs: {why}; the robot stops");
         self.report.stopped = Some(why);
         w.stopped = true;
-        Ok(())
+        draw_walked(host, w)
     }
 
     /// After a landing ending phase `ended`: a new plan from the stance on
@@ -500,6 +534,7 @@ impl Stairs {
         let goal = w.goal;
         let settings = w.planner.clone();
         let reaches = |plan: &[Footstep]| settings.reaches(plan, &goal);
+        let grown = self.grown_plan(w, &support, &other);
         let at_goal = |f: &Footstep| settings.stands_at(f, &goal);
         if at_goal(&support) || (at_goal(&other) && w.plan.is_empty()) {
             // At the goal: only the other foot set beside, if it still can
@@ -517,17 +552,28 @@ impl Stairs {
             let holds = w
                 .planner
                 .revalidate(&w.patches, &support, &other, &mut rest);
-            let fresh = if holds && reaches(&rest) {
-                None
-            } else {
-                Some(self.plan(w, side_index(side))?)
+            // The plan of the tree grown during the swing, if it holds on
+            // the map as it is now; else, where the rest does not hold or
+            // reach the goal, one planned now.
+            let fresh = match grown {
+                Some(plan) => Some(plan),
+                None if holds && reaches(&rest) => None,
+                None => Some(self.plan(w, side_index(side))?),
             };
             let gap = |plan: &[Footstep]| {
                 plan.last()
                     .map_or(f64::INFINITY, |f| (f.position.xy() - goal).norm())
             };
+            // The fresh plan unless the rest is as good: it reaches the
+            // goal in no more footsteps, or ends as near it.
+            let better = |new: &[Footstep]| match (reaches(new), reaches(&rest)) {
+                (true, true) => new.len() < rest.len(),
+                (true, false) => true,
+                (false, true) => false,
+                (false, false) => gap(new) < gap(&rest),
+            };
             w.plan = match fresh {
-                Some(new) if !holds || reaches(&new) || gap(&new) < gap(&rest) => new,
+                Some(new) if !holds || better(&new) => new,
                 _ => {
                     self.report.kept_plans += 1;
                     rest
@@ -548,6 +594,51 @@ impl Stairs {
         draw_plan(host, w)
     }
 
+    /// During a swing, grows the tree rooted at the footstep being swung
+    /// to (with the stance foot to swing next) by this step's share of
+    /// `iterations`: the plan is refined while the robot walks, and is
+    /// ready at the landing.
+    fn grow_next_plan(&mut self, w: &mut Walker, dt: f64) {
+        let phase = w.schedule.phases[w.phase.min(w.schedule.phases.len() - 1)];
+        let Some((side, _, _)) = phase.swing else {
+            return;
+        };
+        let Some(target) = w.plan.first().copied() else {
+            return;
+        };
+        let started = Instant::now();
+        if w.growing.is_none() {
+            let stance = w.feet[side_index(side.other())];
+            w.growing = FootstepPlanner::new(w.planner.clone(), &w.patches, target, stance).ok();
+            w.growing_s = 0.0;
+        }
+        if let Some(planner) = &mut w.growing {
+            let steps = ((phase.end - phase.start) / dt).round().max(1.0);
+            let share = (w.iterations as f64 / steps).ceil() as u64;
+            let left = w.iterations.saturating_sub(planner.iterations());
+            planner.grow(&w.patches, &w.goal, share.min(left), &mut w.rng);
+        }
+        w.growing_s += started.elapsed().as_secs_f64();
+    }
+
+    /// The plan of the tree grown during the swing that just landed on
+    /// `support`, re-checked on the map as it is now (its footsteps were
+    /// checked on the maps of their time), if it holds.
+    fn grown_plan(
+        &mut self,
+        w: &mut Walker,
+        support: &Footstep,
+        other: &Footstep,
+    ) -> Option<Vec<Footstep>> {
+        let planner = w.growing.take()?;
+        self.report.timing.footstep_planning_s.push(w.growing_s);
+        self.trees.push(planner.len() as u64);
+        self.report.footstep_plans += 1;
+        let mut plan = planner.plan(&w.patches, &w.goal);
+        let holds = w.planner.revalidate(&w.patches, support, other, &mut plan);
+        (holds && !plan.is_empty()).then_some(plan)
+    }
+
     /// A footstep plan from the stance (`support` stays, the other foot
     /// swings first) on the current map.
     fn plan(&mut self, w: &mut Walker, support: usize) -> Result<Vec<Footstep>, PluginError> {
@@ -560,9 +651,12 @@ impl Stairs {
         )
         .map_err(|e| PluginError::new(format!("footstep planning: {e}")))?;
         planner.grow(&w.patches, &w.goal, w.iterations, &mut w.rng);
-        self.planning.push(started.elapsed().as_secs_f64());
+        self.report
+            .timing
+            .footstep_planning_s
+            .push(started.elapsed().as_secs_f64());
         self.trees.push(planner.len() as u64);
-        self.report.plans += 1;
+        self.report.footstep_plans += 1;
         let plan = planner.plan(&w.patches, &w.goal);
         debug!(
             "stairs: footstep plan from {:?}: {} footsteps ({} in the tree, {} patches)",
@@ -598,7 +692,10 @@ impl Stairs {
                 .integrate(&w.camera, &camera.pose, &w.depth, w.range, |p| !own(p));
         }
         segment(w);
-        self.mapping.push(started.elapsed().as_secs_f64());
+        self.report
+            .timing
+            .mapping_s
+            .push(started.elapsed().as_secs_f64());
         self.report.images += 1;
         w.next_image += self.settings.camera_period;
         if self.report.images % PATCH_DRAW_IMAGES == 1 {
@@ -634,20 +731,25 @@ impl Stairs {
 }
 
 /// The swing sole at phase `s` ∈ [0, 1] from `from` to `to`: lifted to
-/// `apex` in its first [`LIFT_SHARE`], carried level, put down in the last,
-/// each by a minimum-jerk profile (no jump in acceleration, which the ZMP
-/// would show).
+/// `apex`, carried level, put down, each by a minimum-jerk profile (no
+/// jump in acceleration, which the ZMP would show). The lift and the
+/// descent take `LIFT_SHARE` of the phase each, the longer of the two up
+/// to half as much again by its height over the other's (down a step, the
+/// descent is the longer), the carry the rest.
 fn swing_at(from: &SolePose, to: &SolePose, apex: f64, s: f64) -> SolePose {
     let smooth = |x: f64| {
         let x = x.clamp(0.0, 1.0);
         x * x * x * (10.0 + x * (6.0 * x - 15.0))
     };
-    let carry = smooth((s - LIFT_SHARE) / (1.0 - 2.0 * LIFT_SHARE));
+    let (up, down) = (apex - from.position.z, apex - to.position.z);
+    let share = |a: f64, b: f64| LIFT_SHARE * (a / b.max(1e-9)).clamp(1.0, 1.5);
+    let (lift, descent) = (share(up, down), share(down, up));
+    let carry = smooth((s - lift) / (1.0 - lift - descent));
     let xy = from.position.xy() + (to.position.xy() - from.position.xy()) * carry;
-    let z = if s < 0.5 {
-        from.position.z + (apex - from.position.z) * smooth(s / LIFT_SHARE)
+    let z = if s < lift + (1.0 - lift - descent) / 2.0 {
+        from.position.z + up * smooth(s / lift)
     } else {
-        to.position.z + (apex - to.position.z) * smooth((1.0 - s) / LIFT_SHARE)
+        to.position.z + down * smooth((1.0 - s) / descent)
     };
     SolePose {
         position: Vector3::new(xy.x, xy.y, z),
@@ -683,18 +785,21 @@ fn segment(w: &mut Walker) {
     w.patches = w.map.patches(&PatchSettings::default());
 }
 
-/// Draws the map's patches: a short segment at every border cell, at the
-/// patch's height.
+/// Draws the map's patches: a segment along every run of border cells in
+/// a row, at the patch's height.
 fn draw_patches(host: &mut Host<'_, '_>, w: &Walker) -> Result<(), PluginError> {
     let half = w.map.resolution() / 2.0;
-    let mut lines = Vec::new();
+    let mut lines: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
     for (k, patch) in w.patches.patches.iter().enumerate() {
         let z = patch.height + 0.001;
+        // The border cells come row by row: neighbours in a row are one
+        // segment.
         for c in w.patches.outline(k) {
-            lines.push((
-                Vector3::new(c.x - half, c.y, z),
-                Vector3::new(c.x + half, c.y, z),
-            ));
+            let (from, to) = (c.x - half, c.x + half);
+            match lines.last_mut() {
+                Some((a, b)) if a.y == c.y && a.z == z && (b.x - from).abs() < 1e-9 => b.x = to,
+                _ => lines.push((Vector3::new(from, c.y, z), Vector3::new(to, c.y, z))),
+            }
         }
     }
     host.draw_lines("patches", &lines, [0.9, 0.6, 0.1])?;
@@ -703,17 +808,42 @@ fn draw_patches(host: &mut Host<'_, '_>, w: &Walker) -> Result<(), PluginError> 
 
 /// Draws the footsteps planned ahead.
 fn draw_plan(host: &mut Host<'_, '_>, w: &Walker) -> Result<(), PluginError> {
-    let mut lines = Vec::new();
-    for f in &w.plan {
-        let c = f.corners(w.planner.sole, 0.0);
+    host.draw_lines(
+        "footsteps",
+        &sole_outlines(&w.plan, w.planner.sole),
+        [0.2, 0.7, 0.3],
+    )?;
+    Ok(())
+}
+
+/// Draws what has been walked: the soles where they landed, and the
+/// gait's CoM and ZMP paths (IS-MPC's, which the whole body follows).
+fn draw_walked(host: &mut Host<'_, '_>, w: &Walker) -> Result<(), PluginError> {
+    host.draw_lines(
+        "walked footsteps",
+        &sole_outlines(&w.walked, w.planner.sole),
+        [0.2, 0.4, 0.9],
+    )?;
+    let path = |points: &[Vector3<f64>]| -> Vec<(Vector3<f64>, Vector3<f64>)> {
+        points.windows(2).map(|p| (p[0], p[1])).collect()
+    };
+    host.draw_lines("CoM", &path(&w.com_path), [0.9, 0.2, 0.2])?;
+    host.draw_lines("ZMP", &path(&w.zmp_path), [0.8, 0.2, 0.8])?;
+    Ok(())
+}
+
+/// The outlines of `steps`' soles, just over the patches they stand on.
+fn sole_outlines(steps: &[Footstep], sole: [f64; 2]) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+    let mut lines = Vec::with_capacity(4 * steps.len());
+    for f in steps {
+        let c = f.corners(sole, 0.0);
         let z = f.position.z + 0.002;
         for k in 0..4 {
             let (a, b) = (c[k], c[(k + 1) % 4]);
             lines.push((Vector3::new(a.x, a.y, z), Vector3::new(b.x, b.y, z)));
         }
     }
-    host.draw_lines("footsteps", &lines, [0.2, 0.7, 0.3])?;
-    Ok(())
+    lines
 }
 
 /// The index of a side in `[left, right]`.
