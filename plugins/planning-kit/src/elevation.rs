@@ -595,7 +595,7 @@ impl Patches {
     }
 
     /// The highest terrain over the rectangle `lo`–`hi` (every cell it
-    /// touches), or `None` when more than [`UNSEEN_SHARE`] of it is unseen
+    /// touches), or `None` when more than half of it is unseen
     /// or part of it is off the map. Unseen cells among seen ones (a gap
     /// the camera sees into only partly, the shadow of a step's edge) are
     /// taken to be no higher than the highest seen one: from the head's
