@@ -133,10 +133,11 @@ fn figure(file: &Path, title: &str, y_label: &str, series: &[Series]) -> Result<
     root.present().map_err(|e| fail(e.to_string()))
 }
 
-/// Each robot's distance to the nearest obstacle or other robot at every
-/// recorded sample (the other robots where the record has them), recomputed
-/// from the scene; empty for a robot with nothing to measure to.
-fn clearances(record: &Record, scene: &Scene, meshes: &mut MeshCache) -> Result<Checked, String> {
+/// The record's samples checked again on the scene: each robot's distance
+/// to the nearest obstacle or other robot at every sample (the other robots
+/// where the record has them; empty for a robot with nothing to measure
+/// to), and each balance check's ZMP margin.
+fn checked(record: &Record, scene: &Scene, meshes: &mut MeshCache) -> Result<Checked, String> {
     let mut out = Checked {
         clearances: vec![Vec::new(); scene.robots.len()],
         zmp_margins: vec![Vec::new(); scene.balance_checks.len()],
@@ -185,7 +186,7 @@ pub fn write_plots(
         ));
     }
     let mut written = Vec::new();
-    let checked = clearances(record, scene, meshes)?;
+    let checked = checked(record, scene, meshes)?;
     let mut clearances = checked.clearances.into_iter();
     for (r, robot) in scene.robots.iter().enumerate() {
         let model = &robot.model;

@@ -631,10 +631,8 @@ impl Stairs {
         other: &Footstep,
     ) -> Option<Vec<Footstep>> {
         let planner = w.growing.take()?;
-        self.report.timing.footstep_planning_s.push(w.growing_s);
-        self.trees.push(planner.len() as u64);
-        self.report.footstep_plans += 1;
         let mut plan = planner.plan(&w.patches, &w.goal);
+        self.record_plan(w, w.growing_s, &planner, support, &plan);
         let holds = w.planner.revalidate(&w.patches, support, other, &mut plan);
         (holds && !plan.is_empty()).then_some(plan)
     }
@@ -651,21 +649,33 @@ impl Stairs {
         )
         .map_err(|e| PluginError::new(format!("footstep planning: {e}")))?;
         planner.grow(&w.patches, &w.goal, w.iterations, &mut w.rng);
-        self.report
-            .timing
-            .footstep_planning_s
-            .push(started.elapsed().as_secs_f64());
+        let plan = planner.plan(&w.patches, &w.goal);
+        let seconds = started.elapsed().as_secs_f64();
+        self.record_plan(w, seconds, &planner, &w.feet[support], &plan);
+        Ok(plan)
+    }
+
+    /// Counts a footstep plan made from `support` in `seconds` into the
+    /// report, and logs it.
+    fn record_plan(
+        &mut self,
+        w: &Walker,
+        seconds: f64,
+        planner: &FootstepPlanner,
+        support: &Footstep,
+        plan: &[Footstep],
+    ) {
+        self.report.timing.footstep_planning_s.push(seconds);
         self.trees.push(planner.len() as u64);
         self.report.footstep_plans += 1;
-        let plan = planner.plan(&w.patches, &w.goal);
         debug!(
             "stairs: footstep plan from {:?}: {} footsteps ({} in the tree, {} patches)",
-            w.feet[support].position.as_slice(),
+            support.position.as_slice(),
             plan.len(),
             planner.len(),
             w.patches.patches.len()
         );
-        for f in &plan {
+        for f in plan {
             trace!(
                 "stairs:   {:?} at ({:.3}, {:.3}, {:.3}), heading {:.3}",
                 f.side, f.position.x, f.position.y, f.position.z, f.heading
@@ -675,7 +685,6 @@ impl Stairs {
             .iter()
             .map(|f| f.position.z)
             .fold(self.report.highest_planned, f64::max);
-        Ok(plan)
     }
 
     /// Takes an image into the map and segments it; draws the camera.
