@@ -619,6 +619,9 @@ pub trait HostApi {
         size: f64,
         color: Rgb,
     ) -> RResult<(), HostError>;
+
+    /// [`Host::external_wrench`](crate::sdk::Host::external_wrench), across the boundary.
+    fn external_wrench(&mut self, robot: RobotId) -> RResult<Wrench, HostError>;
 }
 
 /// A colour, each channel from 0 to 1.

@@ -936,6 +936,18 @@ impl<'a, 'h> Host<'a, 'h> {
         Ok(p.into_option().map(Vector3::from))
     }
 
+    /// The scene's pushes (`[[push]]`) on `robot` over the step being
+    /// taken now — what a disturbance observer would measure: their total
+    /// force and their moment about the robot's centre of mass at its
+    /// configuration now, world axes (both zero when no push acts).
+    pub fn external_wrench(&mut self, robot: RobotId) -> Result<Wrench, HostError> {
+        let w = self.api.external_wrench(robot).into_result()?;
+        Ok(Wrench {
+            force: Vector3::from(w.force),
+            torque: Vector3::from(w.torque),
+        })
+    }
+
     /// Depth camera `sensor` as it is now: its optical frame in the world
     /// and its intrinsics — what turns a [`Host::depth_image`] taken this
     /// step into world points.

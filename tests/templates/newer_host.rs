@@ -183,6 +183,9 @@ impl HostApi for EmptyHost {
     fn draw_voxels(&mut self, _: RStr<'_>, _: RSlice<'_, f64>, _: f64, _: Rgb) -> RResult<(), HostError> {
         none()
     }
+    fn external_wrench(&mut self, _: RobotId) -> RResult<Wrench, HostError> {
+        none()
+    }
     fn added_later(&self) -> u32 {
         7
     }

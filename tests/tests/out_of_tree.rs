@@ -319,7 +319,8 @@ fn an_older_plugin_loaded_first_does_not_keep_newer_ones_out() {
     // A plugin built against plugin-api as it was before the host calls
     // appended since 0.1.0 (`plan_motion_limited`, then `motion_clear`,
     // `set_joint_trajectory_point`, `contact_wrench`, `center_of_pressure`,
-    // `depth_camera`, `collision_spheres` and `draw_voxels`), named to be
+    // `depth_camera`, `collision_spheres`, `draw_voxels` and
+    // `external_wrench`), named to be
     // found first, beside the
     // workspace's current `sine`: abi_stable records the first layout it
     // checks process-wide, so the host must initialise the older one last,

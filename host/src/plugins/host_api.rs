@@ -637,6 +637,21 @@ impl HostApi for HostContext<'_> {
         })
     }
 
+    fn external_wrench(&mut self, robot: RobotId) -> RResult<abi::Wrench, abi::HostError> {
+        self.guard_mut("external_wrench", |this| {
+            this.budget.charge(Work::Kinematics);
+            to_abi(
+                this.world
+                    .external_wrench(robot)
+                    .map(|(f, t)| abi::Wrench {
+                        force: [f.x, f.y, f.z],
+                        torque: [t.x, t.y, t.z],
+                    })
+                    .map_err(HostError::from),
+            )
+        })
+    }
+
     fn depth_camera(&mut self, sensor: RStr<'_>) -> RResult<abi::DepthCameraInfo, abi::HostError> {
         self.guard_mut("depth_camera", |this| {
             to_abi(

@@ -45,6 +45,35 @@ pub struct SceneFile {
     /// limits, checked on executed runs.
     #[serde(default)]
     pub torque_check: Vec<Spanned<TorqueCheckSpec>>,
+    /// `[[push]]` entries: external forces on robots' links for a while.
+    #[serde(default)]
+    pub push: Vec<Spanned<PushSpec>>,
+}
+
+/// `[[push]]`: a force on a robot's link from `at` for `duration` s (a
+/// push on the torso), which the host's balance check counts in the
+/// ground wrench and plugins read with `external_wrench`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PushSpec {
+    /// The robot.
+    pub robot: Spanned<String>,
+    /// The link pushed.
+    pub link: Spanned<String>,
+    /// The force, world axes, N.
+    pub force: Spanned<[f64; 3]>,
+    /// Where it acts, in the link frame, m.
+    #[serde(default)]
+    pub point: [f64; 3],
+    /// When it starts, s.
+    pub at: Spanned<f64>,
+    /// How long it lasts, s.
+    #[serde(default = "default_push_duration")]
+    pub duration: Spanned<f64>,
+}
+
+fn default_push_duration() -> Spanned<f64> {
+    Spanned::new(0..0, 0.1)
 }
 
 /// `[[torque_check]]`: a fixed-base robot's joint torques within the

@@ -261,6 +261,34 @@ pub struct Scene {
     /// Robots whose joint torques are checked on executed runs, by scene
     /// index (`[[torque_check]]`).
     pub torque_checks: Vec<usize>,
+    /// External forces on robots' links (`[[push]]`), in file order.
+    pub pushes: Vec<Push>,
+}
+
+/// A force on a robot's link for a while (`[[push]]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Push {
+    /// The robot, by scene index.
+    pub robot: usize,
+    /// The link's body.
+    pub body: usize,
+    /// Where it acts, in the link frame, m.
+    pub point: Vector3<f64>,
+    /// The force, world axes, N.
+    pub force: Vector3<f64>,
+    /// When it starts, s.
+    pub start: f64,
+    /// How long it lasts, s.
+    pub duration: f64,
+}
+
+impl Push {
+    /// Whether it acts over the step that starts at `t` (whole steps: a
+    /// 0.1 s push at dt = 0.01 s acts over ten).
+    pub fn acts_at(&self, t: f64) -> bool {
+        const EPSILON: f64 = 1e-9;
+        t + EPSILON >= self.start && t + EPSILON < self.start + self.duration
+    }
 }
 
 impl Scene {
@@ -304,6 +332,7 @@ impl Scene {
             task_checks: Vec::new(),
             balance_checks: Vec::new(),
             torque_checks: Vec::new(),
+            pushes: Vec::new(),
         }
     }
 }
@@ -473,6 +502,11 @@ pub fn parse_scene_with(
         .iter()
         .map(|spec| ctx.torque_check(spec, &robots))
         .collect::<Result<_, _>>()?;
+    let pushes = raw
+        .push
+        .iter()
+        .map(|spec| ctx.push(spec, &robots))
+        .collect::<Result<_, _>>()?;
     Ok(Scene {
         file: file.to_path_buf(),
         settings,
@@ -484,6 +518,7 @@ pub fn parse_scene_with(
         task_checks,
         balance_checks,
         torque_checks,
+        pushes,
     })
 }
 
@@ -781,6 +816,58 @@ impl Ctx<'_> {
             feet,
             contact_height: c.contact_height,
             slide_tolerance: c.slide_tolerance,
+        })
+    }
+
+    /// A `[[push]]`: its robot, link, force and time.
+    fn push(
+        &self,
+        spec: &Spanned<crate::scene::format::PushSpec>,
+        robots: &[SceneRobot],
+    ) -> Result<Push, SceneError> {
+        let p = spec.get_ref();
+        let name = p.robot.get_ref();
+        let Some(robot) = robots.iter().position(|r| &r.name == name) else {
+            return Err(self.error(
+                p.robot.span(),
+                format!("`push` names robot `{name}`, which the scene does not define"),
+            ));
+        };
+        if matches!(robots[robot].drive, Drive::Dynamic(_)) {
+            return Err(self.error(
+                p.robot.span(),
+                format!(
+                    "`push` acts on kinematically executed robots only (its force enters the \
+                     balance check's ground wrench); `{name}` runs under physics"
+                ),
+            ));
+        }
+        let link = p.link.get_ref();
+        let Some(body) = robots[robot].model.body_index(link) else {
+            return Err(self.error(
+                p.link.span(),
+                format!("robot `{name}` has no link `{link}`"),
+            ));
+        };
+        if !(p.force.get_ref().iter().all(|f| f.is_finite())
+            && p.point.iter().all(|x| x.is_finite()))
+        {
+            return Err(self.error(
+                spec.span(),
+                "`push` needs a finite `force` and `point`".to_owned(),
+            ));
+        }
+        let at = *p.at.get_ref();
+        if !(at.is_finite() && at >= 0.0) {
+            return Err(self.error(p.at.span(), format!("`at` must be a time ≥ 0 s, not {at}")));
+        }
+        Ok(Push {
+            robot,
+            body,
+            point: Vector3::from(p.point),
+            force: Vector3::from(*p.force.get_ref()),
+            start: at,
+            duration: self.positive(&p.duration, "`duration`")?,
         })
     }
 

@@ -3,7 +3,9 @@
 //! at its free base, for the central-difference velocities and
 //! accelerations of three consecutive steps — inside the support polygon
 //! of the sole corners on the ground, no corner on the ground sliding, and
-//! every sole that touches down wholly on one surface.
+//! every sole that touches down wholly on one surface. The scene's pushes
+//! (`[[push]]`) on the robot are taken out of that wrench: the ground
+//! supplies only the rest.
 //!
 //! The surfaces a sole may stand on are the ground (z = 0) and the top
 //! faces of the static, upright boxes of the scene (steps, landings,
@@ -265,10 +267,23 @@ impl BalanceVerdict {
         }
         self.off_surface += u64::from(off);
         self.slides += u64::from(slid);
-        let (force, moment) = (
+        let (mut force, mut moment) = (
             Vector3::new(tau[0], tau[1], tau[2]),
             Vector3::new(tau[3], tau[4], tau[5]),
         );
+        // The ground supplies what the motion needs less what the scene's
+        // pushes give: each counted over the two steps the central
+        // differences span.
+        for push in scene.pushes.iter().filter(|p| p.robot == check.robot) {
+            let share = (f64::from(u8::from(push.acts_at(*t0)))
+                + f64::from(u8::from(push.acts_at(*t1))))
+                / 2.0;
+            if share > 0.0 {
+                let at = ws.frames[push.body] * nalgebra::Point3::from(push.point);
+                force -= push.force * share;
+                moment -= (at.coords - p1).cross(&push.force) * share;
+            }
+        }
         if corners.len() < 3 || force.z <= 0.0 {
             self.airborne += 1;
             return;
@@ -324,4 +339,88 @@ fn margin_in_hull(points: &[Vector2<f64>], p: &Vector2<f64>) -> f64 {
             (b - a).normalize().perp(&(p - a))
         })
         .fold(f64::INFINITY, f64::min)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `scenes/stairs-up.toml`'s robot standing still, pushed forward then
+    /// back by `force` N on the torso, and the scene.
+    fn pushed(force: f64) -> Scene {
+        let file =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/stairs-up.toml");
+        let text = std::fs::read_to_string(&file).unwrap()
+            + &format!(
+                "[[push]]\nrobot = \"hrp4\"\nlink = \"torso\"\nforce = [{force}, 0, 0]\nat = 0.05\n\n\
+                 [[push]]\nrobot = \"hrp4\"\nlink = \"torso\"\nforce = [{}, 0, 0]\nat = 0.25\n",
+                -force
+            );
+        crate::scene::parse_scene(&file, &text).unwrap()
+    }
+
+    #[test]
+    fn a_push_moves_the_zmp_of_a_robot_standing_still_by_its_moment_over_the_weight() {
+        // Standing still, the ground balances the weight m g at the CoM and
+        // the push F at height h: the ZMP moves along F by F h / (m g).
+        // Pushed forward, the margin is to the soles' front edge, pushed
+        // back to their rear edge; the two margins add up to the soles'
+        // length less twice the shift, wherever the ZMP rests.
+        let force = 30.0;
+        let scene = pushed(force);
+        let check = &scene.balance_checks[0];
+        let robot = &scene.robots[0];
+        let mut ws = Workspace::new(&robot.model);
+        ws.forward(&robot.model, &robot.base, &robot.initial)
+            .unwrap();
+        let (mass, _) = ws.center_of_mass(&robot.model);
+        let torso = robot.model.body_index("torso").unwrap();
+        let height = ws.frames[torso].translation.vector.z;
+        let xs: Vec<f64> = check
+            .feet
+            .iter()
+            .flat_map(|(body, sole)| sole.map(|c| (ws.frames[*body] * nalgebra::Point3::from(c)).x))
+            .collect();
+        let length = xs.iter().copied().fold(f64::MIN, f64::max)
+            - xs.iter().copied().fold(f64::MAX, f64::min);
+        let mut verdict = BalanceVerdict::new(&scene, check);
+        let mut margins = Vec::new();
+        for k in 0..40 {
+            let t = k as f64 * 0.01;
+            verdict.observe(&scene, check, t, robot.base, &robot.initial);
+            margins.push(verdict.last_margin.map(|(_, m)| m));
+        }
+        // Samples 7 and 27 lie wholly inside the pushes (the steps from 0.06
+        // and 0.07 s, and from 0.26 and 0.27 s): the margin observed after
+        // sample k + 1 is sample k's.
+        let (forward, back) = (margins[8].unwrap(), margins[28].unwrap());
+        let shift = force * height / (mass * 9.81);
+        let measured = (length - forward - back) / 2.0;
+        assert!(
+            (measured - shift).abs() < 1e-6,
+            "shift {measured} m, by hand {shift} m (F {force} N, h {height} m, m {mass} kg)"
+        );
+        // Between the pushes the ZMP is back where it rests.
+        let rest = margins[18].unwrap();
+        assert!(rest > forward + shift - 1e-6 && rest > back, "{margins:?}");
+    }
+
+    #[test]
+    fn the_world_tells_plugins_the_push_acting_over_the_step() {
+        let mut world = crate::world::World::new(pushed(30.0));
+        let robot = gantry_plugin_api::abi::RobotId(0);
+        let mut forces = Vec::new();
+        for _ in 0..40 {
+            forces.push(world.external_wrench(robot).unwrap().0.x);
+            world.advance();
+        }
+        let expected: Vec<f64> = (0..40)
+            .map(|k| match k {
+                5..=14 => 30.0,
+                25..=34 => -30.0,
+                _ => 0.0,
+            })
+            .collect();
+        assert_eq!(forces, expected);
+    }
 }

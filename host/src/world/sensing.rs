@@ -191,4 +191,34 @@ impl World {
             .dynamics_of(robot)?
             .center_of_pressure(robot.0 as usize))
     }
+
+    /// The scene's pushes (`[[push]]`) on `robot` over the step being
+    /// taken now: their total force and moment about the robot's centre of
+    /// mass, world axes (zero when none acts).
+    pub fn external_wrench(
+        &mut self,
+        robot: RobotId,
+    ) -> Result<(Vector3<f64>, Vector3<f64>), Error> {
+        let r = robot.0 as usize;
+        self.scene_robot(robot)?;
+        let spec = &self.scene.robots[r];
+        let t = self.time();
+        let state = &self.robots[r];
+        let ws = &mut self.kinematics[r].workspace;
+        ws.forward(&spec.model, &state.base, &state.positions)
+            .map_err(|e| Error::size(&spec.name, &e))?;
+        let (_, com) = ws.center_of_mass(&spec.model);
+        let mut wrench = (Vector3::zeros(), Vector3::zeros());
+        for push in self
+            .scene
+            .pushes
+            .iter()
+            .filter(|p| p.robot == r && p.acts_at(t))
+        {
+            let at = ws.frames[push.body] * nalgebra::Point3::from(push.point);
+            wrench.0 += push.force;
+            wrench.1 += (at.coords - com).cross(&push.force);
+        }
+        Ok(wrench)
+    }
 }

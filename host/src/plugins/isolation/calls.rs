@@ -239,6 +239,7 @@ host_calls! {
     DepthCameraOf => mut depth_camera(sensor: [text]) -> RResult<DepthCameraInfo, HostError>;
     CollisionSpheres => mut collision_spheres(robot: [plain RobotId], q: [slice], out: [grow f64]) -> RResult<u32, HostError>;
     DrawVoxels => mut draw_voxels(name: [text], centres: [slice], size: [plain f64], rgb: [plain Rgb]) -> RResult<(), HostError>;
+    ExternalWrench => mut external_wrench(robot: [plain RobotId]) -> RResult<Wrench, HostError>;
 }
 
 /// A buffer of the length the plugin's slice has, for the host to fill
