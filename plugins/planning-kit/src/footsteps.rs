@@ -657,33 +657,7 @@ fn bounds(patches: &Patches) -> Option<(Vector2<f64>, Vector2<f64>)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::elevation::{ElevationMap, PatchSettings};
-    use crate::test_terrain::Block;
-
-    /// A map seen everywhere: the ground at 0 and the blocks' tops.
-    fn known(blocks: &[Block]) -> Patches {
-        let mut map = ElevationMap::new(
-            Vector2::new(-0.5, -1.0),
-            Vector2::new(2.5, 1.0),
-            0.01,
-            [-0.1, 1.0],
-        );
-        map.set_height_where(0.0, |_| true);
-        for b in blocks {
-            map.set_height_where(b.top, |p| {
-                p.x >= b.min.x && p.x <= b.max.x && p.y >= b.min.y && p.y <= b.max.y
-            });
-        }
-        map.patches(&PatchSettings::default())
-    }
-
-    fn block(x: [f64; 2], y: [f64; 2], top: f64) -> Block {
-        Block {
-            min: Vector2::new(x[0], y[0]),
-            max: Vector2::new(x[1], y[1]),
-            top,
-        }
-    }
+    use crate::test_terrain::{Block, block, known};
 
     /// Three steps up of 4 cm (treads 0.3 m deep from x = 0.5), a landing.
     fn stairs() -> Vec<Block> {

@@ -148,36 +148,36 @@ impl Schedule {
         start: f64,
         timing: &Timing,
     ) -> Self {
-        let double = timing.double;
-        let mut phases = Vec::new();
-        let mut t = start;
-        let mut push = |from: SolePose, to: SolePose, d: f64, swing| {
-            phases.push(Phase {
-                start: t,
-                end: t + d,
-                from,
-                to,
-                swing,
-            });
-            t += d;
-        };
-        push(from, support.into(), first, None);
-        let (mut stance, mut behind) = (*support, *swing);
-        for f in plan {
-            let s = SolePose::from(&stance);
-            let travel = (f.position.xy() - behind.position.xy()).norm();
-            push(
-                s,
-                s,
-                timing.single_for(travel),
-                Some((f.side, (&behind).into(), f.into())),
-            );
-            push(s, f.into(), double, None);
-            behind = stance;
-            stance = *f;
+        let singles = Schedule::singles(swing, support, plan, timing);
+        Resume {
+            from,
+            first,
+            support: *support,
+            swing: *swing,
+            start,
+            double: timing.double,
         }
-        push((&stance).into(), middle(&stance, &behind), double, None);
-        Schedule { phases }
+        .schedule(plan, &singles)
+    }
+
+    /// The single supports [`Schedule::resume`] gives `plan`'s swings:
+    /// [`Timing::single_for`] each one's travel.
+    pub fn singles(
+        swing: &Footstep,
+        support: &Footstep,
+        plan: &[Footstep],
+        timing: &Timing,
+    ) -> Vec<f64> {
+        let mut behind = *swing;
+        let mut stance = *support;
+        plan.iter()
+            .map(|f| {
+                let travel = (f.position.xy() - behind.position.xy()).norm();
+                behind = stance;
+                stance = *f;
+                timing.single_for(travel)
+            })
+            .collect()
     }
 
     /// When the last phase ends (the box stays after), s.
@@ -201,6 +201,60 @@ impl Schedule {
             heading: p.from.heading
                 + crate::footsteps::wrap_angle(p.to.heading - p.from.heading) * s,
         }
+    }
+}
+
+/// Where a schedule starts: what [`Schedule::resume`] is given but the
+/// plan and its timing, kept to build the schedule again for a changed
+/// plan (plan adaptation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Resume {
+    /// Where the ZMP's box starts.
+    pub from: SolePose,
+    /// The first double support (the box moved to the support sole), s.
+    pub first: f64,
+    /// The support foot.
+    pub support: Footstep,
+    /// The other foot, which swings first.
+    pub swing: Footstep,
+    /// When the schedule starts, s.
+    pub start: f64,
+    /// Every later double support, s.
+    pub double: f64,
+}
+
+impl Resume {
+    /// The schedule walking `plan` with each swing's single support given
+    /// (`singles[k]` for `plan[k]`).
+    pub fn schedule(&self, plan: &[Footstep], singles: &[f64]) -> Schedule {
+        let mut phases = Vec::with_capacity(2 * plan.len() + 2);
+        let mut t = self.start;
+        let mut push = |from: SolePose, to: SolePose, d: f64, swing| {
+            phases.push(Phase {
+                start: t,
+                end: t + d,
+                from,
+                to,
+                swing,
+            });
+            t += d;
+        };
+        push(self.from, (&self.support).into(), self.first, None);
+        let (mut stance, mut behind) = (self.support, self.swing);
+        for (f, &single) in plan.iter().zip(singles) {
+            let s = SolePose::from(&stance);
+            push(s, s, single, Some((f.side, (&behind).into(), f.into())));
+            push(s, f.into(), self.double, None);
+            behind = stance;
+            stance = *f;
+        }
+        push(
+            (&stance).into(),
+            middle(&stance, &behind),
+            self.double,
+            None,
+        );
+        Schedule { phases }
     }
 }
 
@@ -254,15 +308,28 @@ impl GaitState {
     /// The state `dt` s later with the ZMP moving at `zmp_velocity`, in
     /// closed form (on each axis, e = p_c − p_z obeys ë = η² e).
     pub fn advance(&self, zmp_velocity: &Vector3<f64>, dt: f64, s: &MpcSettings) -> GaitState {
+        self.advance_disturbed(zmp_velocity, &Vector3::zeros(), dt, s)
+    }
+
+    /// [`GaitState::advance`] under a constant disturbance: p̈_c = η²(p_c −
+    /// p_z) − g + `disturbance` (see [`disturbance`]).
+    pub fn advance_disturbed(
+        &self,
+        zmp_velocity: &Vector3<f64>,
+        disturbance: &Vector3<f64>,
+        dt: f64,
+        s: &MpcSettings,
+    ) -> GaitState {
         let (ch, sh) = ((s.eta * dt).cosh(), (s.eta * dt).sinh());
         let mut next = *self;
         for a in 0..3 {
-            // The vertical axis's pendulum is about z̃_c = z_c − g/η².
+            // The vertical axis's pendulum is about z̃_c = z_c − g/η²; a
+            // disturbance d moves every axis's pendulum by −d/η².
             let offset = if a == 2 {
                 s.gravity / (s.eta * s.eta)
             } else {
                 0.0
-            };
+            } - disturbance[a] / (s.eta * s.eta);
             let e0 = self.com[a] - offset - self.zmp[a];
             let de0 = self.velocity[a] - zmp_velocity[a];
             let e = e0 * ch + de0 / s.eta * sh;
@@ -278,6 +345,45 @@ impl GaitState {
         let mut u = self.com + self.velocity / s.eta;
         u.z -= s.gravity / (s.eta * s.eta);
         u
+    }
+}
+
+/// The disturbance a wrench on the robot puts into the 3D model: with
+/// `force` and `moment` (about the CoM) acting on a robot of `mass` kg,
+/// the ground's wrench balancing the rest, p̈_c = η²(p_c − p_z) − g + d
+/// with d = (F_x/m + M_y/(m h), F_y/m − M_x/(m h), F_z/m), h = z_c − z_z
+/// (from the moments about the CoM: a push above the CoM tips the robot
+/// as a larger one at it would).
+pub fn disturbance(
+    state: &GaitState,
+    force: &Vector3<f64>,
+    moment: &Vector3<f64>,
+    mass: f64,
+) -> Vector3<f64> {
+    let h = (state.com.z - state.zmp.z).max(1e-3);
+    Vector3::new(
+        force.x / mass + moment.y / (mass * h),
+        force.y / mass - moment.x / (mass * h),
+        force.z / mass,
+    )
+}
+
+/// Where the divergent component of motion may be, on x and y, for the
+/// IS-MPC QP to have a solution (see [`IsMpc::dcm_bounds`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DcmBounds {
+    /// Lowest (x, y), m.
+    pub lo: nalgebra::Vector2<f64>,
+    /// Highest (x, y), m.
+    pub hi: nalgebra::Vector2<f64>,
+}
+
+impl DcmBounds {
+    /// How far `dcm` is inside the bounds on the axis where it is least
+    /// (negative: outside), m.
+    pub fn margin(&self, dcm: &Vector3<f64>) -> f64 {
+        let d = dcm.xy();
+        (d - self.lo).min().min((self.hi - d).min())
     }
 }
 
@@ -437,6 +543,37 @@ impl IsMpc {
         Ok((Vector3::new(x[0], x[c], x[2 * c]) - state.zmp) / dt)
     }
 
+    /// IS-MPC's feasibility region at time `t` with the ZMP at `zmp`: the
+    /// range of the DCM on x and y over which the QP's stability
+    /// constraint can be met with the ZMP in the moving boxes along
+    /// `schedule` (the boxes' extents taken along the world axes: exact
+    /// for soles along or across the axes, wider for others). From the
+    /// constraint Σ_j c_j V_j = p_u − p_z0 − tail + a_0 p_z0/δ, c_j =
+    /// (a_j − a_{j+1})/δ > 0: its sum is least with every V_j at its lower
+    /// bound, greatest at its upper. Linear in the footsteps' positions.
+    pub fn dcm_bounds(&self, zmp: &Vector3<f64>, t: f64, schedule: &Schedule) -> DcmBounds {
+        let s = &self.settings;
+        let c = s.horizon;
+        let dt = s.delta;
+        let tail = self.tail(t, schedule);
+        let [hx, hy] = s.half_box;
+        let base = zmp.xy() + tail.xy() - zmp.xy() * (self.weights[0] / dt);
+        let (mut lo, mut hi) = (base, base);
+        for j in 0..c {
+            let next = self.weights.get(j + 1).copied().unwrap_or(0.0);
+            let coefficient = (self.weights[j] - next) / dt;
+            let b = schedule.box_at(t + (j + 1) as f64 * dt);
+            let (sin, cos) = b.heading.sin_cos();
+            let extent = nalgebra::Vector2::new(
+                cos.abs() * hx + sin.abs() * hy,
+                sin.abs() * hx + cos.abs() * hy,
+            );
+            lo += (b.position.xy() - extent) * coefficient;
+            hi += (b.position.xy() + extent) * coefficient;
+        }
+        DcmBounds { lo, hi }
+    }
+
     /// The anticipative tail: Σ_{i≥C} a_i ṗ_mc,i, the ZMP following the
     /// moving box's centre after the preview, to the schedule's end.
     fn tail(&self, t: f64, schedule: &Schedule) -> Vector3<f64> {
@@ -518,10 +655,17 @@ mod tests {
 
     /// The pendulum integrated by RK4 in small steps: p̈ = η²(p − p_z) − g
     /// with the ZMP moving at a constant velocity.
-    fn rk4(state: &GaitState, v: &Vector3<f64>, dt: f64, s: &MpcSettings) -> GaitState {
+    fn rk4(
+        state: &GaitState,
+        v: &Vector3<f64>,
+        d: &Vector3<f64>,
+        dt: f64,
+        s: &MpcSettings,
+    ) -> GaitState {
         let g = Vector3::new(0.0, 0.0, s.gravity);
-        let f =
-            |p: Vector3<f64>, dp: Vector3<f64>, z: Vector3<f64>| (dp, (p - z) * s.eta * s.eta - g);
+        let f = |p: Vector3<f64>, dp: Vector3<f64>, z: Vector3<f64>| {
+            (dp, (p - z) * s.eta * s.eta - g + d)
+        };
         let (mut p, mut dp, mut z) = (state.com, state.velocity, state.zmp);
         let h = dt / 100.0;
         for _ in 0..100 {
@@ -549,12 +693,60 @@ mod tests {
             zmp: Vector3::new(0.0, 0.0, 0.01),
         };
         let v = Vector3::new(0.3, -0.2, 0.05);
-        let a = state.advance(&v, 0.05, &s);
-        let b = rk4(&state, &v, 0.05, &s);
-        assert!(
-            (a.com - b.com).norm() < 1e-9 && (a.velocity - b.velocity).norm() < 1e-8,
-            "{a:?} {b:?}"
+        for d in [Vector3::zeros(), Vector3::new(1.5, -0.8, 0.3)] {
+            let a = state.advance_disturbed(&v, &d, 0.05, &s);
+            let b = rk4(&state, &v, &d, 0.05, &s);
+            assert!(
+                (a.com - b.com).norm() < 1e-9 && (a.velocity - b.velocity).norm() < 1e-8,
+                "{a:?} {b:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_qp_is_feasible_exactly_inside_the_dcm_bounds() {
+        // Mid-swing and in a double support of a walk up a step: the DCM
+        // moved 2 mm inside each bound the QP solves, 2 mm outside it has
+        // no solution.
+        let s = MpcSettings::default();
+        let (left, right) = (
+            foot(0.0, 0.06, 0.0, Side::Left),
+            foot(0.0, -0.06, 0.0, Side::Right),
         );
+        let plan = [
+            foot(0.2, -0.06, 0.03, Side::Right),
+            foot(0.4, 0.06, 0.03, Side::Left),
+            foot(0.4, -0.06, 0.03, Side::Right),
+        ];
+        let schedule = Schedule::walk(&left, &right, &plan, 0.0, &Timing::default());
+        let mut mpc = IsMpc::new(s);
+        let h = s.gravity / (s.eta * s.eta);
+        for t in [1.05, 1.4] {
+            let zmp = schedule.box_at(t).position;
+            let bounds = mpc.dcm_bounds(&zmp, t, &schedule);
+            assert!(bounds.hi.x - bounds.lo.x > 0.01 && bounds.hi.y - bounds.lo.y > 0.01);
+            for axis in 0..2 {
+                for (edge, inward) in [(bounds.lo[axis], 1.0), (bounds.hi[axis], -1.0)] {
+                    for (offset, feasible) in [(0.002, true), (-0.002, false)] {
+                        let mut velocity = Vector3::zeros();
+                        let mut com = Vector3::new(zmp.x, zmp.y, zmp.z + h);
+                        // DCM on this axis at the edge moved by the offset,
+                        // the other axis's in the middle of its range.
+                        let other = 1 - axis;
+                        com[other] = (bounds.lo[other] + bounds.hi[other]) / 2.0;
+                        velocity[axis] = (edge + inward * offset - com[axis]) * s.eta;
+                        let state = GaitState { com, velocity, zmp };
+                        let margin = bounds.margin(&state.dcm(&s));
+                        assert!((margin - offset).abs() < 1e-9, "{margin} {offset}");
+                        assert_eq!(
+                            mpc.step(&state, t, &schedule).is_ok(),
+                            feasible,
+                            "t {t}, axis {axis}, edge {edge}, offset {offset}"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     /// Walks up two 3 cm steps (footsteps 0.2 m apart) and checks the

@@ -15,7 +15,9 @@
 //!   horizontal patches (the mapping module of walking on stairs);
 //! - [`footsteps`]: RRT* footstep planning on those patches (R1–R3);
 //! - [`ismpc`]: IS-MPC gait generation with the 3D motion model (a QP per
-//!   control step, by Clarabel).
+//!   control step, by Clarabel);
+//! - [`fapa`]: feasibility-aware adaptation of the footsteps and their
+//!   timing ahead of IS-MPC (after a push).
 //!
 //! Their searches stop with the plugin API's
 //! [`Termination`](gantry_plugin_api::termination::Termination), as the
@@ -27,6 +29,7 @@
 #![warn(missing_docs)]
 
 pub mod elevation;
+pub mod fapa;
 pub mod footsteps;
 pub mod ismpc;
 pub mod occupancy;

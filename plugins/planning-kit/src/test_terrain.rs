@@ -3,6 +3,7 @@
 
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
 
+use crate::elevation::{ElevationMap, PatchSettings, Patches};
 use crate::occupancy::Pinhole;
 
 /// An axis-aligned box standing on the ground (z from 0 to `top`).
@@ -65,4 +66,31 @@ pub fn camera() -> Pinhole {
         height: 240,
         fov_y: 60f64.to_radians(),
     }
+}
+
+/// A block from its x and y ranges and its top.
+pub fn block(x: [f64; 2], y: [f64; 2], top: f64) -> Block {
+    Block {
+        min: Vector2::new(x[0], y[0]),
+        max: Vector2::new(x[1], y[1]),
+        top,
+    }
+}
+
+/// The patches of a map (1 cm cells, x from −0.5 to 2.5 m, y from −1 to
+/// 1 m) seen everywhere: the ground at 0 and the blocks' tops.
+pub fn known(blocks: &[Block]) -> Patches {
+    let mut map = ElevationMap::new(
+        Vector2::new(-0.5, -1.0),
+        Vector2::new(2.5, 1.0),
+        0.01,
+        [-0.1, 1.0],
+    );
+    map.set_height_where(0.0, |_| true);
+    for b in blocks {
+        map.set_height_where(b.top, |p| {
+            p.x >= b.min.x && p.x <= b.max.x && p.y >= b.min.y && p.y <= b.max.y
+        });
+    }
+    map.patches(&PatchSettings::default())
 }

@@ -1,0 +1,620 @@
+//! Feasibility-aware plan adaptation, FAPA (Cipriano, Maximo, Scianca,
+//! Lanari, Oriolo, "Feasibility-aware plan adaptation in humanoid gait
+//! generation", Humanoids 2023; PLANNERS.md §6): before IS-MPC's QP, the
+//! next footsteps' positions and the next single supports' durations are
+//! changed as little as possible so that the gait's state is in IS-MPC's
+//! feasibility region again — after a push, say, where the plan as it was
+//! leaves the QP without a solution.
+//!
+//! The problem: minimise Σ ‖Δp_j‖² + w (T − T̂)² over the displacements
+//! Δp_j of the footsteps that may still move and the duration T of the
+//! single support under way (or the next), subject to
+//!
+//! - (a) kinematics: each footstep within the forward and lateral ranges
+//!   of the one before (R2), the turns kept;
+//! - (b) timing: T between the shortest single support (for the one under
+//!   way, no shorter than it has run and its swing needs to end) and
+//!   1.5 T̂, no swing faster than the swing speed;
+//! - (c) patches: each sole wholly on one horizontal patch (R1) — its own
+//!   (F-FAPA), or for the first footstep that may move any patch within
+//!   its reach (V-FAPA);
+//! - (d) the current footstep: the one being swung to moves at most as far
+//!   as the swing's time left allows, and not at all late in the swing;
+//! - (e) gait feasibility: the DCM inside [`IsMpc::dcm_bounds`] by a margin.
+//!
+//! For a given T and choice of patches the DCM bounds are affine in the
+//! positions (the moving boxes' centres are), so the problem is a QP in the
+//! displacements, solved by Clarabel with the patch as a rectangle round
+//! the footstep; the NLP in T is solved over a grid of durations, and
+//! V-FAPA's mixed-integer choice of patch by enumeration. Every candidate
+//! is checked again with R1–R3 on the patches and the DCM bounds of the
+//! schedule it gives; the cheapest that holds is the adaptation.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
+};
+use nalgebra::{Rotation2, Vector2, Vector3};
+
+use crate::elevation::Patches;
+use crate::footsteps::{Footstep, FootstepSettings};
+use crate::ismpc::{GaitState, IsMpc, Resume};
+
+/// Whether the footsteps keep their patches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PatchChoice {
+    /// F-FAPA: every footstep on the patch it was planned on.
+    Fixed,
+    /// V-FAPA: the first footstep that may move on any patch it reaches.
+    Variable,
+}
+
+/// FAPA's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FapaSettings {
+    /// Fixed or variable patches.
+    pub patch: PatchChoice,
+    /// Footsteps that may move, from the first that can.
+    pub footsteps: usize,
+    /// The shortest single support, s.
+    pub single_min: f64,
+    /// Single-support durations tried besides the planned one.
+    pub timings: usize,
+    /// Weight of the duration's change, m²/s².
+    pub timing_weight: f64,
+    /// The DCM is brought this far inside the feasibility bounds, m.
+    pub margin: f64,
+    /// The farthest a footstep moves, m.
+    pub reach: f64,
+    /// The swing foot's greatest mean speed over its travel, m/s.
+    pub swing_speed: f64,
+}
+
+impl Default for FapaSettings {
+    fn default() -> Self {
+        FapaSettings {
+            patch: PatchChoice::Fixed,
+            footsteps: 2,
+            single_min: 0.5,
+            timings: 8,
+            timing_weight: 0.1,
+            margin: 0.005,
+            reach: 0.25,
+            swing_speed: f64::INFINITY,
+        }
+    }
+}
+
+/// The walk as FAPA finds it at one control step.
+#[derive(Debug, Clone, Copy)]
+pub struct Situation<'a> {
+    /// The gait's state.
+    pub state: &'a GaitState,
+    /// Now, s.
+    pub time: f64,
+    /// Where the schedule being walked starts.
+    pub resume: &'a Resume,
+    /// The footsteps ahead.
+    pub plan: &'a [Footstep],
+    /// Their single supports, s.
+    pub singles: &'a [f64],
+    /// The first footstep that may move (those before are landed or too
+    /// late in their swing).
+    pub movable_from: usize,
+    /// How far that footstep may still move, m (the swing's time left,
+    /// for one being swung to; `f64::INFINITY` for one not yet started).
+    pub first_move: f64,
+    /// The single support whose duration may change: the one under way
+    /// or the next.
+    pub timed_from: usize,
+    /// Its shortest duration now, s (for one under way: the time it has
+    /// run and the least the swing needs to end).
+    pub shortest: f64,
+}
+
+/// FAPA's answer: the plan and timing to walk from now on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Adaptation {
+    /// The footsteps ahead, adapted.
+    pub plan: Vec<Footstep>,
+    /// Their single supports, s.
+    pub singles: Vec<f64>,
+    /// Σ ‖Δp‖² + w (T − T̂)².
+    pub cost: f64,
+    /// Candidates (duration and patches) solved.
+    pub candidates: usize,
+}
+
+/// The plan adapted so that the DCM is inside IS-MPC's feasibility region
+/// again, if it can be (see the module's documentation); `None` when no
+/// candidate holds.
+pub fn adapt(
+    mpc: &IsMpc,
+    footsteps: &FootstepSettings,
+    patches: &Patches,
+    settings: &FapaSettings,
+    situation: &Situation<'_>,
+) -> Option<Adaptation> {
+    let Situation { plan, singles, .. } = *situation;
+    let first = situation.movable_from;
+    let movable = first..plan.len().min(first + settings.footsteps);
+    let dcm = situation.state.dcm(mpc.settings());
+    // The durations tried for the first single support not started.
+    let planned = singles.get(situation.timed_from).copied();
+    let durations: Vec<Option<f64>> = match planned {
+        None => vec![None],
+        Some(t) => {
+            let lo = settings.single_min.max(situation.shortest).min(t);
+            let hi = 1.5 * t;
+            let n = settings.timings.max(1);
+            std::iter::once(Some(t))
+                .chain((0..=n).map(|k| Some(lo + (hi - lo) * k as f64 / n as f64)))
+                .collect()
+        }
+    };
+    // The patch choices: each movable footstep's own, and for V-FAPA the
+    // first one's other patches in reach.
+    let mut choices: Vec<Vec<Region>> = Vec::new();
+    if !movable.is_empty() {
+        let own: Vec<Region> = movable
+            .clone()
+            .filter_map(|j| Region::on(patches, footsteps, &plan[j], plan[j].patch, settings.reach))
+            .collect();
+        if own.len() == movable.len() {
+            choices.push(own.clone());
+            if settings.patch == PatchChoice::Variable {
+                let f = &plan[first];
+                for k in (0..patches.patches.len()).filter(|&k| k != f.patch) {
+                    if let Some(r) = Region::on(patches, footsteps, f, k, settings.reach) {
+                        let mut c = own.clone();
+                        c[0] = r;
+                        choices.push(c);
+                    }
+                }
+            }
+        }
+    }
+    if choices.is_empty() {
+        choices.push(Vec::new());
+    }
+    let mut best: Option<Adaptation> = None;
+    let mut candidates = 0;
+    for duration in &durations {
+        let mut timed = singles.to_vec();
+        if let (Some(d), Some(t)) = (duration, timed.get_mut(situation.timed_from)) {
+            *t = *d;
+        }
+        let timing_cost = match (duration, planned) {
+            (Some(d), Some(p)) => settings.timing_weight * (d - p).powi(2),
+            _ => 0.0,
+        };
+        for regions in &choices {
+            candidates += 1;
+            let Some(moved) = solve(mpc, footsteps, settings, situation, &timed, regions, &dcm)
+            else {
+                continue;
+            };
+            let cost = timing_cost
+                + moved
+                    .iter()
+                    .zip(plan)
+                    .map(|(m, f)| (m.position.xy() - f.position.xy()).norm_squared())
+                    .sum::<f64>();
+            if best.as_ref().is_some_and(|b| b.cost <= cost) {
+                continue;
+            }
+            let Some(moved) = checked(
+                mpc, footsteps, patches, settings, situation, moved, &timed, &dcm,
+            ) else {
+                continue;
+            };
+            best = Some(Adaptation {
+                plan: moved,
+                singles: timed.clone(),
+                cost,
+                candidates: 0,
+            });
+        }
+    }
+    best.map(|b| Adaptation { candidates, ..b })
+}
+
+/// Where a footstep's centre may go on a patch: a rectangle of
+/// displacements from where it was planned (world axes), found by moving
+/// the sole from a seed on the patch along each axis while R1 holds.
+#[derive(Debug, Clone, Copy)]
+struct Region {
+    /// The footstep on the patch at the seed (its height, its patch).
+    seed: Footstep,
+    /// Lowest and highest displacement from the planned position, m.
+    lo: Vector2<f64>,
+    hi: Vector2<f64>,
+}
+
+impl Region {
+    fn on(
+        patches: &Patches,
+        footsteps: &FootstepSettings,
+        f: &Footstep,
+        patch: usize,
+        reach: f64,
+    ) -> Option<Region> {
+        let p = &patches.patches[patch];
+        let at = |xy: Vector2<f64>| {
+            let step = Footstep {
+                position: Vector3::new(xy.x, xy.y, p.height),
+                ..*f
+            };
+            (patches.under(&step.corners(footsteps.sole, 0.0)) == Some(patch))
+                .then_some(Footstep { patch, ..step })
+        };
+        // The seed: the planned position, else the nearest point of the
+        // patch's bounding box (inset by half the sole's diagonal), else
+        // its centre.
+        let half = Vector2::new(footsteps.sole[0], footsteps.sole[1]).norm() / 2.0;
+        let inset = |a: usize| (p.min[a] + half, p.max[a] - half);
+        let clamped = Vector2::from_fn(|a, _| {
+            let (lo, hi) = inset(a);
+            if lo <= hi {
+                f.position[a].clamp(lo, hi)
+            } else {
+                p.center[a]
+            }
+        });
+        let planned = f.position.xy();
+        let seed = [planned, clamped, p.center.xy().coords]
+            .into_iter()
+            .filter(|s| (s - planned).norm() <= reach)
+            .find_map(at)?;
+        let step = patches.resolution();
+        let extent = |axis: usize, sign: f64| {
+            let mut d = 0.0;
+            let mut unit = Vector2::zeros();
+            unit[axis] = sign;
+            while d + step <= reach && at(seed.position.xy() + unit * (d + step)).is_some() {
+                d += step;
+            }
+            d
+        };
+        let offset = seed.position.xy() - planned;
+        Some(Region {
+            seed,
+            lo: offset - Vector2::new(extent(0, -1.0), extent(1, -1.0)),
+            hi: offset + Vector2::new(extent(0, 1.0), extent(1, 1.0)),
+        })
+    }
+}
+
+/// The QP for one duration and choice of patches: the footsteps moved.
+fn solve(
+    mpc: &IsMpc,
+    footsteps: &FootstepSettings,
+    settings: &FapaSettings,
+    situation: &Situation<'_>,
+    singles: &[f64],
+    regions: &[Region],
+    dcm: &Vector3<f64>,
+) -> Option<Vec<Footstep>> {
+    let plan = situation.plan;
+    let first = situation.movable_from;
+    let n = regions.len();
+    // The plan with the footsteps on their patches' seeds' heights.
+    let mut base = plan.to_vec();
+    for (k, r) in regions.iter().enumerate() {
+        base[first + k].position.z = r.seed.position.z;
+        base[first + k].patch = r.seed.patch;
+    }
+    let moved = |delta: &[f64]| {
+        let mut p = base.clone();
+        for k in 0..n {
+            p[first + k].position.x += delta[2 * k];
+            p[first + k].position.y += delta[2 * k + 1];
+        }
+        p
+    };
+    let bounds = |delta: &[f64]| {
+        let schedule = situation.resume.schedule(&moved(delta), singles);
+        mpc.dcm_bounds(&situation.state.zmp, situation.time, &schedule)
+    };
+    // The bounds are affine in the displacements: their value at none and
+    // their change per metre along each.
+    let zero = vec![0.0; 2 * n];
+    let b0 = bounds(&zero);
+    const PROBE: f64 = 0.01;
+    let gradients: Vec<(Vector2<f64>, Vector2<f64>)> = (0..2 * n)
+        .map(|i| {
+            let mut d = zero.clone();
+            d[i] = PROBE;
+            let b = bounds(&d);
+            ((b.lo - b0.lo) / PROBE, (b.hi - b0.hi) / PROBE)
+        })
+        .collect();
+    // Rows of A x ≤ b.
+    let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
+    let m = settings.margin;
+    for axis in 0..2 {
+        // lo0 + G_lo x + m ≤ u  and  u ≤ hi0 + G_hi x − m.
+        rows.push((
+            gradients.iter().map(|g| g.0[axis]).collect(),
+            dcm[axis] - b0.lo[axis] - m,
+        ));
+        rows.push((
+            gradients.iter().map(|g| -g.1[axis]).collect(),
+            b0.hi[axis] - m - dcm[axis],
+        ));
+    }
+    for (k, r) in regions.iter().enumerate() {
+        let limit = if k == 0 {
+            situation.first_move.min(settings.reach)
+        } else {
+            settings.reach
+        };
+        for axis in 0..2 {
+            let mut row = vec![0.0; 2 * n];
+            row[2 * k + axis] = 1.0;
+            rows.push((row.clone(), r.hi[axis].min(limit)));
+            row[2 * k + axis] = -1.0;
+            rows.push((row, (-r.lo[axis]).min(limit)));
+        }
+    }
+    // R2 from each footstep to the next, where either may move: forward
+    // and outward in the earlier one's frame.
+    let stance = |j: usize| {
+        if j == 0 {
+            situation.resume.support
+        } else {
+            base[j - 1]
+        }
+    };
+    for j in first..(first + n + 1).min(plan.len()) {
+        let (prev, f) = (stance(j), base[j]);
+        let rot = Rotation2::new(-prev.heading);
+        let (ax, ay) = (rot.matrix()[(0, 0)], rot.matrix()[(0, 1)]);
+        let (bx, by) = (rot.matrix()[(1, 0)], rot.matrix()[(1, 1)]);
+        let sign = f.side.sign();
+        let [forward, outward, _, rise] = prev.relative(&f);
+        let forward_max = footsteps.forward_max(rise);
+        let mut along = vec![0.0; 2 * n];
+        let mut across = vec![0.0; 2 * n];
+        for (index, s) in [(j, 1.0), (j.wrapping_sub(1), -1.0)] {
+            if index >= first && index < first + n {
+                let k = index - first;
+                along[2 * k] += s * ax;
+                along[2 * k + 1] += s * ay;
+                across[2 * k] += s * sign * bx;
+                across[2 * k + 1] += s * sign * by;
+            }
+        }
+        let negated = |r: &Vec<f64>| r.iter().map(|x| -x).collect::<Vec<f64>>();
+        rows.push((along.clone(), forward_max - forward));
+        rows.push((negated(&along), forward - footsteps.forward[0]));
+        rows.push((across.clone(), footsteps.lateral[1] - outward));
+        rows.push((negated(&across), outward - footsteps.lateral[0]));
+    }
+    let x = minimum_norm(2 * n, &rows)?;
+    Some(moved(&x))
+}
+
+/// The least ‖x‖² with every `a·x ≤ b`, if any, by Clarabel.
+fn minimum_norm(n: usize, rows: &[(Vec<f64>, f64)]) -> Option<Vec<f64>> {
+    if n == 0 {
+        return rows.iter().all(|(_, b)| *b >= 0.0).then(Vec::new);
+    }
+    let p = CscMatrix::new(n, n, (0..=n).collect(), (0..n).collect(), vec![2.0; n]);
+    let dense: Vec<Vec<f64>> = rows.iter().map(|(a, _)| a.clone()).collect();
+    let a = CscMatrix::from(&dense);
+    let b: Vec<f64> = rows.iter().map(|(_, b)| *b).collect();
+    let cones: [SupportedConeT<f64>; 1] = [NonnegativeConeT(rows.len())];
+    let settings = DefaultSettings {
+        verbose: false,
+        ..DefaultSettings::default()
+    };
+    let mut solver = DefaultSolver::new(&p, &vec![0.0; n], &a, &b, &cones, settings).ok()?;
+    solver.solve();
+    matches!(solver.solution.status, SolverStatus::Solved).then(|| solver.solution.x.clone())
+}
+
+/// A candidate checked again as it would be walked: R1–R3 for every
+/// moved footstep and the one after (their swing apexes updated; the one
+/// being swung to may not need a higher one), no swing faster than the
+/// swing speed, and the DCM inside the bounds of the schedule it gives.
+#[allow(clippy::too_many_arguments)]
+fn checked(
+    mpc: &IsMpc,
+    footsteps: &FootstepSettings,
+    patches: &Patches,
+    settings: &FapaSettings,
+    situation: &Situation<'_>,
+    mut plan: Vec<Footstep>,
+    singles: &[f64],
+    dcm: &Vector3<f64>,
+) -> Option<Vec<Footstep>> {
+    let first = situation.movable_from;
+    let last = (first + settings.footsteps + 1).min(plan.len());
+    let (mut behind, mut stance) = (situation.resume.swing, situation.resume.support);
+    for j in 0..last {
+        let f = &mut plan[j];
+        if j >= first {
+            let on = footsteps.place(patches, *f)?;
+            if on.patch != f.patch || (on.position.z - f.position.z).abs() > 1e-9 {
+                return None;
+            }
+            let apex = footsteps.step_apex(patches, &behind, &stance, f)?;
+            let swinging = j == first && situation.first_move.is_finite();
+            if swinging {
+                (apex <= f.apex + 1e-9).then_some(())?;
+            } else {
+                f.apex = apex;
+            }
+            let travel = (f.position.xy() - behind.position.xy()).norm();
+            (travel <= settings.swing_speed * singles[j] + 1e-9).then_some(())?;
+        }
+        behind = stance;
+        stance = *f;
+    }
+    let schedule = situation.resume.schedule(&plan, singles);
+    let bounds = mpc.dcm_bounds(&situation.state.zmp, situation.time, &schedule);
+    (bounds.margin(dcm) >= settings.margin / 2.0).then_some(plan)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::footsteps::Side;
+    use crate::ismpc::{MpcSettings, Schedule, Timing, middle};
+    use crate::test_terrain::known;
+
+    fn foot(x: f64, y: f64, side: Side) -> Footstep {
+        Footstep {
+            position: Vector3::new(x, y, 0.0),
+            heading: 0.0,
+            side,
+            patch: 0,
+            // Swings on flat ground clear it by the clearance.
+            apex: FootstepSettings::default().clearance,
+        }
+    }
+
+    /// What a walk did.
+    struct Walked {
+        /// The plan as walked.
+        plan: Vec<Footstep>,
+        /// Their single supports.
+        singles: Vec<f64>,
+        /// Adaptations made.
+        adaptations: usize,
+        /// The state at the end.
+        end: GaitState,
+    }
+
+    /// Five 0.15 m footsteps on flat ground from the feet side by side,
+    /// the DCM pushed sideways (toward the swing foot) by a disturbance of
+    /// `push` m/s² for 0.1 s from t = 1.0 s, 0.2 s into the first swing;
+    /// with FAPA or without. Err: when the QP failed.
+    fn walk(push: f64, fapa: Option<PatchChoice>) -> Result<Walked, f64> {
+        let s = MpcSettings::default();
+        let footsteps = FootstepSettings::default();
+        let patches = known(&[]);
+        let (left, right) = (foot(0.0, 0.06, Side::Left), foot(0.0, -0.06, Side::Right));
+        let mut plan = vec![
+            foot(0.15, -0.06, Side::Right),
+            foot(0.3, 0.06, Side::Left),
+            foot(0.45, -0.06, Side::Right),
+            foot(0.6, 0.06, Side::Left),
+            foot(0.6, -0.06, Side::Right),
+        ];
+        let timing = Timing::default();
+        let resume = Resume {
+            from: middle(&left, &right),
+            first: timing.shift,
+            support: left,
+            swing: right,
+            start: 0.0,
+            double: timing.double,
+        };
+        let mut singles = Schedule::singles(&right, &left, &plan, &timing);
+        let mut schedule = resume.schedule(&plan, &singles);
+        let h = s.gravity / (s.eta * s.eta);
+        let mut state = GaitState {
+            com: Vector3::new(0.0, 0.0, h),
+            velocity: Vector3::zeros(),
+            zmp: Vector3::zeros(),
+        };
+        let mut mpc = IsMpc::new(s);
+        let settings = FapaSettings {
+            patch: fapa.unwrap_or(PatchChoice::Fixed),
+            single_min: 0.3,
+            ..FapaSettings::default()
+        };
+        let mut adaptations = 0;
+        let steps = ((schedule.end() + 1.0) / s.delta) as usize;
+        for k in 0..steps {
+            let t = k as f64 * s.delta;
+            if fapa.is_some() {
+                // Phase 0 is the first double support, then a single and a
+                // double support per footstep.
+                let phase = schedule.phases.partition_point(|p| p.end <= t + 1e-9);
+                let (movable_from, timed_from, shortest) = if phase % 2 == 1 {
+                    let swing = &schedule.phases[phase];
+                    let late = swing.end - t < 0.1;
+                    (
+                        phase / 2 + usize::from(late),
+                        phase / 2,
+                        t - swing.start + 0.1,
+                    )
+                } else {
+                    (phase / 2, phase / 2, 0.0)
+                };
+                let bounds = mpc.dcm_bounds(&state.zmp, t, &schedule);
+                if bounds.margin(&state.dcm(&s)) < settings.margin && movable_from < plan.len() {
+                    let situation = Situation {
+                        state: &state,
+                        time: t,
+                        resume: &resume,
+                        plan: &plan,
+                        singles: &singles,
+                        movable_from,
+                        first_move: if phase % 2 == 1 { 0.1 } else { f64::INFINITY },
+                        timed_from,
+                        shortest,
+                    };
+                    if let Some(a) = adapt(&mpc, &footsteps, &patches, &settings, &situation) {
+                        plan = a.plan;
+                        singles = a.singles;
+                        schedule = resume.schedule(&plan, &singles);
+                        adaptations += 1;
+                    }
+                }
+            }
+            let v = mpc.step(&state, t, &schedule).map_err(|_| t)?;
+            let d = if (1.0..1.1 - 1e-9).contains(&t) {
+                Vector3::new(0.0, -push, 0.0)
+            } else {
+                Vector3::zeros()
+            };
+            state = state.advance_disturbed(&v, &d, s.delta, &s);
+        }
+        Ok(Walked {
+            plan,
+            singles,
+            adaptations,
+            end: state,
+        })
+    }
+
+    #[test]
+    fn unpushed_the_plan_is_walked_as_planned() {
+        let walked = walk(0.0, Some(PatchChoice::Fixed)).expect("a feasible walk");
+        assert_eq!(walked.adaptations, 0);
+    }
+
+    #[test]
+    fn fapa_keeps_the_gait_feasible_after_a_push_plain_is_mpc_cannot_absorb() {
+        let push = 2.0;
+        let failed = walk(push, None).err().expect("plain IS-MPC loses the gait");
+        assert!(failed > 1.0, "{failed}");
+        for choice in [PatchChoice::Fixed, PatchChoice::Variable] {
+            let walked = walk(push, Some(choice)).expect("FAPA keeps it");
+            assert!(walked.adaptations > 0);
+            // The right foot landed sooner and farther out, within the
+            // placement ranges from each footstep to the next.
+            assert!(walked.singles[0] < 0.45, "{:?}", walked.singles);
+            assert!(walked.plan[0].position.y < -0.062, "{:?}", walked.plan[0]);
+            let footsteps = FootstepSettings::default();
+            let mut stance = foot(0.0, 0.06, Side::Left);
+            for f in &walked.plan {
+                assert!(footsteps.stance_feasible(&stance, f), "{stance:?} → {f:?}");
+                stance = *f;
+            }
+            // It ends at rest over the middle of its last two soles.
+            let n = walked.plan.len();
+            let centre = (walked.plan[n - 1].position + walked.plan[n - 2].position) / 2.0;
+            assert!(
+                (walked.end.com.xy() - centre.xy()).norm() < 0.01,
+                "{:?}",
+                walked.end.com
+            );
+            assert!(walked.end.velocity.norm() < 0.05);
+        }
+    }
+}
