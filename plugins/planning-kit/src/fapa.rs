@@ -366,8 +366,8 @@ fn solve(
             base[j - 1]
         }
     };
-    for j in first..(first + n + 1).min(plan.len()) {
-        let (prev, f) = (stance(j), base[j]);
+    for (j, &f) in base.iter().enumerate().take(first + n + 1).skip(first) {
+        let prev = stance(j);
         let rot = Rotation2::new(-prev.heading);
         let (ax, ay) = (rot.matrix()[(0, 0)], rot.matrix()[(0, 1)]);
         let (bx, by) = (rot.matrix()[(1, 0)], rot.matrix()[(1, 1)]);
