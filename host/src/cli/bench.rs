@@ -12,7 +12,10 @@
 //!   `tree_size` report entry), OMPL-benchmark style; every plan is then
 //!   executed and checked by the host apart from the planner (a plan that
 //!   fails the checks is not counted as verified). `--variant` adds the
-//!   same figures for changed parameters, side by side (ablations).
+//!   same figures for changed parameters, side by side (ablations);
+//! * with `--push-frontier SCENE`: the largest push the scene's robots
+//!   recover from, for the scene and every `--variant`, by bisection over
+//!   the force of its `[[push]]`es.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -64,6 +67,19 @@ pub struct BenchArgs {
     /// For ablations.
     #[arg(long = "variant", value_name = "[LABEL:]CONTROLLER.KEY=VALUE[;…]")]
     variants: Vec<String>,
+    /// Find the push-recovery frontier of this scene instead: for the
+    /// scene as it is and every `--variant`, over `--seeds`, the largest
+    /// force of its `[[push]]`es (their directions and times kept) after
+    /// which the run still passes every check and its controllers reach
+    /// their goals, by bisection to `--push-resolution`.
+    #[arg(long, value_name = "SCENE")]
+    push_frontier: Option<PathBuf>,
+    /// With `--push-frontier`: the largest force tried, N.
+    #[arg(long, default_value_t = 200.0)]
+    push_max: f64,
+    /// With `--push-frontier`: the frontier's resolution, N.
+    #[arg(long, default_value_t = 5.0)]
+    push_resolution: f64,
     /// With `--planners`: run every controller in a process of its own.
     #[arg(long)]
     isolate: bool,
@@ -85,6 +101,9 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     }
     if let Some(scene) = &args.planners {
         return planners(args, scene);
+    }
+    if let Some(scene) = &args.push_frontier {
+        return push_frontier(args, scene);
     }
     message_overhead(args, &scene_path)?;
     isolation_overhead(args, &scene_path)?;
@@ -313,11 +332,9 @@ fn apply_override(scene: &mut Scene, set: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `gantry bench --planners SCENE`: each controller's offline planning
-/// over seeds 1..=N, each plan then executed and checked by the host, for
-/// the scene as it is and for every `--variant`, side by side.
-fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
-    let registry = PluginRegistry::scan(&plugin_dirs(&args.dirs.dirs));
+/// The scene with the `--set`s, labelled "as in the scene", then every
+/// `--variant` of it, labelled.
+fn variants(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<Vec<(String, Scene)>> {
     let mut scene = load_scene(scene_path)?;
     for set in &args.overrides {
         apply_override(&mut scene, set).with_context(|| format!("--set {set}"))?;
@@ -335,6 +352,15 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
         }
         variants.push((label.to_owned(), changed));
     }
+    Ok(variants)
+}
+
+/// `gantry bench --planners SCENE`: each controller's offline planning
+/// over seeds 1..=N, each plan then executed and checked by the host, for
+/// the scene as it is and for every `--variant`, side by side.
+fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
+    let registry = PluginRegistry::scan(&plugin_dirs(&args.dirs.dirs));
+    let variants = variants(args, scene_path)?;
     let with = if args.overrides.is_empty() {
         String::new()
     } else {
@@ -440,6 +466,16 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
                         max(&g.qp),
                         g.qp.len(),
                     );
+                    if !g.adaptation.is_empty() {
+                        println!(
+                            "  {:<30} {:<12} plan adaptation (FAPA): median {:.2} ms, max {:.2} ms ({} solves)",
+                            "",
+                            "",
+                            1e3 * median(&mut g.adaptation),
+                            max(&g.adaptation),
+                            g.adaptation.len(),
+                        );
+                    }
                 }
                 if !f.mapping.is_empty() {
                     let plans = if f.plans_per_run.is_empty() {
@@ -602,6 +638,7 @@ fn planner_figures(
                 for (key, into) in [
                     ("footstep_planning_s", &mut gait.planning),
                     ("qp_s", &mut gait.qp),
+                    ("fapa_s", &mut gait.adaptation),
                 ] {
                     if let Some(values) = timed(key).as_ref().and_then(serde_json::Value::as_array)
                     {
@@ -624,8 +661,10 @@ fn planner_figures(
                 }
             }
             if figure.failure.is_none() {
+                // A walk that stopped says why in its report.
+                let stopped = c.report.get("stopped").and_then(serde_json::Value::as_str);
                 figure.failure = if !solved {
-                    Some(format!("seed {seed}: {}", c.message))
+                    Some(format!("seed {seed}: {}", stopped.unwrap_or(&c.message)))
                 } else {
                     failed.map(|f| format!("seed {seed}: {f}"))
                 };
@@ -634,6 +673,90 @@ fn planner_figures(
         progress.inc(1);
     }
     Ok((figures, same))
+}
+
+/// `gantry bench --push-frontier SCENE`: per variant and seed, the largest
+/// push recovered (see [`BenchArgs::push_frontier`]), and its spread over
+/// the seeds.
+fn push_frontier(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
+    let registry = PluginRegistry::scan(&plugin_dirs(&args.dirs.dirs));
+    let variants = variants(args, scene_path)?;
+    if variants[0].1.pushes.is_empty() {
+        bail!("{}: the scene has no `[[push]]`", scene_path.display());
+    }
+    if !(args.push_resolution > 0.0 && args.push_max > args.push_resolution) {
+        bail!("--push-resolution must be positive and below --push-max");
+    }
+    println!(
+        "{}: push-recovery frontier over seeds 1-{}: the largest force of the scene's pushes (directions and times kept) after which the run passes every check (collisions, limits, the ZMP of the recorded motion less the push inside the support polygon, the task checks) and its controllers reach their goals, to {} N",
+        scene_path.display(),
+        args.seeds,
+        args.push_resolution
+    );
+    println!(
+        "  {:<30} {:>10} {:>10} {:>10} {:>6}",
+        "variant", "least N", "median N", "most N", "runs"
+    );
+    let meshes = MeshCache::default();
+    for (label, scene) in &variants {
+        let mut frontiers = Vec::new();
+        let mut runs = 0;
+        let progress = indicatif::ProgressBar::new(args.seeds);
+        for seed in 1..=args.seeds {
+            let mut recovers = |force: f64| -> anyhow::Result<bool> {
+                runs += 1;
+                let mut pushed = scene.clone();
+                for p in &mut pushed.pushes {
+                    p.force = p.force.normalize() * force;
+                }
+                let options = SessionOptions {
+                    seed: Some(seed),
+                    duration: None,
+                    meshes: meshes.clone(),
+                    isolate: args.isolate,
+                };
+                let mut verifier =
+                    Verifier::new(&pushed, CHECKS_BETWEEN_STEPS, &mut meshes.clone())
+                        .map_err(anyhow::Error::msg)?;
+                let (report, _) = run_session(&pushed, &registry, &options, |world| {
+                    verifier.observe_world(world)
+                })?;
+                let reached = report.controllers.iter().all(|c| {
+                    c.failure.is_none()
+                        && c.report.get("reached").and_then(serde_json::Value::as_bool)
+                            != Some(false)
+                });
+                Ok(reached && verifier.first_failure(None).is_none())
+            };
+            // Bisection between a force recovered and one that is not.
+            let frontier = if !recovers(args.push_resolution)? {
+                0.0
+            } else if recovers(args.push_max)? {
+                args.push_max
+            } else {
+                let (mut lo, mut hi) = (args.push_resolution, args.push_max);
+                while hi - lo > args.push_resolution {
+                    let mid = (lo + hi) / 2.0;
+                    if recovers(mid)? {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                lo
+            };
+            frontiers.push(frontier);
+            progress.inc(1);
+        }
+        progress.finish_and_clear();
+        let least = frontiers.iter().copied().fold(f64::INFINITY, f64::min);
+        let most = frontiers.iter().copied().fold(0.0, f64::max);
+        println!(
+            "  {label:<30} {least:>10.1} {:>10.1} {most:>10.1} {runs:>6}",
+            percentile(&mut frontiers, 0.5)
+        );
+    }
+    Ok(())
 }
 
 /// With `--under-load`: the seeds that ran the same idle and loaded, and
@@ -765,4 +888,6 @@ struct GaitFigures {
     planning: Vec<f64>,
     /// Each IS-MPC QP solve, s (`qp_s` of the timing).
     qp: Vec<f64>,
+    /// Each plan adaptation's solve, s (`fapa_s` of the timing).
+    adaptation: Vec<f64>,
 }

@@ -32,7 +32,8 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
+    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus,
+    SupportedConeT,
 };
 use nalgebra::{Rotation2, Vector2, Vector3};
 
@@ -62,7 +63,9 @@ pub struct FapaSettings {
     pub timings: usize,
     /// Weight of the duration's change, m²/s².
     pub timing_weight: f64,
-    /// The DCM is brought this far inside the feasibility bounds, m.
+    /// FAPA adapts the plan when the DCM is less than this inside IS-MPC's
+    /// feasibility bounds, and brings it back this far inside where it
+    /// can (room for a push that goes on), else just inside, m.
     pub margin: f64,
     /// The farthest a footstep moves, m.
     pub reach: f64,
@@ -76,9 +79,9 @@ impl Default for FapaSettings {
             patch: PatchChoice::Fixed,
             footsteps: 2,
             single_min: 0.5,
-            timings: 8,
+            timings: 6,
             timing_weight: 0.1,
-            margin: 0.005,
+            margin: 0.01,
             reach: 0.25,
             swing_speed: f64::INFINITY,
         }
@@ -135,8 +138,18 @@ pub fn adapt(
     settings: &FapaSettings,
     situation: &Situation<'_>,
 ) -> Option<Adaptation> {
-    let Situation { plan, singles, .. } = *situation;
+    let Situation { singles, .. } = *situation;
     let first = situation.movable_from;
+    // The footsteps on the patches as they are now (the map's patches are
+    // numbered afresh at every segmentation).
+    let mut placed = situation.plan.to_vec();
+    for f in placed.iter_mut().skip(first) {
+        if let Some(p) = footsteps.place(patches, *f) {
+            *f = p;
+        }
+    }
+    let plan = &placed[..];
+    let situation = &Situation { plan, ..*situation };
     let movable = first..plan.len().min(first + settings.footsteps);
     let dcm = situation.state.dcm(mpc.settings());
     // The durations tried for the first single support not started.
@@ -177,46 +190,99 @@ pub fn adapt(
     if choices.is_empty() {
         choices.push(Vec::new());
     }
-    let mut best: Option<Adaptation> = None;
     let mut candidates = 0;
-    for duration in &durations {
-        let mut timed = singles.to_vec();
-        if let (Some(d), Some(t)) = (duration, timed.get_mut(situation.timed_from)) {
-            *t = *d;
-        }
-        let timing_cost = match (duration, planned) {
-            (Some(d), Some(p)) => settings.timing_weight * (d - p).powi(2),
-            _ => 0.0,
-        };
-        for regions in &choices {
-            candidates += 1;
-            let Some(moved) = solve(mpc, footsteps, settings, situation, &timed, regions, &dcm)
-            else {
-                continue;
-            };
-            let cost = timing_cost
-                + moved
-                    .iter()
-                    .zip(plan)
-                    .map(|(m, f)| (m.position.xy() - f.position.xy()).norm_squared())
-                    .sum::<f64>();
-            if best.as_ref().is_some_and(|b| b.cost <= cost) {
-                continue;
+    let search = Search {
+        mpc,
+        footsteps,
+        patches,
+        settings,
+        situation,
+        dcm,
+        planned,
+    };
+    [settings.margin, 0.0].into_iter().find_map(|margin| {
+        search
+            .best(margin, &durations, &choices, &mut candidates)
+            .map(|b| Adaptation { candidates, ..b })
+    })
+}
+
+/// One FAPA problem, searched over durations and patch choices.
+struct Search<'a> {
+    mpc: &'a IsMpc,
+    footsteps: &'a FootstepSettings,
+    patches: &'a Patches,
+    settings: &'a FapaSettings,
+    situation: &'a Situation<'a>,
+    dcm: Vector3<f64>,
+    /// The planned duration of the single support that may change.
+    planned: Option<f64>,
+}
+
+impl Search<'_> {
+    /// The cheapest candidate bringing the DCM `margin` inside the bounds.
+    fn best(
+        &self,
+        margin: f64,
+        durations: &[Option<f64>],
+        choices: &[Vec<Region>],
+        candidates: &mut usize,
+    ) -> Option<Adaptation> {
+        let Search {
+            mpc,
+            footsteps,
+            patches,
+            settings,
+            situation,
+            planned,
+            ..
+        } = *self;
+        let dcm = self.dcm;
+        let (plan, singles) = (situation.plan, situation.singles);
+        let mut best: Option<Adaptation> = None;
+        for duration in durations {
+            let mut timed = singles.to_vec();
+            if let (Some(d), Some(t)) = (duration, timed.get_mut(situation.timed_from)) {
+                *t = *d;
             }
-            let Some(moved) = checked(
-                mpc, footsteps, patches, settings, situation, moved, &timed, &dcm,
-            ) else {
-                continue;
+            let timing_cost = match (duration, planned) {
+                (Some(d), Some(p)) => settings.timing_weight * (d - p).powi(2),
+                _ => 0.0,
             };
-            best = Some(Adaptation {
-                plan: moved,
-                singles: timed.clone(),
-                cost,
-                candidates: 0,
-            });
+            for regions in choices {
+                if best.as_ref().is_some_and(|b| b.cost <= timing_cost) {
+                    continue;
+                }
+                *candidates += 1;
+                let Some(moved) = solve(
+                    mpc, footsteps, settings, situation, &timed, regions, &dcm, margin,
+                ) else {
+                    continue;
+                };
+                let cost = timing_cost
+                    + moved
+                        .iter()
+                        .zip(plan)
+                        .map(|(m, f)| (m.position.xy() - f.position.xy()).norm_squared())
+                        .sum::<f64>();
+                if best.as_ref().is_some_and(|b| b.cost <= cost) {
+                    continue;
+                }
+                let Some(moved) = checked(
+                    mpc, footsteps, patches, settings, situation, moved, &timed, &dcm, margin,
+                ) else {
+                    continue;
+                };
+                best = Some(Adaptation {
+                    plan: moved,
+                    singles: timed.clone(),
+                    cost,
+                    candidates: 0,
+                });
+            }
         }
+        best
     }
-    best.map(|b| Adaptation { candidates, ..b })
 }
 
 /// Where a footstep's centre may go on a patch: a rectangle of
@@ -266,15 +332,26 @@ impl Region {
             .into_iter()
             .filter(|s| (s - planned).norm() <= reach)
             .find_map(at)?;
-        let step = patches.resolution();
+        // How far the sole goes along an axis and stays on the patch, to
+        // a cell: by bisection (the patch taken to have no holes on the
+        // way).
         let extent = |axis: usize, sign: f64| {
-            let mut d = 0.0;
             let mut unit = Vector2::zeros();
             unit[axis] = sign;
-            while d + step <= reach && at(seed.position.xy() + unit * (d + step)).is_some() {
-                d += step;
+            let holds = |d: f64| at(seed.position.xy() + unit * d).is_some();
+            if holds(reach) {
+                return reach;
             }
-            d
+            let (mut inside, mut outside) = (0.0, reach);
+            while outside - inside > patches.resolution() {
+                let mid = (inside + outside) / 2.0;
+                if holds(mid) {
+                    inside = mid;
+                } else {
+                    outside = mid;
+                }
+            }
+            inside
         };
         let offset = seed.position.xy() - planned;
         Some(Region {
@@ -285,7 +362,9 @@ impl Region {
     }
 }
 
-/// The QP for one duration and choice of patches: the footsteps moved.
+/// The QP for one duration and choice of patches: the footsteps moved,
+/// the DCM `margin` inside the bounds.
+#[allow(clippy::too_many_arguments)]
 fn solve(
     mpc: &IsMpc,
     footsteps: &FootstepSettings,
@@ -294,6 +373,7 @@ fn solve(
     singles: &[f64],
     regions: &[Region],
     dcm: &Vector3<f64>,
+    margin: f64,
 ) -> Option<Vec<Footstep>> {
     let plan = situation.plan;
     let first = situation.movable_from;
@@ -331,7 +411,7 @@ fn solve(
         .collect();
     // Rows of A x ≤ b.
     let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
-    let m = settings.margin;
+    let m = margin;
     for axis in 0..2 {
         // lo0 + G_lo x + m ≤ u  and  u ≤ hi0 + G_hi x − m.
         rows.push((
@@ -391,25 +471,62 @@ fn solve(
         rows.push((across.clone(), footsteps.lateral[1] - outward));
         rows.push((negated(&across), outward - footsteps.lateral[0]));
     }
-    let x = minimum_norm(2 * n, &rows)?;
+    // No swing faster than the swing speed: ‖p_j − p_behind‖ ≤ v T_j for
+    // each moved footstep (p_behind: where its foot swings from, two
+    // footsteps back), a second-order cone.
+    let mut cones: Vec<[(Vec<f64>, f64); 3]> = Vec::new();
+    let before = |j: usize| match j {
+        0 => situation.resume.swing,
+        1 => situation.resume.support,
+        _ => base[j - 2],
+    };
+    if settings.swing_speed.is_finite() {
+        for k in 0..n {
+            let j = first + k;
+            let behind = before(j);
+            let d = base[j].position.xy() - behind.position.xy();
+            let mut cone = [
+                (vec![0.0; 2 * n], settings.swing_speed * singles[j]),
+                (vec![0.0; 2 * n], d.x),
+                (vec![0.0; 2 * n], d.y),
+            ];
+            for axis in 0..2 {
+                cone[1 + axis].0[2 * k + axis] = -1.0;
+                if j >= first + 2 {
+                    cone[1 + axis].0[2 * (k - 2) + axis] = 1.0;
+                }
+            }
+            cones.push(cone);
+        }
+    }
+    let x = minimum_norm(2 * n, &rows, &cones)?;
     Some(moved(&x))
 }
 
-/// The least ‖x‖² with every `a·x ≤ b`, if any, by Clarabel.
-fn minimum_norm(n: usize, rows: &[(Vec<f64>, f64)]) -> Option<Vec<f64>> {
+/// The least ‖x‖² with every `a·x ≤ b` of `rows` and every `cones`'
+/// (b₀ − a₀·x, b₁ − a₁·x, b₂ − a₂·x) in the second-order cone, if any, by
+/// Clarabel.
+fn minimum_norm(
+    n: usize,
+    rows: &[(Vec<f64>, f64)],
+    cones: &[[(Vec<f64>, f64); 3]],
+) -> Option<Vec<f64>> {
     if n == 0 {
-        return rows.iter().all(|(_, b)| *b >= 0.0).then(Vec::new);
+        let inside = cones.iter().all(|c| c[0].1 >= c[1].1.hypot(c[2].1));
+        return (inside && rows.iter().all(|(_, b)| *b >= 0.0)).then(Vec::new);
     }
     let p = CscMatrix::new(n, n, (0..=n).collect(), (0..n).collect(), vec![2.0; n]);
-    let dense: Vec<Vec<f64>> = rows.iter().map(|(a, _)| a.clone()).collect();
+    let all: Vec<&(Vec<f64>, f64)> = rows.iter().chain(cones.iter().flatten()).collect();
+    let dense: Vec<Vec<f64>> = all.iter().map(|(a, _)| a.clone()).collect();
     let a = CscMatrix::from(&dense);
-    let b: Vec<f64> = rows.iter().map(|(_, b)| *b).collect();
-    let cones: [SupportedConeT<f64>; 1] = [NonnegativeConeT(rows.len())];
+    let b: Vec<f64> = all.iter().map(|(_, b)| *b).collect();
+    let mut kinds: Vec<SupportedConeT<f64>> = vec![NonnegativeConeT(rows.len())];
+    kinds.extend(cones.iter().map(|_| SecondOrderConeT(3)));
     let settings = DefaultSettings {
         verbose: false,
         ..DefaultSettings::default()
     };
-    let mut solver = DefaultSolver::new(&p, &vec![0.0; n], &a, &b, &cones, settings).ok()?;
+    let mut solver = DefaultSolver::new(&p, &vec![0.0; n], &a, &b, &kinds, settings).ok()?;
     solver.solve();
     matches!(solver.solution.status, SolverStatus::Solved).then(|| solver.solution.x.clone())
 }
@@ -417,7 +534,8 @@ fn minimum_norm(n: usize, rows: &[(Vec<f64>, f64)]) -> Option<Vec<f64>> {
 /// A candidate checked again as it would be walked: R1–R3 for every
 /// moved footstep and the one after (their swing apexes updated; the one
 /// being swung to may not need a higher one), no swing faster than the
-/// swing speed, and the DCM inside the bounds of the schedule it gives.
+/// swing speed, and the DCM inside the bounds of the schedule it gives (by
+/// half the `margin` the QP was solved for).
 #[allow(clippy::too_many_arguments)]
 fn checked(
     mpc: &IsMpc,
@@ -428,6 +546,7 @@ fn checked(
     mut plan: Vec<Footstep>,
     singles: &[f64],
     dcm: &Vector3<f64>,
+    margin: f64,
 ) -> Option<Vec<Footstep>> {
     let first = situation.movable_from;
     let last = (first + settings.footsteps + 1).min(plan.len());
@@ -447,14 +566,15 @@ fn checked(
                 f.apex = apex;
             }
             let travel = (f.position.xy() - behind.position.xy()).norm();
-            (travel <= settings.swing_speed * singles[j] + 1e-9).then_some(())?;
+            // (The QP's cone holds to its tolerance.)
+            (travel <= settings.swing_speed * singles[j] + 1e-6).then_some(())?;
         }
         behind = stance;
         stance = *f;
     }
     let schedule = situation.resume.schedule(&plan, singles);
     let bounds = mpc.dcm_bounds(&situation.state.zmp, situation.time, &schedule);
-    (bounds.margin(dcm) >= settings.margin / 2.0).then_some(plan)
+    (bounds.margin(dcm) >= margin / 2.0 - 1e-6).then_some(plan)
 }
 
 #[cfg(test)]

@@ -23,10 +23,13 @@ use std::time::Instant;
 
 use gantry_planning_kit::SplitMix64;
 use gantry_planning_kit::elevation::{ElevationMap, PatchSettings, Patches};
+use gantry_planning_kit::fapa::{self, FapaSettings, PatchChoice, Situation};
 use gantry_planning_kit::footsteps::{
     Footstep, FootstepPlanner, FootstepSettings, Objective, Side, wrap_angle,
 };
-use gantry_planning_kit::ismpc::{GaitState, IsMpc, MpcSettings, Schedule, SolePose, Timing};
+use gantry_planning_kit::ismpc::{
+    GaitState, IsMpc, MpcSettings, Phase, Resume, Schedule, SolePose, Timing, disturbance, middle,
+};
 use gantry_planning_kit::occupancy::{Pinhole, own_body};
 use gantry_plugin_api::prelude::nalgebra::{
     Isometry3, Rotation2, Translation3, UnitQuaternion, Vector2, Vector3,
@@ -56,6 +59,10 @@ const PATCH_DRAW_IMAGES: u64 = 30;
 /// the less, the slower the carry between, whose accelerations of the
 /// heavy leg move the ZMP the most.
 const LIFT_SHARE: f64 = 0.2;
+
+/// The least time a swing keeps after FAPA changes it, and the least of
+/// its carry left for FAPA to move its landing, s.
+const FAPA_SWING_LEFT: f64 = 0.3;
 
 /// Height added to the planned swing apex, m.
 const SWING_MARGIN: f64 = 0.01;
@@ -141,6 +148,17 @@ settings! {
         /// (more along: the swing leg's carry moves the whole body's ZMP
         /// forward and back).
         zmp_margin: (f64, f64) = (0.04, 0.03), range(0.0, 0.5);
+        /// Feasibility-aware plan adaptation before each QP (PLANNERS.md §6):
+        /// `off`, `fixed` (F-FAPA: footsteps keep their patches) or
+        /// `variable` (V-FAPA).
+        fapa: String = "off".into();
+        /// FAPA's shortest single support, s.
+        fapa_single_min: f64 = 0.7, range(0.05, 10.0);
+        /// Footsteps FAPA may move, from the first that can.
+        fapa_footsteps: u64 = 2, range(0, 10);
+        /// FAPA's weight of a change of a single support's duration against
+        /// a footstep's displacement, m²/s².
+        fapa_timing_weight: f64 = 1.0, range(0.0, 1e6);
         /// Correction passes of the whole body per step.
         ik_iterations: u64 = 3, range(1, 100);
         /// Damping of the whole-body least squares.
@@ -177,6 +195,14 @@ struct StairsReport {
     max_tracking_error: f64,
     /// Why the walk stopped early, if it did.
     stopped: Option<String>,
+    /// Control steps at which FAPA changed the plan.
+    adaptations: u64,
+    /// Control steps at which the gait's state was outside IS-MPC's
+    /// feasibility region (by FAPA's margin) and FAPA found no plan that
+    /// brings it back.
+    unadapted: u64,
+    /// The largest push felt (the external force's norm), N.
+    largest_push: f64,
     /// Wall-clock figures, which the host keeps apart from the
     /// deterministic report (`gantry run --timing`, `gantry bench`).
     timing: StairsTiming,
@@ -191,6 +217,8 @@ struct StairsTiming {
     qp_s: Vec<f64>,
     /// Each depth image's mapping (integration and segmentation), s.
     mapping_s: Vec<f64>,
+    /// Each FAPA solve's time, s.
+    fapa_s: Vec<f64>,
 }
 
 /// The walking robot and everything it carries.
@@ -212,6 +240,16 @@ struct Walker {
     mpc: IsMpc,
     timing: Timing,
     schedule: Schedule,
+    /// Where the schedule starts, to build it again for an adapted plan.
+    resume: Resume,
+    /// The single support of each footstep of the plan, s.
+    singles: Vec<f64>,
+    fapa: Option<FapaSettings>,
+    /// The robot's mass, kg.
+    mass: f64,
+    /// The swing under way, as adapted: its landing moved and its end
+    /// changed by FAPA.
+    swing: SwingAdjust,
     state: GaitState,
     /// The footsteps of the plan being walked.
     plan: Vec<Footstep>,
@@ -231,6 +269,22 @@ struct Walker {
     zmp_path: Vec<Vector3<f64>>,
     next_image: f64,
     stopped: bool,
+}
+
+impl Walker {
+    /// Walks `plan` from the schedule's start (`resume`), each swing's
+    /// single support by the timing.
+    fn follow(&mut self, plan: Vec<Footstep>) {
+        self.singles = Schedule::singles(
+            &self.resume.swing,
+            &self.resume.support,
+            &plan,
+            &self.timing,
+        );
+        self.schedule = self.resume.schedule(&plan, &self.singles);
+        self.plan = plan;
+        self.phase = 0;
+    }
 }
 
 /// The plugin: settings until the start, then the walker.
@@ -268,8 +322,15 @@ impl Plugin for Stairs {
         let plan = self.plan(&mut walker, 0)?;
         let message = format!("first footstep plan: {} footsteps", plan.len());
         let (support, swing) = (walker.feet[0], walker.feet[1]);
-        walker.schedule = Schedule::walk(&support, &swing, &plan, 0.0, &walker.timing);
-        walker.plan = plan;
+        walker.resume = Resume {
+            from: middle(&support, &swing),
+            first: walker.timing.shift,
+            support,
+            swing,
+            start: 0.0,
+            double: walker.timing.double,
+        };
+        walker.follow(plan);
         draw_plan(host, &walker)?;
         self.walker = Some(walker);
         Ok(Outcome::new(PlanStatus::ApproximateSolution, message))
@@ -348,7 +409,8 @@ impl Stairs {
         // The ground round the start is known (the camera does not see it).
         let middle = (feet[0].position + feet[1].position) / 2.0;
         map.set_height_where(middle.z, |p| (p - middle.xy()).norm() <= s.start_known);
-        let com = host.center_of_mass(robot, &q)?.position;
+        let com_now = host.center_of_mass(robot, &q)?;
+        let com = com_now.position;
         let height = com.z - middle.z;
         if height <= 0.05 {
             return Err(PluginError::new(format!(
@@ -419,6 +481,18 @@ impl Stairs {
                 swing_speed: s.swing_speed,
             },
             schedule: Schedule { phases: Vec::new() },
+            resume: Resume {
+                from: SolePose::from(&feet[0]),
+                first: s.shift,
+                support: feet[0],
+                swing: feet[1],
+                start: 0.0,
+                double: s.double,
+            },
+            singles: Vec::new(),
+            fapa: fapa_settings(s)?,
+            mass: com_now.mass,
+            swing: SwingAdjust::default(),
             state,
             plan: Vec::new(),
             feet,
@@ -454,6 +528,7 @@ impl Stairs {
                 let k = side_index(side);
                 let landed = w.plan.remove(0);
                 debug_assert_eq!(landed.position, to.position);
+                w.swing = SwingAdjust::default();
                 w.feet[k] = landed;
                 w.walked.push(landed);
                 self.report.footsteps_taken += 1;
@@ -462,6 +537,12 @@ impl Stairs {
             }
         }
         self.grow_next_plan(w, host.dt());
+        let push = host.external_wrench(w.body.robot)?;
+        self.report.largest_push = self.report.largest_push.max(push.force.norm());
+        let disturbed = disturbance(&w.state, &push.force, &push.torque, w.mass);
+        if self.adapt(w, t) {
+            draw_plan(host, w)?;
+        }
         let started = Instant::now();
         let v = match w.mpc.step(&w.state, t, &w.schedule) {
             Ok(v) => v,
@@ -471,7 +552,9 @@ impl Stairs {
             .timing
             .qp_s
             .push(started.elapsed().as_secs_f64());
-        w.state = w.state.advance(&v, host.dt(), w.mpc.settings());
+        w.state = w
+            .state
+            .advance_disturbed(&v, &disturbed, host.dt(), w.mpc.settings());
         if host.step_index().is_multiple_of(PATH_STEPS) {
             w.com_path.push(w.state.com);
             w.zmp_path.push(w.state.zmp);
@@ -504,6 +587,79 @@ impl Stairs {
         Ok(())
     }
 
+    /// FAPA before the QP at time `t`: when the gait's state is outside
+    /// IS-MPC's feasibility region by less than FAPA's margin, the next
+    /// footsteps (the one being swung to while early enough in the swing)
+    /// and the single support under way or next are adapted. True when the
+    /// plan changed.
+    fn adapt(&mut self, w: &mut Walker, t: f64) -> bool {
+        let Some(settings) = w.fapa else {
+            return false;
+        };
+        let bounds = w.mpc.dcm_bounds(&w.state.zmp, t, &w.schedule);
+        let margin = bounds.margin(&w.state.dcm(w.mpc.settings()));
+        trace!("stairs: t = {t:.2} s, the DCM {margin:.4} m inside IS-MPC's feasibility region");
+        if w.plan.is_empty() || margin >= settings.margin {
+            return false;
+        }
+        let started = Instant::now();
+        let phase = w.schedule.phases[w.phase.min(w.schedule.phases.len() - 1)];
+        // The swing to plan[0] under way (its sole's targets were set up to
+        // t), or not yet started.
+        let swing = phase.swing.filter(|_| t > phase.start + 1e-9);
+        let (movable_from, first_move, shortest, progress) = match swing {
+            None => (0, f64::INFINITY, 0.0, 0.0),
+            Some((_, from, to)) => {
+                let s = w.swing.progress(&phase, t);
+                let (_, descent) = swing_shares(&from, &to, w.plan[0].apex + SWING_MARGIN);
+                let carry_left = (1.0 - descent - s) * (phase.end - phase.start);
+                let shortest = t - phase.start + FAPA_SWING_LEFT;
+                if carry_left > FAPA_SWING_LEFT {
+                    (0, settings.swing_speed * carry_left, shortest, s)
+                } else {
+                    (1, f64::INFINITY, shortest, s)
+                }
+            }
+        };
+        let situation = Situation {
+            state: &w.state,
+            time: t,
+            resume: &w.resume,
+            plan: &w.plan,
+            singles: &w.singles,
+            movable_from,
+            first_move,
+            timed_from: 0,
+            shortest,
+        };
+        let adapted = fapa::adapt(&w.mpc, &w.planner, &w.patches, &settings, &situation);
+        self.report
+            .timing
+            .fapa_s
+            .push(started.elapsed().as_secs_f64());
+        let Some(a) = adapted else {
+            self.report.unadapted += 1;
+            return false;
+        };
+        if swing.is_some() {
+            if (a.singles[0] - w.singles[0]).abs() > 1e-12 {
+                w.swing.retime(&phase, t, phase.start + a.singles[0]);
+            }
+            let shift = a.plan[0].position.xy() - w.plan[0].position.xy();
+            if shift.norm() > 1e-12 {
+                w.swing.shifts.push((progress, shift));
+            }
+        }
+        w.plan = a.plan;
+        w.singles = a.singles;
+        w.schedule = w.resume.schedule(&w.plan, &w.singles);
+        // The tree grown during the swing is rooted at the footstep as it
+        // was.
+        w.growing = None;
+        self.report.adaptations += 1;
+        true
+    }
+
     /// Stops walking where the robot is, saying why.
     fn stop(
         &mut self,
@@ -523,7 +679,7 @@ impl Stairs {
         &mut self,
         host: &mut Host<'_, '_>,
         w: &mut Walker,
-        ended: &gantry_planning_kit::ismpc::Phase,
+        ended: &Phase,
     ) -> Result<(), PluginError> {
         let Some((side, _, _)) = ended.swing else {
             return Ok(());
@@ -580,17 +736,16 @@ impl Stairs {
                 }
             };
         }
-        let from = SolePose::from(&other);
-        w.schedule = Schedule::resume(
-            from,
-            w.timing.double,
-            &support,
-            &other,
-            &w.plan,
-            ended.end,
-            &w.timing,
-        );
-        w.phase = 0;
+        w.resume = Resume {
+            from: SolePose::from(&other),
+            first: w.timing.double,
+            support,
+            swing: other,
+            start: ended.end,
+            double: w.timing.double,
+        };
+        let plan = std::mem::take(&mut w.plan);
+        w.follow(plan);
         draw_plan(host, w)
     }
 
@@ -724,9 +879,9 @@ impl Stairs {
         let mut poses = w.feet.map(|f| SolePose::from(&f));
         let phase = w.schedule.phase(t);
         if let Some((side, from, to)) = phase.swing {
-            let s = ((t - phase.start) / (phase.end - phase.start)).clamp(0.0, 1.0);
+            let s = w.swing.progress(phase, t);
             let apex = w.plan.first().map_or(to.position.z, |f| f.apex) + SWING_MARGIN;
-            poses[side_index(side)] = swing_at(&from, &to, apex, s);
+            poses[side_index(side)] = swing_at(&from, &to, apex, s, &w.swing.shifts);
         }
         // Facing between the soles as they are now (no jump at a landing).
         let heading = poses[0].heading + wrap_angle(poses[1].heading - poses[0].heading) / 2.0;
@@ -744,18 +899,28 @@ impl Stairs {
 /// jump in acceleration, which the ZMP would show). The lift and the
 /// descent take `LIFT_SHARE` of the phase each, the longer of the two up
 /// to half as much again by its height over the other's (down a step, the
-/// descent is the longer), the carry the rest.
-fn swing_at(from: &SolePose, to: &SolePose, apex: f64, s: f64) -> SolePose {
-    let smooth = |x: f64| {
-        let x = x.clamp(0.0, 1.0);
-        x * x * x * (10.0 + x * (6.0 * x - 15.0))
-    };
+/// descent is the longer), the carry the rest. Each of FAPA's `shifts` of
+/// the landing, (progress when made, displacement), is blended in by a
+/// minimum-jerk profile from then to the carry's end, so that the sole's
+/// path stays smooth.
+fn swing_at(
+    from: &SolePose,
+    to: &SolePose,
+    apex: f64,
+    s: f64,
+    shifts: &[(f64, Vector2<f64>)],
+) -> SolePose {
     let (up, down) = (apex - from.position.z, apex - to.position.z);
-    let share = |a: f64, b: f64| LIFT_SHARE * (a / b.max(1e-9)).clamp(1.0, 1.5);
-    let (lift, descent) = (share(up, down), share(down, up));
-    let carry = smooth((s - lift) / (1.0 - lift - descent));
-    let xy = from.position.xy() + (to.position.xy() - from.position.xy()) * carry;
-    let z = if s < lift + (1.0 - lift - descent) / 2.0 {
+    let (lift, descent) = swing_shares(from, to, apex);
+    let carry_end = 1.0 - descent;
+    let carry = smooth((s - lift) / (carry_end - lift));
+    let moved: Vector2<f64> = shifts.iter().map(|(_, d)| d).sum();
+    let planned = to.position.xy() - moved;
+    let mut xy = from.position.xy() + (planned - from.position.xy()) * carry;
+    for (since, d) in shifts {
+        xy += d * smooth((s - since) / (carry_end - since).max(1e-9));
+    }
+    let z = if s < lift + (carry_end - lift) / 2.0 {
         from.position.z + up * smooth(s / lift)
     } else {
         to.position.z + down * smooth((1.0 - s) / descent)
@@ -764,6 +929,112 @@ fn swing_at(from: &SolePose, to: &SolePose, apex: f64, s: f64) -> SolePose {
         position: Vector3::new(xy.x, xy.y, z),
         heading: from.heading + wrap_angle(to.heading - from.heading) * carry,
     }
+}
+
+/// The minimum-jerk profile from 0 to 1 over [0, 1] (clamped outside).
+fn smooth(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * x * (10.0 + x * (6.0 * x - 15.0))
+}
+
+/// The shares of a swing from `from` to `to` over `apex` spent lifting
+/// and putting the sole down (see [`swing_at`]).
+fn swing_shares(from: &SolePose, to: &SolePose, apex: f64) -> (f64, f64) {
+    let (up, down) = (apex - from.position.z, apex - to.position.z);
+    let share = |a: f64, b: f64| LIFT_SHARE * (a / b.max(1e-9)).clamp(1.0, 1.5);
+    (share(up, down), share(down, up))
+}
+
+/// FAPA's changes to the swing under way.
+#[derive(Debug, Clone, Default)]
+struct SwingAdjust {
+    /// The landing's moves: (the swing's progress when made, displacement).
+    shifts: Vec<(f64, Vector2<f64>)>,
+    /// The swing's progress since its end was changed.
+    warp: Option<Warp>,
+}
+
+/// A swing's progress s(t) after its end was moved at t0: the cubic from
+/// (s0, its rate then) to (1, the mean rate left) at the new end t1, so the
+/// sole's velocity does not jump.
+#[derive(Debug, Clone, Copy)]
+struct Warp {
+    t0: f64,
+    s0: f64,
+    rate0: f64,
+    t1: f64,
+    rate1: f64,
+}
+
+impl Warp {
+    /// s and ds/dt at `t`.
+    fn at(&self, t: f64) -> (f64, f64) {
+        let span = self.t1 - self.t0;
+        let x = ((t - self.t0) / span).clamp(0.0, 1.0);
+        let (x2, x3) = (x * x, x * x * x);
+        let s = (2.0 * x3 - 3.0 * x2 + 1.0) * self.s0
+            + (x3 - 2.0 * x2 + x) * span * self.rate0
+            + (-2.0 * x3 + 3.0 * x2)
+            + (x3 - x2) * span * self.rate1;
+        let rate = ((6.0 * x2 - 6.0 * x) * self.s0
+            + (3.0 * x2 - 4.0 * x + 1.0) * span * self.rate0
+            + (-6.0 * x2 + 6.0 * x)
+            + (3.0 * x2 - 2.0 * x) * span * self.rate1)
+            / span;
+        (s.clamp(0.0, 1.0), rate)
+    }
+}
+
+impl SwingAdjust {
+    /// The swing's progress and its rate at `t` in `phase`.
+    fn progress_and_rate(&self, phase: &Phase, t: f64) -> (f64, f64) {
+        match &self.warp {
+            Some(w) => w.at(t),
+            None => {
+                let d = phase.end - phase.start;
+                (((t - phase.start) / d).clamp(0.0, 1.0), 1.0 / d)
+            }
+        }
+    }
+
+    /// The swing's progress at `t` in `phase`.
+    fn progress(&self, phase: &Phase, t: f64) -> f64 {
+        self.progress_and_rate(phase, t).0
+    }
+
+    /// The swing of `phase` ends at `end` instead, from `t` on.
+    fn retime(&mut self, phase: &Phase, t: f64, end: f64) {
+        let (s0, rate0) = self.progress_and_rate(phase, t);
+        self.warp = Some(Warp {
+            t0: t,
+            s0,
+            rate0,
+            t1: end,
+            rate1: (1.0 - s0) / (end - t),
+        });
+    }
+}
+
+/// FAPA's settings from the plugin's (`None`: off).
+fn fapa_settings(s: &StairsSettings) -> Result<Option<FapaSettings>, PluginError> {
+    let patch = match s.fapa.as_str() {
+        "off" => return Ok(None),
+        "fixed" => PatchChoice::Fixed,
+        "variable" => PatchChoice::Variable,
+        other => {
+            return Err(PluginError::new(format!(
+                "`fapa` is off, fixed or variable, not `{other}`"
+            )));
+        }
+    };
+    Ok(Some(FapaSettings {
+        patch,
+        footsteps: s.fapa_footsteps as usize,
+        single_min: s.fapa_single_min,
+        timing_weight: s.fapa_timing_weight,
+        swing_speed: s.swing_speed,
+        ..FapaSettings::default()
+    }))
 }
 
 /// The sole frame's pose for a sole centred at `pose` (the frame sits
