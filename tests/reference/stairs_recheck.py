@@ -10,7 +10,9 @@ true terrain (nothing from Gantry's own verifier):
   corners over the same top, inside its footprint;
 - no sole is half down (some corners on a surface, others above it);
 - the ZMP of the recorded motion (RNEA on central differences of the base
-  pose and the joints, the base wrench taken to the contacts' mean
+  pose and the joints, the base wrench less the scene's `[[push]]`es —
+  each acting over the steps that start in [at, at + duration), counted
+  over the two steps the differences span — taken to the contacts' mean
   height) lies inside the convex hull of the corners down; a step with no
   sole down is airborne;
 - at the end, the `[[task_check]]` link is within its tolerance of its
@@ -141,6 +143,13 @@ def main():
     contact = check.get("contact_height", 1e-3)
     feet = [(model.getFrameId(link), sole_corners(urdf, link)) for link in check["feet"]]
     tops = surfaces(scene)
+    pushes = [(model.getFrameId(p["link"]), np.array(p.get("point", [0, 0, 0]), dtype=float),
+               np.array(p["force"], dtype=float), p["at"], p.get("duration", 0.1))
+              for p in scene.get("push", [])]
+
+    def acts(push, t):
+        return push[3] <= t + 1e-9 < push[3] + push[4]
+
     gravity = scene.get("simulation", {}).get("gravity", [0, 0, -9.81])
     model.gravity.linear = np.array(gravity)
 
@@ -194,6 +203,13 @@ def main():
         base = data.oMi[1]
         force = base.rotation @ tau[:3]
         moment = base.rotation @ tau[3:6]
+        # Less what the pushes give.
+        for push in pushes:
+            share = (acts(push, ts[k - 1]) + acts(push, t)) / 2
+            if share:
+                at = data.oMf[push[0]].act(push[1])
+                force = force - share * push[2]
+                moment = moment - share * np.cross(at - base.translation, push[2])
         if len(down) < 3 or force[2] <= 0:
             counts["airborne"] += 1
             first.setdefault("airborne", t)

@@ -10,9 +10,9 @@
 //!   geometry and Gantry's 15k-triangle LWR4, on thousands of random
 //!   configurations;
 //! - `tests/reference/stairs_recheck.py` re-checks the recorded walks of
-//!   the stairs scenes with Pinocchio and the scenes' true boxes: every
-//!   stance sole wholly on one surface, the ZMP inside the soles, the
-//!   pelvis at the goal.
+//!   the stairs scenes and the pushed walk with Pinocchio and the scenes'
+//!   true boxes: every stance sole wholly on one surface, the ZMP (less the
+//!   push) inside the soles, the pelvis at the goal.
 //!
 //! They need Python with `pin` and `example-robot-data` (`.ci/run` installs
 //! them). Without them each test says so and passes, unless
@@ -95,10 +95,11 @@ fn collision_verdicts_agree_with_coal_on_published_meshes() {
 
 #[test]
 fn stairs_walks_pass_an_independent_recheck_with_pinocchio() {
-    // Each stairs scene's recorded walk (seed 1), re-checked outside
-    // Gantry: Pinocchio's FK for the soles on the scene's true boxes, its
-    // RNEA for the ZMP, the pelvis at the goal.
-    for scene in ["stairs-up", "stairs-up-down", "stairs-turn"] {
+    // Each stairs scene's recorded walk (seed 1), and the pushed walk with
+    // FAPA, re-checked outside Gantry: Pinocchio's FK for the soles on the
+    // scene's true boxes, its RNEA for the ZMP (less the push), the pelvis
+    // at the goal.
+    for scene in ["stairs-up", "stairs-up-down", "stairs-turn", "push-walk"] {
         let path = repo_root().join(format!("scenes/{scene}.toml"));
         let Some(summary) = reference(
             "stairs_recheck.py",

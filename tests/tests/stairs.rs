@@ -3,7 +3,8 @@
 //! at their true heights (the scene's boxes), and the robot walks up onto
 //! the landing — every sole wholly on one surface, the ZMP of the recorded
 //! motion inside the soles, nothing touched, the pelvis over the goal, as
-//! the host's checks find from the record.
+//! the host's checks find from the record. Pushed sideways, it walks on
+//! with FAPA and stops without.
 
 use gantry_tests::{repo_root, run_scene};
 
@@ -51,4 +52,36 @@ fn the_unseen_steps_are_mapped_at_their_heights_and_climbed() {
     assert_eq!(balance["outside"], 0, "{balance}");
     assert_eq!(balance["off_surface"], 0, "{balance}");
     assert_eq!(report["outcome"], "success", "{context}");
+}
+
+#[test]
+fn pushed_sideways_the_walk_goes_on_with_fapa_and_stops_without() {
+    // scenes/push-walk.toml: 50 N on the torso for 0.1 s, 0.1 s into the
+    // first swing. Plain IS-MPC's QP has no solution two steps into the
+    // push; with F-FAPA the swing is shortened and its landing moved out,
+    // and the walk reaches the goal with every check of the executed motion
+    // passed — the ZMP of the recorded motion less the push inside the
+    // soles.
+    let scene = repo_root().join("scenes/push-walk.toml");
+    let (run, report) = run_scene(&scene, &[]);
+    let controller = &report["controllers"][0]["report"];
+    let context = format!("{controller}\n{}", run.stderr);
+    assert_eq!(controller["largest_push"], 50.0, "{context}");
+    assert!(controller["adaptations"].as_u64().unwrap() > 0, "{context}");
+    assert_eq!(controller["reached"], true, "{context}");
+    assert_eq!(report["verification"]["passed"], true, "{context}");
+    assert_eq!(report["outcome"], "success", "{context}");
+
+    let (run, report) = run_scene(&scene, &["--set", "walker.fapa=\"off\""]);
+    let controller = &report["controllers"][0]["report"];
+    let context = format!("{controller}\n{}", run.stderr);
+    assert_eq!(controller["adaptations"], 0, "{context}");
+    assert_eq!(controller["reached"], false, "{context}");
+    let stopped = controller["stopped"].as_str().unwrap();
+    assert!(
+        stopped.contains("IS-MPC QP is infeasible at t = 1.1")
+            || stopped.contains("IS-MPC QP is infeasible at t = 1.2"),
+        "{context}"
+    );
+    assert_eq!(report["outcome"], "verification_failed", "{context}");
 }

@@ -298,7 +298,7 @@ fn percentile(values: &mut [f64], p: f64) -> f64 {
 
 /// Parses `CONTROLLER.KEY=VALUE` (VALUE in TOML) and sets it in `scene`
 /// (or `obstacles.known=BOOL`, for every obstacle).
-fn apply_override(scene: &mut Scene, set: &str) -> anyhow::Result<()> {
+pub(super) fn apply_override(scene: &mut Scene, set: &str) -> anyhow::Result<()> {
     let parsed = set.split_once('=').and_then(|(path, value)| {
         let (controller, key) = path.trim().split_once('.')?;
         let value: toml::Table = toml::from_str(&format!("v = {value}")).ok()?;

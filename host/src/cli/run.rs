@@ -27,6 +27,12 @@ pub struct RunArgs {
     /// Simulated duration in seconds (replaces the scene's).
     #[arg(long)]
     duration: Option<f64>,
+    /// Override a controller parameter, `CONTROLLER.KEY=VALUE` (VALUE in
+    /// TOML: `false`, `3`, `"off"`, `[0.1, 0.5]`), or its `priority`;
+    /// `obstacles.known=true` makes every obstacle known to the
+    /// controllers; repeatable (as `gantry bench --set`).
+    #[arg(long = "set", value_name = "CONTROLLER.KEY=VALUE")]
+    overrides: Vec<String>,
     #[command(flatten)]
     dirs: PluginDirs,
     #[command(flatten)]
@@ -64,7 +70,11 @@ pub struct RunArgs {
 /// Runs the scene and returns the exit code.
 pub fn run(args: &RunArgs, quiet: bool) -> anyhow::Result<i32> {
     let wall = Instant::now();
-    let scene = load_scene_with(&args.scene, &args.packages.search_path())?;
+    let mut scene = load_scene_with(&args.scene, &args.packages.search_path())?;
+    for set in &args.overrides {
+        super::bench::apply_override(&mut scene, set)
+            .map_err(|e| anyhow::anyhow!("--set {set}: {e}"))?;
+    }
     if let Some(d) = args.duration
         && !(d.is_finite() && d >= 0.0)
     {
