@@ -64,8 +64,10 @@ pub struct FapaSettings {
     /// Weight of the duration's change, m²/s².
     pub timing_weight: f64,
     /// FAPA adapts the plan when the DCM is less than this inside IS-MPC's
-    /// feasibility bounds, and brings it back this far inside where it
-    /// can (room for a push that goes on), else just inside, m.
+    /// feasibility bounds, m.
+    pub trigger: f64,
+    /// It brings the DCM this far inside where it can (room for a push
+    /// that goes on), else half as far, else just inside, m.
     pub margin: f64,
     /// The farthest a footstep moves, m.
     pub reach: f64,
@@ -81,6 +83,7 @@ impl Default for FapaSettings {
             single_min: 0.5,
             timings: 6,
             timing_weight: 0.1,
+            trigger: 0.005,
             margin: 0.01,
             reach: 0.25,
             swing_speed: f64::INFINITY,
@@ -200,11 +203,13 @@ pub fn adapt(
         dcm,
         planned,
     };
-    [settings.margin, 0.0].into_iter().find_map(|margin| {
-        search
-            .best(margin, &durations, &choices, &mut candidates)
-            .map(|b| Adaptation { candidates, ..b })
-    })
+    [settings.margin, settings.margin / 2.0, 0.0]
+        .into_iter()
+        .find_map(|margin| {
+            search
+                .best(margin, &durations, &choices, &mut candidates)
+                .map(|b| Adaptation { candidates, ..b })
+        })
 }
 
 /// One FAPA problem, searched over durations and patch choices.
@@ -582,16 +587,67 @@ mod tests {
     use super::*;
     use crate::footsteps::Side;
     use crate::ismpc::{MpcSettings, Schedule, Timing, middle};
-    use crate::test_terrain::known;
+    use crate::test_terrain::{block, known};
 
-    fn foot(x: f64, y: f64, side: Side) -> Footstep {
-        Footstep {
-            position: Vector3::new(x, y, 0.0),
-            heading: 0.0,
-            side,
-            patch: 0,
-            // Swings on flat ground clear it by the clearance.
-            apex: FootstepSettings::default().clearance,
+    /// Where the walk goes: the patches, the ranges, the soles' height
+    /// and their distance from the walk's centre line.
+    struct Terrain {
+        patches: Patches,
+        footsteps: FootstepSettings,
+        height: f64,
+        half_track: f64,
+    }
+
+    impl Terrain {
+        /// Flat ground.
+        fn flat() -> Self {
+            Terrain {
+                patches: known(&[]),
+                footsteps: FootstepSettings::default(),
+                height: 0.0,
+                half_track: 0.06,
+            }
+        }
+
+        /// Three 2 cm high strips along x with 2 cm gaps between: the
+        /// left foot's (y from 0.01 to 0.13 m), the right foot's, 3 cm
+        /// wider than its sole (−0.13 to −0.01 m), and beyond it another
+        /// (−0.34 to −0.15 m), within the lateral reach.
+        fn strips() -> Self {
+            let x = [-0.3, 1.0];
+            Terrain {
+                patches: known(&[
+                    block(x, [0.01, 0.13], 0.02),
+                    block(x, [-0.13, -0.01], 0.02),
+                    block(x, [-0.34, -0.15], 0.02),
+                ]),
+                footsteps: FootstepSettings {
+                    lateral: [0.10, 0.30],
+                    ..FootstepSettings::default()
+                },
+                height: 0.02,
+                half_track: 0.07,
+            }
+        }
+
+        fn foot(&self, x: f64, y: f64, side: Side) -> Footstep {
+            Footstep {
+                position: Vector3::new(x, y, self.height),
+                heading: 0.0,
+                side,
+                patch: 0,
+                // Swings clear the strips by the clearance.
+                apex: self.height + self.footsteps.clearance,
+            }
+        }
+    }
+
+    /// FAPA with single supports down to 0.3 s.
+    fn fapa(patch: PatchChoice) -> FapaSettings {
+        FapaSettings {
+            patch,
+            single_min: 0.3,
+            ..FapaSettings::default()
         }
     }
 
@@ -611,17 +667,17 @@ mod tests {
     /// the DCM pushed sideways (toward the swing foot) by a disturbance of
     /// `push` m/s² for 0.1 s from t = 1.0 s, 0.2 s into the first swing;
     /// with FAPA or without. Err: when the QP failed.
-    fn walk(push: f64, fapa: Option<PatchChoice>) -> Result<Walked, f64> {
+    fn walk(terrain: &Terrain, push: f64, fapa: Option<FapaSettings>) -> Result<Walked, f64> {
         let s = MpcSettings::default();
-        let footsteps = FootstepSettings::default();
-        let patches = known(&[]);
-        let (left, right) = (foot(0.0, 0.06, Side::Left), foot(0.0, -0.06, Side::Right));
+        let (footsteps, patches) = (&terrain.footsteps, &terrain.patches);
+        let foot = |x, side: Side| terrain.foot(x, side.sign() * terrain.half_track, side);
+        let (left, right) = (foot(0.0, Side::Left), foot(0.0, Side::Right));
         let mut plan = vec![
-            foot(0.15, -0.06, Side::Right),
-            foot(0.3, 0.06, Side::Left),
-            foot(0.45, -0.06, Side::Right),
-            foot(0.6, 0.06, Side::Left),
-            foot(0.6, -0.06, Side::Right),
+            foot(0.15, Side::Right),
+            foot(0.3, Side::Left),
+            foot(0.45, Side::Right),
+            foot(0.6, Side::Left),
+            foot(0.6, Side::Right),
         ];
         let timing = Timing::default();
         let resume = Resume {
@@ -636,16 +692,12 @@ mod tests {
         let mut schedule = resume.schedule(&plan, &singles);
         let h = s.gravity / (s.eta * s.eta);
         let mut state = GaitState {
-            com: Vector3::new(0.0, 0.0, h),
+            com: Vector3::new(0.0, 0.0, h + terrain.height),
             velocity: Vector3::zeros(),
-            zmp: Vector3::zeros(),
+            zmp: Vector3::new(0.0, 0.0, terrain.height),
         };
         let mut mpc = IsMpc::new(s);
-        let settings = FapaSettings {
-            patch: fapa.unwrap_or(PatchChoice::Fixed),
-            single_min: 0.3,
-            ..FapaSettings::default()
-        };
+        let settings = fapa.unwrap_or_default();
         let mut adaptations = 0;
         let steps = ((schedule.end() + 1.0) / s.delta) as usize;
         for k in 0..steps {
@@ -666,7 +718,7 @@ mod tests {
                     (phase / 2, phase / 2, 0.0)
                 };
                 let bounds = mpc.dcm_bounds(&state.zmp, t, &schedule);
-                if bounds.margin(&state.dcm(&s)) < settings.margin && movable_from < plan.len() {
+                if bounds.margin(&state.dcm(&s)) < settings.trigger && movable_from < plan.len() {
                     let situation = Situation {
                         state: &state,
                         time: t,
@@ -674,11 +726,11 @@ mod tests {
                         plan: &plan,
                         singles: &singles,
                         movable_from,
-                        first_move: if phase % 2 == 1 { 0.1 } else { f64::INFINITY },
+                        first_move: if phase % 2 == 1 { 0.25 } else { f64::INFINITY },
                         timed_from,
                         shortest,
                     };
-                    if let Some(a) = adapt(&mpc, &footsteps, &patches, &settings, &situation) {
+                    if let Some(a) = adapt(&mpc, footsteps, patches, &settings, &situation) {
                         plan = a.plan;
                         singles = a.singles;
                         schedule = resume.schedule(&plan, &singles);
@@ -704,26 +756,32 @@ mod tests {
 
     #[test]
     fn unpushed_the_plan_is_walked_as_planned() {
-        let walked = walk(0.0, Some(PatchChoice::Fixed)).expect("a feasible walk");
+        let walked =
+            walk(&Terrain::flat(), 0.0, Some(fapa(PatchChoice::Fixed))).expect("a feasible walk");
         assert_eq!(walked.adaptations, 0);
     }
 
     #[test]
     fn fapa_keeps_the_gait_feasible_after_a_push_plain_is_mpc_cannot_absorb() {
         let push = 2.0;
-        let failed = walk(push, None).err().expect("plain IS-MPC loses the gait");
+        let failed = walk(&Terrain::flat(), push, None)
+            .err()
+            .expect("plain IS-MPC loses the gait");
         assert!(failed > 1.0, "{failed}");
         for choice in [PatchChoice::Fixed, PatchChoice::Variable] {
-            let walked = walk(push, Some(choice)).expect("FAPA keeps it");
+            let walked = walk(&Terrain::flat(), push, Some(fapa(choice))).expect("FAPA keeps it");
             assert!(walked.adaptations > 0);
             // The right foot landed sooner and farther out, within the
             // placement ranges from each footstep to the next.
             assert!(walked.singles[0] < 0.45, "{:?}", walked.singles);
             assert!(walked.plan[0].position.y < -0.062, "{:?}", walked.plan[0]);
-            let footsteps = FootstepSettings::default();
-            let mut stance = foot(0.0, 0.06, Side::Left);
+            let terrain = Terrain::flat();
+            let mut stance = terrain.foot(0.0, 0.06, Side::Left);
             for f in &walked.plan {
-                assert!(footsteps.stance_feasible(&stance, f), "{stance:?} → {f:?}");
+                assert!(
+                    terrain.footsteps.stance_feasible(&stance, f),
+                    "{stance:?} → {f:?}"
+                );
                 stance = *f;
             }
             // It ends at rest over the middle of its last two soles.
@@ -735,6 +793,45 @@ mod tests {
                 walked.end.com
             );
             assert!(walked.end.velocity.norm() < 0.05);
+        }
+    }
+
+    #[test]
+    fn v_fapa_steps_onto_the_next_patch_where_f_fapa_finds_no_room() {
+        // On the strips, with the swings' durations kept: the right foot's
+        // strip leaves its sole a centimetre and a half each side, so the
+        // plan cannot change enough on it; V-FAPA puts the right foot down
+        // on the strip beyond, within R1–R3.
+        let terrain = Terrain::strips();
+        let kept = |patch| FapaSettings {
+            patch,
+            single_min: 0.5,
+            ..FapaSettings::default()
+        };
+        let push = 1.5;
+        assert!(walk(&terrain, push, None).is_err());
+        assert!(walk(&terrain, push, Some(kept(PatchChoice::Fixed))).is_err());
+        let walked =
+            walk(&terrain, push, Some(kept(PatchChoice::Variable))).expect("V-FAPA keeps the gait");
+        let right = walked.plan[0];
+        assert!(
+            right.position.y < -0.2 && right.position.y > -0.3,
+            "{right:?}"
+        );
+        assert_eq!(
+            terrain
+                .patches
+                .under(&right.corners(terrain.footsteps.sole, 0.0)),
+            Some(right.patch)
+        );
+        assert!((terrain.patches.patches[right.patch].height - 0.02).abs() < 1e-6);
+        let mut stance = terrain.foot(0.0, terrain.half_track, Side::Left);
+        for f in &walked.plan {
+            assert!(
+                terrain.footsteps.stance_feasible(&stance, f),
+                "{stance:?} → {f:?}"
+            );
+            stance = *f;
         }
     }
 }

@@ -8,6 +8,10 @@
 //!   over footsteps on the patches (R1–R3) from the current stance toward
 //!   the goal, or toward the footstep nearest it while the goal is not
 //!   seen;
+//! - **plan adaptation** (`fapa`, off by default): before each QP, when
+//!   the gait's state nears the edge of IS-MPC's feasibility region (after
+//!   a push, read through `external_wrench`), FAPA moves the next
+//!   footsteps and retimes the swing under way or next (PLANNERS.md §6);
 //! - **gait generation**: IS-MPC with the 3D model, one QP per control
 //!   step, its moving box carried along the timed footsteps;
 //! - **whole-body motion**: both soles (the swing one lifted, carried and
@@ -599,7 +603,7 @@ impl Stairs {
         let bounds = w.mpc.dcm_bounds(&w.state.zmp, t, &w.schedule);
         let margin = bounds.margin(&w.state.dcm(w.mpc.settings()));
         trace!("stairs: t = {t:.2} s, the DCM {margin:.4} m inside IS-MPC's feasibility region");
-        if w.plan.is_empty() || margin >= settings.margin {
+        if w.plan.is_empty() || margin >= settings.trigger {
             return false;
         }
         let started = Instant::now();
