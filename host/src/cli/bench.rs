@@ -498,6 +498,16 @@ fn planners(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
                         f.mapping.len(),
                     );
                 }
+                if !f.gait.segmentation.is_empty() {
+                    let s = &mut f.gait.segmentation;
+                    println!(
+                        "  {:<30} {:<12} segmenting the map into patches after an image median {:.2} ms, max {:.2} ms",
+                        "",
+                        "",
+                        1e3 * percentile(s, 0.5),
+                        1e3 * s.iter().copied().fold(0.0, f64::max),
+                    );
+                }
             }
         });
         if let Some((same, differing)) = same {
@@ -639,6 +649,7 @@ fn planner_figures(
                     ("footstep_planning_s", &mut gait.planning),
                     ("qp_s", &mut gait.qp),
                     ("fapa_s", &mut gait.adaptation),
+                    ("segmentation_s", &mut gait.segmentation),
                 ] {
                     if let Some(values) = timed(key).as_ref().and_then(serde_json::Value::as_array)
                     {
@@ -890,4 +901,6 @@ struct GaitFigures {
     qp: Vec<f64>,
     /// Each plan adaptation's solve, s (`fapa_s` of the timing).
     adaptation: Vec<f64>,
+    /// Each segmentation of the map into patches, s (`segmentation_s`).
+    segmentation: Vec<f64>,
 }

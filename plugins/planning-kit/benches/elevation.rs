@@ -2,7 +2,9 @@
 //! of view, from 1.2 m up, looking 35° down) of a staircase — treads 0.3 m
 //! deep, risers 5 cm, the camera's whole view on them — integrated into a
 //! 1 cm elevation map of 4 × 4 m out to a 3 m range, with the visibility
-//! check; and the map's segmentation into horizontal patches:
+//! check (and again with the robot's own body — 40 spheres standing under
+//! the camera — filtered out of the image, as the `stairs` plugin does);
+//! and the map's segmentation into horizontal patches:
 //! `cargo bench -p gantry-planning-kit --bench elevation`. Target: under
 //! 5 ms per image.
 
@@ -10,7 +12,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use gantry_planning_kit::elevation::{ElevationMap, PatchSettings};
-use gantry_planning_kit::occupancy::Pinhole;
+use gantry_planning_kit::occupancy::{Pinhole, own_body};
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
 
 /// Depth along the optical axis to the staircase (tread k from
@@ -67,6 +69,33 @@ fn elevation(c: &mut Criterion) {
     c.bench_function(
         "integrate a 320x240 depth image into a 1 cm elevation map",
         |b| b.iter(|| map.integrate(&camera, &pose, black_box(&depth), 3.0, |_| true)),
+    );
+    // Two legs of ten spheres each up to the hips, a torso and arms of
+    // twenty more, 0.2 m behind the camera's foot point.
+    let mut spheres = Vec::new();
+    for k in 0..10 {
+        for y in [-0.1, 0.1] {
+            spheres.extend([-0.2, y, 0.05 + 0.075 * k as f64, 0.07]);
+        }
+    }
+    for k in 0..10 {
+        for y in [-0.2, 0.2] {
+            spheres.extend([
+                -0.2,
+                y * (1.0 + 0.1 * k as f64).min(1.5),
+                0.8 + 0.05 * k as f64,
+                0.09,
+            ]);
+        }
+    }
+    c.bench_function(
+        "integrate a 320x240 depth image, the robot's 40 spheres filtered out",
+        |b| {
+            b.iter(|| {
+                let own = own_body(black_box(&spheres), 0.03);
+                map.integrate(&camera, &pose, black_box(&depth), 3.0, |p| !own(p))
+            })
+        },
     );
     let settings = PatchSettings::default();
     let found = map.patches(&settings).patches.len();

@@ -105,7 +105,7 @@ impl Pinhole {
 /// of its spheres (`[x, y, z, radius]` each, as
 /// `Host::collision_spheres` gives them), for keeping the camera's view of
 /// the robot out of a map.
-pub fn own_body(spheres: &[f64], pad: f64) -> impl Fn(&Vector3<f64>) -> bool + '_ {
+pub fn own_body(spheres: &[f64], pad: f64) -> impl Fn(&Vector3<f64>) -> bool + use<> {
     let centre_of = |s: &[f64]| Vector3::new(s[0], s[1], s[2]);
     // A sphere round them all first: most points are far from the robot.
     let count = (spheres.len() / 4).max(1) as f64;
@@ -115,11 +115,23 @@ pub fn own_body(spheres: &[f64], pad: f64) -> impl Fn(&Vector3<f64>) -> bool + '
         .map(|s| (centre_of(s) - middle).norm() + s[3])
         .fold(0.0, f64::max)
         + pad;
+    // Then the spheres by their lowest height, each with its highest and
+    // its squared radius: a point is tested only against those whose
+    // height band holds it (the ground near the feet against the feet's).
+    let mut bands: Vec<(f64, f64, Vector3<f64>, f64)> = spheres
+        .chunks(4)
+        .map(|s| {
+            let r = s[3] + pad;
+            (s[2] - r, s[2] + r, centre_of(s), r * r)
+        })
+        .collect();
+    bands.sort_by(|a, b| a.0.total_cmp(&b.0));
     move |p: &Vector3<f64>| {
-        (p - middle).norm() <= bound
-            && spheres
-                .chunks(4)
-                .any(|s| (p - centre_of(s)).norm() <= s[3] + pad)
+        (p - middle).norm_squared() <= bound * bound
+            && bands
+                .iter()
+                .take_while(|b| b.0 <= p.z)
+                .any(|&(_, top, c, r2)| top >= p.z && (p - c).norm_squared() <= r2)
     }
 }
 
@@ -984,5 +996,30 @@ mod tests {
         }
         assert!(freed > 50_000, "{freed}");
         assert_eq!(wrong, 0, "{wrong} of {freed} cells");
+    }
+
+    #[test]
+    fn the_own_body_filter_keeps_exactly_the_points_near_a_sphere() {
+        // Spheres stacked like a leg and a torso, and points on a grid
+        // through them: the filter against every sphere, one by one.
+        let spheres = [
+            0.0, 0.1, 0.05, 0.05, 0.0, 0.1, 0.3, 0.06, 0.05, 0.0, 0.8, 0.15, -0.1, -0.1, 1.2, 0.1,
+        ];
+        let pad = 0.03;
+        let own = own_body(&spheres, pad);
+        let mut inside = 0;
+        for i in -10..=10 {
+            for j in -10..=10 {
+                for k in -2..=30 {
+                    let p = Vector3::new(i as f64 * 0.03, j as f64 * 0.03, k as f64 * 0.05);
+                    let near = spheres
+                        .chunks(4)
+                        .any(|s| (p - Vector3::new(s[0], s[1], s[2])).norm() <= s[3] + pad);
+                    assert_eq!(own(&p), near, "{p:?}");
+                    inside += usize::from(near);
+                }
+            }
+        }
+        assert!(inside > 100, "{inside}");
     }
 }

@@ -219,8 +219,11 @@ struct StairsTiming {
     footstep_planning_s: Vec<f64>,
     /// Each control step's IS-MPC QP solve, s.
     qp_s: Vec<f64>,
-    /// Each depth image's mapping (integration and segmentation), s.
+    /// Each depth image's integration into the map (its points, the
+    /// robot's own body left out, and the visibility check), s.
     mapping_s: Vec<f64>,
+    /// Each segmentation of the map into patches after an image, s.
+    segmentation_s: Vec<f64>,
     /// Each FAPA solve's time, s.
     fapa_s: Vec<f64>,
 }
@@ -859,10 +862,15 @@ impl Stairs {
             w.map
                 .integrate(&w.camera, &camera.pose, &w.depth, w.range, |p| !own(p));
         }
-        segment(w);
         self.report
             .timing
             .mapping_s
+            .push(started.elapsed().as_secs_f64());
+        let started = Instant::now();
+        segment(w);
+        self.report
+            .timing
+            .segmentation_s
             .push(started.elapsed().as_secs_f64());
         self.report.images += 1;
         w.next_image += self.settings.camera_period;
