@@ -165,6 +165,26 @@ fn inconsistent_scenes_name_the_culprit() {
             format!("{ROBOT}\n[[balance_check]]\nrobot = \"nao\"\nfeet = [\"l_foot\"]\n"),
             vec!["balance-robot.toml:6:9", "robot `nao`, which the scene does not define"],
         ),
+        (
+            "push-robot.toml",
+            format!("{ROBOT}\n[[push]]\nrobot = \"nao\"\nlink = \"tool_tip\"\nforce = [1, 0, 0]\nat = 1.0\n"),
+            vec!["push-robot.toml:6:9", "`push` names robot `nao`, which the scene does not define"],
+        ),
+        (
+            "push-link.toml",
+            format!("{ROBOT}\n[[push]]\nrobot = \"arm\"\nlink = \"tip\"\nforce = [1, 0, 0]\nat = 1.0\n"),
+            vec!["push-link.toml:7:8", "robot `arm` has no link `tip`"],
+        ),
+        (
+            "push-time.toml",
+            format!("{ROBOT}\n[[push]]\nrobot = \"arm\"\nlink = \"tool_tip\"\nforce = [1, 0, 0]\nat = -1.0\n"),
+            vec!["push-time.toml:9:6", "`at` must be a time ≥ 0 s, not -1"],
+        ),
+        (
+            "push-duration.toml",
+            format!("{ROBOT}\n[[push]]\nrobot = \"arm\"\nlink = \"tool_tip\"\nforce = [1, 0, 0]\nat = 1.0\nduration = 0\n"),
+            vec!["push-duration.toml:10:12", "`duration` must be a positive number of seconds"],
+        ),
         ("dt.toml", "[simulation]\ndt = 0.0\n".to_owned(), vec!["dt.toml:2:6", "`dt` must be a positive number"]),
     ];
     for (name, body, expected) in cases {
