@@ -653,6 +653,22 @@ mod tests {
         }
     }
 
+    /// The gait from the feet side by side at x = 0 up to a footstep
+    /// `first` m high 0.2 m ahead, then both feet `second` m high 0.4 m
+    /// ahead.
+    fn up_steps(first: f64, second: f64) -> Schedule {
+        let (left, right) = (
+            foot(0.0, 0.06, 0.0, Side::Left),
+            foot(0.0, -0.06, 0.0, Side::Right),
+        );
+        let plan = [
+            foot(0.2, -0.06, first, Side::Right),
+            foot(0.4, 0.06, second, Side::Left),
+            foot(0.4, -0.06, second, Side::Right),
+        ];
+        Schedule::walk(&left, &right, &plan, 0.0, &Timing::default())
+    }
+
     /// The pendulum integrated by RK4 in small steps: p̈ = η²(p − p_z) − g
     /// with the ZMP moving at a constant velocity.
     fn rk4(
@@ -709,16 +725,7 @@ mod tests {
         // moved 2 mm inside each bound the QP solves, 2 mm outside it has
         // no solution.
         let s = MpcSettings::default();
-        let (left, right) = (
-            foot(0.0, 0.06, 0.0, Side::Left),
-            foot(0.0, -0.06, 0.0, Side::Right),
-        );
-        let plan = [
-            foot(0.2, -0.06, 0.03, Side::Right),
-            foot(0.4, 0.06, 0.03, Side::Left),
-            foot(0.4, -0.06, 0.03, Side::Right),
-        ];
-        let schedule = Schedule::walk(&left, &right, &plan, 0.0, &Timing::default());
+        let schedule = up_steps(0.03, 0.03);
         let mut mpc = IsMpc::new(s);
         let h = s.gravity / (s.eta * s.eta);
         for t in [1.05, 1.4] {
@@ -754,16 +761,7 @@ mod tests {
     #[test]
     fn the_gait_walks_up_steps_with_the_zmp_in_the_moving_box() {
         let s = MpcSettings::default();
-        let (left, right) = (
-            foot(0.0, 0.06, 0.0, Side::Left),
-            foot(0.0, -0.06, 0.0, Side::Right),
-        );
-        let plan = [
-            foot(0.2, -0.06, 0.03, Side::Right),
-            foot(0.4, 0.06, 0.06, Side::Left),
-            foot(0.4, -0.06, 0.06, Side::Right),
-        ];
-        let schedule = Schedule::walk(&left, &right, &plan, 0.0, &Timing::default());
+        let schedule = up_steps(0.03, 0.06);
         let h = s.gravity / (s.eta * s.eta);
         let mut state = GaitState {
             com: Vector3::new(0.0, 0.0, h),
