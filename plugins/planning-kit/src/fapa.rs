@@ -39,7 +39,7 @@ use nalgebra::{Rotation2, Vector2, Vector3};
 
 use crate::elevation::Patches;
 use crate::footsteps::{Footstep, FootstepSettings};
-use crate::ismpc::{GaitState, IsMpc, Resume};
+use crate::ismpc::{DcmBounds, GaitState, IsMpc, Resume};
 
 /// Whether the footsteps keep their patches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -193,6 +193,20 @@ pub fn adapt(
     if choices.is_empty() {
         choices.push(Vec::new());
     }
+    // Each duration's single supports and feasibility bounds, once for
+    // every patch choice and margin.
+    let n = choices[0].len();
+    let durations: Vec<(Option<f64>, Vec<f64>, Affine)> = durations
+        .into_iter()
+        .map(|duration| {
+            let mut timed = singles.to_vec();
+            if let (Some(d), Some(t)) = (duration, timed.get_mut(situation.timed_from)) {
+                *t = d;
+            }
+            let affine = Affine::of(mpc, situation, &timed, n);
+            (duration, timed, affine)
+        })
+        .collect();
     let mut candidates = 0;
     let search = Search {
         mpc,
@@ -229,7 +243,7 @@ impl Search<'_> {
     fn best(
         &self,
         margin: f64,
-        durations: &[Option<f64>],
+        durations: &[(Option<f64>, Vec<f64>, Affine)],
         choices: &[Vec<Region>],
         candidates: &mut usize,
     ) -> Option<Adaptation> {
@@ -243,13 +257,9 @@ impl Search<'_> {
             ..
         } = *self;
         let dcm = self.dcm;
-        let (plan, singles) = (situation.plan, situation.singles);
+        let plan = situation.plan;
         let mut best: Option<Adaptation> = None;
-        for duration in durations {
-            let mut timed = singles.to_vec();
-            if let (Some(d), Some(t)) = (duration, timed.get_mut(situation.timed_from)) {
-                *t = *d;
-            }
+        for (duration, timed, affine) in durations {
             let timing_cost = match (duration, planned) {
                 (Some(d), Some(p)) => settings.timing_weight * (d - p).powi(2),
                 _ => 0.0,
@@ -260,7 +270,7 @@ impl Search<'_> {
                 }
                 *candidates += 1;
                 let Some(moved) = solve(
-                    mpc, footsteps, settings, situation, &timed, regions, &dcm, margin,
+                    footsteps, settings, situation, timed, regions, affine, &dcm, margin,
                 ) else {
                     continue;
                 };
@@ -274,7 +284,7 @@ impl Search<'_> {
                     continue;
                 }
                 let Some(moved) = checked(
-                    mpc, footsteps, patches, settings, situation, moved, &timed, &dcm, margin,
+                    mpc, footsteps, patches, settings, situation, moved, timed, &dcm, margin,
                 ) else {
                     continue;
                 };
@@ -367,16 +377,50 @@ impl Region {
     }
 }
 
+/// IS-MPC's feasibility bounds as an affine function of the
+/// displacements (x, y of each footstep that may move): their value at
+/// none and their change per metre along each. They depend on the
+/// footsteps' positions in the plane only, not on their patches.
+struct Affine {
+    b0: DcmBounds,
+    gradients: Vec<(Vector2<f64>, Vector2<f64>)>,
+}
+
+impl Affine {
+    /// The bounds for `situation`'s plan with `singles`, `n` footsteps
+    /// from the first movable one moving.
+    fn of(mpc: &IsMpc, situation: &Situation<'_>, singles: &[f64], n: usize) -> Affine {
+        let first = situation.movable_from;
+        let bounds = |moved: Option<usize>| {
+            let mut plan = situation.plan.to_vec();
+            if let Some(i) = moved {
+                plan[first + i / 2].position[i % 2] += PROBE;
+            }
+            let schedule = situation.resume.schedule(&plan, singles);
+            mpc.dcm_bounds(&situation.state.zmp, situation.time, &schedule)
+        };
+        const PROBE: f64 = 0.01;
+        let b0 = bounds(None);
+        let gradients = (0..2 * n)
+            .map(|i| {
+                let b = bounds(Some(i));
+                ((b.lo - b0.lo) / PROBE, (b.hi - b0.hi) / PROBE)
+            })
+            .collect();
+        Affine { b0, gradients }
+    }
+}
+
 /// The QP for one duration and choice of patches: the footsteps moved,
 /// the DCM `margin` inside the bounds.
 #[allow(clippy::too_many_arguments)]
 fn solve(
-    mpc: &IsMpc,
     footsteps: &FootstepSettings,
     settings: &FapaSettings,
     situation: &Situation<'_>,
     singles: &[f64],
     regions: &[Region],
+    affine: &Affine,
     dcm: &Vector3<f64>,
     margin: f64,
 ) -> Option<Vec<Footstep>> {
@@ -397,23 +441,7 @@ fn solve(
         }
         p
     };
-    let bounds = |delta: &[f64]| {
-        let schedule = situation.resume.schedule(&moved(delta), singles);
-        mpc.dcm_bounds(&situation.state.zmp, situation.time, &schedule)
-    };
-    // The bounds are affine in the displacements: their value at none and
-    // their change per metre along each.
-    let zero = vec![0.0; 2 * n];
-    let b0 = bounds(&zero);
-    const PROBE: f64 = 0.01;
-    let gradients: Vec<(Vector2<f64>, Vector2<f64>)> = (0..2 * n)
-        .map(|i| {
-            let mut d = zero.clone();
-            d[i] = PROBE;
-            let b = bounds(&d);
-            ((b.lo - b0.lo) / PROBE, (b.hi - b0.hi) / PROBE)
-        })
-        .collect();
+    let Affine { b0, gradients } = affine;
     // Rows of A x ≤ b.
     let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
     let m = margin;

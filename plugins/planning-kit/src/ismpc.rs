@@ -546,8 +546,10 @@ impl IsMpc {
     /// IS-MPC's feasibility region at time `t` with the ZMP at `zmp`: the
     /// range of the DCM on x and y over which the QP's stability
     /// constraint can be met with the ZMP in the moving boxes along
-    /// `schedule` (the boxes' extents taken along the world axes: exact
-    /// for soles along or across the axes, wider for others). From the
+    /// `schedule` (each box taken as the largest one along the world axes
+    /// inside it of its proportions: exact for soles along or across the
+    /// axes, a little narrower for turned ones, so that the QP is feasible
+    /// wherever the DCM is inside). From the
     /// constraint Σ_j c_j V_j = p_u − p_z0 − tail + a_0 p_z0/δ, c_j =
     /// (a_j − a_{j+1})/δ > 0: its sum is least with every V_j at its lower
     /// bound, greatest at its upper. Linear in the footsteps' positions.
@@ -563,11 +565,12 @@ impl IsMpc {
             let next = self.weights.get(j + 1).copied().unwrap_or(0.0);
             let coefficient = (self.weights[j] - next) / dt;
             let b = schedule.box_at(t + (j + 1) as f64 * dt);
+            // The box scaled down to fit inside the turned one along the
+            // world axes: its corner (λ hx, λ hy) turned back must stay in.
             let (sin, cos) = b.heading.sin_cos();
-            let extent = nalgebra::Vector2::new(
-                cos.abs() * hx + sin.abs() * hy,
-                sin.abs() * hx + cos.abs() * hy,
-            );
+            let (sin, cos) = (sin.abs(), cos.abs());
+            let scale = (hx / (hx * cos + hy * sin)).min(hy / (hx * sin + hy * cos));
+            let extent = nalgebra::Vector2::new(hx, hy) * scale;
             lo += (b.position.xy() - extent) * coefficient;
             hi += (b.position.xy() + extent) * coefficient;
         }

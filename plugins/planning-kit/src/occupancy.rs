@@ -16,7 +16,7 @@
 //! frame: +z forward, x right, y down; depth measured along +z; pixel
 //! (u, v) row-major from the top-left, its ray through its centre).
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Vector2, Vector3};
 
 /// Log-odds are kept in steps of 0.05, one byte per cell.
 pub const LOG_ODDS_STEP: f32 = 0.05;
@@ -106,32 +106,65 @@ impl Pinhole {
 /// `Host::collision_spheres` gives them), for keeping the camera's view of
 /// the robot out of a map.
 pub fn own_body(spheres: &[f64], pad: f64) -> impl Fn(&Vector3<f64>) -> bool + use<> {
-    let centre_of = |s: &[f64]| Vector3::new(s[0], s[1], s[2]);
-    // A sphere round them all first: most points are far from the robot.
-    let count = (spheres.len() / 4).max(1) as f64;
-    let middle = spheres.chunks(4).map(centre_of).sum::<Vector3<f64>>() / count;
-    let bound = spheres
+    // The spheres binned on a grid of the plane round them: a point is
+    // tested only against those whose disc reaches its cell, and most
+    // points are off the grid.
+    const CELL: f64 = 0.1;
+    let grown: Vec<(Vector3<f64>, f64)> = spheres
         .chunks(4)
-        .map(|s| (centre_of(s) - middle).norm() + s[3])
-        .fold(0.0, f64::max)
-        + pad;
-    // Then the spheres by their lowest height, each with its highest and
-    // its squared radius: a point is tested only against those whose
-    // height band holds it (the ground near the feet against the feet's).
-    let mut bands: Vec<(f64, f64, Vector3<f64>, f64)> = spheres
-        .chunks(4)
-        .map(|s| {
-            let r = s[3] + pad;
-            (s[2] - r, s[2] + r, centre_of(s), r * r)
-        })
+        .map(|s| (Vector3::new(s[0], s[1], s[2]), s[3] + pad))
         .collect();
-    bands.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut lo = Vector2::repeat(f64::INFINITY);
+    let mut hi = Vector2::repeat(f64::NEG_INFINITY);
+    for (c, r) in &grown {
+        lo = lo.inf(&(c.xy() - Vector2::repeat(*r)));
+        hi = hi.sup(&(c.xy() + Vector2::repeat(*r)));
+    }
+    let dims = if grown.is_empty() {
+        [0, 0]
+    } else {
+        [0, 1].map(|a| ((hi[a] - lo[a]) / CELL).floor() as usize + 1)
+    };
+    let cell_of = move |x: f64, a: usize| ((x - lo[a]) / CELL).floor();
+    // Each cell's spheres, as ranges of one list (counted, then filled).
+    let cells_of = |(c, r): &(Vector3<f64>, f64)| {
+        let [i0, i1, j0, j1] = [
+            cell_of(c.x - r, 0),
+            cell_of(c.x + r, 0),
+            cell_of(c.y - r, 1),
+            cell_of(c.y + r, 1),
+        ]
+        .map(|v| v.max(0.0) as usize);
+        (j0..=j1.min(dims[1].saturating_sub(1))).flat_map(move |j| {
+            (i0..=i1.min(dims[0].saturating_sub(1))).map(move |i| j * dims[0] + i)
+        })
+    };
+    let mut start = vec![0u32; dims[0] * dims[1] + 1];
+    for g in &grown {
+        for k in cells_of(g) {
+            start[k + 1] += 1;
+        }
+    }
+    for k in 1..start.len() {
+        start[k] += start[k - 1];
+    }
+    let mut fill = start.clone();
+    let mut items = vec![(Vector3::zeros(), 0.0); *start.last().unwrap_or(&0) as usize];
+    for g in &grown {
+        for k in cells_of(g) {
+            items[fill[k] as usize] = (g.0, g.1 * g.1);
+            fill[k] += 1;
+        }
+    }
     move |p: &Vector3<f64>| {
-        (p - middle).norm_squared() <= bound * bound
-            && bands
-                .iter()
-                .take_while(|b| b.0 <= p.z)
-                .any(|&(_, top, c, r2)| top >= p.z && (p - c).norm_squared() <= r2)
+        let (i, j) = (cell_of(p.x, 0), cell_of(p.y, 1));
+        if i < 0.0 || j < 0.0 || i as usize >= dims[0] || j as usize >= dims[1] {
+            return false;
+        }
+        let k = j as usize * dims[0] + i as usize;
+        items[start[k] as usize..start[k + 1] as usize]
+            .iter()
+            .any(|(c, r2)| (p - c).norm_squared() <= *r2)
     }
 }
 
