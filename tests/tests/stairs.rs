@@ -6,7 +6,7 @@
 //! the host's checks find from the record. Pushed sideways, it walks on
 //! with FAPA and stops without.
 
-use gantry_tests::{repo_root, run_scene};
+use gantry_tests::{gantry, repo_root, run_scene};
 
 #[test]
 fn the_unseen_steps_are_mapped_at_their_heights_and_climbed() {
@@ -84,4 +84,22 @@ fn pushed_sideways_the_walk_goes_on_with_fapa_and_stops_without() {
         "{context}"
     );
     assert_eq!(report["outcome"], "verification_failed", "{context}");
+}
+
+#[test]
+fn the_push_frontier_needs_a_scene_with_pushes() {
+    let scene = repo_root().join("scenes/stairs-up.toml");
+    let run = gantry(&[
+        "bench",
+        "--push-frontier",
+        scene.to_str().unwrap(),
+        "--seeds",
+        "1",
+    ]);
+    assert_ne!(run.code, 0, "{}", run.stderr);
+    assert!(
+        run.stderr.contains("the scene has no `[[push]]`"),
+        "{}",
+        run.stderr
+    );
 }

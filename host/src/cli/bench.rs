@@ -695,6 +695,18 @@ fn push_frontier(args: &BenchArgs, scene_path: &Path) -> anyhow::Result<()> {
     if variants[0].1.pushes.is_empty() {
         bail!("{}: the scene has no `[[push]]`", scene_path.display());
     }
+    if let Some(k) = variants[0]
+        .1
+        .pushes
+        .iter()
+        .position(|p| p.force.norm() == 0.0)
+    {
+        bail!(
+            "{}: push {} has no force to scale (the frontier keeps each push's direction)",
+            scene_path.display(),
+            k + 1
+        );
+    }
     if !(args.push_resolution > 0.0 && args.push_max > args.push_resolution) {
         bail!("--push-resolution must be positive and below --push-max");
     }
