@@ -59,7 +59,8 @@ pub struct FapaSettings {
     pub footsteps: usize,
     /// The shortest single support, s.
     pub single_min: f64,
-    /// Single-support durations tried besides the planned one.
+    /// Steps of the grid of single-support durations tried besides the
+    /// planned one (the grid has one value more).
     pub timings: usize,
     /// Weight of the duration's change, m²/s².
     pub timing_weight: f64,
@@ -155,7 +156,8 @@ pub fn adapt(
     let situation = &Situation { plan, ..*situation };
     let movable = first..plan.len().min(first + settings.footsteps);
     let dcm = situation.state.dcm(mpc.settings());
-    // The durations tried for the first single support not started.
+    // The durations tried for the single support under way or next: the
+    // planned one, then a grid from the shortest allowed to 1.5 times it.
     let planned = singles.get(situation.timed_from).copied();
     let durations: Vec<Option<f64>> = match planned {
         None => vec![None],
