@@ -203,18 +203,18 @@ impl World {
         self.scene_robot(robot)?;
         let spec = &self.scene.robots[r];
         let t = self.time();
+        let mut wrench = (Vector3::zeros(), Vector3::zeros());
+        let acts = |p: &&crate::scene::Push| p.robot == r && p.acts_at(t);
+        // No kinematics for the steps no push acts over (most of them).
+        if !self.scene.pushes.iter().any(|p| acts(&p)) {
+            return Ok(wrench);
+        }
         let state = &self.robots[r];
         let ws = &mut self.kinematics[r].workspace;
         ws.forward(&spec.model, &state.base, &state.positions)
             .map_err(|e| Error::size(&spec.name, &e))?;
         let (_, com) = ws.center_of_mass(&spec.model);
-        let mut wrench = (Vector3::zeros(), Vector3::zeros());
-        for push in self
-            .scene
-            .pushes
-            .iter()
-            .filter(|p| p.robot == r && p.acts_at(t))
-        {
+        for push in self.scene.pushes.iter().filter(acts) {
             let at = ws.frames[push.body] * nalgebra::Point3::from(push.point);
             wrench.0 += push.force;
             wrench.1 += (at.coords - com).cross(&push.force);

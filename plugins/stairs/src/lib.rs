@@ -32,7 +32,7 @@ use gantry_planning_kit::footsteps::{
     Footstep, FootstepPlanner, FootstepSettings, Objective, Side, wrap_angle,
 };
 use gantry_planning_kit::ismpc::{
-    GaitState, IsMpc, MpcSettings, Phase, Resume, Schedule, SolePose, Timing, disturbance, middle,
+    GaitState, IsMpc, MpcSettings, Phase, Resume, Schedule, SolePose, Timing, disturbance,
 };
 use gantry_planning_kit::occupancy::{Pinhole, own_body};
 use gantry_plugin_api::prelude::nalgebra::{
@@ -328,15 +328,6 @@ impl Plugin for Stairs {
         self.observe(host, &mut walker)?;
         let plan = self.plan(&mut walker, 0)?;
         let message = format!("first footstep plan: {} footsteps", plan.len());
-        let (support, swing) = (walker.feet[0], walker.feet[1]);
-        walker.resume = Resume {
-            from: middle(&support, &swing),
-            first: walker.timing.shift,
-            support,
-            swing,
-            start: 0.0,
-            double: walker.timing.double,
-        };
         walker.follow(plan);
         draw_plan(host, &walker)?;
         self.walker = Some(walker);
@@ -488,8 +479,10 @@ impl Stairs {
                 swing_speed: s.swing_speed,
             },
             schedule: Schedule { phases: Vec::new() },
+            // The first schedule: the weight shifted from between the feet
+            // onto the left one, the right foot swinging first.
             resume: Resume {
-                from: SolePose::from(&feet[0]),
+                from: gantry_planning_kit::ismpc::middle(&feet[0], &feet[1]),
                 first: s.shift,
                 support: feet[0],
                 swing: feet[1],
