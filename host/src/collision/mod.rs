@@ -382,23 +382,64 @@ pub struct LinkSphere {
     pub radius: f64,
 }
 
-/// Spheres that together hold a shape of box `mins`–`maxs` (its own
-/// frame), placed at `local` in its link `body`: the box is cut into
-/// near-cubic pieces, each held by the sphere through its corners. Pieces
-/// are no smaller than the box's thinnest side, an eighth of its longest,
-/// or 1 cm (so a shape needs at most 512).
+/// Spheres that together hold a link shape `shape` (its own frame),
+/// placed at `local` in its link `body`. A ball is its own sphere; a
+/// capsule is held by spheres centred along its segment, from end to end
+/// ([`spheres_along`]); any other shape by the pieces of its bounding box
+/// ([`spheres_holding`]).
+fn spheres_of_shape(body: usize, local: &Isometry3<f64>, shape: &SharedShape) -> Vec<LinkSphere> {
+    let v = |p: parry3d::math::Vector| Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z));
+    let place = |center: Vector3<f64>, radius: f64| LinkSphere {
+        body,
+        center: (local * Point3::from(center)).coords,
+        radius,
+    };
+    if let Some(ball) = shape.as_ball() {
+        vec![place(Vector3::zeros(), f64::from(ball.radius))]
+    } else if let Some(capsule) = shape.as_capsule() {
+        let (a, b) = (v(capsule.segment.a), v(capsule.segment.b));
+        spheres_along(a, b, f64::from(capsule.radius))
+            .map(|(c, r)| place(c, r))
+            .collect()
+    } else {
+        let aabb = shape.compute_local_aabb();
+        spheres_holding(v(aabb.mins), v(aabb.maxs))
+            .map(|(c, r)| place(c, r))
+            .collect()
+    }
+}
+
+/// Spheres (centre, radius) that together hold the capsule of segment
+/// `a`–`b` and radius `r`: centres at both ends and evenly between, no
+/// more than r/2 apart, so each radius is √(r² + (s/2)²) ≤ 1.031 r for a
+/// spacing s. A point of the capsule is within r of its nearest segment
+/// point p: beyond an end, p is that end, a centre; else x − p is normal
+/// to the segment and p is within s/2 of a centre along it.
+fn spheres_along(
+    a: Vector3<f64>,
+    b: Vector3<f64>,
+    r: f64,
+) -> impl Iterator<Item = (Vector3<f64>, f64)> {
+    let length = (b - a).norm();
+    let gaps = ((2.0 * length / r).ceil() as usize).max(1);
+    let spacing = length / gaps as f64;
+    let radius = (r * r + spacing * spacing / 4.0).sqrt();
+    (0..=gaps).map(move |i| (a + (b - a) * (i as f64 / gaps as f64), radius))
+}
+
+/// Spheres (centre, radius) that together hold the box `mins`–`maxs`: the
+/// box is cut into near-cubic pieces, each held by the sphere through its
+/// corners. Pieces are no smaller than the box's thinnest side, an eighth
+/// of its longest, or 1 cm (so a box needs at most 512).
 fn spheres_holding(
-    body: usize,
-    local: &Isometry3<f64>,
     mins: Vector3<f64>,
     maxs: Vector3<f64>,
-) -> impl Iterator<Item = LinkSphere> {
+) -> impl Iterator<Item = (Vector3<f64>, f64)> {
     let size = maxs - mins;
     let piece = size.min().max(size.max() / 8.0).max(0.01);
     let n = size.map(|e| ((e / piece).ceil() as usize).max(1));
     let step = size.component_div(&n.map(|k| k as f64));
     let radius = step.norm() / 2.0;
-    let local = *local;
     (0..n.z).flat_map(move |k| {
         (0..n.y).flat_map(move |j| {
             (0..n.x).map(move |i| {
@@ -408,11 +449,7 @@ fn spheres_holding(
                         j as f64 + 0.5,
                         k as f64 + 0.5,
                     ));
-                LinkSphere {
-                    body,
-                    center: (local * Point3::from(at)).coords,
-                    radius,
-                }
+                (at, radius)
             })
         })
     })
@@ -850,13 +887,7 @@ impl RobotCollision {
         let sweep_bounds = sweep_bounds(model, &links);
         let spheres = links
             .iter()
-            .flat_map(|(body, _, shape)| {
-                let aabb = shape.shape.compute_local_aabb();
-                let v = |p: parry3d::math::Vector| {
-                    Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z))
-                };
-                spheres_holding(*body, &shape.local, v(aabb.mins), v(aabb.maxs))
-            })
+            .flat_map(|(body, _, shape)| spheres_of_shape(*body, &shape.local, &shape.shape))
             .collect();
         Ok(RobotCollision {
             owner: None,
@@ -879,7 +910,8 @@ impl RobotCollision {
     }
 
     /// Spheres fixed to the links that together hold every link shape
-    /// (a few per shape, from its bounding box; worked out once): for
+    /// (a ball itself, a capsule's along its segment, any other shape's
+    /// from its bounding box; worked out once): for
     /// checking the robot against geometry held as points or cells.
     pub fn spheres(&self) -> &[LinkSphere] {
         &self.spheres

@@ -486,6 +486,55 @@ fn mesh_box_distance_matches_an_exhaustive_search_over_every_triangle() {
 }
 
 #[test]
+fn spheres_hold_a_capsule_from_end_to_end_and_overhang_it_by_at_most_3_percent() {
+    // A head-sized capsule (radius 5.5 cm, segment 3 cm along y) raised
+    // 6.4 cm in its link: spacing at most r/2 makes 2 gaps of 1.5 cm, so 3
+    // spheres of radius √(5.5² + 0.75²) cm centred at y = −1.5, 0, 1.5 cm.
+    let (r, half) = (0.055, 0.015);
+    let capsule = parry3d::shape::SharedShape::capsule_y(half as f32, r as f32);
+    let local = Isometry3::translation(0.0, 0.0, 0.064);
+    let spheres = super::spheres_of_shape(5, &local, &capsule);
+    assert_eq!(spheres.len(), 3);
+    let radius = (r * r + 0.0075f64 * 0.0075).sqrt();
+    for (s, y) in spheres.iter().zip([-0.015, 0.0, 0.015]) {
+        assert_eq!(s.body, 5);
+        assert!(
+            (s.center - Vector3::new(0.0, y, 0.064)).norm() < 1e-7,
+            "{:?}",
+            s.center
+        );
+        assert!((s.radius - radius).abs() < 1e-7 && s.radius <= 1.031 * r);
+    }
+    // Every point of the capsule, by hand: a point of the segment plus an
+    // offset of length at most r (the caps' tips among them).
+    let mut rng = crate::rng::SplitMix64::new(11);
+    for k in 0..3000 {
+        let along = if k < 2 {
+            [-half, half][k]
+        } else {
+            half * (2.0 * rng.unit() - 1.0)
+        };
+        let offset = if k < 2 {
+            Vector3::new(0.0, [-r, r][k], 0.0)
+        } else {
+            let d = Vector3::new(
+                2.0 * rng.unit() - 1.0,
+                2.0 * rng.unit() - 1.0,
+                2.0 * rng.unit() - 1.0,
+            );
+            d.normalize() * r * rng.unit().cbrt()
+        };
+        let p = Vector3::new(0.0, along, 0.064) + offset;
+        assert!(
+            spheres
+                .iter()
+                .any(|s| (p - s.center).norm() <= s.radius + 1e-7),
+            "{p:?} is in no sphere"
+        );
+    }
+}
+
+#[test]
 fn spheres_hold_a_sole_sized_box_in_pieces_of_its_thinnest_side() {
     // A 16 × 8 × 1.5 cm box turned and moved in its link: pieces of
     // max(1.5 cm, 16/8 cm, 1 cm) = 2 cm, so 8 × 4 × 1 spheres of radius
@@ -495,12 +544,14 @@ fn spheres_hold_a_sole_sized_box_in_pieces_of_its_thinnest_side() {
         Vector3::new(0.08, 0.04, 0.0075),
     );
     let local = Isometry3::new(Vector3::new(0.01, 0.0, -0.03), Vector3::new(0.0, 0.0, 0.4));
-    let spheres: Vec<_> = super::spheres_holding(3, &local, mins, maxs).collect();
+    let cuboid = parry3d::shape::SharedShape::cuboid(0.08, 0.04, 0.0075);
+    let spheres = super::spheres_of_shape(3, &local, &cuboid);
     assert_eq!(spheres.len(), 32);
     let radius = (0.02f64.powi(2) * 2.0 + 0.015f64.powi(2)).sqrt() / 2.0;
     for s in &spheres {
         assert_eq!(s.body, 3);
-        assert!((s.radius - radius).abs() < 1e-12, "{}", s.radius);
+        // The shape is held in f32.
+        assert!((s.radius - radius).abs() < 1e-7, "{}", s.radius);
     }
     let mut rng = crate::rng::SplitMix64::new(7);
     for k in 0..2000 {
@@ -522,7 +573,7 @@ fn spheres_hold_a_sole_sized_box_in_pieces_of_its_thinnest_side() {
         assert!(
             spheres
                 .iter()
-                .any(|s| (p - s.center).norm() <= s.radius + 1e-12),
+                .any(|s| (p - s.center).norm() <= s.radius + 1e-7),
             "{p:?} is in no sphere"
         );
     }

@@ -258,7 +258,7 @@ impl Body {
         // The map is measured out to twice the margin (known obstacles
         // exactly).
         let cap = 2.0 * self.margin;
-        let start_clearance = self.clearance(host, &start.q, seen, Unknown::Blocks, cap)?;
+        let start_clearance = self.clearance(host, &start.q, seen, Unknown::NoEntry, cap)?;
         let polygons = Polygons::new(gait, r);
         let mut scale = self.scale.clone();
         let rows_max = 21;
@@ -326,7 +326,7 @@ impl Body {
                 }
             }
             state = state.integrate(&v, dt);
-            let clearance = self.clearance(host, &state.q, seen, Unknown::Blocks, cap)?;
+            let clearance = self.clearance(host, &state.q, seen, Unknown::NoEntry, cap)?;
             // Within the margin only while moving away from where it
             // started (a robot that stands too close can leave).
             if clearance <= 0.0 || clearance < self.margin.min(start_clearance - 1e-4) {

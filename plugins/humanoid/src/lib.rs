@@ -750,7 +750,7 @@ impl Humanoid {
         // The running plan, from now on.
         let mut blocked = None;
         for (t, q) in current.samples.iter().filter(|(t, _)| *t > now) {
-            if ctx.body.clearance(host, q, now, Unknown::Blocks, 1e-3)? <= 0.0 {
+            if ctx.body.clearance(host, q, now, Unknown::NoEntry, 1e-3)? <= 0.0 {
                 blocked = Some(*t);
                 break;
             }
@@ -838,7 +838,7 @@ fn still_free(
     now: f64,
 ) -> Result<bool, PluginError> {
     for (_, q) in &plan.samples {
-        if body.clearance(host, q, now, Unknown::Blocks, 1e-3)? <= 0.0 {
+        if body.clearance(host, q, now, Unknown::NoEntry, 1e-3)? <= 0.0 {
             return Ok(false);
         }
     }

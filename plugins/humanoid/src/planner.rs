@@ -485,7 +485,7 @@ impl LocalPlanner {
         let need = ctx.settings.lazy_margin;
         Ok(ctx
             .body
-            .clearance(host, &q, self.seen, Unknown::Blocks, need)?
+            .clearance(host, &q, self.seen, Unknown::NoEntry, need)?
             >= need)
     }
 

@@ -51,8 +51,14 @@ pub enum Cell {
 /// How a query treats the cells no ray has reached yet.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Unknown {
-    /// As blocking (what a plan must keep out of).
+    /// As blocking, at its distance like an occupied cell (margins kept
+    /// from it too).
     Blocks,
+    /// As space a body may not enter but may come right up to: it counts
+    /// (as clearance 0) only where the ball reaches it, and margins are
+    /// kept from occupied cells alone. What a plan must keep out of: an
+    /// obstacle hidden in unknown space is no nearer than its border.
+    NoEntry,
     /// As passable (an optimistic guide).
     Passes,
 }
@@ -408,9 +414,8 @@ impl OccupancyGrid {
     /// map does not hold free, m (0 when it reaches one), looking no
     /// further than `cap`: a lower bound, to the cell's bounding sphere.
     /// Unknown cells, and the space beyond the grid's sides and top, count
-    /// as blocking when `unknown` is [`Unknown::Blocks`] (and are passed
-    /// over otherwise); the space below the grid is the ground's, not the
-    /// map's.
+    /// as `unknown` says; the space below the grid is the ground's, not
+    /// the map's.
     pub fn clearance(&self, p: &Vector3<f64>, radius: f64, cap: f64, unknown: Unknown) -> f64 {
         let h = self.resolution;
         let pad = h * HALF_DIAGONAL;
@@ -419,7 +424,8 @@ impl OccupancyGrid {
         let brick_of = |x: f64, a: usize| ((x - self.min[a]) / brick_edge).floor() as i64;
         let lo = [0, 1, 2].map(|a| brick_of(p[a] - reach, a));
         let hi = [0, 1, 2].map(|a| brick_of(p[a] + reach, a));
-        let blocks_unknown = unknown == Unknown::Blocks;
+        let blocks_unknown = unknown != Unknown::Passes;
+        let at_a_distance = unknown == Unknown::Blocks;
         // Distances from p are compared before the cell's pad and the ball.
         let mut best = cap;
         for bz in lo[2].max(0)..=hi[2] {
@@ -439,7 +445,15 @@ impl OccupancyGrid {
                     }
                     if inside {
                         let index = self.brick_index(b.map(|v| v as usize));
-                        if self.summaries[index].passable(unknown) {
+                        let summary = &self.summaries[index];
+                        // Under NoEntry, unknown cells no ball can reach
+                        // do not count.
+                        let unknown_here = if gap - pad - radius > 0.0 && !at_a_distance {
+                            Unknown::Passes
+                        } else {
+                            unknown
+                        };
+                        if summary.passable(unknown_here) {
                             continue;
                         }
                         let size = BRICK * BRICK * BRICK;
@@ -455,9 +469,12 @@ impl OccupancyGrid {
                             let local = [i % BRICK, (i / BRICK) % BRICK, i / (BRICK * BRICK)];
                             let c = [0, 1, 2].map(|a| b[a] as usize * BRICK + local[a]);
                             let gap = (self.center(c) - p).norm() - pad - radius;
+                            if v == UNKNOWN && !at_a_distance && gap > 0.0 {
+                                continue;
+                            }
                             best = best.min(gap.max(0.0));
                         }
-                    } else {
+                    } else if at_a_distance || gap - radius <= 0.0 {
                         // Beyond the grid's sides or top: unknown, as near
                         // as the brick's box (less the pad the cells would
                         // have had).
@@ -612,7 +629,7 @@ impl Summary {
     /// the brick: nothing in it blocks.
     fn passable(self, unknown: Unknown) -> bool {
         match unknown {
-            Unknown::Blocks => self.all_free,
+            Unknown::Blocks | Unknown::NoEntry => self.all_free,
             Unknown::Passes => !self.any_occupied,
         }
     }
@@ -938,6 +955,71 @@ mod tests {
     }
 
     #[test]
+    fn clearance_agrees_with_every_cell_measured_by_hand() {
+        // A ragged wall (depths 1–2 m per pixel) seen from two poses: free,
+        // occupied and unknown cells mixed. Balls well inside the grid
+        // (its sides and top not reached), every mode, against a scan of
+        // every cell: distance from the ball to the cell's bounding
+        // sphere, unknown cells per the mode.
+        let mut map = grid();
+        let mut rng = crate::SplitMix64::new(3);
+        for z in [0.45, 0.6] {
+            let mut pose = looking_along_x();
+            pose.translation.vector.z = z;
+            let depth: Vec<f32> = (0..CAMERA.width * CAMERA.height)
+                .map(|_| rng.range(1.0, 2.0) as f32)
+                .collect();
+            map.integrate(&CAMERA, &pose, &depth, 3.0, |_| true);
+        }
+        let pad = map.resolution() * HALF_DIAGONAL;
+        let dims = map.dims();
+        let cap: f64 = 0.3;
+        // Balls where the modes differ: unknown nearer than anything
+        // occupied, and unknown reached.
+        let (mut margins_differ, mut unknown_reached) = (0, 0);
+        for _ in 0..60 {
+            let p = Vector3::new(
+                rng.range(0.2, 1.9),
+                rng.range(-0.5, 0.5),
+                rng.range(0.35, 0.65),
+            );
+            let radius = rng.range(0.0, 0.08);
+            for unknown in [Unknown::Blocks, Unknown::NoEntry, Unknown::Passes] {
+                let mut expected = cap;
+                for i in 0..dims[0] {
+                    for j in 0..dims[1] {
+                        for k in 0..dims[2] {
+                            let gap = ((map.center([i, j, k]) - p).norm() - pad - radius).max(0.0);
+                            let counts = match (map.cell([i, j, k]), unknown) {
+                                (Cell::Occupied, _) => true,
+                                (Cell::Unknown, Unknown::Blocks) => true,
+                                (Cell::Unknown, Unknown::NoEntry) => gap == 0.0,
+                                _ => false,
+                            };
+                            if counts {
+                                expected = expected.min(gap);
+                            }
+                        }
+                    }
+                }
+                let found = map.clearance(&p, radius, cap, unknown);
+                assert!(
+                    (found - expected).abs() < 1e-12,
+                    "{unknown:?} at {p:?}, r {radius}: {found} vs {expected}"
+                );
+            }
+            let [blocks, no_entry, passes] = [Unknown::Blocks, Unknown::NoEntry, Unknown::Passes]
+                .map(|u| map.clearance(&p, radius, cap, u));
+            margins_differ += usize::from(blocks < no_entry);
+            unknown_reached += usize::from(no_entry == 0.0 && passes > 0.0);
+        }
+        assert!(
+            margins_differ >= 5 && unknown_reached >= 5,
+            "{margins_differ}, {unknown_reached}"
+        );
+    }
+
+    #[test]
     fn clearance_is_to_the_nearest_cell_not_seen_free() {
         let mut map = grid();
         let depth = vec![1.51_f32; CAMERA.width * CAMERA.height];
@@ -962,6 +1044,20 @@ mod tests {
             "the wall is near"
         );
         assert_eq!(clearance(2.0, 0.05, Unknown::Blocks), 0.0, "unknown");
+        // Unknown space a body may not enter: the unknown above and below
+        // the view does not reach a 5 cm ball at (0.8, 0, 0.5), so only the
+        // wall counts; inside the unknown behind the wall, 0.
+        let no_entry = map.clearance(&Vector3::new(0.8, 0.0, 0.5), 0.05, 1.0, Unknown::NoEntry);
+        assert!(
+            (no_entry - expected).abs() < 1e-9,
+            "{no_entry} vs {expected}"
+        );
+        assert!(clearance(0.8, 0.05, Unknown::Blocks) < no_entry);
+        assert_eq!(
+            clearance(2.0, 0.05, Unknown::NoEntry),
+            0.0,
+            "in the unknown"
+        );
         assert_eq!(
             clearance(1.56, 0.05, Unknown::Passes),
             0.0,
