@@ -501,6 +501,33 @@ fn seeing_only_through_its_camera_the_robot_replans_round_a_box_that_slides_into
 }
 
 #[test]
+fn seeing_only_through_its_camera_the_robot_walks_round_the_box_to_the_point_in_the_room() {
+    // The room, seed 1: everything unseen at the start. The robot's head
+    // and hands pass next to space its camera never saw (above the head,
+    // beside the hands): a plan may come right up to unknown space but not
+    // enter it, and keeps its margins from what was seen occupied. (With
+    // the margins kept from unknown space too, the robot stalled 0.4 m
+    // from the start.)
+    let (lines, report, printed, scene) =
+        run_edited_exiting("unknown-room", 70.0, 1, &|t| t.to_owned(), 0);
+    let r = &report["report"];
+    assert_eq!(r["reached"], json!(true), "{r}");
+    assert!(r["sensing"]["images"].as_u64().unwrap() >= 600, "{r}");
+    assert!(printed.contains(" 0 in collision"), "{printed}");
+    assert!(printed.contains("outcome: success"), "{printed}");
+    // By the true geometry (the host's query, every obstacle known to it):
+    // nothing touched.
+    let clearance = min_distance(&scene, &lines);
+    assert!(
+        clearance > 0.005,
+        "came within {clearance} m of an obstacle"
+    );
+    // Round the box (x from 1.1 to 1.5 m): the base went past it.
+    let last = &lines[lines.len() - 1]["robots"][0]["base"];
+    assert!(last[0].as_f64().unwrap() > 2.3, "{last}");
+}
+
+#[test]
 fn without_its_camera_the_robot_walks_into_the_room_it_has_not_seen() {
     // The naive baseline the unknown room defeats: the same planner with
     // no camera plans as if the room were empty (its obstacles are
