@@ -136,6 +136,14 @@ pub struct FootstepSettings {
     pub turn: f64,
     /// Greatest height change between the feet, and of a swing, m.
     pub step_height: f64,
+    /// Room the legs need round a sole, m: nothing within this of the
+    /// sole's bounding box may rise more than `knee_height` above it (a
+    /// wall or a tall block beside a footstep would meet the knee or the
+    /// thigh); 0 checks the sole alone.
+    pub leg_room: f64,
+    /// The lowest the knee comes over its sole, m (the shank's length less
+    /// its bend): what stands within `leg_room` must stay under it.
+    pub knee_height: f64,
     /// Greatest apex of a swing over the higher of its two ends, m.
     pub swing_height: f64,
     /// Least height of the swing sole over the terrain it passes, m.
@@ -147,17 +155,31 @@ pub struct FootstepSettings {
     /// The robot stands at the goal (x, y) with the point between its
     /// soles this close to it, m.
     pub goal_radius: f64,
+    /// The height the robot stands at at the goal, if known, m: plans
+    /// ending short of the goal are ranked by the steps they still need
+    /// ([`FootstepSettings::steps_to`]).
+    pub goal_height: Option<f64>,
     /// Radius of the footsteps considered as parents and rewired, m.
     pub neighbourhood: f64,
 }
 
 impl FootstepSettings {
     /// R1: `step` put on the one patch under its whole sole, at the
-    /// patch's height, if there is one.
+    /// patch's height, if there is one, with room for the legs
+    /// (`leg_room`).
     pub fn place(&self, patches: &Patches, mut step: Footstep) -> Option<Footstep> {
-        let patch = patches.under(&step.corners(self.sole, 0.0))?;
+        let corners = step.corners(self.sole, 0.0);
+        let patch = patches.under(&corners)?;
         step.patch = patch;
         step.position.z = patches.patches[patch].height;
+        if self.leg_room > 0.0 {
+            let room = Vector2::repeat(self.leg_room);
+            let lo = corners.iter().fold(corners[0], |m, c| m.inf(c)) - room;
+            let hi = corners.iter().fold(corners[0], |m, c| m.sup(c)) + room;
+            if patches.max_height_in(&lo, &hi)? > step.position.z + self.knee_height {
+                return None;
+            }
+        }
         Some(step)
     }
 
@@ -232,6 +254,18 @@ impl FootstepSettings {
         step.position.xy() + Rotation2::new(step.heading) * Vector2::new(0.0, inward)
     }
 
+    /// The fewest footsteps from `step` to `goal` at the least: a step
+    /// advances no more than `forward[1]` and, with the goal's height
+    /// known, rises no more than `step_height` (so the floor beside a
+    /// block the goal stands on ranks behind the stairs up to it).
+    pub fn steps_to(&self, step: &Footstep, goal: &Vector2<f64>) -> f64 {
+        let along = (step.position.xy() - goal).norm() / self.forward[1].max(1e-9);
+        let up = self.goal_height.map_or(0.0, |z| {
+            (z - step.position.z).abs() / self.step_height.max(1e-9)
+        });
+        along.max(up)
+    }
+
     /// Whether the robot, the other foot set beside `step`, stands within
     /// the goal radius of `goal`.
     pub fn stands_at(&self, step: &Footstep, goal: &Vector2<f64>) -> bool {
@@ -304,11 +338,14 @@ impl Default for FootstepSettings {
             lateral: [0.10, 0.16],
             turn: 0.3,
             step_height: 0.04,
+            leg_room: 0.0,
+            knee_height: 0.15,
             swing_height: 0.06,
             clearance: 0.015,
             objective: Objective::Steps,
             goal_bias: 0.1,
             goal_radius: 0.1,
+            goal_height: None,
             neighbourhood: 0.3,
         }
     }
@@ -600,15 +637,19 @@ impl FootstepPlanner {
     /// stands at the goal ([`FootstepSettings::stands_at`]), the other foot
     /// then set beside it where it can be (R1–R3),
     /// or, when no footstep reaches the goal, the one to the footstep
-    /// nearest it (toward what is not seen yet). Empty when the tree has no
-    /// footstep.
+    /// that needs the fewest steps to it at the least
+    /// ([`FootstepSettings::steps_to`]; the nearest one when the goal's
+    /// height is not known), toward what is not seen yet. Empty when the
+    /// tree has no footstep.
     pub fn plan(&self, patches: &Patches, goal: &Vector2<f64>) -> Vec<Footstep> {
         let distance = |k: usize| (self.nodes[k].step.position.xy() - goal).norm();
+        let steps = |k: usize| self.settings.steps_to(&self.nodes[k].step, goal);
         let reached = self.at_goal(goal);
         let end = reached.or_else(|| {
             (1..self.nodes.len()).min_by(|&a, &b| {
-                distance(a)
-                    .total_cmp(&distance(b))
+                steps(a)
+                    .total_cmp(&steps(b))
+                    .then(distance(a).total_cmp(&distance(b)))
                     .then(self.nodes[a].cost.total_cmp(&self.nodes[b].cost))
             })
         });
@@ -864,6 +905,65 @@ mod tests {
             (costs[5].unwrap() - expected).abs() < 1e-6,
             "{costs:?} vs {expected}"
         );
+    }
+
+    #[test]
+    fn a_footstep_beside_a_tall_block_leaves_the_legs_room_or_is_refused() {
+        // A 48 cm block whose side is at y = 0.2; the left sole (9 cm wide,
+        // heading along x) on the ground beside it, its edge 1, then 6 cm
+        // from the block. With 5 cm of leg room and the knee 15 cm up at
+        // the lowest, the nearer one is refused; a 12 cm block that near
+        // (under the knee) is not.
+        let s = FootstepSettings {
+            leg_room: 0.05,
+            knee_height: 0.15,
+            ..FootstepSettings::default()
+        };
+        let step = |edge_gap: f64| Footstep {
+            position: Vector3::new(1.0, 0.2 - edge_gap - 0.045, 0.0),
+            heading: 0.0,
+            side: Side::Left,
+            patch: 0,
+            apex: 0.0,
+        };
+        let tall = known(&[block([0.5, 1.5], [0.2, 0.8], 0.48)]);
+        assert!(s.place(&tall, step(0.01)).is_none());
+        assert!(s.place(&tall, step(0.06)).is_some());
+        let no_room = FootstepSettings {
+            leg_room: 0.0,
+            ..s.clone()
+        };
+        assert!(no_room.place(&tall, step(0.01)).is_some());
+        let low = known(&[block([0.5, 1.5], [0.2, 0.8], 0.12)]);
+        assert!(s.place(&low, step(0.01)).is_some());
+    }
+
+    #[test]
+    fn with_the_goals_height_a_step_up_to_it_ranks_before_the_floor_beside_it() {
+        // A goal 0.48 m up at (2, 2.1); steps of at most 0.35 m forward and
+        // 0.1 m up. The floor 0.7 m from it needs max(0.7/0.35, 0.48/0.1)
+        // = 4.8 steps at the least; a stair 0.32 m up, 1.2 m away,
+        // max(3.43, 1.6) = 3.43. Without the height, the floor is nearer.
+        let mut s = FootstepSettings {
+            forward: [-0.1, 0.35],
+            step_height: 0.1,
+            goal_height: Some(0.48),
+            ..FootstepSettings::default()
+        };
+        let at = |x: f64, y: f64, z: f64| Footstep {
+            position: Vector3::new(x, y, z),
+            heading: 0.0,
+            side: Side::Left,
+            patch: 0,
+            apex: 0.0,
+        };
+        let goal = Vector2::new(2.0, 2.1);
+        let (floor, stair) = (at(1.3, 2.1, 0.0), at(2.0, 0.9, 0.32));
+        assert!((s.steps_to(&floor, &goal) - 4.8).abs() < 1e-9);
+        assert!((s.steps_to(&stair, &goal) - 1.2 / 0.35).abs() < 1e-9);
+        s.goal_height = None;
+        assert!((s.steps_to(&floor, &goal) - 2.0).abs() < 1e-9);
+        assert!(s.steps_to(&floor, &goal) < s.steps_to(&stair, &goal));
     }
 
     #[test]

@@ -85,8 +85,12 @@ settings! {
         camera_period: f64 = 0.1, range(1e-3, 100.0);
         /// Depth beyond which images are not mapped, m.
         camera_range: f64 = 3.0, range(0.05, 100.0);
-        /// The goal (x, y), m.
-        goal: (f64, f64) = (1.0, 0.0), range(-1e3, 1e3);
+        /// The goal: where the robot is to stand, (x, y), or (x, y, z)
+        /// with the height it stands at there, m. The height ranks the
+        /// plans that end short of the goal (by the steps they still need
+        /// at the least, rising `step_height` a step): not the floor by
+        /// a block the goal stands on.
+        goal: Vec<f64> = vec![1.0, 0.0], range(-1e3, 1e3);
         /// The robot stands at the goal with the point between its soles
         /// this close to it, m.
         goal_radius: f64 = 0.15, range(0.01, 10.0);
@@ -115,6 +119,11 @@ settings! {
         /// Forward placement range of a foot from the other on level
         /// ground (min, max), m.
         forward: (f64, f64) = (-0.1, 0.35), range(-1.0, 1.0);
+        /// How far back a foot may go from the other when no footstep
+        /// onward is feasible from the stance (a dead end, such as a
+        /// landing's edge reached at an angle), m: the plan from there may
+        /// start with steps back; every later landing plans with `forward`.
+        step_back: f64 = 0.25, range(0.0, 1.0);
         /// Greatest forward placement with the feet `step_height` apart in
         /// height (between, it shrinks linearly), m: up a step, the rear leg
         /// must still reach its sole with the CoM raised over the front one.
@@ -125,6 +134,13 @@ settings! {
         turn: f64 = 0.25, range(0.0, 1.5);
         /// Greatest height change of a step, m.
         step_height: f64 = 0.1, range(0.0, 1.0);
+        /// Room the legs need round a sole: nothing within this of a
+        /// footstep's sole may rise more than `knee_height` above it (the
+        /// thigh would meet a tall block beside it), m.
+        leg_room: f64 = 0.05, range(0.0, 1.0);
+        /// The lowest the knee comes over its sole, m (HRP-4's 0.30 m
+        /// shank, bent).
+        knee_height: f64 = 0.25, range(0.0, 10.0);
         /// Greatest swing apex over the higher end, m.
         swing_height: f64 = 0.08, range(0.0, 1.0);
         /// Least clearance of the swing sole over the terrain, m.
@@ -170,6 +186,10 @@ settings! {
     }
 }
 
+/// How far the soles may stand from a goal's height, m (the map's heights
+/// are f32, a footstep stands on its patch's).
+const GOAL_HEIGHT_TOLERANCE: f64 = 0.01;
+
 /// What a `stairs` controller reports.
 #[derive(serde::Serialize, Default)]
 struct StairsReport {
@@ -185,6 +205,9 @@ struct StairsReport {
     /// Landings where the rest of the plan held on the new map and was
     /// kept (no fresh plan was better).
     kept_plans: u64,
+    /// Plans made from a dead end (no footstep onward within `forward`),
+    /// with steps back as far as `step_back`.
+    dead_ends: u64,
     /// Footsteps in the tree per plan, median.
     tree_median: u64,
     /// Depth images mapped.
@@ -241,6 +264,8 @@ struct Walker {
     map: ElevationMap,
     patches: Patches,
     planner: FootstepSettings,
+    /// How far back a footstep may go from a dead end, m.
+    step_back: f64,
     goal: Vector2<f64>,
     iterations: u64,
     rng: SplitMix64,
@@ -415,6 +440,16 @@ impl Stairs {
                 "the CoM stands {height:.3} m over the soles: too low to walk"
             )));
         }
+        let (goal, goal_height) = match s.goal[..] {
+            [x, y] => (Vector2::new(x, y), None),
+            [x, y, z] => (Vector2::new(x, y), Some(z)),
+            _ => {
+                return Err(PluginError::new(format!(
+                    "`goal` takes [x, y] or [x, y, z], not {} numbers",
+                    s.goal.len()
+                )));
+            }
+        };
         let [length, width] = sole;
         let mpc_settings = MpcSettings {
             eta: (GRAVITY / height).sqrt(),
@@ -462,13 +497,17 @@ impl Stairs {
                 lateral: [s.lateral.0, s.lateral.1],
                 turn: s.turn,
                 step_height: s.step_height,
+                leg_room: s.leg_room,
+                knee_height: s.knee_height,
                 swing_height: s.swing_height,
                 clearance: s.clearance,
                 objective: objective(&s.objective)?,
                 goal_radius: s.goal_radius,
+                goal_height,
                 ..FootstepSettings::default()
             },
-            goal: Vector2::new(s.goal.0, s.goal.1),
+            step_back: s.step_back,
+            goal,
             iterations: s.iterations,
             rng: SplitMix64::new(self.seed),
             mpc: IsMpc::new(mpc_settings),
@@ -576,7 +615,11 @@ impl Stairs {
         host.set_joint_targets(w.body.robot, &w.body.q[7..])?;
         if w.plan.is_empty() && next >= w.schedule.end() + 0.5 && w.state.velocity.norm() < 0.01 {
             let between = (w.feet[0].position.xy() + w.feet[1].position.xy()) / 2.0;
-            self.report.reached = (between - w.goal).norm() <= w.planner.goal_radius;
+            let height = (w.feet[0].position.z + w.feet[1].position.z) / 2.0;
+            self.report.reached = (between - w.goal).norm() <= w.planner.goal_radius
+                && w.planner
+                    .goal_height
+                    .is_none_or(|z| (height - z).abs() <= GOAL_HEIGHT_TOLERANCE);
             w.stopped = true;
             draw_walked(host, w)?;
             info!(
@@ -718,7 +761,7 @@ impl Stairs {
             };
             let gap = |plan: &[Footstep]| {
                 plan.last()
-                    .map_or(f64::INFINITY, |f| (f.position.xy() - goal).norm())
+                    .map_or(f64::INFINITY, |f| settings.steps_to(f, &goal))
             };
             // The fresh plan unless the rest is as good: it reaches the
             // goal in no more footsteps, or ends as near it.
@@ -793,17 +836,28 @@ impl Stairs {
     }
 
     /// A footstep plan from the stance (`support` stays, the other foot
-    /// swings first) on the current map.
+    /// swings first) on the current map; from a dead end (no footstep
+    /// onward), one that may step back as far as `step_back`.
     fn plan(&mut self, w: &mut Walker, support: usize) -> Result<Vec<Footstep>, PluginError> {
         let started = Instant::now();
-        let mut planner = FootstepPlanner::new(
-            w.planner.clone(),
-            &w.patches,
-            w.feet[support],
-            w.feet[1 - support],
-        )
-        .map_err(|e| PluginError::new(format!("footstep planning: {e}")))?;
-        planner.grow(&w.patches, &w.goal, w.iterations, &mut w.rng);
+        let mut grown = |settings: FootstepSettings| {
+            let mut planner =
+                FootstepPlanner::new(settings, &w.patches, w.feet[support], w.feet[1 - support])
+                    .map_err(|e| PluginError::new(format!("footstep planning: {e}")))?;
+            planner.grow(&w.patches, &w.goal, w.iterations, &mut w.rng);
+            Ok::<_, PluginError>(planner)
+        };
+        let mut planner = grown(w.planner.clone())?;
+        if planner.len() == 1 && w.step_back > -w.planner.forward[0] {
+            let mut settings = w.planner.clone();
+            settings.forward[0] = -w.step_back;
+            planner = grown(settings)?;
+            self.report.dead_ends += 1;
+            debug!(
+                "stairs: no footstep onward from {:?}; planning with steps back",
+                w.feet[support].position.as_slice()
+            );
+        }
         let plan = planner.plan(&w.patches, &w.goal);
         let seconds = started.elapsed().as_secs_f64();
         self.record_plan(w, seconds, &planner, &w.feet[support], &plan);
