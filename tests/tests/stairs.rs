@@ -103,3 +103,22 @@ fn the_push_frontier_needs_a_scene_with_pushes() {
         run.stderr
     );
 }
+
+#[test]
+fn a_goal_of_four_numbers_is_refused_naming_the_setting() {
+    let run = gantry(&[
+        "run",
+        repo_root().join("scenes/stairs-up.toml").to_str().unwrap(),
+        "--duration",
+        "0.1",
+        "--set",
+        "climber.goal=[2.4, 0.0, 0.24, 1.0]",
+    ]);
+    assert_ne!(run.code, 0, "{}", run.stderr);
+    let printed = format!("{}{}", run.stdout, run.stderr);
+    assert!(
+        printed.contains("`goal` takes [x, y] or [x, y, z], not 4 numbers"),
+        "{printed}"
+    );
+    assert!(printed.contains("climber"), "{printed}");
+}

@@ -458,9 +458,10 @@ impl FootstepPlanner {
         }
     }
 
-    /// One RRT* extension toward `sample`: the nearest footstep's best
-    /// candidate placement toward it, joined to the cheapest feasible
-    /// parent nearby, then the footsteps nearby rewired through it.
+    /// One RRT* extension toward `sample`: of the nearest footstep's
+    /// candidate placements toward it, the nearest it that is feasible,
+    /// joined to the cheapest feasible parent nearby, then the footsteps
+    /// nearby rewired through it.
     fn extend(&mut self, patches: &Patches, sample: &Vector2<f64>, rng: &mut SplitMix64) {
         let nearest = (0..self.nodes.len())
             .min_by(|&a, &b| {
@@ -475,7 +476,7 @@ impl FootstepPlanner {
         // a random share of the turn.
         let toward = sample - support.position.xy();
         let wanted = wrap_angle(toward.y.atan2(toward.x) - support.heading).clamp(-s.turn, s.turn);
-        let candidates: [(f64, Footstep); CANDIDATES] = std::array::from_fn(|_| {
+        let mut candidates: [(f64, Footstep); CANDIDATES] = std::array::from_fn(|_| {
             let dx = rng.range(s.forward[0], s.forward[1]);
             let dy = rng.range(s.lateral[0], s.lateral[1]) * side.sign();
             let heading = support.heading + wanted * rng.unit();
@@ -489,12 +490,14 @@ impl FootstepPlanner {
             };
             ((xy - sample).norm_squared(), step)
         });
-        // The one nearest the sample, if feasible.
-        let (_, nearest_step) = candidates
-            .into_iter()
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .expect("candidates");
-        let Some((mut step, p, cost, apex)) = self.join(patches, nearest, nearest_step) else {
+        // The nearest the sample of those feasible (by an edge or a
+        // corner, the nearest often is not: at a tread's end only a step
+        // back or aside is).
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let Some((mut step, p, cost, apex)) = candidates
+            .iter()
+            .find_map(|(_, candidate)| self.join(patches, nearest, *candidate))
+        else {
             return;
         };
         step.apex = apex;
