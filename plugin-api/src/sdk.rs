@@ -968,7 +968,8 @@ impl<'a, 'h> Host<'a, 'h> {
     }
 
     /// Spheres that together hold every collision shape of `robot` at
-    /// configuration `q` (a few per shape, from its bounding box), written
+    /// configuration `q` (a ball itself, a capsule's along its segment, a
+    /// few per other shape from its bounding box), written
     /// to `out` as `[x, y, z, radius]` per sphere (world frame, m; `out`'s
     /// allocation is reused); returns how many. For checking a robot
     /// against geometry the host does not have, such as an occupancy map.
