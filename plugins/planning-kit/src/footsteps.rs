@@ -77,6 +77,15 @@ impl Footstep {
         [(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)].map(|(x, y)| c + r * Vector2::new(x, y))
     }
 
+    /// The axis-aligned bounding box (lowest, highest corner) of the sole
+    /// (length × width, grown by `grow` on every side).
+    pub fn sole_bounds(&self, sole: [f64; 2], grow: f64) -> (Vector2<f64>, Vector2<f64>) {
+        let corners = self.corners(sole, grow);
+        let lo = corners.iter().fold(corners[0], |m, c| m.inf(c));
+        let hi = corners.iter().fold(corners[0], |m, c| m.sup(c));
+        (lo, hi)
+    }
+
     /// Where `other` stands in this foot's frame: forward, outward (to
     /// `other`'s side), turn, and rise.
     pub fn relative(&self, other: &Footstep) -> [f64; 4] {
@@ -168,15 +177,15 @@ impl FootstepSettings {
     /// patch's height, if there is one, with room for the legs
     /// (`leg_room`).
     pub fn place(&self, patches: &Patches, mut step: Footstep) -> Option<Footstep> {
-        let corners = step.corners(self.sole, 0.0);
-        let patch = patches.under(&corners)?;
+        let patch = patches.under(&step.corners(self.sole, 0.0))?;
         step.patch = patch;
         step.position.z = patches.patches[patch].height;
         if self.leg_room > 0.0 {
             let room = Vector2::repeat(self.leg_room);
-            let lo = corners.iter().fold(corners[0], |m, c| m.inf(c)) - room;
-            let hi = corners.iter().fold(corners[0], |m, c| m.sup(c)) + room;
-            if patches.max_height_in(&lo, &hi)? > step.position.z + self.knee_height {
+            let (lo, hi) = step.sole_bounds(self.sole, 0.0);
+            if patches.max_height_in(&(lo - room), &(hi + room))?
+                > step.position.z + self.knee_height
+            {
                 return None;
             }
         }
@@ -236,9 +245,7 @@ impl FootstepSettings {
                 heading: from.heading + turn * f,
                 ..*to
             };
-            let corners = sole.corners(self.sole, 0.0);
-            let lo = corners.iter().fold(corners[0], |m, c| m.inf(c));
-            let hi = corners.iter().fold(corners[0], |m, c| m.sup(c));
+            let (lo, hi) = sole.sole_bounds(self.sole, 0.0);
             top = top.max(patches.max_height_in(&lo, &hi)?);
         }
         let apex = top + self.clearance;

@@ -1112,9 +1112,7 @@ fn segment(w: &mut Walker) {
     let grow = KNOWN_ROUND_SOLES * w.map.resolution();
     let half = Vector2::new(w.planner.sole[0], w.planner.sole[1]) / 2.0 + Vector2::repeat(grow);
     for f in &w.feet {
-        let corners = f.corners(w.planner.sole, grow);
-        let lo = corners.iter().fold(corners[0], |m, c| m.inf(c));
-        let hi = corners.iter().fold(corners[0], |m, c| m.sup(c));
+        let (lo, hi) = f.sole_bounds(w.planner.sole, grow);
         let to_local = Rotation2::new(-f.heading);
         w.map.set_height_over(&lo, &hi, f.position.z, |p| {
             let local = to_local * (p - f.position.xy());
