@@ -180,6 +180,7 @@ impl Plugin for Humanoid {
                 capture: p.capture,
                 free_time: p.free_time,
                 zmp_margin: p.zmp_margin,
+                foot_gap: p.foot_gap,
             },
             body_zmp_margin: p.body_zmp_margin,
             dt: p.dt,

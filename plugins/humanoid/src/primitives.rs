@@ -185,6 +185,9 @@ pub struct Gait {
     pub free_time: f64,
     /// ZMP margin inside the sole rectangles, m.
     pub zmp_margin: f64,
+    /// Horizontal gap the two sole rectangles keep along a step, m (0:
+    /// not checked here).
+    pub foot_gap: f64,
 }
 
 impl Gait {
@@ -335,6 +338,16 @@ impl Gait {
             segments,
             swing,
         };
+        if self.foot_gap > 0.0 {
+            // Closer than the gap only where the feet already were.
+            let start = sole_gap(
+                &self.sole.corners(&stance.feet[LEFT], LEFT, 0.0),
+                &self.sole.corners(&stance.feet[RIGHT], RIGHT, 0.0),
+            );
+            if realised.feet_gap(&self.sole) < self.foot_gap.min(start - 1e-9) {
+                return None;
+            }
+        }
         // The reference ZMP must stay in the support polygon (every 10 ms).
         let end = realised.duration();
         let steps = (end / 0.01).ceil() as usize;
@@ -344,6 +357,49 @@ impl Gait {
             .all(|t| inside(polygons.at(&realised, t), &realised.reference_zmp(t, omega)))
             .then_some(realised)
     }
+}
+
+/// The distance between two convex polygons (counter-clockwise), 0 where
+/// they overlap.
+pub fn sole_gap(a: &[Vector2<f64>; 4], b: &[Vector2<f64>; 4]) -> f64 {
+    // Separating axes: the edges' normals of both; none separates them
+    // when they overlap.
+    let separated = [a, b].iter().any(|p| {
+        (0..4).any(|i| {
+            let edge = p[(i + 1) % 4] - p[i];
+            let normal = Vector2::new(edge.y, -edge.x);
+            let (lo_a, hi_a) = extent(a, &normal);
+            let (lo_b, hi_b) = extent(b, &normal);
+            hi_a < lo_b || hi_b < lo_a
+        })
+    });
+    if !separated {
+        return 0.0;
+    }
+    // Apart, the nearest points include a corner of one.
+    let corner_to_edges = |p: &[Vector2<f64>; 4], q: &[Vector2<f64>; 4]| {
+        p.iter()
+            .flat_map(|c| (0..4).map(move |i| point_to_segment(c, &q[i], &q[(i + 1) % 4])))
+            .fold(f64::INFINITY, f64::min)
+    };
+    corner_to_edges(a, b).min(corner_to_edges(b, a))
+}
+
+/// The least and greatest of `corners` along `axis`.
+fn extent(corners: &[Vector2<f64>; 4], axis: &Vector2<f64>) -> (f64, f64) {
+    corners
+        .iter()
+        .map(|c| c.dot(axis))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+            (lo.min(x), hi.max(x))
+        })
+}
+
+/// The distance from `p` to the segment from `a` to `b`.
+fn point_to_segment(p: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
+    let ab = b - a;
+    let u = ((p - a).dot(&ab) / ab.norm_squared().max(1e-18)).clamp(0.0, 1.0);
+    (p - (a + ab * u)).norm()
 }
 
 /// Whether `point` lies in the convex polygon `corners` (counter-clockwise).
@@ -612,6 +668,29 @@ impl Realised {
     /// The swing sole's pose at `t` while it is in the air: `None` while
     /// both feet are down.
     pub fn swing_foot(&self, t: f64, height: f64) -> Option<Isometry3<f64>> {
+        let (foot, bump) = self.swing_place(t)?;
+        Some(foot.pose(height * bump))
+    }
+
+    /// The least horizontal gap between the sole rectangles over the
+    /// swing (sampled every 2 % of it) and in the stance it ends in
+    /// (infinite without a swing).
+    pub fn feet_gap(&self, sole: &Sole) -> f64 {
+        let Some(s) = self.swing.as_ref() else {
+            return f64::INFINITY;
+        };
+        let support = 1 - s.side;
+        let still = sole.corners(&self.before.feet[support], support, 0.0);
+        let gap = |foot: &Foot| sole_gap(&sole.corners(foot, s.side, 0.0), &still);
+        (1..50)
+            .filter_map(|k| self.swing_place(s.lift + (s.land - s.lift) * k as f64 / 50.0))
+            .map(|(foot, _)| gap(&foot))
+            .fold(gap(&s.to), f64::min)
+    }
+
+    /// The swing foot's horizontal place at `t` and its height as a share
+    /// of the apex, while it is off the ground.
+    fn swing_place(&self, t: f64) -> Option<(Foot, f64)> {
         let s = self.swing.as_ref()?;
         if t <= s.lift || t >= s.land {
             return None;
@@ -628,6 +707,110 @@ impl Realised {
             at: s.from.at + (s.to.at - s.from.at) * sigma,
             yaw: s.from.yaw + wrap(s.to.yaw - s.from.yaw) * sigma,
         };
-        Some(foot.pose(height * bump))
+        Some((foot, bump))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The unit square's corners moved by `(x, y)` and turned by `yaw`
+    /// about its centre.
+    fn square(x: f64, y: f64, yaw: f64) -> [Vector2<f64>; 4] {
+        let foot = Foot {
+            at: Vector2::new(x, y),
+            yaw,
+        };
+        [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)]
+            .map(|(a, b)| foot.point(Vector2::new(a, b)))
+    }
+
+    #[test]
+    fn the_gap_between_soles_is_the_distance_measured_by_hand() {
+        let a = square(0.0, 0.0, 0.0);
+        // Side by side: the edges 0.5 apart.
+        assert!((sole_gap(&a, &square(1.5, 0.3, 0.0)) - 0.5).abs() < 1e-12);
+        // Diagonally: corner to corner, √(0.5² + 0.5²).
+        let corner = sole_gap(&a, &square(1.5, 1.5, 0.0));
+        assert!((corner - 0.5f64.hypot(0.5)).abs() < 1e-12);
+        // Turned by 45°, its corner 0.2 from the edge x = 0.5.
+        let half_diagonal = 0.5f64.hypot(0.5);
+        let turned = square(0.7 + half_diagonal, 0.1, std::f64::consts::FRAC_PI_4);
+        assert!((sole_gap(&a, &turned) - 0.2).abs() < 1e-12);
+        assert!((sole_gap(&turned, &a) - 0.2).abs() < 1e-12);
+        // Overlapping, and one inside the other.
+        assert_eq!(sole_gap(&a, &square(0.9, 0.2, 0.3)), 0.0);
+        assert_eq!(sole_gap(&a, &square(0.0, 0.0, 0.1).map(|c| c * 0.5)), 0.0);
+        // Turned 45° and set diagonally off a's corner (0.5, 0.5) by d on
+        // each axis: its facing edge is half a side from its centre, so
+        // the gap is √2 d − 0.5; with d = 0.6/√2 it is 0.1 though their
+        // bounding boxes overlap.
+        let d = 0.6 / 2f64.sqrt();
+        let near = square(0.5 + d, 0.5 + d, std::f64::consts::FRAC_PI_4);
+        let expected = 0.1;
+        assert!((sole_gap(&a, &near) - expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_step_is_refused_when_its_swing_sole_passes_within_the_gap() {
+        let sole = Sole {
+            size: Vector2::new(0.16, 0.088),
+            center: Vector2::new(0.02, 0.005),
+        };
+        let gait = |foot_gap| Gait {
+            com_height: 0.26,
+            gravity: 9.81,
+            sole,
+            separation: 0.1,
+            step_height: 0.02,
+            lengths: vec![0.0],
+            turns: vec![0.0],
+            static_hold: 0.7,
+            static_shift: 0.6,
+            static_swing: 0.6,
+            dynamic_swing: 0.4,
+            dynamic_double: 0.1,
+            capture: 0.9,
+            free_time: 1.0,
+            zmp_margin: 0.015,
+            foot_gap,
+        };
+        let stance = Stance {
+            feet: [
+                Foot {
+                    at: Vector2::new(0.0, 0.05),
+                    yaw: 0.0,
+                },
+                Foot {
+                    at: Vector2::new(0.0, -0.05),
+                    yaw: 0.0,
+                },
+            ],
+        };
+        // A left step turned 0.25 rad outward: its heel swings in toward
+        // the right sole. By hand: the heel's inner corner, (−0.06, −0.039)
+        // from the left sole frame, lands at
+        // 0.1 − 0.06 sin 0.25 − 0.039 cos 0.25 across from the right sole
+        // frame, whose inner edge is at 0.039 (8.4 mm).
+        let p = Primitive {
+            kind: Kind::Static,
+            swing: LEFT,
+            length: 0.0,
+            turn: 0.25,
+        };
+        let com = ComState {
+            p: stance.middle(&sole),
+            v: Vector2::zeros(),
+        };
+        let landed = 0.1 - 0.06 * 0.25f64.sin() - 0.039 * 0.25f64.cos() - 0.039;
+        let realised = gait(0.0)
+            .realise(&p, &stance, &com)
+            .expect("the step exists");
+        // Mid-swing the heel is only part-way turned, so the landing is the
+        // nearest.
+        assert!((realised.feet_gap(&sole) - landed).abs() < 1e-9);
+        assert!(gait(landed - 1e-4).realise(&p, &stance, &com).is_some());
+        assert!(gait(landed + 1e-4).realise(&p, &stance, &com).is_none());
     }
 }

@@ -65,6 +65,10 @@ settings! {
         free_time: f64 = 1.0, range(0.02, 100.0);
         /// ZMP margin of the primitives' references inside the soles, m.
         zmp_margin: f64 = 0.015, range(0.0, 0.1);
+        /// Horizontal gap the sole rectangles keep from each other along
+        /// every step (0: only their collision is refused), m. Under
+        /// physics the soles land a millimetre or two off the plan.
+        foot_gap: f64 = 0.0, range(0.0, 0.1);
         /// ZMP margin the whole-body motion keeps, m.
         body_zmp_margin: f64 = 0.002, range(0.0, 0.1);
         /// Integration step of the whole-body motion, s.

@@ -6,7 +6,7 @@
 //! leg so that the sole reaches its planned world pose (it lands where
 //! the plan puts it); a leg on the ground the other way, against the
 //! base's error (its sole cannot move, so the leg pushes the base back
-//! toward the plan); the two blended over the first centimetre of a sole's
+//! toward the plan); the two blended over the first 3 mm of a sole's
 //! planned lift so that targets never jump. The motors then track those
 //! targets with the plan's joint velocities as velocity targets (PD on
 //! position and velocity, `set_joint_trajectory_point`) and a feed-forward
@@ -38,8 +38,11 @@ const BASE_FEEDBACK: f64 = 1.0;
 const SWINGING: f64 = 2e-3;
 
 /// Over the first this many metres of a planned sole's lift its leg goes
-/// from pushing the base to placing the sole, m.
-const BLEND_HEIGHT: f64 = 0.01;
+/// from pushing the base to placing the sole, m. Low, so that a landing
+/// sole is placed until it is all but down: blended over 1 cm, the
+/// placing faded out during the descent, the sole drifted back toward
+/// where the base put it and landed sliding.
+const BLEND_HEIGHT: f64 = 0.003;
 
 /// The stabiliser's buffers and what it knows of the legs.
 #[derive(Debug, Clone)]

@@ -438,6 +438,11 @@ impl IsMpc {
             // (1.9 → 1.0 ms per solve) for accuracy the tolerances above
             // do not need.
             iterative_refinement_enable: false,
+            // The data are scaled already (metres, unit coefficients on
+            // the boxes, the stability rows' of order one): rescaling
+            // them at every solve cost 0.84 → 0.71 ms per solve for the
+            // same iterations (`cargo bench --bench ismpc`).
+            equilibrate_enable: false,
             ..DefaultSettings::default()
         };
         let q = vec![0.0; n];
