@@ -85,6 +85,8 @@ struct Params {
     /// separation are filled in from the standing robot at `start`.
     gait: Gait,
     body_zmp_margin: f64,
+    /// Under physics, the stabiliser's blend from pushing to placing, m.
+    landing_blend: f64,
     dt: f64,
     posture_gain: f64,
     upper_scale: f64,
@@ -183,6 +185,7 @@ impl Plugin for Humanoid {
                 foot_gap: p.foot_gap,
             },
             body_zmp_margin: p.body_zmp_margin,
+            landing_blend: p.landing_blend,
             dt: p.dt,
             posture_gain: p.posture_gain,
             upper_scale: p.upper_scale,
@@ -244,7 +247,8 @@ impl Plugin for Humanoid {
         }
         // A robot the dynamics move answers for its contact forces.
         if host.center_of_pressure(ctx.body.robot).is_ok() {
-            self.stabiliser = Some(Stabiliser::new(host, &ctx.body, &from.body.q)?);
+            let blend = self.setup.params.landing_blend;
+            self.stabiliser = Some(Stabiliser::new(host, &ctx.body, &from.body.q, blend)?);
         }
         draw_task(host, &ctx)?;
         let mut planner = LocalPlanner::new(&ctx, &from, 0.0, 1.0);

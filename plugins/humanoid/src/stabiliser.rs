@@ -6,8 +6,8 @@
 //! leg so that the sole reaches its planned world pose (it lands where
 //! the plan puts it); a leg on the ground the other way, against the
 //! base's error (its sole cannot move, so the leg pushes the base back
-//! toward the plan); the two blended over the first 3 mm of a sole's
-//! planned lift so that targets never jump. The motors then track those
+//! toward the plan); the two blended over the first millimetres of a
+//! sole's planned lift (`landing_blend`) so that targets never jump. The motors then track those
 //! targets with the plan's joint velocities as velocity targets (PD on
 //! position and velocity, `set_joint_trajectory_point`) and a feed-forward
 //! of the static whole-body inverse dynamics: the torques that hold the
@@ -37,16 +37,12 @@ const BASE_FEEDBACK: f64 = 1.0;
 /// load in the feed-forward).
 const SWINGING: f64 = 2e-3;
 
-/// Over the first this many metres of a planned sole's lift its leg goes
-/// from pushing the base to placing the sole, m. Low, so that a landing
-/// sole is placed until it is all but down: blended over 1 cm, the
-/// placing faded out during the descent, the sole drifted back toward
-/// where the base put it and landed sliding.
-const BLEND_HEIGHT: f64 = 0.003;
-
 /// The stabiliser's buffers and what it knows of the legs.
 #[derive(Debug, Clone)]
 pub struct Stabiliser {
+    /// Over the first this many metres of a planned sole's lift its leg
+    /// goes from pushing the base to placing the sole.
+    blend_height: f64,
     /// Per sole, the joints (by joint index) that move it.
     legs: [Vec<usize>; 2],
     jacobian: Matrix6xX<f64>,
@@ -70,8 +66,15 @@ fn pose_error(from: &Isometry3<f64>, to: &Isometry3<f64>) -> Vector6<f64> {
 
 impl Stabiliser {
     /// The stabiliser for `body` standing at `q` (x, y, z, qx, qy, qz, qw,
-    /// joints): each leg is the joints the sole's Jacobian depends on.
-    pub fn new(host: &mut Host<'_, '_>, body: &Body, q: &[f64]) -> Result<Self, PluginError> {
+    /// joints): each leg is the joints the sole's Jacobian depends on; a
+    /// leg goes from pushing the base to placing its sole over the first
+    /// `blend_height` (m) of the sole's planned lift.
+    pub fn new(
+        host: &mut Host<'_, '_>,
+        body: &Body,
+        q: &[f64],
+        blend_height: f64,
+    ) -> Result<Self, PluginError> {
         let n = q.len() - 7;
         let mut jacobian = Matrix6xX::zeros(n + 6);
         let mut legs = [Vec::new(), Vec::new()];
@@ -85,6 +88,7 @@ impl Stabiliser {
             }
         }
         Ok(Stabiliser {
+            blend_height,
             legs,
             jacobian,
             at: q.to_vec(),
@@ -125,7 +129,7 @@ impl Stabiliser {
             // instead, pushing the base back toward the plan.
             // Blended by the planned sole's height (the targets must not
             // jump when a sole lifts or lands).
-            let lift = (wanted.translation.z / BLEND_HEIGHT).clamp(0.0, 1.0);
+            let lift = (wanted.translation.z / self.blend_height).clamp(0.0, 1.0);
             let gain = -BASE_FEEDBACK + lift * (1.0 + BASE_FEEDBACK);
             for _ in 0..ITERATIONS {
                 let now = host.frame_pose(body.robot, sole, &self.at)?;
