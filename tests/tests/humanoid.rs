@@ -411,7 +411,9 @@ fn under_physics_the_stabiliser_walks_the_robot_without_a_fall() {
     // sliding over 1 mm in a step) and collision check pass. Outside them:
     // the base within 0.05 rad of level and 2 cm of its standing height,
     // and the contacts carry the robot at every step (the record's centre
-    // of pressure under the soles).
+    // of pressure under the soles). And the soles rest within 5 mm of
+    // their planned places (the plugin's own measure; over seeds 1-20 of
+    // the whole scene at most 3.6 mm).
     let without_task = |text: &str| {
         let start = text
             .find("[[task_check]]")
@@ -422,6 +424,10 @@ fn under_physics_the_stabiliser_walks_the_robot_without_a_fall() {
     let (lines, controller, printed, _) = run_edited("path-dynamic", 5.0, 1, &without_task);
     assert_eq!(controller["status"], "approximate_solution", "{printed}");
     assert!(printed.contains(" 0 in collision"), "{printed}");
+    let physics = &controller["report"]["physics"];
+    assert!(physics["stances"].as_u64().unwrap() > 0, "{physics}");
+    let off = physics["sole_off_plan_max_m"].as_f64().unwrap();
+    assert!(off < 0.005, "a sole rested {off} m off its plan");
     for line in &lines[1..] {
         let robot = &line["robots"][0];
         let base: Vec<f64> = serde_json::from_value(robot["base"].clone()).unwrap();

@@ -375,6 +375,10 @@ impl Plugin for Humanoid {
             max_zmp_violation_m: (-h.zmp_margin).max(0.0),
             max_tree_size: h.tree_sizes.iter().copied().max().unwrap_or(0),
             refusals: REFUSALS.iter().copied().zip(h.refusals).collect(),
+            physics: self
+                .stabiliser
+                .as_ref()
+                .map(|s| PhysicsReport::of(&s.rest_errors)),
         })
     }
 }
@@ -434,6 +438,32 @@ struct RunReport {
     refusals: std::collections::BTreeMap<&'static str, u64>,
     /// Sensor-based planning (with a `camera`).
     sensing: Option<SensingReport>,
+    /// Execution under physics (the robot on the host's dynamics).
+    physics: Option<PhysicsReport>,
+}
+
+/// How the stabiliser's execution kept to the plan under physics.
+#[derive(serde::Serialize)]
+struct PhysicsReport {
+    /// Stances measured: each time the plan lifted a sole.
+    stances: usize,
+    /// How far a sole rested from its planned place, horizontally, as the
+    /// plan lifted it: median and largest, m.
+    sole_off_plan_median_m: Option<f64>,
+    sole_off_plan_max_m: Option<f64>,
+}
+
+impl PhysicsReport {
+    /// The report of the soles' rest errors `errors` (m).
+    fn of(errors: &[f64]) -> Self {
+        let mut sorted = errors.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        PhysicsReport {
+            stances: sorted.len(),
+            sole_off_plan_median_m: sorted.get(sorted.len() / 2).copied(),
+            sole_off_plan_max_m: sorted.last().copied(),
+        }
+    }
 }
 
 fn finite_or_null(x: f64) -> Option<f64> {

@@ -10,14 +10,18 @@
 //! sole's planned lift (`landing_blend`) so that targets never jump. The motors then track those
 //! targets with the plan's joint velocities as velocity targets (PD on
 //! position and velocity, `set_joint_trajectory_point`) and a feed-forward
-//! of the static whole-body inverse dynamics: the torques that hold the
-//! planned posture with the ground carrying the robot through the soles on
-//! the ground, the load shared between two soles by where the centre of
-//! mass is between them (each sole's wrench mapped to the joints by its
-//! Jacobian's transpose).
+//! of the whole-body inverse dynamics of the plan's motion (its velocities
+//! and accelerations by central differences of the planned configurations):
+//! the torques that move the planned posture as planned with the ground
+//! carrying the robot through the soles on the ground, the base's wrench
+//! shared between two soles by where the centre of mass is between them
+//! (each sole's wrench mapped to the joints by its Jacobian's transpose).
+//! With the static inverse dynamics instead (the plan at rest) the soles
+//! rested 1.9 mm from their planned places (median over a walk of
+//! `humanoid-reach-dynamic.toml`); with the motion's, 0.6–0.8 mm.
 
 use gantry_plugin_api::prelude::nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix6xX, Vector3, Vector6,
+    DMatrix, DVector, Isometry3, Matrix6xX, Quaternion, UnitQuaternion, Vector3, Vector6,
 };
 use gantry_plugin_api::prelude::*;
 
@@ -52,8 +56,17 @@ pub struct Stabiliser {
     velocities: Vec<f64>,
     /// The inverse dynamics and the feed-forward torques.
     bias: Vec<f64>,
-    zeros: Vec<f64>,
     torques: Vec<f64>,
+    /// Per sole, whether the plan had it on the ground at the last step.
+    planted: [bool; 2],
+    /// The planned configuration one step before (none at the start).
+    previous: Option<Vec<f64>>,
+    /// The plan's velocity and acceleration now (base in world axes).
+    plan_velocity: Vec<f64>,
+    plan_acceleration: Vec<f64>,
+    /// How far each sole rested from its planned place (horizontally),
+    /// measured as the plan lifts it, m.
+    pub rest_errors: Vec<f64>,
 }
 
 /// A pose's error from `from` to `to`: translation, then rotation vector
@@ -95,8 +108,12 @@ impl Stabiliser {
             targets: vec![0.0; n],
             velocities: vec![0.0; n],
             bias: vec![0.0; n + 6],
-            zeros: vec![0.0; n + 6],
             torques: vec![0.0; n],
+            planted: [true; 2],
+            previous: None,
+            plan_velocity: vec![0.0; n + 6],
+            plan_acceleration: vec![0.0; n + 6],
+            rest_errors: Vec::new(),
         })
     }
 
@@ -120,7 +137,9 @@ impl Stabiliser {
             host.frame_pose(body.robot, body.soles[0], planned)?,
             host.frame_pose(body.robot, body.soles[1], planned)?,
         ];
+        self.differentiate(planned, next, dt);
         self.feed_forward(host, body, &wanted)?;
+        self.measure_rest(host, body, &wanted)?;
         for (side, leg) in self.legs.iter().enumerate() {
             let (sole, wanted) = (body.soles[side], &wanted[side]);
             // A swing sole goes to its planned pose from the actual base;
@@ -170,9 +189,59 @@ impl Stabiliser {
         Ok(())
     }
 
-    /// The static feed-forward torques into `self.torques`: the inverse
-    /// dynamics at rest of the planned posture on the actual base
-    /// (`self.at`), less what the soles on the ground carry.
+    /// The plan's velocity and acceleration at `planned` by central
+    /// differences over the last step's planned configuration and `next`
+    /// (forward, at rest, on the first step); then `planned` becomes the
+    /// last step's.
+    fn differentiate(&mut self, planned: &[f64], next: &[f64], dt: f64) {
+        let previous = self.previous.get_or_insert_with(|| planned.to_vec());
+        let n = planned.len() - 7;
+        let position = |q: &[f64]| Vector3::new(q[0], q[1], q[2]);
+        let rotation =
+            |q: &[f64]| UnitQuaternion::from_quaternion(Quaternion::new(q[6], q[3], q[4], q[5]));
+        let (p0, p1, p2) = (position(previous), position(planned), position(next));
+        let (r0, r1, r2) = (rotation(previous), rotation(planned), rotation(next));
+        let w01 = (r1 * r0.inverse()).scaled_axis() / dt;
+        let w12 = (r2 * r1.inverse()).scaled_axis() / dt;
+        let (v01, v12) = ((p1 - p0) / dt, (p2 - p1) / dt);
+        for k in 0..3 {
+            self.plan_velocity[k] = (v01[k] + v12[k]) / 2.0;
+            self.plan_acceleration[k] = (v12[k] - v01[k]) / dt;
+            self.plan_velocity[3 + k] = (w01[k] + w12[k]) / 2.0;
+            self.plan_acceleration[3 + k] = (w12[k] - w01[k]) / dt;
+        }
+        for j in 0..n {
+            let (a, b, c) = (previous[7 + j], planned[7 + j], next[7 + j]);
+            self.plan_velocity[6 + j] = (c - a) / (2.0 * dt);
+            self.plan_acceleration[6 + j] = (c - 2.0 * b + a) / (dt * dt);
+        }
+        previous.copy_from_slice(planned);
+    }
+
+    /// Where a sole the plan lifts now rested, against its planned place
+    /// (into `rest_errors`).
+    fn measure_rest(
+        &mut self,
+        host: &mut Host<'_, '_>,
+        body: &Body,
+        wanted: &[Isometry3<f64>; 2],
+    ) -> Result<(), PluginError> {
+        for (side, wanted) in wanted.iter().enumerate() {
+            let planted = wanted.translation.z < SWINGING;
+            if self.planted[side] && !planted {
+                let q = host.floating_configuration(body.robot)?;
+                let actual = host.frame_pose(body.robot, body.soles[side], &q)?;
+                let off = actual.translation.vector - wanted.translation.vector;
+                self.rest_errors.push(off.xy().norm());
+            }
+            self.planted[side] = planted;
+        }
+        Ok(())
+    }
+
+    /// The feed-forward torques into `self.torques`: the inverse dynamics
+    /// of the planned posture on the actual base (`self.at`) at the plan's
+    /// velocity and acceleration, less what the soles on the ground carry.
     fn feed_forward(
         &mut self,
         host: &mut Host<'_, '_>,
@@ -180,7 +249,13 @@ impl Stabiliser {
         wanted: &[Isometry3<f64>; 2],
     ) -> Result<(), PluginError> {
         let robot = body.robot;
-        host.inverse_dynamics(robot, &self.at, &self.zeros, &self.zeros, &mut self.bias)?;
+        host.inverse_dynamics(
+            robot,
+            &self.at,
+            &self.plan_velocity,
+            &self.plan_acceleration,
+            &mut self.bias,
+        )?;
         // The base's force and moment (about its origin) the ground must
         // supply, and where the soles on the ground in the plan (`wanted`)
         // are from the actual base.
