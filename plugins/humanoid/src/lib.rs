@@ -39,7 +39,7 @@ use planner::{
 use primitives::{ComState, Foot, Gait, Kind, LEFT, RIGHT, Sole, Stance};
 use sensing::{MapSettings, Sensing};
 use settings::HumanoidSettings;
-use stabiliser::Stabiliser;
+use stabiliser::{Blend, Stabiliser};
 use task::{Progress, Task, TaskKind};
 
 /// Gravity of the pendulum, m/s².
@@ -85,8 +85,8 @@ struct Params {
     /// separation are filled in from the standing robot at `start`.
     gait: Gait,
     body_zmp_margin: f64,
-    /// Under physics, the stabiliser's blend from pushing to placing, m.
-    landing_blend: f64,
+    /// Under physics, the stabiliser's blends from pushing to placing.
+    blend: Blend,
     dt: f64,
     posture_gain: f64,
     upper_scale: f64,
@@ -185,7 +185,10 @@ impl Plugin for Humanoid {
                 foot_gap: p.foot_gap,
             },
             body_zmp_margin: p.body_zmp_margin,
-            landing_blend: p.landing_blend,
+            blend: Blend {
+                lift: p.lift_blend,
+                landing: p.landing_blend,
+            },
             dt: p.dt,
             posture_gain: p.posture_gain,
             upper_scale: p.upper_scale,
@@ -247,7 +250,7 @@ impl Plugin for Humanoid {
         }
         // A robot the dynamics move answers for its contact forces.
         if host.center_of_pressure(ctx.body.robot).is_ok() {
-            let blend = self.setup.params.landing_blend;
+            let blend = self.setup.params.blend;
             self.stabiliser = Some(Stabiliser::new(host, &ctx.body, &from.body.q, blend)?);
         }
         draw_task(host, &ctx)?;

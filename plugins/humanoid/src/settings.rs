@@ -69,13 +69,18 @@ settings! {
         /// every step (0: only their collision is refused), m. Under
         /// physics the soles land a millimetre or two off the plan.
         foot_gap: f64 = 0.0, range(0.0, 0.1);
-        /// Under physics: over the first this many metres of a sole's
-        /// planned lift (and the last of its descent) the stabiliser goes
-        /// from pushing the base with that leg to placing the sole, m.
-        /// Low, so that a landing sole is placed until it is all but down:
-        /// blended over 1 cm, the placing faded out during the descent and
-        /// soles landed sliding on `humanoid-reach-dynamic.toml`.
+        /// Under physics: over the last this many metres of a sole's
+        /// planned descent the stabiliser goes from placing the sole to
+        /// pushing the base with that leg, m. Low, so that a landing sole
+        /// is placed until it is all but down: blended over 1 cm, the
+        /// placing faded out during the descent and soles landed sliding
+        /// on `humanoid-reach-dynamic.toml`.
         landing_blend: f64 = 0.003, range(1e-4, 0.1);
+        /// Under physics: over the first this many metres of a sole's
+        /// planned lift the stabiliser goes from pushing the base with
+        /// that leg to placing the sole, m (higher in a deep crouch: the
+        /// duck's soles slid with 3 mm).
+        lift_blend: f64 = 0.003, range(1e-4, 0.1);
         /// ZMP margin the whole-body motion keeps, m.
         body_zmp_margin: f64 = 0.002, range(0.0, 0.1);
         /// Integration step of the whole-body motion, s.

@@ -7,7 +7,8 @@
 //! the plan puts it); a leg on the ground the other way, against the
 //! base's error (its sole cannot move, so the leg pushes the base back
 //! toward the plan); the two blended over the first millimetres of a
-//! sole's planned lift (`landing_blend`) so that targets never jump. The motors then track those
+//! sole's planned lift (`lift_blend`) and the last of its descent
+//! (`landing_blend`) so that targets never jump. The motors then track those
 //! targets with the plan's joint velocities as velocity targets (PD on
 //! position and velocity, `set_joint_trajectory_point`) and a feed-forward
 //! of the whole-body inverse dynamics of the plan's motion (its velocities
@@ -41,12 +42,23 @@ const BASE_FEEDBACK: f64 = 1.0;
 /// load in the feed-forward).
 const SWINGING: f64 = 2e-3;
 
+/// Over how much of a sole's planned height its leg goes from pushing the
+/// base to placing the sole, m.
+#[derive(Debug, Clone, Copy)]
+pub struct Blend {
+    /// The first this many metres of the lift.
+    pub lift: f64,
+    /// The last this many metres of the descent.
+    pub landing: f64,
+}
+
 /// The stabiliser's buffers and what it knows of the legs.
 #[derive(Debug, Clone)]
 pub struct Stabiliser {
-    /// Over the first this many metres of a planned sole's lift its leg
-    /// goes from pushing the base to placing the sole.
-    blend_height: f64,
+    /// Over the first this many metres of a planned sole's lift, and the
+    /// last of its descent, its leg goes from pushing the base to placing
+    /// the sole.
+    blend: Blend,
     /// Per sole, the joints (by joint index) that move it.
     legs: [Vec<usize>; 2],
     jacobian: Matrix6xX<f64>,
@@ -80,13 +92,12 @@ fn pose_error(from: &Isometry3<f64>, to: &Isometry3<f64>) -> Vector6<f64> {
 impl Stabiliser {
     /// The stabiliser for `body` standing at `q` (x, y, z, qx, qy, qz, qw,
     /// joints): each leg is the joints the sole's Jacobian depends on; a
-    /// leg goes from pushing the base to placing its sole over the first
-    /// `blend_height` (m) of the sole's planned lift.
+    /// leg goes from pushing the base to placing its sole as `blend` says.
     pub fn new(
         host: &mut Host<'_, '_>,
         body: &Body,
         q: &[f64],
-        blend_height: f64,
+        blend: Blend,
     ) -> Result<Self, PluginError> {
         let n = q.len() - 7;
         let mut jacobian = Matrix6xX::zeros(n + 6);
@@ -101,7 +112,7 @@ impl Stabiliser {
             }
         }
         Ok(Stabiliser {
-            blend_height,
+            blend,
             legs,
             jacobian,
             at: q.to_vec(),
@@ -148,7 +159,13 @@ impl Stabiliser {
             // instead, pushing the base back toward the plan.
             // Blended by the planned sole's height (the targets must not
             // jump when a sole lifts or lands).
-            let lift = (wanted.translation.z / self.blend_height).clamp(0.0, 1.0);
+            let descending =
+                host.frame_pose(body.robot, sole, next)?.translation.z < wanted.translation.z;
+            let height = match descending {
+                true => self.blend.landing,
+                false => self.blend.lift,
+            };
+            let lift = (wanted.translation.z / height).clamp(0.0, 1.0);
             let gain = -BASE_FEEDBACK + lift * (1.0 + BASE_FEEDBACK);
             for _ in 0..ITERATIONS {
                 let now = host.frame_pose(body.robot, sole, &self.at)?;
