@@ -8,11 +8,12 @@
 //! base's error (its sole cannot move, so the leg pushes the base back
 //! toward the plan); the two blended over the first millimetres of a
 //! sole's planned lift (`lift_blend`) and the last of its descent
-//! (`landing_blend`) so that targets never jump. The motors then track those
-//! targets with the plan's joint velocities as velocity targets (PD on
-//! position and velocity, `set_joint_trajectory_point`) and a feed-forward
-//! of the whole-body inverse dynamics of the plan's motion (its velocities
-//! and accelerations by central differences of the planned configurations):
+//! (`landing_blend`) so that targets never jump. The motors then track
+//! those targets with the plan's joint velocities as velocity targets (PD
+//! on position and velocity, `set_joint_trajectory_point`) and a
+//! feed-forward of the whole-body inverse dynamics of the plan's motion
+//! (its velocities and accelerations by central differences of the
+//! planned configurations):
 //! the torques that move the planned posture as planned with the ground
 //! carrying the robot through the soles on the ground, the base's wrench
 //! shared between two soles by where the centre of mass is between them
@@ -55,9 +56,7 @@ pub struct Blend {
 /// The stabiliser's buffers and what it knows of the legs.
 #[derive(Debug, Clone)]
 pub struct Stabiliser {
-    /// Over the first this many metres of a planned sole's lift, and the
-    /// last of its descent, its leg goes from pushing the base to placing
-    /// the sole.
+    /// How each leg goes between pushing the base and placing its sole.
     blend: Blend,
     /// Per sole, the joints (by joint index) that move it.
     legs: [Vec<usize>; 2],
@@ -161,9 +160,10 @@ impl Stabiliser {
             // jump when a sole lifts or lands).
             let descending =
                 host.frame_pose(body.robot, sole, next)?.translation.z < wanted.translation.z;
-            let height = match descending {
-                true => self.blend.landing,
-                false => self.blend.lift,
+            let height = if descending {
+                self.blend.landing
+            } else {
+                self.blend.lift
             };
             let lift = (wanted.translation.z / height).clamp(0.0, 1.0);
             let gain = -BASE_FEEDBACK + lift * (1.0 + BASE_FEEDBACK);
