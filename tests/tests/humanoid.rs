@@ -499,11 +499,59 @@ fn seeing_only_through_its_camera_the_robot_replans_round_a_box_that_slides_into
     // Balance and no collision by the host's own checks (the task is not
     // done in 40 s: only its check may fail).
     assert!(printed.contains(" 0 in collision"), "{printed}");
+    assert_balance_passed(&printed);
+}
+
+/// Asserts that the run's printout has the balance check of `nao` passed.
+fn assert_balance_passed(printed: &str) {
     let balance = printed
         .lines()
         .find(|l| l.trim_start().starts_with("balance check nao"))
         .unwrap_or_else(|| panic!("no balance check: {printed}"));
     assert!(balance.ends_with("passed"), "{balance}");
+}
+
+#[test]
+fn a_running_plan_whose_stop_a_newly_seen_box_blocks_is_cut_short_where_the_robot_can_stop() {
+    // The moved scene, seed 20: the box comes to rest 2-4 cm from where
+    // the first local plan ends (4.35 s), so the stop validated with that
+    // plan no longer clears the map, and no next plan is ready. The plan
+    // is cut short at an earlier primitive end, where the robot stops.
+    // (It used to run to its end and hold still there at once, its CoM
+    // moving: the ZMP left the soles by 0.4 m.)
+    let (_, report, printed, _) =
+        run_edited_exiting("unknown-moved", 8.0, 20, &|t| t.to_owned(), 3);
+    let r = &report["report"];
+    assert_eq!(r["frozen"], json!(0), "{r}");
+    assert!(r["sensing"]["cut_plans"].as_u64().unwrap() >= 1, "{r}");
+    assert_eq!(r["sensing"]["blocked_too_late"], json!(0), "{r}");
+    assert!(printed.contains(" 0 in collision"), "{printed}");
+    assert_balance_passed(&printed);
+}
+
+#[test]
+fn a_robot_that_a_box_came_to_rest_beside_steps_away_from_it() {
+    // The moved scene, seed 12: the box comes to rest 2-3 cm from the
+    // robot's hand, inside the lazy margin (6 cm) of every stance around
+    // where it stands. The tree keeps stances within the margin that are
+    // no nearer than the one they step from, so the robot steps back and
+    // on. (It used to stand there re-planning stops: 7 steps and 71 stops
+    // in 40 s.)
+    let (lines, report, printed, _) =
+        run_edited_exiting("unknown-moved", 25.0, 12, &|t| t.to_owned(), 3);
+    let r = &report["report"];
+    assert!(r["steps"].as_u64().unwrap() >= 15, "{r}");
+    assert!(r["stops"].as_u64().unwrap() <= 2, "{r}");
+    assert!(printed.contains(" 0 in collision"), "{printed}");
+    assert_balance_passed(&printed);
+    // It stepped back from the box (5 cm or more from its nearest).
+    let x: Vec<f64> = lines
+        .iter()
+        .filter_map(|l| l["robots"][0]["base"][0].as_f64())
+        .collect();
+    let nearest = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let last = x[x.len() - 1];
+    assert!(last < nearest - 0.05, "from x = {nearest} to {last}");
 }
 
 #[test]

@@ -798,6 +798,16 @@ impl Humanoid {
             && !still_free(&mut ctx.body, host, stop, now)?
         {
             current.stop = None;
+            // With no stop at its end any more and no next plan ready to
+            // follow, the running plan is cut short as if blocked at its
+            // end (else the robot might have to halt there at once).
+            let next_ready = matches!(
+                self.next.as_ref().and_then(|p| p.result.as_ref()),
+                Some(Some(_))
+            );
+            if !next_ready {
+                blocked = Some(current.end.t);
+            }
         }
         let Some(blocked) = blocked else {
             return Ok(());

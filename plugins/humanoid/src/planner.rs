@@ -16,7 +16,8 @@
 //!   q_near, or with probability `greedy` the one with the least cost to
 //!   go) and keeps the new vertex when it ends in the zone and the
 //!   occupancy volume (the robot in its nominal posture on the new stance,
-//!   inflated by `lazy_margin`) is free.
+//!   inflated by `lazy_margin`) is free — or, where q_near's own is within
+//!   the margin (an obstacle moved in on the robot), no nearer than it.
 //! - Validation stage: the best vertex (least cost to go) gets its joint
 //!   motion, edge after edge from the root, with the real body checked at
 //!   every integration step; a failing edge drops its vertex (and
@@ -111,6 +112,9 @@ struct Vertex {
     /// The validated stop from here (the end of a plan).
     stop: Option<Box<LocalPlan>>,
     dead: bool,
+    /// The occupancy volume's clearance on its stance, up to the lazy
+    /// margin (computed when first needed).
+    clearance: Option<f64>,
     /// Cached: [`cost_toward`] its goal, and [`cost_to_go`].
     toward: f64,
     /// See `toward`.
@@ -130,6 +134,7 @@ impl Vertex {
             body: None,
             stop: None,
             dead: false,
+            clearance: None,
             toward: 0.0,
             cost: 0.0,
         }
@@ -439,14 +444,21 @@ impl LocalPlanner {
         if (end.p - self.zone_centre).norm() > ctx.settings.zone * self.widen {
             return Ok(());
         }
+        let (start_t, start_progress) = (v.t, v.progress);
         let after = realised.after;
-        if !self.occupancy_free(ctx, host, &after)? {
+        // Within the margin only while moving away from where q_near
+        // stands: a robot stopped close to an obstacle that moved in on
+        // it can still step away.
+        let clearance = self.occupancy_clearance(ctx, host, &after)?;
+        if clearance < ctx.settings.lazy_margin
+            && (clearance <= 0.0 || clearance < self.vertex_clearance(ctx, host, near)?)
+        {
             return Ok(());
         }
         // The task estimate: the hand keeps up when the CoM stays near the
         // hand's goal.
-        let t = v.t + realised.duration();
-        let mut progress = v.progress;
+        let t = start_t + realised.duration();
+        let mut progress = start_progress;
         let goal_after = {
             let mut p = progress;
             if let Some(s) = p.s.as_mut() {
@@ -467,6 +479,7 @@ impl LocalPlanner {
             Vertex {
                 parent: Some(near),
                 edge: Some((realised, ds)),
+                clearance: Some(clearance),
                 ..Vertex::at(after, end, t, progress)
             }
             .costed(ctx),
@@ -474,19 +487,37 @@ impl LocalPlanner {
         Ok(())
     }
 
-    /// Whether the occupancy volume on `stance` is free.
-    fn occupancy_free(
+    /// The occupancy volume's clearance on vertex `i`'s stance (computed
+    /// once).
+    fn vertex_clearance(
+        &mut self,
+        ctx: &mut Context,
+        host: &mut Host<'_, '_>,
+        i: usize,
+    ) -> Result<f64, PluginError> {
+        if let Some(c) = self.vertices[i].clearance {
+            return Ok(c);
+        }
+        let stance = self.vertices[i].stance;
+        let c = self.occupancy_clearance(ctx, host, &stance)?;
+        self.vertices[i].clearance = Some(c);
+        Ok(c)
+    }
+
+    /// The occupancy volume's clearance on `stance`, up to the lazy
+    /// margin (0 where it reaches space the map has never seen).
+    fn occupancy_clearance(
         &self,
         ctx: &mut Context,
         host: &mut Host<'_, '_>,
         stance: &Stance,
-    ) -> Result<bool, PluginError> {
+    ) -> Result<f64, PluginError> {
         let q = nominal_at(ctx, stance.middle(&ctx.gait.sole), stance.heading());
         let need = ctx.settings.lazy_margin;
         Ok(ctx
             .body
             .clearance(host, &q, self.seen, Unknown::NoEntry, need)?
-            >= need)
+            .min(need))
     }
 
     /// The live vertex with the least cost to go (the root excluded).
