@@ -768,15 +768,15 @@ impl Humanoid {
         let draw_map = host.step_index().is_multiple_of(every * MAP_DRAWN_EVERY);
         observe(host, ctx, &q, draw_map)?;
         // The next plan, once planned.
-        let stale = match self.next.as_ref().and_then(|p| p.result.as_ref()) {
-            Some(Some(plan)) => {
+        let stale = match self.next.as_ref().and_then(LocalPlanner::plan) {
+            Some(plan) => {
                 !still_free(&mut ctx.body, host, plan, now)?
                     || match &plan.stop {
                         Some(stop) => !still_free(&mut ctx.body, host, stop, now)?,
                         None => false,
                     }
             }
-            _ => false,
+            None => false,
         };
         let current = self.current.as_mut().expect("running");
         if stale {
@@ -801,11 +801,7 @@ impl Humanoid {
             // With no stop at its end any more and no next plan ready to
             // follow, the running plan is cut short as if blocked at its
             // end (else the robot might have to halt there at once).
-            let next_ready = matches!(
-                self.next.as_ref().and_then(|p| p.result.as_ref()),
-                Some(Some(_))
-            );
-            if !next_ready {
+            if self.next.as_ref().and_then(LocalPlanner::plan).is_none() {
                 blocked = Some(current.end.t);
             }
         }

@@ -278,6 +278,11 @@ impl LocalPlanner {
         }
     }
 
+    /// The plan, once planned and found.
+    pub fn plan(&self) -> Option<&LocalPlan> {
+        self.result.as_ref().and_then(Option::as_ref)
+    }
+
     /// The CoM where the plan starts.
     pub fn start_com(&self) -> Vector2<f64> {
         self.vertices[0].com.p
